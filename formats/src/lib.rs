@@ -1,0 +1,30 @@
+//! # relume-formats: what the bytes mean
+//!
+//! Every file that a relume stage reads or writes goes through this crate, and so does the
+//! meaning of every basis index. A stage's library works on the typed values defined here
+//! (`TransportMatrix`, `CubeMap`, `Scene`, ...); only this crate knows how they are laid out
+//! on disk.
+//!
+//! Conventions (fixed, pinned by the tests of each module; see `docs/CONVENTIONS.md`):
+//! - world space right-handed, +Y up;
+//! - lat-long maps: pixel (x, y) of W×H has u=(x+½)/W, v=(y+½)/H and direction
+//!   ω = (sin θ sin φ, cos θ, −sin θ cos φ) with θ = vπ, φ = 2πu ([`envmap`]);
+//! - cube maps: faces +X, −X, +Y, −Y, +Z, −Z with the OpenGL face orientation, stored as an
+//!   R×6R EXR ([`cubemap`]);
+//! - real orthonormal spherical harmonics, index l² + l + m ([`sh`]);
+//! - dense matrices are C-order float32 `.npy`, sparse ones scipy CSR `.npz` ([`npy`], [`npz`]);
+//! - every output has a JSON sidecar and is written atomically ([`sidecar`], [`atomic`]).
+
+pub mod atomic;
+pub mod basis;
+pub mod cubemap;
+pub mod envmap;
+pub mod error;
+pub mod image;
+pub mod npy;
+pub mod npz;
+pub mod scene;
+pub mod sh;
+pub mod sidecar;
+
+pub use error::{FormatError, Result};
