@@ -20,6 +20,7 @@ pub mod basis;
 pub mod cubemap;
 pub mod envmap;
 pub mod error;
+pub mod haar;
 pub mod image;
 pub mod npy;
 pub mod npz;

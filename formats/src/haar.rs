@@ -1,0 +1,1 @@
+//! Orthonormal Haar wavelets on cube-map faces (owned by the wavelets issue).
