@@ -4,8 +4,33 @@
 //! carries the full shape, then the rows follow in order, so neither side holds the whole
 //! matrix. `-` reads stdin / writes stdout. Readers reject, with the file named: a truncated
 //! file, a dtype other than the one asked for, Fortran order, a shape of the wrong rank.
+//!
+//! The layout (NumPy Enhancement Proposal 1, "A simple file format for NumPy arrays", and
+//! `numpy/lib/format.py`): the magic `\x93NUMPY`, a major and minor version byte, the header
+//! length (little-endian u16 for 1.0, u32 for 2.0 and 3.0), then the header — a Python dict
+//! literal `{'descr': '<f4', 'fortran_order': False, 'shape': (3, 4), }` padded with spaces
+//! and ended by `\n` so that the data starts at a multiple of 64 bytes — then the raw data.
+//! Versions 1.0 and 2.0 encode the header in latin-1, 3.0 in UTF-8. We write 1.0 unless the
+//! header does not fit a u16 length, then 2.0, exactly as `numpy.save` does.
+//!
+//! Data moves in chunks of about a megabyte, converted in bulk (the element loops below
+//! compile to vectorised byte moves), so streaming costs no per-element syscall.
 
-use std::path::Path;
+use crate::atomic::{is_stdio, AtomicFile};
+use crate::FormatError;
+use std::fs::File;
+use std::io::{BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+
+const MAGIC: &[u8; 6] = b"\x93NUMPY";
+/// Data starts at a multiple of this (numpy's `ARRAY_ALIGN`).
+const ARRAY_ALIGN: usize = 64;
+/// Bytes converted per chunk while streaming.
+const CHUNK_BYTES: usize = 1 << 20;
+
+// ---------------------------------------------------------------------------------------------
+// Element types
+// ---------------------------------------------------------------------------------------------
 
 /// Element types relume reads and writes in `.npy`.
 pub trait NpyElement: Copy + Default + Send + Sync + 'static {
@@ -14,7 +39,87 @@ pub trait NpyElement: Copy + Default + Send + Sync + 'static {
     const SIZE: usize;
     fn from_le(bytes: &[u8]) -> Self;
     fn write_le(self, out: &mut Vec<u8>);
+    /// Bulk decode: `bytes.len() == out.len() * SIZE`.
+    fn decode_le_slice(bytes: &[u8], out: &mut [Self]) {
+        for (o, b) in out.iter_mut().zip(bytes.chunks_exact(Self::SIZE)) {
+            *o = Self::from_le(b);
+        }
+    }
+    /// Bulk encode: appends `values.len() * SIZE` bytes to `out`.
+    fn encode_le_slice(values: &[Self], out: &mut Vec<u8>) {
+        out.reserve(values.len() * Self::SIZE);
+        for &v in values {
+            v.write_le(out);
+        }
+    }
 }
+
+macro_rules! npy_element {
+    ($t:ty, $descr:literal) => {
+        impl NpyElement for $t {
+            const DESCR: &'static str = $descr;
+            const SIZE: usize = std::mem::size_of::<$t>();
+            fn from_le(bytes: &[u8]) -> Self {
+                <$t>::from_le_bytes(bytes.try_into().expect("one element's bytes"))
+            }
+            fn write_le(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+            fn decode_le_slice(bytes: &[u8], out: &mut [Self]) {
+                assert_eq!(bytes.len(), out.len() * Self::SIZE);
+                for (o, b) in out.iter_mut().zip(bytes.chunks_exact(Self::SIZE)) {
+                    *o = <$t>::from_le_bytes(b.try_into().unwrap());
+                }
+            }
+            fn encode_le_slice(values: &[Self], out: &mut Vec<u8>) {
+                let start = out.len();
+                out.resize(start + values.len() * Self::SIZE, 0);
+                for (b, v) in out[start..].chunks_exact_mut(Self::SIZE).zip(values) {
+                    b.copy_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+    };
+}
+
+npy_element!(f32, "<f4");
+npy_element!(f64, "<f8");
+npy_element!(i32, "<i4");
+npy_element!(i64, "<i8");
+npy_element!(u32, "<u4");
+npy_element!(u8, "|u1");
+
+/// `true` if a file's `descr` stores elements of type `T`. One-byte types have no byte order,
+/// so `|u1`, `<u1` and `=u1` are the same.
+fn descr_matches<T: NpyElement>(descr: &str) -> bool {
+    if descr == T::DESCR {
+        return true;
+    }
+    T::SIZE == 1 && descr.len() == 3 && descr.starts_with(['|', '<', '=']) && descr[1..] == T::DESCR[1..]
+}
+
+/// `<f4` → `<f4 (float32)`, for error messages.
+fn describe_descr(descr: &str) -> String {
+    let mut chars = descr.chars();
+    let order = chars.next();
+    let kind = match chars.next() {
+        Some('f') => "float",
+        Some('i') => "int",
+        Some('u') => "uint",
+        Some('c') => "complex",
+        Some('b') => "bool",
+        Some('S') => return format!("{descr} (bytes)"),
+        Some('U') => return format!("{descr} (unicode string)"),
+        _ => return descr.to_string(),
+    };
+    let Ok(bytes) = chars.as_str().parse::<usize>() else { return descr.to_string() };
+    let endian = if order == Some('>') && bytes > 1 { ", big-endian" } else { "" };
+    format!("{descr} ({kind}{}{endian})", bytes * 8)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Arrays
+// ---------------------------------------------------------------------------------------------
 
 /// An n-dimensional C-order array (shape `[]` is a 0-d scalar).
 #[derive(Clone, Debug, PartialEq)]
@@ -43,56 +148,587 @@ impl DenseMatrix {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Header
+// ---------------------------------------------------------------------------------------------
+
+/// The header of a `.npy` file: what its data holds.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NpyHeader {
+    /// The numpy dtype string, e.g. `<f4`, `|S3`.
+    pub descr: String,
+    pub fortran_order: bool,
+    pub shape: Vec<usize>,
+}
+
+impl NpyHeader {
+    /// A C-order header for elements of type `T`.
+    pub fn for_element<T: NpyElement>(shape: &[usize]) -> Self {
+        NpyHeader { descr: T::DESCR.to_string(), fortran_order: false, shape: shape.to_vec() }
+    }
+
+    /// Number of elements (1 for a 0-d array), `None` on overflow.
+    pub fn element_count(&self) -> Option<usize> {
+        self.shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d))
+    }
+
+    /// Reads the magic, version and header from `reader`; returns the header and the number
+    /// of bytes it took (the data follows at that offset). `name` is used in errors.
+    pub fn read_from(name: &Path, reader: &mut dyn Read) -> crate::Result<(Self, usize)> {
+        let io = |e| FormatError::io(name, e);
+        let mut preamble = [0u8; 8];
+        let got = read_full(reader, &mut preamble).map_err(io)?;
+        if got < preamble.len() && !preamble[..got].iter().zip(MAGIC).any(|(a, b)| a != b) {
+            return Err(FormatError::truncated(
+                name,
+                format!("{got} bytes, shorter than the {}-byte .npy preamble", preamble.len()),
+            ));
+        }
+        if &preamble[..6] != MAGIC {
+            return Err(FormatError::invalid(
+                name,
+                format!(
+                    "not a .npy file: the first bytes are {:02x?}, expected the magic \\x93NUMPY",
+                    &preamble[..got.min(6)]
+                ),
+            ));
+        }
+        let (major, minor) = (preamble[6], preamble[7]);
+        let length_bytes = match (major, minor) {
+            (1, 0) => 2,
+            (2, 0) | (3, 0) => 4,
+            _ => {
+                return Err(FormatError::invalid(
+                    name,
+                    format!(".npy format version {major}.{minor} is not supported (1.0, 2.0, 3.0 are)"),
+                ))
+            }
+        };
+        let mut len = [0u8; 4];
+        if read_full(reader, &mut len[..length_bytes]).map_err(io)? < length_bytes {
+            return Err(FormatError::truncated(name, "the file ends inside the .npy header length"));
+        }
+        let header_len = u32::from_le_bytes(len) as usize;
+        let mut text = vec![0u8; header_len];
+        let got = read_full(reader, &mut text).map_err(io)?;
+        if got < header_len {
+            return Err(FormatError::truncated(
+                name,
+                format!("the .npy header says it is {header_len} bytes long, the file has {got}"),
+            ));
+        }
+        // Versions 1.0 and 2.0 are latin-1 (each byte is one code point), 3.0 is UTF-8.
+        let text: String = if major == 3 {
+            String::from_utf8(text)
+                .map_err(|_| FormatError::invalid(name, "the .npy 3.0 header is not UTF-8"))?
+        } else {
+            text.iter().map(|&b| b as char).collect()
+        };
+        let header = parse_header_dict(&text)
+            .map_err(|why| FormatError::invalid(name, format!("unparseable .npy header {:?}: {why}", text.trim_end())))?;
+        Ok((header, 8 + length_bytes + header_len))
+    }
+
+    /// The preamble and padded header, ready to be followed by the data.
+    pub fn encode(&self) -> Vec<u8> {
+        let shape = match self.shape.as_slice() {
+            [] => "()".to_string(),
+            [n] => format!("({n},)"),
+            dims => format!("({})", dims.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+        };
+        let order = if self.fortran_order { "True" } else { "False" };
+        let dict = format!("{{'descr': '{}', 'fortran_order': {order}, 'shape': {shape}, }}", self.descr);
+        // Preamble (magic, version, length) + dict + padding + '\n' is a multiple of 64.
+        let padded_len = |length_bytes: usize| {
+            let unpadded = MAGIC.len() + 2 + length_bytes + dict.len() + 1;
+            unpadded.next_multiple_of(ARRAY_ALIGN) - (MAGIC.len() + 2 + length_bytes)
+        };
+        let (version, length_bytes) =
+            if padded_len(2) <= u16::MAX as usize { (1u8, 2) } else { (2u8, 4) };
+        let header_len = padded_len(length_bytes);
+        let mut out = Vec::with_capacity(MAGIC.len() + 2 + length_bytes + header_len);
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&[version, 0]);
+        out.extend_from_slice(&(header_len as u32).to_le_bytes()[..length_bytes]);
+        out.extend_from_slice(dict.as_bytes());
+        out.resize(out.len() + header_len - dict.len() - 1, b' ');
+        out.push(b'\n');
+        out
+    }
+
+    /// Checks that the data is C-order elements of type `T`.
+    fn expect_element<T: NpyElement>(&self, name: &Path) -> crate::Result<()> {
+        if !descr_matches::<T>(&self.descr) {
+            return Err(FormatError::mismatch(
+                name,
+                format!("dtype: expected {}, found {}", describe_descr(T::DESCR), describe_descr(&self.descr)),
+            ));
+        }
+        // With at most one axis, Fortran and C order are the same bytes.
+        if self.fortran_order && self.shape.len() > 1 {
+            return Err(FormatError::invalid(
+                name,
+                format!("array of shape {:?} is in Fortran order; relume reads C order only", self.shape),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Bytes of data the header promises.
+    fn data_bytes(&self, name: &Path, element_size: usize) -> crate::Result<u64> {
+        self.element_count()
+            .and_then(|n| n.checked_mul(element_size))
+            .map(|b| b as u64)
+            .ok_or_else(|| FormatError::invalid(name, format!("shape {:?} is too large", self.shape)))
+    }
+}
+
+/// A Python literal, as much of the grammar as `.npy` headers use.
+#[derive(Debug)]
+enum Literal {
+    Str(String),
+    Bool(bool),
+    Int(i128),
+    None,
+    Seq(Vec<Literal>),
+    Dict(Vec<(Literal, Literal)>),
+}
+
+struct LiteralParser<'a> {
+    rest: std::iter::Peekable<std::str::Chars<'a>>,
+}
+
+impl LiteralParser<'_> {
+    fn skip_space(&mut self) {
+        while self.rest.next_if(|c| c.is_whitespace()).is_some() {}
+    }
+    fn eat(&mut self, c: char) -> bool {
+        self.skip_space();
+        self.rest.next_if_eq(&c).is_some()
+    }
+    fn value(&mut self) -> Result<Literal, String> {
+        self.skip_space();
+        match self.rest.peek().copied() {
+            Some(q @ ('\'' | '"')) => {
+                self.rest.next();
+                let mut s = String::new();
+                loop {
+                    match self.rest.next() {
+                        None => return Err("unterminated string".into()),
+                        Some('\\') => s.push(self.rest.next().ok_or("unterminated string")?),
+                        Some(c) if c == q => return Ok(Literal::Str(s)),
+                        Some(c) => s.push(c),
+                    }
+                }
+            }
+            Some(open @ ('(' | '[')) => {
+                self.rest.next();
+                let close = if open == '(' { ')' } else { ']' };
+                let mut items = Vec::new();
+                loop {
+                    if self.eat(close) {
+                        return Ok(Literal::Seq(items));
+                    }
+                    items.push(self.value()?);
+                    if !self.eat(',') {
+                        return if self.eat(close) { Ok(Literal::Seq(items)) } else { Err(format!("expected ',' or '{close}'")) };
+                    }
+                }
+            }
+            Some('{') => {
+                self.rest.next();
+                let mut entries = Vec::new();
+                loop {
+                    if self.eat('}') {
+                        return Ok(Literal::Dict(entries));
+                    }
+                    let key = self.value()?;
+                    if !self.eat(':') {
+                        return Err("expected ':' after a key".into());
+                    }
+                    entries.push((key, self.value()?));
+                    if !self.eat(',') {
+                        return if self.eat('}') { Ok(Literal::Dict(entries)) } else { Err("expected ',' or '}'".into()) };
+                    }
+                }
+            }
+            Some(c) if c.is_ascii_digit() || c == '-' => {
+                let mut digits = String::new();
+                while let Some(c) = self.rest.next_if(|c| c.is_ascii_digit() || *c == '-') {
+                    digits.push(c);
+                }
+                // Python 2 wrote long integers as `3L`.
+                self.rest.next_if(|c| *c == 'L' || *c == 'l');
+                digits.parse().map(Literal::Int).map_err(|_| format!("bad integer '{digits}'"))
+            }
+            Some(c) if c.is_alphabetic() => {
+                let mut word = String::new();
+                while let Some(c) = self.rest.next_if(|c| c.is_alphanumeric() || *c == '_') {
+                    word.push(c);
+                }
+                match word.as_str() {
+                    "True" => Ok(Literal::Bool(true)),
+                    "False" => Ok(Literal::Bool(false)),
+                    "None" => Ok(Literal::None),
+                    _ => Err(format!("unexpected name '{word}'")),
+                }
+            }
+            Some(c) => Err(format!("unexpected '{c}'")),
+            None => Err("unexpected end".into()),
+        }
+    }
+}
+
+/// Parses the header dict; requires exactly the keys `descr`, `fortran_order`, `shape`.
+fn parse_header_dict(text: &str) -> Result<NpyHeader, String> {
+    let mut parser = LiteralParser { rest: text.chars().peekable() };
+    let Literal::Dict(entries) = parser.value()? else { return Err("not a dict".into()) };
+    parser.skip_space();
+    if parser.rest.peek().is_some() {
+        return Err("text after the dict".into());
+    }
+    let (mut descr, mut fortran_order, mut shape) = (None, None, None);
+    for (key, value) in entries {
+        let Literal::Str(key) = key else { return Err("a key is not a string".into()) };
+        match (key.as_str(), value) {
+            ("descr", Literal::Str(s)) => descr = Some(s),
+            ("descr", Literal::Seq(_)) => return Err("structured dtypes are not supported".into()),
+            ("fortran_order", Literal::Bool(b)) => fortran_order = Some(b),
+            ("shape", Literal::Seq(dims)) => {
+                let dims = dims
+                    .into_iter()
+                    .map(|d| match d {
+                        Literal::Int(n) => usize::try_from(n).map_err(|_| format!("bad dimension {n}")),
+                        other => Err(format!("bad dimension {other:?}")),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                shape = Some(dims);
+            }
+            (k @ ("descr" | "fortran_order" | "shape"), v) => return Err(format!("bad value {v:?} for '{k}'")),
+            (k, _) => return Err(format!("unexpected key '{k}'")),
+        }
+    }
+    match (descr, fortran_order, shape) {
+        (Some(descr), Some(fortran_order), Some(shape)) => Ok(NpyHeader { descr, fortran_order, shape }),
+        _ => Err("missing one of the keys 'descr', 'fortran_order', 'shape'".into()),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading and writing data
+// ---------------------------------------------------------------------------------------------
+
+/// Reads until `buf` is full or the input ends; returns the bytes read.
+fn read_full(reader: &mut dyn Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match reader.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
+/// Fills `out` from `reader` in bulk chunks; returns the bytes read (less than
+/// `out.len() * SIZE` only if the input ended).
+fn read_elements<T: NpyElement>(
+    reader: &mut dyn Read,
+    out: &mut [T],
+    scratch: &mut Vec<u8>,
+) -> std::io::Result<usize> {
+    let per_chunk = (CHUNK_BYTES / T::SIZE).max(1);
+    let mut total = 0;
+    for chunk in out.chunks_mut(per_chunk) {
+        scratch.resize(chunk.len() * T::SIZE, 0);
+        let got = read_full(reader, scratch)?;
+        let whole = got / T::SIZE;
+        T::decode_le_slice(&scratch[..whole * T::SIZE], &mut chunk[..whole]);
+        total += got;
+        if got < scratch.len() {
+            break;
+        }
+    }
+    Ok(total)
+}
+
+/// Writes elements in bulk chunks.
+fn write_elements<T: NpyElement>(w: &mut dyn Write, data: &[T], scratch: &mut Vec<u8>) -> std::io::Result<()> {
+    for chunk in data.chunks((CHUNK_BYTES / T::SIZE).max(1)) {
+        scratch.clear();
+        T::encode_le_slice(chunk, scratch);
+        w.write_all(scratch)?;
+    }
+    Ok(())
+}
+
+/// `true` if the input has no more bytes.
+fn at_end(reader: &mut dyn Read) -> std::io::Result<bool> {
+    Ok(read_full(reader, &mut [0u8; 1])? == 0)
+}
+
+/// An opened input: a buffered file or stdin, with the file's length when known.
+fn open_input(path: &Path) -> crate::Result<(Box<dyn Read + Send>, Option<u64>)> {
+    if is_stdio(path) {
+        return Ok((Box::new(BufReader::with_capacity(CHUNK_BYTES, std::io::stdin())), None));
+    }
+    let file = File::open(path).map_err(|e| FormatError::io(path, e))?;
+    let meta = file.metadata().map_err(|e| FormatError::io(path, e))?;
+    let len = meta.is_file().then_some(meta.len());
+    Ok((Box::new(BufReader::with_capacity(CHUNK_BYTES, file)), len))
+}
+
+/// Checks a known input length against what the header promises, before any data is read,
+/// so that a truncated multi-gigabyte file fails at once and allocates nothing.
+fn check_known_length(
+    name: &Path,
+    header: &NpyHeader,
+    data_bytes: u64,
+    available: u64,
+    element_size: usize,
+) -> crate::Result<()> {
+    if available < data_bytes {
+        let count = header.element_count().unwrap_or(0);
+        return Err(FormatError::truncated(
+            name,
+            format!(
+                "shape {:?} needs {count} elements of {} = {data_bytes} bytes of data, found {available} bytes ({} elements)",
+                header.shape,
+                header.descr,
+                available / element_size as u64
+            ),
+        ));
+    }
+    if available > data_bytes {
+        return Err(FormatError::invalid(
+            name,
+            format!(
+                "{} bytes follow the {data_bytes} bytes of data that shape {:?} holds",
+                available - data_bytes,
+                header.shape
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Reads a whole array from an opened `.npy` stream. `total_len` is the stream's length when
+/// known (a file, a zip member, a byte slice).
+pub(crate) fn read_array_from<T: NpyElement>(
+    name: &Path,
+    reader: &mut dyn Read,
+    total_len: Option<u64>,
+) -> crate::Result<NpyArray<T>> {
+    let (header, header_len) = NpyHeader::read_from(name, reader)?;
+    header.expect_element::<T>(name)?;
+    let data_bytes = header.data_bytes(name, T::SIZE)?;
+    let count = (data_bytes / T::SIZE as u64) as usize;
+    if let Some(total) = total_len {
+        check_known_length(name, &header, data_bytes, total.saturating_sub(header_len as u64), T::SIZE)?;
+    }
+    // Of unknown length (stdin), grow as data arrives rather than trusting the header with
+    // one allocation.
+    let mut data: Vec<T> = Vec::with_capacity(if total_len.is_some() { count } else { count.min(CHUNK_BYTES) });
+    let mut scratch = Vec::new();
+    let io = |e| FormatError::io(name, e);
+    let mut read_bytes = 0u64;
+    while data.len() < count {
+        let start = data.len();
+        let n = (count - start).min((CHUNK_BYTES / T::SIZE).max(1) * 16);
+        data.resize(start + n, T::default());
+        let got = read_elements(reader, &mut data[start..], &mut scratch).map_err(io)?;
+        read_bytes += got as u64;
+        if got < n * T::SIZE {
+            return Err(FormatError::truncated(
+                name,
+                format!(
+                    "shape {:?} needs {count} elements of {} = {data_bytes} bytes of data, found {read_bytes} bytes",
+                    header.shape, header.descr
+                ),
+            ));
+        }
+    }
+    if total_len.is_none() && !at_end(reader).map_err(io)? {
+        return Err(FormatError::invalid(
+            name,
+            format!("data continues after the {data_bytes} bytes that shape {:?} holds", header.shape),
+        ));
+    }
+    Ok(NpyArray { shape: header.shape, data })
+}
+
+/// Writes header and data of a C-order array.
+fn write_array_to<T: NpyElement>(w: &mut dyn Write, shape: &[usize], data: &[T]) -> std::io::Result<()> {
+    w.write_all(&NpyHeader::for_element::<T>(shape).encode())?;
+    write_elements(w, data, &mut Vec::new())
+}
+
+/// The shape's element count, or an error if `len` elements do not fill it.
+fn check_shape(name: &Path, shape: &[usize], len: usize) -> crate::Result<()> {
+    let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+    if count != Some(len) {
+        return Err(FormatError::Parameter(format!(
+            "{}: shape {shape:?} does not hold the {len} elements given",
+            name.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Reads a whole array of element type `T` (any rank).
 pub fn read_array<T: NpyElement>(path: &Path) -> crate::Result<NpyArray<T>> {
-    todo!("{}", path.display())
+    let (mut reader, len) = open_input(path)?;
+    read_array_from(path, &mut reader, len)
 }
 
 /// Writes a whole array atomically.
 pub fn write_array<T: NpyElement>(path: &Path, array: &NpyArray<T>) -> crate::Result<()> {
-    todo!("{} {:?}", path.display(), array.shape)
+    check_shape(path, &array.shape, array.data.len())?;
+    let mut out = AtomicFile::create(path)?;
+    write_array_to(&mut out, &array.shape, &array.data).map_err(|e| FormatError::io(path, e))?;
+    out.commit()
 }
 
 /// Encodes an array as `.npy` bytes (used inside `.npz`).
+///
+/// Panics if the shape does not hold `array.data.len()` elements.
 pub fn encode_array<T: NpyElement>(array: &NpyArray<T>) -> Vec<u8> {
-    todo!("{:?}", array.shape)
+    if let Err(e) = check_shape(Path::new("array"), &array.shape, array.data.len()) {
+        panic!("{e}");
+    }
+    let mut out = Vec::with_capacity(128 + array.data.len() * T::SIZE);
+    write_array_to(&mut out, &array.shape, &array.data).expect("writing to memory cannot fail");
+    out
 }
 
 /// Decodes `.npy` bytes; `name` is used in error messages (e.g. `model.npz:indptr`).
-pub fn decode_array<T: NpyElement>(name: &Path, bytes: &[u8]) -> crate::Result<NpyArray<T>> {
-    todo!("{} {}", name.display(), bytes.len())
+pub fn decode_array<T: NpyElement>(name: &Path, mut bytes: &[u8]) -> crate::Result<NpyArray<T>> {
+    let len = bytes.len() as u64;
+    read_array_from(name, &mut bytes, Some(len))
 }
 
 /// Reads a whole 2-D float32 matrix.
 pub fn read_matrix(path: &Path) -> crate::Result<DenseMatrix> {
-    todo!("{}", path.display())
+    let mut reader = MatrixReader::open(path)?;
+    let mut m = DenseMatrix::zeros(reader.rows(), reader.cols());
+    if !m.data.is_empty() {
+        reader.read_rows(&mut m.data)?;
+    }
+    Ok(m)
 }
 
 /// Writes a whole 2-D float32 matrix atomically.
 pub fn write_matrix(path: &Path, m: &DenseMatrix) -> crate::Result<()> {
-    todo!("{} {}", path.display(), m.rows)
+    check_shape(path, &[m.rows, m.cols], m.data.len())?;
+    let mut w = MatrixWriter::create(path, m.rows, m.cols)?;
+    w.write_rows(&m.data)?;
+    w.finish()
 }
+
+// ---------------------------------------------------------------------------------------------
+// Streaming by rows
+// ---------------------------------------------------------------------------------------------
 
 /// Streams a 2-D float32 `.npy` by whole rows.
 pub struct MatrixReader {
-    _private: (),
+    name: PathBuf,
+    reader: Box<dyn Read + Send>,
+    rows: usize,
+    cols: usize,
+    rows_read: usize,
+    /// The stream's data length is unknown (stdin), so its end is checked after the last row.
+    check_end: bool,
+    scratch: Vec<u8>,
 }
 
 impl MatrixReader {
     /// Opens a file or `-` (stdin) and reads the header.
     pub fn open(path: &Path) -> crate::Result<Self> {
-        todo!("{}", path.display())
+        let (reader, len) = open_input(path)?;
+        Self::start(path.to_owned(), reader, len)
     }
+
+    /// Reads a `.npy` stream from any reader (a pipe, a socket, a test's bytes); `name` is
+    /// used in errors.
+    pub fn from_reader(name: impl Into<PathBuf>, reader: Box<dyn Read + Send>) -> crate::Result<Self> {
+        Self::start(name.into(), Box::new(BufReader::with_capacity(CHUNK_BYTES, reader)), None)
+    }
+
+    fn start(name: PathBuf, mut reader: Box<dyn Read + Send>, total_len: Option<u64>) -> crate::Result<Self> {
+        let (header, header_len) = NpyHeader::read_from(&name, &mut reader)?;
+        header.expect_element::<f32>(&name)?;
+        let &[rows, cols] = header.shape.as_slice() else {
+            return Err(FormatError::invalid(
+                &name,
+                format!("expected a 2-D matrix (rows, columns), found shape {:?}", header.shape),
+            ));
+        };
+        let data_bytes = header.data_bytes(&name, f32::SIZE)?;
+        if let Some(total) = total_len {
+            check_known_length(&name, &header, data_bytes, total.saturating_sub(header_len as u64), f32::SIZE)?;
+        }
+        Ok(MatrixReader { name, reader, rows, cols, rows_read: 0, check_end: total_len.is_none(), scratch: Vec::new() })
+    }
+
     pub fn rows(&self) -> usize {
-        todo!()
+        self.rows
     }
     pub fn cols(&self) -> usize {
-        todo!()
+        self.cols
     }
+    /// The name errors use (the path, or `-`).
+    pub fn name(&self) -> &Path {
+        &self.name
+    }
+
     /// Fills `buf` (a multiple of `cols` long) with the next rows; returns the number of rows
     /// read (0 at the end). Truncation is an error, not a short read.
     pub fn read_rows(&mut self, buf: &mut [f32]) -> crate::Result<usize> {
-        todo!("{}", buf.len())
+        let remaining = self.rows - self.rows_read;
+        if self.cols == 0 {
+            // No bytes to read: all the (empty) rows arrive at once.
+            self.rows_read = self.rows;
+            return Ok(remaining);
+        }
+        if buf.is_empty() || buf.len() % self.cols != 0 {
+            return Err(FormatError::Parameter(format!(
+                "{}: a row buffer of {} values is not a positive multiple of the {} columns",
+                self.name.display(),
+                buf.len(),
+                self.cols
+            )));
+        }
+        let want = (buf.len() / self.cols).min(remaining);
+        if want == 0 {
+            return Ok(0);
+        }
+        let values = want * self.cols;
+        let got = read_elements(&mut self.reader, &mut buf[..values], &mut self.scratch)
+            .map_err(|e| FormatError::io(&self.name, e))?;
+        if got < values * f32::SIZE {
+            let row_bytes = self.cols * f32::SIZE;
+            let found = self.rows_read as u64 * row_bytes as u64 + got as u64;
+            return Err(FormatError::truncated(
+                &self.name,
+                format!(
+                    "expected {} rows × {} columns of <f4 ({} bytes of data), found {found} bytes ({} whole rows)",
+                    self.rows,
+                    self.cols,
+                    self.rows as u64 * row_bytes as u64,
+                    self.rows_read + got / row_bytes
+                ),
+            ));
+        }
+        self.rows_read += want;
+        if self.rows_read == self.rows && self.check_end && !at_end(&mut self.reader).map_err(|e| FormatError::io(&self.name, e))? {
+            return Err(FormatError::invalid(
+                &self.name,
+                format!("data continues after the {} rows × {} columns the header declares", self.rows, self.cols),
+            ));
+        }
+        Ok(want)
     }
 }
 
@@ -100,18 +736,63 @@ impl MatrixReader {
 /// Written atomically for a file (nothing appears until [`MatrixWriter::finish`], which
 /// checks that exactly `rows` rows were written); `-` writes stdout.
 pub struct MatrixWriter {
-    _private: (),
+    out: AtomicFile,
+    rows: usize,
+    cols: usize,
+    rows_written: usize,
+    scratch: Vec<u8>,
 }
 
 impl MatrixWriter {
     pub fn create(path: &Path, rows: usize, cols: usize) -> crate::Result<Self> {
-        todo!("{} {rows} {cols}", path.display())
+        let mut out = AtomicFile::create(path)?;
+        out.write_all(&NpyHeader::for_element::<f32>(&[rows, cols]).encode())
+            .map_err(|e| FormatError::io(path, e))?;
+        Ok(MatrixWriter { out, rows, cols, rows_written: 0, scratch: Vec::new() })
     }
+
     /// Appends whole rows (`rows.len()` a multiple of `cols`).
     pub fn write_rows(&mut self, rows: &[f32]) -> crate::Result<()> {
-        todo!("{}", rows.len())
+        let name = self.out.path().display();
+        if self.cols == 0 {
+            return if rows.is_empty() {
+                Ok(())
+            } else {
+                Err(FormatError::Parameter(format!("{name}: the matrix has no columns")))
+            };
+        }
+        if rows.len() % self.cols != 0 {
+            return Err(FormatError::Parameter(format!(
+                "{name}: {} values are not whole rows of {} columns",
+                rows.len(),
+                self.cols
+            )));
+        }
+        let n = rows.len() / self.cols;
+        if self.rows_written + n > self.rows {
+            return Err(FormatError::Parameter(format!(
+                "{name}: writing {n} more rows after {} exceeds the {} rows declared in the header",
+                self.rows_written, self.rows
+            )));
+        }
+        write_elements(&mut self.out, rows, &mut self.scratch).map_err(|e| FormatError::io(self.out.path(), e))?;
+        self.rows_written += n;
+        Ok(())
     }
+
+    /// Rows written so far.
+    pub fn rows_written(&self) -> usize {
+        self.rows_written
+    }
+
     pub fn finish(self) -> crate::Result<()> {
-        todo!()
+        if self.cols > 0 && self.rows_written != self.rows {
+            // Dropping `self.out` removes the temporary: no file appears.
+            return Err(FormatError::mismatch(
+                self.out.path(),
+                format!("{} rows were written, the header declares {}", self.rows_written, self.rows),
+            ));
+        }
+        self.out.commit()
     }
 }

@@ -1,1 +1,67 @@
-//! placeholder
+//! # raytrace-transport: the shadowed diffuse transport matrix of a scene
+//!
+//! Precomputed radiance transfer (Sloan, Kautz & Snyder 2002; Ng, Ramamoorthi & Hanrahan 2003
+//! for the cube-map "all-frequency" basis) splits rendering under distant lighting into a
+//! precompute and a per-frame matrix–vector product. For a diffuse point with normal n and
+//! albedo ρ, the outgoing radiance under distant lighting L is
+//!
+//! ```text
+//!     B = ρ/π ∫ L(ω) V(ω) max(0, n·ω) dω,
+//! ```
+//!
+//! linear in L. Writing L = Σ_j l_j b_j(ω) in a lighting basis (cube-map texels, or real
+//! spherical harmonics), B = ρ Σ_j T_j l_j with
+//!
+//! ```text
+//!     T_j = 1/π ∫ b_j(ω) V(ω) max(0, n·ω) dω.
+//! ```
+//!
+//! One row of T per output (mesh vertex, or camera pixel and colour channel), one column per
+//! basis function. Transport maps radiance to radiance, so an unoccluded point's cube row sums
+//! to 1 (the furnace test) and relighting with a constant environment L gives ρ·L.
+//!
+//! ## How a row is integrated ([`integrate`])
+//!
+//! The sphere is split into the texels of a cube map of resolution R (the output basis for
+//! `cube:R`, an internal integration grid for `sh:L`, see [`TransportSpec::integration_resolution`]).
+//! A texel is a rectangle on its face plane and the horizon of n is a line there, so a texel lies
+//! wholly below the horizon exactly when all four corner directions have n·ω ≤ 0: such texels
+//! cost nothing. Every other texel gets `texel_samples` rays, stratified on an nx × ny grid in
+//! the face coordinates (s, t) and jittered, each weighted by the gnomonic Jacobian
+//! dω/(ds dt) ∝ (1 + a² + b²)^(−3/2) normalised so that the weights of a texel sum to its exact
+//! solid angle. A texel's entry is Σ_k w_k V_k max(0, n·ω_k)/π; for SH the same weighted
+//! samples are projected onto every Y_i(ω_k).
+//!
+//! ## Rows ([`compute`])
+//!
+//! - Vertex rows exclude the albedo (one channel, the sidecar says `albedo_applied: false`):
+//!   relight multiplies by the vertex albedo.
+//! - Pixel rows average `pixel_samples` jittered camera rays per pixel (a box filter). A sample
+//!   that hits a surface adds albedo × that point's transport row; one that escapes adds the
+//!   environment it sees directly (a one in the texel of its direction, or Y_i(dir)), so a
+//!   relit pixel row is the complete, anti-aliased pixel, background included.
+//!
+//! ## One-sided surfaces
+//!
+//! glTF surfaces are one-sided (`doubleSided: false`): a camera ray that reaches the back of a
+//! triangle passes through it and continues, as a rasteriser with back-face culling would show
+//! it. Transport (visibility) rays treat every hit as occluding, front or back, as the
+//! Mitsuba 3 references do: surfaces shade one-sided but still cast shadows.
+//!
+//! ## Determinism
+//!
+//! Output o draws its random numbers from `Rng::for_stream(seed, o)` only, in a fixed order, so
+//! the matrix depends on the seed and not on the thread count or schedule. Rows are produced in
+//! chunks of outputs computed in parallel and handed to a sink in order: memory is bounded by a
+//! chunk, not by the matrix.
+
+pub mod compute;
+pub mod error;
+pub mod integrate;
+pub mod spec;
+pub mod strata;
+pub mod texels;
+
+pub use compute::{compute, compute_matrix, Plan, Statistics};
+pub use error::TransportError;
+pub use spec::{PixelSpec, RowSpec, TransportSpec};

@@ -1,0 +1,69 @@
+# relume — entry points:
+#   make demo    the default scene relit by precomputed transfer (cube and SH), checked
+#                against a Monte Carlo reference; images in out/demo/*.png
+#   make test    the whole test suite (unit, per-stage and end-to-end with idiff)
+#   make bench   figures for the issues' benchmarks, CSV under bench/results/
+#
+# Stages are ordinary files: make reruns only what changed (the tools themselves are
+# rebuilt by cargo, which knows when nothing did).
+
+SHELL := bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DELETE_ON_ERROR:
+.SUFFIXES:
+MAKEFLAGS += --no-builtin-rules
+
+PROFILE ?= release
+BIN := target/$(PROFILE)
+TOOLS := raytrace-transport relight mc-render img-compare wavelet-encode cluster pca-fit
+RAYTRACE := $(BIN)/raytrace-transport
+RELIGHT := $(BIN)/relight
+MCRENDER := $(BIN)/mc-render
+IMGCMP := $(BIN)/img-compare
+WAVELET := $(BIN)/wavelet-encode
+CLUSTER := $(BIN)/cluster
+PCAFIT := $(BIN)/pca-fit
+TIMED := pipelines/timed.sh
+
+SCENE ?= assets/bunny/bunny_on_plane.gltf
+ENV ?= assets/envmaps/courtyard.exr
+OUT ?= out/demo
+# The demo renders at half the references' 256×256 (they are box-reduced exactly for the
+# comparison) so that it runs in about a minute on 2 cores.
+DEMO_RES ?= 128
+THREADS ?= 0
+
+.PHONY: all demo test bench tools check-tools clean FORCE
+all: tools
+
+$(addprefix $(BIN)/,$(TOOLS)) &: FORCE
+	@cargo build --quiet --profile $(PROFILE) $(addprefix --bin ,$(TOOLS))
+
+tools: $(addprefix $(BIN)/,$(TOOLS))
+
+include pipelines/first-light.mk
+
+demo: $(DEMO_OUTPUTS)
+	@cat $(OUT)/report.txt
+	@echo "images: $(OUT)/*.png"
+
+# Tests: everything in the `ci` profile (optimised, debug assertions on, quick to build).
+# The end-to-end tests run the binaries of that profile and OpenImageIO's idiff.
+test: check-tools
+	cargo build --profile ci --bins
+	RELUME_BIN_DIR=$(CURDIR)/target/ci cargo test --profile ci --workspace
+
+check-tools:
+	@command -v idiff >/dev/null || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing openimageio-tools (idiff) ..."; \
+	    (apt-get update -qq && apt-get install -y -qq openimageio-tools) >/dev/null; \
+	  else \
+	    echo "make test needs idiff: run  sudo apt-get install -y openimageio-tools" >&2; exit 2; \
+	  fi; }
+
+bench: tools
+	bench/first-light.sh
+
+clean:
+	rm -rf out bench/results/tmp

@@ -1,0 +1,102 @@
+//! What to compute: which rows, in which basis, with how many samples.
+
+use crate::error::TransportError;
+use formats::basis::Basis;
+use formats::scene::{Camera, Scene};
+
+/// Which outputs the matrix rows are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowSpec {
+    /// One row per vertex of the flattened scene, in its vertex order; albedo not applied.
+    Vertices,
+    /// One row per pixel (and colour channel) of a scene camera; albedo applied.
+    Pixels(PixelSpec),
+}
+
+/// The image whose pixels are the rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelSpec {
+    /// Index into `Scene::cameras`.
+    pub camera: usize,
+    pub width: usize,
+    pub height: usize,
+    /// Jittered camera rays per pixel (stratified over the pixel, box filter).
+    pub pixel_samples: usize,
+}
+
+impl PixelSpec {
+    /// Default image width when neither width nor height is given.
+    pub const DEFAULT_WIDTH: usize = 256;
+
+    /// Image size from optional width and height: a missing side follows the camera's aspect
+    /// ratio (width/height, square when the file gives none), so that the image keeps the
+    /// field of view the scene was authored with; neither given → width 256.
+    pub fn resolve_size(camera: &Camera, width: Option<usize>, height: Option<usize>) -> (usize, usize) {
+        let aspect = camera.aspect_ratio.filter(|a| a.is_finite() && *a > 0.0).unwrap_or(1.0);
+        match (width, height) {
+            (Some(w), Some(h)) => (w, h),
+            (Some(w), None) => (w, ((w as f64 / aspect).round() as usize).max(1)),
+            (None, Some(h)) => (((h as f64 * aspect).round() as usize).max(1), h),
+            (None, None) => {
+                let w = Self::DEFAULT_WIDTH;
+                (w, ((w as f64 / aspect).round() as usize).max(1))
+            }
+        }
+    }
+}
+
+/// A transport request, independent of files and flags.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TransportSpec {
+    pub rows: RowSpec,
+    /// `cube:R` or `sh:L`.
+    pub basis: Basis,
+    /// Rays per cube texel above the horizon (for `sh:L`: per texel of the integration cube).
+    pub texel_samples: usize,
+    /// `false`: V = 1, no visibility rays (`--unshadowed`).
+    pub shadowed: bool,
+    pub seed: u64,
+}
+
+impl TransportSpec {
+    /// Resolution of the cube whose texels the hemisphere integral is stratified over.
+    ///
+    /// For `cube:R` it is R itself (one column per texel). For `sh:L` it is the smallest power
+    /// of two ≥ 2L, and at least 8: the highest band, l = L−1, oscillates about 2(L−1) times
+    /// around a great circle, and a cube of resolution R has 4R texels around its equator, so
+    /// R ≥ 2L keeps at least 8 strata per oscillation period of the integrand.
+    pub fn integration_resolution(&self) -> usize {
+        match self.basis {
+            Basis::Cube { resolution } | Basis::Haar { resolution } => resolution,
+            Basis::Sh { order } => (2 * order).next_power_of_two().max(8),
+        }
+    }
+
+    /// Checks the request against the scene (camera present, counts and sizes non-zero,
+    /// basis supported) before any work.
+    pub fn validate(&self, scene: &Scene) -> Result<(), TransportError> {
+        self.basis.validate()?;
+        if let Basis::Haar { .. } = self.basis {
+            return Err(TransportError::UnsupportedBasis(self.basis));
+        }
+        if self.texel_samples == 0 {
+            return Err(TransportError::ZeroSamples("--texel-samples"));
+        }
+        if let RowSpec::Pixels(p) = self.rows {
+            if p.camera >= scene.cameras.len() {
+                return Err(TransportError::NoCamera {
+                    scene: scene.source.clone(),
+                    index: p.camera,
+                    count: scene.cameras.len(),
+                });
+            }
+            if p.width == 0 || p.height == 0 {
+                return Err(TransportError::ZeroResolution { width: p.width, height: p.height });
+            }
+            if p.pixel_samples == 0 {
+                return Err(TransportError::ZeroSamples("--pixel-samples"));
+            }
+        }
+        Ok(())
+    }
+}

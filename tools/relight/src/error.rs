@@ -1,0 +1,65 @@
+//! Typed errors of the relight library. Variants say what was expected and what was found; the
+//! CLI adds which files were involved (the library takes typed values, not paths).
+
+use formats::basis::Basis;
+use formats::FormatError;
+
+pub type Result<T, E = RelightError> = std::result::Result<T, E>;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RelightError {
+    #[error(transparent)]
+    Format(#[from] FormatError),
+    /// The sidecar's `kind` names a model this relight cannot synthesise.
+    #[error("model kind '{0}' is not supported (supported: {supported})", supported = crate::model::ModelKind::SUPPORTED)]
+    UnsupportedKind(String),
+    /// A sidecar field that relight needs is absent.
+    #[error("the sidecar has no '{0}' field")]
+    MissingField(&'static str),
+    #[error("channels = {0}: a model row is one output's grey value (1) or one colour channel (3)")]
+    Channels(usize),
+    /// The basis is valid but relight cannot project lighting into it yet.
+    #[error("lighting projection into the {0} basis is not implemented (supported: cube:R, sh:L)")]
+    UnsupportedBasis(Basis),
+    /// Rows that are neither vertices nor pixels.
+    #[error("rows are {0}; relight renders vertex rows or pixel rows")]
+    UnsupportedRows(&'static str),
+    /// The matrix does not have the shape that its sidecar describes.
+    #[error(
+        "the matrix is {found_rows} × {found_cols}, the sidecar describes {expected_rows} × \
+         {expected_cols} ({outputs} outputs × {channels} channel(s) = {expected_rows} rows; \
+         basis {basis} has {expected_cols} coefficients)"
+    )]
+    ShapeMismatch {
+        found_rows: usize,
+        found_cols: usize,
+        expected_rows: usize,
+        expected_cols: usize,
+        outputs: usize,
+        channels: usize,
+        basis: Basis,
+    },
+    /// The sidecar's own `shape` field disagrees with its basis and rows.
+    #[error("the sidecar's shape {found:?} disagrees with its rows and basis, which give {expected:?}")]
+    SidecarShape { found: [usize; 2], expected: [usize; 2] },
+    /// Vertex rows need the scene they were computed from.
+    #[error("vertex rows need a scene, but the sidecar names none")]
+    NoSceneRef,
+    /// The loaded scene is not the one the model was computed from.
+    #[error(
+        "scene content hash {found} differs from {expected}, the hash of the scene the model was \
+         computed from ({recorded}): it was edited or is another scene"
+    )]
+    SceneMismatch { found: String, expected: String, recorded: String },
+    #[error("the model has {model} vertex rows but the scene has {scene} vertices")]
+    VertexCount { model: usize, scene: usize },
+    #[error("the scene has no camera {index} (it has {count})")]
+    NoCamera { index: usize, count: usize },
+    /// 1-channel pixel rows without albedo cannot be completed: a pixel has no single albedo.
+    #[error("pixel rows must have albedo applied (a pixel has no single albedo to multiply by)")]
+    PixelAlbedo,
+    #[error("--pixel-samples {0}: must be a square number (1, 4, 9, 16, ...) for the n×n jittered grid")]
+    PixelSamples(usize),
+    #[error("image size {width} × {height}: {why}")]
+    ImageSize { width: usize, height: usize, why: String },
+}

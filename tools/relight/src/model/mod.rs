@@ -1,0 +1,146 @@
+//! Transport models: what turns a lighting vector into one RGB radiance per output.
+//!
+//! Every model kind (the dense matrix here; clustered PCA and Haar-wavelet models later) is a
+//! module of its own implementing [`TransportModel`], and a variant of [`Model`], the type the
+//! CLI loads and the [`crate::Relighter`] drives. What the rows mean — basis, vertices or
+//! pixels, channels, albedo — is the same for every kind and lives in [`ModelLayout`], read from
+//! the model's sidecar; applying albedo and building the image is done once, outside the
+//! models.
+
+pub mod dense;
+
+use crate::error::{RelightError, Result};
+use crate::lighting::Lighting;
+use formats::basis::Basis;
+use formats::sidecar::{RowMeaning, SceneRef, Sidecar};
+
+pub use dense::DenseTransport;
+
+/// The model kinds relight can synthesise, by the sidecar's `kind`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelKind {
+    /// `kind: "transport"`: a dense float32 `.npy`, rows × basis coefficients.
+    DenseTransport,
+}
+
+impl ModelKind {
+    /// The `kind` strings accepted, for error messages.
+    pub const SUPPORTED: &'static str = "transport";
+
+    pub fn from_sidecar(sidecar: &Sidecar) -> Result<ModelKind> {
+        match sidecar.kind.as_str() {
+            "transport" => Ok(ModelKind::DenseTransport),
+            other => Err(RelightError::UnsupportedKind(other.to_string())),
+        }
+    }
+}
+
+/// What a model's rows mean, independent of how the model stores them.
+///
+/// Row `output·channels + c` is colour channel c of `output`; with one channel the row serves
+/// all three colour channels (grey or albedo-separable transport).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelLayout {
+    pub basis: Basis,
+    pub rows: RowMeaning,
+    /// 1 or 3.
+    pub channels: usize,
+    /// `false`: rows exclude albedo and relight multiplies each output by its albedo.
+    pub albedo_applied: bool,
+    /// The scene the model was computed from (needed for vertex rows).
+    pub scene: Option<SceneRef>,
+}
+
+impl ModelLayout {
+    /// Reads and checks the fields relight needs from a model sidecar.
+    pub fn from_sidecar(sidecar: &Sidecar) -> Result<ModelLayout> {
+        let basis = sidecar.basis.ok_or(RelightError::MissingField("basis"))?;
+        basis.validate()?;
+        let rows = sidecar.rows.clone().ok_or(RelightError::MissingField("rows"))?;
+        if let RowMeaning::GatherSamples { .. } = rows {
+            return Err(RelightError::UnsupportedRows("gather samples"));
+        }
+        if sidecar.channels != 1 && sidecar.channels != 3 {
+            return Err(RelightError::Channels(sidecar.channels));
+        }
+        let layout = ModelLayout {
+            basis,
+            rows,
+            channels: sidecar.channels,
+            albedo_applied: sidecar.albedo_applied,
+            scene: sidecar.scene.clone(),
+        };
+        if let Some(found) = sidecar.shape {
+            let expected = [layout.matrix_rows(), layout.basis.len()];
+            if found != expected {
+                return Err(RelightError::SidecarShape { found, expected });
+            }
+        }
+        Ok(layout)
+    }
+
+    /// Number of outputs (vertices or pixels).
+    pub fn outputs(&self) -> usize {
+        self.rows.outputs()
+    }
+
+    /// Number of matrix rows: outputs × channels.
+    pub fn matrix_rows(&self) -> usize {
+        self.outputs() * self.channels
+    }
+
+    /// Checks a stored matrix's shape against the layout.
+    pub fn check_shape(&self, rows: usize, cols: usize) -> Result<()> {
+        if rows == self.matrix_rows() && cols == self.basis.len() {
+            return Ok(());
+        }
+        Err(RelightError::ShapeMismatch {
+            found_rows: rows,
+            found_cols: cols,
+            expected_rows: self.matrix_rows(),
+            expected_cols: self.basis.len(),
+            outputs: self.outputs(),
+            channels: self.channels,
+            basis: self.basis,
+        })
+    }
+}
+
+/// A model that synthesises outputs from lighting in its basis.
+pub trait TransportModel: Send + Sync {
+    fn layout(&self) -> &ModelLayout;
+
+    /// Writes each output's radiance, before albedo (`out.len()` = outputs): colour channel c
+    /// is the output's channel-c row (its only row when `channels` = 1) against channel c of
+    /// the lighting. Parallel over outputs (rayon, in the current thread pool); the result
+    /// must not depend on the thread count.
+    fn synthesize(&self, lighting: &Lighting, out: &mut [[f32; 3]]);
+
+    /// One line saying what runs (kind, size, kernel), for the log and the timings.
+    fn describe(&self) -> String;
+}
+
+/// Every model kind relight can load.
+pub enum Model {
+    Dense(DenseTransport),
+}
+
+impl Model {
+    fn inner(&self) -> &dyn TransportModel {
+        match self {
+            Model::Dense(m) => m,
+        }
+    }
+}
+
+impl TransportModel for Model {
+    fn layout(&self) -> &ModelLayout {
+        self.inner().layout()
+    }
+    fn synthesize(&self, lighting: &Lighting, out: &mut [[f32; 3]]) {
+        self.inner().synthesize(lighting, out)
+    }
+    fn describe(&self) -> String {
+        self.inner().describe()
+    }
+}
