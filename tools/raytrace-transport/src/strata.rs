@@ -68,8 +68,10 @@ mod tests {
                 let (x, y) = s.sample(k, &mut rng);
                 let (i, j) = (k % s.nx, k / s.nx);
                 assert!((0.0..1.0).contains(&x) && (0.0..1.0).contains(&y), "round {round}");
-                assert_eq!((x * s.nx as f32) as usize, i);
-                assert_eq!((y * s.ny as f32) as usize, j);
+                // Inside the cell up to rounding of (i + ξ)/n at the cell's upper edge.
+                let tol = 1e-6;
+                assert!(x >= i as f32 / s.nx as f32 - tol && x <= (i + 1) as f32 / s.nx as f32 + tol);
+                assert!(y >= j as f32 / s.ny as f32 - tol && y <= (j + 1) as f32 / s.ny as f32 + tol);
             }
         }
     }
