@@ -1,0 +1,181 @@
+//! The path tracer: unidirectional paths from the camera with next-event estimation of the
+//! environment at every surface vertex, combined with BSDF sampling by multiple importance
+//! sampling (power heuristic, β = 2; Veach 1997 §9.2). Its structure follows Mitsuba 3's
+//! `path` integrator (`src/integrators/path.cpp`) so that `max_depth` means the same thing:
+//!
+//! - a path has at most `max_depth` segments; 1 sees only the environment directly (surfaces
+//!   are black), 2 adds direct lighting with shadows, 3 one diffuse interreflection, and so on;
+//!   −1 is unlimited;
+//! - after [`RR_DEPTH`] surface interactions, Russian roulette continues a path with
+//!   probability min(max throughput, 0.95) (Mitsuba's `rr_depth` default 5).
+//!
+//! At a surface vertex (one-sided Lambertian, see [`crate::bsdf`]):
+//! 1. *light sample*: a direction from the environment's distribution; if the BSDF is non-zero
+//!    there, one shadow ray ([`SceneAccel::occluded`] from [`offset_ray_origin`]); weight
+//!    p_light² / (p_light² + p_bsdf²);
+//! 2. *BSDF sample*: a cosine-weighted direction continues the path; if that ray escapes, the
+//!    environment's radiance is added with weight p_bsdf² / (p_light² + p_bsdf²).
+//!
+//! Rays from the camera that escape see the environment with weight 1.
+
+use crate::bsdf::Lambertian;
+use crate::lighting::Environment;
+use crate::pixel_sampler::PixelSampler;
+use formats::scene::Scene;
+use glam::Vec3;
+use trace::accel::offset_ray_origin;
+use trace::SceneAccel;
+
+/// Surface interactions after which Russian roulette starts (Mitsuba 3's default `rr_depth`).
+pub const RR_DEPTH: u32 = 5;
+
+/// Highest probability of continuing a path under Russian roulette.
+const RR_MAX_CONTINUE: f32 = 0.95;
+
+/// Longest path, in segments (Mitsuba's `max_depth`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MaxDepth {
+    Limited(u32),
+    Unlimited,
+}
+
+impl MaxDepth {
+    /// Mitsuba's integer form: −1 unlimited, otherwise ≥ 1.
+    pub fn from_mitsuba(depth: i64) -> Option<MaxDepth> {
+        match depth {
+            -1 => Some(MaxDepth::Unlimited),
+            d if d >= 1 && d <= u32::MAX as i64 => Some(MaxDepth::Limited(d as u32)),
+            _ => None,
+        }
+    }
+
+    pub fn to_mitsuba(self) -> i64 {
+        match self {
+            MaxDepth::Limited(d) => d as i64,
+            MaxDepth::Unlimited => -1,
+        }
+    }
+
+    /// Whether a path may leave surface vertex number `vertex` (0 = the camera ray's hit).
+    fn allows_segment_after(self, vertex: u32) -> bool {
+        match self {
+            MaxDepth::Limited(d) => vertex + 1 < d,
+            MaxDepth::Unlimited => true,
+        }
+    }
+}
+
+/// Power heuristic with β = 2 for one sample from each of two strategies (Veach 1997 eq. 9.13).
+fn power_heuristic(pdf_this: f32, pdf_other: f32) -> f32 {
+    let (a, b) = (pdf_this * pdf_this, pdf_other * pdf_other);
+    if a + b > 0.0 {
+        a / (a + b)
+    } else {
+        0.0
+    }
+}
+
+/// Traces paths through one scene under one environment.
+pub struct PathTracer<'a> {
+    pub scene: &'a Scene,
+    pub accel: &'a SceneAccel,
+    pub environment: &'a Environment,
+    pub max_depth: MaxDepth,
+}
+
+impl PathTracer<'_> {
+    /// Radiance arriving at `origin` from direction `-dir` (the estimate of one path).
+    pub fn radiance(&self, origin: Vec3, dir: Vec3, sampler: &mut PixelSampler) -> [f64; 3] {
+        let mut radiance = [0.0f64; 3];
+        let mut throughput = [1.0f32; 3];
+        let (mut origin, mut dir) = (origin, dir);
+        // Density of the BSDF sample that produced `dir`; `None` for the camera ray.
+        let mut bsdf_pdf: Option<f32> = None;
+
+        for vertex in 0u32.. {
+            let Some(hit) = self.accel.intersect(origin, dir, f32::INFINITY) else {
+                let weight = match bsdf_pdf {
+                    None => 1.0,
+                    Some(p) => power_heuristic(p, self.environment.pdf(dir)),
+                };
+                add(&mut radiance, throughput, self.environment.radiance(dir), weight);
+                break;
+            };
+            if !self.max_depth.allows_segment_after(vertex) {
+                break;
+            }
+            let sp = self.accel.surface_point(self.scene, &hit);
+            let (n, ng) = (sp.shading_normal, sp.geometric_normal);
+            let wo = -dir;
+            let bsdf = Lambertian { albedo: sp.albedo };
+
+            // 1. Next-event estimation of the environment.
+            let (u1, u2) = sampler.next_2d();
+            let light = self.environment.sample(u1, u2);
+            let f = bsdf.eval(n, wo, light.wi);
+            if light.pdf > 0.0 && f.iter().any(|&c| c > 0.0) {
+                let shadow_origin = offset_ray_origin(sp.position, ng, light.wi);
+                if !self.accel.occluded(shadow_origin, light.wi, f32::INFINITY) {
+                    let weight = power_heuristic(light.pdf, bsdf.pdf(n, wo, light.wi)) / light.pdf;
+                    let contribution = [f[0] * throughput[0], f[1] * throughput[1], f[2] * throughput[2]];
+                    add(&mut radiance, contribution, light.radiance, weight);
+                }
+            }
+
+            // 2. BSDF sampling continues the path (one-sided: ends it when seen from behind).
+            let (u1, u2) = sampler.next_2d();
+            let Some(sample) = bsdf.sample(n, wo, u1 as f32, u2 as f32) else { break };
+            for c in 0..3 {
+                throughput[c] *= sample.weight[c];
+            }
+            let max_throughput = throughput.iter().copied().fold(0.0f32, f32::max);
+            if max_throughput <= 0.0 {
+                break;
+            }
+            if vertex + 1 >= RR_DEPTH {
+                let q = max_throughput.min(RR_MAX_CONTINUE);
+                if sampler.next_1d() >= q as f64 {
+                    break;
+                }
+                throughput = throughput.map(|t| t / q);
+            }
+            bsdf_pdf = Some(sample.pdf);
+            origin = offset_ray_origin(sp.position, ng, sample.wi);
+            dir = sample.wi;
+        }
+        radiance
+    }
+}
+
+/// radiance += throughput · value · weight, in f64.
+fn add(radiance: &mut [f64; 3], throughput: [f32; 3], value: [f32; 3], weight: f32) {
+    for c in 0..3 {
+        radiance[c] += throughput[c] as f64 * value[c] as f64 * weight as f64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn max_depth_follows_mitsuba() {
+        assert_eq!(MaxDepth::from_mitsuba(-1), Some(MaxDepth::Unlimited));
+        assert_eq!(MaxDepth::from_mitsuba(0), None);
+        assert_eq!(MaxDepth::from_mitsuba(-2), None);
+        // depth 1: the camera ray's hit spawns nothing (surfaces black).
+        assert!(!MaxDepth::Limited(1).allows_segment_after(0));
+        // depth 2: the first hit gets direct light, the second hit nothing.
+        assert!(MaxDepth::Limited(2).allows_segment_after(0));
+        assert!(!MaxDepth::Limited(2).allows_segment_after(1));
+        assert!(MaxDepth::Unlimited.allows_segment_after(1000));
+    }
+
+    #[test]
+    fn power_heuristic_weights_sum_to_one() {
+        for (a, b) in [(0.3f32, 2.0f32), (1.0, 1.0), (5.0, 0.0)] {
+            assert!((power_heuristic(a, b) + power_heuristic(b, a) - 1.0).abs() < 1e-6);
+        }
+        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
+    }
+}

@@ -1,0 +1,98 @@
+//! Rendering an image through a scene camera: for each pixel, `spp` paths through positions
+//! spread over the pixel's area (a box filter, stratified when `spp` is a square; see
+//! [`crate::pixel_sampler`]), averaged in f64. Rows are rendered in parallel on the current
+//! rayon pool; each pixel draws from its own random stream, so the image depends on the seed
+//! only, not on the number of threads.
+
+use crate::integrator::{MaxDepth, PathTracer};
+use crate::lighting::Environment;
+use crate::pixel_sampler::PixelSampler;
+use formats::image::RgbImage;
+use formats::scene::Scene;
+use rayon::prelude::*;
+use std::path::PathBuf;
+use trace::SceneAccel;
+
+/// What to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: usize,
+    pub height: usize,
+    /// Index into `Scene::cameras`.
+    pub camera: usize,
+    /// Paths per pixel.
+    pub spp: usize,
+    pub max_depth: MaxDepth,
+    pub seed: u64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("{scene}: the scene has no camera (give a glTF with a camera)")]
+    NoCamera { scene: PathBuf },
+    #[error("{scene}: camera {index} requested but the scene has {count} camera(s)")]
+    CameraOutOfRange { scene: PathBuf, index: usize, count: usize },
+    #[error("invalid render settings: {0}")]
+    Settings(String),
+}
+
+/// Renders `scene` under `environment`; `on_row_done` is called once per finished row (from
+/// worker threads), e.g. to advance a progress bar.
+pub fn render(
+    scene: &Scene,
+    accel: &SceneAccel,
+    environment: &Environment,
+    settings: &RenderSettings,
+    on_row_done: &(dyn Fn() + Sync),
+) -> Result<RgbImage, RenderError> {
+    if settings.width == 0 || settings.height == 0 {
+        return Err(RenderError::Settings(format!(
+            "image size {}x{} must be positive",
+            settings.width, settings.height
+        )));
+    }
+    if settings.spp == 0 {
+        return Err(RenderError::Settings("spp must be at least 1".into()));
+    }
+    let camera = match scene.cameras.get(settings.camera) {
+        Some(c) => c,
+        None if scene.cameras.is_empty() => return Err(RenderError::NoCamera { scene: scene.source.clone() }),
+        None => {
+            return Err(RenderError::CameraOutOfRange {
+                scene: scene.source.clone(),
+                index: settings.camera,
+                count: scene.cameras.len(),
+            })
+        }
+    };
+    let tracer = PathTracer { scene, accel, environment, max_depth: settings.max_depth };
+    let eye = camera.position().as_vec3();
+    let (w, h) = (settings.width, settings.height);
+
+    let rows: Vec<Vec<[f32; 3]>> = (0..h)
+        .into_par_iter()
+        .map(|j| {
+            let row = (0..w)
+                .map(|i| {
+                    let pixel_index = (j * w + i) as u64;
+                    let mut sampler = PixelSampler::new(settings.seed, pixel_index, settings.spp);
+                    let mut sum = [0.0f64; 3];
+                    for k in 0..settings.spp {
+                        sampler.start_sample(k);
+                        let (dx, dy) = sampler.next_2d();
+                        let dir = camera.ray_direction(i as f64 + dx, j as f64 + dy, w, h).as_vec3();
+                        let l = tracer.radiance(eye, dir, &mut sampler);
+                        for c in 0..3 {
+                            sum[c] += l[c];
+                        }
+                    }
+                    sum.map(|s| (s / settings.spp as f64) as f32)
+                })
+                .collect();
+            on_row_done();
+            row
+        })
+        .collect();
+
+    Ok(RgbImage { width: w, height: h, pixels: rows.into_iter().flatten().collect() })
+}

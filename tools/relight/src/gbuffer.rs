@@ -1,0 +1,146 @@
+//! The primary-ray G-buffer that turns vertex outputs into an image of the scene camera.
+//!
+//! Built once: every pixel gets `n × n` jittered sub-pixel samples (one random stream per pixel,
+//! `trace::sampling::Rng::for_stream(seed, pixel)`), each cast as a camera ray; a sample keeps
+//! the hit triangle's vertices and barycentric weights, or, when the ray escapes, its
+//! direction. Each frame then resolves the image from the relit vertex radiance alone: a
+//! sample's value is the barycentric interpolation of its triangle's vertex radiance (Gouraud
+//! shading, which is what per-vertex PRT displays, Sloan et al. 2002 §5), or the environment's
+//! radiance along the escape direction (bilinear, as the reference renderer looks it up), and a
+//! pixel is the mean of its samples (a box filter, as the references use).
+
+use crate::error::{RelightError, Result};
+use formats::envmap::LatLongMap;
+use formats::image::RgbImage;
+use formats::scene::{Camera, Scene};
+use glam::Vec3;
+use rayon::prelude::*;
+use trace::sampling::{jittered, Rng};
+use trace::SceneAccel;
+
+/// What one camera sample sees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PrimarySample {
+    /// A surface: the hit triangle's vertex indices and their barycentric weights.
+    Surface { vertices: [u32; 3], weights: [f32; 3] },
+    /// Nothing: the environment along this unit direction.
+    Escaped { direction: Vec3 },
+}
+
+/// Camera samples of every pixel, row-major (row 0 at the top), `samples_per_pixel` each.
+#[derive(Clone, Debug)]
+pub struct GBuffer {
+    width: usize,
+    height: usize,
+    samples_per_pixel: usize,
+    samples: Vec<PrimarySample>,
+}
+
+impl GBuffer {
+    /// Casts `samples_per_pixel` (a square number) jittered primary rays per pixel of a
+    /// `width × height` image of `camera`. Parallel over image rows; deterministic for a given
+    /// seed whatever the thread count.
+    pub fn build(
+        scene: &Scene,
+        accel: &SceneAccel,
+        camera: &Camera,
+        width: usize,
+        height: usize,
+        samples_per_pixel: usize,
+        seed: u64,
+    ) -> Result<GBuffer> {
+        if width == 0 || height == 0 {
+            return Err(RelightError::ImageSize { width, height, why: "must not be empty".into() });
+        }
+        let strata = samples_per_pixel.isqrt();
+        if samples_per_pixel == 0 || strata * strata != samples_per_pixel {
+            return Err(RelightError::PixelSamples(samples_per_pixel));
+        }
+        let origin = camera.position().as_vec3();
+        let mut samples = vec![PrimarySample::Escaped { direction: Vec3::ZERO }; width * height * samples_per_pixel];
+        samples.par_chunks_mut(width * samples_per_pixel).enumerate().for_each(|(j, row)| {
+            for (i, pixel) in row.chunks_exact_mut(samples_per_pixel).enumerate() {
+                let mut rng = Rng::for_stream(seed, (j * width + i) as u64);
+                for (k, sample) in pixel.iter_mut().enumerate() {
+                    let (sx, sy) = jittered(k, strata, &mut rng);
+                    let direction = camera
+                        .ray_direction(i as f64 + sx as f64, j as f64 + sy as f64, width, height)
+                        .as_vec3();
+                    *sample = match accel.intersect(origin, direction, f32::INFINITY) {
+                        Some(hit) => PrimarySample::Surface {
+                            vertices: scene.triangles[hit.triangle as usize],
+                            weights: [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2],
+                        },
+                        None => PrimarySample::Escaped { direction },
+                    };
+                }
+            }
+        });
+        Ok(GBuffer { width, height, samples_per_pixel, samples })
+    }
+
+    /// A G-buffer from given samples (`width · height · samples_per_pixel` of them, pixel by
+    /// pixel): for tests and for callers with their own camera rays.
+    pub fn from_samples(
+        width: usize,
+        height: usize,
+        samples_per_pixel: usize,
+        samples: Vec<PrimarySample>,
+    ) -> GBuffer {
+        assert_eq!(samples.len(), width * height * samples_per_pixel, "one sample list per pixel");
+        GBuffer { width, height, samples_per_pixel, samples }
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+    pub fn height(&self) -> usize {
+        self.height
+    }
+    pub fn samples_per_pixel(&self) -> usize {
+        self.samples_per_pixel
+    }
+    pub fn samples(&self) -> &[PrimarySample] {
+        &self.samples
+    }
+
+    /// Fraction of samples that hit a surface.
+    pub fn coverage(&self) -> f64 {
+        let hits = self.samples.iter().filter(|s| matches!(s, PrimarySample::Surface { .. })).count();
+        hits as f64 / self.samples.len() as f64
+    }
+
+    /// The image: per pixel, the mean over its samples of the interpolated vertex radiance or
+    /// the environment radiance (`env`, already rotated like the lighting).
+    pub fn resolve(&self, vertex_radiance: &[[f32; 3]], env: &LatLongMap) -> RgbImage {
+        let mut image = RgbImage::new(self.width, self.height);
+        let scale = 1.0 / self.samples_per_pixel as f32;
+        image
+            .pixels
+            .par_iter_mut()
+            .zip(self.samples.par_chunks_exact(self.samples_per_pixel))
+            .for_each(|(pixel, samples)| {
+                let mut sum = [0.0f32; 3];
+                for sample in samples {
+                    let value = match *sample {
+                        PrimarySample::Surface { vertices, weights } => {
+                            let mut v = [0.0f32; 3];
+                            for (&vertex, &w) in vertices.iter().zip(&weights) {
+                                let radiance = vertex_radiance[vertex as usize];
+                                for c in 0..3 {
+                                    v[c] += w * radiance[c];
+                                }
+                            }
+                            v
+                        }
+                        PrimarySample::Escaped { direction } => env.radiance_bilinear(direction.as_dvec3()),
+                    };
+                    for c in 0..3 {
+                        sum[c] += value[c];
+                    }
+                }
+                *pixel = sum.map(|s| s * scale);
+            });
+        image
+    }
+}
