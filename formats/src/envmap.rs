@@ -253,8 +253,8 @@ mod tests {
 
     #[test]
     fn rotated_map_is_the_map_seen_through_the_rotation() {
-        // L'(R ω) = L(ω) for any angle, checked with the bilinear lookup on a smooth map
-        // (the fractional rotation is linear in u, which the bilinear lookup is too).
+        // L'(R ω) = L(ω) for any angle, checked with the bilinear lookup on a smooth map:
+        // exact for whole-column rolls, to the resampling error (O(Δu²)) otherwise.
         let (w, h) = (64, 32);
         let mut image = RgbImage::new(w, h);
         for y in 0..h {
@@ -264,14 +264,14 @@ mod tests {
             }
         }
         let m = LatLongMap { image };
-        for deg in [90.0, 33.75, -101.3] {
+        for (deg, tol) in [(90.0, 1e-6), (-45.0, 1e-6), (33.75, 1e-3), (-101.3, 1e-3)] {
             let r = m.rotated_y(deg);
             for k in 0..50 {
                 let d = LatLongMap::direction((k as f64 * 0.137) % 1.0, 0.1 + 0.8 * (k as f64 * 0.071 % 1.0));
                 let a = m.radiance_bilinear(d);
                 let b = r.radiance_bilinear(rotate_y(d, deg));
                 for c in 0..3 {
-                    assert!((a[c] - b[c]).abs() < 1e-5, "{deg}° {d}: {a:?} vs {b:?}");
+                    assert!((a[c] - b[c]).abs() < tol, "{deg}° {d}: {a:?} vs {b:?}");
                 }
             }
         }

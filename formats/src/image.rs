@@ -1,7 +1,15 @@
 //! Linear-light RGB images: EXR read/write (RGB or RGBA float32, via the `exr` crate), Radiance
 //! `.hdr` read, and PNG output (sRGB transfer curve, exposure in stops) via `image`.
 //! Readers reject NaN/Inf with the file and pixel named.
+//!
+//! EXR input: the first layer (part) whose channels are readable, at its largest resolution
+//! level; channels `R`, `G`, `B` in whatever order the file lists them (or one `Y` luminance
+//! channel, repeated to grey), f16/f32/u32 samples converted to f32; `A` is read only by
+//! [`read_alpha`]. Pixel (x, y) is sample `y·width + x` of the data window, row 0 at the top.
+//! Every writer encodes into memory and then writes the bytes atomically.
 
+use crate::atomic::write_atomic;
+use crate::FormatError;
 use std::path::Path;
 
 /// Row-major linear RGB, row 0 at the top.
@@ -24,28 +32,330 @@ impl RgbImage {
     }
 }
 
+const CHANNEL_NAMES: [&str; 3] = ["R", "G", "B"];
+
+/// The first non-finite sample, as an error naming the pixel and channel.
+fn check_finite(path: &Path, image: &RgbImage) -> crate::Result<()> {
+    for (i, p) in image.pixels.iter().enumerate() {
+        if let Some(c) = p.iter().position(|v| !v.is_finite()) {
+            let (x, y) = (i % image.width.max(1), i / image.width.max(1));
+            return Err(FormatError::non_finite(
+                path,
+                format!("pixel (x {x}, y {y}) channel {} is {}", CHANNEL_NAMES[c], p[c]),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn exr_error(path: &Path, e: exr::error::Error) -> FormatError {
+    match e {
+        exr::error::Error::Io(io) => FormatError::io(path, io),
+        other => FormatError::invalid(path, format!("EXR: {other}")),
+    }
+}
+
+type ExrLayer = exr::image::Layer<exr::image::AnyChannels<exr::image::FlatSamples>>;
+
+/// The first valid layer of an EXR with all its channels, as flat samples.
+fn read_exr_layer(path: &Path) -> crate::Result<ExrLayer> {
+    use exr::prelude::{ReadChannels, ReadLayers};
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| exr_error(path, e))?;
+    Ok(image.layer_data)
+}
+
+/// Channel `name` of a layer as f32 samples, `None` if there is no such channel.
+fn exr_channel(path: &Path, layer: &ExrLayer, name: &str) -> crate::Result<Option<Vec<f32>>> {
+    let Some(channel) = layer.channel_data.list.iter().find(|c| c.name.eq(name)) else { return Ok(None) };
+    if channel.sampling != exr::math::Vec2(1, 1) {
+        return Err(FormatError::invalid(
+            path,
+            format!("EXR channel {name} is subsampled {:?}; only full-resolution channels are read", channel.sampling),
+        ));
+    }
+    let samples: Vec<f32> = channel.sample_data.values_as_f32().collect();
+    if samples.len() != layer.size.area() {
+        return Err(FormatError::invalid(
+            path,
+            format!("EXR channel {name} has {} samples for {}×{} pixels", samples.len(), layer.size.0, layer.size.1),
+        ));
+    }
+    Ok(Some(samples))
+}
+
+fn read_exr_rgb(path: &Path) -> crate::Result<RgbImage> {
+    let layer = read_exr_layer(path)?;
+    let (width, height) = (layer.size.0, layer.size.1);
+    let [r, g, b] = CHANNEL_NAMES.map(|name| exr_channel(path, &layer, name));
+    let (r, g, b) = match (r?, g?, b?) {
+        (Some(r), Some(g), Some(b)) => (r, g, b),
+        _ => match exr_channel(path, &layer, "Y")? {
+            Some(y) => (y.clone(), y.clone(), y),
+            None => {
+                let found: Vec<String> = layer.channel_data.list.iter().map(|c| c.name.to_string()).collect();
+                return Err(FormatError::invalid(
+                    path,
+                    format!("EXR has no R, G, B (or Y) channels; found [{}]", found.join(", ")),
+                ));
+            }
+        },
+    };
+    let pixels = r.iter().zip(&g).zip(&b).map(|((&r, &g), &b)| [r, g, b]).collect();
+    let image = RgbImage { width, height, pixels };
+    check_finite(path, &image)?;
+    Ok(image)
+}
+
+fn read_hdr(path: &Path) -> crate::Result<RgbImage> {
+    let decoded = ::image::ImageReader::open(path)
+        .map_err(|e| FormatError::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| FormatError::io(path, e))?
+        .decode()
+        .map_err(|e| match e {
+            ::image::ImageError::IoError(io) => FormatError::io(path, io),
+            other => FormatError::invalid(path, format!("Radiance HDR: {other}")),
+        })?
+        .into_rgb32f();
+    let (width, height) = (decoded.width() as usize, decoded.height() as usize);
+    let pixels = decoded.pixels().map(|p| p.0).collect();
+    let image = RgbImage { width, height, pixels };
+    check_finite(path, &image)?;
+    Ok(image)
+}
+
+/// The lower-case extension.
+fn extension(path: &Path) -> String {
+    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
+}
+
 /// Reads an EXR (first layer; R, G, B channels, alpha ignored) or a Radiance `.hdr`, chosen by
 /// extension. Non-finite values are an error naming the pixel.
 pub fn read_rgb(path: &Path) -> crate::Result<RgbImage> {
-    todo!("{}", path.display())
+    match extension(path).as_str() {
+        "exr" => read_exr_rgb(path),
+        "hdr" | "pic" | "rgbe" => read_hdr(path),
+        other => Err(FormatError::invalid(
+            path,
+            format!("unsupported image type '.{other}': expected .exr or .hdr (Radiance)"),
+        )),
+    }
 }
 
 /// Reads the alpha channel of an EXR if it has one (e.g. a mask's coverage), else `None`.
 pub fn read_alpha(path: &Path) -> crate::Result<Option<Vec<f32>>> {
-    todo!("{}", path.display())
+    if extension(path) != "exr" {
+        return Ok(None);
+    }
+    let layer = read_exr_layer(path)?;
+    let alpha = exr_channel(path, &layer, "A")?;
+    if let Some(a) = &alpha {
+        if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+            let w = layer.size.0.max(1);
+            return Err(FormatError::non_finite(
+                path,
+                format!("pixel (x {}, y {}) channel A is {}", i % w, i / w, a[i]),
+            ));
+        }
+    }
+    Ok(alpha)
 }
 
 /// Writes an RGB float32 EXR atomically (refuses non-finite pixels).
 pub fn write_exr(path: &Path, image: &RgbImage) -> crate::Result<()> {
-    todo!("{} {}", path.display(), image.width)
+    use exr::prelude::{Encoding, Image, SpecificChannels, Vec2, WritableImage};
+    check_finite(path, image)?;
+    let width = image.width;
+    let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
+        let [r, g, b] = image.pixels[pos.y() * width + pos.x()];
+        (r, g, b)
+    });
+    let exr_image = Image::from_encoded_channels((image.width, image.height), Encoding::SMALL_LOSSLESS, channels);
+    let mut bytes = Vec::new();
+    exr_image.write().to_buffered(std::io::Cursor::new(&mut bytes)).map_err(|e| exr_error(path, e))?;
+    write_atomic(path, &bytes)
 }
 
 /// Writes an 8-bit sRGB PNG atomically: each channel × 2^exposure_ev, clamped, sRGB-encoded.
 pub fn write_png(path: &Path, image: &RgbImage, exposure_ev: f32) -> crate::Result<()> {
-    todo!("{} {} {exposure_ev}", path.display(), image.width)
+    use ::image::ImageEncoder;
+    check_finite(path, image)?;
+    let scale = exposure_ev.exp2();
+    let rgb8: Vec<u8> = image
+        .pixels
+        .iter()
+        .flatten()
+        .map(|&v| (srgb_encode((v * scale).clamp(0.0, 1.0)) * 255.0).round() as u8)
+        .collect();
+    let (Ok(width), Ok(height)) = (u32::try_from(image.width), u32::try_from(image.height)) else {
+        return Err(FormatError::Parameter(format!("{}: image too large for PNG", path.display())));
+    };
+    let mut bytes = Vec::new();
+    ::image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(&rgb8, width, height, ::image::ExtendedColorType::Rgb8)
+        .map_err(|e| FormatError::invalid(path, format!("PNG: {e}")))?;
+    write_atomic(path, &bytes)
 }
 
-/// The sRGB transfer function (IEC 61966-2-1) of a linear value in [0, 1].
+/// The sRGB transfer function (IEC 61966-2-1) of a linear value in [0, 1] (clamped there).
 pub fn srgb_encode(linear: f32) -> f32 {
-    todo!("{linear}")
+    let x = linear.clamp(0.0, 1.0);
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use exr::prelude::*;
+
+    /// A small image whose every pixel differs, with values needing full f32 precision.
+    fn gradient(w: usize, h: usize) -> RgbImage {
+        let mut img = RgbImage::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                img.set(x, y, [x as f32 * 0.1 + 1e-3, y as f32 * 1.7, 1234.567 / (1 + x + y) as f32]);
+            }
+        }
+        img
+    }
+
+    #[test]
+    fn exr_round_trip_keeps_orientation_and_precision() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("img.exr");
+        let img = gradient(7, 5);
+        write_exr(&path, &img).unwrap();
+        assert_eq!(read_rgb(&path).unwrap(), img);
+        assert_eq!(read_alpha(&path).unwrap(), None);
+        // Only the file itself: the temporary was renamed.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn exr_with_f16_alpha_and_any_channel_order() {
+        // A (f32), B (f16), G (u32), R (f16), listed out of alphabetical order.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("mixed.exr");
+        let (w, h) = (3usize, 2usize);
+        let n = w * h;
+        let r: Vec<f16> = (0..n).map(|i| f16::from_f32(i as f32 * 0.5)).collect();
+        let g: Vec<u32> = (0..n).map(|i| i as u32 * 10).collect();
+        let b: Vec<f16> = (0..n).map(|i| f16::from_f32(-(i as f32))).collect();
+        let a: Vec<f32> = (0..n).map(|i| i as f32 / n as f32).collect();
+        let channels = AnyChannels::sort(SmallVec::from_vec(vec![
+            AnyChannel::new("G", FlatSamples::U32(g)),
+            AnyChannel::new("R", FlatSamples::F16(r)),
+            AnyChannel::new("A", FlatSamples::F32(a.clone())),
+            AnyChannel::new("B", FlatSamples::F16(b)),
+        ]));
+        Image::from_channels((w, h), channels).write().to_file(&path).unwrap();
+
+        let img = read_rgb(&path).unwrap();
+        assert_eq!((img.width, img.height), (w, h));
+        for i in 0..n {
+            assert_eq!(img.get(i % w, i / w), [i as f32 * 0.5, i as f32 * 10.0, -(i as f32)]);
+        }
+        assert_eq!(read_alpha(&path).unwrap(), Some(a));
+    }
+
+    #[test]
+    fn grey_y_channel_is_repeated() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("grey.exr");
+        let y: Vec<f32> = vec![0.25, 0.5, 1.0, 2.0];
+        let channels = AnyChannels::sort(SmallVec::from_vec(vec![AnyChannel::new("Y", FlatSamples::F32(y))]));
+        Image::from_channels((2, 2), channels).write().to_file(&path).unwrap();
+        assert_eq!(read_rgb(&path).unwrap().get(1, 1), [2.0; 3]);
+    }
+
+    #[test]
+    fn non_finite_pixels_are_refused_naming_the_pixel() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut img = gradient(4, 3);
+        img.set(2, 1, [0.0, f32::NAN, 0.0]);
+        let path = dir.path().join("nan.exr");
+        let err = write_exr(&path, &img).unwrap_err();
+        assert!(matches!(err, FormatError::NonFinite { .. }), "{err}");
+        assert!(err.to_string().contains("(x 2, y 1) channel G"), "{err}");
+        assert!(!path.exists());
+        assert!(matches!(write_png(&dir.path().join("nan.png"), &img, 0.0), Err(FormatError::NonFinite { .. })));
+
+        // A file written by another tool with an infinity in it.
+        write_rgb_file(&path, 4, 3, |x, y| if (x, y) == (3, 2) { (f32::INFINITY, 0.0, 0.0) } else { (0.0, 0.0, 0.0) })
+            .unwrap();
+        let err = read_rgb(&path).unwrap_err();
+        assert!(matches!(err, FormatError::NonFinite { .. }) && err.to_string().contains("(x 3, y 2) channel R"), "{err}");
+        assert!(err.to_string().contains("nan.exr"));
+    }
+
+    #[test]
+    fn broken_and_unknown_files_are_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.exr");
+        std::fs::write(&path, b"v/1\x01 certainly not an exr").unwrap();
+        assert!(matches!(read_rgb(&path), Err(FormatError::Invalid { .. })));
+        assert!(matches!(read_rgb(&dir.path().join("missing.exr")), Err(FormatError::Io { .. })));
+        assert!(matches!(read_rgb(&dir.path().join("x.tiff")), Err(FormatError::Invalid { .. })));
+    }
+
+    #[test]
+    fn png_is_srgb_encoded_with_exposure() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.png");
+        let mut img = RgbImage::new(4, 1);
+        img.set(0, 0, [0.0, 0.25, 1.0]);
+        img.set(1, 0, [0.5, 2.0, -1.0]);
+        img.set(2, 0, [0.001, 0.0031308, 0.214]);
+        write_png(&path, &img, 1.0).unwrap();
+        let png = ::image::open(&path).unwrap().into_rgb8();
+        assert_eq!(png.dimensions(), (4, 1));
+        // Exposure +1 stop doubles: 0.25 → 0.5 → sRGB 0.7354 → 188; 0.5 → 1 → 255; clamped.
+        assert_eq!(png.get_pixel(0, 0).0, [0, 188, 255]);
+        assert_eq!(png.get_pixel(1, 0).0, [255, 255, 0]);
+        // 0.002 → 12.92·0.002·255 = 6.59 → 7; 0.0062616 → 1.055·x^(1/2.4) − 0.055 = 0.0724 → 18;
+        // 0.428 → 0.6858 → 175.
+        assert_eq!(png.get_pixel(2, 0).0, [7, 18, 175]);
+    }
+
+    #[test]
+    fn srgb_curve_matches_the_standard() {
+        assert_eq!(srgb_encode(0.0), 0.0);
+        assert!((srgb_encode(1.0) - 1.0).abs() < 1e-6);
+        // Continuous at the break point 0.0031308 (both pieces give 0.04045).
+        assert!((srgb_encode(0.003_130_8) - 0.040_45).abs() < 1e-5);
+        assert!((srgb_encode(0.003_130_9) - 0.040_45).abs() < 1e-5);
+        // 18% grey encodes to 0.4614 (a textbook value).
+        assert!((srgb_encode(0.18) - 0.4614).abs() < 1e-3);
+        assert_eq!(srgb_encode(2.0), srgb_encode(1.0));
+        assert_eq!(srgb_encode(-1.0), 0.0);
+    }
+
+    #[test]
+    fn radiance_hdr_is_read() {
+        use ::image::codecs::hdr::HdrEncoder;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("env.hdr");
+        // RGBE keeps 8 mantissa bits per channel: use values it stores exactly.
+        let pixels: Vec<::image::Rgb<f32>> = (0..6).map(|i| ::image::Rgb([i as f32, 0.5, 64.0 + i as f32])).collect();
+        let mut bytes = Vec::new();
+        HdrEncoder::new(&mut bytes).encode(&pixels, 3, 2).unwrap();
+        std::fs::write(&path, &bytes).unwrap();
+        let img = read_rgb(&path).unwrap();
+        assert_eq!((img.width, img.height), (3, 2));
+        for i in 0..6 {
+            assert_eq!(img.get(i % 3, i / 3), [i as f32, 0.5, 64.0 + i as f32]);
+        }
+        assert_eq!(read_alpha(&path).unwrap(), None);
+    }
 }

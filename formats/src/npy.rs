@@ -209,8 +209,9 @@ impl NpyHeader {
             return Err(FormatError::truncated(name, "the file ends inside the .npy header length"));
         }
         let header_len = u32::from_le_bytes(len) as usize;
-        let mut text = vec![0u8; header_len];
-        let got = read_full(reader, &mut text).map_err(io)?;
+        // Grown as bytes arrive, so a corrupt length cannot allocate gigabytes.
+        let mut text = Vec::new();
+        let got = (&mut *reader).take(header_len as u64).read_to_end(&mut text).map_err(io)?;
         if got < header_len {
             return Err(FormatError::truncated(
                 name,
@@ -794,5 +795,323 @@ impl MatrixWriter {
             ));
         }
         self.out.commit()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Distinct, exactly representable values for every element type.
+    fn ramp<T: NpyElement + TryFrom<u8>>(n: usize) -> Vec<T>
+    where
+        <T as TryFrom<u8>>::Error: std::fmt::Debug,
+    {
+        (0..n).map(|i| T::try_from((i * 37 % 251) as u8).unwrap()).collect()
+    }
+
+    fn round_trip_all_ranks<T: NpyElement + TryFrom<u8> + PartialEq + std::fmt::Debug>()
+    where
+        <T as TryFrom<u8>>::Error: std::fmt::Debug,
+    {
+        let dir = tempfile::tempdir().unwrap();
+        for shape in [vec![], vec![0], vec![1], vec![5], vec![3, 4], vec![2, 0], vec![2, 3, 4], vec![1, 2, 1, 3]] {
+            let n = shape.iter().product();
+            let array = NpyArray { shape: shape.clone(), data: ramp::<T>(n) };
+            let bytes = encode_array(&array);
+            // Data starts at a multiple of 64 and the file is exactly header + data.
+            let (header, header_len) = NpyHeader::read_from(Path::new("x"), &mut &bytes[..]).unwrap();
+            assert_eq!(header_len % ARRAY_ALIGN, 0, "{shape:?}");
+            assert_eq!(bytes.len(), header_len + n * T::SIZE);
+            assert_eq!(header.descr, T::DESCR);
+            assert_eq!(decode_array::<T>(Path::new("x"), &bytes).unwrap(), array);
+            let path = dir.path().join("a.npy");
+            write_array(&path, &array).unwrap();
+            assert_eq!(std::fs::read(&path).unwrap(), bytes);
+            assert_eq!(read_array::<T>(&path).unwrap(), array);
+        }
+    }
+
+    #[test]
+    fn round_trip_every_dtype_and_rank() {
+        round_trip_all_ranks::<f32>();
+        round_trip_all_ranks::<f64>();
+        round_trip_all_ranks::<i32>();
+        round_trip_all_ranks::<i64>();
+        round_trip_all_ranks::<u32>();
+        round_trip_all_ranks::<u8>();
+    }
+
+    #[test]
+    fn header_is_byte_identical_to_numpy_save() {
+        // What numpy 1.x/2.x `np.save` writes for np.zeros((2, 3), '<f4'): version 1.0, header
+        // length 118 so that data starts at byte 128 (numpy may put its growth padding before
+        // the spaces; the padded total is the same).
+        let dict = "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }";
+        let mut expected = b"\x93NUMPY\x01\x00\x76\x00".to_vec();
+        expected.extend_from_slice(dict.as_bytes());
+        expected.resize(127, b' ');
+        expected.push(b'\n');
+        assert_eq!(NpyHeader::for_element::<f32>(&[2, 3]).encode(), expected);
+        let scalar = NpyHeader::for_element::<u8>(&[]).encode();
+        assert!(String::from_utf8_lossy(&scalar).contains("'descr': '|u1', 'fortran_order': False, 'shape': (), }"));
+        let vector = NpyHeader::for_element::<i64>(&[7]).encode();
+        assert!(String::from_utf8_lossy(&vector).contains("'shape': (7,), }"));
+    }
+
+    #[test]
+    fn header_too_long_for_version_1_uses_version_2() {
+        let shape = vec![1usize; 30_000];
+        let array = NpyArray { shape: shape.clone(), data: vec![2.5f64] };
+        let bytes = encode_array(&array);
+        assert_eq!(&bytes[6..8], &[2, 0]);
+        let header_len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+        assert!(header_len > u16::MAX as usize);
+        assert_eq!((12 + header_len) % ARRAY_ALIGN, 0);
+        assert_eq!(decode_array::<f64>(Path::new("x"), &bytes).unwrap(), array);
+    }
+
+    /// A `.npy` with a hand-written header, as another writer could produce it.
+    fn with_header(version: u8, dict: &str, data: &[u8]) -> Vec<u8> {
+        let mut b = b"\x93NUMPY".to_vec();
+        b.extend_from_slice(&[version, 0]);
+        if version == 1 {
+            b.extend_from_slice(&(dict.len() as u16).to_le_bytes());
+        } else {
+            b.extend_from_slice(&(dict.len() as u32).to_le_bytes());
+        }
+        b.extend_from_slice(dict.as_bytes());
+        b.extend_from_slice(data);
+        b
+    }
+
+    #[test]
+    fn parses_headers_of_other_writers() {
+        let data: Vec<u8> = [1.0f32, 2.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+        // Version 3.0 (UTF-8), double quotes, no trailing comma, keys in another order,
+        // Python 2 long integers, no padding.
+        for (version, dict) in [
+            (3, "{\"shape\": (1L, 2L), \"fortran_order\": False, \"descr\": \"<f4\"}\n"),
+            (2, "{'descr':'<f4','fortran_order':False,'shape':(2,)}"),
+            (1, "{'descr': '<f4', 'fortran_order': True, 'shape': (2,), }  \n"),
+        ] {
+            let a = decode_array::<f32>(Path::new("x"), &with_header(version, dict, &data)).unwrap();
+            assert_eq!(a.data, vec![1.0, 2.0], "{dict}");
+        }
+        // One-byte types have no byte order.
+        let a = decode_array::<u8>(Path::new("x"), &with_header(1, "{'descr': '<u1', 'fortran_order': False, 'shape': (3,)}", &[1, 2, 3]));
+        assert_eq!(a.unwrap().data, vec![1, 2, 3]);
+    }
+
+    fn error_of<T: NpyElement + std::fmt::Debug>(bytes: &[u8]) -> FormatError {
+        decode_array::<T>(Path::new("t.npy"), bytes).expect_err("must fail")
+    }
+
+    #[test]
+    fn bad_files_give_the_right_error() {
+        let m = NpyArray { shape: vec![4, 3], data: ramp::<f32>(12) };
+        let good = encode_array(&m);
+
+        let e = error_of::<f32>(&good[..good.len() - 5]);
+        assert!(matches!(e, FormatError::Truncated { .. }), "{e}");
+        assert!(e.to_string().contains("48 bytes of data, found 43 bytes"), "{e}");
+        assert!(e.to_string().starts_with("t.npy: "), "{e}");
+        assert!(matches!(error_of::<f32>(&good[..3]), FormatError::Truncated { .. }));
+        assert!(matches!(error_of::<f32>(&good[..40]), FormatError::Truncated { .. }));
+        assert!(matches!(error_of::<f32>(&[]), FormatError::Truncated { .. }));
+
+        let mut longer = good.clone();
+        longer.extend_from_slice(&[0; 4]);
+        assert!(error_of::<f32>(&longer).to_string().contains("4 bytes follow"));
+
+        let e = error_of::<f32>(&encode_array(&NpyArray { shape: vec![2], data: vec![1.0f64, 2.0] }));
+        assert!(matches!(e, FormatError::Mismatch { .. }), "{e}");
+        assert!(e.to_string().contains("expected <f4 (float32), found <f8 (float64)"), "{e}");
+        assert!(error_of::<f32>(&with_header(1, "{'descr': '>f4', 'fortran_order': False, 'shape': (0,)}", &[]))
+            .to_string()
+            .contains("big-endian"));
+
+        let fortran = with_header(1, "{'descr': '<f4', 'fortran_order': True, 'shape': (2, 2), }", &[0; 16]);
+        let e = error_of::<f32>(&fortran);
+        assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("Fortran"), "{e}");
+
+        let mut bad_magic = good.clone();
+        bad_magic[1] = b'X';
+        let e = error_of::<f32>(&bad_magic);
+        assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("magic"), "{e}");
+        let e = error_of::<f32>(b"PK\x03\x04 a zip, not an npy");
+        assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("magic"), "{e}");
+
+        let mut version = good.clone();
+        version[6] = 4;
+        assert!(error_of::<f32>(&version).to_string().contains("version 4.0"));
+
+        for dict in [
+            "{'descr': '<f4', 'fortran_order': False}",
+            "{'descr': '<f4', 'fortran_order': False, 'shape': (2, -1)}",
+            "{'descr': '<f4', 'fortran_order': 0, 'shape': (2,)}",
+            "{'descr': [('a', '<f4')], 'fortran_order': False, 'shape': (2,)}",
+            "{'descr': '<f4', 'fortran_order': False, 'shape': (2,), 'extra': 1}",
+            "{'descr': '<f4', 'fortran_order': False, 'shape': (2,",
+            "['descr', '<f4']",
+        ] {
+            let e = error_of::<f32>(&with_header(1, dict, &[0; 8]));
+            assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("unparseable"), "{dict}: {e}");
+        }
+    }
+
+    #[test]
+    fn read_matrix_requires_rank_2() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v.npy");
+        write_array(&path, &NpyArray { shape: vec![6], data: ramp::<f32>(6) }).unwrap();
+        let e = read_matrix(&path).unwrap_err();
+        assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("2-D"), "{e}");
+        write_array(&path, &NpyArray { shape: vec![1, 2, 3], data: ramp::<f32>(6) }).unwrap();
+        assert!(read_matrix(&path).unwrap_err().to_string().contains("[1, 2, 3]"));
+    }
+
+    /// A reader that hands out at most `step` bytes per call, like a pipe.
+    struct Trickle {
+        bytes: Vec<u8>,
+        pos: usize,
+        step: usize,
+    }
+
+    impl Read for Trickle {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let n = buf.len().min(self.step).min(self.bytes.len() - self.pos);
+            buf[..n].copy_from_slice(&self.bytes[self.pos..self.pos + n]);
+            self.pos += n;
+            Ok(n)
+        }
+    }
+
+    fn trickle(bytes: Vec<u8>, step: usize) -> Box<dyn Read + Send> {
+        Box::new(Trickle { bytes, pos: 0, step })
+    }
+
+    fn read_all_in_chunks(mut r: MatrixReader, chunk_rows: usize) -> Vec<f32> {
+        let mut out = Vec::new();
+        let mut buf = vec![0.0; chunk_rows * r.cols()];
+        loop {
+            let n = r.read_rows(&mut buf).unwrap();
+            if n == 0 {
+                return out;
+            }
+            out.extend_from_slice(&buf[..n * r.cols()]);
+        }
+    }
+
+    #[test]
+    fn streaming_in_any_chunks_equals_whole_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.npy");
+        let (rows, cols) = (53, 7);
+        let m = DenseMatrix { rows, cols, data: (0..rows * cols).map(|i| i as f32 * 0.25 - 3.0).collect() };
+        let mut w = MatrixWriter::create(&path, rows, cols).unwrap();
+        let mut written = 0;
+        for chunk in [1, 3, 0, 7, 17].into_iter().cycle() {
+            let n = chunk.min(rows - written);
+            w.write_rows(&m.data[written * cols..(written + n) * cols]).unwrap();
+            written += n;
+            if written == rows {
+                break;
+            }
+        }
+        assert!(!path.exists(), "nothing appears before finish");
+        w.finish().unwrap();
+        assert_eq!(read_matrix(&path).unwrap(), m);
+        assert_eq!(std::fs::read(&path).unwrap(), encode_array(&NpyArray { shape: vec![rows, cols], data: m.data.clone() }));
+
+        for chunk_rows in [1, 2, 5, 53, 64] {
+            let r = MatrixReader::open(&path).unwrap();
+            assert_eq!((r.rows(), r.cols()), (rows, cols));
+            assert_eq!(read_all_in_chunks(r, chunk_rows), m.data, "chunks of {chunk_rows} rows");
+            let bytes = std::fs::read(&path).unwrap();
+            let r = MatrixReader::from_reader("-", trickle(bytes, 5)).unwrap();
+            assert_eq!(read_all_in_chunks(r, chunk_rows), m.data, "trickled, chunks of {chunk_rows} rows");
+        }
+    }
+
+    #[test]
+    fn stream_truncation_and_trailing_data_are_errors() {
+        let m = NpyArray { shape: vec![10, 4], data: ramp::<f32>(40) };
+        let good = encode_array(&m);
+        // A stream cut inside row 6.
+        let mut r = MatrixReader::from_reader("-", trickle(good[..good.len() - 3 * 16 - 7].to_vec(), 11)).unwrap();
+        let mut buf = vec![0.0; 4 * 4];
+        assert_eq!(r.read_rows(&mut buf).unwrap(), 4);
+        let e = r.read_rows(&mut buf).unwrap_err();
+        assert!(matches!(e, FormatError::Truncated { .. }), "{e}");
+        assert!(e.to_string().contains("expected 10 rows × 4 columns of <f4 (160 bytes of data), found 105 bytes (6 whole rows)"), "{e}");
+
+        // A file is checked at open, before any row.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cut.npy");
+        std::fs::write(&path, &good[..good.len() - 1]).unwrap();
+        assert!(matches!(MatrixReader::open(&path), Err(FormatError::Truncated { .. })));
+        assert!(matches!(read_matrix(&path), Err(FormatError::Truncated { .. })));
+        assert!(matches!(read_array::<f32>(&path), Err(FormatError::Truncated { .. })));
+
+        let mut longer = good.clone();
+        longer.push(0);
+        let mut r = MatrixReader::from_reader("-", trickle(longer, 64)).unwrap();
+        let mut all = vec![0.0; 40];
+        assert!(r.read_rows(&mut all).unwrap_err().to_string().contains("data continues"));
+
+        let mut r = MatrixReader::from_reader("-", trickle(good, 64)).unwrap();
+        assert!(matches!(r.read_rows(&mut [0.0; 6]), Err(FormatError::Parameter(_))));
+    }
+
+    #[test]
+    fn matrix_writer_refuses_the_wrong_row_count_and_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.npy");
+        let mut w = MatrixWriter::create(&path, 3, 2).unwrap();
+        w.write_rows(&[1.0, 2.0, 3.0, 4.0]).unwrap();
+        let e = w.finish().unwrap_err();
+        assert!(matches!(e, FormatError::Mismatch { .. }) && e.to_string().contains("2 rows were written, the header declares 3"), "{e}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+
+        let mut w = MatrixWriter::create(&path, 1, 2).unwrap();
+        assert!(w.write_rows(&[1.0, 2.0, 3.0]).is_err(), "not whole rows");
+        assert!(w.write_rows(&[1.0, 2.0, 3.0, 4.0]).is_err(), "more rows than declared");
+        drop(w);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+
+        assert!(write_matrix(&path, &DenseMatrix { rows: 2, cols: 2, data: vec![0.0; 3] }).is_err());
+        assert!(!path.exists());
+    }
+
+    #[test]
+    fn empty_matrices_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        for (rows, cols) in [(0, 5), (4, 0), (0, 0)] {
+            let path = dir.path().join(format!("e{rows}x{cols}.npy"));
+            write_matrix(&path, &DenseMatrix::zeros(rows, cols)).unwrap();
+            assert_eq!(read_matrix(&path).unwrap(), DenseMatrix::zeros(rows, cols));
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// Cut or corrupted files give an error or a value, never a panic.
+        #[test]
+        fn corrupted_files_never_panic(cut in 0usize..200, flip in 0usize..200, byte in any::<u8>()) {
+            let mut bytes = encode_array(&NpyArray { shape: vec![5, 6], data: ramp::<f32>(30) });
+            let at = flip % bytes.len();
+            bytes[at] = byte;
+            bytes.truncate(bytes.len().saturating_sub(cut));
+            let _ = decode_array::<f32>(Path::new("f.npy"), &bytes);
+            if let Ok(mut r) = MatrixReader::from_reader("-", trickle(bytes, 13)) {
+                let mut buf = vec![0.0; 2 * r.cols().max(1)];
+                while let Ok(n) = r.read_rows(&mut buf) {
+                    if n == 0 { break; }
+                }
+            }
+        }
     }
 }

@@ -44,10 +44,11 @@ impl CsrMatrix {
         if self.indptr[self.rows] != self.nnz() {
             return bad(format!("indptr ends at {}, but there are {} values", self.indptr[self.rows], self.nnz()));
         }
+        // Monotone from 0 to nnz first: then every row's range below is in bounds.
+        if let Some(row) = self.indptr.windows(2).position(|w| w[1] < w[0]) {
+            return bad(format!("indptr decreases at row {row}: {} then {}", self.indptr[row], self.indptr[row + 1]));
+        }
         for (row, w) in self.indptr.windows(2).enumerate() {
-            if w[1] < w[0] {
-                return bad(format!("indptr decreases at row {row}: {} then {}", w[0], w[1]));
-            }
             let cols = &self.indices[w[0]..w[1]];
             if let Some(&c) = cols.iter().find(|&&c| c as usize >= self.cols) {
                 return bad(format!("row {row} has column {c}, but the matrix has {} columns", self.cols));
@@ -204,14 +205,11 @@ impl NpzReader {
         } else {
             return Err(FormatError::mismatch(&err_name, format!("dtype: expected |S<n> bytes, found {}", header.descr)));
         };
-        let mut value = vec![0u8; bytes];
-        file.read_exact(&mut value).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::UnexpectedEof {
-                FormatError::truncated(&err_name, format!("{} needs {bytes} bytes of data", header.descr))
-            } else {
-                FormatError::io(&err_name, e)
-            }
-        })?;
+        let mut value = Vec::new();
+        let got = (&mut file).take(bytes as u64).read_to_end(&mut value).map_err(|e| FormatError::io(&err_name, e))?;
+        if got < bytes {
+            return Err(FormatError::truncated(&err_name, format!("{} needs {bytes} bytes of data, found {got}", header.descr)));
+        }
         let mut value = if unicode {
             // UTF-32LE code points.
             let text: Option<String> =
@@ -492,6 +490,33 @@ mod tests {
         assert!(err.to_string().contains("a.npz:x") && err.to_string().contains("<f8"), "{err}");
         let err = r.get::<f32>("y").unwrap_err();
         assert!(err.to_string().contains("no member 'y'"), "{err}");
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
+
+        /// Any matrix, built from a dense one, survives write_csr → read_csr.
+        #[test]
+        fn random_csr_round_trip(rows in 0usize..6, cols in 1usize..6, seed in proptest::prelude::any::<u64>()) {
+            let mut m = CsrMatrix { rows, cols, indptr: vec![0], indices: vec![], data: vec![] };
+            let mut state = seed | 1;
+            for _ in 0..rows {
+                for c in 0..cols {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    if state % 3 == 0 {
+                        m.indices.push(c as u32);
+                        m.data.push((state % 1000) as f32 / 7.0);
+                    }
+                }
+                m.indptr.push(m.indices.len());
+            }
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("r.npz");
+            write_csr(&path, &m).unwrap();
+            proptest::prop_assert_eq!(read_csr(&path).unwrap(), m);
+        }
     }
 
     #[test]

@@ -72,12 +72,17 @@ pub fn sidecar_path(data: &Path) -> PathBuf {
 
 /// Writes a sidecar atomically to `path` (itself the `.json` path).
 pub fn write(path: &Path, sidecar: &Sidecar) -> crate::Result<()> {
-    todo!("{} {}", path.display(), sidecar.kind)
+    let mut bytes = serde_json::to_vec_pretty(sidecar)
+        .map_err(|e| crate::FormatError::invalid(path, format!("cannot encode sidecar: {e}")))?;
+    bytes.push(b'\n');
+    crate::atomic::write_atomic(path, &bytes)
 }
 
 /// Reads a sidecar; errors name the file.
 pub fn read(path: &Path) -> crate::Result<Sidecar> {
-    todo!("{}", path.display())
+    let bytes = std::fs::read(path).map_err(|e| crate::FormatError::io(path, e))?;
+    serde_json::from_slice(&bytes)
+        .map_err(|e| crate::FormatError::invalid(path, format!("not a valid relume sidecar: {e}")))
 }
 
 /// Reads the sidecar beside `data` (`F.json`), or `explicit` when given (for streams).
@@ -85,5 +90,53 @@ pub fn read_for(data: &Path, explicit: Option<&Path>) -> crate::Result<Sidecar> 
     match explicit {
         Some(p) => read(p),
         None => read(&sidecar_path(data)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example() -> Sidecar {
+        let mut parameters = serde_json::Map::new();
+        parameters.insert("samples".into(), 256.into());
+        Sidecar {
+            kind: "transport".into(),
+            basis: Some(Basis::Cube { resolution: 8 }),
+            rows: Some(RowMeaning::Pixels { width: 4, height: 3, camera: 0, pixel_samples: 1 }),
+            channels: 3,
+            albedo_applied: true,
+            scene: Some(SceneRef { path: "/scenes/a.gltf".into(), content_hash: "abc123".into() }),
+            shape: Some([36, 384]),
+            parameters,
+            statistics: serde_json::Map::new(),
+            command: vec!["raytrace-transport".into(), "a.gltf".into()],
+            created_by: "raytrace-transport 0.1.0".into(),
+        }
+    }
+
+    #[test]
+    fn round_trip_beside_the_data_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let data = dir.path().join("T.npy");
+        assert_eq!(sidecar_path(&data), dir.path().join("T.npy.json"));
+        write(&sidecar_path(&data), &example()).unwrap();
+        assert_eq!(read_for(&data, None).unwrap(), example());
+        let text = std::fs::read_to_string(sidecar_path(&data)).unwrap();
+        assert!(text.contains("\n  \"kind\": \"transport\""), "pretty JSON: {text}");
+        let explicit = dir.path().join("other.json");
+        write(&explicit, &example()).unwrap();
+        assert_eq!(read_for(Path::new("-"), Some(&explicit)).unwrap(), example());
+    }
+
+    #[test]
+    fn errors_name_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("broken.json");
+        std::fs::write(&path, b"{\"kind\": \"transport\"").unwrap();
+        let err = read(&path).unwrap_err();
+        assert!(matches!(err, crate::FormatError::Invalid { .. }) && err.to_string().contains("broken.json"), "{err}");
+        let err = read(&dir.path().join("missing.json")).unwrap_err();
+        assert!(matches!(err, crate::FormatError::Io { .. }) && err.to_string().contains("missing.json"), "{err}");
     }
 }

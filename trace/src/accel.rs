@@ -1,16 +1,32 @@
 //! BVH over the scene's triangles (obvhs) and the ray queries on it.
 //!
+//! The tree is an obvhs CWBVH (compressed 8-wide BVH, Ylitie et al. 2017) built by PLOC with
+//! reinsertion (`BvhBuildParams::medium_build`). On the bunny scene, incoherent occlusion rays
+//! trace faster through it than through the BVH2 of the same build preset (see
+//! `examples/occlusion_rays.rs`). Triangles are stored in the tree's primitive order so a leaf
+//! reads them contiguously; `triangle_ids` maps them back to `Scene::triangles`.
+//!
 //! Ray origins on a surface are offset along the geometric normal by a bound on the
 //! floating-point error of the point (pbrt-v4, `OffsetRayOrigin`, §6.8.6), so shadow rays
 //! neither self-intersect nor leak at any scene scale (translated by 1e5, scaled by 1e-3).
+//! Rays leaving a mesh vertex use [`SceneAccel::vertex_ray_origin`], whose bound also covers
+//! the triangles around the vertex.
+
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::Duration;
 
 use formats::scene::Scene;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::{Ray, RayHit};
+use obvhs::rt_triangle::RtTriangle;
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
 
 /// A ray–triangle hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
-    /// Distance along the (unit) ray direction.
+    /// Distance along the ray direction (in units of |dir|; the distance when dir is unit).
     pub t: f32,
     /// Index into `Scene::triangles`.
     pub triangle: u32,
@@ -23,6 +39,9 @@ pub struct Hit {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfacePoint {
     pub position: Vec3,
+    /// Per-component bound on the floating-point error of `position` (barycentric
+    /// interpolation: γ₇ Σ|bᵢ pᵢ|, pbrt-v4 §6.8.5); [`SurfacePoint::ray_origin`] offsets by it.
+    pub position_error: Vec3,
     /// Unit geometric (face) normal, on the side of the front face (counter-clockwise winding).
     pub geometric_normal: Vec3,
     /// Unit interpolated vertex normal.
@@ -33,43 +52,298 @@ pub struct SurfacePoint {
     pub weights: [f32; 3],
 }
 
+impl SurfacePoint {
+    /// Origin for a ray leaving this point in direction `dir` (pbrt-v4 §6.8.6 with this
+    /// point's own error bound).
+    pub fn ray_origin(&self, dir: Vec3) -> Vec3 {
+        offset_by_error(self.position, self.position_error, self.geometric_normal, dir)
+    }
+}
+
 /// The acceleration structure over a scene's triangles.
 pub struct SceneAccel {
-    _private: (),
+    bvh: CwBvh,
+    /// Triangles in `bvh.primitive_indices` order (a leaf's triangles are contiguous).
+    triangles: Vec<RtTriangle>,
+    /// `Scene::triangles` index of each entry of `triangles`.
+    triangle_ids: Vec<u32>,
+    /// Positions and normals of the scene, for vertex ray origins.
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    /// Per vertex: the length of its offset along its normal ([`vertex_offset`]).
+    vertex_offsets: Vec<f32>,
+    rays: RayCounter,
 }
 
 impl SceneAccel {
-    /// Builds the BVH over all triangles of `scene`.
+    /// Builds the BVH over all triangles of `scene` (in parallel on the current rayon pool).
     pub fn build(scene: &Scene) -> SceneAccel {
-        todo!("{}", scene.triangles.len())
+        let tris: Vec<Triangle> = scene
+            .triangles
+            .iter()
+            .map(|t| {
+                let [v0, v1, v2] = t.map(|v| Vec3A::from(scene.positions[v as usize]));
+                Triangle { v0, v1, v2 }
+            })
+            .collect();
+        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let triangle_ids = bvh.primitive_indices.clone();
+        let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+        SceneAccel {
+            bvh,
+            triangles,
+            triangle_ids,
+            positions: scene.positions.clone(),
+            normals: scene.normals.clone(),
+            vertex_offsets: vertex_offsets(scene),
+            rays: RayCounter::default(),
+        }
     }
+
     /// Closest hit with t in (0, t_max).
     pub fn intersect(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
-        todo!("{origin} {dir} {t_max}")
+        self.rays.add_one();
+        let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
+        let mut hit = RayHit::none();
+        let mut best = (0.0, 0.0);
+        let found = self.bvh.ray_traverse(ray, &mut hit, |ray, id| {
+            let (t, u, v) = intersect_triangle(&self.triangles[id], ray);
+            if t < ray.tmax {
+                best = (u, v);
+            }
+            t
+        });
+        found.then(|| Hit {
+            t: hit.t,
+            triangle: self.triangle_ids[hit.primitive_id as usize],
+            b1: best.0,
+            b2: best.1,
+        })
     }
+
     /// `true` if anything is hit with t in (0, t_max) (any-hit, early exit).
     pub fn occluded(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
-        todo!("{origin} {dir} {t_max}")
+        self.rays.add_one();
+        let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
+        !self.bvh.ray_traverse_miss(ray, |ray, id| intersect_triangle(&self.triangles[id], ray).0)
     }
+
     /// Interpolated attributes at a hit.
     pub fn surface_point(&self, scene: &Scene, hit: &Hit) -> SurfacePoint {
-        todo!("{} {hit:?}", scene.triangles.len())
+        let tri = scene.triangles[hit.triangle as usize];
+        let [p0, p1, p2] = tri.map(|v| scene.positions[v as usize]);
+        let [n0, n1, n2] = tri.map(|v| scene.normals[v as usize]);
+        let [a0, a1, a2] = tri.map(|v| scene.albedo[v as usize]);
+        let weights = [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2];
+        let [w0, w1, w2] = weights;
+        let position = w0 * p0 + w1 * p1 + w2 * p2;
+        let position_error = gamma(7) * ((w0 * p0).abs() + (w1 * p1).abs() + (w2 * p2).abs());
+        let geometric_normal = (p1 - p0).cross(p2 - p0).normalize();
+        let shading = w0 * n0 + w1 * n1 + w2 * n2;
+        let shading_normal = shading.try_normalize().unwrap_or(geometric_normal);
+        let albedo = [0, 1, 2].map(|k| w0 * a0[k] + w1 * a1[k] + w2 * a2[k]);
+        SurfacePoint {
+            position,
+            position_error,
+            geometric_normal,
+            shading_normal,
+            albedo,
+            triangle: hit.triangle,
+            weights,
+        }
     }
+
+    /// Origin for rays leaving mesh vertex `v` in direction `dir`: the vertex pushed along its
+    /// normal (to the side `dir` points to) by the precomputed bound of [`vertex_offset`].
+    pub fn vertex_ray_origin(&self, v: usize, dir: Vec3) -> Vec3 {
+        push_along(self.positions[v], self.normals[v] * self.vertex_offsets[v], dir)
+    }
+
     /// Number of rays cast so far by this accel (all threads), for rays/s statistics.
     pub fn rays_cast(&self) -> u64 {
-        todo!()
+        self.rays.total()
     }
+}
+
+/// Möller–Trumbore in the layout of obvhs' `RtTriangle` (e1 = v0 − v1, e2 = v2 − v0,
+/// ng = e1 × e2, after madmann91's "An introduction to BVHs"), returning t and the
+/// barycentric weights (u, v) of v1 and v2. A miss is t = ∞; hits need t in (tmin, tmax) and
+/// u, v, 1 − u − v not negative.
+#[inline(always)]
+fn intersect_triangle(tri: &RtTriangle, ray: &Ray) -> (f32, f32, f32) {
+    let c = tri.v0 - ray.origin;
+    let r = ray.direction.cross(c);
+    let inv_det = 1.0 / tri.ng.dot(ray.direction);
+    let u = r.dot(tri.e2) * inv_det;
+    let v = r.dot(tri.e1) * inv_det;
+    let w = 1.0 - u - v;
+    // Sign bits: all three weights ≥ +0 (a −0 edge hit is a miss, as in obvhs).
+    let inside = (u.to_bits() | v.to_bits() | w.to_bits()) & 0x8000_0000 == 0;
+    if inside && inv_det.is_finite() {
+        let t = tri.ng.dot(c) * inv_det;
+        if t > ray.tmin && t < ray.tmax {
+            return (t, u, v);
+        }
+    }
+    (f32::INFINITY, 0.0, 0.0)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Robust ray origins
+// ---------------------------------------------------------------------------------------------
+
+/// γₙ = nε / (1 − nε), ε = 2⁻²⁴ (pbrt-v4 §6.8.1): the bound on the relative error of n
+/// chained f32 operations.
+fn gamma(n: i32) -> f32 {
+    let eps = f32::EPSILON * 0.5;
+    n as f32 * eps / (1.0 - n as f32 * eps)
+}
+
+/// `p + offset` or `p − offset`, whichever lies on the side of `offset` that `dir` points to,
+/// then rounded one ulp further away from `p` in each moved component so the rounding of the
+/// sum cannot pull it back (pbrt-v4 §6.8.6).
+fn push_along(p: Vec3, offset: Vec3, dir: Vec3) -> Vec3 {
+    let offset = if offset.dot(dir) < 0.0 { -offset } else { offset };
+    let po = p + offset;
+    let away = |x: f32, d: f32| {
+        if d > 0.0 {
+            x.next_up()
+        } else if d < 0.0 {
+            x.next_down()
+        } else {
+            x
+        }
+    };
+    Vec3::new(away(po.x, offset.x), away(po.y, offset.y), away(po.z, offset.z))
+}
+
+/// pbrt-v4 `OffsetRayOrigin`: p moved along ±ng by d = |ng| · error, the distance along ng
+/// that the error box around p can reach.
+fn offset_by_error(p: Vec3, error: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
+    let d = ng.abs().dot(error);
+    push_along(p, d * ng, dir)
 }
 
 /// A ray origin for leaving a surface point `p` (geometric normal `ng`) in direction `dir`:
 /// `p` pushed to the side of `ng` that `dir` points to by a conservative bound on the
 /// floating-point error of `p` (scale-relative), so no self-intersection at any scale.
+///
+/// The bound is γ₇·|p| per component, which covers a point interpolated from vertices no larger
+/// than |p|. For hit points prefer [`SurfacePoint::ray_origin`], whose bound comes from the
+/// triangle's vertices (it also holds for a point near the origin on a large triangle).
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
-    todo!("{p} {ng} {dir}")
+    offset_by_error(p, gamma(7) * p.abs(), ng, dir)
 }
 
-/// Origin for rays leaving mesh vertex `v` of `scene` (shading normal `n`): like
-/// [`offset_ray_origin`] but with a bound that also covers the vertex's adjacent triangles.
+/// Origin for rays leaving mesh vertex `v` of `scene` in direction `dir`: like
+/// [`offset_ray_origin`] but along the vertex normal and with the bound of [`vertex_offset`],
+/// which also covers the vertex's adjacent triangles.
+///
+/// This scans every triangle for the vertex's neighbours (O(triangles)); loops over vertices
+/// use [`SceneAccel::vertex_ray_origin`], which has the bounds precomputed.
 pub fn vertex_ray_origin(scene: &Scene, v: usize, dir: Vec3) -> Vec3 {
-    todo!("{} {v} {dir}", scene.positions.len())
+    let p = scene.positions[v];
+    let mut edges = EdgeRange::default();
+    for tri in scene.triangles.iter().filter(|t| t.contains(&(v as u32))) {
+        edges.add_triangle(tri.map(|i| scene.positions[i as usize]));
+    }
+    push_along(p, scene.normals[v] * vertex_offset(p, &edges), dir)
+}
+
+/// Shortest and longest edge of the triangles around a vertex.
+#[derive(Clone, Copy, Debug)]
+struct EdgeRange {
+    shortest: f32,
+    longest: f32,
+}
+
+impl Default for EdgeRange {
+    fn default() -> Self {
+        EdgeRange { shortest: f32::INFINITY, longest: 0.0 }
+    }
+}
+
+impl EdgeRange {
+    fn add_triangle(&mut self, [a, b, c]: [Vec3; 3]) {
+        for e in [b - a, c - b, a - c] {
+            let len = e.length();
+            self.shortest = self.shortest.min(len);
+            self.longest = self.longest.max(len);
+        }
+    }
+}
+
+/// How far a vertex ray origin moves along the vertex normal n:
+///
+///   δ = 10⁻⁴ · (shortest adjacent edge) + γ₈ · (max |pᵢ| + longest adjacent edge).
+///
+/// Why both terms: the vertex lies *on* its adjacent triangles, so an origin at p itself hits
+/// them at t ≈ 0 with either sign. The ulp term (γ₈, pbrt-v4 §6.8) bounds the rounding of the
+/// Möller–Trumbore plane distance ng·(v₀ − o), whose inputs have the magnitude of p and whose
+/// terms the size of the triangle's edges; it alone suffices for flat neighbourhoods at any
+/// translation. The relative term keeps a margin where an adjacent face is almost parallel to
+/// the ray or tilted against n (the origin's height over that face's plane is δ·(n·ng), which
+/// the ulp term alone can make smaller than the rounding); 10⁻⁴ of an edge stays far below any
+/// feature of the mesh, so it cannot leak light through thin parts or contacts. It scales with
+/// the mesh, so the offset is the same relative to the geometry at any scene scale.
+fn vertex_offset(p: Vec3, edges: &EdgeRange) -> f32 {
+    let relative = if edges.shortest.is_finite() { 1e-4 * edges.shortest } else { 0.0 };
+    relative + gamma(8) * (p.abs().max_element() + edges.longest)
+}
+
+fn vertex_offsets(scene: &Scene) -> Vec<f32> {
+    let mut edges = vec![EdgeRange::default(); scene.positions.len()];
+    for tri in &scene.triangles {
+        let corners = tri.map(|i| scene.positions[i as usize]);
+        for &v in tri {
+            edges[v as usize].add_triangle(corners);
+        }
+    }
+    scene.positions.iter().zip(&edges).map(|(&p, e)| vertex_offset(p, e)).collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ray statistics
+// ---------------------------------------------------------------------------------------------
+
+/// Rays counted per thread in cache-line-padded slots (relaxed atomics): each thread writes
+/// only its own slot, so counting costs an uncontended increment, not a shared cache line.
+struct RayCounter {
+    slots: Box<[PaddedCounter]>,
+}
+
+#[repr(align(128))]
+#[derive(Default)]
+struct PaddedCounter(AtomicU64);
+
+const COUNTER_SLOTS: usize = 64;
+
+impl Default for RayCounter {
+    fn default() -> Self {
+        RayCounter { slots: (0..COUNTER_SLOTS).map(|_| PaddedCounter::default()).collect() }
+    }
+}
+
+impl RayCounter {
+    #[inline(always)]
+    fn add_one(&self) {
+        self.slots[thread_slot()].0.fetch_add(1, Ordering::Relaxed);
+    }
+    fn total(&self) -> u64 {
+        self.slots.iter().map(|s| s.0.load(Ordering::Relaxed)).sum()
+    }
+}
+
+/// A small per-thread number (threads numbered in the order they first trace, modulo the
+/// slot count; threads sharing a slot still count exactly, the slot is only contended).
+fn thread_slot() -> usize {
+    static NEXT: AtomicUsize = AtomicUsize::new(0);
+    thread_local! {
+        static SLOT: usize = NEXT.fetch_add(1, Ordering::Relaxed) % COUNTER_SLOTS;
+    }
+    SLOT.with(|s| *s)
 }

@@ -11,7 +11,8 @@
 //!
 //! At a surface vertex (one-sided Lambertian, see [`crate::bsdf`]):
 //! 1. *light sample*: a direction from the environment's distribution; if the BSDF is non-zero
-//!    there, one shadow ray ([`SceneAccel::occluded`] from [`offset_ray_origin`]); weight
+//!    there, one shadow ray ([`SceneAccel::occluded`] from [`trace::SurfacePoint::ray_origin`],
+//!    offset by the point's floating-point error bound); weight
 //!    p_light² / (p_light² + p_bsdf²);
 //! 2. *BSDF sample*: a cosine-weighted direction continues the path; if that ray escapes, the
 //!    environment's radiance is added with weight p_bsdf² / (p_light² + p_bsdf²).
@@ -23,7 +24,6 @@ use crate::lighting::Environment;
 use crate::pixel_sampler::PixelSampler;
 use formats::scene::Scene;
 use glam::Vec3;
-use trace::accel::offset_ray_origin;
 use trace::SceneAccel;
 
 /// Surface interactions after which Russian roulette starts (Mitsuba 3's default `rr_depth`).
@@ -105,7 +105,7 @@ impl PathTracer<'_> {
                 break;
             }
             let sp = self.accel.surface_point(self.scene, &hit);
-            let (n, ng) = (sp.shading_normal, sp.geometric_normal);
+            let n = sp.shading_normal;
             let wo = -dir;
             let bsdf = Lambertian { albedo: sp.albedo };
 
@@ -114,7 +114,7 @@ impl PathTracer<'_> {
             let light = self.environment.sample(u1, u2);
             let f = bsdf.eval(n, wo, light.wi);
             if light.pdf > 0.0 && f.iter().any(|&c| c > 0.0) {
-                let shadow_origin = offset_ray_origin(sp.position, ng, light.wi);
+                let shadow_origin = sp.ray_origin(light.wi);
                 if !self.accel.occluded(shadow_origin, light.wi, f32::INFINITY) {
                     let weight = power_heuristic(light.pdf, bsdf.pdf(n, wo, light.wi)) / light.pdf;
                     let contribution = [f[0] * throughput[0], f[1] * throughput[1], f[2] * throughput[2]];
@@ -140,7 +140,7 @@ impl PathTracer<'_> {
                 throughput = throughput.map(|t| t / q);
             }
             bsdf_pdf = Some(sample.pdf);
-            origin = offset_ray_origin(sp.position, ng, sample.wi);
+            origin = sp.ray_origin(sample.wi);
             dir = sample.wi;
         }
         radiance

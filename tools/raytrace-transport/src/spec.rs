@@ -28,6 +28,24 @@ impl PixelSpec {
     /// Default image width when neither width nor height is given.
     pub const DEFAULT_WIDTH: usize = 256;
 
+    /// The pixels of camera `camera` of `scene`, sized by [`PixelSpec::resolve_size`]; a scene
+    /// without that camera is an error naming the scene file.
+    pub fn for_camera(
+        scene: &Scene,
+        camera: usize,
+        width: Option<usize>,
+        height: Option<usize>,
+        pixel_samples: usize,
+    ) -> Result<PixelSpec, TransportError> {
+        let cam = scene.cameras.get(camera).ok_or_else(|| TransportError::NoCamera {
+            scene: scene.source.clone(),
+            index: camera,
+            count: scene.cameras.len(),
+        })?;
+        let (width, height) = Self::resolve_size(cam, width, height);
+        Ok(PixelSpec { camera, width, height, pixel_samples })
+    }
+
     /// Image size from optional width and height: a missing side follows the camera's aspect
     /// ratio (width/height, square when the file gives none), so that the image keeps the
     /// field of view the scene was authored with; neither given → width 256.

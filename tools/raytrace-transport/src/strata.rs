@@ -8,7 +8,7 @@
 use trace::sampling::Rng;
 
 /// An nx × ny grid of strata over [0,1)².
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Strata {
     pub nx: usize,
     pub ny: usize,

@@ -1,1 +1,44 @@
-//! placeholder
+//! # relight: real-time synthesis from precomputed transport
+//!
+//! A transport model maps lighting, expressed in a basis over the sphere of directions, to the
+//! outgoing radiance of every output (a scene vertex, or a pixel of a fixed camera). Relighting
+//! is therefore linear: project the environment map into the model's basis once per frame
+//! ([`lighting`]), then evaluate every output as a short linear combination of the lighting
+//! coefficients ([`model`]) — precomputed radiance transfer (Sloan, Kautz and Snyder 2002, §4–5;
+//! Ng, Ramamoorthi and Hanrahan 2003, §3 for the cube-texel basis).
+//!
+//! ```text
+//! env.exr ─ rotate (+Y) ─ project (cube texel averages | SH) ─ L ─┐
+//! model rows (T) ────────────────────────────────────────────────┴─ T·L ─ ×albedo ─ image
+//! ```
+//!
+//! - [`lighting`]: the environment map (rotated per frame) in the model's basis, three f32
+//!   arrays (structure of arrays).
+//! - [`model`]: the model kinds behind one trait ([`model::TransportModel`]): the dense matrix
+//!   today; clustered-PCA and Haar-wavelet models plug in as further modules and [`Model`]
+//!   variants. [`model::ModelLayout`] holds what the rows mean (basis, vertices or pixels,
+//!   channels, albedo), read from the model's sidecar.
+//! - [`gbuffer`]: for vertex rows, the camera's jittered primary rays cast once; each frame
+//!   interpolates the relit vertex radiance at the hits and looks escaped rays up in the
+//!   rotated map.
+//! - [`relighter`]: one frame, timed by stage; [`timing`] the medians over `--frames N`.
+//!
+//! Rotation convention (DESIGN.md): rotating the lighting by α about +Y (right-handed, +X → −Z
+//! at 90°) makes the texel at u light from u − α/2π, i.e. at 90° the map rolled a quarter of its
+//! width to the left.
+//!
+//! The library takes typed values (matrices, sidecars, scenes, maps); reading files is left to
+//! the CLI through `formats`.
+
+pub mod error;
+pub mod gbuffer;
+pub mod lighting;
+pub mod model;
+pub mod relighter;
+pub mod timing;
+
+pub use error::{RelightError, Result};
+pub use lighting::Lighting;
+pub use model::{Model, ModelKind, ModelLayout, TransportModel};
+pub use relighter::{frame_rotation, Frame, FrameTiming, ImageTarget, Relighter};
+pub use timing::TimingReport;

@@ -1,1 +1,266 @@
-fn main() {}
+//! `relight`: relights a precomputed transport model under an environment map and writes the
+//! image. Thin CLI over the `relight` library; files are read and written through `formats`.
+//! Exit codes: 0 ok, 2 usage or runtime error (nothing is written then).
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use formats::envmap::LatLongMap;
+use formats::npy::{DenseMatrix, MatrixReader};
+use formats::scene::Scene;
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use indicatif::{ProgressBar, ProgressStyle};
+use relight::gbuffer::{image_size, GBuffer};
+use relight::model::DenseTransport;
+use relight::{frame_rotation, ImageTarget, Model, ModelKind, ModelLayout, Relighter, TimingReport, TransportModel};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Relight a precomputed transport model under an environment map.
+///
+/// The map is rotated about +Y, projected into the model's basis (cube texel averages or SH
+/// coefficients) and multiplied by the transport matrix. Pixel rows are the image directly;
+/// vertex rows are rasterised through the scene camera (jittered primary rays, barycentric
+/// interpolation, the environment as background). The EXR is linear radiance, written with a
+/// sidecar; the PNG is sRGB with --exposure applied.
+#[derive(Parser, Debug)]
+#[command(name = "relight", version)]
+struct Args {
+    /// Transport model: a dense float32 `.npy` (rows × basis coefficients) with its sidecar
+    /// MODEL.json, or `-` for stdin (with --sidecar).
+    model: PathBuf,
+    /// Environment map: a lat-long EXR or HDR of linear radiance (width = 2 × height).
+    #[arg(long, value_name = "ENV")]
+    env: PathBuf,
+    /// Rotate the lighting by DEG about +Y (right-handed: +X → −Z at 90°; the texel at u then
+    /// lights from u − DEG/360).
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
+    rotate_y: f64,
+    /// Exposure of the PNG in stops (the EXR stays linear).
+    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
+    /// Relight N frames, the lighting rotated by --rotate-y + k·360°/N, and report the median
+    /// ms/frame of each stage. The image written is frame 0.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    frames: u64,
+    /// Scene of vertex rows (default: the path in the model's sidecar); its content hash must
+    /// match the sidecar's.
+    #[arg(long, value_name = "SCENE")]
+    scene: Option<PathBuf>,
+    /// Camera index in the scene (vertex rows).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    camera: usize,
+    /// Image width for vertex rows [default: 256; from --height and the camera aspect if only
+    /// that is given].
+    #[arg(long, value_name = "W")]
+    width: Option<usize>,
+    /// Image height for vertex rows [default: from the width and the camera aspect].
+    #[arg(long, value_name = "H")]
+    height: Option<usize>,
+    /// Jittered primary rays per pixel for vertex rows (a square: 1, 4, 9, ...), box filter.
+    #[arg(long, value_name = "S", default_value_t = 4)]
+    pixel_samples: usize,
+    /// Seed of the sub-pixel jitter.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    seed: u64,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// The model's sidecar, when it is not MODEL.json (required when MODEL is `-`).
+    #[arg(long, value_name = "FILE")]
+    sidecar: Option<PathBuf>,
+    /// Output image (linear RGB EXR, with a sidecar OUT.exr.json).
+    #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
+    output: PathBuf,
+    /// Also write an sRGB PNG.
+    #[arg(long, value_name = "OUT.png")]
+    png: Option<PathBuf>,
+    /// Write the median ms/frame of each stage as JSON.
+    #[arg(long, value_name = "OUT.json")]
+    timings: Option<PathBuf>,
+}
+
+/// Default image width for vertex rows.
+const DEFAULT_WIDTH: usize = 256;
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("relight: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<()> {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = args.threads {
+        pool = pool.num_threads(n);
+    }
+    let pool = pool.build().context("building the thread pool")?;
+    pool.install(|| relight(args, pool.current_num_threads()))
+}
+
+fn relight(args: &Args, threads: usize) -> Result<()> {
+    let sidecar_path = args.sidecar.clone().unwrap_or_else(|| sidecar::sidecar_path(&args.model));
+    let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
+    let layout = ModelLayout::from_sidecar(&model_sidecar)
+        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
+    let model = match ModelKind::from_sidecar(&model_sidecar)
+        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?
+    {
+        ModelKind::DenseTransport => {
+            let matrix = read_dense(&args.model, &sidecar_path, &layout)?;
+            Model::Dense(DenseTransport::new(layout.clone(), matrix)?)
+        }
+    };
+    let env = LatLongMap::read(&args.env).context("reading the environment map")?;
+
+    let (target, scene_ref) = match layout.rows {
+        RowMeaning::Pixels { width, height, .. } => {
+            if args.width.is_some_and(|w| w != width) || args.height.is_some_and(|h| h != height) {
+                anyhow::bail!(
+                    "--width/--height ask for {} × {}, but the model's pixel rows are a {width} × {height} image",
+                    args.width.unwrap_or(width),
+                    args.height.unwrap_or(height)
+                );
+            }
+            (ImageTarget::Pixels { width, height }, layout.scene.clone())
+        }
+        _ => {
+            let (target, scene_ref) = vertex_target(args, &layout)?;
+            (target, Some(scene_ref))
+        }
+    };
+    let relighter = Relighter::new(&model, &env, target)?;
+    if !args.quiet {
+        eprintln!("relight: {}, {threads} thread(s)", model.describe());
+    }
+
+    let frames = args.frames as usize;
+    let progress = if args.quiet || frames == 1 {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(frames as u64).with_style(
+            ProgressStyle::with_template("relight {bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
+                .expect("valid progress template"),
+        )
+    };
+    let mut image = None;
+    let mut timings = Vec::with_capacity(frames);
+    for k in 0..frames {
+        let frame = relighter.frame(frame_rotation(args.rotate_y, k, frames))?;
+        timings.push(frame.timing);
+        image.get_or_insert(frame.image);
+        progress.inc(1);
+    }
+    progress.finish_and_clear();
+    let image = image.expect("at least one frame");
+
+    let report = TimingReport::new(
+        &timings,
+        threads,
+        (layout.matrix_rows(), layout.basis.len()),
+        layout.outputs(),
+        layout.basis.to_string(),
+        model.describe(),
+    );
+    eprintln!("relight: {}", report.summary());
+
+    formats::image::write_exr(&args.output, &image).context("writing the image")?;
+    let out_sidecar = image_sidecar(args, &layout, &image, scene_ref, &report)?;
+    sidecar::write(&sidecar::sidecar_path(&args.output), &out_sidecar).context("writing the image's sidecar")?;
+    if let Some(png) = &args.png {
+        formats::image::write_png(png, &image, args.exposure).context("writing the PNG")?;
+    }
+    if let Some(path) = &args.timings {
+        let json = serde_json::to_vec_pretty(&report).context("encoding the timings")?;
+        formats::atomic::write_atomic(path, &json).context("writing the timings")?;
+    }
+    Ok(())
+}
+
+/// Reads a dense model, checking the header's shape against the sidecar before the data.
+fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result<DenseMatrix> {
+    let mut reader = MatrixReader::open(model).context("reading the model")?;
+    layout.check_shape(reader.rows(), reader.cols()).with_context(|| {
+        format!("model {} does not fit its sidecar {}", model.display(), sidecar_path.display())
+    })?;
+    let mut matrix = DenseMatrix::zeros(reader.rows(), reader.cols());
+    let mut filled = 0;
+    while filled < matrix.rows {
+        let read = reader
+            .read_rows(&mut matrix.data[filled * matrix.cols..])
+            .context("reading the model")?;
+        anyhow::ensure!(read > 0, "{}: truncated: {filled} of {} rows", model.display(), matrix.rows);
+        filled += read;
+    }
+    Ok(matrix)
+}
+
+/// Loads and checks the scene of vertex rows and casts the camera's primary rays.
+fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, SceneRef)> {
+    let recorded = layout.scene.as_ref().ok_or(relight::RelightError::NoSceneRef)?;
+    let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
+    let scene = Scene::load(&path).context("loading the model's scene")?;
+    layout.check_scene(&scene).with_context(|| format!("scene {}", path.display()))?;
+    let camera = scene.cameras.get(args.camera).ok_or(relight::RelightError::NoCamera {
+        index: args.camera,
+        count: scene.cameras.len(),
+    })?;
+    let (width, height) = image_size(camera, args.width, args.height, DEFAULT_WIDTH);
+    let accel = trace::SceneAccel::build(&scene);
+    let gbuffer = GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.seed)?;
+    let scene_ref = SceneRef {
+        path: std::path::absolute(&path).unwrap_or(path),
+        content_hash: scene.content_hash.clone(),
+    };
+    Ok((ImageTarget::Vertices { gbuffer, albedo: scene.albedo }, scene_ref))
+}
+
+/// The sidecar of the written image.
+fn image_sidecar(
+    args: &Args,
+    layout: &ModelLayout,
+    image: &formats::image::RgbImage,
+    scene: Option<SceneRef>,
+    report: &TimingReport,
+) -> Result<Sidecar> {
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let pixel_samples = match layout.rows {
+        RowMeaning::Pixels { pixel_samples, .. } => pixel_samples,
+        _ => args.pixel_samples,
+    };
+    let camera = match layout.rows {
+        RowMeaning::Pixels { camera, .. } => camera,
+        _ => args.camera,
+    };
+    let parameters = serde_json::json!({
+        "model": absolute(&args.model),
+        "model_basis": layout.basis.to_string(),
+        "model_rows": match layout.rows { RowMeaning::Pixels { .. } => "pixels", _ => "vertices" },
+        "env": absolute(&args.env),
+        "rotate_y_deg": args.rotate_y,
+        "exposure_ev": args.exposure,
+        "frames": args.frames,
+        "seed": args.seed,
+    });
+    let statistics = serde_json::to_value(report)?;
+    Ok(Sidecar {
+        kind: "image".into(),
+        basis: None,
+        rows: Some(RowMeaning::Pixels { width: image.width, height: image.height, camera, pixel_samples }),
+        channels: 3,
+        albedo_applied: true,
+        scene,
+        shape: None,
+        parameters: parameters.as_object().cloned().unwrap_or_default(),
+        statistics: statistics.as_object().cloned().unwrap_or_default(),
+        command: std::env::args().collect(),
+        created_by: format!("relight {}", env!("CARGO_PKG_VERSION")),
+    })
+}

@@ -1,1 +1,51 @@
-//! placeholder
+//! # wavelet-encode: all-frequency transport in Haar wavelets
+//!
+//! Ng, Ramamoorthi and Hanrahan, "All-Frequency Shadows Using Non-linear Wavelet Lighting
+//! Approximation" (SIGGRAPH 2003). A `cube:R` transport row (one value per cube-map texel)
+//! is smooth almost everywhere and sharp at shadow boundaries, so in the orthonormal Haar
+//! basis on each cube face ([`formats::haar`]) most of its coefficients are near zero:
+//! keeping a few per row compresses the matrix with a small L2 error (Parseval: the error is
+//! the energy of what was dropped). Lighting is transformed the same way and truncated to its
+//! K most important terms, and relighting is then a sparse × sparse product.
+//!
+//! Pieces:
+//! - [`encode`]: streaming row encoder (chunks, parallel per chunk) → CSR `haar:R` matrix
+//!   and kept-energy statistics; [`select`] which coefficients a row keeps; [`quantize`]
+//!   the optional per-row uniform quantiser;
+//! - [`lighting`]: cube map → `haar:R` coefficients, and the choice of K relit terms
+//!   (magnitude, area-weighted, transport-weighted);
+//! - [`product`]: the relighting product over a blocked column layout, parallel over rows.
+
+pub mod encode;
+pub mod error;
+pub mod lighting;
+pub mod product;
+pub mod quantize;
+pub mod select;
+
+pub use encode::{encode_stream, DenseRows, EncodeConfig, EncodeStatistics, RowSource};
+pub use error::EncodeError;
+pub use lighting::{select_terms, HaarLighting, SparseLighting, TermRanking};
+pub use product::ColumnBlocks;
+pub use quantize::Quantizer;
+pub use select::KeepRule;
+
+/// RMS lighting coefficient over a set of environments (all channels): the expected
+/// magnitude of each `haar:R` lighting term, for ranking transport coefficients by the
+/// lighting they will meet (`--weight lighting`).
+pub fn lighting_prior(lightings: &[HaarLighting]) -> Result<Vec<f32>, EncodeError> {
+    let Some(first) = lightings.first() else {
+        return Err(EncodeError::Parameter("a lighting prior needs at least one environment".into()));
+    };
+    if let Some(l) = lightings.iter().find(|l| l.coeffs.len() != first.coeffs.len()) {
+        return Err(EncodeError::Parameter(format!(
+            "lighting priors of different sizes ({} and {} coefficients)",
+            first.coeffs.len(),
+            l.coeffs.len()
+        )));
+    }
+    let n = (3 * lightings.len()) as f64;
+    Ok((0..first.coeffs.len())
+        .map(|j| (lightings.iter().flat_map(|l| l.coeffs[j]).map(|c| (c as f64).powi(2)).sum::<f64>() / n).sqrt() as f32)
+        .collect())
+}

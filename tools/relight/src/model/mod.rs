@@ -12,6 +12,7 @@ pub mod dense;
 use crate::error::{RelightError, Result};
 use crate::lighting::Lighting;
 use formats::basis::Basis;
+use formats::scene::Scene;
 use formats::sidecar::{RowMeaning, SceneRef, Sidecar};
 
 pub use dense::DenseTransport;
@@ -87,6 +88,23 @@ impl ModelLayout {
     /// Number of matrix rows: outputs × channels.
     pub fn matrix_rows(&self) -> usize {
         self.outputs() * self.channels
+    }
+
+    /// Checks that `scene` is the one vertex rows were computed from: the same content hash as
+    /// the sidecar records, and one vertex per output.
+    pub fn check_scene(&self, scene: &Scene) -> Result<()> {
+        let recorded = self.scene.as_ref().ok_or(RelightError::NoSceneRef)?;
+        if scene.content_hash != recorded.content_hash {
+            return Err(RelightError::SceneMismatch {
+                found: scene.content_hash.clone(),
+                expected: recorded.content_hash.clone(),
+                recorded: recorded.path.display().to_string(),
+            });
+        }
+        if scene.positions.len() != self.outputs() {
+            return Err(RelightError::VertexCount { model: self.outputs(), scene: scene.positions.len() });
+        }
+        Ok(())
     }
 
     /// Checks a stored matrix's shape against the layout.

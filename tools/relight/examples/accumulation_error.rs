@@ -1,0 +1,104 @@
+//! Measures the f32 accumulation error of the dense mat-vec kernel against an f64 sum, on
+//! 6144-long rows (cube:32), to justify accumulating in f32 (see `model/dense.rs`).
+//!
+//! `cargo run --release -p relight --example accumulation_error`
+//!
+//! Three row/lighting families: non-negative cube-like transport (cos·ΔΩ/π with random
+//! visibility) under a map with a sun (one texel 10⁴ × the rest), the same under uniform
+//! random light, and random signed rows against signed lighting (Haar/SH-like cancellation).
+//! Errors are relative to Σ|T·L| (the scale of the terms) and, for the non-negative cases, to
+//! the result itself (the same thing there). A naive sequential f32 sum is shown for scale.
+
+use formats::basis::Basis;
+use formats::npy::DenseMatrix;
+use formats::sidecar::RowMeaning;
+use relight::model::{DenseTransport, ModelLayout};
+use relight::{Lighting, TransportModel};
+
+const ROWS: usize = 2000;
+
+/// SplitMix64 in [0, 1).
+struct Uniform(u64);
+impl Uniform {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn measure(name: &str, matrix: DenseMatrix, lighting: Lighting) {
+    let basis = lighting.basis();
+    let layout = ModelLayout {
+        basis,
+        rows: RowMeaning::Vertices { count: matrix.rows },
+        channels: 1,
+        albedo_applied: true,
+        scene: None,
+    };
+    let model = DenseTransport::new(layout, matrix).expect("shape");
+    let mut out = vec![[0.0f32; 3]; model.matrix().rows];
+    model.synthesize(&lighting, &mut out);
+    let (mut max_kernel, mut sum_kernel, mut max_naive, mut sum_naive) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for (r, value) in out.iter().enumerate() {
+        let row = model.matrix().row(r);
+        let light = lighting.channel(0);
+        let (mut exact, mut scale, mut naive) = (0.0f64, 0.0f64, 0.0f32);
+        for (t, l) in row.iter().zip(light) {
+            exact += *t as f64 * *l as f64;
+            scale += (*t as f64 * *l as f64).abs();
+            naive += t * l;
+        }
+        let e_kernel = (value[0] as f64 - exact).abs() / scale;
+        let e_naive = (naive as f64 - exact).abs() / scale;
+        max_kernel = max_kernel.max(e_kernel);
+        sum_kernel += e_kernel;
+        max_naive = max_naive.max(e_naive);
+        sum_naive += e_naive;
+    }
+    let n = out.len() as f64;
+    println!(
+        "{name:<34} {}: kernel ({}) mean {:.2e} max {:.2e} | naive sequential f32 mean {:.2e} max {:.2e}",
+        basis,
+        model.kernel().name(),
+        sum_kernel / n,
+        max_kernel,
+        sum_naive / n,
+        max_naive
+    );
+}
+
+fn main() {
+    let basis = Basis::Cube { resolution: 32 };
+    let cols = basis.len();
+    let mut rng = Uniform(1);
+    println!("relative error against an f64 sum, relative to Σ|T·L|, {ROWS} rows of {cols}");
+
+    let cube_rows = |rng: &mut Uniform| {
+        let mut m = DenseMatrix::zeros(ROWS, cols);
+        for v in &mut m.data {
+            // cos·ΔΩ/π of a cube:32 texel is ≲ 1e-3; half the texels are below the horizon or occluded.
+            *v = if rng.next() < 0.5 { 0.0 } else { (rng.next() * 1e-3) as f32 };
+        }
+        m
+    };
+    let sun: Vec<[f64; 3]> = (0..cols)
+        .map(|j| {
+            let l = if j == 2 * 1024 + 500 { 3.0e4 } else { 0.5 * rng.next() };
+            [l; 3]
+        })
+        .collect();
+    let m = cube_rows(&mut rng);
+    measure("non-negative rows, sun map", m, Lighting::from_rgb(basis, &sun));
+    let uniform: Vec<[f64; 3]> = (0..cols).map(|_| [rng.next(); 3]).collect();
+    let m = cube_rows(&mut rng);
+    measure("non-negative rows, random map", m, Lighting::from_rgb(basis, &uniform));
+    let mut m = DenseMatrix::zeros(ROWS, cols);
+    for v in &mut m.data {
+        *v = (2.0 * rng.next() - 1.0) as f32;
+    }
+    let signed: Vec<[f64; 3]> = (0..cols).map(|_| [2.0 * rng.next() - 1.0; 3]).collect();
+    measure("signed rows, signed lighting", m, Lighting::from_rgb(basis, &signed));
+}

@@ -1,0 +1,240 @@
+//! Streaming transport encoder: rows arrive in chunks (a file or a pipe), each row is
+//! transformed to `haar:R` ([`formats::haar`]), its significant coefficients are kept
+//! ([`crate::select`]) and optionally quantised ([`crate::quantize`]), and the result is
+//! appended to a CSR matrix. Memory: one chunk of dense rows plus the kept entries (∝ nnz),
+//! never the dense matrix. Rows of a chunk are encoded in parallel (rayon, in the caller's
+//! pool) and appended in order, so the output does not depend on the thread count.
+
+use crate::quantize::Quantizer;
+use crate::select::{select, KeepRule, Selection};
+use crate::EncodeError;
+use formats::haar::{forward_cube, HaarScratch};
+use formats::npy::MatrixReader;
+use formats::npz::CsrMatrix;
+use rayon::prelude::*;
+
+/// A source of dense float32 rows (a [`MatrixReader`], or an in-memory matrix in tests).
+pub trait RowSource {
+    fn rows(&self) -> usize;
+    fn cols(&self) -> usize;
+    /// Fills `buf` (a multiple of `cols`) with the next rows; returns how many (0 at the end).
+    fn read_rows(&mut self, buf: &mut [f32]) -> formats::Result<usize>;
+}
+
+impl RowSource for MatrixReader {
+    fn rows(&self) -> usize {
+        MatrixReader::rows(self)
+    }
+    fn cols(&self) -> usize {
+        MatrixReader::cols(self)
+    }
+    fn read_rows(&mut self, buf: &mut [f32]) -> formats::Result<usize> {
+        MatrixReader::read_rows(self, buf)
+    }
+}
+
+/// An in-memory dense matrix read row chunk by row chunk.
+pub struct DenseRows<'a> {
+    pub matrix: &'a formats::npy::DenseMatrix,
+    pub next_row: usize,
+}
+
+impl RowSource for DenseRows<'_> {
+    fn rows(&self) -> usize {
+        self.matrix.rows
+    }
+    fn cols(&self) -> usize {
+        self.matrix.cols
+    }
+    fn read_rows(&mut self, buf: &mut [f32]) -> formats::Result<usize> {
+        let n = (buf.len() / self.matrix.cols.max(1)).min(self.matrix.rows - self.next_row);
+        let src = &self.matrix.data[self.next_row * self.matrix.cols..(self.next_row + n) * self.matrix.cols];
+        buf[..src.len()].copy_from_slice(src);
+        self.next_row += n;
+        Ok(n)
+    }
+}
+
+/// What to keep and how to store it.
+#[derive(Clone, Debug)]
+pub struct EncodeConfig {
+    /// Cube resolution R of the input columns (6R² of them).
+    pub resolution: usize,
+    pub rule: KeepRule,
+    /// Ranking weight per `haar:R` coefficient (score = |c|·w); `None` = magnitude.
+    pub weights: Option<Vec<f32>>,
+    pub quantizer: Option<Quantizer>,
+    /// Rows per chunk (bounded memory: chunk_rows × 6R² floats).
+    pub chunk_rows: usize,
+}
+
+impl EncodeConfig {
+    /// Rows per chunk for about `bytes` of dense input per chunk (at least one row).
+    pub fn chunk_rows_for(bytes: usize, resolution: usize) -> usize {
+        (bytes / (6 * resolution * resolution * 4)).max(1)
+    }
+}
+
+/// Kept-energy and quantisation statistics of an encoded matrix. The transform is
+/// orthonormal, so energies and errors in wavelet space equal those in texel space.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EncodeStatistics {
+    pub rows: usize,
+    pub nnz: usize,
+    /// Σ over all rows of Σc² (the squared Frobenius norm of the dense matrix).
+    pub total_energy: f64,
+    /// Σ of the kept coefficients' c² (before quantisation).
+    pub kept_energy: f64,
+    /// ‖T − T̂‖²_F: dropped energy plus quantisation error.
+    pub error_energy: f64,
+    /// Smallest and mean per-row kept-energy fraction (rows with no energy count as 1).
+    pub min_row_kept_fraction: f64,
+    sum_row_kept_fraction: f64,
+    /// Largest quantisation step of any row (0 without quantisation).
+    pub max_quantization_step: f64,
+}
+
+impl EncodeStatistics {
+    fn add_row(&mut self, row: &RowStatistics) {
+        if self.rows == 0 {
+            self.min_row_kept_fraction = f64::INFINITY;
+        }
+        let fraction = if row.total_energy > 0.0 { row.kept_energy / row.total_energy } else { 1.0 };
+        self.rows += 1;
+        self.nnz += row.nnz;
+        self.total_energy += row.total_energy;
+        self.kept_energy += row.kept_energy;
+        self.error_energy += row.error_energy;
+        self.min_row_kept_fraction = self.min_row_kept_fraction.min(fraction);
+        self.sum_row_kept_fraction += fraction;
+        self.max_quantization_step = self.max_quantization_step.max(row.step as f64);
+    }
+    pub fn mean_row_kept_fraction(&self) -> f64 {
+        if self.rows == 0 { 1.0 } else { self.sum_row_kept_fraction / self.rows as f64 }
+    }
+    /// Fraction of the matrix's energy kept (before quantisation).
+    pub fn kept_energy_fraction(&self) -> f64 {
+        if self.total_energy == 0.0 { 1.0 } else { self.kept_energy / self.total_energy }
+    }
+    /// ‖T − T̂‖_F / ‖T‖_F of the stored matrix.
+    pub fn relative_error(&self) -> f64 {
+        if self.total_energy == 0.0 { 0.0 } else { (self.error_energy / self.total_energy).sqrt() }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct RowStatistics {
+    nnz: usize,
+    total_energy: f64,
+    kept_energy: f64,
+    error_energy: f64,
+    step: f32,
+}
+
+/// Per-thread buffers.
+#[derive(Default)]
+struct Workspace {
+    coeffs: Vec<f32>,
+    haar: HaarScratch<f32>,
+    selection: Selection,
+}
+
+/// One encoded row: its kept columns (ascending) and values.
+struct EncodedRow {
+    indices: Vec<u32>,
+    values: Vec<f32>,
+    stats: RowStatistics,
+}
+
+fn encode_row(texels: &[f32], row: usize, config: &EncodeConfig, ws: &mut Workspace) -> Result<EncodedRow, EncodeError> {
+    if let Some((col, &value)) = texels.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(EncodeError::NonFinite { row, col, value });
+    }
+    ws.coeffs.resize(texels.len(), 0.0);
+    forward_cube(texels, &mut ws.coeffs, &mut ws.haar);
+    let coeffs = &ws.coeffs;
+    select(coeffs, config.rule, config.weights.as_deref(), &mut ws.selection);
+    let kept = &ws.selection.kept;
+    let mut values: Vec<f32> = kept.iter().map(|&i| coeffs[i as usize]).collect();
+    let step = config.quantizer.map_or(0.0, |q| q.quantize_row(&mut values));
+
+    let total_energy: f64 = coeffs.iter().map(|&c| (c as f64).powi(2)).sum();
+    let kept_energy: f64 = kept.iter().map(|&i| (coeffs[i as usize] as f64).powi(2)).sum();
+    let quant_error: f64 =
+        kept.iter().zip(&values).map(|(&i, &v)| (coeffs[i as usize] as f64 - v as f64).powi(2)).sum();
+    // Values quantised to zero are not stored.
+    let (indices, values): (Vec<u32>, Vec<f32>) = kept.iter().copied().zip(values).filter(|&(_, v)| v != 0.0).unzip();
+    let stats = RowStatistics {
+        nnz: indices.len(),
+        total_energy,
+        kept_energy,
+        // Dropped energy = total − kept, computed as a sum of squares rather than a difference.
+        error_energy: dropped_energy(coeffs, kept) + quant_error,
+        step,
+    };
+    Ok(EncodedRow { indices, values, stats })
+}
+
+/// Σc² over the coefficients not in `kept` (ascending).
+fn dropped_energy(coeffs: &[f32], kept: &[u32]) -> f64 {
+    let mut next = kept.iter().peekable();
+    let mut sum = 0.0;
+    for (i, &c) in coeffs.iter().enumerate() {
+        if next.peek().is_some_and(|&&k| k as usize == i) {
+            next.next();
+        } else {
+            sum += (c as f64).powi(2);
+        }
+    }
+    sum
+}
+
+/// Encodes every row of `source` into a `haar:R` CSR matrix. Runs in the current rayon pool;
+/// `progress` is called with the number of rows done after each chunk.
+pub fn encode_stream(
+    source: &mut dyn RowSource,
+    config: &EncodeConfig,
+    progress: &dyn Fn(usize),
+) -> Result<(CsrMatrix, EncodeStatistics), EncodeError> {
+    let r = config.resolution;
+    let cols = source.cols();
+    if cols != 6 * r * r {
+        return Err(EncodeError::Columns { cols, resolution: r, expected: 6 * r * r });
+    }
+    config.rule.validate()?;
+    if let Some(w) = &config.weights {
+        if w.len() != cols {
+            return Err(EncodeError::Parameter(format!("{} ranking weights for {cols} coefficients", w.len())));
+        }
+    }
+    let rows = source.rows();
+    let mut csr = CsrMatrix { rows, cols, indptr: Vec::with_capacity(rows + 1), indices: Vec::new(), data: Vec::new() };
+    csr.indptr.push(0);
+    let mut stats = EncodeStatistics::default();
+    let mut chunk = vec![0.0f32; config.chunk_rows.max(1) * cols];
+    let mut done = 0;
+    loop {
+        let n = source.read_rows(&mut chunk)?;
+        if n == 0 {
+            break;
+        }
+        let encoded: Vec<Result<EncodedRow, EncodeError>> = chunk[..n * cols]
+            .par_chunks(cols)
+            .enumerate()
+            .map_init(Workspace::default, |ws, (i, texels)| encode_row(texels, done + i, config, ws))
+            .collect();
+        for row in encoded {
+            let row = row?;
+            csr.indices.extend_from_slice(&row.indices);
+            csr.data.extend_from_slice(&row.values);
+            csr.indptr.push(csr.data.len());
+            stats.add_row(&row.stats);
+        }
+        done += n;
+        progress(done);
+    }
+    if done != rows {
+        return Err(EncodeError::Parameter(format!("the source ended after {done} of {rows} rows")));
+    }
+    Ok((csr, stats))
+}

@@ -1,0 +1,47 @@
+//! Uniform scalar quantisation of a row's kept values with a per-row step:
+//! step = max|v| / (2^(b−1) − 1), v̂ = round(v / step)·step, so |v − v̂| ≤ step/2 and the
+//! largest value is exact. b ∈ 6..=16 bits per value (sign included).
+//!
+//! The CSR `data` member stays float32 (every reader, scipy included, reads it unchanged);
+//! the saving is what a packed layout would store, b bits per value plus one step per row,
+//! which the sidecar reports beside the actual file size.
+
+/// A per-row uniform quantiser.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Quantizer {
+    bits: u32,
+}
+
+impl Quantizer {
+    pub fn new(bits: u32) -> Result<Self, crate::EncodeError> {
+        if !(6..=16).contains(&bits) {
+            return Err(crate::EncodeError::Parameter(format!("--quantize {bits}: bits must be in 6..=16")));
+        }
+        Ok(Quantizer { bits })
+    }
+    pub fn bits(&self) -> u32 {
+        self.bits
+    }
+    /// The largest quantised magnitude, 2^(b−1) − 1.
+    pub fn levels(&self) -> u32 {
+        (1 << (self.bits - 1)) - 1
+    }
+    /// The step of a row whose largest magnitude is `max_abs`.
+    pub fn step(&self, max_abs: f32) -> f32 {
+        max_abs / self.levels() as f32
+    }
+    /// Quantises `values` in place and returns the step (0 for an empty or all-zero row).
+    /// Every value moves by at most step/2 (plus one f32 rounding of the product).
+    pub fn quantize_row(&self, values: &mut [f32]) -> f32 {
+        let max_abs = values.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        if max_abs == 0.0 {
+            return 0.0;
+        }
+        let step = self.step(max_abs);
+        let levels = self.levels() as f32;
+        for v in values.iter_mut() {
+            *v = (*v / step).round().clamp(-levels, levels) * step;
+        }
+        step
+    }
+}
