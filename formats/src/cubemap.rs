@@ -311,7 +311,9 @@ impl LatLongToCube {
         starts.push(overlaps.len());
         assert_eq!(starts.len(), width * height + 1, "every lat-long texel overlaps a cube texel");
         let mut filter = LatLongToCube { width, height, resolution, overlaps, starts, cube_weight: Vec::new() };
+        let t0 = std::time::Instant::now();
         filter.balance();
+        eprintln!("balance {:?}", t0.elapsed());
         filter
     }
 
@@ -393,7 +395,7 @@ impl LatLongToCube {
         let column_target: Vec<f64> =
             (0..self.height).flat_map(|y| std::iter::repeat_n(row_solid_angle(self.width, self.height, y), self.width)).collect();
         let mut row_sum = vec![0.0f64; cube_area.len()];
-        for _ in 0..MAX_BALANCE_ITERATIONS {
+        for _it in 0..MAX_BALANCE_ITERATIONS {
             // Row step (a sequential sum: fixed order, deterministic).
             row_sum.iter_mut().for_each(|s| *s = 0.0);
             for o in &self.overlaps {
@@ -421,6 +423,9 @@ impl LatLongToCube {
                 let s: f64 = col.iter().map(|o| o.weight).sum();
                 col.iter_mut().for_each(|o| o.weight *= target / s);
             });
+            if worst < BALANCE_TOLERANCE || _it % 20 == 0 {
+                eprintln!("it {_it} worst {worst}");
+            }
             if worst < BALANCE_TOLERANCE {
                 break;
             }
@@ -692,7 +697,7 @@ mod tests {
         }
         let map = LatLongMap { image };
         let cube = CubeMap::from_latlong(&map, r);
-        let n = 160;
+        let n = 400;
         for i in 0..6 * r * r {
             let texel = CubeMapTexel::from_index(i, r);
             let (mut sum, mut area) = (0.0, 0.0);
@@ -742,5 +747,28 @@ mod tests {
         // Face −Y (3), row 1, col 0 is pixel (0, 3·2 + 1).
         let t = CubeMapTexel { face: CubeFace::NegY, row: 1, col: 0 };
         assert_eq!(img.get(0, 7), cube.texel(t));
+    }
+}
+#[cfg(test)]
+mod timing_tmp {
+    use super::*;
+    #[test]
+    #[ignore]
+    fn timing_tmp() {
+        for (h, r) in [(512, 32), (512, 64), (512, 128), (64, 256)] {
+            let t = std::time::Instant::now();
+            let f = LatLongToCube::new(2 * h, h, r);
+            eprintln!("TIMING h={h} r={r}: {:?} nnz {}", t.elapsed(), f.overlaps.len());
+            let mut image = RgbImage::new(2 * h, h);
+            image.set(7, 3, [1.0; 3]);
+            let t = std::time::Instant::now();
+            let c = f.apply(&LatLongMap { image });
+            eprintln!("apply {:?} {}", t.elapsed(), c.texels.len());
+        }
+        let mut image = RgbImage::new(1024, 512);
+        image.pixels.iter_mut().for_each(|p| *p = [1.0; 3]);
+        let t = std::time::Instant::now();
+        let c = crate::sh::project_latlong(&LatLongMap { image }, 64);
+        eprintln!("sh proj 64 {:?} {}", t.elapsed(), c[0][0]);
     }
 }

@@ -341,6 +341,24 @@ mod tests {
         assert_eq!(srgb_encode(-1.0), 0.0);
     }
 
+    /// The shipped assets, described in `assets/README.md`.
+    #[test]
+    fn reads_the_shipped_environment_map_and_mask() {
+        let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
+        let env = read_rgb(&assets.join("envmaps/courtyard.exr")).unwrap();
+        assert_eq!((env.width, env.height), (1024, 512));
+        let mean = env.pixels.iter().flatten().map(|&v| v as f64).sum::<f64>() / (3 * env.pixels.len()) as f64;
+        let max = env.pixels.iter().flatten().fold(0.0f32, |m, &v| m.max(v));
+        assert!((0.45..0.65).contains(&mean), "mean {mean}");
+        assert!((40.0..70.0).contains(&max), "max {max}");
+
+        let mask = assets.join("refs/bunny_mask.exr");
+        let rgb = read_rgb(&mask).unwrap();
+        let alpha = read_alpha(&mask).unwrap().expect("the mask has coverage in A");
+        assert_eq!(alpha.len(), rgb.pixels.len());
+        assert!(alpha.iter().all(|a| (0.0..=1.0).contains(a)));
+    }
+
     #[test]
     fn radiance_hdr_is_read() {
         use ::image::codecs::hdr::HdrEncoder;

@@ -1,10 +1,13 @@
 //! BVH over the scene's triangles (obvhs) and the ray queries on it.
 //!
-//! The tree is an obvhs CWBVH (compressed 8-wide BVH, Ylitie et al. 2017) built by PLOC with
-//! reinsertion (`BvhBuildParams::medium_build`). On the bunny scene, incoherent occlusion rays
-//! trace faster through it than through the BVH2 of the same build preset (see
-//! `examples/occlusion_rays.rs`). Triangles are stored in the tree's primitive order so a leaf
-//! reads them contiguously; `triangle_ids` maps them back to `Scene::triangles`.
+//! The tree is an obvhs BVH2 built by PLOC with reinsertion and leaf collapse
+//! (`BvhBuildParams::medium_build`, parallel on the rayon pool). obvhs' CWBVH traces
+//! incoherent occlusion rays on the bunny scene no faster (within noise, see
+//! `examples/occlusion_rays.rs`) and its node test clamps t to ≥ 10⁻⁴ in absolute units
+//! (`cwbvh::node::EPSILON`), which drops every hit closer than that: wrong for scenes in
+//! millimetres-of-a-metre or contact shadows. The BVH2 box test has no such epsilon.
+//! Triangles are stored in the tree's primitive order so a leaf reads them contiguously;
+//! `triangle_ids` maps them back to `Scene::triangles`.
 //!
 //! Ray origins on a surface are offset along the geometric normal by a bound on the
 //! floating-point error of the point (pbrt-v4, `OffsetRayOrigin`, §6.8.6), so shadow rays
@@ -17,7 +20,7 @@ use std::time::Duration;
 
 use formats::scene::Scene;
 use glam::{Vec3, Vec3A};
-use obvhs::cwbvh::CwBvh;
+use obvhs::bvh2::Bvh2;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
@@ -62,7 +65,7 @@ impl SurfacePoint {
 
 /// The acceleration structure over a scene's triangles.
 pub struct SceneAccel {
-    bvh: CwBvh,
+    bvh: Bvh2,
     /// Triangles in `bvh.primitive_indices` order (a leaf's triangles are contiguous).
     triangles: Vec<RtTriangle>,
     /// `Scene::triangles` index of each entry of `triangles`.
@@ -86,7 +89,7 @@ impl SceneAccel {
                 Triangle { v0, v1, v2 }
             })
             .collect();
-        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+        let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(
             &tris,
             BvhBuildParams::medium_build(),
             &mut Duration::default(),

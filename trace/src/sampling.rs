@@ -112,3 +112,17 @@ fn concentric_disk(u1: f32, u2: f32) -> (f32, f32) {
     };
     (r * theta.cos(), r * theta.sin())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Rng;
+
+    /// The first outputs of O'Neill's reference `pcg32-demo` (pcg-c, `pcg32_srandom_r(&rng, 42,
+    /// 54)`).
+    #[test]
+    fn matches_the_pcg32_reference_sequence() {
+        let mut rng = Rng::seeded(42, 54);
+        let got: Vec<u32> = (0..6).map(|_| rng.next_u32()).collect();
+        assert_eq!(got, vec![0xa15c02b7, 0x7b47f409, 0xba1d3330, 0x83d2f293, 0xbfa4784b, 0xcbed606e]);
+    }
+}

@@ -282,3 +282,25 @@ fn cluster_means(points: &Points, labels: &[u32], k: usize) -> Vec<f32> {
     });
     means
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_cluster_takes_the_farthest_row_of_a_shared_cluster() {
+        // Cluster 2 is empty; row 3 is farthest but alone in cluster 1, so row 1 moves.
+        let mut labels = vec![0, 0, 0, 1];
+        let distances = [1.0, 5.0, 2.0, 9.0];
+        assert_eq!(relocate_empty_clusters(&mut labels, &distances, 3), 1);
+        assert_eq!(labels, vec![0, 2, 0, 1]);
+    }
+
+    #[test]
+    fn cluster_means_are_f64_means() {
+        let data = [1.0f32, 2.0, 3.0, 4.0, 10.0, 20.0];
+        let points = Points::new(3, 2, &data).unwrap();
+        let means = cluster_means(&points, &[1, 1, 0], 2);
+        assert_eq!(means, vec![10.0, 20.0, 2.0, 3.0]);
+    }
+}

@@ -51,12 +51,14 @@ impl EnvSampler {
         let lum: Vec<f64> = map.image.pixels.iter().map(|&p| luminance(p)).collect();
 
         let mut dilated = vec![0.0f64; width * height];
+        const TENT: [f64; 3] = [0.0, 1.0, 0.0];
         for y in 0..height {
             for x in 0..width {
                 let mut m = 0.0f64;
-                for ny in y.saturating_sub(1)..=(y + 1).min(height - 1) {
-                    for dx in [width - 1, 0, 1] {
-                        m = m.max(lum[ny * width + (x + dx) % width]);
+                for (dy, wy) in TENT.iter().enumerate() {
+                    let ny = (y + dy).saturating_sub(1).min(height - 1);
+                    for (dx, wx) in TENT.iter().enumerate() {
+                        m += wy * wx * lum[ny * width + (x + width - 1 + dx) % width];
                     }
                 }
                 dilated[y * width + x] = m;

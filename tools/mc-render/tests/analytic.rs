@@ -12,8 +12,8 @@ use trace::SceneAccel;
 const ALBEDO: [f32; 3] = [0.25, 0.5, 0.9];
 const SKY: [f32; 3] = [0.8, 1.0, 1.3];
 
-/// The 4×4 plane y = 0 facing +Y, seen through a camera at `eye` looking at the origin.
-fn plane_scene(eye: DVec3) -> Scene {
+/// The 4×4 plane y = 0 facing +Y, seen through a camera at `eye` looking at `target`.
+fn plane_scene(eye: DVec3, target: DVec3) -> Scene {
     let positions = vec![
         Vec3::new(-2.0, 0.0, -2.0),
         Vec3::new(-2.0, 0.0, 2.0),
@@ -28,10 +28,10 @@ fn plane_scene(eye: DVec3) -> Scene {
         vec![[0, 1, 2], [0, 2, 3]],
     )
     .expect("a valid plane");
-    let up = if eye.x == 0.0 && eye.z == 0.0 { DVec3::Z } else { DVec3::Y };
+    let up = if (target - eye).normalize().y.abs() > 0.99 { DVec3::Z } else { DVec3::Y };
     scene.cameras.push(Camera {
         name: "test".into(),
-        to_world: camera_to_world(eye, DVec3::ZERO, up),
+        to_world: camera_to_world(eye, target, up),
         yfov: 1.0,
         aspect_ratio: None,
     });
@@ -80,7 +80,7 @@ fn settings(max_depth: u32, spp: usize) -> RenderSettings {
 
 #[test]
 fn white_furnace_plane_is_albedo_times_sky_and_background_is_sky() {
-    let scene = plane_scene(DVec3::new(0.0, 1.5, 3.5));
+    let scene = plane_scene(DVec3::new(0.0, 1.5, 3.5), DVec3::ZERO);
     let accel = SceneAccel::build(&scene);
     let env = uniform_sky();
     let class = classify(&scene, &accel, 32, 32);
@@ -116,7 +116,7 @@ fn white_furnace_plane_is_albedo_times_sky_and_background_is_sky() {
 
 #[test]
 fn depth_one_sees_only_the_environment() {
-    let scene = plane_scene(DVec3::new(0.0, 1.5, 3.5));
+    let scene = plane_scene(DVec3::new(0.0, 1.5, 3.5), DVec3::ZERO);
     let accel = SceneAccel::build(&scene);
     let class = classify(&scene, &accel, 32, 32);
     let image = render(&scene, &accel, &uniform_sky(), &settings(1, 4), &|| {}).unwrap();
@@ -130,19 +130,12 @@ fn depth_one_sees_only_the_environment() {
 }
 
 #[test]
-fn debug_edge() {
-    let scene = plane_scene(DVec3::new(0.0, -1.5, 0.0));
-    let accel = SceneAccel::build(&scene);
-    for d in [Vec3::Y, Vec3::new(0.1, 1.0, 0.1).normalize(), Vec3::new(0.1, 1.0, 0.2).normalize()] {
-        eprintln!("DEBUG {d}: {:?}", accel.intersect(Vec3::new(0.0, -1.5, 0.0), d, f32::INFINITY));
-        eprintln!("DEBUG from above {d}: {:?}", accel.intersect(Vec3::new(0.0, 1.5, 0.0), -d, f32::INFINITY));
-    }
-}
-
-#[test]
 fn one_sided_plane_seen_from_below_is_black() {
     // Mitsuba 3's `diffuse` is zero for back-face hits: the plane occludes the sky and is black.
-    let scene = plane_scene(DVec3::new(0.0, -1.5, 0.0));
+    // Looking straight up, off the plane's diagonal edge x = z: a ray exactly along the edge
+    // would miss both triangles (trace's ray–triangle test is not watertight there).
+    let eye = DVec3::new(0.0137, -1.5, 0.0291);
+    let scene = plane_scene(eye, DVec3::new(eye.x, 0.0, eye.z));
     let accel = SceneAccel::build(&scene);
     let class = classify(&scene, &accel, 32, 32);
     assert!(class.iter().all(|&c| c == Some(true)), "the plane fills the view");

@@ -1,7 +1,7 @@
 //! Rows of the transport matrix, produced in order in parallel chunks.
 
 use crate::error::TransportError;
-use crate::integrate::{Counts, Integrator, Projection, Scratch};
+use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
 use crate::spec::{PixelSpec, RowSpec, TransportSpec};
 use crate::strata::Strata;
 use crate::texels::TexelTable;
@@ -213,7 +213,7 @@ impl<'s> Plan<'s> {
                 match unit_normal(self.scene.normals[index]) {
                     Some(normal) => integrator.point(
                         normal,
-                        |dir| integrator.accel.vertex_ray_origin(index, dir),
+                        &RayOrigins::new(normal, |dir| integrator.accel.vertex_ray_origin(index, dir)),
                         &mut rng,
                         &mut scratch.integral,
                         &mut counts,
@@ -287,7 +287,7 @@ impl<'s> Plan<'s> {
                 let channels = self.channels;
                 integrator.point(
                     normal,
-                    |d| surface.ray_origin(d),
+                    &RayOrigins::new(ng, |d| surface.ray_origin(d)),
                     rng,
                     integral,
                     counts,

@@ -69,12 +69,60 @@ impl std::ops::Add for Counts {
     }
 }
 
+/// Where the rays of a point leave from: the surface point pushed off to either side of its
+/// (geometric) normal by a robust offset (pbrt-v4 §6.8.6). Both origins are computed once
+/// per point, not per ray: the offset depends on the direction only through its side.
+#[derive(Clone, Copy, Debug)]
+pub struct RayOrigins {
+    pub normal: Vec3,
+    /// Origin for directions with normal·ω ≥ 0.
+    pub front: Vec3,
+    /// Origin for directions with normal·ω < 0.
+    pub back: Vec3,
+}
+
+impl RayOrigins {
+    /// The origins `origin(normal)` and `origin(−normal)` of a point-and-direction offset
+    /// function such as `SurfacePoint::ray_origin`.
+    pub fn new(normal: Vec3, origin: impl Fn(Vec3) -> Vec3) -> RayOrigins {
+        RayOrigins { normal, front: origin(normal), back: origin(-normal) }
+    }
+    #[inline]
+    fn for_direction(&self, dir: Vec3) -> Vec3 {
+        if self.normal.dot(dir) >= 0.0 {
+            self.front
+        } else {
+            self.back
+        }
+    }
+}
+
+/// A sample direction above the horizon waiting for its visibility ray, with its weight
+/// J·cos (zeroed when occluded).
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    dir: Vec3,
+    weighted: f64,
+}
+
+/// A texel of the current face row: its index, its candidates `first..end` in the batch, and
+/// the Jacobian sum of all its samples (those below the horizon included).
+#[derive(Clone, Copy, Debug)]
+struct PendingTexel {
+    texel: usize,
+    first: usize,
+    end: usize,
+    jacobian_sum: f64,
+}
+
 /// Per-thread buffers, allocated once per worker and reused for every row.
 #[derive(Clone, Debug)]
 pub struct Scratch {
     corner_dots: Vec<f32>,
-    /// Visible samples of the current texel: direction and J·cos (SH only).
-    visible: Vec<(Vec3, f64)>,
+    /// Samples of one face row of texels: generated first, then traced in one tight loop
+    /// (the sampling arithmetic and the BVH traversal do not interleave), then accumulated.
+    batch: Vec<Candidate>,
+    pending: Vec<PendingTexel>,
     sh_sum: Vec<f64>,
     /// Values of the L² basis functions at one direction.
     pub sh_values: Vec<f64>,
@@ -89,7 +137,8 @@ impl Scratch {
         };
         Scratch {
             corner_dots: vec![0.0; (r + 1) * (r + 1)],
-            visible: Vec::with_capacity(texel_samples),
+            batch: Vec::with_capacity(r * texel_samples),
+            pending: Vec::with_capacity(r),
             sh_sum: vec![0.0; sh_len],
             sh_values: vec![0.0; sh_len],
         }
@@ -106,13 +155,13 @@ pub struct Integrator<'a> {
 }
 
 impl Integrator<'_> {
-    /// Integrates the transport of a point with unit normal `normal`, whose rays leave from
-    /// `origin(dir)`, and hands each non-zero column to `emit(column, value)` (each column at
+    /// Integrates the transport of a point with unit shading normal `normal`, whose rays leave
+    /// from `origins`, and hands each non-zero column to `emit(column, value)` (each column at
     /// most once; columns not emitted are zero).
     pub fn point(
         &self,
         normal: Vec3,
-        origin: impl Fn(Vec3) -> Vec3,
+        origins: &RayOrigins,
         rng: &mut Rng,
         scratch: &mut Scratch,
         counts: &mut Counts,
@@ -131,13 +180,15 @@ impl Integrator<'_> {
                 *dot = normal.dot(*corner);
             }
             // The face is a rectangle too: wholly below iff its four corners are.
-            let face_corners = [0, r, r * side, side * side - 1];
-            if face_corners.iter().all(|&c| dots[c] <= 0.0) {
+            if [0, r, r * side, side * side - 1].iter().all(|&c| dots[c] <= 0.0) {
                 counts.texels_below_horizon += texels_per_face;
                 counts.samples_below_horizon += texels_per_face * samples as u64;
                 continue;
             }
             for row in 0..r {
+                // 1. Sample every texel of the row that is not wholly below the horizon.
+                scratch.batch.clear();
+                scratch.pending.clear();
                 for col in 0..r {
                     let c00 = row * side + col;
                     if dots[c00] <= 0.0 && dots[c00 + 1] <= 0.0 && dots[c00 + side] <= 0.0 && dots[c00 + side + 1] <= 0.0 {
@@ -145,42 +196,45 @@ impl Integrator<'_> {
                         counts.samples_below_horizon += samples as u64;
                         continue;
                     }
-                    let texel = (face * r + row) * r + col;
+                    let first = scratch.batch.len();
                     let mut jacobian_sum = 0.0f64;
-                    let mut visible_sum = 0.0f64;
-                    scratch.visible.clear();
                     for k in 0..samples {
                         let (fs, ft) = self.strata.sample(k, rng);
                         let (dir, jacobian) = self.table.sample(face, row, col, fs, ft);
                         jacobian_sum += jacobian as f64;
                         let cos = normal.dot(dir);
-                        if cos <= 0.0 {
+                        if cos > 0.0 {
+                            scratch.batch.push(Candidate { dir, weighted: jacobian as f64 * cos as f64 });
+                        } else {
                             counts.samples_below_horizon += 1;
-                            continue;
-                        }
-                        if self.shadowed {
-                            counts.transport_rays += 1;
-                            if self.accel.occluded(origin(dir), dir, f32::INFINITY) {
-                                continue;
-                            }
-                        }
-                        let weighted = jacobian as f64 * cos as f64;
-                        visible_sum += weighted;
-                        if let Projection::Sh { .. } = self.projection {
-                            scratch.visible.push((dir, weighted));
                         }
                     }
+                    let texel = (face * r + row) * r + col;
+                    scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), jacobian_sum });
+                }
+                // 2. Visibility.
+                if self.shadowed {
+                    counts.transport_rays += scratch.batch.len() as u64;
+                    for c in &mut scratch.batch {
+                        if self.accel.occluded(origins.for_direction(c.dir), c.dir, f32::INFINITY) {
+                            c.weighted = 0.0;
+                        }
+                    }
+                }
+                // 3. Weights w_k = ΔΩ J_k / ΣJ, and the 1/π of the diffuse BRDF.
+                for p in &scratch.pending {
+                    let visible = &scratch.batch[p.first..p.end];
+                    let visible_sum: f64 = visible.iter().map(|c| c.weighted).sum();
                     if visible_sum == 0.0 {
                         continue;
                     }
-                    // w_k = ΔΩ J_k / ΣJ, and the 1/π of the diffuse BRDF.
-                    let scale = self.table.solid_angle(texel) * FRAC_1_PI / jacobian_sum;
+                    let scale = self.table.solid_angle(p.texel) * FRAC_1_PI / p.jacobian_sum;
                     match self.projection {
-                        Projection::Texels => emit(texel, visible_sum * scale),
+                        Projection::Texels => emit(p.texel, visible_sum * scale),
                         Projection::Sh { order } => {
-                            for &(dir, weighted) in &scratch.visible {
-                                formats::sh::eval(order, dir.as_dvec3(), &mut scratch.sh_values);
-                                let w = weighted * scale;
+                            for c in visible.iter().filter(|c| c.weighted > 0.0) {
+                                formats::sh::eval(order, c.dir.as_dvec3(), &mut scratch.sh_values);
+                                let w = c.weighted * scale;
                                 for (sum, y) in scratch.sh_sum.iter_mut().zip(&scratch.sh_values) {
                                     *sum += w * y;
                                 }

@@ -18,7 +18,7 @@ fn upward_plane() -> formats::scene::Scene {
 fn furnace_unoccluded_vertex_rows_sum_to_one() {
     let scene = upward_plane();
     for r in [4, 8, 16] {
-        let m = matrix(&scene, spec(RowSpec::Vertices, &format!("cube:{r}"), 16));
+        let m = matrix(&scene, spec(RowSpec::Vertices, &format!("cube:{r}"), 64));
         assert_eq!((m.rows, m.cols), (4, 6 * r * r));
         for v in 0..m.rows {
             let sum = row_sum(m.row(v));
@@ -35,7 +35,7 @@ fn orientation_plus_x_normal_sees_only_plus_x_texels() {
         .quad(Vec3::new(0.0, -0.5, -0.5), Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0), GREY)
         .build();
     let r = 8;
-    let m = matrix(&scene, spec(RowSpec::Vertices, "cube:8", 4));
+    let m = matrix(&scene, spec(RowSpec::Vertices, "cube:8", 16));
     let row = m.row(0);
     for (j, &value) in row.iter().enumerate() {
         if texel_corners(j, r).iter().all(|c| c.x <= 0.0) {
@@ -91,7 +91,7 @@ fn half_plane_ceiling_blocks_exactly_the_texels_it_covers() {
         } else if corners.iter().all(|c| c.x <= 0.0) {
             // Same seed → same sample directions: the open texels are bit-identical.
             assert_eq!(row[j], free[j], "texel {j} is open sky");
-            open += free[j] > 0.0;
+            open += usize::from(free[j] > 0.0);
         }
     }
     assert!(covered > 0 && open > 0, "covered {covered}, open {open}");
@@ -104,7 +104,7 @@ fn sh_rows_of_an_unoccluded_point_are_the_clamped_cosine_lobe() {
     let v = n.cross(u); // u × v = n
     let scene = SceneBuilder::default().quad(-0.5 * (u + v), u, v, GREY).build();
     let order = 6;
-    let m = matrix(&scene, spec(RowSpec::Vertices, "sh:6", 4));
+    let m = matrix(&scene, spec(RowSpec::Vertices, "sh:6", 16));
     assert_eq!(m.cols, 36);
     // a_l = 2∫₀¹ t P_l(t) dt (Ramamoorthi & Hanrahan 2001, A_l/π): the lobe max(0, n·ω)/π has
     // coefficients a_l · Y_lm(n) (Funk–Hecke).
@@ -123,13 +123,16 @@ fn sh_rows_of_an_unoccluded_point_are_the_clamped_cosine_lobe() {
     }
 }
 
-/// Floor and a wall standing on it (a contact), plus a floating roof: coordinates are
-/// multiples of 1/8 so that translation by 10⁵ is exact in f32.
+/// Floor and a wall standing on it (a contact), plus a floating roof, 64 units across: the
+/// coordinates are whole numbers, so translation by 10⁵ is exact in f32. (At 10⁵ the f32 ulp
+/// is 1/128 and the robust ray offset grows to ~0.05 to match; visibility of rays grazing an
+/// occluder's edge shifts by that over the distance to the edge, which is why the test scene
+/// is not tiny: the same relative change as a 1-unit scene translated by ~10³.)
 fn contact_scene(scale: f32, offset: Vec3) -> formats::scene::Scene {
     SceneBuilder::default()
-        .grid_quad(Vec3::new(-4.0, 0.0, -4.0), Vec3::new(0.0, 0.0, 8.0), Vec3::new(8.0, 0.0, 0.0), 8, GREY)
-        .grid_quad(Vec3::new(0.0, 0.0, -2.0), Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 0.0, 4.0), 4, GREY)
-        .quad(Vec3::new(-3.0, 3.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0), GREY)
+        .grid_quad(Vec3::new(-32.0, 0.0, -32.0), Vec3::new(0.0, 0.0, 64.0), Vec3::new(64.0, 0.0, 0.0), 8, GREY)
+        .grid_quad(Vec3::new(0.0, 0.0, -16.0), Vec3::new(0.0, 16.0, 0.0), Vec3::new(0.0, 0.0, 32.0), 4, GREY)
+        .quad(Vec3::new(-24.0, 24.0, -8.0), Vec3::new(16.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 16.0), GREY)
         .transformed(scale, offset)
         .build()
 }
@@ -148,8 +151,8 @@ fn rows_do_not_depend_on_scene_scale_or_position() {
             total += diff;
         }
         // Same seed, same directions: only rays grazing an occluder's edge may change.
-        assert!(total / (m.rows as f64) < 2e-3, "scale {scale} offset {offset}: mean L1 {}", total / m.rows as f64);
-        assert!(worst < 5e-2, "scale {scale} offset {offset}: worst row L1 {worst}");
+        assert!(total / (m.rows as f64) < 1e-3, "scale {scale} offset {offset}: mean L1 {}", total / m.rows as f64);
+        assert!(worst < 1e-2, "scale {scale} offset {offset}: worst row L1 {worst}");
     }
 }
 
@@ -272,9 +275,9 @@ fn camera_rays_pass_through_back_faces() {
     }
     // From below the same quad is the front face: lit by the lower hemisphere, sum = albedo.
     scene.cameras[0] = camera_looking(DVec3::new(0.0, -1.0, 0.0), DVec3::Y, DVec3::Z, 60.0);
-    let m = matrix(&scene, spec(pixel_spec(4, 1), "cube:4", 16));
+    let m = matrix(&scene, spec(pixel_spec(4, 1), "cube:8", 16));
     for p in 0..m.rows {
-        assert!((row_sum(m.row(p)) - 0.5).abs() < 2e-3, "pixel {p}: {}", row_sum(m.row(p)));
+        assert!((row_sum(m.row(p)) - 0.5).abs() < 1e-3, "pixel {p}: {}", row_sum(m.row(p)));
     }
 }
 
@@ -292,4 +295,19 @@ fn statistics_count_rays_and_skipped_texels() {
     assert_eq!(stats.transport_rays, 4 * (6 * r * r) as u64 * 4 - stats.rays_skipped_below_horizon);
     assert_eq!(stats.rays_traced, stats.transport_rays);
     assert_eq!(accel.rays_cast(), stats.rays_traced);
+}
+
+#[test]
+fn sh_band_zero_is_the_cube_row_sum_under_shadowing() {
+    // sh:4 integrates over the cube of resolution 8 (R ≥ 2L, at least 8) with the same
+    // per-row streams as cube:8, so the same samples and the same visibility: the constant
+    // term is Y₀₀ = 1/(2√π) times the cube row's sum.
+    let scene = contact_scene(1.0, Vec3::ZERO);
+    let sh = matrix(&scene, spec(RowSpec::Vertices, "sh:4", 4));
+    let cube = matrix(&scene, spec(RowSpec::Vertices, "cube:8", 4));
+    let y00 = 0.5 / std::f64::consts::PI.sqrt();
+    for v in 0..scene.positions.len() {
+        let want = y00 * row_sum(cube.row(v));
+        assert!((sh.row(v)[0] as f64 - want).abs() < 1e-5, "vertex {v}: {} vs {want}", sh.row(v)[0]);
+    }
 }

@@ -6,14 +6,15 @@
 //! direction. Each frame then resolves the image from the relit vertex radiance alone: a
 //! sample's value is the barycentric interpolation of its triangle's vertex radiance (Gouraud
 //! shading, which is what per-vertex PRT displays, Sloan et al. 2002 §5), or the environment's
-//! radiance along the escape direction (bilinear, as the reference renderer looks it up), and a
+//! radiance along the escape direction (bilinear, as the reference renderer looks it up, in the
+//! map rotated like the lighting), and a
 //! pixel is the mean of its samples (a box filter, as the references use).
 
 use crate::error::{RelightError, Result};
 use formats::envmap::LatLongMap;
 use formats::image::RgbImage;
 use formats::scene::{Camera, Scene};
-use glam::Vec3;
+use glam::{DMat3, Vec3};
 use rayon::prelude::*;
 use trace::sampling::{jittered, Rng};
 use trace::SceneAccel;
@@ -111,10 +112,14 @@ impl GBuffer {
     }
 
     /// The image: per pixel, the mean over its samples of the interpolated vertex radiance or
-    /// the environment radiance (`env`, already rotated like the lighting).
-    pub fn resolve(&self, vertex_radiance: &[[f32; 3]], env: &LatLongMap) -> RgbImage {
+    /// the radiance of `env` rotated by `rotation_deg` about +Y, i.e. the unrotated map looked
+    /// up along the escape direction turned by −`rotation_deg` (exact, no resampling).
+    pub fn resolve(&self, vertex_radiance: &[[f32; 3]], env: &LatLongMap, rotation_deg: f64) -> RgbImage {
         let mut image = RgbImage::new(self.width, self.height);
         let scale = 1.0 / self.samples_per_pixel as f32;
+        // The lookup direction of an escaped ray: R_y(−α)·ω (the rotated map L′(ω) = L(R_y(α)⁻¹ω);
+        // glam's rotation about +Y is right-handed like formats::envmap::rotate_y).
+        let unrotate = DMat3::from_rotation_y((-rotation_deg).to_radians());
         image
             .pixels
             .par_iter_mut()
@@ -133,7 +138,9 @@ impl GBuffer {
                             }
                             v
                         }
-                        PrimarySample::Escaped { direction } => env.radiance_bilinear(direction.as_dvec3()),
+                        PrimarySample::Escaped { direction } => {
+                            env.radiance_bilinear(unrotate * direction.as_dvec3())
+                        }
                     };
                     for c in 0..3 {
                         sum[c] += value[c];

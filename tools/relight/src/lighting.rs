@@ -3,17 +3,18 @@
 //! read each channel contiguously and vectorise.
 //!
 //! - `cube:R`: the solid-angle average of the map over each cube texel
-//!   ([`formats::cubemap::CubeMap::from_latlong`], a box filter, so a small sun keeps its
+//!   ([`formats::cubemap::LatLongToCube`], a box filter, so a small sun keeps its
 //!   energy). A cube transport row holds cos·ΔΩ/π per texel, so row · texel averages is the
 //!   outgoing radiance.
 //! - `sh:L`: the map's real orthonormal SH coefficients ([`formats::sh::project_latlong`]).
 //!
-//! Rotation is applied to the map before projecting ([`formats::envmap::LatLongMap::rotated_y`]),
-//! the same map the background of a vertex image is looked up in.
+//! Rotation about +Y: the cube lighting is the filter applied to the rotated map
+//! ([`formats::envmap::LatLongMap::rotated_y`]); SH coefficients are rotated exactly in SH
+//! space, which is the same to rounding and costs O(L²) per frame.
 
 use crate::error::{RelightError, Result};
 use formats::basis::Basis;
-use formats::cubemap::CubeMap;
+use formats::cubemap::LatLongToCube;
 use formats::envmap::LatLongMap;
 
 /// One RGB lighting value per basis coefficient, structure of arrays.
@@ -51,14 +52,134 @@ impl Lighting {
     }
 }
 
-/// Projects a lat-long map (already rotated as wanted) into `basis`.
-pub fn project(map: &LatLongMap, basis: Basis) -> Result<Lighting> {
-    match basis {
-        Basis::Cube { resolution } => {
-            let cube = CubeMap::from_latlong(map, resolution);
-            Ok(Lighting::from_rgb(basis, &cube.texels))
+/// The lighting of one environment map in one basis, at any rotation about +Y. Built once per
+/// run (the cube filter's overlap weights and the unrotated SH projection are the expensive
+/// parts), evaluated once per frame.
+pub struct LightingProjector<'a> {
+    env: &'a LatLongMap,
+    basis: Basis,
+    method: Method,
+}
+
+enum Method {
+    /// The sparse box filter from the lat-long grid to the cube texels, applied to the rotated
+    /// map each frame.
+    Cube(LatLongToCube),
+    /// The unrotated map's SH coefficients (exact per-texel integrals, the map read as
+    /// piecewise constant), rotated in SH space each frame.
+    Sh { order: usize, unrotated: Vec<[f64; 3]> },
+}
+
+impl<'a> LightingProjector<'a> {
+    pub fn new(env: &'a LatLongMap, basis: Basis) -> Result<LightingProjector<'a>> {
+        let method = match basis {
+            Basis::Cube { resolution } => Method::Cube(LatLongToCube::new(env.width(), env.height(), resolution)),
+            Basis::Sh { order } => Method::Sh { order, unrotated: formats::sh::project_latlong(env, order) },
+            Basis::Haar { .. } => return Err(RelightError::UnsupportedBasis(basis)),
+        };
+        Ok(LightingProjector { env, basis, method })
+    }
+
+    pub fn basis(&self) -> Basis {
+        self.basis
+    }
+
+    /// The unrotated environment map.
+    pub fn env(&self) -> &'a LatLongMap {
+        self.env
+    }
+
+    /// The lighting with the map rotated by `rotation_deg` about +Y.
+    ///
+    /// cube:R: the filter applied to [`LatLongMap::rotated_y`] (a whole-column roll when the
+    /// angle is a multiple of 360°/W, else resampled linearly in u). sh:L: the unrotated
+    /// coefficients rotated exactly ([`rotate_sh_about_y`]), which equals projecting the
+    /// rolled map to rounding (tested) and costs O(L²) instead of a pass over the map.
+    pub fn lighting(&self, rotation_deg: f64) -> Lighting {
+        match &self.method {
+            Method::Cube(filter) => {
+                let texels = if rotation_deg.rem_euclid(360.0) == 0.0 {
+                    filter.apply(self.env).texels
+                } else {
+                    filter.apply(&self.env.rotated_y(rotation_deg)).texels
+                };
+                Lighting::from_rgb(self.basis, &texels)
+            }
+            Method::Sh { order, unrotated } => {
+                Lighting::from_rgb(self.basis, &rotate_sh_about_y(unrotated, *order, rotation_deg))
+            }
         }
-        Basis::Sh { order } => Ok(Lighting::from_rgb(basis, &formats::sh::project_latlong(map, order))),
-        Basis::Haar { .. } => Err(RelightError::UnsupportedBasis(basis)),
+    }
+}
+
+/// SH coefficients of a function rotated by `degrees` about +Y (right-handed), in the
+/// [`formats::sh`] basis.
+///
+/// The SH azimuth φ of `formats::sh` turns by +α under a right-handed rotation about +Y, and
+/// band l's pair (m, −m) goes with (cos mφ, sin mφ). The rotated function is f(φ − α), so
+/// each pair turns by mα: c′_{l,m} = c_{l,m} cos mα − c_{l,−m} sin mα,
+/// c′_{l,−m} = c_{l,m} sin mα + c_{l,−m} cos mα, and the zonal m = 0 terms stay (Green,
+/// "Spherical Harmonic Lighting: The Gritty Details", 2003, §"Rotation about the z-axis", with
+/// the polar axis here +Y).
+pub fn rotate_sh_about_y(coeffs: &[[f64; 3]], order: usize, degrees: f64) -> Vec<[f64; 3]> {
+    assert_eq!(coeffs.len(), order * order, "order {order} has {} coefficients", order * order);
+    let alpha = degrees.to_radians();
+    let mut out = coeffs.to_vec();
+    for m in 1..order {
+        let (sin, cos) = (m as f64 * alpha).sin_cos();
+        for l in m..order {
+            let (pos, neg) = (formats::sh::index(l, m as i64), formats::sh::index(l, -(m as i64)));
+            for c in 0..3 {
+                out[pos][c] = coeffs[pos][c] * cos - coeffs[neg][c] * sin;
+                out[neg][c] = coeffs[pos][c] * sin + coeffs[neg][c] * cos;
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use formats::image::RgbImage;
+
+    /// An asymmetric map with content in every band.
+    fn test_map(width: usize) -> LatLongMap {
+        let height = width / 2;
+        let mut image = RgbImage::new(width, height);
+        for y in 0..height {
+            for x in 0..width {
+                let v = ((x * 7 + y * 3) % 11) as f32 + if x < width / 3 && y < height / 2 { 5.0 } else { 0.0 };
+                image.set(x, y, [v, 0.5 * v + y as f32, (x % 5) as f32]);
+            }
+        }
+        LatLongMap { image }
+    }
+
+    #[test]
+    fn sh_rotation_equals_projecting_the_rolled_map() {
+        let map = test_map(64);
+        let order = 8;
+        let unrotated = formats::sh::project_latlong(&map, order);
+        // Multiples of 360°/64 = 5.625°: rotated_y is an exact column roll.
+        for degrees in [90.0, 45.0, -135.0, 5.625] {
+            let expected = formats::sh::project_latlong(&map.rotated_y(degrees), order);
+            let rotated = rotate_sh_about_y(&unrotated, order, degrees);
+            let scale: f64 = expected.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
+            for (i, (a, b)) in rotated.iter().zip(&expected).enumerate() {
+                for c in 0..3 {
+                    assert!((a[c] - b[c]).abs() < 1e-9 * scale, "{degrees}°, coefficient {i}: {} vs {}", a[c], b[c]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn haar_lighting_is_not_projected_here() {
+        let map = test_map(16);
+        assert!(matches!(
+            LightingProjector::new(&map, Basis::Haar { resolution: 4 }),
+            Err(RelightError::UnsupportedBasis(_))
+        ));
     }
 }

@@ -153,7 +153,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     let mut image = None;
     let mut timings = Vec::with_capacity(frames);
     for k in 0..frames {
-        let frame = relighter.frame(frame_rotation(args.rotate_y, k, frames))?;
+        let frame = relighter.frame(frame_rotation(args.rotate_y, k, frames));
         timings.push(frame.timing);
         image.get_or_insert(frame.image);
         progress.inc(1);

@@ -3,13 +3,12 @@
 
 use crate::error::{RelightError, Result};
 use crate::gbuffer::GBuffer;
-use crate::lighting::{self, Lighting};
+use crate::lighting::{Lighting, LightingProjector};
 use crate::model::{Model, TransportModel};
 use formats::envmap::LatLongMap;
 use formats::image::RgbImage;
 use formats::sidecar::RowMeaning;
 use rayon::prelude::*;
-use std::borrow::Cow;
 use std::time::{Duration, Instant};
 
 /// How outputs become an image.
@@ -46,13 +45,14 @@ pub struct Frame {
 /// A model, an environment map and an image target, ready to render frames.
 pub struct Relighter<'a> {
     model: &'a Model,
-    env: &'a LatLongMap,
+    projector: LightingProjector<'a>,
     target: ImageTarget,
 }
 
 impl<'a> Relighter<'a> {
-    /// Checks that the target fits the model's rows: pixel rows need a pixel target of their
-    /// size (and albedo applied), vertex rows a vertex target with one albedo per vertex.
+    /// Checks that the target fits the model's rows (pixel rows need a pixel target of their
+    /// size and albedo applied, vertex rows a vertex target with one albedo per vertex) and
+    /// builds the lighting projector for the map's size.
     pub fn new(model: &'a Model, env: &'a LatLongMap, target: ImageTarget) -> Result<Relighter<'a>> {
         let layout = model.layout();
         match (&layout.rows, &target) {
@@ -77,13 +77,14 @@ impl<'a> Relighter<'a> {
             (RowMeaning::Vertices { .. }, _) => return Err(RelightError::UnsupportedRows("vertices without a G-buffer")),
             (RowMeaning::GatherSamples { .. }, _) => return Err(RelightError::UnsupportedRows("gather samples")),
         }
-        Ok(Relighter { model, env, target })
+        let projector = LightingProjector::new(env, layout.basis)?;
+        Ok(Relighter { model, projector, target })
     }
 
-    /// The lighting of a frame: the map rotated by `rotation_deg` about +Y, projected into the
-    /// model's basis.
-    pub fn lighting(&self, rotation_deg: f64) -> Result<Lighting> {
-        lighting::project(&rotated(self.env, rotation_deg), self.model.layout().basis)
+    /// The lighting of a frame: the map rotated by `rotation_deg` about +Y, in the model's
+    /// basis.
+    pub fn lighting(&self, rotation_deg: f64) -> Lighting {
+        self.projector.lighting(rotation_deg)
     }
 
     /// Each output's radiance under `lighting`: the model's synthesis, times the output's
@@ -104,10 +105,9 @@ impl<'a> Relighter<'a> {
     }
 
     /// Renders one frame with the lighting rotated by `rotation_deg` about +Y.
-    pub fn frame(&self, rotation_deg: f64) -> Result<Frame> {
+    pub fn frame(&self, rotation_deg: f64) -> Frame {
         let start = Instant::now();
-        let env = rotated(self.env, rotation_deg);
-        let lighting = lighting::project(&env, self.model.layout().basis)?;
+        let lighting = self.projector.lighting(rotation_deg);
         let projected = Instant::now();
         let radiance = self.output_radiance(&lighting);
         let synthesised = Instant::now();
@@ -115,30 +115,21 @@ impl<'a> Relighter<'a> {
             ImageTarget::Pixels { width, height } => {
                 RgbImage { width: *width, height: *height, pixels: radiance }
             }
-            ImageTarget::Vertices { gbuffer, .. } => gbuffer.resolve(&radiance, &env),
+            ImageTarget::Vertices { gbuffer, .. } => gbuffer.resolve(&radiance, self.projector.env(), rotation_deg),
         };
         let done = Instant::now();
-        Ok(Frame {
+        Frame {
             image,
             timing: FrameTiming {
                 projection: projected - start,
                 synthesis: synthesised - projected,
                 image: done - synthesised,
             },
-        })
+        }
     }
 }
 
 /// Rotation of frame `k` of `frames`: `base_deg + k·360°/frames`.
 pub fn frame_rotation(base_deg: f64, k: usize, frames: usize) -> f64 {
     base_deg + 360.0 * k as f64 / frames as f64
-}
-
-/// The map rotated, borrowed when the rotation is a whole number of turns.
-fn rotated(env: &LatLongMap, degrees: f64) -> Cow<'_, LatLongMap> {
-    if degrees.rem_euclid(360.0) == 0.0 {
-        Cow::Borrowed(env)
-    } else {
-        Cow::Owned(env.rotated_y(degrees))
-    }
 }

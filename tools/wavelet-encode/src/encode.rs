@@ -90,6 +90,8 @@ pub struct EncodeStatistics {
     /// Smallest and mean per-row kept-energy fraction (rows with no energy count as 1).
     pub min_row_kept_fraction: f64,
     sum_row_kept_fraction: f64,
+    /// Σ over rows of ‖row − roŵ‖²/‖row‖² (rows with no energy count 0).
+    sum_row_relative_error: f64,
     /// Largest quantisation step of any row (0 without quantisation).
     pub max_quantization_step: f64,
 }
@@ -107,6 +109,9 @@ impl EncodeStatistics {
         self.error_energy += row.error_energy;
         self.min_row_kept_fraction = self.min_row_kept_fraction.min(fraction);
         self.sum_row_kept_fraction += fraction;
+        if row.total_energy > 0.0 {
+            self.sum_row_relative_error += row.error_energy / row.total_energy;
+        }
         self.max_quantization_step = self.max_quantization_step.max(row.step as f64);
     }
     pub fn mean_row_kept_fraction(&self) -> f64 {
@@ -115,6 +120,11 @@ impl EncodeStatistics {
     /// Fraction of the matrix's energy kept (before quantisation).
     pub fn kept_energy_fraction(&self) -> f64 {
         if self.total_energy == 0.0 { 1.0 } else { self.kept_energy / self.total_energy }
+    }
+    /// RMS over rows of each row's relative L2 error: unlike [`Self::relative_error`] it is not
+    /// dominated by the brightest rows (pixels that see the environment directly).
+    pub fn row_relative_error_rms(&self) -> f64 {
+        if self.rows == 0 { 0.0 } else { (self.sum_row_relative_error / self.rows as f64).sqrt() }
     }
     /// ‖T − T̂‖_F / ‖T‖_F of the stored matrix.
     pub fn relative_error(&self) -> f64 {

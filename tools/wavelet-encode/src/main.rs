@@ -360,6 +360,7 @@ fn output_sidecar(
         "row_kept_energy_fraction_min": stats.min_row_kept_fraction,
         "row_kept_energy_fraction_mean": stats.mean_row_kept_fraction(),
         "relative_frobenius_error": stats.relative_error(),
+        "row_relative_error_rms": stats.row_relative_error_rms(),
         "max_quantization_step": stats.max_quantization_step,
         "dense_f32_bytes": dense_bytes,
         "npz_bytes": npz_bytes,

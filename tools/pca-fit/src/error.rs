@@ -1,0 +1,37 @@
+//! Typed errors of the PCA library. The CLI adds the input file names.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum PcaError {
+    #[error("the matrix has no rows or no columns ({rows}×{cols})")]
+    EmptyInput { rows: usize, cols: usize },
+    #[error("row {row}, column {col} is {value}: every value must be finite")]
+    NonFinite { row: usize, col: usize, value: f32 },
+    #[error("labels have {labels} entries but the matrix has {rows} rows")]
+    LabelsLength { labels: usize, rows: usize },
+    #[error("label {value} at row {row} is negative")]
+    NegativeLabel { row: usize, value: i64 },
+    #[error("--mode cpca needs --labels (a clustering of the rows, e.g. from `cluster`)")]
+    MissingLabels,
+    #[error("--labels applies to --mode cpca only; {mode} is one global subspace")]
+    LabelsNotUsed { mode: &'static str },
+    #[error("--iterate applies to --mode cpca only")]
+    IterateNeedsClusters,
+    #[error("energy fraction {0} must be in [0, 1]")]
+    BadEnergy(f64),
+    #[error("tolerance {0} must be finite and >= 0")]
+    BadTolerance(f64),
+    #[error("{rows} rows are not a whole number of outputs with {channels} channels")]
+    Channels { rows: usize, channels: usize },
+    #[error("lighting has {found} coefficients, the model has {expected} columns")]
+    LightingLength { found: usize, expected: usize },
+    #[error("output buffer holds {found} outputs, the model has {expected}")]
+    OutputLength { found: usize, expected: usize },
+    #[error("the SVD of cluster {cluster} did not converge")]
+    SvdFailed { cluster: usize },
+    #[error("{path}: not a pca-fit model: {what}")]
+    BadModel { path: PathBuf, what: String },
+    #[error(transparent)]
+    Format(#[from] formats::FormatError),
+}

@@ -1,0 +1,99 @@
+//! Relighting straight from the compressed model (Sloan et al. 2003, §4).
+//!
+//! A row's value under lighting L is x·L ≈ (μ_k + Σ_j c_j b_kj)·L = μ_k·L + Σ_j c_j (b_kj·L).
+//! Per frame the lighting is projected once onto every cluster mean and basis vector
+//! (K·(R+1)·d multiply-adds per colour channel, [`PcaModel::project_lighting`]); after that
+//! each row costs R multiply-adds per channel ([`PcaModel::relight_into`]), independent of
+//! the number of lighting coefficients d.
+
+use crate::{PcaError, PcaModel};
+use rayon::prelude::*;
+
+/// The lighting of one frame, projected onto the model (f64 dot products).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProjectedLighting {
+    /// μ_k·L per cluster, RGB.
+    pub means: Vec<[f64; 3]>,
+    /// b_kj·L per cluster and basis vector, `clusters × max_rank`, RGB.
+    pub bases: Vec<[f64; 3]>,
+}
+
+fn dot_rgb(v: &[f32], lighting: &[[f32; 3]]) -> [f64; 3] {
+    let mut acc = [0.0f64; 3];
+    for (&x, l) in v.iter().zip(lighting) {
+        for c in 0..3 {
+            acc[c] += x as f64 * l[c] as f64;
+        }
+    }
+    acc
+}
+
+/// Outputs per parallel task.
+const OUTPUT_CHUNK: usize = 4096;
+
+impl PcaModel {
+    /// Number of outputs (vertices or pixels): rows / channels.
+    pub fn outputs(&self) -> usize {
+        self.rows / self.channels
+    }
+
+    /// Projects `lighting` (one RGB triple per matrix column, in the transport's basis) onto
+    /// every cluster mean and basis vector.
+    pub fn project_lighting(&self, lighting: &[[f32; 3]]) -> Result<ProjectedLighting, PcaError> {
+        if lighting.len() != self.cols {
+            return Err(PcaError::LightingLength { found: lighting.len(), expected: self.cols });
+        }
+        let means = (0..self.clusters).into_par_iter().map(|k| dot_rgb(self.mean(k), lighting)).collect();
+        let bases = (0..self.clusters * self.max_rank)
+            .into_par_iter()
+            .map(|t| {
+                let (k, j) = (t / self.max_rank, t % self.max_rank);
+                if j < self.ranks[k] {
+                    dot_rgb(self.basis(k, j), lighting)
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
+        Ok(ProjectedLighting { means, bases })
+    }
+
+    /// RGB of every output under the projected lighting. With 3 channels, row `3o + c` gives
+    /// channel c of output o (lit by the lighting's channel c); with 1 channel, row o gives all
+    /// three channels of output o. `out.len()` must be [`PcaModel::outputs`].
+    pub fn relight_into(&self, p: &ProjectedLighting, out: &mut [[f32; 3]]) -> Result<(), PcaError> {
+        if out.len() != self.outputs() {
+            return Err(PcaError::OutputLength { found: out.len(), expected: self.outputs() });
+        }
+        let r = self.max_rank;
+        let row_value = |row: usize, c: usize| -> f32 {
+            let k = self.labels[row] as usize;
+            let coefficients = &self.coefficients[row * r..row * r + self.ranks[k]];
+            let projected = &p.bases[k * r..k * r + self.ranks[k]];
+            let mut acc = p.means[k][c];
+            for (&a, b) in coefficients.iter().zip(projected) {
+                acc += a as f64 * b[c];
+            }
+            acc as f32
+        };
+        out.par_chunks_mut(OUTPUT_CHUNK).enumerate().for_each(|(chunk, out)| {
+            for (i, rgb) in out.iter_mut().enumerate() {
+                let o = chunk * OUTPUT_CHUNK + i;
+                *rgb = if self.channels == 3 {
+                    [row_value(3 * o, 0), row_value(3 * o + 1, 1), row_value(3 * o + 2, 2)]
+                } else {
+                    [row_value(o, 0), row_value(o, 1), row_value(o, 2)]
+                };
+            }
+        });
+        Ok(())
+    }
+
+    /// [`PcaModel::project_lighting`] then [`PcaModel::relight_into`].
+    pub fn relight(&self, lighting: &[[f32; 3]]) -> Result<Vec<[f32; 3]>, PcaError> {
+        let p = self.project_lighting(lighting)?;
+        let mut out = vec![[0.0; 3]; self.outputs()];
+        self.relight_into(&p, &mut out)?;
+        Ok(out)
+    }
+}

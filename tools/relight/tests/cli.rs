@@ -1,0 +1,232 @@
+//! The `relight` binary: exit codes, no output on error, the timings JSON, `--help`.
+
+mod common;
+
+use formats::basis::Basis;
+use formats::npy::DenseMatrix;
+use formats::scene::Scene;
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A fresh directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("relight-cli").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn relight(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_relight")).args(args).output().expect("runs relight")
+}
+
+fn os<P: AsRef<std::ffi::OsStr> + ?Sized>(p: &P) -> &std::ffi::OsStr {
+    p.as_ref()
+}
+
+fn transport_sidecar(basis: Basis, rows: RowMeaning, channels: usize, scene: Option<SceneRef>) -> Sidecar {
+    Sidecar {
+        kind: "transport".into(),
+        basis: Some(basis),
+        rows: Some(rows),
+        channels,
+        albedo_applied: true,
+        scene,
+        shape: None,
+        parameters: Default::default(),
+        statistics: Default::default(),
+        command: vec!["tests/cli.rs".into()],
+        created_by: "relight tests".into(),
+    }
+}
+
+/// Writes `matrix` and its sidecar as `dir/name.npy(.json)`.
+fn write_model(dir: &Path, name: &str, matrix: &DenseMatrix, sidecar: &Sidecar) -> PathBuf {
+    let path = dir.join(format!("{name}.npy"));
+    formats::npy::write_matrix(&path, matrix).unwrap();
+    sidecar::write(&sidecar::sidecar_path(&path), sidecar).unwrap();
+    path
+}
+
+/// A 4 × 2 pixel model on cube:4 and a 32 × 16 environment map.
+fn pixel_fixture(dir: &Path) -> (PathBuf, PathBuf) {
+    let basis = Basis::Cube { resolution: 4 };
+    let mut m = DenseMatrix::zeros(8, basis.len());
+    for (i, v) in m.data.iter_mut().enumerate() {
+        *v = (i % 13) as f32 * 1e-2;
+    }
+    let rows = RowMeaning::Pixels { width: 4, height: 2, camera: 0, pixel_samples: 1 };
+    let model = write_model(dir, "pixels", &m, &transport_sidecar(basis, rows, 1, None));
+    let env = dir.join("env.exr");
+    formats::image::write_exr(&env, &common::smooth_env(32).image).unwrap();
+    (model, env)
+}
+
+fn assert_failed_without_output(out: &Output, output_file: &Path, expect_in_message: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "exit code; stderr: {stderr}");
+    assert!(stderr.starts_with("relight: error: "), "{stderr}");
+    for what in expect_in_message {
+        assert!(stderr.contains(what), "stderr should mention '{what}': {stderr}");
+    }
+    assert!(!output_file.exists(), "no output on error");
+    assert!(!sidecar::sidecar_path(output_file).exists(), "no output sidecar on error");
+}
+
+#[test]
+fn pixel_model_writes_image_sidecar_png_and_timings() {
+    let dir = scratch("ok");
+    let (model, env) = pixel_fixture(&dir);
+    let (out, png, timings) = (dir.join("out.exr"), dir.join("out.png"), dir.join("t.json"));
+    let result = relight(&[
+        os(&model), os("--env"), os(&env), os("--frames"), os("3"), os("--threads"), os("2"),
+        os("--rotate-y"), os("-45"), os("--quiet"), os("-o"), os(&out), os("--png"), os(&png),
+        os("--timings"), os(&timings),
+    ]);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let image = formats::image::read_rgb(&out).unwrap();
+    assert_eq!((image.width, image.height), (4, 2));
+    assert!(png.exists());
+
+    let out_sidecar = sidecar::read(&sidecar::sidecar_path(&out)).unwrap();
+    assert_eq!(out_sidecar.kind, "image");
+    assert_eq!(out_sidecar.parameters["rotate_y_deg"], -45.0);
+    assert!(out_sidecar.parameters["model"].as_str().unwrap().ends_with("pixels.npy"));
+    assert!(out_sidecar.parameters["env"].as_str().unwrap().ends_with("env.exr"));
+
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&timings).unwrap()).unwrap();
+    assert_eq!(t["frames"], 3);
+    assert_eq!(t["threads"], 2);
+    assert_eq!(t["rows"], 8);
+    assert_eq!(t["cols"], 96);
+    for stage in ["projection", "synthesis", "image", "total"] {
+        assert!(t["median_ms"][stage].as_f64().unwrap() >= 0.0, "median_ms.{stage}");
+    }
+}
+
+#[test]
+fn matrix_not_matching_its_sidecar_is_refused_naming_both_files() {
+    let dir = scratch("shape");
+    let (model, env) = pixel_fixture(&dir);
+    // The sidecar claims a 3 × 3 image: 9 rows, the matrix has 8.
+    let basis = Basis::Cube { resolution: 4 };
+    let rows = RowMeaning::Pixels { width: 3, height: 3, camera: 0, pixel_samples: 1 };
+    sidecar::write(&sidecar::sidecar_path(&model), &transport_sidecar(basis, rows, 1, None)).unwrap();
+    let out = dir.join("out.exr");
+    let result = relight(&[os(&model), os("--env"), os(&env), os("-o"), os(&out)]);
+    assert_failed_without_output(&result, &out, &["pixels.npy", "pixels.npy.json", "8 × 96", "9 × 96"]);
+}
+
+#[test]
+fn missing_sidecar_and_unknown_basis_are_refused() {
+    let dir = scratch("sidecar");
+    let (model, env) = pixel_fixture(&dir);
+    let out = dir.join("out.exr");
+    let other = dir.join("elsewhere.json");
+    let result = relight(&[os(&model), os("--env"), os(&env), os("--sidecar"), os(&other), os("-o"), os(&out)]);
+    assert_failed_without_output(&result, &out, &["elsewhere.json"]);
+
+    let json = std::fs::read_to_string(sidecar::sidecar_path(&model)).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value["basis"] = serde_json::json!({"kind": "spherical-wavelets", "resolution": 4});
+    std::fs::write(sidecar::sidecar_path(&model), value.to_string()).unwrap();
+    let result = relight(&[os(&model), os("--env"), os(&env), os("-o"), os(&out)]);
+    assert_failed_without_output(&result, &out, &["pixels.npy.json"]);
+}
+
+#[test]
+fn truncated_matrix_is_refused() {
+    let dir = scratch("truncated");
+    let (model, env) = pixel_fixture(&dir);
+    let bytes = std::fs::read(&model).unwrap();
+    std::fs::write(&model, &bytes[..bytes.len() - 100]).unwrap();
+    let out = dir.join("out.exr");
+    let result = relight(&[os(&model), os("--env"), os(&env), os("-o"), os(&out)]);
+    assert_failed_without_output(&result, &out, &["pixels.npy", "truncated"]);
+}
+
+#[test]
+fn non_finite_environment_is_refused() {
+    let dir = scratch("nan");
+    let (model, _) = pixel_fixture(&dir);
+    let env = dir.join("nan.exr");
+    // formats refuses to write NaN, so write the file with the exr crate directly.
+    exr::prelude::write_rgb_file(&env, 32, 16, |x, y| if (x, y) == (5, 3) { (f32::NAN, 0.0, 0.0) } else { (1.0, 1.0, 1.0) })
+        .unwrap();
+    let out = dir.join("out.exr");
+    let result = relight(&[os(&model), os("--env"), os(&env), os("-o"), os(&out)]);
+    assert_failed_without_output(&result, &out, &["nan.exr", "environment map"]);
+}
+
+fn bunny_scene_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/bunny/bunny_on_plane.gltf")
+}
+
+/// A vertex model of the bunny scene (sh:2, one grey row per vertex) with the given hash.
+fn vertex_fixture(dir: &Path, scene: &Scene, content_hash: &str, scene_path: &Path) -> PathBuf {
+    let basis = Basis::Sh { order: 2 };
+    let mut m = DenseMatrix::zeros(scene.positions.len(), basis.len());
+    for v in 0..scene.positions.len() {
+        // Unshadowed clamped cosine about the normal: k_0·Y_00 term + band 1.
+        let n = scene.normals[v].as_dvec3();
+        let mut y = [0.0; 4];
+        formats::sh::eval(2, n, &mut y);
+        for (i, yi) in y.iter().enumerate() {
+            let l = if i == 0 { 0 } else { 1 };
+            m.row_mut(v)[i] = (formats::sh::clamped_cosine_convolution(l) * yi) as f32;
+        }
+    }
+    let scene_ref = SceneRef { path: scene_path.to_path_buf(), content_hash: content_hash.into() };
+    let mut sc = transport_sidecar(basis, RowMeaning::Vertices { count: scene.positions.len() }, 1, Some(scene_ref));
+    sc.albedo_applied = false;
+    write_model(dir, "vertices", &m, &sc)
+}
+
+#[test]
+fn vertex_model_renders_through_the_scene_camera_and_checks_the_scene_hash() {
+    let dir = scratch("vertices");
+    let scene_path = bunny_scene_path();
+    let scene = Scene::load(&scene_path).unwrap();
+    let env = dir.join("env.exr");
+    formats::image::write_exr(&env, &common::smooth_env(32).image).unwrap();
+
+    // The right hash, recorded under a path that does not exist; --scene gives the real one.
+    let model = vertex_fixture(&dir, &scene, &scene.content_hash, Path::new("/nonexistent/scene.gltf"));
+    let out = dir.join("out.exr");
+    let args = [
+        os(&model), os("--env"), os(&env), os("--scene"), os(&scene_path), os("--width"), os("24"),
+        os("--pixel-samples"), os("1"), os("--quiet"), os("-o"), os(&out),
+    ];
+    let result = relight(&args);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let image = formats::image::read_rgb(&out).unwrap();
+    assert_eq!((image.width, image.height), (24, 24), "height from the camera's aspect ratio 1");
+    let out_sidecar = sidecar::read(&sidecar::sidecar_path(&out)).unwrap();
+    assert_eq!(out_sidecar.scene.unwrap().content_hash, scene.content_hash);
+
+    // A wrong hash: refused even though --scene names the file.
+    std::fs::remove_file(&out).unwrap();
+    std::fs::remove_file(sidecar::sidecar_path(&out)).unwrap();
+    let model = vertex_fixture(&dir, &scene, "0123456789abcdef", &scene_path);
+    let result = relight(&args);
+    assert_failed_without_output(&result, &out, &["content hash", "0123456789abcdef", "bunny_on_plane.gltf"]);
+    // Without --scene the sidecar's path is used, and the hash still checked.
+    let result = relight(&[os(&model), os("--env"), os(&env), os("--quiet"), os("-o"), os(&out)]);
+    assert_failed_without_output(&result, &out, &["content hash"]);
+}
+
+#[test]
+fn help_renders_every_flag() {
+    let result = relight(&[os("--help")]);
+    assert!(result.status.success());
+    let help = String::from_utf8_lossy(&result.stdout);
+    for flag in [
+        "--env", "--rotate-y", "--exposure", "--frames", "--scene", "--width", "--height", "--pixel-samples",
+        "--seed", "--threads", "--quiet", "--sidecar", "--output", "--png", "--timings", "--version",
+    ] {
+        assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
+    }
+    let result = relight(&[os("--env")]);
+    assert_eq!(result.status.code(), Some(2), "usage error");
+}
