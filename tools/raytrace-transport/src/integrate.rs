@@ -16,7 +16,7 @@
 //! (they are part of the texel's area) but cast no ray either.
 
 use crate::strata::Strata;
-use crate::texels::TexelTable;
+use crate::texels::{DirectionBatch, TexelTable};
 use glam::Vec3;
 use std::f64::consts::FRAC_1_PI;
 use trace::sampling::Rng;
@@ -97,32 +97,25 @@ impl RayOrigins {
     }
 }
 
-/// A sample direction above the horizon waiting for its visibility ray, with its weight
-/// J·cos (zeroed when occluded).
-#[derive(Clone, Copy, Debug)]
-struct Candidate {
-    dir: Vec3,
-    weighted: f64,
-}
-
-/// A texel of the current face row: its index, its candidates `first..end` in the batch, and
-/// the Jacobian sum of all its samples (those below the horizon included).
+/// A texel of the current face row: its index and its samples `first..end` in the batch.
 #[derive(Clone, Copy, Debug)]
 struct PendingTexel {
     texel: usize,
     first: usize,
     end: usize,
-    jacobian_sum: f64,
 }
 
 /// Per-thread buffers, allocated once per worker and reused for every row.
 #[derive(Clone, Debug)]
 pub struct Scratch {
-    corner_dots: Vec<f32>,
-    /// Samples of one face row of texels: generated first, then traced in one tight loop
-    /// (the sampling arithmetic and the BVH traversal do not interleave), then accumulated.
-    batch: Vec<Candidate>,
+    /// Per texel column of the current face: max over its two edges of a·(n·s_axis).
+    column_max: Vec<f32>,
+    /// Samples of one face row of texels: coordinates drawn first, then all directions in
+    /// one vectorised pass, then traced and accumulated texel by texel.
+    batch: DirectionBatch,
     pending: Vec<PendingTexel>,
+    /// Visible samples of the current texel: direction and J·cos (SH only).
+    visible: Vec<(Vec3, f64)>,
     sh_sum: Vec<f64>,
     /// Values of the L² basis functions at one direction.
     pub sh_values: Vec<f64>,
@@ -136,9 +129,10 @@ impl Scratch {
             Projection::Sh { order } => order * order,
         };
         Scratch {
-            corner_dots: vec![0.0; (r + 1) * (r + 1)],
-            batch: Vec::with_capacity(r * texel_samples),
+            column_max: vec![0.0; r],
+            batch: DirectionBatch::with_capacity(r * texel_samples),
             pending: Vec::with_capacity(r),
+            visible: Vec::with_capacity(texel_samples),
             sh_sum: vec![0.0; sh_len],
             sh_values: vec![0.0; sh_len],
         }
@@ -158,6 +152,10 @@ impl Integrator<'_> {
     /// Integrates the transport of a point with unit shading normal `normal`, whose rays leave
     /// from `origins`, and hands each non-zero column to `emit(column, value)` (each column at
     /// most once; columns not emitted are zero).
+    ///
+    /// The horizon test is separable: on a face, n·d(a, b) = n·m + a (n·u) + b (n·v) is linear
+    /// in (a, b), so its maximum over a texel's four corners is n·m plus the larger edge term
+    /// of the texel's column plus that of its row; the texel is wholly below iff that is ≤ 0.
     pub fn point(
         &self,
         normal: Vec3,
@@ -168,73 +166,85 @@ impl Integrator<'_> {
         mut emit: impl FnMut(usize, f64),
     ) {
         let r = self.table.resolution();
-        let side = r + 1;
         let samples = self.strata.count();
         let texels_per_face = (r * r) as u64;
+        let edges = self.table.edges();
         if let Projection::Sh { .. } = self.projection {
             scratch.sh_sum.fill(0.0);
         }
         for face in 0..6 {
-            let dots = &mut scratch.corner_dots[..side * side];
-            for (dot, corner) in dots.iter_mut().zip(self.table.face_corners(face)) {
-                *dot = normal.dot(*corner);
-            }
-            // The face is a rectangle too: wholly below iff its four corners are.
-            if [0, r, r * side, side * side - 1].iter().all(|&c| dots[c] <= 0.0) {
+            let frame = self.table.face(face);
+            let centre = normal.dot(frame.major);
+            let along_s = normal.dot(frame.s_axis);
+            let along_t = normal.dot(frame.t_axis);
+            if centre + along_s.abs() + along_t.abs() <= 0.0 {
                 counts.texels_below_horizon += texels_per_face;
                 counts.samples_below_horizon += texels_per_face * samples as u64;
                 continue;
             }
+            for (max, e) in scratch.column_max.iter_mut().zip(edges.windows(2)) {
+                *max = (e[0] * along_s).max(e[1] * along_s);
+            }
             for row in 0..r {
-                // 1. Sample every texel of the row that is not wholly below the horizon.
+                let row_max = centre + (edges[row] * along_t).max(edges[row + 1] * along_t);
+                // 1. Draw the samples of every texel of the row above the horizon.
                 scratch.batch.clear();
                 scratch.pending.clear();
                 for col in 0..r {
-                    let c00 = row * side + col;
-                    if dots[c00] <= 0.0 && dots[c00 + 1] <= 0.0 && dots[c00 + side] <= 0.0 && dots[c00 + side + 1] <= 0.0 {
+                    if row_max + scratch.column_max[col] <= 0.0 {
                         counts.texels_below_horizon += 1;
                         counts.samples_below_horizon += samples as u64;
                         continue;
                     }
                     let first = scratch.batch.len();
-                    let mut jacobian_sum = 0.0f64;
                     for k in 0..samples {
                         let (fs, ft) = self.strata.sample(k, rng);
-                        let (dir, jacobian) = self.table.sample(face, row, col, fs, ft);
-                        jacobian_sum += jacobian as f64;
-                        let cos = normal.dot(dir);
-                        if cos > 0.0 {
-                            scratch.batch.push(Candidate { dir, weighted: jacobian as f64 * cos as f64 });
-                        } else {
-                            counts.samples_below_horizon += 1;
-                        }
+                        scratch.batch.push(self.table.coordinate(col, fs), self.table.coordinate(row, ft));
                     }
                     let texel = (face * r + row) * r + col;
-                    scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), jacobian_sum });
+                    scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len() });
                 }
-                // 2. Visibility.
-                if self.shadowed {
-                    counts.transport_rays += scratch.batch.len() as u64;
-                    for c in &mut scratch.batch {
-                        if self.accel.occluded(origins.for_direction(c.dir), c.dir, f32::INFINITY) {
-                            c.weighted = 0.0;
+                if scratch.pending.is_empty() {
+                    continue;
+                }
+                // 2. Directions and Jacobians, vectorised.
+                frame.directions(&mut scratch.batch);
+                // 3. Visibility and weights w_k = ΔΩ J_k / ΣJ, with the 1/π of the BRDF.
+                for p in &scratch.pending {
+                    let mut jacobian_sum = 0.0f64;
+                    let mut visible_sum = 0.0f64;
+                    scratch.visible.clear();
+                    for i in p.first..p.end {
+                        let dir = scratch.batch.direction(i);
+                        let jacobian = scratch.batch.jacobian[i] as f64;
+                        jacobian_sum += jacobian;
+                        let cos = normal.dot(dir);
+                        if cos <= 0.0 {
+                            counts.samples_below_horizon += 1;
+                            continue;
+                        }
+                        if self.shadowed {
+                            counts.transport_rays += 1;
+                            if self.accel.occluded(origins.for_direction(dir), dir, f32::INFINITY) {
+                                continue;
+                            }
+                        }
+                        let weighted = jacobian * cos as f64;
+                        visible_sum += weighted;
+                        if let Projection::Sh { .. } = self.projection {
+                            scratch.visible.push((dir, weighted));
                         }
                     }
-                }
-                // 3. Weights w_k = ΔΩ J_k / ΣJ, and the 1/π of the diffuse BRDF.
-                for p in &scratch.pending {
-                    let visible = &scratch.batch[p.first..p.end];
-                    let visible_sum: f64 = visible.iter().map(|c| c.weighted).sum();
                     if visible_sum == 0.0 {
                         continue;
                     }
-                    let scale = self.table.solid_angle(p.texel) * FRAC_1_PI / p.jacobian_sum;
+                    let scale = self.table.solid_angle(p.texel) * FRAC_1_PI / jacobian_sum;
                     match self.projection {
                         Projection::Texels => emit(p.texel, visible_sum * scale),
                         Projection::Sh { order } => {
-                            for c in visible.iter().filter(|c| c.weighted > 0.0) {
-                                formats::sh::eval(order, c.dir.as_dvec3(), &mut scratch.sh_values);
-                                let w = c.weighted * scale;
+                            for &(dir, weighted) in &scratch.visible {
+                                formats::sh::eval(order, dir.as_dvec3(), &mut scratch.sh_values);
+                                let w = weighted * scale;
                                 for (sum, y) in scratch.sh_sum.iter_mut().zip(&scratch.sh_values) {
                                     *sum += w * y;
                                 }

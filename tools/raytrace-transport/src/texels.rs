@@ -1,4 +1,5 @@
-//! Cube-map texel geometry for one resolution, precomputed once per run.
+//! Cube-map texel geometry for one resolution, precomputed once per run, and the mapping of
+//! sample points to directions.
 //!
 //! Every face is the gnomonic projection of a plane at unit distance: a point with face
 //! coordinates (a, b) = (2s − 1, 2t − 1) ∈ [−1, 1]² has the unnormalised direction
@@ -18,13 +19,82 @@ pub struct FaceFrame {
     pub t_axis: Vec3,
 }
 
-/// Per-resolution tables: face frames, texel corner directions, exact texel solid angles.
+impl FaceFrame {
+    /// The unnormalised direction of face coordinates (a, b) ∈ [−1, 1]².
+    #[inline(always)]
+    pub fn point(&self, a: f32, b: f32) -> Vec3 {
+        self.major + a * self.s_axis + b * self.t_axis
+    }
+
+    /// Unit direction and Jacobian |d|⁻³ of face coordinates (a, b) (the Jacobian up to a
+    /// constant, which cancels when the weights of a texel are normalised).
+    #[inline(always)]
+    pub fn direction(&self, a: f32, b: f32) -> (Vec3, f32) {
+        let d = self.point(a, b);
+        let inv_len = 1.0 / d.length_squared().sqrt();
+        (d * inv_len, inv_len * inv_len * inv_len)
+    }
+
+    /// [`FaceFrame::direction`] of every point of `batch`, as a loop over plain slices that
+    /// the compiler vectorises (the square root and division are the cost of a sample).
+    pub fn directions(&self, batch: &mut DirectionBatch) {
+        let n = batch.a.len();
+        for v in [&mut batch.x, &mut batch.y, &mut batch.z, &mut batch.jacobian] {
+            v.resize(n, 0.0);
+        }
+        let outputs = batch.x.iter_mut().zip(&mut batch.y).zip(&mut batch.z).zip(&mut batch.jacobian);
+        for ((((x, y), z), jacobian), (&a, &b)) in outputs.zip(batch.a.iter().zip(&batch.b)) {
+            let (d, j) = self.direction(a, b);
+            (*x, *y, *z, *jacobian) = (d.x, d.y, d.z, j);
+        }
+    }
+}
+
+/// Sample points of one face in structure-of-arrays form: face coordinates in, unit
+/// directions and Jacobians out ([`FaceFrame::directions`]).
+#[derive(Clone, Debug, Default)]
+pub struct DirectionBatch {
+    pub a: Vec<f32>,
+    pub b: Vec<f32>,
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    pub z: Vec<f32>,
+    pub jacobian: Vec<f32>,
+}
+
+impl DirectionBatch {
+    pub fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        DirectionBatch { a: v(), b: v(), x: v(), y: v(), z: v(), jacobian: v() }
+    }
+    pub fn clear(&mut self) {
+        self.a.clear();
+        self.b.clear();
+    }
+    pub fn len(&self) -> usize {
+        self.a.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.a.is_empty()
+    }
+    pub fn push(&mut self, a: f32, b: f32) {
+        self.a.push(a);
+        self.b.push(b);
+    }
+    /// Direction i (after [`FaceFrame::directions`]).
+    #[inline]
+    pub fn direction(&self, i: usize) -> Vec3 {
+        Vec3::new(self.x[i], self.y[i], self.z[i])
+    }
+}
+
+/// Per-resolution tables: face frames, texel edge coordinates, exact texel solid angles.
 #[derive(Clone, Debug)]
 pub struct TexelTable {
     resolution: usize,
     faces: [FaceFrame; 6],
-    /// Unnormalised corner directions, face-major, then (R+1)×(R+1) corners row by row.
-    corners: Vec<Vec3>,
+    /// Face coordinate of texel edge i, 2i/R − 1, for i in 0..=R (rows and columns alike).
+    edges: Vec<f32>,
     /// Exact solid angle of each texel, in texel index order.
     solid_angles: Vec<f64>,
 }
@@ -36,16 +106,9 @@ impl TexelTable {
             let major = at(0.5, 0.5);
             FaceFrame { major, s_axis: at(1.0, 0.5) - major, t_axis: at(0.5, 1.0) - major }
         });
-        let r = resolution;
-        let mut corners = Vec::with_capacity(6 * (r + 1) * (r + 1));
-        for frame in &faces {
-            for row in 0..=r {
-                for col in 0..=r {
-                    corners.push(frame.point(corner_coordinate(col, r), corner_coordinate(row, r)));
-                }
-            }
-        }
-        TexelTable { resolution, faces, corners, solid_angles: cubemap::solid_angles(resolution) }
+        let mut table = TexelTable { resolution, faces, edges: Vec::new(), solid_angles: cubemap::solid_angles(resolution) };
+        table.edges = (0..=resolution).map(|i| table.coordinate(i, 0.0)).collect();
+        table
     }
 
     pub fn resolution(&self) -> usize {
@@ -60,36 +123,21 @@ impl TexelTable {
     pub fn solid_angle(&self, texel: usize) -> f64 {
         self.solid_angles[texel]
     }
-    /// Corner directions of one face, (R+1)² of them, row-major.
-    pub fn face_corners(&self, face: usize) -> &[Vec3] {
-        let n = (self.resolution + 1) * (self.resolution + 1);
-        &self.corners[face * n..(face + 1) * n]
+    /// Face coordinates of the R + 1 texel edges (the same along s and t).
+    pub fn edges(&self) -> &[f32] {
+        &self.edges
+    }
+    /// Face coordinate a = 2(i + f)/R − 1 of fraction f ∈ [0,1] across texel column (or row) i.
+    #[inline]
+    pub fn coordinate(&self, i: usize, f: f32) -> f32 {
+        (i as f32 + f) * (2.0 / self.resolution as f32) - 1.0
     }
 
-    /// Unit direction and Jacobian |d|⁻³ (up to a constant per face, which cancels when the
-    /// weights of a texel are normalised) of the point (fs, ft) ∈ [0,1]² inside texel
-    /// (row, col) of `face`.
-    #[inline]
+    /// Unit direction and Jacobian of the point (fs, ft) ∈ [0,1]² inside texel (row, col) of
+    /// `face` (see [`FaceFrame::direction`]).
     pub fn sample(&self, face: usize, row: usize, col: usize, fs: f32, ft: f32) -> (Vec3, f32) {
-        let scale = 2.0 / self.resolution as f32;
-        let a = (col as f32 + fs) * scale - 1.0;
-        let b = (row as f32 + ft) * scale - 1.0;
-        let d = self.faces[face].point(a, b);
-        let inv_len = d.length_recip();
-        (d * inv_len, inv_len * inv_len * inv_len)
+        self.faces[face].direction(self.coordinate(col, fs), self.coordinate(row, ft))
     }
-}
-
-impl FaceFrame {
-    #[inline]
-    pub fn point(&self, a: f32, b: f32) -> Vec3 {
-        self.major + a * self.s_axis + b * self.t_axis
-    }
-}
-
-/// Face coordinate a ∈ [−1, 1] of corner line `i` of `r`.
-fn corner_coordinate(i: usize, r: usize) -> f32 {
-    (2 * i) as f32 / r as f32 - 1.0
 }
 
 #[cfg(test)]
@@ -131,14 +179,22 @@ mod tests {
     }
 
     #[test]
-    fn corners_bound_their_texels() {
-        let r = 8;
-        let table = TexelTable::new(r);
-        let t = texel(2 * r * r + 3 * r + 5, r); // +Y face, row 3, col 5
-        let corners = table.face_corners(t.face as usize);
-        let c = corners[t.row * (r + 1) + t.col];
-        let (d, _) = table.sample(t.face as usize, t.row, t.col, 0.0, 0.0);
-        assert!((c.normalize() - d).length() < 1e-6);
+    fn batched_directions_equal_single_samples() {
+        let table = TexelTable::new(8);
+        let mut batch = DirectionBatch::with_capacity(4);
+        for (a, b) in [(-1.0, -1.0), (0.3, -0.7), (1.0, 0.25), (0.0, 0.0), (-0.5, 0.9)] {
+            batch.push(a, b);
+        }
+        for face in 0..6 {
+            let frame = table.face(face);
+            frame.directions(&mut batch);
+            for i in 0..batch.len() {
+                let (d, j) = frame.direction(batch.a[i], batch.b[i]);
+                assert_eq!((batch.direction(i), batch.jacobian[i]), (d, j));
+            }
+        }
+        assert_eq!(table.edges()[0], -1.0);
+        assert_eq!(table.edges()[8], 1.0);
         let sum: f64 = (0..table.texel_count()).map(|i| table.solid_angle(i)).sum();
         assert!((sum / (4.0 * std::f64::consts::PI) - 1.0).abs() < 1e-9);
     }

@@ -14,7 +14,7 @@ use crate::error::{RelightError, Result};
 use formats::envmap::LatLongMap;
 use formats::image::RgbImage;
 use formats::scene::{Camera, Scene};
-use glam::{DMat3, Vec3};
+use glam::Vec3;
 use rayon::prelude::*;
 use trace::sampling::{jittered, Rng};
 use trace::SceneAccel;
@@ -28,6 +28,27 @@ pub enum PrimarySample {
     Escaped { direction: Vec3 },
 }
 
+/// A sample as a frame reads it.
+#[derive(Clone, Copy, Debug)]
+enum Lookup {
+    Surface { vertices: [u32; 3], weights: [f32; 3] },
+    /// Lat-long coordinates of the escape direction in the unrotated map: a rotation about +Y
+    /// only shifts u, so a frame needs no trigonometry per sample.
+    Background { u: f64, v: f64 },
+}
+
+impl From<PrimarySample> for Lookup {
+    fn from(sample: PrimarySample) -> Lookup {
+        match sample {
+            PrimarySample::Surface { vertices, weights } => Lookup::Surface { vertices, weights },
+            PrimarySample::Escaped { direction } => {
+                let (u, v) = LatLongMap::uv(direction.as_dvec3());
+                Lookup::Background { u, v }
+            }
+        }
+    }
+}
+
 /// Camera samples of every pixel, row-major (row 0 at the top), `samples_per_pixel` each.
 #[derive(Clone, Debug)]
 pub struct GBuffer {
@@ -35,6 +56,7 @@ pub struct GBuffer {
     height: usize,
     samples_per_pixel: usize,
     samples: Vec<PrimarySample>,
+    lookups: Vec<Lookup>,
 }
 
 impl GBuffer {
@@ -77,7 +99,7 @@ impl GBuffer {
                 }
             }
         });
-        Ok(GBuffer { width, height, samples_per_pixel, samples })
+        Ok(GBuffer::from_samples(width, height, samples_per_pixel, samples))
     }
 
     /// A G-buffer from given samples (`width · height · samples_per_pixel` of them, pixel by
@@ -89,7 +111,8 @@ impl GBuffer {
         samples: Vec<PrimarySample>,
     ) -> GBuffer {
         assert_eq!(samples.len(), width * height * samples_per_pixel, "one sample list per pixel");
-        GBuffer { width, height, samples_per_pixel, samples }
+        let lookups = samples.par_iter().map(|&s| Lookup::from(s)).collect();
+        GBuffer { width, height, samples_per_pixel, samples, lookups }
     }
 
     pub fn width(&self) -> usize {
@@ -112,23 +135,22 @@ impl GBuffer {
     }
 
     /// The image: per pixel, the mean over its samples of the interpolated vertex radiance or
-    /// the radiance of `env` rotated by `rotation_deg` about +Y, i.e. the unrotated map looked
-    /// up along the escape direction turned by −`rotation_deg` (exact, no resampling).
+    /// the radiance of `env` rotated by `rotation_deg` about +Y (DESIGN.md: the texel at u then
+    /// lights from u − α/2π, so the rotated map at u is the unrotated one at u + α/2π; looked
+    /// up exactly, without resampling the map).
     pub fn resolve(&self, vertex_radiance: &[[f32; 3]], env: &LatLongMap, rotation_deg: f64) -> RgbImage {
         let mut image = RgbImage::new(self.width, self.height);
         let scale = 1.0 / self.samples_per_pixel as f32;
-        // The lookup direction of an escaped ray: R_y(−α)·ω (the rotated map L′(ω) = L(R_y(α)⁻¹ω);
-        // glam's rotation about +Y is right-handed like formats::envmap::rotate_y).
-        let unrotate = DMat3::from_rotation_y((-rotation_deg).to_radians());
+        let u_shift = (rotation_deg / 360.0).rem_euclid(1.0);
         image
             .pixels
             .par_iter_mut()
-            .zip(self.samples.par_chunks_exact(self.samples_per_pixel))
+            .zip(self.lookups.par_chunks_exact(self.samples_per_pixel))
             .for_each(|(pixel, samples)| {
                 let mut sum = [0.0f32; 3];
                 for sample in samples {
                     let value = match *sample {
-                        PrimarySample::Surface { vertices, weights } => {
+                        Lookup::Surface { vertices, weights } => {
                             let mut v = [0.0f32; 3];
                             for (&vertex, &w) in vertices.iter().zip(&weights) {
                                 let radiance = vertex_radiance[vertex as usize];
@@ -138,9 +160,7 @@ impl GBuffer {
                             }
                             v
                         }
-                        PrimarySample::Escaped { direction } => {
-                            env.radiance_bilinear(unrotate * direction.as_dvec3())
-                        }
+                        Lookup::Background { u, v } => radiance_bilinear_uv(env, u + u_shift, v),
                     };
                     for c in 0..3 {
                         sum[c] += value[c];
@@ -152,6 +172,31 @@ impl GBuffer {
     }
 }
 
+/// [`LatLongMap::radiance_bilinear`] at lat-long coordinates (u, v) (u taken modulo 1) instead
+/// of a direction: the same arithmetic (texel centres at integer texel coordinates, wrap in u,
+/// constant from the first/last row's centre to the pole; tested equal), without the two
+/// atan2 per lookup that dominated a frame's image stage. Local until `formats` offers it
+/// (requested as `LatLongMap::radiance_bilinear_uv`).
+fn radiance_bilinear_uv(map: &LatLongMap, u: f64, v: f64) -> [f32; 3] {
+    let (w, h) = (map.width(), map.height());
+    let px = u.rem_euclid(1.0) * w as f64 - 0.5;
+    let py = (v * h as f64 - 0.5).clamp(0.0, (h - 1) as f64);
+    let x0f = px.floor();
+    let fx = px - x0f;
+    let x0 = (x0f as i64).rem_euclid(w as i64) as usize;
+    let x1 = (x0 + 1) % w;
+    let y0 = (py.floor() as usize).min(h - 1);
+    let y1 = (y0 + 1).min(h - 1);
+    let fy = py - y0 as f64;
+    let texel = |x: usize, y: usize| map.image.pixels[y * w + x];
+    let (a, b, c, d) = (texel(x0, y0), texel(x1, y0), texel(x0, y1), texel(x1, y1));
+    std::array::from_fn(|i| {
+        let top = a[i] as f64 * (1.0 - fx) + b[i] as f64 * fx;
+        let bottom = c[i] as f64 * (1.0 - fx) + d[i] as f64 * fx;
+        (top * (1.0 - fy) + bottom * fy) as f32
+    })
+}
+
 /// The image size for a camera: both given → as given; one given → the other from the
 /// camera's aspect ratio (square when it has none); none → `default_width` wide.
 pub fn image_size(camera: &Camera, width: Option<usize>, height: Option<usize>, default_width: usize) -> (usize, usize) {
@@ -161,5 +206,58 @@ pub fn image_size(camera: &Camera, width: Option<usize>, height: Option<usize>, 
         (Some(w), None) => (w, ((w as f64 / aspect).round() as usize).max(1)),
         (None, Some(h)) => (((h as f64 * aspect).round() as usize).max(1), h),
         (None, None) => (default_width, ((default_width as f64 / aspect).round() as usize).max(1)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    fn test_map() -> LatLongMap {
+        let (w, h) = (64, 32);
+        let mut image = RgbImage::new(w, h);
+        for (i, p) in image.pixels.iter_mut().enumerate() {
+            *p = [(i % 17) as f32, (i % 5) as f32 * 3.0, (i / w) as f32];
+        }
+        LatLongMap { image }
+    }
+
+    /// Directions all over the sphere, poles and the u = 0 seam included.
+    fn directions() -> impl Iterator<Item = DVec3> {
+        (0..2000)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / 2000.0;
+                let phi = i as f64 * 2.399_963_229_728_653; // golden angle
+                let r = (1.0 - z * z).sqrt();
+                DVec3::new(r * phi.cos(), z, r * phi.sin())
+            })
+            .chain([DVec3::Y, DVec3::NEG_Y, DVec3::NEG_Z, DVec3::new(-1e-9, 0.0, -1.0)])
+    }
+
+    #[test]
+    fn uv_lookup_equals_the_direction_lookup() {
+        let map = test_map();
+        for dir in directions() {
+            let (u, v) = LatLongMap::uv(dir);
+            assert_eq!(radiance_bilinear_uv(&map, u, v), map.radiance_bilinear(dir), "{dir}");
+        }
+    }
+
+    #[test]
+    fn shifted_uv_lookup_equals_the_rotated_map() {
+        let map = test_map();
+        // Multiples of 360°/64: rotated_y rolls whole columns.
+        for degrees in [90.0, -45.0, 275.625] {
+            let rotated = map.rotated_y(degrees);
+            for dir in directions() {
+                let (u, v) = LatLongMap::uv(dir);
+                let found = radiance_bilinear_uv(&map, u + degrees / 360.0, v);
+                let expected = rotated.radiance_bilinear(dir);
+                for c in 0..3 {
+                    assert!((found[c] - expected[c]).abs() < 1e-4, "{degrees}° {dir}: {found:?} vs {expected:?}");
+                }
+            }
+        }
     }
 }

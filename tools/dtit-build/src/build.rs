@@ -1,0 +1,221 @@
+//! The precompute: view samples, gather samples, and the two transfer matrices, each row
+//! Haar-compressed as it is computed.
+//!
+//! - F (final gather, pixels × gathers): F[p, g] = 1/S Σₖ F(xₚₖ → patch g) · V, the mean over
+//!   the pixel's S view samples of the visible form factor of gather g's patch
+//!   ([`crate::kernel`]), receiver albedo excluded. A pixel's indirect radiance is
+//!   ρₚ · Σ_g F[p, g] B_g, ρₚ the mean albedo of the pixel's samples that hit.
+//! - K (one bounce, gathers × gathers, only for `bounces > 1`): K[g, h] the same kernel from
+//!   gather h to gather g. One diffuse bounce maps gather radiance B to ρ_g ⊙ (K B), so with
+//!   M = Σ_{k=1}^{B−1} (D_ρ K)ᵏ the indirect image is ρ ⊙ F (I + M) B_direct (Hašan et al.
+//!   2006 §3, "multiple bounces"). M itself is RGB (the albedos are) and dense; relight applies
+//!   it as that Neumann series of sparse products with the one-channel compressed K instead.
+//!
+//! Both are computed row by row (every ray cast: one segment per receiver–gather pair that
+//! face each other), in parallel over rows on the current rayon pool, and compressed per row,
+//! so memory is one dense row per thread plus the compressed matrices. Rows depend only on the
+//! seed, never on the schedule: the result is the same at any thread count.
+
+use crate::compress::{CsrBuilder, Keep, RowCompressor, SparseRow};
+use crate::error::{DtitError, Result};
+use crate::gathers::{self, Gathers};
+use crate::kernel::accumulate_row;
+use crate::model::DtitModel;
+use crate::view::{trace_view, ViewSamples};
+use formats::npz::CsrMatrix;
+use formats::scene::{Camera, Scene};
+use rayon::prelude::*;
+use std::time::Instant;
+use trace::SceneAccel;
+
+/// What to precompute.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildOptions {
+    /// Index into `Scene::cameras`.
+    pub camera: usize,
+    pub width: usize,
+    pub height: usize,
+    /// View samples per pixel (a square number).
+    pub pixel_samples: usize,
+    /// Gather count N (a power of four).
+    pub gathers: usize,
+    /// Light bounces carried by the model: 1 = the final gather only, B > 1 adds B − 1 bounces
+    /// between gathers.
+    pub bounces: usize,
+    pub keep: Keep,
+    pub seed: u64,
+}
+
+impl BuildOptions {
+    /// Checks every parameter and that the scene has the camera and a punctual light.
+    pub fn validate<'s>(&self, scene: &'s Scene) -> Result<&'s Camera> {
+        gathers::square_side(self.gathers)?;
+        self.keep.validate()?;
+        if self.bounces == 0 {
+            return Err(DtitError::Parameter("--bounces 0: give at least 1 (1 = one indirect bounce, the final gather)".into()));
+        }
+        if self.width == 0 || self.height == 0 {
+            return Err(DtitError::Parameter(format!(
+                "image size {}x{}: width and height must be at least 1",
+                self.width, self.height
+            )));
+        }
+        let strata = self.pixel_samples.isqrt();
+        if self.pixel_samples == 0 || strata * strata != self.pixel_samples {
+            return Err(DtitError::Parameter(format!(
+                "--pixel-samples {}: must be a square number (1, 4, 9, 16, …)",
+                self.pixel_samples
+            )));
+        }
+        if scene.lights.is_empty() {
+            return Err(DtitError::NoLights(scene.source.clone()));
+        }
+        scene.cameras.get(self.camera).ok_or_else(|| DtitError::NoCamera {
+            scene: scene.source.clone(),
+            index: self.camera,
+            count: scene.cameras.len(),
+        })
+    }
+
+    /// Rows the precompute computes (pixels, plus gathers when bounces > 1): the progress total.
+    pub fn total_rows(&self) -> usize {
+        self.width * self.height + if self.bounces > 1 { self.gathers } else { 0 }
+    }
+}
+
+/// What the precompute did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BuildStatistics {
+    pub view_samples: usize,
+    pub view_samples_hit: usize,
+    /// Rays cast by the whole precompute (camera rays and visibility segments).
+    pub rays: u64,
+    pub gather_seconds: f64,
+    pub final_gather_seconds: f64,
+    pub bounce_seconds: f64,
+    pub final_gather_nnz: usize,
+    pub bounce_nnz: usize,
+}
+
+/// Rows per parallel batch: enough to keep every thread busy, few enough that the batch's
+/// compressed rows are small.
+const BATCH_ROWS: usize = 256;
+
+/// Runs the precompute. `progress` is called (on the calling thread) with the number of rows
+/// done so far, out of [`BuildOptions::total_rows`].
+pub fn build(
+    scene: &Scene,
+    accel: &SceneAccel,
+    options: &BuildOptions,
+    mut progress: impl FnMut(usize),
+) -> Result<(DtitModel, BuildStatistics)> {
+    let camera = options.validate(scene)?;
+    let rays_before = accel.rays_cast();
+    let mut stats = BuildStatistics::default();
+
+    let start = Instant::now();
+    let gathers = gathers::place(scene, accel, options.gathers, options.seed)?;
+    let view = trace_view(accel, camera, options.width, options.height, options.pixel_samples, options.seed)?;
+    stats.gather_seconds = start.elapsed().as_secs_f64();
+    stats.view_samples = view.locations.len();
+    stats.view_samples_hit = view.locations.iter().flatten().count();
+
+    let start = Instant::now();
+    let final_gather = final_gather_matrix(scene, accel, &view, &gathers, options.keep, &mut progress);
+    stats.final_gather_seconds = start.elapsed().as_secs_f64();
+    stats.final_gather_nnz = final_gather.nnz();
+
+    let bounce = (options.bounces > 1).then(|| {
+        let start = Instant::now();
+        let pixels = view.pixels();
+        let k = bounce_matrix(accel, &gathers, options.keep, &mut |rows| progress(pixels + rows));
+        stats.bounce_seconds = start.elapsed().as_secs_f64();
+        stats.bounce_nnz = k.nnz();
+        k
+    });
+    stats.rays = accel.rays_cast() - rays_before;
+
+    let pixel_albedo = pixel_albedo(scene, accel, &view);
+    let model = DtitModel::new(scene, view, pixel_albedo, &gathers, final_gather, bounce, options.bounces);
+    Ok((model, stats))
+}
+
+/// Mean albedo of each pixel's samples that hit something (zero where none does).
+fn pixel_albedo(scene: &Scene, accel: &SceneAccel, view: &ViewSamples) -> Vec<[f32; 3]> {
+    (0..view.pixels())
+        .into_par_iter()
+        .map(|p| {
+            let mut sum = [0.0f64; 3];
+            let mut hits = 0usize;
+            for location in view.pixel(p).iter().flatten() {
+                let albedo = location.point(scene, accel).albedo;
+                for c in 0..3 {
+                    sum[c] += f64::from(albedo[c]);
+                }
+                hits += 1;
+            }
+            if hits == 0 {
+                [0.0; 3]
+            } else {
+                sum.map(|s| (s / hits as f64) as f32)
+            }
+        })
+        .collect()
+}
+
+/// F: one row per pixel, the mean over its samples of the kernel from every gather.
+fn final_gather_matrix(
+    scene: &Scene,
+    accel: &SceneAccel,
+    view: &ViewSamples,
+    gathers: &Gathers,
+    keep: Keep,
+    progress: &mut dyn FnMut(usize),
+) -> CsrMatrix {
+    let weight = 1.0 / view.samples_per_pixel as f64;
+    compressed_rows(view.pixels(), gathers.len(), keep, progress, |p, row| {
+        for location in view.pixel(p).iter().flatten() {
+            let receiver = location.point(scene, accel);
+            accumulate_row(accel, &receiver, &gathers.points, gathers.area, weight, row);
+        }
+    })
+}
+
+/// K: one row per gather, the kernel from every other gather.
+fn bounce_matrix(accel: &SceneAccel, gathers: &Gathers, keep: Keep, progress: &mut dyn FnMut(usize)) -> CsrMatrix {
+    compressed_rows(gathers.len(), gathers.len(), keep, progress, |g, row| {
+        accumulate_row(accel, &gathers.points[g], &gathers.points, gathers.area, 1.0, row);
+    })
+}
+
+/// Computes `rows` dense rows with `fill` (which adds into a zeroed row), compresses each and
+/// appends them in order, batch by batch.
+fn compressed_rows(
+    rows: usize,
+    cols: usize,
+    keep: Keep,
+    progress: &mut dyn FnMut(usize),
+    fill: impl Fn(usize, &mut [f64]) + Sync,
+) -> CsrMatrix {
+    let mut builder = CsrBuilder::new(cols);
+    for first in (0..rows).step_by(BATCH_ROWS) {
+        let last = (first + BATCH_ROWS).min(rows);
+        let batch: Vec<SparseRow> = (first..last)
+            .into_par_iter()
+            .with_max_len(1)
+            .map_init(
+                || (RowCompressor::default(), vec![0.0f64; cols]),
+                |(compressor, dense), r| {
+                    dense.fill(0.0);
+                    fill(r, dense);
+                    compressor.compress(dense, keep)
+                },
+            )
+            .collect();
+        for row in batch {
+            builder.push(row);
+        }
+        progress(last);
+    }
+    builder.finish()
+}

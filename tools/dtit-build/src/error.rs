@@ -1,0 +1,37 @@
+//! Errors of the DTIT precompute and relighting. Request errors are found before a ray is
+//! cast or a byte is written; model errors name the file and what is wrong with it.
+
+use std::path::PathBuf;
+
+pub type Result<T, E = DtitError> = std::result::Result<T, E>;
+
+#[derive(Debug, thiserror::Error)]
+pub enum DtitError {
+    /// The view samples need a camera the scene does not have.
+    #[error("{scene}: no camera {index} (the scene has {count} camera(s); OBJ scenes have none)")]
+    NoCamera { scene: PathBuf, index: usize, count: usize },
+    /// DTIT relights an interior by its punctual lights; the scene has none.
+    #[error("{0}: no KHR_lights_punctual point or spot light (DTIT relights punctual lights; add one, relight --lights can then move it)")]
+    NoLights(PathBuf),
+    /// The gather count is not a power of four (the gathers fill a √N × √N Haar square).
+    #[error("--gathers {0}: must be a power of 4 (1, 4, 16, …, 4096, 16384, 65536) so that the gathers fill a square of power-of-two side")]
+    GatherCount(usize),
+    /// A parameter out of range (zero samples, zero image size, a keep rule that keeps nothing).
+    #[error("{0}")]
+    Parameter(String),
+    /// A file that cannot be read or written, or that is not what it should be.
+    #[error(transparent)]
+    Format(#[from] formats::FormatError),
+    /// A model file whose members disagree with each other or with the scene.
+    #[error("{path}: {what}")]
+    Model { path: PathBuf, what: String },
+    /// A LIGHTS.json that is not a valid list of lights (or of per-frame lists).
+    #[error("{path}: {what}")]
+    Lights { path: PathBuf, what: String },
+}
+
+impl DtitError {
+    pub(crate) fn model(path: impl Into<PathBuf>, what: impl Into<String>) -> Self {
+        DtitError::Model { path: path.into(), what: what.into() }
+    }
+}

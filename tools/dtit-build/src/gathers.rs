@@ -1,0 +1,183 @@
+//! Gather samples: N points spread area-uniformly over every surface, laid out on a √N × √N
+//! square so that a 2-D Haar transform over the gather index compresses transfer rows.
+//!
+//! ## Placement
+//! Stratified in area: the triangles' areas are laid end to end on [0, A) (A the total area,
+//! in the scene's triangle order, in which each Cornell-box quad's cells are contiguous) and
+//! gather k takes the point at (k + ξ)/N · A of that line, uniformly within its triangle
+//! (pbrt-v4 `SampleUniformTriangle`). Every gather stands for the same area A/N.
+//!
+//! ## Order (Hašan, Pellacini & Bala 2006, §4: "we organise the gather samples into a
+//! hierarchy ... and map it onto a 2-D domain so that 2-D Haar wavelets apply")
+//! A balanced 2-way k-d tree over 6-D keys (position, normal · w), w = ¼ of the scene's
+//! bounding diagonal (so a 90° crease separates samples as much as ~0.35 diagonals of
+//! distance and a corner's two walls fall into different subtrees early): each node splits its
+//! samples at the median of its widest key axis into two equal halves. N = 4ᴸ, so 2L levels
+//! leave single samples. The depth-first leaf position m (a 2L-bit number, the first split in
+//! the top bit) is read as a Morton code: its odd bits give the square's row, its even bits
+//! its column, so every pair of consecutive tree levels is one quadtree level and each 2 × 2
+//! block of the square at every scale is one k-d subtree. The non-standard Haar transform of
+//! [`formats::haar`] then averages and differences exactly the tree's nodes, coarsest last:
+//! a transfer row that is smooth over the surfaces is sparse in it.
+//!
+//! Gather index g = row · √N + column (row-major on the square, the texel order of
+//! [`formats::haar::forward_face`]).
+
+use crate::error::{DtitError, Result};
+use crate::samples::SurfaceLocation;
+use formats::scene::Scene;
+use trace::sampling::Rng;
+use trace::{Hit, SceneAccel, SurfacePoint};
+
+/// Offset mixed into the seed for gather placement, so gather and view streams differ.
+const GATHER_STREAM: u64 = 0x6761_7468_6572; // "gather"
+
+/// The gather samples of a model, in gather-index order (row-major on the square).
+#[derive(Clone, Debug)]
+pub struct Gathers {
+    /// Side of the square: N = side².
+    pub side: usize,
+    pub locations: Vec<SurfaceLocation>,
+    /// The surface points at `locations` (of the scene the gathers were placed on).
+    pub points: Vec<SurfacePoint>,
+    /// Area each gather stands for (total surface area / N).
+    pub area: f64,
+}
+
+impl Gathers {
+    pub fn len(&self) -> usize {
+        self.locations.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.locations.is_empty()
+    }
+}
+
+/// The side √N of a gather square, or an error unless N is a power of four.
+pub fn square_side(count: usize) -> Result<usize> {
+    if count == 0 || !count.is_power_of_two() || count.trailing_zeros() % 2 != 0 {
+        return Err(DtitError::GatherCount(count));
+    }
+    Ok(1 << (count.trailing_zeros() / 2))
+}
+
+/// Places `count` gathers (a power of four) on the scene and orders them on the square.
+/// Deterministic for a given seed.
+pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Result<Gathers> {
+    let side = square_side(count)?;
+    // Cumulative triangle areas in f64 (tens of thousands of small terms).
+    let mut cumulative = Vec::with_capacity(scene.triangles.len());
+    let mut total = 0.0f64;
+    for tri in &scene.triangles {
+        let [a, b, c] = tri.map(|v| scene.positions[v as usize].as_dvec3());
+        total += 0.5 * (b - a).cross(c - a).length();
+        cumulative.push(total);
+    }
+    let placed: Vec<SurfaceLocation> = (0..count)
+        .map(|k| {
+            let mut rng = Rng::for_stream(seed ^ GATHER_STREAM, k as u64);
+            let target = (k as f64 + rng.next_f64()) / count as f64 * total;
+            let triangle = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
+            // Uniform on the triangle: weights (1 − √u₁, √u₁(1 − u₂), √u₁ u₂).
+            let su = rng.next_f32().sqrt();
+            let u2 = rng.next_f32();
+            SurfaceLocation { triangle: triangle as u32, b1: su * (1.0 - u2), b2: su * u2 }
+        })
+        .collect();
+    let points: Vec<SurfacePoint> = placed
+        .iter()
+        .map(|l| accel.surface_point(scene, &Hit { t: 0.0, triangle: l.triangle, b1: l.b1, b2: l.b2 }))
+        .collect();
+
+    let normal_weight = 0.25 * scene.extent();
+    let keys: Vec<[f32; 6]> = points
+        .iter()
+        .map(|p| {
+            let n = p.shading_normal * normal_weight;
+            [p.position.x, p.position.y, p.position.z, n.x, n.y, n.z]
+        })
+        .collect();
+    let mut tree_order: Vec<u32> = (0..count as u32).collect();
+    kd_order(&mut tree_order, &keys);
+
+    let mut locations = vec![placed[0]; count];
+    let mut ordered_points = vec![points[0]; count];
+    for (m, &sample) in tree_order.iter().enumerate() {
+        let g = square_index(m, side);
+        locations[g] = placed[sample as usize];
+        ordered_points[g] = points[sample as usize];
+    }
+    Ok(Gathers { side, locations, points: ordered_points, area: total / count as f64 })
+}
+
+/// Sorts `samples` (a power-of-two count) into the depth-first leaf order of a balanced
+/// median-split k-d tree over `keys` (widest axis first at every node).
+fn kd_order(samples: &mut [u32], keys: &[[f32; 6]]) {
+    if samples.len() <= 1 {
+        return;
+    }
+    let mut lo = [f32::INFINITY; 6];
+    let mut hi = [f32::NEG_INFINITY; 6];
+    for &s in samples.iter() {
+        for (d, &v) in keys[s as usize].iter().enumerate() {
+            lo[d] = lo[d].min(v);
+            hi[d] = hi[d].max(v);
+        }
+    }
+    let axis = (0..6).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])).then(b.cmp(&a))).unwrap_or(0);
+    let half = samples.len() / 2;
+    // Total order (key, then sample index): the split does not depend on the input order.
+    samples.select_nth_unstable_by(half, |&a, &b| keys[a as usize][axis].total_cmp(&keys[b as usize][axis]).then(a.cmp(&b)));
+    let (left, right) = samples.split_at_mut(half);
+    kd_order(left, keys);
+    kd_order(right, keys);
+}
+
+/// Square index (row · side + column) of depth-first leaf m: its bits de-interleaved as a
+/// Morton code (odd bits → row, even bits → column).
+pub fn square_index(m: usize, side: usize) -> usize {
+    let (mut row, mut col) = (0, 0);
+    let bits = side.trailing_zeros();
+    for level in 0..bits {
+        col |= ((m >> (2 * level)) & 1) << level;
+        row |= ((m >> (2 * level + 1)) & 1) << level;
+    }
+    row * side + col
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_powers_of_four_fill_a_square() {
+        assert_eq!(square_side(1).unwrap(), 1);
+        assert_eq!(square_side(4).unwrap(), 2);
+        assert_eq!(square_side(16384).unwrap(), 128);
+        for bad in [0, 2, 8, 32, 1000, 2048] {
+            assert!(matches!(square_side(bad), Err(DtitError::GatherCount(n)) if n == bad));
+        }
+    }
+
+    #[test]
+    fn morton_layout_is_a_bijection_with_2x2_blocks_consecutive() {
+        for side in [1usize, 2, 4, 8, 32] {
+            let n = side * side;
+            let mut seen = vec![false; n];
+            for m in 0..n {
+                let g = square_index(m, side);
+                assert!(!seen[g], "side {side}: leaf {m} collides");
+                seen[g] = true;
+            }
+            // Leaves 4q..4q+4 fill one 2×2 block, read row-major as a b / c d.
+            for q in 0..n / 4 {
+                let g: Vec<usize> = (0..4).map(|k| square_index(4 * q + k, side)).collect();
+                assert_eq!(g[1], g[0] + 1);
+                assert_eq!(g[2], g[0] + side);
+                assert_eq!(g[3], g[0] + side + 1);
+                assert_eq!((g[0] / side) % 2, 0);
+                assert_eq!(g[0] % 2, 0);
+            }
+        }
+    }
+}
