@@ -720,6 +720,23 @@ mod tests {
     }
 
     #[test]
+    fn write_read_round_trip_and_shape_check() {
+        let dir = std::env::temp_dir().join(format!("relume-cubemap-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let r = 4;
+        let cube = CubeMap { resolution: r, texels: (0..6 * r * r).map(|i| [i as f32, -0.5, 1.0]).collect() };
+        let path = dir.join("cube.exr");
+        cube.write(&path).unwrap();
+        assert_eq!(CubeMap::read(&path).unwrap(), cube);
+        for (w, h) in [(4, 4), (3, 18), (4, 25)] {
+            let path = dir.join(format!("bad_{w}x{h}.exr"));
+            crate::image::write_exr(&path, &RgbImage::new(w, h)).unwrap();
+            let err = CubeMap::read(&path).unwrap_err().to_string();
+            assert!(err.contains(&format!("bad_{w}x{h}.exr")) && err.contains(&format!("{w}×{h}")), "{err}");
+        }
+    }
+
+    #[test]
     fn cube_image_stacks_faces_in_order() {
         let r = 2;
         let texels: Vec<[f32; 3]> = (0..24).map(|i| [i as f32, 0.0, 0.0]).collect();

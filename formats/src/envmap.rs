@@ -314,6 +314,34 @@ mod tests {
         assert!((v[0] - 5.5).abs() < 1e-5 && (v[1] - 2.5).abs() < 1e-5, "{v:?}");
     }
 
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("relume-envmap-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn read_accepts_valid_maps_and_rejects_bad_ones_naming_the_file() {
+        let good = index_map(8, 4);
+        let path = scratch("good.exr");
+        crate::image::write_exr(&path, &good.image).unwrap();
+        assert_eq!(LatLongMap::read(&path).unwrap().image, good.image);
+
+        let path = scratch("square.exr");
+        crate::image::write_exr(&path, &RgbImage::new(4, 4)).unwrap();
+        let err = LatLongMap::read(&path).unwrap_err().to_string();
+        assert!(err.contains("square.exr") && err.contains("4×4"), "{err}");
+
+        let mut negative = RgbImage::new(8, 4);
+        negative.set(3, 2, [0.0, -1.0, 0.0]);
+        let path = scratch("negative.exr");
+        crate::image::write_exr(&path, &negative).unwrap();
+        let err = LatLongMap::read(&path).unwrap_err().to_string();
+        assert!(err.contains("negative.exr") && err.contains("x=3, y=2"), "{err}");
+
+        assert!(LatLongMap::read(&scratch("missing.exr")).is_err());
+    }
+
     proptest! {
         #[test]
         fn direction_uv_texel_round_trip(u in 0.0f64..1.0, v in 0.0f64..1.0, w_log in 1u32..10) {

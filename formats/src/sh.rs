@@ -242,10 +242,9 @@ pub fn project_latlong(map: &LatLongMap, order: usize) -> Vec<[f64; 3]> {
                 for (m, sums) in row_sums.iter_mut().enumerate() {
                     *sums = ([0.0; 3], [0.0; 3]);
                     for (x, &(cm, sm)) in columns[m].iter().enumerate() {
-                        let p = map.image.get(x, y);
-                        for c in 0..3 {
-                            sums.0[c] += cm * p[c] as f64;
-                            sums.1[c] += sm * p[c] as f64;
+                        for (c, &v) in map.image.get(x, y).iter().enumerate() {
+                            sums.0[c] += cm * v as f64;
+                            sums.1[c] += sm * v as f64;
                         }
                     }
                 }

@@ -81,6 +81,7 @@ fn run(args: &Args) -> Result<(), String> {
     write_dump(&args.out_dir, &scene, &rays, &occluded)?;
     let expected = occluded.iter().filter(|&&b| b == 1).count();
 
+    per_call_floor(&scene, &accel, &rays, args.rounds)?;
     println!("tracer,threads,clock,rays,seconds,rays_per_s,occluded");
     for &threads in &args.threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
@@ -140,6 +141,27 @@ fn write_dump(dir: &Path, scene: &Scene, rays: &[(Vec3, Vec3)], occluded: &[u8])
     write("origins", write_array(&dir.join("origins.npy"), &vec3s(|r| r.0)))?;
     write("directions", write_array(&dir.join("directions.npy"), &vec3s(|r| r.1)))?;
     write("occluded", write_array(&dir.join("occluded.npy"), &NpyArray { shape: vec![occluded.len()], data: occluded.to_vec() }))
+}
+
+/// The cost of a query that ends at the root box test (the same number of rays, placed far
+/// outside the scene's bounds and pointing away), printed beside the cost of the real rays: the
+/// per-call overhead, the same measurement `embree_occlusion.py` makes for Embree.
+fn per_call_floor(scene: &Scene, accel: &SceneAccel, rays: &[(Vec3, Vec3)], rounds: usize) -> Result<(), String> {
+    let (lo, hi) = scene.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let far = hi + 10.0 * (hi - lo);
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| e.to_string())?;
+    let trace = |rays: &mut dyn Iterator<Item = (Vec3, Vec3)>| rays.filter(|&(o, d)| accel.occluded(o, d, f32::INFINITY)).count();
+    let floor = best_of(rounds, &one_thread, 1, || trace(&mut (0..rays.len()).map(|_| (far, Vec3::Y))))?;
+    let real = best_of(rounds, &one_thread, 1, || trace(&mut rays.iter().copied()))?;
+    let ns = |seconds: f64| 1e9 * seconds / rays.len() as f64;
+    eprintln!(
+        "relume: per-call floor (rays missing the root box): {:.1} ns/ray of {:.1} ns/ray thread CPU ({:.1} of {:.1} wall)",
+        ns(floor.cpu),
+        ns(real.cpu),
+        ns(floor.wall),
+        ns(real.wall)
+    );
+    Ok(())
 }
 
 /// The fastest of `rounds` passes, by wall time and by CPU time separately.

@@ -5,12 +5,14 @@
 //!
 //! For each spp and each reference (direct: depth 2, one bounce: depth 3) it prints the render
 //! time, the relative RMSE inside `bunny_mask.exr` (RMSE over the mask's RGB / mean reference
-//! value), and our own noise from a second render with another seed.
+//! value), our own noise from a second render with another seed, and the same relative RMSE
+//! of 16×16-pixel block means over the mask (mean of both renders against the reference),
+//! where noise is ~15× smaller and a bias shows.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use common::{asset, mask_pixels, mean, rmse};
+use common::{asset, average, block_means, mask_pixels, mean, rmse};
 use formats::envmap::LatLongMap;
 use formats::image::read_rgb;
 use formats::scene::Scene;
@@ -38,7 +40,7 @@ fn main() {
     let accel = SceneAccel::build(&scene);
     let env = Environment::new(LatLongMap::read(&asset("envmaps/courtyard.exr")).unwrap());
     let mask = mask_pixels(&read_rgb(&asset("refs/bunny_mask.exr")).unwrap());
-    println!("threads,reference,depth,spp,seconds,rays_per_second,rel_rmse_vs_ref,noise_rel_rmse_ours");
+    println!("threads,reference,depth,spp,seconds,rays_per_second,rel_rmse_vs_ref,noise_rel_rmse_ours,block16_rel_rmse_vs_ref");
     for (name, depth) in [("bunny_courtyard_direct", 2), ("bunny_courtyard_onebounce", 3)] {
         let reference = read_rgb(&asset(&format!("refs/{name}.exr"))).unwrap();
         let scale = mean(&reference, &mask);
@@ -58,8 +60,11 @@ fn main() {
             let rays = accel.rays_cast() - rays0;
             let b = pool.install(|| render(&scene, &accel, &env, &settings(1), &|| {}).unwrap());
             let noise = rmse(&a, &b, &mask) / std::f64::consts::SQRT_2 / scale;
+            let (ba, blocks) = block_means(&average(&a, &b), &mask, 16, 128);
+            let (bref, _) = block_means(&reference, &mask, 16, 128);
+            let block_rel = rmse(&ba, &bref, &blocks) / mean(&bref, &blocks);
             println!(
-                "{},{name},{depth},{spp},{seconds:.3},{:.0},{:.5},{:.5}",
+                "{},{name},{depth},{spp},{seconds:.3},{:.0},{:.5},{:.5},{block_rel:.5}",
                 pool.current_num_threads(),
                 rays as f64 / seconds,
                 rmse(&a, &reference, &mask) / scale,

@@ -23,7 +23,8 @@
 //! ## How a row is integrated ([`integrate`])
 //!
 //! The sphere is split into the texels of a cube map of resolution R (the output basis for
-//! `cube:R`, an internal integration grid for `sh:L`, see [`TransportSpec::integration_resolution`]).
+//! `cube:R`; for `sh:L` an internal integration cube of resolution max(8, 2L rounded up to a
+//! power of two), see [`TransportSpec::integration_resolution`], recorded in the sidecar).
 //! A texel is a rectangle on its face plane and the horizon of n is a line there, so a texel lies
 //! wholly below the horizon exactly when all four corner directions have n·ω ≤ 0: such texels
 //! cost nothing. Every other texel gets `texel_samples` rays, stratified on an nx × ny grid in
@@ -32,7 +33,7 @@
 //! solid angle. A texel's entry is Σ_k w_k V_k max(0, n·ω_k)/π; for SH the same weighted
 //! samples are projected onto every Y_i(ω_k).
 //!
-//! ## Rows ([`compute`])
+//! ## Rows ([`compute()`], [`Plan`])
 //!
 //! - Vertex rows exclude the albedo (one channel, the sidecar says `albedo_applied: false`):
 //!   relight multiplies by the vertex albedo.
@@ -40,6 +41,14 @@
 //!   that hits a surface adds albedo × that point's transport row; one that escapes adds the
 //!   environment it sees directly (a one in the texel of its direction, or Y_i(dir)), so a
 //!   relit pixel row is the complete, anti-aliased pixel, background included.
+//!
+//! ## Ray origins
+//!
+//! Vertex rays leave from `SceneAccel::vertex_ray_origin` (the vertex pushed along its normal
+//! by a bound that covers its adjacent triangles), hit-point rays from
+//! `SurfacePoint::ray_origin` (pbrt-v4 §6.8.6): both scale with the coordinates, so rows do not
+//! change when the scene is translated far from the origin or scaled down. A point's two
+//! origins (front and back side) are computed once per point, not per ray.
 //!
 //! ## One-sided surfaces
 //!

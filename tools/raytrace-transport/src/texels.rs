@@ -20,7 +20,7 @@ pub struct FaceFrame {
 }
 
 impl FaceFrame {
-    /// The unnormalised direction of face coordinates (a, b) ∈ [−1, 1]².
+    /// The unnormalised direction of face coordinates (a, b) ∈ \[−1, 1\]².
     #[inline(always)]
     pub fn point(&self, a: f32, b: f32) -> Vec3 {
         self.major + a * self.s_axis + b * self.t_axis
@@ -127,13 +127,13 @@ impl TexelTable {
     pub fn edges(&self) -> &[f32] {
         &self.edges
     }
-    /// Face coordinate a = 2(i + f)/R − 1 of fraction f ∈ [0,1] across texel column (or row) i.
+    /// Face coordinate a = 2(i + f)/R − 1 of fraction f ∈ \[0, 1\] across texel column (or row) i.
     #[inline]
     pub fn coordinate(&self, i: usize, f: f32) -> f32 {
         (i as f32 + f) * (2.0 / self.resolution as f32) - 1.0
     }
 
-    /// Unit direction and Jacobian of the point (fs, ft) ∈ [0,1]² inside texel (row, col) of
+    /// Unit direction and Jacobian of the point (fs, ft) ∈ \[0, 1\]² inside texel (row, col) of
     /// `face` (see [`FaceFrame::direction`]).
     pub fn sample(&self, face: usize, row: usize, col: usize, fs: f32, ft: f32) -> (Vec3, f32) {
         self.faces[face].direction(self.coordinate(col, fs), self.coordinate(row, ft))

@@ -112,10 +112,10 @@ fn sh_rows_of_an_unoccluded_point_are_the_clamped_cosine_lobe() {
     let mut y = vec![0.0; order * order];
     formats::sh::eval(order, n.as_dvec3(), &mut y);
     for vertex in 0..4 {
-        for l in 0..order {
+        for (l, a_l) in a.iter().enumerate() {
             for mm in -(l as i64)..=l as i64 {
                 let i = formats::sh::index(l, mm);
-                let want = a[l] * y[i];
+                let want = a_l * y[i];
                 let got = m.row(vertex)[i] as f64;
                 assert!((got - want).abs() < 1e-3, "vertex {vertex} l={l} m={mm}: {got} vs {want}");
             }

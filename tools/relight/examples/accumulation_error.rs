@@ -60,9 +60,8 @@ fn measure(name: &str, matrix: DenseMatrix, lighting: Lighting) {
     }
     let n = out.len() as f64;
     println!(
-        "{name:<34} {}: kernel ({}) mean {:.2e} max {:.2e} | naive sequential f32 mean {:.2e} max {:.2e}",
+        "{name:<34} {}: kernel mean {:.2e} max {:.2e} | naive sequential f32 mean {:.2e} max {:.2e}",
         basis,
-        model.kernel().name(),
         sum_kernel / n,
         max_kernel,
         sum_naive / n,

@@ -2,19 +2,22 @@
 //!
 //! A frame streams the whole matrix once (6064 × 6144 f32 = 149 MB for the default scene at
 //! cube:32), so the mat-vec is bound by memory bandwidth; the loop only has to keep up with it.
-//! It is written to auto-vectorise: the lighting is three contiguous f32 arrays
-//! ([`Lighting`]), each dot product keeps [`LANES`] independent f32 accumulators per colour
-//! channel (enough independent add chains to hide the add latency, and one or two vector
-//! registers wide), and the lanes are summed pairwise at the end. The same loop is compiled
-//! twice: for the baseline target and, selected at run time, with AVX2 (8-wide) enabled.
+//! It is written to auto-vectorise for the baseline target (SSE2 on x86-64): the lighting is
+//! three contiguous f32 arrays ([`Lighting`]), each dot product keeps [`LANES`] independent f32
+//! accumulators per colour channel (four vector registers: enough independent add chains to
+//! hide the add latency), and the lanes are summed pairwise at the end. A variant compiled
+//! with AVX2 and chosen at run time was measured no faster (6064 × 6144: 40.2 vs 40.5 ms,
+//! 6064 × 100: 0.37 vs 0.40 ms, 2 threads; the matrix stream is the limit), so there is one
+//! loop.
 //!
-//! Accumulation precision: f32. Measured with `cargo run --release -p relight --example
-//! accumulation_error` on 6144-long rows (random non-negative cube-like transport × a map with
-//! a sun, and random signed rows), the relative error against an f64 sum is below 1e-6 typical
-//! and a few 1e-6 at worst, relative to Σ|T·L| (each lane adds only 6144/16 = 384 terms, and
-//! the pairwise lane sum adds log₂16 = 4 more roundings). That is three orders of magnitude
-//! below the 1e-3 that the image comparisons resolve, so f64 accumulation (half the lanes per
-//! register) buys nothing; `tests` pin the bound (`f32_accumulation_matches_f64`).
+//! Accumulation precision: f32. Measured by `cargo run --release -p relight --example
+//! accumulation_error` against an f64 sum on 2000 rows of 6144 (cube:32), relative to Σ|T·L|:
+//! non-negative transport under a map with a 3·10⁴ sun texel: mean 1.3e-7, max 1.0e-6; under a
+//! random map: mean 5e-8, max 2.2e-7; random signed rows and lighting: mean 5e-9, max 2.5e-8.
+//! (A naive sequential f32 sum: max 4e-6.) Each lane adds only 6144/16 = 384 terms and the
+//! pairwise lane sum adds 4 roundings. That is three orders of magnitude below the 1e-3 that
+//! the image comparisons resolve, so f64 accumulation (half the lanes per register) would buy
+//! nothing; `f32_accumulation_matches_f64` below pins the bound at 1e-5.
 
 use super::{ModelLayout, TransportModel};
 use crate::error::Result;
@@ -26,37 +29,10 @@ use rayon::prelude::*;
 /// four SSE registers.
 pub const LANES: usize = 16;
 
-/// The compiled variant of the mat-vec loop that runs on this machine.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kernel {
-    /// The loop compiled with AVX2 enabled (x86-64 CPUs that report it at run time).
-    Avx2,
-    /// The loop compiled for the build's baseline target (SSE2 on x86-64).
-    Portable,
-}
-
-impl Kernel {
-    /// The fastest variant this CPU supports.
-    pub fn detect() -> Kernel {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            return Kernel::Avx2;
-        }
-        Kernel::Portable
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            Kernel::Avx2 => "avx2",
-            Kernel::Portable => "portable",
-        }
-    }
-}
-
 /// A dense float32 transport matrix with its layout.
 pub struct DenseTransport {
     layout: ModelLayout,
     matrix: DenseMatrix,
-    kernel: Kernel,
 }
 
 impl DenseTransport {
@@ -64,18 +40,7 @@ impl DenseTransport {
     /// basis coefficients).
     pub fn new(layout: ModelLayout, matrix: DenseMatrix) -> Result<DenseTransport> {
         layout.check_shape(matrix.rows, matrix.cols)?;
-        Ok(DenseTransport { layout, matrix, kernel: Kernel::detect() })
-    }
-
-    /// The same model run with another kernel variant (for comparing variants). `Avx2` on a
-    /// CPU without it falls back to `Portable`.
-    pub fn with_kernel(mut self, kernel: Kernel) -> DenseTransport {
-        self.kernel = if Kernel::detect() == Kernel::Avx2 { kernel } else { Kernel::Portable };
-        self
-    }
-
-    pub fn kernel(&self) -> Kernel {
-        self.kernel
+        Ok(DenseTransport { layout, matrix })
     }
 
     pub fn matrix(&self) -> &DenseMatrix {
@@ -97,47 +62,22 @@ impl TransportModel for DenseTransport {
         // to balance two to sixteen threads.
         let outputs_per_task = (65536 / floats_per_output.max(1)).max(1);
         let channels = self.layout.channels;
-        let kernel = self.kernel;
         out.par_chunks_mut(outputs_per_task).enumerate().for_each(|(task, out_block)| {
             let first = task * outputs_per_task * floats_per_output;
             let rows = &self.matrix.data[first..first + out_block.len() * floats_per_output];
-            match kernel {
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: `Kernel::Avx2` is only chosen when the CPU reports AVX2.
-                Kernel::Avx2 => unsafe { synthesize_block_avx2(rows, cols, channels, lighting, out_block) },
-                _ => synthesize_block(rows, cols, channels, lighting, out_block),
-            }
+            synthesize_block(rows, cols, channels, lighting, out_block);
         });
     }
 
     fn describe(&self) -> String {
         format!(
-            "dense {} × {} ({}, {} channel(s)), {} kernel, f32 accumulation",
-            self.matrix.rows,
-            self.matrix.cols,
-            self.layout.basis,
-            self.layout.channels,
-            self.kernel.name()
+            "dense {} × {} ({}, {} channel(s)), {LANES}-lane f32 dot products",
+            self.matrix.rows, self.matrix.cols, self.layout.basis, self.layout.channels
         )
     }
 }
 
-/// The block loop compiled with AVX2: the same source, inlined here so that LLVM vectorises
-/// it 8 wide.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn synthesize_block_avx2(
-    rows: &[f32],
-    cols: usize,
-    channels: usize,
-    lighting: &Lighting,
-    out: &mut [[f32; 3]],
-) {
-    synthesize_block(rows, cols, channels, lighting, out)
-}
-
 /// Outputs `out` from their consecutive rows (`channels` rows of `cols` each per output).
-#[inline(always)]
 fn synthesize_block(rows: &[f32], cols: usize, channels: usize, lighting: &Lighting, out: &mut [[f32; 3]]) {
     let (red, green, blue) = (lighting.channel(0), lighting.channel(1), lighting.channel(2));
     if channels == 1 {
@@ -255,7 +195,7 @@ mod tests {
         (sum, abs)
     }
 
-    fn check(outputs: usize, channels: usize, basis: Basis, signed: bool, kernel: Kernel, tol: f64) {
+    fn check(outputs: usize, channels: usize, basis: Basis, signed: bool, tol: f64) {
         let mut state = 7u64 + outputs as u64;
         let cols = basis.len();
         let mut m = DenseMatrix::zeros(outputs * channels, cols);
@@ -270,7 +210,7 @@ mod tests {
             })
             .collect();
         let lighting = Lighting::from_rgb(basis, &rgb);
-        let model = DenseTransport::new(layout(outputs, channels, basis), m).unwrap().with_kernel(kernel);
+        let model = DenseTransport::new(layout(outputs, channels, basis), m).unwrap();
         let mut out = vec![[0.0f32; 3]; outputs];
         model.synthesize(&lighting, &mut out);
         for (o, value) in out.iter().enumerate() {
@@ -285,20 +225,16 @@ mod tests {
     #[test]
     fn f32_accumulation_matches_f64() {
         // 6144 = cube:32 rows; the bound is a few × the measured worst case.
-        for kernel in [Kernel::Portable, Kernel::Avx2] {
-            check(24, 1, Basis::Cube { resolution: 32 }, false, kernel, 1e-5);
-            check(24, 1, Basis::Cube { resolution: 32 }, true, kernel, 1e-5);
-        }
+        check(24, 1, Basis::Cube { resolution: 32 }, false, 1e-5);
+        check(24, 1, Basis::Cube { resolution: 32 }, true, 1e-5);
     }
 
     #[test]
     fn three_channel_rows_and_ragged_lengths() {
         // sh:3 = 9 columns (shorter than LANES), sh:5 = 25 (a tail), 3-channel rows.
-        for kernel in [Kernel::Portable, Kernel::Avx2] {
-            for order in [1, 3, 5, 10] {
-                check(37, 3, Basis::Sh { order }, true, kernel, 1e-6);
-                check(37, 1, Basis::Sh { order }, true, kernel, 1e-6);
-            }
+        for order in [1, 3, 5, 10] {
+            check(37, 3, Basis::Sh { order }, true, 1e-6);
+            check(37, 1, Basis::Sh { order }, true, 1e-6);
         }
     }
 
