@@ -1,0 +1,22 @@
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::*;
+use formats::image::{read_rgb, write_png, RgbImage};
+fn sub(a: &RgbImage, b: &RgbImage) -> RgbImage { RgbImage { width: a.width, height: a.height, pixels: a.pixels.iter().zip(&b.pixels).map(|(p,q)| std::array::from_fn(|c| p[c]-q[c])).collect() } }
+fn main() {
+    let mask = mask_pixels(&read_rgb(&asset("refs/bunny_mask.exr")).unwrap());
+    let o2 = read_rgb("/tmp/mcr/bunny_courtyard_direct_256.exr".as_ref()).unwrap();
+    let o3 = read_rgb("/tmp/mcr/bunny_courtyard_onebounce_256.exr".as_ref()).unwrap();
+    let r2 = read_rgb(&asset("refs/bunny_courtyard_direct.exr")).unwrap();
+    let r3 = read_rgb(&asset("refs/bunny_courtyard_onebounce.exr")).unwrap();
+    let oi = sub(&o3, &o2); let ri = sub(&r3, &r2);
+    println!("indirect mean ours {} ref {}", mean(&oi, &mask), mean(&ri, &mask));
+    let (bo, blocks) = block_means(&oi, &mask, 32, 256);
+    let (br, _) = block_means(&ri, &mask, 32, 256);
+    for by in 0..8 {
+        let line: Vec<String> = (0..8).map(|bx| { let b = by*8+bx; if blocks.contains(&b) { format!("{:.4}/{:.4}", bo.pixels[b][1], br.pixels[b][1]) } else { "      .      ".into() } }).collect();
+        println!("{}", line.join(" "));
+    }
+    write_png("/tmp/mcr/ind_ours.png".as_ref(), &oi, 3.0).unwrap();
+    write_png("/tmp/mcr/ind_ref.png".as_ref(), &ri, 3.0).unwrap();
+}
