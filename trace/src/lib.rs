@@ -6,6 +6,7 @@
 //! patterns, hemisphere frames).
 
 pub mod accel;
+pub mod brdf;
 pub mod lights;
 pub mod sampling;
 

@@ -17,6 +17,14 @@ fn main() {
         let line: Vec<String> = (0..8).map(|bx| { let b = by*8+bx; if blocks.contains(&b) { format!("{:.4}/{:.4}", bo.pixels[b][1], br.pixels[b][1]) } else { "      .      ".into() } }).collect();
         println!("{}", line.join(" "));
     }
+    let all: Vec<usize> = (0..65536).collect();
+    let (bo8, _) = block_means(&oi, &all, 8, 1);
+    let (br8, _) = block_means(&ri, &all, 8, 1);
+    let mut ratio = RgbImage::new(32, 32);
+    for i in 0..1024 { let r = (bo8.pixels[i][1] as f64 / br8.pixels[i][1].max(1e-4) as f64).ln() as f32; ratio.pixels[i] = if br8.pixels[i][1] < 0.005 { [0.0, 0.0, 0.0] } else { [ (0.5 + 4.0*r).max(0.0), 0.5, (0.5 - 4.0*r).max(0.0)] }; }
+    let mut big = RgbImage::new(256, 256);
+    for y in 0..256 { for x in 0..256 { big.set(x, y, ratio.get(x/8, y/8)); } }
+    write_png("/tmp/mcr/ratio.png".as_ref(), &big, 0.0).unwrap();
     write_png("/tmp/mcr/ind_ours.png".as_ref(), &oi, 3.0).unwrap();
     write_png("/tmp/mcr/ind_ref.png".as_ref(), &ri, 3.0).unwrap();
 }

@@ -106,6 +106,9 @@ fn run(args: &Args) -> Result<()> {
 }
 
 fn relight(args: &Args, threads: usize) -> Result<()> {
+    if formats::atomic::is_stdio(&args.model) && args.sidecar.is_none() {
+        anyhow::bail!("reading the model from stdin (`-`) needs its sidecar: --sidecar FILE");
+    }
     let sidecar_path = args.sidecar.clone().unwrap_or_else(|| sidecar::sidecar_path(&args.model));
     let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
     let layout = ModelLayout::from_sidecar(&model_sidecar)
