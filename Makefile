@@ -24,6 +24,8 @@ WAVELET := $(BIN)/wavelet-encode
 CLUSTER := $(BIN)/cluster
 PCAFIT := $(BIN)/pca-fit
 TIMED := pipelines/timed.sh
+# cargo owns the binaries: a failed build must not delete the previous ones.
+.PRECIOUS: $(addprefix $(BIN)/,$(TOOLS))
 
 SCENE ?= assets/bunny/bunny_on_plane.gltf
 ENV ?= assets/envmaps/courtyard.exr

@@ -64,9 +64,9 @@ prt() { # prt KIND PARAM BASIS
   read -r rsecs rmb < <(measure "$BIN/relight" "$t" --env "$ENV" --frames 32 --threads "$THREADS" \
     --quiet -o "$img" --timings "$TMP/timings.json")
   local proj synth total
-  proj=$(json "$TMP/timings.json" "d['projection_ms_median']")
-  synth=$(json "$TMP/timings.json" "d['synthesis_ms_median']")
-  total=$(json "$TMP/timings.json" "d['total_ms_median']")
+  proj=$(json "$TMP/timings.json" "d['median_ms']['projection']")
+  synth=$(json "$TMP/timings.json" "d['median_ms']['synthesis']")
+  total=$(json "$TMP/timings.json" "d['median_ms']['total']")
   local e em mbytes
   e=$(relrmse "$img" "$REF"); em=$(relrmse "$img" "$MITSUBA")
   mbytes=$(stat -c %s "$t" | awk '{printf "%.1f", $1/1048576}')

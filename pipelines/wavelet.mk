@@ -1,62 +1,88 @@
-# All-frequency relighting with Haar wavelets (Ng, Ramamoorthi, Hanrahan 2003): cube:R pixel
-# transport streamed straight into wavelet-encode (the dense matrix never touches the disk),
-# the environments' haar:R lighting coefficients, and relight with K lighting terms.
+# All-frequency relighting with Haar wavelets (Ng, Ramamoorthi, Hanrahan 2003): the first-light
+# cube:32 pixel transport of $(SCENE) compressed by wavelet-encode (per-face Haar, significant
+# coefficients per row, quantised), and relit under $(ENV) with K lighting terms, compared with
+# the uncompressed cube relight (first light's cube32_pixels.exr) and with mc-render.
 #
-# Variables (from the Makefile): RAYTRACE WAVELET RELIGHT OUT, and SCENE THREADS TIMED.
-# Knobs: WL_R (cube resolution), WL_RES (image side), WL_KEEP (wavelet-encode keep rule),
-# WL_ENVS (environment maps), WL_TERMS (K values), WL_SELECT (lighting selection rules).
+# Variables (from the Makefile): RAYTRACE WAVELET RELIGHT IMGCMP OUT SCENE ENV DEMO_RES THREADS
+# TIMED, and first-light.mk's outputs (T_cube32_pixels.npy, cube32_pixels.exr, mc_reference.exr,
+# MC_SPP, MITSUBA_MASK). Knobs: WL_KEEP (wavelet-encode keep rule), WL_TERMS (K values),
+# WL_SELECT (term selection rules), WL_STREAM_R (cube resolution of the streaming target).
 #
-# `relight MODEL.npz --terms K --select RULE` is the interface the issue specifies; the rules
-# below assume it.
+# Targets: $(OUT)/wavelet_report.txt (added to DEMO_OUTPUTS; images $(OUT)/wavelet_*.png);
+# wavelet-stream (raytrace-transport -o - | wavelet-encode -, peak memory of each side, at
+# cube:$(WL_STREAM_R)); wavelet-lighting (each map's haar:32 coefficients); wavelet-crosscheck
+# (Haar coefficients against PyWavelets). The full K × rule × map study is bench/wavelet/.
 
-WL_R ?= 64
-WL_RES ?= 128
-WL_KEEP ?= --keep-energy 0.999
-WL_ENVS ?= assets/envmaps/courtyard.exr assets/envmaps/sunrise.exr
-WL_TERMS ?= 10 20 50 100 200 500 1000
-WL_SELECT ?= magnitude area transport
+WL_KEEP ?= --keep-energy 0.9999 --quantize 12
+WL_TERMS ?= 100 1000
+WL_SELECT ?= transport
+WL_STREAM_R ?= 64
 WL_OUT := $(OUT)/wavelet
 WL_COMMON := --threads $(THREADS)
+WL_ENV_NAME := $(basename $(notdir $(ENV)))
 
 $(WL_OUT)/.dir:
 	@mkdir -p $(WL_OUT) && touch $@
 
-# ---- transport: raytrace-transport -o - | wavelet-encode -, peak memory of each side -------
-# The sidecar travels through a file written before the first byte of data. /usr/bin/time -v
-# records each process's peak RSS next to the model (WL_OUT/T_haar*.mem.txt).
-$(WL_OUT)/T_haar$(WL_R).npz: $(SCENE) $(RAYTRACE) $(WAVELET) | $(WL_OUT)/.dir
-	@$(TIMED) "raytrace-transport cube:$(WL_R) | wavelet-encode" bash -c '\
-	  /usr/bin/time -v -o $(basename $@).raytrace.mem.txt \
-	    $(RAYTRACE) $(SCENE) --rows pixels --basis cube:$(WL_R) --width $(WL_RES) --height $(WL_RES) \
-	      --pixel-samples 4 --texel-samples 1 $(WL_COMMON) --quiet --sidecar $(basename $@).stream.json -o - \
-	  | /usr/bin/time -v -o $(basename $@).encode.mem.txt \
-	    $(WAVELET) - --sidecar $(basename $@).stream.json $(WL_KEEP) $(WL_COMMON) --quiet -o $@'
-	@grep -h "Maximum resident" $(basename $@).raytrace.mem.txt $(basename $@).encode.mem.txt \
-	  | paste - - | sed 's/^/peak RSS (raytrace, wavelet-encode): /' > $(basename $@).mem.txt
+# ---- transport: first light's dense cube:32 pixel rows, compressed ------------------------
+$(OUT)/T_haar32_pixels.npz: $(OUT)/T_cube32_pixels.npy $(WAVELET)
+	@$(TIMED) "wavelet-encode cube:32 pixels" $(WAVELET) $< $(WL_KEEP) $(WL_COMMON) --quiet -o $@
 
-# ---- lighting: each environment's haar:R coefficients (for inspection and the bench) -------
-$(WL_OUT)/L_%_haar$(WL_R).npy: assets/envmaps/%.exr $(WAVELET) | $(WL_OUT)/.dir
-	@$(WAVELET) --env $< --basis cube:$(WL_R) -o $@
-
-# ---- relight: K lighting terms, one selection rule -----------------------------------------
-# $(WL_OUT)/<env>_K<K>_<rule>.exr
-WL_ENV_NAMES := $(basename $(notdir $(WL_ENVS)))
+# ---- relight with K lighting terms: $(OUT)/wavelet_K<K>_<rule>.exr/.png ------------------
 define WL_RELIGHT_RULE
-$(WL_OUT)/$(1)_K$(2)_$(3).exr: $(WL_OUT)/T_haar$(WL_R).npz assets/envmaps/$(1).exr $(RELIGHT)
-	@$$(TIMED) "relight haar K=$(2) $(3) $(1)" $$(RELIGHT) $$< --env assets/envmaps/$(1).exr \
-	  --terms $(2) --select $(3) --frames 16 $$(WL_COMMON) --quiet \
-	  -o $$@ --png $$(basename $$@).png --timings $$(basename $$@).timings.json
+$(OUT)/wavelet_K$(1)_$(2).exr: $(OUT)/T_haar32_pixels.npz $(ENV) $(RELIGHT)
+	@$$(TIMED) "relight haar:32 K=$(1) $(2)" $$(RELIGHT) $$< --env $$(ENV) --terms $(1) --select $(2) \
+	  --frames 16 $$(WL_COMMON) --quiet -o $$@ --png $$(basename $$@).png --timings $$(basename $$@).timings.json
 endef
-$(foreach e,$(WL_ENV_NAMES),$(foreach k,$(WL_TERMS),$(foreach s,$(WL_SELECT),\
-  $(eval $(call WL_RELIGHT_RULE,$(e),$(k),$(s))))))
+$(foreach k,$(WL_TERMS),$(foreach s,$(WL_SELECT),$(eval $(call WL_RELIGHT_RULE,$(k),$(s)))))
+WL_IMAGES := $(foreach k,$(WL_TERMS),$(foreach s,$(WL_SELECT),wavelet_K$(k)_$(s)))
 
-WL_LIGHTING := $(foreach e,$(WL_ENV_NAMES),$(WL_OUT)/L_$(e)_haar$(WL_R).npy)
-WL_IMAGES := $(foreach e,$(WL_ENV_NAMES),$(foreach k,$(WL_TERMS),$(foreach s,$(WL_SELECT),$(WL_OUT)/$(e)_K$(k)_$(s).exr)))
+# One line per image: relative RMSE in the mask against the uncompressed cube:32 relight and
+# against mc-render, relight ms/frame; and the model's size.
+$(OUT)/wavelet_report.txt: $(addprefix $(OUT)/,$(addsuffix .exr,$(WL_IMAGES))) $(OUT)/cube32_pixels.exr \
+    $(OUT)/mc_reference.exr $(IMGCMP)
+	@{ printf 'wavelet model %s: %s\n' "$(WL_KEEP)" "$$(python3 -c 'import json,sys; s=json.load(open(sys.argv[1]))["statistics"]; \
+	    print("%.0f coefficients/row, transport error %.2e, %d -> %d bytes (%.1fx; packed %.1fx)" % (s["nnz_per_row"], \
+	    s["relative_frobenius_error"], s["dense_f32_bytes"], s["npz_bytes"], s["compression_ratio"], s["packed_compression_ratio"]))' \
+	    $(OUT)/T_haar32_pixels.npz.json)"; \
+	  printf '%-26s %-24s %-24s %s\n' image "vs cube32 (uncompressed)" "vs mc-render $(MC_SPP) spp" "relight ms/frame (median of 16)"; \
+	  for i in $(WL_IMAGES); do \
+	    cube=$$($(IMGCMP) $(OUT)/$$i.exr $(OUT)/cube32_pixels.exr --mask $(MITSUBA_MASK) | cut -d' ' -f1-2); \
+	    mc=$$($(IMGCMP) $(OUT)/$$i.exr $(OUT)/mc_reference.exr --mask $(MITSUBA_MASK) | cut -d' ' -f1-2); \
+	    ms=$$(python3 -c 'import json,sys; m=json.load(open(sys.argv[1]))["median_ms"]; \
+	      print("projection %.1f, synthesis %.1f, total %.1f" % (m["projection"], m["synthesis"], m["total"]))' $(OUT)/$$i.timings.json); \
+	    printf '%-26s %-24s %-24s %s\n' "$$i" "$$cube" "$$mc" "$$ms"; \
+	  done; } > $@.tmp && mv $@.tmp $@
 
-.PHONY: wavelet-model wavelet-images wavelet-crosscheck
-wavelet-model: $(WL_OUT)/T_haar$(WL_R).npz $(WL_LIGHTING)
-wavelet-images: $(WL_IMAGES)
+DEMO_OUTPUTS += $(OUT)/wavelet_report.txt
+
+# ---- streaming: raytrace-transport -o - | wavelet-encode -, peak memory of each side --------
+# The sidecar travels through a file written before the first byte of data. /usr/bin/time -v
+# records each process's peak RSS (WL_OUT/T_haar*_stream.mem.txt); the dense matrix never
+# touches the disk.
+WL_STREAM := $(WL_OUT)/T_haar$(WL_STREAM_R)_stream
+$(WL_STREAM).npz: $(SCENE) $(RAYTRACE) $(WAVELET) | $(WL_OUT)/.dir
+	@$(TIMED) "raytrace-transport cube:$(WL_STREAM_R) | wavelet-encode" bash -c '\
+	  /usr/bin/time -v -o $(WL_STREAM).raytrace.mem.txt \
+	    $(RAYTRACE) $(SCENE) --rows pixels --basis cube:$(WL_STREAM_R) --width $(DEMO_RES) --height $(DEMO_RES) \
+	      --pixel-samples 4 --texel-samples 1 $(WL_COMMON) --quiet --sidecar $(WL_STREAM).stream.json -o - \
+	  | /usr/bin/time -v -o $(WL_STREAM).encode.mem.txt \
+	    $(WAVELET) - --sidecar $(WL_STREAM).stream.json $(WL_KEEP) $(WL_COMMON) --quiet -o $@'
+	@{ grep -h "Maximum resident" $(WL_STREAM).raytrace.mem.txt $(WL_STREAM).encode.mem.txt \
+	  | paste - - | sed 's/^/peak RSS (raytrace, wavelet-encode): /'; \
+	  python3 -c 'import json,sys; print("dense f32 matrix: %d bytes" % json.load(open(sys.argv[1]))["statistics"]["dense_f32_bytes"])' \
+	    $@.json; } > $(WL_STREAM).mem.txt && cat $(WL_STREAM).mem.txt
+
+# ---- lighting: each environment's haar:32 coefficients (for inspection) ---------------------
+$(WL_OUT)/L_%_haar32.npy: assets/envmaps/%.exr $(WAVELET) | $(WL_OUT)/.dir
+	@$(WAVELET) --env $< --basis cube:32 -o $@
+
+.PHONY: wavelet-demo wavelet-stream wavelet-lighting wavelet-crosscheck
+wavelet-demo: $(OUT)/wavelet_report.txt
+	@cat $<
+wavelet-stream: $(WL_STREAM).npz
+wavelet-lighting: $(foreach e,courtyard sunrise,$(WL_OUT)/L_$(e)_haar32.npy)
 
 # Haar coefficients against PyWavelets (pip install numpy scipy PyWavelets) and rows/s.
 wavelet-crosscheck: $(WAVELET)
-	python3 bench/wavelet/pywt_crosscheck.py --bin $(WAVELET) --resolution $(WL_R)
+	python3 bench/wavelet/pywt_crosscheck.py --bin $(WAVELET) --resolution 32

@@ -31,18 +31,24 @@ import time
 import numpy as np
 
 
+def fail(message):
+    """Bad input: say what and where, exit 2."""
+    print(f"embree_occlusion: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
 def load(dump_dir, name, dtype, shape_tail):
     """One array of the dump, checked for dtype, trailing shape and finiteness."""
     path = os.path.join(dump_dir, name)
     try:
         a = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as e:
-        sys.exit(f"embree_occlusion: error: {path}: {e}")
-    if a.dtype != dtype or a.shape[1:] != shape_tail:
-        sys.exit(f"embree_occlusion: error: {path}: expected {np.dtype(dtype)} (N, "
-                 f"{', '.join(map(str, shape_tail))}), found {a.dtype} {a.shape}")
+        fail(f"{path}: {e}")
+    if a.dtype != dtype or a.ndim != 1 + len(shape_tail) or a.shape[1:] != shape_tail:
+        shape = "".join(f", {k}" for k in shape_tail)
+        fail(f"{path}: expected {np.dtype(dtype)} (N{shape}), found {a.dtype} {a.shape}")
     if a.dtype.kind == "f" and not np.isfinite(a).all():
-        sys.exit(f"embree_occlusion: error: {path}: non-finite values")
+        fail(f"{path}: non-finite values")
     return np.ascontiguousarray(a)
 
 
@@ -95,7 +101,7 @@ def main():
     relume = load(args.dump_dir, "occluded.npy", np.uint8, ())
     n = len(origins)
     if len(directions) != n or len(relume) != n:
-        sys.exit(f"embree_occlusion: error: {args.dump_dir}: {n} origins, {len(directions)} "
+        fail(f"{args.dump_dir}: {n} origins, {len(directions)} "
                  f"directions, {len(relume)} relume flags")
 
     device, scene, version, os_threads = build_scene(triangles)

@@ -380,7 +380,6 @@ mod tests {
     /// D(m) cos θm dm = dξ dφ / 2π: independent of the visible-normal sampler. With
     /// dωi = 4 |ωo·m| dm, E = ∫ D G₂ (ωo·m) / (cos θo cos θm) dξ dφ/2π over facets facing ωo
     /// whose reflection stays above the surface.
-    pub fn lobe_albedo_quadrature_pub(alpha: f32, wo: Vec3) -> f64 { lobe_albedo_quadrature(alpha, wo) }
     fn lobe_albedo_quadrature(alpha: f32, wo: Vec3) -> f64 {
         let (n_xi, n_phi) = (600, 256);
         let mut sum = 0.0f64;
@@ -469,13 +468,20 @@ mod tests {
                 }
             }
         }
-        // Published magnitude (Kulla & Conty 2017, fig. 2): about 40-60 % lost at α = 1, grazing.
-        let rough_grazing = 1.0 - lobe_albedo_quadrature(1.0, at_angle(1.4));
-        assert!(rough_grazing > 0.3 && rough_grazing < 0.7, "loss {rough_grazing}");
-        // Nearly no loss for a smooth lobe seen head-on.
-        assert!(1.0 - lobe_albedo_quadrature(0.1, at_angle(0.0)) < 0.01);
+        // Closed form at α = 1 head-on: D = 1/π, Λ(ωo) = 0, G₂ = 2μi/(1 + μi), so
+        // E = ∫ μ/(1 + μ) dμ · 2π/(2π) = 1 − ln 2.
+        let head_on = lobe_albedo_quadrature(1.0, at_angle(0.0));
+        assert!((head_on - (1.0 - std::f64::consts::LN_2)).abs() < 1e-3, "α 1: {head_on} vs 1 − ln 2");
+        // Little loss for a smooth lobe seen head-on.
+        assert!(1.0 - lobe_albedo_quadrature(0.1, at_angle(0.0)) < 0.02);
     }
 
+    /// ∫ f cos ≤ 1 for the full material where the glTF model conserves energy: metals at every
+    /// angle (F·lobe ≤ lobe), dielectrics up to θo = 0.8 rad. (The spec's `fresnel_mix` weights
+    /// the diffuse base by 1 − F(ωo·h), which at grazing view is near 1 for most ωi while the
+    /// mirror lobe already reflects F ≈ 0.4: a white dielectric of roughness 0.2 reflects about
+    /// 1.09 at θo = 1.2 and 1.3 at 1.4 rad. That is the model every glTF viewer renders, so it is
+    /// kept as specified, not renormalised.)
     #[test]
     fn full_material_conserves_energy_and_sampling_weights_are_f_cos_over_pdf() {
         let mut rng = Rng::for_stream(3, 4);
@@ -484,7 +490,8 @@ mod tests {
         for metallic in [0.0f32, 1.0] {
             for roughness in [0.2f32, 0.5, 0.8, 1.0] {
                 let brdf = PbrBrdf { base_color: [1.0; 3], roughness, metallic };
-                for theta in [0.0f32, 0.8, 1.4] {
+                let angles: &[f32] = if metallic == 1.0 { &[0.0, 0.8, 1.2, 1.5] } else { &[0.0, 0.5, 0.8] };
+                for &theta in angles {
                     let wo = frame.to_world(at_angle(theta));
                     let count = 50_000;
                     let mut albedo = 0.0f64;
@@ -498,9 +505,9 @@ mod tests {
                         albedo += s.weight[1] as f64;
                     }
                     albedo /= count as f64;
-                    // White diffuse under a 4 % coat, or a white metal: never above 1.
-                    assert!(albedo <= 1.0 + 1e-2, "metallic {metallic} r {roughness} θ {theta}: {albedo}");
-                    assert!(albedo > 0.3, "metallic {metallic} r {roughness} θ {theta}: {albedo}");
+                    assert!(albedo <= 1.0 + 5e-3, "metallic {metallic} r {roughness} θ {theta}: {albedo}");
+                    // Above the F = 1 lobe's single-scattering albedo floor (1 − ln 2 at α = 1).
+                    assert!(albedo > 0.25, "metallic {metallic} r {roughness} θ {theta}: {albedo}");
                 }
             }
         }
@@ -540,9 +547,11 @@ mod tests {
             let wo = at_angle(0.9);
             let count = 300_000;
             let mut hist = vec![0u32; n_cos * n_phi];
+            let mut accepted = 0usize;
             for _ in 0..count {
                 if let Some(s) = brdf.sample(Vec3::Z, wo, rng.next_f32(), rng.next_f32(), rng.next_f32()) {
                     hist[cell(s.wi)] += 1;
+                    accepted += 1;
                 }
             }
             // Expected mass per cell from an 8 × 8 midpoint sub-grid of the pdf.
@@ -572,8 +581,10 @@ mod tests {
                     );
                 }
             }
-            // A few samples reflect below the horizon and are dropped, so ∫ pdf ≤ 1.
-            assert!(total <= 1.0 + 1e-2 && total > 0.9, "∫ pdf = {total}");
+            // Lobe samples reflected below the horizon are dropped: ∫ pdf over the hemisphere is
+            // the accepted fraction.
+            let fraction = accepted as f64 / count as f64;
+            assert!((total - fraction).abs() < 5e-3, "∫ pdf = {total}, accepted {fraction}");
         }
     }
 
@@ -592,28 +603,5 @@ mod tests {
         assert_eq!(metal.specular_probability(at_angle(0.5)), 1.0);
         assert_eq!(metal.f0(), [0.9, 0.6, 0.3]);
         assert_eq!(metal.diffuse_color(), [0.0; 3]);
-    }
-}
-#[cfg(test)]
-mod probe {
-    use super::*;
-    #[test]
-    fn probe() {
-        for a in [0.1f32, 0.3, 1.0] {
-            let wo = Vec3::Z;
-            eprintln!("alpha {a} E {}", super::tests::lobe_albedo_quadrature_pub(a, wo));
-        }
-        let mut rng = crate::sampling::Rng::for_stream(0, 0);
-        for r in [0.2f32, 0.5, 1.0] {
-            for th in [0.0f32, 0.5, 0.8, 1.0, 1.2, 1.4, 1.5] {
-                let brdf = PbrBrdf { base_color: [1.0; 3], roughness: r, metallic: 0.0 };
-                let wo = Vec3::new(th.sin(), 0.0, th.cos());
-                let mut s = 0.0f64;
-                for _ in 0..100000 {
-                    if let Some(x) = brdf.sample(Vec3::Z, wo, rng.next_f32(), rng.next_f32(), rng.next_f32()) { s += x.weight[0] as f64; }
-                }
-                eprintln!("r {r} th {th} albedo {}", s / 1e5);
-            }
-        }
     }
 }

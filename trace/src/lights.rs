@@ -106,8 +106,12 @@ pub fn direct_irradiance(accel: &SceneAccel, point: &SurfacePoint, lights: &[Pun
 /// Outgoing radiance of a diffuse point lit directly by `lights`: ρ/π · E with the point's
 /// albedo ρ and the shadowed irradiance E of [`direct_irradiance`].
 pub fn direct_diffuse(accel: &SceneAccel, point: &SurfacePoint, lights: &[PunctualLight]) -> [f32; 3] {
-    let e = direct_irradiance(accel, point, lights);
-    [0, 1, 2].map(|c| (f64::from(point.albedo[c]) * std::f64::consts::FRAC_1_PI * e[c]) as f32)
+    diffuse_radiance(point.albedo, direct_irradiance(accel, point, lights))
+}
+
+/// Radiance ρ/π · E leaving a Lambertian surface of albedo ρ under irradiance E.
+pub fn diffuse_radiance(albedo: [f32; 3], irradiance: [f64; 3]) -> [f32; 3] {
+    [0, 1, 2].map(|c| (f64::from(albedo[c]) * std::f64::consts::FRAC_1_PI * irradiance[c]) as f32)
 }
 
 #[cfg(test)]

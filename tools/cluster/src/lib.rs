@@ -31,6 +31,6 @@ pub mod points;
 pub mod seeding;
 
 pub use error::ClusterError;
-pub use lloyd::{kmeans, KMeansConfig, KMeansResult, Progress};
+pub use lloyd::{kmeans, KMeansConfig, KMeansResult, Progress, StopRule};
 pub use points::Points;
 pub use seeding::{default_candidates, Init};

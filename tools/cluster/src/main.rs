@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
-use cluster::{kmeans, Init, KMeansConfig, KMeansResult, Points, Progress};
+use cluster::{kmeans, Init, KMeansConfig, KMeansResult, Points, Progress, StopRule};
 use formats::npy::{self, NpyArray};
 use formats::sidecar::{self, Sidecar};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -33,9 +33,18 @@ struct Args {
     /// Maximum number of Lloyd iterations.
     #[arg(long, default_value_t = 300)]
     max_iter: usize,
-    /// Stop when the largest centroid shift is at most TOL × the data's RMS distance to its mean.
+    /// Convergence tolerance, relative to the data scale. With --stop total-shift (the default,
+    /// scikit-learn's `KMeans(tol=TOL)` rule): stop when Σ_k ‖Δc_k‖² ≤ TOL × mean per-column
+    /// variance of the input (the summed squared centroid shifts of one update step against
+    /// (1/d)·Σ_j Var(x_j), population variance). With --stop max-shift: stop when
+    /// max_k ‖Δc_k‖ ≤ TOL × σ, σ² = mean squared distance of the rows to their mean. Lloyd also
+    /// stops when no label changes, and after --max-iter.
     #[arg(long, default_value_t = 1e-4)]
     tol: f64,
+    /// Stop rule for --tol: total-shift (scikit-learn's) or max-shift (stricter: more
+    /// iterations for a slightly lower inertia).
+    #[arg(long, value_enum, default_value_t = StopArg::TotalShift)]
+    stop: StopArg,
     /// Random seed (seeding only; results are deterministic for a seed).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -48,6 +57,12 @@ struct Args {
     /// Output labels `.npy`; centroids and report are written beside it.
     #[arg(short, long)]
     output: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum StopArg {
+    TotalShift,
+    MaxShift,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -124,6 +139,10 @@ fn run(args: &Args) -> Result<()> {
         candidates: args.candidates,
         max_iter: args.max_iter,
         tol: args.tol,
+        stop: match args.stop {
+            StopArg::TotalShift => StopRule::TotalShift,
+            StopArg::MaxShift => StopRule::MaxShift,
+        },
         seed: args.seed,
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
@@ -171,6 +190,7 @@ fn write_outputs(args: &Args, source: &Sidecar, r: &KMeansResult, threads: usize
         "candidates": r.candidates,
         "max_iter": args.max_iter,
         "tol": args.tol,
+        "stop": args.stop.to_possible_value().map(|v| v.get_name().to_owned()),
         "seed": args.seed,
         "input": args.input,
         "input_kind": source.kind,

@@ -2,7 +2,7 @@
 //! the D² sampling law of k-means++, and exact fixed points on duplicate rows.
 
 use cluster::seeding::{kmeans_plus_plus, random_distinct_rows, row_norms};
-use cluster::{kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Points};
+use cluster::{kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Points, Progress, StopRule};
 use trace::sampling::Rng;
 
 /// `blobs` Gaussian blobs of `per_blob` rows in `dim` dimensions, centres 100σ apart.
@@ -106,6 +106,52 @@ fn result_is_a_lloyd_fixed_point_with_non_increasing_inertia() {
         let brute = brute_force_inertia(&data, 6, &r.labels, &r.centroids);
         assert!((brute - r.inertia).abs() <= 1e-6 * brute);
     }
+}
+
+/// The centroid shifts of every update step, from the progress callback.
+fn shifts(data: &[f32], dim: usize, cfg: &KMeansConfig) -> (KMeansResult, Vec<(f64, f64)>) {
+    let points = Points::new(data.len() / dim, dim, data).unwrap();
+    let mut seen = Vec::new();
+    let r = kmeans(&points, cfg, &mut |p| {
+        if let Progress::Iteration { total_squared_shift, max_shift, .. } = p {
+            seen.push((total_squared_shift, max_shift));
+        }
+    })
+    .unwrap();
+    (r, seen)
+}
+
+#[test]
+fn stop_rules_compare_the_shift_with_scikit_learns_and_the_strict_threshold() {
+    let (mut data, _) = blobs(6, 60, 5, 9);
+    for v in data.iter_mut() {
+        *v *= 0.03; // overlapping blobs: a long run of shrinking shifts
+    }
+    let (n, d) = (data.len() / 5, 5);
+    // Population variance per column, averaged (numpy's np.var(X, axis=0).mean()), and the
+    // RMS distance to the mean row, computed here independently of the library.
+    let col_mean = |j: usize| (0..n).map(|i| data[i * d + j] as f64).sum::<f64>() / n as f64;
+    let col_var: Vec<f64> =
+        (0..d).map(|j| (0..n).map(|i| (data[i * d + j] as f64 - col_mean(j)).powi(2)).sum::<f64>() / n as f64).collect();
+    let mean_variance = col_var.iter().sum::<f64>() / d as f64;
+    let rms = (col_var.iter().sum::<f64>()).sqrt();
+    let tol = 1e-3;
+    for (stop, threshold) in [(StopRule::TotalShift, tol * mean_variance), (StopRule::MaxShift, tol * rms)] {
+        let cfg = KMeansConfig { k: 10, tol, stop, ..KMeansConfig::new(10) };
+        let (r, seen) = shifts(&data, d, &cfg);
+        assert!(r.converged);
+        let pick = |s: &(f64, f64)| if stop == StopRule::TotalShift { s.0 } else { s.1 };
+        // Every step but the last moved more than the threshold, the last at most that (this
+        // data stops by the tolerance well before its labels reach a fixed point).
+        let (last, before) = seen.split_last().unwrap();
+        assert!(before.iter().all(|s| pick(s) > threshold), "{stop:?} stopped late: {seen:?}");
+        assert!(pick(last) <= threshold, "{stop:?} did not stop by the tolerance: {seen:?}");
+        assert_eq!(r.iterations, seen.len());
+    }
+    // The strict rule never stops earlier than scikit-learn's at this tolerance.
+    let total = run(&data, d, &KMeansConfig { k: 10, tol, ..KMeansConfig::new(10) }).unwrap();
+    let strict = run(&data, d, &KMeansConfig { k: 10, tol, stop: StopRule::MaxShift, ..KMeansConfig::new(10) }).unwrap();
+    assert!(strict.iterations >= total.iterations);
 }
 
 #[test]

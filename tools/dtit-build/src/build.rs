@@ -1,17 +1,21 @@
 //! The precompute: view samples, gather samples, and the two transfer matrices, each row
 //! Haar-compressed as it is computed.
 //!
-//! - F (final gather, pixels × gathers): F[p, g] = 1/S Σₖ F(xₚₖ → patch g) · V, the mean over
-//!   the pixel's S view samples of the visible form factor of gather g's patch
-//!   ([`crate::kernel`]), receiver albedo excluded. A pixel's indirect radiance is
-//!   ρₚ · Σ_g F[p, g] B_g, ρₚ the mean albedo of the pixel's samples that hit.
+//! - F (final gather, pixels × gathers): F[p, g] = 1/T Σ_{k<T} F(xₚₖ → patch g) · V, the mean
+//!   over the pixel's first T view samples (`transfer_samples`, T ≤ S) of the visible form
+//!   factor of gather g's patch ([`crate::kernel`]), receiver albedo excluded. A pixel's
+//!   indirect radiance is ρₚ · Σ_g F[p, g] B_g, ρₚ the mean albedo of those T samples that
+//!   hit. Indirect light is smooth where direct light has hard shadow edges, so the direct
+//!   image gets all S samples per frame while each transfer row costs T · N rays once: T = 1
+//!   is the default, T = S the exact box filter.
 //! - K (one bounce, gathers × gathers, only for `bounces > 1`): K[g, h] the same kernel from
 //!   gather h to gather g. One diffuse bounce maps gather radiance B to ρ_g ⊙ (K B), so with
 //!   M = Σ_{k=1}^{B−1} (D_ρ K)ᵏ the indirect image is ρ ⊙ F (I + M) B_direct (Hašan et al.
 //!   2006 §3, "multiple bounces"). M itself is RGB (the albedos are) and dense; relight applies
 //!   it as that Neumann series of sparse products with the one-channel compressed K instead.
 //!
-//! Both are computed row by row (every ray cast: one segment per receiver–gather pair that
+//! Rows summing to more than 1 are scaled to sum 1 (see `cap_row_sum`). Both are computed
+//! row by row (every ray cast: one segment per receiver–gather pair that
 //! face each other), in parallel over rows on the current rayon pool, and compressed per row,
 //! so memory is one dense row per thread plus the compressed matrices. Rows depend only on the
 //! seed, never on the schedule: the result is the same at any thread count.
@@ -35,8 +39,10 @@ pub struct BuildOptions {
     pub camera: usize,
     pub width: usize,
     pub height: usize,
-    /// View samples per pixel (a square number).
+    /// View samples per pixel (a square number), all used for direct light.
     pub pixel_samples: usize,
+    /// How many of each pixel's view samples (the first T) its transfer row averages.
+    pub transfer_samples: usize,
     /// Gather count N (a power of four).
     pub gathers: usize,
     /// Light bounces carried by the model: 1 = the final gather only, B > 1 adds B − 1 bounces
@@ -65,6 +71,12 @@ impl BuildOptions {
             return Err(DtitError::Parameter(format!(
                 "--pixel-samples {}: must be a square number (1, 4, 9, 16, …)",
                 self.pixel_samples
+            )));
+        }
+        if self.transfer_samples == 0 || self.transfer_samples > self.pixel_samples {
+            return Err(DtitError::Parameter(format!(
+                "--transfer-samples {}: must be in 1..={} (the pixel samples)",
+                self.transfer_samples, self.pixel_samples
             )));
         }
         if scene.lights.is_empty() {
@@ -121,7 +133,8 @@ pub fn build(
     stats.view_samples_hit = view.locations.iter().flatten().count();
 
     let start = Instant::now();
-    let final_gather = final_gather_matrix(scene, accel, &view, &gathers, options.keep, &mut progress);
+    let final_gather =
+        final_gather_matrix(scene, accel, &view, options.transfer_samples, &gathers, options.keep, &mut progress);
     stats.final_gather_seconds = start.elapsed().as_secs_f64();
     stats.final_gather_nnz = final_gather.nnz();
 
@@ -135,19 +148,20 @@ pub fn build(
     });
     stats.rays = accel.rays_cast() - rays_before;
 
-    let pixel_albedo = pixel_albedo(scene, accel, &view);
+    let pixel_albedo = pixel_albedo(scene, accel, &view, options.transfer_samples);
     let model = DtitModel::new(scene, view, pixel_albedo, &gathers, final_gather, bounce, options.bounces);
     Ok((model, stats))
 }
 
-/// Mean albedo of each pixel's samples that hit something (zero where none does).
-fn pixel_albedo(scene: &Scene, accel: &SceneAccel, view: &ViewSamples) -> Vec<[f32; 3]> {
+/// Mean albedo of each pixel's first `transfer_samples` samples that hit something (zero where
+/// none does): the albedo its transfer row is multiplied by.
+fn pixel_albedo(scene: &Scene, accel: &SceneAccel, view: &ViewSamples, transfer_samples: usize) -> Vec<[f32; 3]> {
     (0..view.pixels())
         .into_par_iter()
         .map(|p| {
             let mut sum = [0.0f64; 3];
             let mut hits = 0usize;
-            for location in view.pixel(p).iter().flatten() {
+            for location in view.pixel(p)[..transfer_samples].iter().flatten() {
                 let albedo = location.point(scene, accel).albedo;
                 for c in 0..3 {
                     sum[c] += f64::from(albedo[c]);
@@ -163,18 +177,19 @@ fn pixel_albedo(scene: &Scene, accel: &SceneAccel, view: &ViewSamples) -> Vec<[f
         .collect()
 }
 
-/// F: one row per pixel, the mean over its samples of the kernel from every gather.
+/// F: one row per pixel, the mean over its first T samples of the kernel from every gather.
 fn final_gather_matrix(
     scene: &Scene,
     accel: &SceneAccel,
     view: &ViewSamples,
+    transfer_samples: usize,
     gathers: &Gathers,
     keep: Keep,
     progress: &mut dyn FnMut(usize),
 ) -> CsrMatrix {
-    let weight = 1.0 / view.samples_per_pixel as f64;
+    let weight = 1.0 / transfer_samples as f64;
     compressed_rows(view.pixels(), gathers.len(), keep, progress, |p, row| {
-        for location in view.pixel(p).iter().flatten() {
+        for location in view.pixel(p)[..transfer_samples].iter().flatten() {
             let receiver = location.point(scene, accel);
             accumulate_row(accel, &receiver, &gathers.points, gathers.area, weight, row);
         }
@@ -186,6 +201,18 @@ fn bounce_matrix(accel: &SceneAccel, gathers: &Gathers, keep: Keep, progress: &m
     compressed_rows(gathers.len(), gathers.len(), keep, progress, |g, row| {
         accumulate_row(accel, &gathers.points[g], &gathers.points, gathers.area, 1.0, row);
     })
+}
+
+/// Scales a row of form factors down to sum 1 if it sums to more: a receiver sees at most its
+/// hemisphere, and a sum above 1 comes only from gathers that clump by chance within a gather
+/// spacing of the receiver (across a crease), where the kernel's point evaluation over-counts.
+/// This keeps every bounce energy-conserving (‖D_ρ K‖∞ ≤ max ρ < 1, so the bounce series
+/// converges).
+fn cap_row_sum(row: &mut [f64]) {
+    let sum: f64 = row.iter().sum();
+    if sum > 1.0 {
+        row.iter_mut().for_each(|v| *v /= sum);
+    }
 }
 
 /// Computes `rows` dense rows with `fill` (which adds into a zeroed row), compresses each and
@@ -208,6 +235,7 @@ fn compressed_rows(
                 |(compressor, dense), r| {
                     dense.fill(0.0);
                     fill(r, dense);
+                    cap_row_sum(dense);
                     compressor.compress(dense, keep)
                 },
             )

@@ -18,12 +18,23 @@
 //! which is *exact* for a receiver on the axis of a parallel disk of area A (F = R²/(h² + R²),
 //! A = πR²; e.g. Wallace, Elmquist & Haines 1989, "A Ray Tracing Algorithm for Progressive
 //! Radiosity", §3), tends to the point form far away, and is bounded by 1 as r → 0. Its bias
-//! against the exact square-patch form factor ([`point_to_polygon`], Lambert's formula) is
-//! measured in the tests: below 1 % beyond one patch side, at most ~−16 % closer in
-//! (see `near_singular_bias_against_exact_square_patches`).
+//! against the exact form factor of a square patch of side s ([`point_to_polygon`], Lambert's
+//! formula), measured by `near_singular_bias_against_exact_square_patches` for a parallel
+//! patch offset sideways and a perpendicular one (a corner), at distance d:
+//!
+//! | d / s | 0.25 | 0.5 | 1 | 2 | 4 | 8 |
+//! |---|---|---|---|---|---|---|
+//! | parallel | −21 % | −19 % | −10 % | −3.3 % | −0.9 % | −0.2 % |
+//! | perpendicular | −36 % | +2 % | +14 % | +6.8 % | +2.0 % | +0.5 % |
+//!
+//! (the unregularised point form is +130 % at d = s/2 on the axis and unbounded closer in).
+//! So gathers are biased only within a few gather spacings (√(A/N), ~1 cm for 16k gathers in
+//! the Cornell box) of a receiver: at creases and contacts, a small share of any pixel's
+//! indirect light.
 //!
 //! Visibility: one segment between the two points, each end offset off its surface
-//! ([`trace::SurfacePoint::ray_origin`]), so neither point's own triangle occludes.
+//! ([`trace::SurfacePoint::ray_origin`]) and the far end pulled back by [`SHADOW_EPSILON`], so
+//! neither point's own triangle occludes.
 
 use glam::{DVec3, Vec3};
 use trace::{SceneAccel, SurfacePoint};
@@ -51,11 +62,17 @@ pub fn unshadowed(receiver: &SurfacePoint, gather: &SurfacePoint, area: f64) -> 
     (f > 0.0).then_some((f, dir))
 }
 
+/// The segment's end stops this fraction short of the gather (pbrt-v4's `ShadowEpsilon` in
+/// `SpawnRayTo`): an offset origin can have no height over a surface whose coordinate along
+/// its normal is exactly 0 (a zero error bound), so the far end may sit on the gather's own
+/// triangle and would hit it at t ≈ 1.
+const SHADOW_EPSILON: f32 = 1e-4;
+
 /// `true` when the segment between the two surface points is blocked.
 pub fn blocked(accel: &SceneAccel, receiver: &SurfacePoint, gather: &SurfacePoint, dir: Vec3) -> bool {
     let origin = receiver.ray_origin(dir);
     let target = gather.ray_origin(-dir);
-    accel.occluded(origin, target - origin, 1.0)
+    accel.occluded(origin, target - origin, 1.0 - SHADOW_EPSILON)
 }
 
 /// Adds `weight ×` the shadowed kernel from every gather to `receiver` into `row` (one entry
@@ -156,8 +173,9 @@ mod tests {
             vec![centre - u - v, centre + u - v, centre + u + v, centre - u + v]
         };
         let mut worst_far = 0.0f64;
+        let mut worst_mid = 0.0f64;
         let mut worst_near = 0.0f64;
-        for d in [0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0] {
+        for d in [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0] {
             // Parallel patch facing down at height d·s, receiver offset sideways by d·s/2.
             let x = DVec3::ZERO;
             let centre = DVec3::new(0.5 * d * s, 0.0, d * s);
@@ -172,19 +190,22 @@ mod tests {
             let approx_wall = disk_form_factor(area, rw.z / rw.length(), rw.x / rw.length(), rw.length_squared());
             for (a, e) in [(approx, exact), (approx_wall, exact_wall)] {
                 let bias = (a - e) / e;
-                if d >= 1.0 {
+                if d >= 4.0 {
                     worst_far = worst_far.max(bias.abs());
+                } else if d >= 1.0 {
+                    worst_mid = worst_mid.max(bias.abs());
                 } else {
                     worst_near = worst_near.max(bias.abs());
                 }
             }
         }
-        assert!(worst_far < 0.03, "bias beyond one patch side: {worst_far}");
-        assert!(worst_near < 0.25, "bias within one patch side: {worst_near}");
-        // The unregularised point form, by contrast, is off by more than 25 % at half a side.
+        assert!(worst_far < 0.025, "bias at 4 patch sides and beyond: {worst_far}");
+        assert!(worst_mid < 0.15, "bias at 1 to 4 patch sides: {worst_mid}");
+        assert!(worst_near < 0.4, "bias within one patch side: {worst_near}");
+        // The unregularised point form, by contrast, is more than twice the exact value at half a side on the axis.
         let (h, r2) = (0.5 * s, 0.25 * s * s);
         let point_form = area / (PI * r2);
         let exact = point_to_polygon(DVec3::ZERO, DVec3::Z, &patch(DVec3::new(0.0, 0.0, h), DVec3::X, DVec3::Y));
-        assert!(point_form / exact > 1.25, "point form {point_form} vs exact {exact}");
+        assert!(point_form / exact > 2.0, "point form {point_form} vs exact {exact}");
     }
 }

@@ -54,5 +54,5 @@ pub use compress::Keep;
 pub use error::{DtitError, Result};
 pub use lights_file::{parse_lights, read_lights};
 pub use model::DtitModel;
-pub use relight::{DtitFrame, DtitRelighter, FrameTimings};
+pub use relight::{DtitFrame, DtitRelighter, FrameTimings, ViewVisibility};
 pub use samples::SurfaceLocation;

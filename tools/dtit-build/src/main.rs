@@ -48,10 +48,16 @@ struct Args {
     #[arg(long, default_value_t = 0)]
     camera: usize,
 
-    /// Jittered view samples per pixel (a square number; box filter). Each costs one row of
-    /// N visibility rays in the precompute and one shadow ray per light and frame.
-    #[arg(long, default_value_t = 1)]
+    /// Jittered view samples per pixel (a square number; box filter) for direct light: at
+    /// most one shadow ray per light and frame each.
+    #[arg(long, default_value_t = 4)]
     pixel_samples: usize,
+
+    /// How many of each pixel's samples (the first T, 1 ≤ T ≤ --pixel-samples) its transfer
+    /// row averages: each costs N visibility rays in the precompute. Indirect light is smooth,
+    /// so 1 is usually enough; T = --pixel-samples box-filters it exactly.
+    #[arg(long, default_value_t = 1)]
+    transfer_samples: usize,
 
     /// Indirect bounces carried by the model: 1 = the final gather only; B > 1 adds the
     /// gather-to-gather matrix for B − 1 further bounces (indirect = F·(I + M)·direct).
@@ -124,6 +130,7 @@ fn run(args: &Args) -> Result<()> {
         width: args.width,
         height,
         pixel_samples: args.pixel_samples,
+        transfer_samples: args.transfer_samples,
         gathers: args.gathers,
         bounces: args.bounces,
         keep,
@@ -212,6 +219,7 @@ fn make_sidecar(
         ("column_basis", json!("orthonormal non-standard Haar over the gather square (formats::haar)")),
         ("kernel", json!("point-to-disk form factor A cos cos' / (pi r^2 + A), visibility by one segment")),
         ("pixel_samples", json!(options.pixel_samples)),
+        ("transfer_samples", json!(options.transfer_samples)),
         ("seed", json!(options.seed)),
     ] {
         parameters.insert(key.into(), value);

@@ -4,7 +4,12 @@
 //! One frame:
 //! 1. *Shadow rays*: B_g = ρ_g/π Σ_lights I cos θ / r² V at every gather
 //!    ([`trace::lights::direct_diffuse`]); the direct image is the mean of the same over each
-//!    pixel's view samples.
+//!    pixel's view samples, with visibility per [`ViewVisibility`]: every sample's own shadow
+//!    ray (`Exact`), or (`Adaptive`, the default) one ray per 2×2 pixel block whose verdict
+//!    is shared inside regions where the surrounding blocks agree, and every sample's own ray
+//!    wherever they do not (shadow boundaries, silhouettes, horizons). Shading (cos θ / r²,
+//!    the spot factor) is always evaluated per sample; only the binary visibility is shared,
+//!    so the two agree except where an occluder or a gap is smaller than two pixels.
 //! 2. *Bounces* (B > 1): b₀ = B; b_{k+1} = ρ_g ⊙ (K · W b_k), W the Haar transform of the
 //!    gather square; the gather radiance used is Σ_{k<B} b_k = (I + M) B.
 //! 3. *Final gather*: indirect_p = ρ_p ⊙ (F · W Σ b_k). F and K hold W-transformed rows, and W
@@ -21,7 +26,7 @@ use formats::npz::CsrMatrix;
 use formats::scene::{PunctualLight, Scene};
 use rayon::prelude::*;
 use std::time::Instant;
-use trace::lights::direct_diffuse;
+use trace::lights::{diffuse_radiance, direct_diffuse, incident, shadowed, Incident};
 use trace::{SceneAccel, SurfacePoint};
 
 /// Where one frame's time went, in milliseconds.
@@ -58,6 +63,18 @@ pub struct DtitRelighter<'a> {
     accel: &'a SceneAccel,
     gather_points: Vec<SurfacePoint>,
     view_points: Vec<Option<SurfacePoint>>,
+    visibility: ViewVisibility,
+}
+
+/// How the view samples' shadow rays are chosen (the gathers always trace their own).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ViewVisibility {
+    /// One shadow ray per view sample and light.
+    Exact,
+    /// One ray per 2×2 pixel block and light, shared where the neighbouring blocks agree;
+    /// every sample's own ray elsewhere (see the module docs).
+    #[default]
+    Adaptive,
 }
 
 impl DtitModel {
@@ -80,7 +97,7 @@ impl DtitModel {
         }
         let gather_points = self.gathers.par_iter().map(|l| l.point(scene, accel)).collect();
         let view_points = self.view.locations.par_iter().map(|l| l.map(|l| l.point(scene, accel))).collect();
-        Ok(DtitRelighter { model: self, accel, gather_points, view_points })
+        Ok(DtitRelighter { model: self, accel, gather_points, view_points, visibility: ViewVisibility::default() })
     }
 
     /// Binds and relights one frame (for a sequence, [`DtitModel::bind`] once and call
@@ -95,28 +112,14 @@ impl DtitRelighter<'_> {
     pub fn relight(&self, lights: &[PunctualLight]) -> DtitFrame {
         let model = self.model;
         let view = &model.view;
-        let (width, height, spp) = (view.width, view.height, view.samples_per_pixel);
+        let (width, height) = (view.width, view.height);
         let mut timings = FrameTimings::default();
 
         let start = Instant::now();
         let rays_before = self.accel.rays_cast();
         let gather_direct: Vec<[f32; 3]> =
             self.gather_points.par_iter().with_min_len(256).map(|p| direct_diffuse(self.accel, p, lights)).collect();
-        let direct_pixels: Vec<[f32; 3]> = self
-            .view_points
-            .par_chunks(spp)
-            .with_min_len(64)
-            .map(|samples| {
-                let mut sum = [0.0f64; 3];
-                for p in samples.iter().flatten() {
-                    let d = direct_diffuse(self.accel, p, lights);
-                    for c in 0..3 {
-                        sum[c] += f64::from(d[c]);
-                    }
-                }
-                sum.map(|s| (s / spp as f64) as f32)
-            })
-            .collect();
+        let direct_pixels = self.direct_view(lights);
         timings.shadow_ms = ms_since(start);
         timings.shadow_rays = self.accel.rays_cast() - rays_before;
 
@@ -159,6 +162,92 @@ impl DtitRelighter<'_> {
             direct_pixels.iter().zip(&indirect_pixels).map(|(d, i)| [d[0] + i[0], d[1] + i[1], d[2] + i[2]]).collect();
         let image = |pixels| RgbImage { width, height, pixels };
         DtitFrame { direct: image(direct_pixels), indirect: image(indirect_pixels), total: image(total_pixels), timings }
+    }
+
+    /// Chooses how view samples trace their shadow rays (default [`ViewVisibility::Adaptive`]).
+    pub fn set_view_visibility(&mut self, visibility: ViewVisibility) {
+        self.visibility = visibility;
+    }
+
+    /// The direct image: per pixel, the mean over its view samples of ρ/π Σ_lights E · V.
+    fn direct_view(&self, lights: &[PunctualLight]) -> Vec<[f32; 3]> {
+        let view = &self.model.view;
+        let (width, height, spp) = (view.width, view.height, view.samples_per_pixel);
+        // Per light, the unshadowed irradiance of every sample (None: no light arrives).
+        let mut sums = vec![[0.0f64; 3]; view.locations.len()];
+        for light in lights {
+            let incidents: Vec<Option<Incident>> = self
+                .view_points
+                .par_iter()
+                .with_min_len(256)
+                .map(|p| p.as_ref().and_then(|p| incident(light, p.position, p.shading_normal)))
+                .collect();
+            let trace = |s: usize| {
+                let (p, inc) = (self.view_points[s].as_ref(), incidents[s].as_ref());
+                p.zip(inc).map(|(p, inc)| !shadowed(self.accel, p, light, inc.direction))
+            };
+            // Verdict of sample 0 of the top-left pixel of every 2×2 block.
+            let (blocks_x, blocks_y) = (width.div_ceil(2), height.div_ceil(2));
+            let block_verdicts: Vec<Option<bool>> = match self.visibility {
+                ViewVisibility::Exact => Vec::new(),
+                ViewVisibility::Adaptive => (0..blocks_x * blocks_y)
+                    .into_par_iter()
+                    .with_min_len(64)
+                    .map(|b| trace(((b / blocks_x) * 2 * width + (b % blocks_x) * 2) * spp))
+                    .collect(),
+            };
+            // The verdict shared by the (up to) four blocks around pixel (x, y), if they agree.
+            let shared = |x: usize, y: usize| -> Option<bool> {
+                if block_verdicts.is_empty() {
+                    return None;
+                }
+                let (bx, by) = (x / 2, y / 2);
+                let mut verdict = None;
+                for (cx, cy) in [(bx, by), (bx + 1, by), (bx, by + 1), (bx + 1, by + 1)] {
+                    if cx >= blocks_x || cy >= blocks_y {
+                        continue;
+                    }
+                    let v = block_verdicts[cy * blocks_x + cx]?;
+                    if verdict.is_some_and(|w| w != v) {
+                        return None;
+                    }
+                    verdict = Some(v);
+                }
+                verdict
+            };
+            sums.par_chunks_mut(spp).enumerate().with_min_len(64).for_each(|(pixel, pixel_sums)| {
+                let agreed = shared(pixel % width, pixel / width);
+                for (k, sum) in pixel_sums.iter_mut().enumerate() {
+                    let s = pixel * spp + k;
+                    let Some(inc) = incidents[s] else { continue };
+                    let lit = match agreed {
+                        Some(v) => v,
+                        None => trace(s).unwrap_or(false),
+                    };
+                    if lit {
+                        for c in 0..3 {
+                            sum[c] += inc.irradiance[c];
+                        }
+                    }
+                }
+            });
+        }
+        sums.par_chunks(spp)
+            .enumerate()
+            .with_min_len(64)
+            .map(|(pixel, pixel_sums)| {
+                let mut mean = [0.0f64; 3];
+                for (k, e) in pixel_sums.iter().enumerate() {
+                    if let Some(p) = &self.view_points[pixel * spp + k] {
+                        let l = diffuse_radiance(p.albedo, *e);
+                        for c in 0..3 {
+                            mean[c] += f64::from(l[c]);
+                        }
+                    }
+                }
+                mean.map(|m| (m / spp as f64) as f32)
+            })
+            .collect()
     }
 
     /// Direct radiance leaving every gather under `lights` (gather order), for inspection.

@@ -87,8 +87,8 @@ mod tests {
             assert!(cos > 0.0);
             assert!((s.pdf - bsdf.pdf(n, wo, s.wi)).abs() < 1e-6);
             let f = bsdf.eval(n, wo, s.wi);
-            for c in 0..3 {
-                assert!((f[c] / s.pdf - s.weight[c]).abs() < 1e-4);
+            for (fc, wc) in f.iter().zip(s.weight) {
+                assert!((fc / s.pdf - wc).abs() < 1e-4);
             }
             mean_cos += cos as f64;
         }

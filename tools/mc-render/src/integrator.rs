@@ -125,8 +125,8 @@ impl PathTracer<'_> {
             // 2. BSDF sampling continues the path (one-sided: ends it when seen from behind).
             let (u1, u2) = sampler.next_2d();
             let Some(sample) = bsdf.sample(n, wo, u1 as f32, u2 as f32) else { break };
-            for c in 0..3 {
-                throughput[c] *= sample.weight[c];
+            for (t, w) in throughput.iter_mut().zip(sample.weight) {
+                *t *= w;
             }
             let max_throughput = throughput.iter().copied().fold(0.0f32, f32::max);
             if max_throughput <= 0.0 {

@@ -89,7 +89,7 @@ mod tests {
     fn every_stratum_of_every_dimension_gets_one_sample() {
         let spp = 16;
         let mut s = PixelSampler::new(5, 42, spp);
-        let mut seen = vec![[false; 16]; STRATIFIED_PAIRS];
+        let mut seen = [[false; 16]; STRATIFIED_PAIRS];
         for k in 0..spp {
             s.start_sample(k);
             for seen_pair in seen.iter_mut() {

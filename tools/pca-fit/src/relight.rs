@@ -66,23 +66,26 @@ impl PcaModel {
             return Err(PcaError::OutputLength { found: out.len(), expected: self.outputs() });
         }
         let r = self.max_rank;
-        let row_value = |row: usize, c: usize| -> f32 {
+        // Row `row` under the lighting's channels `lit` (all three for grey rows, one for RGB).
+        let row_value = |row: usize, lit: std::ops::Range<usize>| -> [f64; 3] {
             let k = self.labels[row] as usize;
             let coefficients = &self.coefficients[row * r..row * r + self.ranks[k]];
             let projected = &p.bases[k * r..k * r + self.ranks[k]];
-            let mut acc = p.means[k][c];
+            let mut acc = p.means[k];
             for (&a, b) in coefficients.iter().zip(projected) {
-                acc += a as f64 * b[c];
+                for c in lit.clone() {
+                    acc[c] += a as f64 * b[c];
+                }
             }
-            acc as f32
+            acc
         };
         out.par_chunks_mut(OUTPUT_CHUNK).enumerate().for_each(|(chunk, out)| {
             for (i, rgb) in out.iter_mut().enumerate() {
                 let o = chunk * OUTPUT_CHUNK + i;
                 *rgb = if self.channels == 3 {
-                    [row_value(3 * o, 0), row_value(3 * o + 1, 1), row_value(3 * o + 2, 2)]
+                    [0, 1, 2].map(|c| row_value(3 * o + c, c..c + 1)[c] as f32)
                 } else {
-                    [row_value(o, 0), row_value(o, 1), row_value(o, 2)]
+                    row_value(o, 0..3).map(|v| v as f32)
                 };
             }
         });

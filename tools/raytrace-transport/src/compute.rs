@@ -1,8 +1,10 @@
 //! Rows of the transport matrix, produced in order in parallel chunks.
 
+use crate::bounce::{self, PathTracer};
 use crate::error::TransportError;
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
-use crate::spec::{PixelSpec, RowSpec, TransportSpec};
+use crate::occluders::{BoundsTree, Cone, Occluders};
+use crate::spec::{Bounces, PixelSpec, RowSpec, TransportSpec};
 use crate::strata::Strata;
 use crate::texels::TexelTable;
 use formats::basis::Basis;
@@ -45,6 +47,25 @@ pub struct Statistics {
     pub back_faces_passed: u64,
     pub lost_camera_samples: u64,
     pub degenerate_normals: u64,
+    /// Skip rule (b): visibility samples no geometry can occlude (no ray), and points with no
+    /// potential occluder at all / with occluders in every direction.
+    pub rays_skipped_unoccludable: u64,
+    pub points_without_occluders: u64,
+    pub points_occludable_everywhere: u64,
+    /// Interreflection: bounces per path (chosen by the pilot for `--bounces auto`), paths,
+    /// rays, first directions that provably escape (skip rule (d): no ray), points with nothing
+    /// to bounce off, and the fraction of the energy each bounce carries (index 0: direct).
+    pub bounces: usize,
+    pub bounce_paths: u64,
+    pub bounce_rays: u64,
+    pub bounce_rays_skipped: u64,
+    pub bounce_points_skipped: u64,
+    pub bounce_energy_fractions: Vec<f64>,
+    /// `--bounces auto`: outputs and rays of the pilot pass that chose the bounce count.
+    pub pilot_outputs: usize,
+    pub pilot_rays: u64,
+    /// Skip rule (c): rows per output (1 when grey or albedo-separable, 3 when colours mix).
+    pub channels: usize,
     pub seconds: f64,
     pub threads: usize,
     pub rays_per_second: f64,
@@ -52,8 +73,9 @@ pub struct Statistics {
 }
 
 impl Statistics {
-    fn new(counts: Counts, outputs: usize, rows: usize, seconds: f64, threads: usize) -> Statistics {
-        let rays = counts.transport_rays + counts.camera_rays;
+    fn new(counts: &Counts, plan: &Plan, bounces: usize, seconds: f64, threads: usize) -> Statistics {
+        let (outputs, rows) = (plan.outputs, plan.outputs * plan.channels);
+        let rays = counts.transport_rays + counts.camera_rays + counts.bounce_rays;
         let per_second = if seconds > 0.0 { rays as f64 / seconds } else { 0.0 };
         Statistics {
             outputs,
@@ -67,6 +89,22 @@ impl Statistics {
             back_faces_passed: counts.back_faces_passed,
             lost_camera_samples: counts.lost_camera_samples,
             degenerate_normals: counts.degenerate_normals,
+            rays_skipped_unoccludable: counts.samples_unoccludable,
+            points_without_occluders: counts.points_without_occluders,
+            points_occludable_everywhere: counts.points_occludable_everywhere,
+            bounces,
+            bounce_paths: counts.bounce_paths,
+            bounce_rays: counts.bounce_rays,
+            bounce_rays_skipped: counts.bounce_rays_skipped,
+            bounce_points_skipped: counts.bounce_points_skipped,
+            bounce_energy_fractions: if bounces > 0 {
+                bounce::energy_fractions(&counts.bounce_energy[..=bounces])
+            } else {
+                Vec::new()
+            },
+            pilot_outputs: 0,
+            pilot_rays: 0,
+            channels: plan.channels,
             seconds,
             threads,
             rays_per_second: per_second,
@@ -79,7 +117,10 @@ impl Statistics {
 /// (texel tables, sample patterns).
 pub struct Plan<'s> {
     scene: &'s Scene,
+    accel: &'s SceneAccel,
     spec: TransportSpec,
+    /// Bounds of the potential occluders, when skipping is on.
+    bounds: Option<BoundsTree>,
     table: TexelTable,
     texel_strata: Strata,
     pixel_strata: Option<Strata>,
@@ -88,17 +129,32 @@ pub struct Plan<'s> {
 }
 
 impl<'s> Plan<'s> {
-    pub fn new(scene: &'s Scene, spec: TransportSpec) -> Result<Plan<'s>, TransportError> {
+    /// Validates `spec` against `scene` and prepares the run on `accel` (built from `scene`).
+    ///
+    /// Channels (skip rule (c)): one row per output while the transport is albedo-separable
+    /// and grey — vertex rows without bounces (relight applies the albedo), or every albedo
+    /// grey — and three only when colours mix: pixel rows of a coloured scene, or vertex rows
+    /// whose bounce light comes off a coloured surface somewhere.
+    pub fn new(scene: &'s Scene, accel: &'s SceneAccel, spec: TransportSpec) -> Result<Plan<'s>, TransportError> {
         spec.validate(scene)?;
+        let bounds = (spec.skip_unoccludable && spec.shadowed).then(|| BoundsTree::new(scene));
+        let coloured = if scene.albedo_is_grey() { 1 } else { 3 };
         let (outputs, channels, pixel_strata) = match spec.rows {
-            RowSpec::Vertices => (scene.positions.len(), 1, None),
-            RowSpec::Pixels(p) => {
-                let channels = if scene.albedo_is_grey() { 1 } else { 3 };
-                (p.width * p.height, channels, Some(Strata::for_count(p.pixel_samples)))
+            RowSpec::Vertices => {
+                let bounces = spec.bounces != Bounces::Fixed(0);
+                let channels = if bounces && coloured == 3 && vertices_can_interreflect(scene, accel, bounds.as_ref()) {
+                    3
+                } else {
+                    1
+                };
+                (scene.positions.len(), channels, None)
             }
+            RowSpec::Pixels(p) => (p.width * p.height, coloured, Some(Strata::for_count(p.pixel_samples))),
         };
         Ok(Plan {
             scene,
+            accel,
+            bounds,
             spec,
             table: TexelTable::new(spec.integration_resolution()),
             texel_strata: Strata::for_count(spec.texel_samples),
@@ -119,7 +175,9 @@ impl<'s> Plan<'s> {
     pub fn channels(&self) -> usize {
         self.channels
     }
-    /// Whether the rows include the albedo (pixel rows) or leave it to relight (vertex rows).
+    /// Whether the rows include the albedo (pixel rows) or leave it to relight (vertex rows:
+    /// the albedo of the vertex itself is factored out, the albedos of the surfaces its bounce
+    /// light came from are in the rows).
     pub fn albedo_applied(&self) -> bool {
         matches!(self.spec.rows, RowSpec::Pixels(_))
     }
@@ -161,22 +219,22 @@ impl<'s> Plan<'s> {
 
     /// Computes every row in order on `pool`, handing chunks of whole rows (row-major, a
     /// multiple of the column count) to `sink` and the number of outputs done so far to
-    /// `progress`. Stops at the first sink error.
+    /// `progress`. Stops at the first sink error. For `--bounces auto` a pilot pass over every
+    /// [`PILOT_STRIDE`]-th output first measures the energy per bounce.
     pub fn compute<E>(
         &self,
-        accel: &SceneAccel,
         pool: &ThreadPool,
         mut sink: impl FnMut(&[f32]) -> Result<(), E>,
         mut progress: impl FnMut(usize),
     ) -> Result<Statistics, E> {
         let start = Instant::now();
-        let projection = self.projection();
-        let integrator = Integrator {
-            accel,
-            table: &self.table,
-            strata: self.texel_strata,
-            shadowed: self.spec.shadowed,
-            projection,
+        let (bounces, pilot) = match self.spec.bounces {
+            Bounces::Fixed(n) => (n, None),
+            Bounces::Auto { tolerance } => {
+                let outputs: Vec<usize> = (0..self.outputs).step_by(PILOT_STRIDE).collect();
+                let counts = self.pass(pool, Bounces::MAX, &outputs, &mut []);
+                (bounce::choose_bounces(&counts.bounce_energy, tolerance), Some((outputs.len(), counts)))
+            }
         };
         let row_entries = self.channels * self.spec.basis.len();
         let chunk_outputs = self.chunk_outputs().min(self.outputs.max(1));
@@ -185,62 +243,147 @@ impl<'s> Plan<'s> {
         for first in (0..self.outputs).step_by(chunk_outputs) {
             let count = chunk_outputs.min(self.outputs - first);
             let chunk = &mut buffer[..count * row_entries];
-            let counts = pool.install(|| {
-                chunk
-                    .par_chunks_mut(row_entries)
-                    .enumerate()
-                    .map_init(
-                        || OutputScratch::new(&self.table, projection, self.spec.texel_samples, row_entries),
-                        |scratch, (i, out)| self.output(&integrator, first + i, out, scratch),
-                    )
-                    .reduce(Counts::default, |a, b| a + b)
-            });
-            totals = totals + counts;
+            let outputs: Vec<usize> = (first..first + count).collect();
+            totals = totals + self.pass(pool, bounces, &outputs, chunk);
             sink(chunk)?;
             progress(first + count);
         }
         let seconds = start.elapsed().as_secs_f64();
-        Ok(Statistics::new(totals, self.outputs, self.outputs * self.channels, seconds, pool.current_num_threads()))
+        let mut stats = Statistics::new(&totals, self, bounces, seconds, pool.current_num_threads());
+        if let Some((outputs, counts)) = pilot {
+            stats.pilot_outputs = outputs;
+            stats.pilot_rays = counts.camera_rays + counts.transport_rays + counts.bounce_rays;
+        }
+        Ok(stats)
+    }
+
+    /// Computes `outputs` in parallel into `rows` (their rows in order; empty for a pilot
+    /// pass, which runs only the camera rays and the bounce paths, for their energy).
+    fn pass(&self, pool: &ThreadPool, bounces: usize, outputs: &[usize], rows: &mut [f32]) -> Counts {
+        let projection = self.projection();
+        let integrator = Integrator {
+            accel: self.accel,
+            table: &self.table,
+            strata: self.texel_strata,
+            shadowed: self.spec.shadowed,
+            projection,
+        };
+        let paths = PathTracer {
+            scene: self.scene,
+            accel: self.accel,
+            basis: self.spec.basis,
+            max_bounces: bounces,
+            strata: Strata::for_count(self.spec.bounce_samples),
+            channels: self.channels,
+        };
+        let run = Run { integrator: &integrator, paths: (bounces > 0).then_some(&paths), direct: !rows.is_empty() };
+        let row_entries = self.channels * self.spec.basis.len();
+        let scratch = || OutputScratch::new(&self.table, projection, self.spec.texel_samples, row_entries);
+        pool.install(|| {
+            if rows.is_empty() {
+                outputs
+                    .par_iter()
+                    .map_init(scratch, |scratch, &o| {
+                        let mut discard = vec![0.0f32; row_entries];
+                        self.output(&run, o, &mut discard, scratch)
+                    })
+                    .reduce(Counts::default, |a, b| a + b)
+            } else {
+                rows.par_chunks_mut(row_entries)
+                    .zip(outputs.par_iter())
+                    .map_init(scratch, |scratch, (out, &o)| self.output(&run, o, out, scratch))
+                    .reduce(Counts::default, |a, b| a + b)
+            }
+        })
+    }
+
+    /// The potential occluders of a point's front-side rays (everything when skipping is off).
+    fn occluders(&self, x: Vec3, m: Vec3, front: Vec3, counts: &mut Counts, cones: Vec<Cone>) -> Occluders {
+        let Some(tree) = &self.bounds else {
+            return Occluders::Everywhere;
+        };
+        let found = tree.occluders(x, m, front, cones);
+        match found {
+            Occluders::Nothing => counts.points_without_occluders += 1,
+            Occluders::Everywhere => counts.points_occludable_everywhere += 1,
+            Occluders::Cones(_) => {}
+        }
+        found
     }
 
     /// Fills the `channels` rows of output `index`.
-    fn output(&self, integrator: &Integrator, index: usize, out: &mut [f32], scratch: &mut OutputScratch) -> Counts {
+    fn output(&self, run: &Run, index: usize, out: &mut [f32], scratch: &mut OutputScratch) -> Counts {
         let mut counts = Counts::default();
         let mut rng = Rng::for_stream(self.spec.seed, index as u64);
+        let mut bounce_rng = Rng::for_stream(self.spec.seed ^ BOUNCE_STREAM, index as u64);
+        scratch.accumulator.fill(0.0);
         match self.spec.rows {
-            RowSpec::Vertices => {
-                out.fill(0.0);
-                match unit_normal(self.scene.normals[index]) {
-                    Some(normal) => integrator.point(
-                        normal,
-                        &RayOrigins::new(normal, |dir| integrator.accel.vertex_ray_origin(index, dir)),
-                        &mut rng,
-                        &mut scratch.integral,
-                        &mut counts,
-                        |column, value| out[column] = value as f32,
-                    ),
-                    None => counts.degenerate_normals += 1,
+            RowSpec::Vertices => match unit_normal(self.scene.normals[index]) {
+                Some(normal) => {
+                    let origins = RayOrigins::new(normal, |dir| self.accel.vertex_ray_origin(index, dir));
+                    let cones = std::mem::take(&mut scratch.cones);
+                    let occluders = self.occluders(self.scene.positions[index], normal, origins.front, &mut counts, cones);
+                    self.point(run, normal, &origins, &occluders, [1.0; 3], &mut rng, &mut bounce_rng, scratch, &mut counts);
+                    if let Occluders::Cones(cones) = occluders {
+                        scratch.cones = cones;
+                    }
                 }
-            }
+                None => counts.degenerate_normals += 1,
+            },
             RowSpec::Pixels(pixel) => {
-                scratch.accumulator.fill(0.0);
-                self.pixel(integrator, &pixel, index, &mut rng, scratch, &mut counts);
-                for (o, a) in out.iter_mut().zip(&scratch.accumulator) {
-                    *o = *a as f32;
-                }
+                self.pixel(run, &pixel, index, &mut rng, &mut bounce_rng, scratch, &mut counts);
             }
+        }
+        for (o, a) in out.iter_mut().zip(&scratch.accumulator) {
+            *o = *a as f32;
         }
         counts
     }
 
+    /// Adds one point's direct and bounce rows, times `weight[c]` per channel, to
+    /// `scratch.accumulator` (channel-major: entry c·columns + j).
+    #[allow(clippy::too_many_arguments)]
+    fn point(
+        &self,
+        run: &Run,
+        normal: Vec3,
+        origins: &RayOrigins,
+        occluders: &Occluders,
+        weight: [f64; 3],
+        rng: &mut Rng,
+        bounce_rng: &mut Rng,
+        scratch: &mut OutputScratch,
+        counts: &mut Counts,
+    ) {
+        let columns = self.spec.basis.len();
+        let channels = self.channels;
+        let OutputScratch { integral, accumulator, .. } = scratch;
+        if run.direct {
+            run.integrator.point(normal, origins, occluders, rng, integral, counts, |column, value| {
+                for c in 0..channels {
+                    accumulator[c * columns + column] += value * weight[c];
+                }
+            });
+        }
+        if let Some(paths) = run.paths {
+            if *occluders == Occluders::Nothing {
+                counts.bounce_points_skipped += 1;
+            }
+            let scale = weight.map(|w| w / paths.strata.count() as f64);
+            paths.point(normal, origins, occluders, bounce_rng, scale, accumulator, &mut integral.sh_values, counts);
+        }
+    }
+
     /// Accumulates the average over the pixel's jittered camera samples into
     /// `scratch.accumulator` (channel-major: entry c·columns + j).
+    #[allow(clippy::too_many_arguments)]
     fn pixel(
         &self,
-        integrator: &Integrator,
+        run: &Run,
         spec: &PixelSpec,
         index: usize,
         rng: &mut Rng,
+        bounce_rng: &mut Rng,
         scratch: &mut OutputScratch,
         counts: &mut Counts,
     ) {
@@ -250,7 +393,6 @@ impl<'s> Plan<'s> {
         let inv_samples = 1.0 / strata.count() as f64;
         let (x, y) = (index % spec.width, index / spec.width);
         let eye = camera.position().as_vec3();
-        let OutputScratch { integral, accumulator } = scratch;
         for k in 0..strata.count() {
             let (fx, fy) = strata.sample(k, rng);
             let px = x as f64 + fx as f64;
@@ -261,12 +403,14 @@ impl<'s> Plan<'s> {
             let mut back_faces = 0;
             loop {
                 counts.camera_rays += 1;
-                let Some(hit) = integrator.accel.intersect(origin, dir, f32::INFINITY) else {
+                let Some(hit) = self.accel.intersect(origin, dir, f32::INFINITY) else {
                     counts.escaped_camera_samples += 1;
-                    self.add_escape(dir_world, inv_samples, columns, integral, accumulator);
+                    if run.direct {
+                        self.add_escape(dir_world, inv_samples, columns, &mut scratch.integral, &mut scratch.accumulator);
+                    }
                     break;
                 };
-                let surface = integrator.accel.surface_point(self.scene, &hit);
+                let surface = self.accel.surface_point(self.scene, &hit);
                 let ng = surface.geometric_normal;
                 if ng.dot(dir) >= 0.0 {
                     // One-sided surface seen from behind: the ray passes through.
@@ -283,20 +427,14 @@ impl<'s> Plan<'s> {
                     counts.degenerate_normals += 1;
                     break;
                 };
-                let albedo = surface.albedo;
-                let channels = self.channels;
-                integrator.point(
-                    normal,
-                    &RayOrigins::new(ng, |d| surface.ray_origin(d)),
-                    rng,
-                    integral,
-                    counts,
-                    |column, value| {
-                        for c in 0..channels {
-                            accumulator[c * columns + column] += value * albedo[c] as f64 * inv_samples;
-                        }
-                    },
-                );
+                let weight = surface.albedo.map(|a| a as f64 * inv_samples);
+                let origins = RayOrigins::new(ng, |d| surface.ray_origin(d));
+                let cones = std::mem::take(&mut scratch.cones);
+                let occluders = self.occluders(surface.position, ng, origins.front, counts, cones);
+                self.point(run, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
+                if let Occluders::Cones(cones) = occluders {
+                    scratch.cones = cones;
+                }
                 break;
             }
         }
@@ -332,17 +470,52 @@ impl<'s> Plan<'s> {
     }
 }
 
+/// Bounce paths draw from their own stream per output, `Rng::for_stream(seed ^ this, output)`,
+/// so that the direct part of a row is the same with and without bounces.
+const BOUNCE_STREAM: u64 = 0xb0c3_5eed_0f1e_c7ed;
+
+/// `--bounces auto` estimates the energy per bounce on every this-many-th output.
+pub const PILOT_STRIDE: usize = 16;
+
+/// What one pass computes.
+struct Run<'a> {
+    integrator: &'a Integrator<'a>,
+    paths: Option<&'a PathTracer<'a>>,
+    /// `false` for the pilot: no direct integral, no escape columns.
+    direct: bool,
+}
+
 /// Per-thread buffers of one output.
 struct OutputScratch {
     integral: Scratch,
-    /// f64 sums of a pixel's samples, channel-major.
+    /// f64 sums of an output's rows, channel-major.
     accumulator: Vec<f64>,
+    /// Potential-occluder cones of the current point (kept to reuse the allocation).
+    cones: Vec<Cone>,
 }
 
 impl OutputScratch {
     fn new(table: &TexelTable, projection: Projection, texel_samples: usize, row_entries: usize) -> Self {
-        OutputScratch { integral: Scratch::new(table, projection, texel_samples), accumulator: vec![0.0; row_entries] }
+        OutputScratch {
+            integral: Scratch::new(table, projection, texel_samples),
+            accumulator: vec![0.0; row_entries],
+            cones: Vec::new(),
+        }
     }
+}
+
+/// Whether any vertex has geometry above its tangent plane, i.e. whether any bounce light can
+/// reach a vertex at all (without a bounds tree, assume it can).
+fn vertices_can_interreflect(scene: &Scene, accel: &SceneAccel, bounds: Option<&BoundsTree>) -> bool {
+    let Some(tree) = bounds else {
+        return true;
+    };
+    // Sequential (this runs before the worker pool exists, and stops at the first vertex that
+    // sees another surface, which cluttered scenes find at once).
+    (0..scene.positions.len()).any(|v| match unit_normal(scene.normals[v]) {
+        Some(n) => tree.occluders(scene.positions[v], n, accel.vertex_ray_origin(v, n), Vec::new()) != Occluders::Nothing,
+        None => false,
+    })
 }
 
 /// The normal made unit length, or `None` for a zero or non-finite one.
@@ -360,8 +533,8 @@ pub fn compute<E: From<TransportError>>(
     sink: impl FnMut(&[f32]) -> Result<(), E>,
     progress: impl FnMut(usize),
 ) -> Result<Statistics, E> {
-    let plan = Plan::new(scene, spec)?;
-    plan.compute(accel, pool, sink, progress)
+    let plan = Plan::new(scene, accel, spec)?;
+    plan.compute(pool, sink, progress)
 }
 
 /// The whole matrix in memory (small scenes, tests, other stages' libraries).
@@ -371,11 +544,10 @@ pub fn compute_matrix(
     spec: TransportSpec,
     pool: &ThreadPool,
 ) -> Result<(DenseMatrix, Statistics), TransportError> {
-    let plan = Plan::new(scene, spec)?;
+    let plan = Plan::new(scene, accel, spec)?;
     let [rows, cols] = plan.shape();
     let mut data = Vec::with_capacity(rows * cols);
     let stats = plan.compute(
-        accel,
         pool,
         |chunk| {
             data.extend_from_slice(chunk);

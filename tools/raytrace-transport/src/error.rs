@@ -20,4 +20,10 @@ pub enum TransportError {
     /// An image size of zero.
     #[error("image size {width}x{height}: width and height must be at least 1")]
     ZeroResolution { width: usize, height: usize },
+    /// `--bounce-tolerance` outside (0, 1).
+    #[error("--bounce-tolerance {0}: must be in (0, 1), a fraction of the energy")]
+    BadTolerance(f64),
+    /// Interreflections need the rays that find the other surfaces.
+    #[error("--unshadowed ignores geometry, so it cannot interreflect: use --bounces 0 with it")]
+    UnshadowedBounces,
 }

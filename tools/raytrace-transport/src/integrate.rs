@@ -14,7 +14,13 @@
 //! lies wholly below the horizon iff all four corners do (n·d ≤ 0): such texels cost no ray
 //! and no random number. Samples below the horizon inside a straddling texel keep their weight
 //! (they are part of the texel's area) but cast no ray either.
+//!
+//! A texel whose direction cone misses every potential occluder of the point
+//! ([`crate::occluders`]) is unoccluded: its front-side samples count as visible without a ray
+//! (the random numbers are still drawn, so the row is bit-identical to tracing them).
 
+use crate::occluders::Occluders;
+use crate::spec::Bounces;
 use crate::strata::Strata;
 use crate::texels::{DirectionBatch, TexelTable};
 use glam::Vec3;
@@ -32,7 +38,7 @@ pub enum Projection {
 }
 
 /// Ray and skip counts, summed over rows for the statistics.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Counts {
     /// Visibility rays cast by the integral.
     pub transport_rays: u64,
@@ -51,6 +57,46 @@ pub struct Counts {
     pub lost_camera_samples: u64,
     /// Points whose normal was not a finite non-zero vector (row left zero).
     pub degenerate_normals: u64,
+    /// Visibility samples above the horizon that no geometry can occlude (no ray).
+    pub samples_unoccludable: u64,
+    /// Points (vertices, hit points) with no potential occluder at all.
+    pub points_without_occluders: u64,
+    /// Points that had to assume occluders in every direction.
+    pub points_occludable_everywhere: u64,
+    /// Interreflection paths started, rays they cast, and first path directions that
+    /// provably escape (no ray: the direct part already holds their light).
+    pub bounce_paths: u64,
+    pub bounce_rays: u64,
+    pub bounce_rays_skipped: u64,
+    /// Points whose interreflection was skipped whole (nothing above them to bounce off).
+    pub bounce_points_skipped: u64,
+    /// Energy escaping after k bounces (k = 0: the path's first direction escapes), summed over
+    /// paths as the mean of the channels' throughputs divided by the paths per point: under a
+    /// uniform white environment, the radiance each bounce adds, summed over points.
+    pub bounce_energy: [f64; Bounces::MAX + 1],
+}
+
+impl Default for Counts {
+    fn default() -> Self {
+        Counts {
+            transport_rays: 0,
+            camera_rays: 0,
+            texels_below_horizon: 0,
+            samples_below_horizon: 0,
+            escaped_camera_samples: 0,
+            back_faces_passed: 0,
+            lost_camera_samples: 0,
+            degenerate_normals: 0,
+            samples_unoccludable: 0,
+            points_without_occluders: 0,
+            points_occludable_everywhere: 0,
+            bounce_paths: 0,
+            bounce_rays: 0,
+            bounce_rays_skipped: 0,
+            bounce_points_skipped: 0,
+            bounce_energy: [0.0; Bounces::MAX + 1],
+        }
+    }
 }
 
 impl std::ops::Add for Counts {
@@ -65,6 +111,14 @@ impl std::ops::Add for Counts {
             back_faces_passed: self.back_faces_passed + o.back_faces_passed,
             lost_camera_samples: self.lost_camera_samples + o.lost_camera_samples,
             degenerate_normals: self.degenerate_normals + o.degenerate_normals,
+            samples_unoccludable: self.samples_unoccludable + o.samples_unoccludable,
+            points_without_occluders: self.points_without_occluders + o.points_without_occluders,
+            points_occludable_everywhere: self.points_occludable_everywhere + o.points_occludable_everywhere,
+            bounce_paths: self.bounce_paths + o.bounce_paths,
+            bounce_rays: self.bounce_rays + o.bounce_rays,
+            bounce_rays_skipped: self.bounce_rays_skipped + o.bounce_rays_skipped,
+            bounce_points_skipped: self.bounce_points_skipped + o.bounce_points_skipped,
+            bounce_energy: std::array::from_fn(|k| self.bounce_energy[k] + o.bounce_energy[k]),
         }
     }
 }
@@ -88,7 +142,7 @@ impl RayOrigins {
         RayOrigins { normal, front: origin(normal), back: origin(-normal) }
     }
     #[inline]
-    fn for_direction(&self, dir: Vec3) -> Vec3 {
+    pub fn for_direction(&self, dir: Vec3) -> Vec3 {
         if self.normal.dot(dir) >= 0.0 {
             self.front
         } else {
@@ -151,7 +205,8 @@ pub struct Integrator<'a> {
 impl Integrator<'_> {
     /// Integrates the transport of a point with unit shading normal `normal`, whose rays leave
     /// from `origins`, and hands each non-zero column to `emit(column, value)` (each column at
-    /// most once; columns not emitted are zero).
+    /// most once; columns not emitted are zero). `occluders` bounds what the front-side rays
+    /// (`origins.normal`·ω ≥ 0) can hit; [`Occluders::Everywhere`] traces every ray.
     ///
     /// The horizon test is separable: on a face, n·d(a, b) = n·m + a (n·u) + b (n·v) is linear
     /// in (a, b), so its maximum over a texel's four corners is n·m plus the larger edge term
@@ -160,6 +215,7 @@ impl Integrator<'_> {
         &self,
         normal: Vec3,
         origins: &RayOrigins,
+        occluders: &Occluders,
         rng: &mut Rng,
         scratch: &mut Scratch,
         counts: &mut Counts,
@@ -211,6 +267,8 @@ impl Integrator<'_> {
                 frame.directions(&mut scratch.batch);
                 // 3. Visibility and weights w_k = ΔΩ J_k / ΣJ, with the 1/π of the BRDF.
                 for p in &scratch.pending {
+                    let (axis, cone_cos, cone_sin) = self.table.cone(p.texel);
+                    let free = self.shadowed && !occluders.may_occlude(axis, cone_cos, cone_sin);
                     let mut jacobian_sum = 0.0f64;
                     let mut visible_sum = 0.0f64;
                     scratch.visible.clear();
@@ -223,7 +281,9 @@ impl Integrator<'_> {
                             counts.samples_below_horizon += 1;
                             continue;
                         }
-                        if self.shadowed {
+                        if free && origins.normal.dot(dir) >= 0.0 {
+                            counts.samples_unoccludable += 1;
+                        } else if self.shadowed {
                             counts.transport_rays += 1;
                             if self.accel.occluded(origins.for_direction(dir), dir, f32::INFINITY) {
                                 continue;

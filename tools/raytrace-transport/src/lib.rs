@@ -1,4 +1,4 @@
-//! # raytrace-transport: the shadowed diffuse transport matrix of a scene
+//! # raytrace-transport: the shadowed (and interreflected) diffuse transport matrix of a scene
 //!
 //! Precomputed radiance transfer (Sloan, Kautz & Snyder 2002; Ng, Ramamoorthi & Hanrahan 2003
 //! for the cube-map "all-frequency" basis) splits rendering under distant lighting into a
@@ -35,12 +35,37 @@
 //!
 //! ## Rows ([`compute()`], [`Plan`])
 //!
-//! - Vertex rows exclude the albedo (one channel, the sidecar says `albedo_applied: false`):
-//!   relight multiplies by the vertex albedo.
+//! - Vertex rows exclude the albedo (the sidecar says `albedo_applied: false`): relight
+//!   multiplies by the vertex albedo. With bounces the rows include the albedos of the
+//!   surfaces the bounce light came off (and become three rows per vertex, vertex·3 + c, when
+//!   those are coloured) but still not the vertex's own, which stays factored out.
 //! - Pixel rows average `pixel_samples` jittered camera rays per pixel (a box filter). A sample
 //!   that hits a surface adds albedo × that point's transport row; one that escapes adds the
 //!   environment it sees directly (a one in the texel of its direction, or Y_i(dir)), so a
 //!   relit pixel row is the complete, anti-aliased pixel, background included.
+//!
+//! ## Interreflections ([`bounce`])
+//!
+//! `--bounces N` adds the light that reaches a point after 1..N diffuse bounces (Sloan et al.
+//! 2002, interreflected transfer): cosine-sampled random walks from the point whose escaping
+//! throughput lands in the column of the escape direction; the direct part stays the
+//! stratified texel integral above, bit for bit (the walks draw from their own random stream).
+//! `--bounces auto` first runs the walks alone on every 16th output and takes the smallest N at
+//! which bounce N + 1 would add less than `--bounce-tolerance` of the energy
+//! ([`bounce::choose_bounces`]); the sidecar statistics give N and the energy per bounce.
+//! The rows stay diffuse: every surface is Lambertian with its base colour as albedo (vertex
+//! and pixel rows alike; the glTF roughness/metallic of a material are not used yet, see
+//! `trace::brdf` for the microfacet model).
+//!
+//! ## Skipping what a scene does not need
+//!
+//! Every skip is counted in [`Statistics`] and none changes a row:
+//! (a) texels and samples below a point's horizon cost no ray; (b) visibility samples whose
+//! direction cannot meet any geometry ([`occluders`]: nothing above the point's tangent plane,
+//! or only boxes in other directions) cost no ray — a convex object alone traces none;
+//! (c) one row per output while the transport is albedo-separable and grey, three only when
+//! colours mix ([`Plan::new`]); (d) path directions that provably escape cost no ray, and a
+//! coloured scene in which no vertex sees another surface keeps one channel.
 //!
 //! ## Ray origins
 //!
@@ -64,13 +89,15 @@
 //! chunks of outputs computed in parallel and handed to a sink in order: memory is bounded by a
 //! chunk, not by the matrix.
 
+pub mod bounce;
 pub mod compute;
 pub mod error;
 pub mod integrate;
+pub mod occluders;
 pub mod spec;
 pub mod strata;
 pub mod texels;
 
 pub use compute::{compute, compute_matrix, Plan, Statistics};
 pub use error::TransportError;
-pub use spec::{PixelSpec, RowSpec, TransportSpec};
+pub use spec::{Bounces, PixelSpec, RowSpec, TransportSpec};

@@ -66,6 +66,27 @@ struct Args {
     #[arg(long)]
     unshadowed: bool,
 
+    /// Diffuse interreflections (Sloan et al. 2002): `0` = direct light only, N = light after
+    /// up to N bounces (Mitsuba's max_depth N + 2), `auto` = until one more bounce adds less
+    /// than --bounce-tolerance of the energy (a pilot pass on every 16th output decides; the
+    /// count is in the sidecar statistics). Coloured bounce surfaces make vertex rows
+    /// 3-channel (row vertex·3 + c); vertex rows still exclude the vertex's own albedo.
+    #[arg(long, default_value = "0", value_name = "N|auto")]
+    bounces: raytrace_transport::Bounces,
+
+    /// With `--bounces auto`: the fraction of the energy below which one more bounce stops.
+    #[arg(long, default_value_t = 0.01, value_name = "T")]
+    bounce_tolerance: f64,
+
+    /// Interreflection paths per point (stratified cosine-weighted first directions).
+    #[arg(long, default_value_t = 128, value_name = "S")]
+    bounce_samples: usize,
+
+    /// Trace every ray, even those that provably hit nothing (a convex object alone, the sky
+    /// side of a plane); the rows are the same, only slower: for measuring the skipping.
+    #[arg(long)]
+    no_skip: bool,
+
     /// Seed of the random streams (one per row); same seed → same bytes at any thread count.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -138,15 +159,17 @@ fn run(args: &Args) -> Result<()> {
             args.pixel_samples,
         )?),
     };
-    let spec = TransportSpec {
-        rows,
-        basis,
-        texel_samples: args.texel_samples,
-        shadowed: !args.unshadowed,
-        seed: args.seed,
+    let mut spec = TransportSpec::direct(rows, basis, args.texel_samples, !args.unshadowed, args.seed);
+    spec.bounces = match args.bounces {
+        raytrace_transport::Bounces::Auto { .. } => raytrace_transport::Bounces::Auto { tolerance: args.bounce_tolerance },
+        fixed => fixed,
     };
-    let plan = Plan::new(&scene, spec)?;
-    let accel = SceneAccel::build(&scene);
+    spec.bounce_samples = args.bounce_samples;
+    spec.skip_unoccludable = !args.no_skip;
+    // Validate before the (slow) BVH build, so bad requests fail at once.
+    spec.validate(&scene)?;
+    let accel = pool.install(|| SceneAccel::build(&scene));
+    let plan = Plan::new(&scene, &accel, spec)?;
 
     let mut record = describe(args, &scene, &plan, threads)?;
     if streaming {
@@ -156,7 +179,7 @@ fn run(args: &Args) -> Result<()> {
     let [n_rows, n_cols] = plan.shape();
     let mut writer = MatrixWriter::create(&args.output, n_rows, n_cols)?;
     let bar = progress_bar(args.quiet, plan.outputs() as u64, args.rows);
-    let stats = plan.compute(&accel, &pool, |chunk| writer.write_rows(chunk), |done| bar.set_position(done as u64))?;
+    let stats = plan.compute(&pool, |chunk| writer.write_rows(chunk), |done| bar.set_position(done as u64))?;
     writer.finish()?;
     bar.finish_and_clear();
 
@@ -165,7 +188,8 @@ fn run(args: &Args) -> Result<()> {
     if !args.quiet {
         eprintln!(
             "{TOOL}: {} rows x {} columns, {} rays in {:.2} s ({:.2} M rays/s, {:.2} M/s per thread), \
-             {} texels ({} samples) skipped below the horizon",
+             {} texels ({} samples) skipped below the horizon, {} unoccludable samples skipped, \
+             {} bounce(s): {} bounce rays ({} skipped)",
             stats.rows,
             n_cols,
             stats.rays_traced,
@@ -174,6 +198,10 @@ fn run(args: &Args) -> Result<()> {
             stats.rays_per_second_per_thread * 1e-6,
             stats.texels_below_horizon,
             stats.rays_skipped_below_horizon,
+            stats.rays_skipped_unoccludable,
+            stats.bounces,
+            stats.bounce_rays,
+            stats.bounce_rays_skipped,
         );
     }
     Ok(())
@@ -193,6 +221,23 @@ fn describe(args: &Args, scene: &Scene, plan: &Plan, threads: usize) -> Result<S
     }
     parameters.insert("seed".into(), json!(spec.seed));
     parameters.insert("shadowed".into(), json!(spec.shadowed));
+    parameters.insert(
+        "bounces".into(),
+        match spec.bounces {
+            raytrace_transport::Bounces::Fixed(n) => json!(n),
+            raytrace_transport::Bounces::Auto { tolerance } => json!({"auto": {"tolerance": tolerance}}),
+        },
+    );
+    parameters.insert("bounce_samples".into(), json!(spec.bounce_samples));
+    parameters.insert("skip_unoccludable".into(), json!(spec.skip_unoccludable));
+    parameters.insert(
+        "albedo_note".into(),
+        json!(if plan.albedo_applied() {
+            "rows include the albedo of every surface"
+        } else {
+            "rows exclude the albedo of the vertex itself (relight multiplies by it); bounce light includes the albedos it came off"
+        }),
+    );
     parameters.insert("threads".into(), json!(threads));
     parameters.insert("chunk_outputs".into(), json!(plan.chunk_outputs()));
     Ok(Sidecar {

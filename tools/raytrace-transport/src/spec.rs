@@ -74,6 +74,51 @@ pub struct TransportSpec {
     /// `false`: V = 1, no visibility rays (`--unshadowed`).
     pub shadowed: bool,
     pub seed: u64,
+    /// Diffuse interreflections ([`crate::bounce`]): none (direct light only), a fixed count, or
+    /// as many as the energy needs.
+    pub bounces: Bounces,
+    /// Paths per point for the interreflected part (stratified cosine-weighted first
+    /// directions).
+    pub bounce_samples: usize,
+    /// Skip rays that provably hit nothing ([`crate::occluders`]); `false` traces them all
+    /// (same rows, for benchmarks).
+    pub skip_unoccludable: bool,
+}
+
+/// How many diffuse interreflections the rows include.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bounces {
+    /// Exactly this many (0: direct light only, the first-light transport).
+    Fixed(usize),
+    /// Until one more bounce adds less than `tolerance` of the energy so far (estimated by a
+    /// pilot pass, [`crate::bounce::choose_bounces`]), at most [`Bounces::MAX`].
+    Auto { tolerance: f64 },
+}
+
+impl Bounces {
+    /// The most bounces a path takes.
+    pub const MAX: usize = 64;
+}
+
+impl Default for Bounces {
+    fn default() -> Self {
+        Bounces::Fixed(0)
+    }
+}
+
+impl std::str::FromStr for Bounces {
+    type Err = String;
+    /// `N` or `auto` (tolerance set separately).
+    fn from_str(s: &str) -> Result<Bounces, String> {
+        if s == "auto" {
+            return Ok(Bounces::Auto { tolerance: 0.01 });
+        }
+        match s.parse::<usize>() {
+            Ok(n) if n <= Bounces::MAX => Ok(Bounces::Fixed(n)),
+            Ok(n) => Err(format!("{n} bounces: at most {}", Bounces::MAX)),
+            Err(_) => Err(format!("{s:?}: expected a bounce count or `auto`")),
+        }
+    }
 }
 
 impl TransportSpec {
@@ -90,6 +135,20 @@ impl TransportSpec {
         }
     }
 
+    /// A direct-light request with the default bounce and skip settings.
+    pub fn direct(rows: RowSpec, basis: Basis, texel_samples: usize, shadowed: bool, seed: u64) -> TransportSpec {
+        TransportSpec {
+            rows,
+            basis,
+            texel_samples,
+            shadowed,
+            seed,
+            bounces: Bounces::Fixed(0),
+            bounce_samples: 64,
+            skip_unoccludable: true,
+        }
+    }
+
     /// Checks the request against the scene (camera present, counts and sizes non-zero,
     /// basis supported) before any work.
     pub fn validate(&self, scene: &Scene) -> Result<(), TransportError> {
@@ -99,6 +158,17 @@ impl TransportSpec {
         }
         if self.texel_samples == 0 {
             return Err(TransportError::ZeroSamples("--texel-samples"));
+        }
+        if self.bounce_samples == 0 {
+            return Err(TransportError::ZeroSamples("--bounce-samples"));
+        }
+        if let Bounces::Auto { tolerance } = self.bounces {
+            if !(tolerance > 0.0 && tolerance < 1.0) {
+                return Err(TransportError::BadTolerance(tolerance));
+            }
+        }
+        if !self.shadowed && self.bounces != Bounces::Fixed(0) {
+            return Err(TransportError::UnshadowedBounces);
         }
         if let RowSpec::Pixels(p) = self.rows {
             if p.camera >= scene.cameras.len() {

@@ -97,6 +97,10 @@ pub struct TexelTable {
     edges: Vec<f32>,
     /// Exact solid angle of each texel, in texel index order.
     solid_angles: Vec<f64>,
+    /// Per texel: a cone holding all its directions (unit centre axis, cos and sin of the
+    /// largest angle to a corner: the farthest point of a gnomonic rectangle from its centre
+    /// direction is a corner).
+    cones: Vec<(glam::DVec3, f64, f64)>,
 }
 
 impl TexelTable {
@@ -106,7 +110,19 @@ impl TexelTable {
             let major = at(0.5, 0.5);
             FaceFrame { major, s_axis: at(1.0, 0.5) - major, t_axis: at(0.5, 1.0) - major }
         });
-        let mut table = TexelTable { resolution, faces, edges: Vec::new(), solid_angles: cubemap::solid_angles(resolution) };
+        let cones = (0..6 * resolution * resolution)
+            .map(|i| {
+                let t = cubemap::CubeMapTexel::from_index(i, resolution);
+                let axis = cubemap::texel_direction(t, resolution, 0.5, 0.5);
+                let cos = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+                    .map(|(s, t_)| axis.dot(cubemap::texel_direction(t, resolution, s, t_)))
+                    .into_iter()
+                    .fold(1.0f64, f64::min);
+                (axis, cos, (1.0 - cos * cos).max(0.0).sqrt())
+            })
+            .collect();
+        let mut table =
+            TexelTable { resolution, faces, edges: Vec::new(), solid_angles: cubemap::solid_angles(resolution), cones };
         table.edges = (0..=resolution).map(|i| table.coordinate(i, 0.0)).collect();
         table
     }
@@ -122,6 +138,11 @@ impl TexelTable {
     }
     pub fn solid_angle(&self, texel: usize) -> f64 {
         self.solid_angles[texel]
+    }
+    /// The cone (axis, cos, sin of the half-angle) containing every direction of a texel.
+    #[inline]
+    pub fn cone(&self, texel: usize) -> (glam::DVec3, f64, f64) {
+        self.cones[texel]
     }
     /// Face coordinates of the R + 1 texel edges (the same along s and t).
     pub fn edges(&self) -> &[f32] {

@@ -146,8 +146,41 @@ fn help_lists_every_flag() {
     let help = String::from_utf8(o.stdout).unwrap();
     for flag in [
         "--rows", "--basis", "--width", "--height", "--camera", "--pixel-samples", "--texel-samples",
-        "--unshadowed", "--seed", "--threads", "--quiet", "--sidecar", "--output", "--version",
+        "--unshadowed", "--bounces", "--bounce-tolerance", "--bounce-samples", "--no-skip", "--seed", "--threads", "--quiet", "--sidecar", "--output", "--version",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }
+}
+
+#[test]
+fn auto_bounces_report_their_count_and_skips_in_the_sidecar() {
+    let dir = scratch("bounces");
+    let out = dir.join("T.npy");
+    let o = run(&[
+        asset("bunny/bunny_on_plane.gltf").to_str().unwrap(),
+        "--rows", "vertices", "--basis", "cube:4", "--bounces", "auto", "--bounce-tolerance", "0.05",
+        "--bounce-samples", "4", "--quiet", "-o", out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(formats::sidecar::sidecar_path(&out)).unwrap()).unwrap();
+    let stats = &json["statistics"];
+    let bounces = stats["bounces"].as_u64().unwrap();
+    assert!(bounces >= 1, "{stats}");
+    assert_eq!(stats["bounce_energy_fractions"].as_array().unwrap().len() as u64, bounces + 1);
+    assert!(stats["pilot_rays"].as_u64().unwrap() > 0);
+    assert!(stats["rays_skipped_unoccludable"].as_u64().unwrap() > 0);
+    assert_eq!(json["parameters"]["bounces"]["auto"]["tolerance"], 0.05);
+    // Grey scene: one channel even with bounces.
+    assert_eq!(json["channels"], 1);
+    assert_eq!(json["albedo_applied"], false);
+}
+
+#[test]
+fn bad_bounce_flags_exit_2() {
+    let obj = asset("bunny/bunny.obj");
+    let obj = obj.to_str().unwrap();
+    assert_fails("bad-tolerance", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "auto", "--bounce-tolerance", "2"], &["--bounce-tolerance"]);
+    assert_fails("unshadowed-bounces", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--unshadowed"], &["--unshadowed"]);
+    assert_fails("zero-bounce-samples", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--bounce-samples", "0"], &["--bounce-samples"]);
 }

@@ -292,9 +292,20 @@ fn statistics_count_rays_and_skipped_texels() {
     let skipped = (4 * r * r / 2 + r * r) as u64;
     assert_eq!(stats.texels_below_horizon, 4 * skipped);
     assert_eq!(stats.rays_skipped_below_horizon, 4 * skipped * 4);
-    assert_eq!(stats.transport_rays, 4 * (6 * r * r) as u64 * 4 - stats.rays_skipped_below_horizon);
-    assert_eq!(stats.rays_traced, stats.transport_rays);
+    let above = 4 * (6 * r * r) as u64 * 4 - stats.rays_skipped_below_horizon;
+    // Nothing lies above a lone plane: every sample above the horizon is unoccludable (rule b).
+    assert_eq!(stats.rays_skipped_unoccludable, above);
+    assert_eq!(stats.points_without_occluders, 4);
+    assert_eq!(stats.transport_rays, 0);
     assert_eq!(accel.rays_cast(), stats.rays_traced);
+    // Without skipping, those samples are traced (and all miss: the same rows).
+    let mut traced = spec(RowSpec::Vertices, "cube:8", 4);
+    traced.skip_unoccludable = false;
+    let (_, stats) = compute_matrix(&scene, &accel, traced, &pool(1)).unwrap();
+    assert_eq!(stats.transport_rays, above);
+    assert_eq!(stats.rays_skipped_unoccludable, 0);
+    assert_eq!(stats.texels_below_horizon, 4 * skipped);
+    assert_eq!(stats.rays_traced, stats.transport_rays);
 }
 
 #[test]

@@ -18,9 +18,22 @@ pub enum RelightError {
     MissingField(&'static str),
     #[error("channels = {0}: a model row is one output's grey value (1) or one colour channel (3)")]
     Channels(usize),
-    /// The basis is valid but relight cannot project lighting into it yet.
-    #[error("lighting projection into the {0} basis is not implemented (supported: cube:R, sh:L)")]
-    UnsupportedBasis(Basis),
+    /// A model kind stored in a basis it cannot be in.
+    #[error("a {kind} model must be in the {expected} basis, but the sidecar says {basis}")]
+    KindBasis { kind: &'static str, basis: Basis, expected: &'static str },
+    /// K lighting terms for a wavelet model must be at least one.
+    #[error("{0} lighting terms: relight with at least one")]
+    Terms(usize),
+    /// Lighting-term options given for a model that relights with every coefficient.
+    #[error("--terms and --select choose Haar lighting terms of wavelet-transport models; this is a {0} model")]
+    TermsNotApplicable(&'static str),
+    /// A model file whose channel count disagrees with its sidecar.
+    #[error("the model stores {model}-channel rows, its sidecar says {sidecar}")]
+    ChannelsMismatch { model: usize, sidecar: usize },
+    #[error(transparent)]
+    Wavelet(#[from] wavelet_encode::EncodeError),
+    #[error(transparent)]
+    Pca(#[from] pca_fit::PcaError),
     /// Rows that are neither vertices nor pixels.
     #[error("rows are {0}; relight renders vertex rows or pixel rows")]
     UnsupportedRows(&'static str),

@@ -8,16 +8,18 @@
 //! Ng, Ramamoorthi and Hanrahan 2003, §3 for the cube-texel basis).
 //!
 //! ```text
-//! env.exr ─ rotate (+Y) ─ project (cube texel averages | SH) ─ L ─┐
-//! model rows (T) ────────────────────────────────────────────────┴─ T·L ─ ×albedo ─ image
+//! env.exr ─ rotate (+Y) ─ project (cube texel averages | SH | Haar) ─ L ─┐
+//! model (dense T | wavelet T̂, K terms of L | CPCA μ, b, c) ─────────────┴─ T·L ─ ×albedo ─ image
 //! ```
 //!
-//! - [`lighting`]: the environment map (rotated per frame) in the model's basis, three f32
-//!   arrays (structure of arrays).
-//! - [`model`]: the model kinds behind one trait ([`model::TransportModel`]): the dense matrix
-//!   today; clustered-PCA and Haar-wavelet models plug in as further modules and [`Model`]
-//!   variants. [`model::ModelLayout`] holds what the rows mean (basis, vertices or pixels,
-//!   channels, albedo), read from the model's sidecar.
+//! - [`lighting`]: the environment map (rotated per frame) in the model's basis (cube texel
+//!   averages, SH, or the cube's Haar wavelets), three f32 arrays (structure of arrays).
+//! - [`model`]: the model kinds behind one trait ([`model::TransportModel`]), one [`Model`]
+//!   variant each, chosen by the sidecar's `kind`: the dense matrix (T·L), Haar-wavelet
+//!   transport (K lighting terms, sparse × sparse; Ng, Ramamoorthi and Hanrahan 2003) and
+//!   (clustered) PCA (lighting projected onto the cluster bases, R multiply-adds per row;
+//!   Sloan, Hall, Hart and Snyder 2003). [`model::ModelLayout`] holds what the rows mean
+//!   (basis, vertices or pixels, channels, albedo), read from the model's sidecar.
 //! - [`gbuffer`]: for vertex rows, the camera's jittered primary rays cast once; each frame
 //!   interpolates the relit vertex radiance at the hits and looks escaped rays up in the
 //!   rotated map.

@@ -7,15 +7,22 @@
 //!   energy). A cube transport row holds cos·ΔΩ/π per texel, so row · texel averages is the
 //!   outgoing radiance.
 //! - `sh:L`: the map's real orthonormal SH coefficients ([`formats::sh::project_latlong`]).
+//! - `haar:R`: the `cube:R` texel averages, transformed per face to the orthonormal
+//!   non-standard Haar basis ([`wavelet_encode::HaarLighting::from_cube`], the transform the
+//!   transport rows went through), so T̂·L̂ = T·L (Parseval; Ng, Ramamoorthi and Hanrahan
+//!   2003, §4). Which K of these terms a frame keeps is the model's choice
+//!   ([`crate::model::wavelet`]).
 //!
 //! Rotation about +Y: the cube lighting is the filter applied to the rotated map
 //! ([`formats::envmap::LatLongMap::rotated_y`]); SH coefficients are rotated exactly in SH
-//! space, which is the same to rounding and costs O(L²) per frame.
+//! space, which is the same to rounding and costs O(L²) per frame. Haar wavelets have no
+//! closed-form rotation, so a rotated frame re-filters the rotated map to the cube and
+//! transforms it again (the `projection` stage of the frame timings measures that cost).
 
-use crate::error::{RelightError, Result};
 use formats::basis::Basis;
 use formats::cubemap::LatLongToCube;
 use formats::envmap::LatLongMap;
+use wavelet_encode::HaarLighting;
 
 /// One RGB lighting value per basis coefficient, structure of arrays.
 #[derive(Clone, Debug, PartialEq)]
@@ -65,19 +72,21 @@ enum Method {
     /// The sparse box filter from the lat-long grid to the cube texels, applied to the rotated
     /// map each frame.
     Cube(LatLongToCube),
+    /// The same filter, then the per-face Haar transform of the cube map, each frame.
+    Haar(LatLongToCube),
     /// The unrotated map's SH coefficients (exact per-texel integrals, the map read as
     /// piecewise constant), rotated in SH space each frame.
     Sh { order: usize, unrotated: Vec<[f64; 3]> },
 }
 
 impl<'a> LightingProjector<'a> {
-    pub fn new(env: &'a LatLongMap, basis: Basis) -> Result<LightingProjector<'a>> {
+    pub fn new(env: &'a LatLongMap, basis: Basis) -> LightingProjector<'a> {
         let method = match basis {
             Basis::Cube { resolution } => Method::Cube(LatLongToCube::new(env.width(), env.height(), resolution)),
             Basis::Sh { order } => Method::Sh { order, unrotated: formats::sh::project_latlong(env, order) },
-            Basis::Haar { .. } => return Err(RelightError::UnsupportedBasis(basis)),
+            Basis::Haar { resolution } => Method::Haar(LatLongToCube::new(env.width(), env.height(), resolution)),
         };
-        Ok(LightingProjector { env, basis, method })
+        LightingProjector { env, basis, method }
     }
 
     pub fn basis(&self) -> Basis {
@@ -92,19 +101,21 @@ impl<'a> LightingProjector<'a> {
     /// The lighting with the map rotated by `rotation_deg` about +Y.
     ///
     /// cube:R: the filter applied to [`LatLongMap::rotated_y`] (a whole-column roll when the
-    /// angle is a multiple of 360°/W, else resampled linearly in u). sh:L: the unrotated
-    /// coefficients rotated exactly ([`rotate_sh_about_y`]), which equals projecting the
-    /// rolled map to rounding (tested) and costs O(L²) instead of a pass over the map.
+    /// angle is a multiple of 360°/W, else resampled linearly in u). haar:R: that cube map's
+    /// Haar coefficients. sh:L: the unrotated coefficients rotated exactly
+    /// ([`rotate_sh_about_y`]), which equals projecting the rolled map to rounding (tested)
+    /// and costs O(L²) instead of a pass over the map.
     pub fn lighting(&self, rotation_deg: f64) -> Lighting {
-        match &self.method {
-            Method::Cube(filter) => {
-                let texels = if rotation_deg.rem_euclid(360.0) == 0.0 {
-                    filter.apply(self.env).texels
-                } else {
-                    filter.apply(&self.env.rotated_y(rotation_deg)).texels
-                };
-                Lighting::from_rgb(self.basis, &texels)
+        let filtered = |filter: &LatLongToCube| {
+            if rotation_deg.rem_euclid(360.0) == 0.0 {
+                filter.apply(self.env)
+            } else {
+                filter.apply(&self.env.rotated_y(rotation_deg))
             }
+        };
+        match &self.method {
+            Method::Cube(filter) => Lighting::from_rgb(self.basis, &filtered(filter).texels),
+            Method::Haar(filter) => Lighting::from_rgb(self.basis, &HaarLighting::from_cube(&filtered(filter)).coeffs),
             Method::Sh { order, unrotated } => {
                 Lighting::from_rgb(self.basis, &rotate_sh_about_y(unrotated, *order, rotation_deg))
             }
@@ -175,11 +186,26 @@ mod tests {
     }
 
     #[test]
-    fn haar_lighting_is_not_projected_here() {
-        let map = test_map(16);
-        assert!(matches!(
-            LightingProjector::new(&map, Basis::Haar { resolution: 4 }),
-            Err(RelightError::UnsupportedBasis(_))
-        ));
+    fn haar_lighting_is_the_transformed_cube_lighting() {
+        // Parseval through the projector: the Haar lighting's inverse transform is the cube
+        // lighting, and its energy equals the cube lighting's, at any rotation.
+        let map = test_map(32);
+        let (cube, haar) = (Basis::Cube { resolution: 4 }, Basis::Haar { resolution: 4 });
+        let (cube_proj, haar_proj) = (LightingProjector::new(&map, cube), LightingProjector::new(&map, haar));
+        for degrees in [0.0, 33.75] {
+            let (texels, coeffs) = (cube_proj.lighting(degrees), haar_proj.lighting(degrees));
+            assert_eq!(coeffs.basis(), haar);
+            let haar_lighting = HaarLighting { resolution: 4, coeffs: (0..coeffs.len()).map(|j| coeffs.rgb(j)).collect() };
+            let back = haar_lighting.to_cube();
+            for c in 0..3 {
+                let energy = |v: &[f32]| v.iter().map(|&x| (x as f64).powi(2)).sum::<f64>();
+                let (e_cube, e_haar) = (energy(texels.channel(c)), energy(coeffs.channel(c)));
+                assert!((e_cube - e_haar).abs() <= 1e-6 * e_cube, "{degrees}°: energy {e_cube} vs {e_haar}");
+                for (j, t) in back.texels.iter().enumerate() {
+                    let expected = texels.channel(c)[j];
+                    assert!((t[c] - expected).abs() <= 1e-5 * expected.abs().max(1.0), "texel {j}: {} vs {expected}", t[c]);
+                }
+            }
+        }
     }
 }

@@ -3,30 +3,36 @@
 //! Exit codes: 0 ok, 2 usage or runtime error (nothing is written then).
 
 use anyhow::{Context, Result};
-use clap::Parser;
+use clap::{Parser, ValueEnum};
 use formats::envmap::LatLongMap;
 use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
 use indicatif::{ProgressBar, ProgressStyle};
 use relight::gbuffer::{image_size, GBuffer};
-use relight::model::DenseTransport;
+use pca_fit::PcaModel;
+use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::{frame_rotation, ImageTarget, Model, ModelKind, ModelLayout, Relighter, TimingReport, TransportModel};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Relight a precomputed transport model under an environment map.
 ///
-/// The map is rotated about +Y, projected into the model's basis (cube texel averages or SH
-/// coefficients) and multiplied by the transport matrix. Pixel rows are the image directly;
+/// The map is rotated about +Y, projected into the model's basis (cube texel averages, SH
+/// coefficients, or the cube's Haar wavelets) and multiplied by the transport: a dense matrix,
+/// a Haar-wavelet model (the K highest-ranked lighting terms, sparse × sparse product) or a
+/// (clustered) PCA model (the lighting projected onto every cluster mean and basis vector,
+/// then R multiply-adds per row), by the sidecar's `kind`. Pixel rows are the image directly;
 /// vertex rows are rasterised through the scene camera (jittered primary rays, barycentric
 /// interpolation, the environment as background). The EXR is linear radiance, written with a
 /// sidecar; the PNG is sRGB with --exposure applied.
 #[derive(Parser, Debug)]
 #[command(name = "relight", version)]
 struct Args {
-    /// Transport model: a dense float32 `.npy` (rows × basis coefficients) with its sidecar
-    /// MODEL.json, or `-` for stdin (with --sidecar).
+    /// Transport model with its sidecar MODEL.json: a dense float32 `.npy` (kind `transport`,
+    /// rows × basis coefficients; `-` reads it from stdin, with --sidecar), a CSR `.npz` from
+    /// wavelet-encode (kind `wavelet-transport`, basis haar:R) or a pca-fit `.npz` (kind
+    /// `pca-model`).
     model: PathBuf,
     /// Environment map: a lat-long EXR or HDR of linear radiance (width = 2 × height).
     #[arg(long, value_name = "ENV")]
@@ -38,6 +44,15 @@ struct Args {
     /// Exposure of the PNG in stops (the EXR stays linear).
     #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
+    /// Wavelet models: relight each frame with its K highest-ranked Haar lighting terms
+    /// [default: every non-zero term, the exact product].
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    terms: Option<u64>,
+    /// Wavelet models: how the lighting terms are ranked: `magnitude` (‖L_j‖), `area` (‖L_j‖ ×
+    /// the support's solid angle) or `transport` (‖L_j‖ × the norm of transport column j, Ng
+    /// et al. 2003) [default: magnitude].
+    #[arg(long, value_enum, value_name = "RULE", requires = "terms")]
+    select: Option<Select>,
     /// Relight N frames, the lighting rotated by --rotate-y + k·360°/N, and report the median
     /// ms/frame of each stage. The image written is frame 0.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
@@ -82,6 +97,24 @@ struct Args {
     timings: Option<PathBuf>,
 }
 
+/// `--select`: the ranking of a wavelet model's lighting terms.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Select {
+    Magnitude,
+    Area,
+    Transport,
+}
+
+impl From<Select> for TermRule {
+    fn from(s: Select) -> TermRule {
+        match s {
+            Select::Magnitude => TermRule::Magnitude,
+            Select::Area => TermRule::Area,
+            Select::Transport => TermRule::Transport,
+        }
+    }
+}
+
 /// Default image width for vertex rows.
 const DEFAULT_WIDTH: usize = 256;
 
@@ -113,14 +146,9 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
     let layout = ModelLayout::from_sidecar(&model_sidecar)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
-    let model = match ModelKind::from_sidecar(&model_sidecar)
-        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?
-    {
-        ModelKind::DenseTransport => {
-            let matrix = read_dense(&args.model, &sidecar_path, &layout)?;
-            Model::Dense(DenseTransport::new(layout.clone(), matrix)?)
-        }
-    };
+    let kind = ModelKind::from_sidecar(&model_sidecar)
+        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
+    let model = load_model(args, kind, &sidecar_path, &layout)?;
     let env = LatLongMap::read(&args.env).context("reading the environment map")?;
 
     let (target, scene_ref) = match layout.rows {
@@ -175,7 +203,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     eprintln!("relight: {}", report.summary());
 
     formats::image::write_exr(&args.output, &image).context("writing the image")?;
-    let out_sidecar = image_sidecar(args, &layout, &image, scene_ref, &report)?;
+    let out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
     sidecar::write(&sidecar::sidecar_path(&args.output), &out_sidecar).context("writing the image's sidecar")?;
     if let Some(png) = &args.png {
         formats::image::write_png(png, &image, args.exposure).context("writing the PNG")?;
@@ -185,6 +213,36 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         formats::atomic::write_atomic(path, &json).context("writing the timings")?;
     }
     Ok(())
+}
+
+/// Reads the model file of `kind`, checked against its sidecar's layout.
+fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelLayout) -> Result<Model> {
+    if kind != ModelKind::WaveletTransport && (args.terms.is_some() || args.select.is_some()) {
+        return Err(relight::RelightError::TermsNotApplicable(kind.name()))
+            .with_context(|| format!("model {}", args.model.display()));
+    }
+    if kind != ModelKind::DenseTransport && formats::atomic::is_stdio(&args.model) {
+        anyhow::bail!("a {} model is a .npz archive: give its file name, not `-`", kind.name());
+    }
+    let fits = || format!("model {} does not fit its sidecar {}", args.model.display(), sidecar_path.display());
+    Ok(match kind {
+        ModelKind::DenseTransport => {
+            let matrix = read_dense(&args.model, sidecar_path, layout)?;
+            Model::Dense(DenseTransport::new(layout.clone(), matrix)?)
+        }
+        ModelKind::WaveletTransport => {
+            let csr = formats::npz::read_csr(&args.model).context("reading the wavelet model")?;
+            let terms = LightingTerms {
+                count: args.terms.map(|k| k as usize),
+                rule: args.select.unwrap_or(Select::Magnitude).into(),
+            };
+            Model::Wavelet(WaveletTransport::new(layout.clone(), &csr, terms).with_context(fits)?)
+        }
+        ModelKind::PcaModel => {
+            let pca = PcaModel::read(&args.model).context("reading the PCA model")?;
+            Model::Pca(PcaTransport::new(layout.clone(), pca).with_context(fits)?)
+        }
+    })
 }
 
 /// Reads a dense model, checking the header's shape against the sidecar before the data.
@@ -229,6 +287,7 @@ fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, Scen
 fn image_sidecar(
     args: &Args,
     layout: &ModelLayout,
+    model_kind: ModelKind,
     image: &formats::image::RgbImage,
     scene: Option<SceneRef>,
     report: &TimingReport,
@@ -247,6 +306,9 @@ fn image_sidecar(
         "model_basis": layout.basis.to_string(),
         "model_rows": match layout.rows { RowMeaning::Pixels { .. } => "pixels", _ => "vertices" },
         "env": absolute(&args.env),
+        "model_kind": model_kind.name(),
+        "terms": args.terms,
+        "select": args.select.map(|s| format!("{s:?}").to_lowercase()),
         "rotate_y_deg": args.rotate_y,
         "exposure_ev": args.exposure,
         "frames": args.frames,

@@ -77,7 +77,7 @@ impl<'a> Relighter<'a> {
             (RowMeaning::Vertices { .. }, _) => return Err(RelightError::UnsupportedRows("vertices without a G-buffer")),
             (RowMeaning::GatherSamples { .. }, _) => return Err(RelightError::UnsupportedRows("gather samples")),
         }
-        let projector = LightingProjector::new(env, layout.basis)?;
+        let projector = LightingProjector::new(env, layout.basis);
         Ok(Relighter { model, projector, target })
     }
 

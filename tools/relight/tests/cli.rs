@@ -216,6 +216,135 @@ fn vertex_model_renders_through_the_scene_camera_and_checks_the_scene_hash() {
     assert_failed_without_output(&result, &out, &["content hash"]);
 }
 
+/// `pixel_fixture`'s 4 × 2 cube:4 model, encoded to haar:4 with every coefficient kept
+/// (`wavelet.npz`), fitted as a clustered PCA model (`pca.npz`, two clusters, the second of
+/// rank 0), and that model's reconstruction as a dense transport (`pca_dense.npy`).
+fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathBuf) {
+    let (dense, env) = pixel_fixture(dir);
+    let matrix = formats::npy::read_matrix(&dense).unwrap();
+    let dense_sidecar = sidecar::read(&sidecar::sidecar_path(&dense)).unwrap();
+
+    let config = wavelet_encode::EncodeConfig {
+        resolution: 4,
+        rule: wavelet_encode::KeepRule::Threshold(0.0),
+        weights: None,
+        quantizer: None,
+        chunk_rows: 3,
+    };
+    let rows = &mut wavelet_encode::DenseRows { matrix: &matrix, next_row: 0 };
+    let (csr, _) = wavelet_encode::encode_stream(rows, &config, &|_| {}).unwrap();
+    let wavelet = dir.join("wavelet.npz");
+    formats::npz::write_csr(&wavelet, &csr).unwrap();
+    let wavelet_sidecar =
+        Sidecar { kind: "wavelet-transport".into(), basis: Some(Basis::Haar { resolution: 4 }), ..dense_sidecar.clone() };
+    sidecar::write(&sidecar::sidecar_path(&wavelet), &wavelet_sidecar).unwrap();
+
+    let cols = matrix.cols;
+    let (clusters, max_rank) = (2, 2);
+    let ranks = vec![2, 0];
+    let labels: Vec<u32> = (0..8).map(|i| (i % 3 == 0) as u32).collect();
+    let means: Vec<f32> = (0..clusters * cols).map(|i| (i % 7) as f32 * 1e-2).collect();
+    let mut bases: Vec<f32> = (0..clusters * max_rank * cols).map(|i| ((i % 5) as f32 - 2.0) * 1e-2).collect();
+    bases[max_rank * cols..].fill(0.0);
+    let coefficients: Vec<f32> =
+        (0..8 * max_rank).map(|i| if labels[i / max_rank] == 0 { (i % 3) as f32 * 0.5 } else { 0.0 }).collect();
+    let model = pca_fit::PcaModel {
+        mode: pca_fit::Mode::Cpca,
+        channels: 1,
+        rows: 8,
+        cols,
+        clusters,
+        max_rank,
+        labels,
+        ranks,
+        means,
+        bases,
+        coefficients,
+    };
+    let pca = dir.join("pca.npz");
+    model.write(&pca).unwrap();
+    sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: "pca-model".into(), ..dense_sidecar.clone() }).unwrap();
+    let pca_dense = write_model(dir, "pca_dense", &model.reconstruct_dense(), &dense_sidecar);
+    (dense, wavelet, pca, pca_dense, env)
+}
+
+fn render(model: &Path, env: &Path, out: &Path, extra: &[&str]) -> formats::image::RgbImage {
+    let mut args = vec![os(model), os("--env"), os(env), os("--rotate-y"), os("30"), os("--quiet"), os("-o"), os(out)];
+    args.extend(extra.iter().map(os));
+    let result = relight(&args);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    formats::image::read_rgb(out).unwrap()
+}
+
+fn assert_images_close(found: &formats::image::RgbImage, expected: &formats::image::RgbImage, rel: f32, what: &str) {
+    for (i, (f, e)) in found.pixels.iter().zip(&expected.pixels).enumerate() {
+        for c in 0..3 {
+            assert!((f[c] - e[c]).abs() <= rel * e[c].abs(), "{what}: pixel {i} channel {c}: {} vs {}", f[c], e[c]);
+        }
+    }
+}
+
+#[test]
+fn wavelet_and_pca_models_relight_like_their_dense_matrices() {
+    let dir = scratch("compressed");
+    let (dense, wavelet, pca, pca_dense, env) = compressed_fixtures(&dir);
+    let expected = render(&dense, &env, &dir.join("dense.exr"), &[]);
+    let all_terms = render(&wavelet, &env, &dir.join("wavelet.exr"), &[]);
+    assert_images_close(&all_terms, &expected, 1e-5, "wavelet, all terms");
+    // K = 96 (every cube:4 coefficient) by transport weight is the exact product too.
+    let timings = dir.join("t.json");
+    let k_all = render(
+        &wavelet, &env, &dir.join("wavelet96.exr"),
+        &["--terms", "96", "--select", "transport", "--frames", "2", "--timings", timings.to_str().unwrap()],
+    );
+    assert_images_close(&k_all, &expected, 1e-5, "wavelet, K = 96");
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&timings).unwrap()).unwrap();
+    assert!(t["model"].as_str().unwrap().contains("K = 96 lighting terms by transport"), "{t}");
+    let out_sidecar = sidecar::read(&sidecar::sidecar_path(&dir.join("wavelet96.exr"))).unwrap();
+    assert_eq!(out_sidecar.parameters["model_kind"], "wavelet-transport");
+    assert_eq!(out_sidecar.parameters["terms"], 96);
+    assert_eq!(out_sidecar.parameters["select"], "transport");
+    // Fewer terms: a different image.
+    let k_few = render(&wavelet, &env, &dir.join("wavelet3.exr"), &["--terms", "3", "--select", "area"]);
+    assert_ne!(k_few.pixels, expected.pixels);
+
+    let from_pca = render(&pca, &env, &dir.join("pca.exr"), &[]);
+    let from_reconstruction = render(&pca_dense, &env, &dir.join("pca_dense.exr"), &[]);
+    assert_images_close(&from_pca, &from_reconstruction, 1e-5, "pca");
+}
+
+#[test]
+fn wrong_kind_wrong_basis_and_misplaced_terms_are_refused() {
+    let dir = scratch("compressed-errors");
+    let (dense, wavelet, pca, _, env) = compressed_fixtures(&dir);
+    let out = dir.join("out.exr");
+    let run = |model: &Path, extra: &[&str]| {
+        let mut args = vec![os(model), os("--env"), os(&env), os("--quiet"), os("-o"), os(&out)];
+        args.extend(extra.iter().map(os));
+        relight(&args)
+    };
+    for (model, name) in [(&dense, "transport"), (&pca, "pca-model")] {
+        let result = run(model, &["--terms", "10"]);
+        assert_failed_without_output(&result, &out, &["--terms", name]);
+        let result = run(model, &["--terms", "10", "--select", "area"]);
+        assert_failed_without_output(&result, &out, &["--select"]);
+    }
+    // --select needs --terms (a usage error from the parser).
+    let result = run(&wavelet, &["--select", "area"]);
+    assert_eq!(result.status.code(), Some(2));
+    assert!(!out.exists());
+
+    let wavelet_json = sidecar::sidecar_path(&wavelet);
+    let original = sidecar::read(&wavelet_json).unwrap();
+    sidecar::write(&wavelet_json, &Sidecar { basis: Some(Basis::Cube { resolution: 4 }), ..original.clone() }).unwrap();
+    assert_failed_without_output(&run(&wavelet, &[]), &out, &["wavelet.npz.json", "haar:R", "cube:4"]);
+    sidecar::write(&wavelet_json, &Sidecar { kind: "lighting".into(), ..original.clone() }).unwrap();
+    assert_failed_without_output(&run(&wavelet, &[]), &out, &["wavelet.npz.json", "'lighting'", "wavelet-transport"]);
+    // A dense matrix where the sidecar promises a wavelet model.
+    sidecar::write(&sidecar::sidecar_path(&dense), &Sidecar { basis: Some(Basis::Haar { resolution: 4 }), kind: "wavelet-transport".into(), ..original }).unwrap();
+    assert_failed_without_output(&run(&dense, &[]), &out, &["pixels.npy"]);
+}
+
 #[test]
 fn help_renders_every_flag() {
     let result = relight(&[os("--help")]);
@@ -223,7 +352,8 @@ fn help_renders_every_flag() {
     let help = String::from_utf8_lossy(&result.stdout);
     for flag in [
         "--env", "--rotate-y", "--exposure", "--frames", "--scene", "--width", "--height", "--pixel-samples",
-        "--seed", "--threads", "--quiet", "--sidecar", "--output", "--png", "--timings", "--version",
+        "--seed", "--threads", "--quiet", "--sidecar", "--output", "--png", "--timings", "--version", "--terms",
+        "--select",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }

@@ -45,8 +45,8 @@ pub fn block_means(image: &RgbImage, pixels: &[usize], block: usize, min_pixels:
     for &i in pixels {
         let (x, y) = (i % image.width, i / image.width);
         let b = (y / block) * bw + x / block;
-        for c in 0..3 {
-            sums[b][c] += image.pixels[i][c] as f64;
+        for (sum, v) in sums[b].iter_mut().zip(image.pixels[i]) {
+            *sum += v as f64;
         }
         counts[b] += 1;
     }

@@ -82,13 +82,7 @@ pub fn camera_looking(eye: DVec3, forward: DVec3, up: DVec3, yfov_degrees: f64) 
 }
 
 pub fn spec(rows: RowSpec, basis: &str, texel_samples: usize) -> TransportSpec {
-    TransportSpec {
-        rows,
-        basis: basis.parse::<Basis>().expect("valid basis"),
-        texel_samples,
-        shadowed: true,
-        seed: 7,
-    }
+    TransportSpec::direct(rows, basis.parse::<Basis>().expect("valid basis"), texel_samples, true, 7)
 }
 
 pub fn pool(threads: usize) -> rayon::ThreadPool {

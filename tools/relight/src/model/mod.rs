@@ -1,13 +1,16 @@
 //! Transport models: what turns a lighting vector into one RGB radiance per output.
 //!
-//! Every model kind (the dense matrix here; clustered PCA and Haar-wavelet models later) is a
-//! module of its own implementing [`TransportModel`], and a variant of [`Model`], the type the
-//! CLI loads and the [`crate::Relighter`] drives. What the rows mean — basis, vertices or
+//! Every model kind is a module of its own implementing [`TransportModel`], and a variant of
+//! [`Model`], the type the CLI loads and the [`crate::Relighter`] drives: the dense matrix
+//! ([`dense`]), Haar-wavelet transport ([`wavelet`], Ng et al. 2003) and (clustered) PCA
+//! models ([`pca`], Sloan et al. 2003). The sidecar's `kind` says which ([`ModelKind`]). What the rows mean — basis, vertices or
 //! pixels, channels, albedo — is the same for every kind and lives in [`ModelLayout`], read from
 //! the model's sidecar; applying albedo and building the image is done once, outside the
 //! models.
 
 pub mod dense;
+pub mod pca;
+pub mod wavelet;
 
 use crate::error::{RelightError, Result};
 use crate::lighting::Lighting;
@@ -16,22 +19,57 @@ use formats::scene::Scene;
 use formats::sidecar::{RowMeaning, SceneRef, Sidecar};
 
 pub use dense::DenseTransport;
+pub use pca::PcaTransport;
+pub use wavelet::{LightingTerms, TermRule, WaveletTransport};
 
 /// The model kinds relight can synthesise, by the sidecar's `kind`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ModelKind {
-    /// `kind: "transport"`: a dense float32 `.npy`, rows × basis coefficients.
+    /// `kind: "transport"`: a dense float32 `.npy`, rows × basis coefficients (any basis).
     DenseTransport,
+    /// `kind: "wavelet-transport"`: a CSR `.npz` (scipy layout) in `haar:R`, from
+    /// `wavelet-encode`.
+    WaveletTransport,
+    /// `kind: "pca-model"`: a `pca-fit` `.npz` (svd, pca or cpca) in its input's basis.
+    PcaModel,
 }
 
 impl ModelKind {
     /// The `kind` strings accepted, for error messages.
-    pub const SUPPORTED: &'static str = "transport";
+    pub const SUPPORTED: &'static str = "transport, wavelet-transport, pca-model";
 
+    /// The model's kind, checked against the basis its sidecar records.
     pub fn from_sidecar(sidecar: &Sidecar) -> Result<ModelKind> {
-        match sidecar.kind.as_str() {
-            "transport" => Ok(ModelKind::DenseTransport),
-            other => Err(RelightError::UnsupportedKind(other.to_string())),
+        let kind = match sidecar.kind.as_str() {
+            "transport" => ModelKind::DenseTransport,
+            "wavelet-transport" => ModelKind::WaveletTransport,
+            "pca-model" => ModelKind::PcaModel,
+            other => return Err(RelightError::UnsupportedKind(other.to_string())),
+        };
+        if let Some(basis) = sidecar.basis {
+            kind.check_basis(basis)?;
+        }
+        Ok(kind)
+    }
+
+    /// The sidecar's `kind` string.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::DenseTransport => "transport",
+            ModelKind::WaveletTransport => "wavelet-transport",
+            ModelKind::PcaModel => "pca-model",
+        }
+    }
+
+    /// Wavelet models are `haar:R` by construction (the sparse lighting is Haar); dense and
+    /// PCA models hold whatever basis their rows were computed in.
+    pub fn check_basis(self, basis: Basis) -> Result<()> {
+        match (self, basis) {
+            (ModelKind::WaveletTransport, Basis::Haar { .. }) => Ok(()),
+            (ModelKind::WaveletTransport, _) => {
+                Err(RelightError::KindBasis { kind: self.name(), basis, expected: "haar:R" })
+            }
+            _ => Ok(()),
         }
     }
 }
@@ -141,12 +179,24 @@ pub trait TransportModel: Send + Sync {
 /// Every model kind relight can load.
 pub enum Model {
     Dense(DenseTransport),
+    Wavelet(WaveletTransport),
+    Pca(PcaTransport),
 }
 
 impl Model {
     fn inner(&self) -> &dyn TransportModel {
         match self {
             Model::Dense(m) => m,
+            Model::Wavelet(m) => m,
+            Model::Pca(m) => m,
+        }
+    }
+
+    pub fn kind(&self) -> ModelKind {
+        match self {
+            Model::Dense(_) => ModelKind::DenseTransport,
+            Model::Wavelet(_) => ModelKind::WaveletTransport,
+            Model::Pca(_) => ModelKind::PcaModel,
         }
     }
 }
