@@ -33,7 +33,7 @@ OUT ?= out/demo
 # The demo renders at half the references' 256×256 (they are box-reduced exactly for the
 # comparison) so that it runs in about a minute on 2 cores.
 DEMO_RES ?= 128
-THREADS ?= 0
+THREADS ?= $(shell nproc)
 
 .PHONY: all demo test bench tools check-tools clean FORCE
 all: tools

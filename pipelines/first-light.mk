@@ -7,7 +7,7 @@
 
 FL_RES := --width $(DEMO_RES) --height $(DEMO_RES)
 FL_COMMON := --threads $(THREADS)
-MC_SPP ?= 256
+MC_SPP ?= 1024
 MITSUBA_REF ?= assets/refs/bunny_courtyard_direct.exr
 MITSUBA_MASK ?= assets/refs/bunny_mask.exr
 
@@ -51,8 +51,11 @@ $(OUT)/report.txt: $(addprefix $(OUT)/,$(addsuffix .exr,$(FL_IMAGES))) $(OUT)/mc
 	    printf '%-18s %-44s %s\n' "$$i" "$$mc" "$$mi"; \
 	  done; \
 	  printf '%-18s %-44s %s\n' mc_reference "-" "$$($(IMGCMP) $(OUT)/mc_reference.exr $(MITSUBA_REF) --mask $(MITSUBA_MASK) | cut -d' ' -f1-2,7-8)"; \
-	  echo; echo "relight ms/frame (median of 16 frames, lighting rotated 22.5° each):"; \
-	  for i in $(FL_IMAGES); do printf '  %-18s %s\n' $$i "$$(tr -d '\n ' < $(OUT)/$$i.timings.json | head -c 300)"; done; \
+	  echo; printf 'relight ms/frame, median of 16 frames (lighting rotated 22.5° each):\n'; \
+	  for i in $(FL_IMAGES); do \
+	    printf '  %-18s projection %8s  synthesis %8s  total %8s\n' $$i \
+	      $$(for k in projection synthesis total; do sed -n "s/.*\"$$k\": *\([0-9.]*\).*/\1/p" $(OUT)/$$i.timings.json | head -1 | xargs printf '%.2f\n'; done); \
+	  done; \
 	} > $@.tmp && mv $@.tmp $@
 
 DEMO_OUTPUTS += $(OUT)/report.txt

@@ -48,7 +48,7 @@ IMG=(--width "$RES" --height "$RES")
 
 log() { echo "wavelet bench: $*" >&2; }
 relrmse() { "$BIN/img-compare" "$1" "$2" --mask "$MASK" | awk '{print $2}'; }
-json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2], {}, {'d': d}))" "$1" "$2"; }
+json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2], {'d': d}))" "$1" "$2"; }
 sh_order() { python3 -c "import sys; print(round(int(sys.argv[1]) ** 0.5))" "$1"; }
 log "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); rows=$ROWS cube:$R, ${RES}², $THREADS relight threads"
 

@@ -96,7 +96,10 @@ fn run(args: &Args) -> Result<(), String> {
         };
         let best = best_of(args.rounds, &pool, threads, || count(&rays))?;
         if best.occluded != expected {
-            return Err(format!("{threads} threads counted {} occluded rays, 1 pass counted {expected}", best.occluded));
+            return Err(format!(
+                "{threads} threads counted {} occluded rays, 1 pass counted {expected}",
+                best.occluded
+            ));
         }
         for (clock, seconds) in [("wall", best.wall), ("cpu", best.cpu)] {
             println!(
@@ -128,29 +131,35 @@ fn vertex_rays(scene: &Scene, accel: &SceneAccel, per_vertex: usize, seed: u64) 
 
 fn write_dump(dir: &Path, scene: &Scene, rays: &[(Vec3, Vec3)], occluded: &[u8]) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let corners: Vec<f32> = scene
-        .triangles
-        .iter()
-        .flat_map(|t| t.iter().flat_map(|&v| scene.positions[v as usize].to_array()))
-        .collect();
+    let corners: Vec<f32> =
+        scene.triangles.iter().flat_map(|t| t.iter().flat_map(|&v| scene.positions[v as usize].to_array())).collect();
     let vec3s = |pick: fn(&(Vec3, Vec3)) -> Vec3| -> NpyArray<f32> {
         NpyArray { shape: vec![rays.len(), 3], data: rays.iter().flat_map(|r| pick(r).to_array()).collect() }
     };
     let write = |name: &str, result: formats::Result<()>| result.map_err(|e| format!("{name}: {e}"));
-    write("triangles", write_array(&dir.join("triangles.npy"), &NpyArray { shape: vec![scene.triangles.len(), 3, 3], data: corners }))?;
+    write(
+        "triangles",
+        write_array(&dir.join("triangles.npy"), &NpyArray { shape: vec![scene.triangles.len(), 3, 3], data: corners }),
+    )?;
     write("origins", write_array(&dir.join("origins.npy"), &vec3s(|r| r.0)))?;
     write("directions", write_array(&dir.join("directions.npy"), &vec3s(|r| r.1)))?;
-    write("occluded", write_array(&dir.join("occluded.npy"), &NpyArray { shape: vec![occluded.len()], data: occluded.to_vec() }))
+    write(
+        "occluded",
+        write_array(&dir.join("occluded.npy"), &NpyArray { shape: vec![occluded.len()], data: occluded.to_vec() }),
+    )
 }
 
 /// The cost of a query that ends at the root box test (the same number of rays, placed far
 /// outside the scene's bounds and pointing away), printed beside the cost of the real rays: the
 /// per-call overhead, the same measurement `embree_occlusion.py` makes for Embree.
 fn per_call_floor(scene: &Scene, accel: &SceneAccel, rays: &[(Vec3, Vec3)], rounds: usize) -> Result<(), String> {
-    let (lo, hi) = scene.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let (lo, hi) =
+        scene.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
     let far = hi + 10.0 * (hi - lo);
     let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| e.to_string())?;
-    let trace = |rays: &mut dyn Iterator<Item = (Vec3, Vec3)>| rays.filter(|&(o, d)| accel.occluded(o, d, f32::INFINITY)).count();
+    let trace = |rays: &mut dyn Iterator<Item = (Vec3, Vec3)>| {
+        rays.filter(|&(o, d)| accel.occluded(o, d, f32::INFINITY)).count()
+    };
     let floor = best_of(rounds, &one_thread, 1, || trace(&mut (0..rays.len()).map(|_| (far, Vec3::Y))))?;
     let real = best_of(rounds, &one_thread, 1, || trace(&mut rays.iter().copied()))?;
     let ns = |seconds: f64| 1e9 * seconds / rays.len() as f64;
@@ -173,7 +182,12 @@ struct Best {
 
 /// Times `pass` `rounds` times. CPU time is summed over the threads that trace: the calling
 /// thread for 1 thread, every worker of `pool` otherwise (read on each worker by a broadcast).
-fn best_of(rounds: usize, pool: &rayon::ThreadPool, threads: usize, mut pass: impl FnMut() -> usize) -> Result<Best, String> {
+fn best_of(
+    rounds: usize,
+    pool: &rayon::ThreadPool,
+    threads: usize,
+    mut pass: impl FnMut() -> usize,
+) -> Result<Best, String> {
     let cpu_now = || -> Result<f64, String> {
         let seconds = if threads == 1 {
             thread_cpu_seconds()

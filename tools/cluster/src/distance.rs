@@ -32,6 +32,20 @@ pub fn block_dots(block: &[f32], n: usize, centres: &[f32], m: usize, cols: usiz
     matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, Par::Seq);
 }
 
+/// x·c in float32 with 8 independent lanes (vectorises; the same rounding class as one GEMM
+/// entry), for the few distances k-means++ cannot prune (see `seeding`).
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+}
+
 /// ‖a − b‖², accumulated in f64 (exact up to the final rounding for float32 inputs).
 pub fn squared_distance(a: &[f32], b: &[f32]) -> f64 {
     let mut acc = [0.0f64; 4];
@@ -82,6 +96,16 @@ mod tests {
                 let want: f32 = (0..d).map(|t| x[i * d + t] * c[j * d + t]).sum();
                 assert!((out[i * m + j] - want).abs() <= 1e-4 * want.abs().max(1.0));
             }
+        }
+    }
+
+    #[test]
+    fn dot_matches_f64_sum() {
+        for d in [1, 7, 8, 13, 100] {
+            let a: Vec<f32> = (0..d).map(|i| ((i * 37 % 11) as f32) - 5.0).collect();
+            let b: Vec<f32> = (0..d).map(|i| ((i * 17 % 7) as f32) * 0.5).collect();
+            let want: f64 = a.iter().zip(&b).map(|(x, y)| *x as f64 * *y as f64).sum();
+            assert!((dot(&a, &b) as f64 - want).abs() <= 1e-5 * want.abs().max(1.0), "d = {d}");
         }
     }
 

@@ -56,8 +56,11 @@ pub enum StopRule {
     /// Σ_i ‖x_i − x̄‖² / (n·d)). `KMeans(tol=T)` and `cluster --tol T` use the same threshold.
     TotalShift,
     /// A stricter rule: max_k ‖Δc_k‖ ≤ tol · σ, the *largest* shift (not squared) against the
-    /// RMS distance to the mean, σ² = Σ_i ‖x_i − x̄‖² / n. At equal `tol` it runs far longer
-    /// (on SH order 10 rows, 2–4× the iterations) for an inertia lower by well under 1 %.
+    /// RMS distance to the mean, σ² = Σ_i ‖x_i − x̄‖² / n. When tol·K·d ≤ 1 it never stops
+    /// before `TotalShift` does (max ≤ tol·σ gives Σ_k ‖Δc_k‖² ≤ K·tol²·σ² ≤ tol·σ²/d).
+    /// At the default tol = 1e-4 neither rule fires on the default scene's vertex transport
+    /// (SH order 10, cube:16): Lloyd reaches a label fixed point first, as scikit-learn's
+    /// does ("strict convergence"), so the two rules give the same run there.
     MaxShift,
 }
 

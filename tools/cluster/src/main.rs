@@ -41,8 +41,8 @@ struct Args {
     /// stops when no label changes, and after --max-iter.
     #[arg(long, default_value_t = 1e-4)]
     tol: f64,
-    /// Stop rule for --tol: total-shift (scikit-learn's) or max-shift (stricter: more
-    /// iterations for a slightly lower inertia).
+    /// Stop rule for --tol: total-shift (scikit-learn's) or max-shift (the largest single
+    /// shift; stricter whenever TOL × K × columns ≤ 1).
     #[arg(long, value_enum, default_value_t = StopArg::TotalShift)]
     stop: StopArg,
     /// Random seed (seeding only; results are deterministic for a seed).

@@ -7,11 +7,13 @@
 //! candidates per step and keeps the one that lowers the potential Σ D(x)² the most. With one
 //! candidate per step it is the classic algorithm.
 //!
+//! The potential sums are pruned with the triangle inequality (see [`kmeans_plus_plus`]).
+//!
 //! Randomness: step s draws from `Rng::for_stream(seed, s)`, so the seeds depend on the seed
 //! alone; all sums run over fixed row blocks reduced in order, so they do not depend on the
 //! thread count either.
 
-use crate::distance::{block_dots, refined_distance, squared_norm, BLOCK_ROWS};
+use crate::distance::{dot, refined_distance, squared_distance, squared_norm, BLOCK_ROWS};
 use crate::points::{Points, RowKey};
 use rayon::prelude::*;
 use std::collections::HashSet;
@@ -63,11 +65,22 @@ pub fn random_distinct_rows(points: &Points, k: usize, seed: u64) -> Vec<usize> 
 /// k-means++ seeds (row indices) and the final potential Σ D(x)². `norms` are ‖x‖² per row.
 /// The caller has checked that K distinct rows exist, so the potential stays positive until
 /// K seeds are chosen.
+///
+/// Each step needs, for every candidate c, Σ_x min(D(x)², ‖x − c‖²). Most rows cannot be
+/// helped by c, which the triangle inequality shows without touching them: with s(x) the
+/// seed nearest x, ‖x − c‖ ≥ ‖c − s(x)‖ − D(x), so ‖c − s(x)‖ ≥ 2·D(x) gives ‖x − c‖ ≥ D(x)
+/// (Elkan 2003, "Using the triangle inequality to accelerate k-means", Lemma 1; applied to
+/// k-means++ as in Raff 2021, "Exact acceleration of k-means++ and k-means‖"). Only the K
+/// distances ‖c − s‖ per candidate are computed for every seed; x·c only for rows that pass
+/// the test, which as the seeds multiply are fewer and fewer. The result is the unpruned one:
+/// a pruned row's term is D(x)² either way.
 pub fn kmeans_plus_plus(points: &Points, norms: &[f64], k: usize, candidates: usize, seed: u64) -> (Vec<usize>, f64) {
     let n = points.rows();
     let first = uniform_index(&mut Rng::for_stream(seed, 0), n);
     let mut chosen = vec![first];
-    let mut nearest = distances_to(points, norms, &[first]);
+    let mut nearest: Vec<f64> = (0..n).into_par_iter().map(|r| distance(points, norms, r, first)).collect();
+    // Index (into `chosen`) of the seed nearest each row.
+    let mut owner = vec![0u32; n];
     let mut prefix = vec![0.0f64; n];
     for step in 1..k {
         let mut rng = Rng::for_stream(seed, step as u64);
@@ -90,30 +103,45 @@ pub fn kmeans_plus_plus(points: &Points, norms: &[f64], k: usize, candidates: us
                 }
             })
             .collect();
-        let dist = distances_to(points, norms, &picks);
-        // Potential after adding each candidate, summed over fixed blocks in order.
+        let m = picks.len();
+        // ‖c_j − s‖² / 4 for every candidate j and seed s: rows of s with D(x)² at most that
+        // are pruned (a margin covers the rounding of the distances).
+        let prune: Vec<f64> = (0..m * chosen.len())
+            .into_par_iter()
+            .map(|t| 0.25 * (1.0 - PRUNE_MARGIN) * squared_distance(points.row(picks[t / chosen.len()]), points.row(chosen[t % chosen.len()])))
+            .collect();
+        // min(D(x)², ‖x − c_j‖²) for every row and candidate, row-major `n × m`.
+        let mut dist = vec![0.0f64; n * m];
         let block_potentials: Vec<Vec<f64>> = dist
-            .par_chunks(BLOCK_ROWS * picks.len())
-            .zip(nearest.par_chunks(BLOCK_ROWS))
-            .map(|(drows, near)| {
-                let mut s = vec![0.0f64; picks.len()];
-                for (row, &d0) in drows.chunks_exact(picks.len()).zip(near) {
-                    for (acc, &d) in s.iter_mut().zip(row) {
-                        *acc += d.min(d0);
+            .par_chunks_mut(BLOCK_ROWS * m)
+            .enumerate()
+            .map(|(b, drows)| {
+                let mut s = vec![0.0f64; m];
+                for (i, row) in drows.chunks_exact_mut(m).enumerate() {
+                    let r = b * BLOCK_ROWS + i;
+                    let d0 = nearest[r];
+                    let o = owner[r] as usize;
+                    for (j, d) in row.iter_mut().enumerate() {
+                        *d = if prune[j * chosen.len() + o] >= d0 { d0 } else { distance(points, norms, r, picks[j]).min(d0) };
+                        s[j] += *d;
                     }
                 }
                 s
             })
             .collect();
-        let mut totals = vec![0.0f64; picks.len()];
+        // Potential after adding each candidate, summed over fixed blocks in order.
+        let mut totals = vec![0.0f64; m];
         for b in &block_potentials {
             for (t, v) in totals.iter_mut().zip(b) {
                 *t += v;
             }
         }
-        let best = (0..picks.len()).fold(0, |b, c| if totals[c] < totals[b] { c } else { b });
-        for (d0, row) in nearest.iter_mut().zip(dist.chunks_exact(picks.len())) {
-            *d0 = d0.min(row[best]);
+        let best = (0..m).fold(0, |b, c| if totals[c] < totals[b] { c } else { b });
+        let index = chosen.len() as u32;
+        for ((d0, o), row) in nearest.iter_mut().zip(owner.iter_mut()).zip(dist.chunks_exact(m)) {
+            if row[best] < *d0 {
+                (*d0, *o) = (row[best], index);
+            }
         }
         chosen.push(picks[best]);
     }
@@ -121,33 +149,18 @@ pub fn kmeans_plus_plus(points: &Points, norms: &[f64], k: usize, candidates: us
     (chosen, potential)
 }
 
-/// Squared distances of every row to the rows `centres` of `points`, row-major
-/// (`rows × centres.len()`).
-fn distances_to(points: &Points, norms: &[f64], centres: &[usize]) -> Vec<f64> {
-    let cols = points.cols();
-    let m = centres.len();
-    let centre_data: Vec<f32> = centres.iter().flat_map(|&c| points.row(c).iter().copied()).collect();
-    let mut out = vec![0.0f64; points.rows() * m];
-    out.par_chunks_mut(BLOCK_ROWS * m)
-        .zip(points.data().par_chunks(BLOCK_ROWS * cols))
-        .enumerate()
-        .for_each(|(b, (out, block))| {
-            let nb = block.len() / cols;
-            let mut dots = vec![0.0f32; nb * m];
-            block_dots(block, nb, &centre_data, m, cols, &mut dots);
-            for i in 0..nb {
-                let r = b * BLOCK_ROWS + i;
-                let x = &block[i * cols..(i + 1) * cols];
-                for (j, &c) in centres.iter().enumerate() {
-                    out[i * m + j] = if c == r {
-                        0.0
-                    } else {
-                        refined_distance(x, norms[r], points.row(c), norms[c], dots[i * m + j])
-                    };
-                }
-            }
-        });
-    out
+/// Relative slack of the pruning test: distances carry float32 rounding (~10⁻⁶ relative), and
+/// a row pruned by mistake would only keep a D(x)² larger than the truth by as much.
+const PRUNE_MARGIN: f64 = 1e-4;
+
+/// ‖x_r − x_c‖² through the expansion with a float32 dot product, recomputed directly where it
+/// cancels ([`refined_distance`]); exactly 0 for r = c.
+fn distance(points: &Points, norms: &[f64], r: usize, c: usize) -> f64 {
+    if r == c {
+        return 0.0;
+    }
+    let (x, y) = (points.row(r), points.row(c));
+    refined_distance(x, norms[r], y, norms[c], dot(x, y))
 }
 
 /// ‖x‖² for every row.

@@ -154,6 +154,56 @@ fn stop_rules_compare_the_shift_with_scikit_learns_and_the_strict_threshold() {
     assert!(strict.iterations >= total.iterations);
 }
 
+/// Greedy k-means++ straight from its definition (Arthur & Vassilvitskii 2007 §2.2 and §6):
+/// every distance computed in f64, no pruning; the same random draws as the library
+/// (`Rng::for_stream(seed, step)`, first row of cumulative weight above u·potential).
+fn naive_greedy_kmeans_plus_plus(data: &[f32], dim: usize, k: usize, candidates: usize, seed: u64) -> Vec<usize> {
+    let n = data.len() / dim;
+    let d2 = |a: usize, b: usize| (0..dim).map(|t| (data[a * dim + t] as f64 - data[b * dim + t] as f64).powi(2)).sum::<f64>();
+    let first = ((Rng::for_stream(seed, 0).next_f64() * n as f64) as usize).min(n - 1);
+    let mut chosen = vec![first];
+    let mut nearest: Vec<f64> = (0..n).map(|r| d2(r, first)).collect();
+    for step in 1..k {
+        let mut rng = Rng::for_stream(seed, step as u64);
+        let prefix: Vec<f64> = nearest.iter().scan(0.0, |a, d| { *a += d; Some(*a) }).collect();
+        let potential = prefix[n - 1];
+        let picks: Vec<usize> = (0..candidates)
+            .map(|_| {
+                let target = rng.next_f64() * potential;
+                prefix.partition_point(|&c| c <= target).min(n - 1)
+            })
+            .collect();
+        let total = |c: usize| (0..n).map(|r| nearest[r].min(d2(r, c))).sum::<f64>();
+        let best = picks.iter().copied().fold(picks[0], |b, c| if total(c) < total(b) { c } else { b });
+        for r in 0..n {
+            nearest[r] = nearest[r].min(d2(r, best));
+        }
+        chosen.push(best);
+    }
+    chosen
+}
+
+#[test]
+fn pruned_kmeans_plus_plus_draws_the_seeds_of_the_unpruned_definition() {
+    // Overlapping blobs, centred as `kmeans` centres them: the triangle-inequality pruning
+    // must not change a single draw.
+    let (mut data, _) = blobs(12, 30, 8, 21);
+    for v in data.iter_mut() {
+        *v *= 0.05;
+    }
+    let points = Points::new(data.len() / 8, 8, &data).unwrap();
+    let norms = row_norms(&points);
+    for (k, candidates, seed) in [(25, 1, 0), (25, 5, 1), (40, 3, 2), (60, 2, 3)] {
+        let (rows, potential) = kmeans_plus_plus(&points, &norms, k, candidates, seed);
+        let want = naive_greedy_kmeans_plus_plus(&data, 8, k, candidates, seed);
+        assert_eq!(rows, want, "K = {k}, {candidates} candidates, seed {seed}");
+        let brute: f64 = (0..points.rows())
+            .map(|r| want.iter().map(|&c| (0..8).map(|t| (data[r * 8 + t] as f64 - data[c * 8 + t] as f64).powi(2)).sum::<f64>()).fold(f64::INFINITY, f64::min))
+            .sum();
+        assert!((potential - brute).abs() <= 1e-5 * brute, "potential {potential} vs {brute}");
+    }
+}
+
 #[test]
 fn classic_kmeans_plus_plus_draws_proportional_to_squared_distance() {
     // Points 0, 1, 3 on a line. Given the first seed at 0, the second is 1 with probability

@@ -56,40 +56,63 @@ impl RowCompressor {
         forward_face(row, &mut self.coeffs, &mut self.scratch);
         self.order.clear();
         self.order.extend((0..row.len() as u32).filter(|&i| self.coeffs[i as usize] != 0.0));
-        let coeffs = &self.coeffs;
-        let by_magnitude =
-            |a: &u32, b: &u32| coeffs[*b as usize].abs().total_cmp(&coeffs[*a as usize].abs()).then(a.cmp(b));
-        let kept = match keep {
-            Keep::Top(k) => {
-                if self.order.len() > k {
-                    self.order.select_nth_unstable_by(k, by_magnitude);
-                    self.order.truncate(k);
-                }
-                self.order.len()
-            }
-            Keep::Energy(fraction) => {
-                self.order.sort_unstable_by(by_magnitude);
-                let total: f64 = self.order.iter().map(|&i| coeffs[i as usize].powi(2)).sum();
-                let goal = fraction * total;
-                let mut sum = 0.0;
-                let mut n = 0;
-                for &i in &self.order {
-                    if sum >= goal && n > 0 {
-                        break;
-                    }
-                    sum += coeffs[i as usize].powi(2);
-                    n += 1;
-                }
-                n
-            }
-        };
-        let kept_indices = &mut self.order[..kept];
-        kept_indices.sort_unstable();
-        SparseRow {
-            indices: kept_indices.to_vec(),
-            values: kept_indices.iter().map(|&i| coeffs[i as usize] as f32).collect(),
-        }
+        let kept = select_largest(&self.coeffs, &mut self.order, keep);
+        SparseRow { indices: kept.to_vec(), values: kept.iter().map(|&i| self.coeffs[i as usize] as f32).collect() }
     }
+}
+
+/// Reorders `candidates` (indices into `values`) so that its first n entries, returned sorted
+/// by index, are the ones `keep` selects.
+fn select_largest<'a>(values: &[f64], candidates: &'a mut [u32], keep: Keep) -> &'a mut [u32] {
+    let by_magnitude =
+        |a: &u32, b: &u32| values[*b as usize].abs().total_cmp(&values[*a as usize].abs()).then(a.cmp(b));
+    let kept = match keep {
+        Keep::Top(k) => {
+            if candidates.len() > k {
+                candidates.select_nth_unstable_by(k, by_magnitude);
+            }
+            candidates.len().min(k)
+        }
+        Keep::Energy(fraction) => {
+            candidates.sort_unstable_by(by_magnitude);
+            let total: f64 = candidates.iter().map(|&i| values[i as usize].powi(2)).sum();
+            let goal = fraction * total;
+            let mut sum = 0.0;
+            let mut n = 0;
+            for &i in candidates.iter() {
+                if sum >= goal && n > 0 {
+                    break;
+                }
+                sum += values[i as usize].powi(2);
+                n += 1;
+            }
+            n
+        }
+    };
+    let kept = &mut candidates[..kept];
+    kept.sort_unstable();
+    kept
+}
+
+/// Re-selects every row of an already compressed matrix by `keep` (for a sweep over kept
+/// coefficients from one precompute: the top K of a row's top K' ≥ K are its top K).
+pub fn truncate_rows(m: &CsrMatrix, keep: Keep) -> CsrMatrix {
+    let mut builder = CsrBuilder::new(m.cols);
+    let mut values = Vec::new();
+    let mut order = Vec::new();
+    for r in 0..m.rows {
+        let (lo, hi) = (m.indptr[r], m.indptr[r + 1]);
+        values.clear();
+        values.extend(m.data[lo..hi].iter().map(|&v| f64::from(v)));
+        order.clear();
+        order.extend(0..(hi - lo) as u32);
+        let kept = select_largest(&values, &mut order, keep);
+        builder.push(SparseRow {
+            indices: kept.iter().map(|&i| m.indices[lo + i as usize]).collect(),
+            values: kept.iter().map(|&i| m.data[lo + i as usize]).collect(),
+        });
+    }
+    builder.finish()
 }
 
 /// Appends sparse rows in order into a CSR matrix.
@@ -149,6 +172,21 @@ mod tests {
             .map(|(_, v)| v.abs())
             .fold(0.0f32, f32::max);
         assert!(smallest_kept >= largest_dropped);
+    }
+
+    #[test]
+    fn truncating_a_compressed_matrix_equals_compressing_with_fewer() {
+        let mut c = RowCompressor::default();
+        let rows: Vec<Vec<f64>> = (0..5).map(|r| (0..64).map(|i| ((i * (r + 3)) % 17) as f64 - 8.0).collect()).collect();
+        let build = |keep: Keep, c: &mut RowCompressor| {
+            let mut b = CsrBuilder::new(64);
+            for row in &rows {
+                b.push(c.compress(row, keep));
+            }
+            b.finish()
+        };
+        let wide = build(Keep::Top(32), &mut c);
+        assert_eq!(truncate_rows(&wide, Keep::Top(8)), build(Keep::Top(8), &mut c));
     }
 
     #[test]

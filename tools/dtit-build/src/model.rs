@@ -22,6 +22,7 @@
 //! columns are wavelet coefficients, rows pixels (row-major, row 0 at the top) or gathers.
 //! Both exclude the receiver's albedo.
 
+use crate::compress::{truncate_rows, Keep};
 use crate::error::{DtitError, Result};
 use crate::gathers::{square_side, Gathers};
 use crate::samples::SurfaceLocation;
@@ -86,6 +87,16 @@ impl DtitModel {
     /// Stored coefficients of F and K together.
     pub fn nnz(&self) -> usize {
         self.final_gather.nnz() + self.bounce.as_ref().map_or(0, CsrMatrix::nnz)
+    }
+
+    /// The same model with every row of F and K re-selected by `keep` (fewer coefficients than
+    /// it was built with; see [`crate::compress::truncate_rows`]).
+    pub fn truncated(&self, keep: Keep) -> DtitModel {
+        DtitModel {
+            final_gather: truncate_rows(&self.final_gather, keep),
+            bounce: self.bounce.as_ref().map(|k| truncate_rows(k, keep)),
+            ..self.clone()
+        }
     }
 
     /// Writes the archive atomically (no partial file on failure). The sidecar is the

@@ -6,8 +6,9 @@
 //!    ([`trace::lights::direct_diffuse`]); the direct image is the mean of the same over each
 //!    pixel's view samples, with visibility per [`ViewVisibility`]: every sample's own shadow
 //!    ray (`Exact`), or (`Adaptive`, the default) one ray per 2×2 pixel block whose verdict
-//!    is shared inside regions where the surrounding blocks agree, and every sample's own ray
-//!    wherever they do not (shadow boundaries, silhouettes, horizons). Shading (cos θ / r²,
+//!    is shared with a sample when the four blocks around its pixel agree and lie on the
+//!    sample's surface (same normal, same tangent plane), and the sample's own ray otherwise
+//!    (shadow boundaries, silhouettes, creases, horizons). Shading (cos θ / r²,
 //!    the spot factor) is always evaluated per sample; only the binary visibility is shared,
 //!    so the two agree except where an occluder or a gap is smaller than two pixels.
 //! 2. *Bounces* (B > 1): b₀ = B; b_{k+1} = ρ_g ⊙ (K · W b_k), W the Haar transform of the
@@ -186,19 +187,23 @@ impl DtitRelighter<'_> {
                 let (p, inc) = (self.view_points[s].as_ref(), incidents[s].as_ref());
                 p.zip(inc).map(|(p, inc)| !shadowed(self.accel, p, light, inc.direction))
             };
-            // Verdict of sample 0 of the top-left pixel of every 2×2 block.
+            // Verdict of sample 0 of the top-left pixel of every 2×2 block, with its point.
             let (blocks_x, blocks_y) = (width.div_ceil(2), height.div_ceil(2));
-            let block_verdicts: Vec<Option<bool>> = match self.visibility {
+            let blocks: Vec<Option<(bool, &SurfacePoint)>> = match self.visibility {
                 ViewVisibility::Exact => Vec::new(),
                 ViewVisibility::Adaptive => (0..blocks_x * blocks_y)
                     .into_par_iter()
                     .with_min_len(64)
-                    .map(|b| trace(((b / blocks_x) * 2 * width + (b % blocks_x) * 2) * spp))
+                    .map(|b| {
+                        let s = ((b / blocks_x) * 2 * width + (b % blocks_x) * 2) * spp;
+                        trace(s).zip(self.view_points[s].as_ref())
+                    })
                     .collect(),
             };
-            // The verdict shared by the (up to) four blocks around pixel (x, y), if they agree.
-            let shared = |x: usize, y: usize| -> Option<bool> {
-                if block_verdicts.is_empty() {
+            // The verdict shared by the (up to) four blocks around pixel (x, y), if they agree
+            // and lie on the same surface as `point` (so a silhouette never shares).
+            let shared = |x: usize, y: usize, point: &SurfacePoint| -> Option<bool> {
+                if blocks.is_empty() {
                     return None;
                 }
                 let (bx, by) = (x / 2, y / 2);
@@ -207,8 +212,8 @@ impl DtitRelighter<'_> {
                     if cx >= blocks_x || cy >= blocks_y {
                         continue;
                     }
-                    let v = block_verdicts[cy * blocks_x + cx]?;
-                    if verdict.is_some_and(|w| w != v) {
+                    let (v, block) = blocks[cy * blocks_x + cx]?;
+                    if verdict.is_some_and(|w| w != v) || !same_surface(block, point) {
                         return None;
                     }
                     verdict = Some(v);
@@ -216,11 +221,11 @@ impl DtitRelighter<'_> {
                 verdict
             };
             sums.par_chunks_mut(spp).enumerate().with_min_len(64).for_each(|(pixel, pixel_sums)| {
-                let agreed = shared(pixel % width, pixel / width);
+                let (x, y) = (pixel % width, pixel / width);
                 for (k, sum) in pixel_sums.iter_mut().enumerate() {
                     let s = pixel * spp + k;
-                    let Some(inc) = incidents[s] else { continue };
-                    let lit = match agreed {
+                    let (Some(inc), Some(point)) = (incidents[s], self.view_points[s].as_ref()) else { continue };
+                    let lit = match shared(x, y, point) {
                         Some(v) => v,
                         None => trace(s).unwrap_or(false),
                     };
@@ -254,6 +259,14 @@ impl DtitRelighter<'_> {
     pub fn gather_direct(&self, lights: &[PunctualLight]) -> Vec<[f32; 3]> {
         self.gather_points.par_iter().map(|p| direct_diffuse(self.accel, p, lights)).collect()
     }
+}
+
+/// `true` when `point` lies (within ~3°) in the tangent plane of `block` and faces the same way:
+/// the two are on one smooth surface, not across a silhouette or a crease.
+fn same_surface(block: &SurfacePoint, point: &SurfacePoint) -> bool {
+    let offset = point.position - block.position;
+    block.shading_normal.dot(point.shading_normal) > 0.99
+        && block.shading_normal.dot(offset).abs() <= 0.05 * offset.length()
 }
 
 fn ms_since(start: Instant) -> f64 {

@@ -308,3 +308,43 @@ fn asset(rel: &str) -> PathBuf {
 }
 
 
+
+/// Adaptive view visibility (one shadow ray per 2×2 block where neighbours agree) gives the
+/// exact image on the Cornell box, whose occluders are far larger than two pixels, with
+/// fewer rays; both move with the light.
+#[test]
+fn adaptive_view_visibility_matches_exact_with_fewer_rays() {
+    let scene = Scene::load(&asset("cornell/cornell_box.gltf")).unwrap();
+    let accel = SceneAccel::build(&scene);
+    let mut o = options(48, 16, 1, Keep::Top(4));
+    o.pixel_samples = 4;
+    let (model, _) = build(&scene, &accel, &o, |_| {}).unwrap();
+    let mut relighter = model.bind(&scene, &accel).unwrap();
+    let spot = PunctualLight {
+        kind: LightKind::Spot,
+        direction: [0.3, -1.0, 0.2],
+        inner_cone_angle: 0.3,
+        outer_cone_angle: 0.6,
+        ..point_light([0.2, 0.5, 0.2], 0.4)
+    };
+    for lights in [scene.lights.clone(), vec![point_light([0.4, 0.3, 0.1], 0.3), spot]] {
+        let adaptive = relighter.relight(&lights);
+        relighter.set_view_visibility(dtit_build::ViewVisibility::Exact);
+        let exact = relighter.relight(&lights);
+        relighter.set_view_visibility(dtit_build::ViewVisibility::Adaptive);
+        let (mut err, mut norm) = (0.0f64, 0.0f64);
+        for (a, e) in adaptive.direct.pixels.iter().zip(&exact.direct.pixels) {
+            for c in 0..3 {
+                err += f64::from(a[c] - e[c]).powi(2);
+                norm += f64::from(e[c]).powi(2);
+            }
+        }
+        assert!((err / norm).sqrt() < 0.01, "relative L2 difference {}", (err / norm).sqrt());
+        assert!(
+            adaptive.timings.shadow_rays < exact.timings.shadow_rays / 2,
+            "{} vs {} rays",
+            adaptive.timings.shadow_rays,
+            exact.timings.shadow_rays
+        );
+    }
+}

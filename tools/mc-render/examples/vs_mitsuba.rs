@@ -16,7 +16,7 @@ use common::{asset, average, block_means, mask_pixels, mean, rmse};
 use formats::envmap::LatLongMap;
 use formats::image::read_rgb;
 use formats::scene::Scene;
-use mc_render::{render, Environment, MaxDepth, RenderSettings};
+use mc_render::{render, Environment, Lighting, MaxDepth, RenderSettings};
 use std::time::Instant;
 use trace::SceneAccel;
 
@@ -38,7 +38,7 @@ fn main() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let scene = Scene::load(&asset("bunny/bunny_on_plane.gltf")).unwrap();
     let accel = SceneAccel::build(&scene);
-    let env = Environment::new(LatLongMap::read(&asset("envmaps/courtyard.exr")).unwrap());
+    let env = Lighting::from(Environment::new(LatLongMap::read(&asset("envmaps/courtyard.exr")).unwrap()));
     let mask = mask_pixels(&read_rgb(&asset("refs/bunny_mask.exr")).unwrap());
     println!("threads,reference,depth,spp,seconds,rays_per_second,rel_rmse_vs_ref,noise_rel_rmse_ours,block16_rel_rmse_vs_ref");
     for (name, depth) in [("bunny_courtyard_direct", 2), ("bunny_courtyard_onebounce", 3)] {

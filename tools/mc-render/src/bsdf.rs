@@ -1,110 +1,117 @@
-//! Surface scattering. Today one model: the one-sided Lambertian of the reference scenes.
+//! Surface scattering: which reflectance model a surface point gets, and the three questions a
+//! path tracer with multiple importance sampling asks of it (pbrt-v4 §9.1): `eval` (f · cos θᵢ
+//! for a pair of directions), `sample` (a direction with its weight f · cos θᵢ / pdf) and `pdf`
+//! (the density `sample` would have produced a direction with).
 //!
-//! Every BSDF answers the three questions a path tracer with multiple importance sampling asks
-//! (pbrt-v4 §9.1): `eval` (f · |cos θᵢ| for a pair of directions), `sample` (a direction with
-//! its weight f · cos θᵢ / pdf) and `pdf` (the density `sample` would have produced a
-//! direction with). A microfacet model (GGX) joins as a sibling with the same three methods.
+//! The models are [`trace::brdf`]'s, the one implementation relume has:
 //!
-//! Directions point away from the surface: `wo` towards the viewer (the previous vertex),
-//! `wi` towards the light. Cosines are taken against the shading (interpolated vertex)
-//! normal.
+//! - [`Lambert`] for materials of roughness 1 and metallic 0 ([`PbrBrdf::is_lambertian`]): the
+//!   reference scenes' (and Mitsuba 3's `diffuse`) pure Lambertian, cosine-sampled;
+//! - [`PbrBrdf`] otherwise: the glTF 2.0 metallic–roughness BRDF (GGX with height-correlated
+//!   Smith masking, Schlick Fresnel, Lambertian base), sampled by picking a lobe and drawing a
+//!   visible GGX normal (Heitz 2018) or a cosine direction; `pdf` is the mixture density, so
+//!   the integrator's MIS against the environment sees the density it really sampled with.
 //!
-//! **One-sidedness**, as Mitsuba 3's `diffuse` plugin (`src/bsdfs/diffuse.cpp`): the BSDF is
-//! zero unless both `wo` and `wi` lie above the shading normal. A surface seen from behind is
-//! therefore black (it neither reflects nor lets the path through), and light arriving from
-//! below the shading normal is ignored.
+//! Directions point away from the surface: `wo` towards the viewer, `wi` towards the light.
+//! Cosines and the one-sided test are taken against the shading (interpolated vertex) normal,
+//! as Mitsuba 3 does (its BSDFs work in the shading frame): the BSDF is zero unless both `wo`
+//! and `wi` lie above it, so a surface seen from behind is black and light from below it is
+//! ignored.
 
+use crate::pixel_sampler::PixelSampler;
+use formats::scene::Material;
 use glam::Vec3;
-use trace::sampling::{cosine_hemisphere, orthonormal_frame};
+pub use trace::brdf::BrdfSample;
+use trace::brdf::{Lambert, PbrBrdf};
 
-/// A direction drawn by a BSDF.
+/// The reflectance model of one surface point.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BsdfSample {
-    pub wi: Vec3,
-    /// f · cos θᵢ / pdf, per channel.
-    pub weight: [f32; 3],
-    /// Density per solid angle.
-    pub pdf: f32,
+pub enum Bsdf {
+    Lambert(Lambert),
+    Pbr(PbrBrdf),
 }
 
-/// Lambertian reflection f = albedo / π, one-sided about the shading normal.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Lambertian {
-    pub albedo: [f32; 3],
-}
+impl Bsdf {
+    /// The model for `material` with the point's base colour (baseColorFactor × texture ×
+    /// COLOR_0, interpolated from the vertices).
+    pub fn for_material(material: &Material, base_color: [f32; 3]) -> Bsdf {
+        let pbr = PbrBrdf { base_color, roughness: material.roughness, metallic: material.metallic };
+        if pbr.is_lambertian() {
+            Bsdf::Lambert(Lambert { albedo: base_color })
+        } else {
+            Bsdf::Pbr(pbr)
+        }
+    }
 
-impl Lambertian {
-    /// f · cos θᵢ.
+    /// f · cos θᵢ about the unit shading normal `n`.
     pub fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> [f32; 3] {
-        let cos_i = n.dot(wi);
-        if n.dot(wo) <= 0.0 || cos_i <= 0.0 {
-            return [0.0; 3];
+        match self {
+            Bsdf::Lambert(b) => b.eval(n, wo, wi),
+            Bsdf::Pbr(b) => b.eval(n, wo, wi),
         }
-        let s = cos_i * std::f32::consts::FRAC_1_PI;
-        self.albedo.map(|a| a * s)
     }
 
-    /// Cosine-weighted sampling of the hemisphere above `n` (pdf cos θᵢ / π); `None` when `wo`
-    /// is below the surface.
-    pub fn sample(&self, n: Vec3, wo: Vec3, u1: f32, u2: f32) -> Option<BsdfSample> {
-        if n.dot(wo) <= 0.0 {
-            return None;
-        }
-        let local = cosine_hemisphere(u1, u2);
-        let (t, b) = orthonormal_frame(n);
-        let wi = (t * local.x + b * local.y + n * local.z).normalize();
-        let pdf = self.pdf(n, wo, wi);
-        // A sample at grazing angle can round to the horizon: no contribution then.
-        (pdf > 0.0).then_some(BsdfSample { wi, weight: self.albedo, pdf })
-    }
-
-    /// Density of [`Lambertian::sample`] producing `wi`.
+    /// Density of [`Bsdf::sample`] producing `wi`.
     pub fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
-        let cos_i = n.dot(wi);
-        if n.dot(wo) <= 0.0 || cos_i <= 0.0 {
-            return 0.0;
+        match self {
+            Bsdf::Lambert(b) => b.pdf(n, wo, wi),
+            Bsdf::Pbr(b) => b.pdf(n, wo, wi),
         }
-        cos_i * std::f32::consts::FRAC_1_PI
+    }
+
+    /// A direction drawn from the model: one stratified 2-D value for the direction and, for
+    /// the two-lobe model only, one more value picking the lobe (so Lambertian paths use the
+    /// same random numbers as before glossy materials existed). `None` when `wo` is below the
+    /// surface or the sample falls under it.
+    pub fn sample(&self, n: Vec3, wo: Vec3, sampler: &mut PixelSampler) -> Option<BrdfSample> {
+        let (u1, u2) = sampler.next_2d();
+        match self {
+            Bsdf::Lambert(b) => b.sample(n, wo, u1 as f32, u2 as f32),
+            Bsdf::Pbr(b) => {
+                let u_lobe = sampler.next_1d() as f32;
+                b.sample(n, wo, u_lobe, u1 as f32, u2 as f32)
+            }
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use trace::sampling::Rng;
 
-    #[test]
-    fn sampling_weight_is_eval_over_pdf_and_directions_are_above_the_surface() {
-        let bsdf = Lambertian { albedo: [0.2, 0.5, 0.9] };
-        let n = Vec3::new(0.3, 0.9, -0.3).normalize();
-        let wo = Vec3::new(0.0, 1.0, 0.2).normalize();
-        let mut rng = Rng::for_stream(0, 0);
-        let mut mean_cos = 0.0f64;
-        let count = 20_000;
-        for _ in 0..count {
-            let s = bsdf.sample(n, wo, rng.next_f32(), rng.next_f32()).expect("wo is above");
-            let cos = n.dot(s.wi);
-            assert!(cos > 0.0);
-            assert!((s.pdf - bsdf.pdf(n, wo, s.wi)).abs() < 1e-6);
-            let f = bsdf.eval(n, wo, s.wi);
-            for (fc, wc) in f.iter().zip(s.weight) {
-                assert!((fc / s.pdf - wc).abs() < 1e-4);
-            }
-            mean_cos += cos as f64;
-        }
-        // E[cos θ] under the cosine density is 2/3.
-        assert!((mean_cos / count as f64 - 2.0 / 3.0).abs() < 0.01);
+    fn material(roughness: f32, metallic: f32) -> Material {
+        Material { name: "m".into(), base_color: [1.0; 3], roughness, metallic, double_sided: false }
     }
 
     #[test]
-    fn one_sided_seen_from_behind_or_lit_from_behind_is_black() {
-        let bsdf = Lambertian { albedo: [1.0; 3] };
+    fn lambertian_materials_get_the_pure_lambertian_and_others_the_gltf_brdf() {
+        let albedo = [0.2, 0.5, 0.9];
+        assert_eq!(Bsdf::for_material(&material(1.0, 0.0), albedo), Bsdf::Lambert(Lambert { albedo }));
+        let glossy = Bsdf::for_material(&material(0.3, 1.0), albedo);
+        assert_eq!(glossy, Bsdf::Pbr(PbrBrdf { base_color: albedo, roughness: 0.3, metallic: 1.0 }));
+        // Mitsuba's `diffuse`: albedo/π · cos, one-sided about the shading normal.
         let n = Vec3::Y;
-        assert_eq!(bsdf.eval(n, -Vec3::Y, Vec3::Y), [0.0; 3]);
-        assert_eq!(bsdf.eval(n, Vec3::Y, -Vec3::Y), [0.0; 3]);
-        assert!(bsdf.sample(n, -Vec3::Y, 0.5, 0.5).is_none());
-        assert_eq!(bsdf.pdf(n, Vec3::Y, -Vec3::X), 0.0);
-        let f = bsdf.eval(n, Vec3::Y, Vec3::Y)[0];
-        assert!((f - std::f32::consts::FRAC_1_PI).abs() < 1e-7);
+        let wi = Vec3::new(0.6, 0.8, 0.0);
+        let f = Bsdf::for_material(&material(1.0, 0.0), albedo).eval(n, Vec3::Y, wi);
+        for c in 0..3 {
+            assert!((f[c] - albedo[c] * 0.8 * std::f32::consts::FRAC_1_PI).abs() < 1e-7);
+        }
+        assert_eq!(glossy.eval(n, -Vec3::Y, wi), [0.0; 3]);
+    }
+
+    #[test]
+    fn sampled_weight_is_eval_over_pdf_for_both_models() {
+        let n = Vec3::new(0.3, 0.9, -0.3).normalize();
+        let wo = Vec3::new(0.0, 1.0, 0.2).normalize();
+        let mut sampler = PixelSampler::new(0, 0, 7);
+        for bsdf in [Bsdf::for_material(&material(1.0, 0.0), [0.5; 3]), Bsdf::for_material(&material(0.4, 0.5), [0.5; 3])] {
+            for _ in 0..2000 {
+                let Some(s) = bsdf.sample(n, wo, &mut sampler) else { continue };
+                assert!(n.dot(s.wi) > 0.0);
+                assert!((s.pdf - bsdf.pdf(n, wo, s.wi)).abs() <= 1e-3 * s.pdf);
+                let f = bsdf.eval(n, wo, s.wi);
+                assert!((f[0] / s.pdf - s.weight[0]).abs() <= 1e-3 * s.weight[0].max(1.0));
+            }
+        }
     }
 }

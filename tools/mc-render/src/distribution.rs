@@ -2,6 +2,12 @@
 //! `PiecewiseConstant1D`, `PiecewiseConstant2D`), in f64: a 1024 × 512 lat-long map has half a
 //! million cells, and an f32 CDF would lose the small ones.
 //!
+//! The inversion starts from a guide table (the cut-point method of Chen & Asau 1974; Devroye
+//! 1986, §III.2.4): entry k holds the cell containing u = k/G, so a lookup jumps to the right
+//! neighbourhood and walks a few cells instead of binary-searching the whole CDF (ten or more
+//! dependent, cache-missing loads for a 1024-cell row). The result is exactly the cell a binary
+//! search finds, so stratified inputs stay stratified (an alias table would scramble them).
+//!
 //! Both work on cell indices plus the fractional position inside the chosen cell, so a caller
 //! can map the remaining uniform variable onto the cell's own parametrisation (the environment
 //! sampler maps it to equal solid angle inside a lat-long texel).
@@ -12,6 +18,8 @@ pub struct Distribution1D {
     /// cdf[0] = 0, cdf[n] = 1, non-decreasing.
     cdf: Vec<f64>,
     total: f64,
+    /// `guide[k]`: the cell containing u = k / guide.len() (one entry per cell).
+    guide: Vec<u32>,
 }
 
 impl Distribution1D {
@@ -32,7 +40,8 @@ impl Distribution1D {
         }
         // Guard against the last partial sum rounding below 1.
         *cdf.last_mut().expect("n+1 entries") = 1.0;
-        Distribution1D { cdf, total }
+        let guide = guide_table(&cdf);
+        Distribution1D { cdf, total, guide }
     }
 
     pub fn len(&self) -> usize {
@@ -56,13 +65,37 @@ impl Distribution1D {
     /// The cell containing `u ∈ [0, 1)` and the position of `u` inside that cell's CDF
     /// interval, in [0, 1). Cells of probability zero are never returned.
     pub fn sample(&self, u: f64) -> (usize, f64) {
-        // Index of the last cdf entry <= u, restricted to cells 0..n-1; among equal cdf values
-        // (zero-probability cells) the last one is taken, which is the start of a live cell.
-        let i = self.cdf.partition_point(|&c| c <= u).clamp(1, self.len()) - 1;
+        // The cell i with cdf[i] <= u < cdf[i+1]; among equal cdf values (zero-probability
+        // cells) the last one, which is the start of a live cell.
+        let n = self.len();
+        let k = ((u * self.guide.len() as f64) as usize).min(self.guide.len() - 1);
+        let mut i = self.guide[k] as usize;
+        // u·G can round up to the next bucket: step back where the guide overshot.
+        while i > 0 && self.cdf[i] > u {
+            i -= 1;
+        }
+        while i + 1 < n && self.cdf[i + 1] <= u {
+            i += 1;
+        }
         let p = self.probability(i);
         let frac = if p > 0.0 { ((u - self.cdf[i]) / p).clamp(0.0, 1.0 - f64::EPSILON) } else { 0.0 };
         (i, frac)
     }
+}
+
+/// One guide entry per cell: entry k is the last cell i with cdf[i] <= k/G (G = cell count).
+fn guide_table(cdf: &[f64]) -> Vec<u32> {
+    let n = cdf.len() - 1;
+    let mut guide = Vec::with_capacity(n);
+    let mut i = 0;
+    for k in 0..n {
+        let u = k as f64 / n as f64;
+        while i + 1 < n && cdf[i + 1] <= u {
+            i += 1;
+        }
+        guide.push(i as u32);
+    }
+    guide
 }
 
 /// A distribution over the cells of a `width × height` grid (row-major weights): a marginal
@@ -126,6 +159,28 @@ mod tests {
         let (i, f) = d.sample(0.999_999);
         assert_eq!(i, 3);
         assert!(f < 1.0);
+    }
+
+    /// The guide table finds exactly the cell of a binary search over the CDF (the plain
+    /// inversion, pbrt-v4 §A.4.2), zero-weight runs and bucket edges included.
+    #[test]
+    fn guided_inversion_equals_binary_search() {
+        let mut rng = trace::sampling::Rng::for_stream(9, 0);
+        let mut weights: Vec<f64> = (0..777).map(|_| rng.next_f64().powi(8)).collect();
+        for w in &mut weights[100..300] {
+            *w = 0.0;
+        }
+        weights[500] = 1e4;
+        let d = Distribution1D::new(&weights);
+        let binary = |u: f64| d.cdf.partition_point(|&c| c <= u).clamp(1, d.len()) - 1;
+        let edges = (0..d.len()).map(|k| k as f64 / d.len() as f64);
+        let cdf_values = d.cdf[..d.len()].to_vec();
+        let randoms: Vec<f64> = (0..100_000).map(|_| rng.next_f64()).collect();
+        for u in edges.chain(cdf_values).chain(randoms) {
+            for u in [u, u.next_down().max(0.0), u.next_up().min(1.0 - f64::EPSILON / 2.0)] {
+                assert_eq!(d.sample(u).0, binary(u), "u = {u}");
+            }
+        }
     }
 
     #[test]

@@ -36,6 +36,9 @@ pub fn luminance(rgb: [f32; 3]) -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnvSample {
     pub direction: DVec3,
+    /// The direction's lat-long coordinates (so a lookup needs no inverse trigonometry).
+    pub u: f64,
+    pub v: f64,
     pub pdf: f64,
 }
 
@@ -97,16 +100,21 @@ impl EnvSampler {
         let cos_theta = (cos0 + fy * (cos1 - cos0)).clamp(-1.0, 1.0);
         let u = (x as f64 + fx) / self.width as f64;
         let v = cos_theta.acos() / std::f64::consts::PI;
-        EnvSample { direction: LatLongMap::direction(u, v), pdf: self.texel_pdf(x, y) }
+        // The texel's probability reads the CDF entries the inversion just loaded (cached).
+        EnvSample { direction: LatLongMap::direction(u, v), u, v, pdf: self.texel_pdf(x, y) }
     }
 
     /// Density per solid angle of drawing `dir` (unit).
-    pub fn pdf(&self, map: &LatLongMap, dir: DVec3) -> f64 {
-        let (x, y) = map.texel_of(dir);
+    pub fn pdf(&self, dir: DVec3) -> f64 {
+        // The texel containing `dir`, as LatLongMap::texel_of.
+        let (u, v) = LatLongMap::uv(dir);
+        let x = ((u * self.width as f64) as usize).min(self.width - 1);
+        let y = ((v * self.height as f64) as usize).min(self.height - 1);
         self.texel_pdf(x, y)
     }
 
-    fn texel_pdf(&self, x: usize, y: usize) -> f64 {
+    /// Density per solid angle inside texel (x, y).
+    pub fn texel_pdf(&self, x: usize, y: usize) -> f64 {
         self.texels.probability(x, y) / self.row_solid_angle[y]
     }
 }
@@ -145,7 +153,7 @@ mod tests {
             let v = cos_theta.acos() / PI;
             for i in 0..nu {
                 let u = (i as f64 + 0.5) / nu as f64;
-                sum += s.pdf(&map, LatLongMap::direction(u, v));
+                sum += s.pdf(LatLongMap::direction(u, v));
             }
         }
         let integral = sum * 4.0 * PI / (nu * nv) as f64;
@@ -160,7 +168,11 @@ mod tests {
         for _ in 0..10_000 {
             let sample = s.sample(rng.next_f64(), rng.next_f64());
             assert!((sample.direction.length() - 1.0).abs() < 1e-12);
-            let pdf = s.pdf(&map, sample.direction);
+            let pdf = s.pdf(sample.direction);
+            // The returned (u, v) are the direction's own coordinates.
+            let (u, v) = LatLongMap::uv(sample.direction);
+            let du = (u - sample.u).abs();
+            assert!(du.min(1.0 - du) < 1e-9 && (v - sample.v).abs() < 1e-9, "{u} {v} vs {} {}", sample.u, sample.v);
             // Only a direction on a texel border may be assigned to the neighbour.
             assert!((pdf - sample.pdf).abs() <= 1e-9 * sample.pdf || on_texel_border(&map, sample.direction));
         }

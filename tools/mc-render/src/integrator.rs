@@ -1,26 +1,29 @@
-//! The path tracer: unidirectional paths from the camera with next-event estimation of the
-//! environment at every surface vertex, combined with BSDF sampling by multiple importance
-//! sampling (power heuristic, β = 2; Veach 1997 §9.2). Its structure follows Mitsuba 3's
-//! `path` integrator (`src/integrators/path.cpp`) so that `max_depth` means the same thing:
+//! The path tracer: unidirectional paths from the camera with next-event estimation at every
+//! surface vertex. Its structure follows Mitsuba 3's `path` integrator
+//! (`src/integrators/path.cpp`) so that `max_depth` means the same thing:
 //!
 //! - a path has at most `max_depth` segments; 1 sees only the environment directly (surfaces
-//!   are black), 2 adds direct lighting with shadows, 3 one diffuse interreflection, and so on;
-//!   −1 is unlimited;
+//!   are black), 2 adds direct lighting with shadows, 3 one interreflection, and so on; −1 is
+//!   unlimited;
 //! - after [`RR_DEPTH`] surface interactions, Russian roulette continues a path with
 //!   probability min(max throughput, 0.95) (Mitsuba's `rr_depth` default 5).
 //!
-//! At a surface vertex (one-sided Lambertian, see [`crate::bsdf`]):
-//! 1. *light sample*: a direction from the environment's distribution; if the BSDF is non-zero
-//!    there, one shadow ray ([`SceneAccel::occluded`] from [`trace::SurfacePoint::ray_origin`],
-//!    offset by the point's floating-point error bound); weight
-//!    p_light² / (p_light² + p_bsdf²);
-//! 2. *BSDF sample*: a cosine-weighted direction continues the path; if that ray escapes, the
+//! At a surface vertex (reflectance from [`crate::bsdf`]):
+//! 1. *environment sample*: a direction from the environment's distribution; if the BSDF is
+//!    non-zero there, one shadow ray ([`SceneAccel::occluded`] from
+//!    [`trace::SurfacePoint::ray_origin`], offset by the point's floating-point error bound);
+//!    weight p_light² / (p_light² + p_bsdf²) (power heuristic, β = 2; Veach 1997 §9.2);
+//! 2. *punctual lights*: one segment shadow ray to each point/spot light
+//!    ([`trace::lights::incident`], [`trace::lights::shadowed`]), weight 1 — delta lights
+//!    cannot be hit by BSDF sampling, so there is nothing to combine;
+//! 3. *BSDF sample*: a direction from the BSDF (cosine for Lambertian surfaces, lobe choice +
+//!    visible GGX normals for glossy ones) continues the path; if that ray escapes, the
 //!    environment's radiance is added with weight p_bsdf² / (p_light² + p_bsdf²).
 //!
 //! Rays from the camera that escape see the environment with weight 1.
 
-use crate::bsdf::Lambertian;
-use crate::lighting::Environment;
+use crate::bsdf::Bsdf;
+use crate::lighting::Lighting;
 use crate::pixel_sampler::PixelSampler;
 use formats::scene::Scene;
 use glam::Vec3;
@@ -75,11 +78,11 @@ fn power_heuristic(pdf_this: f32, pdf_other: f32) -> f32 {
     }
 }
 
-/// Traces paths through one scene under one environment.
+/// Traces paths through one scene under one set of lights.
 pub struct PathTracer<'a> {
     pub scene: &'a Scene,
     pub accel: &'a SceneAccel,
-    pub environment: &'a Environment,
+    pub lighting: &'a Lighting,
     pub max_depth: MaxDepth,
 }
 
@@ -91,14 +94,20 @@ impl PathTracer<'_> {
         let (mut origin, mut dir) = (origin, dir);
         // Density of the BSDF sample that produced `dir`; `None` for the camera ray.
         let mut bsdf_pdf: Option<f32> = None;
+        let environment = self.lighting.environment.as_ref();
 
         for vertex in 0u32.. {
             let Some(hit) = self.accel.intersect(origin, dir, f32::INFINITY) else {
-                let weight = match bsdf_pdf {
-                    None => 1.0,
-                    Some(p) => power_heuristic(p, self.environment.pdf(dir)),
-                };
-                add(&mut radiance, throughput, self.environment.radiance(dir), weight);
+                if let Some(env) = environment {
+                    let (value, weight) = match bsdf_pdf {
+                        None => (env.radiance(dir), 1.0),
+                        Some(p) => {
+                            let (value, light_pdf) = env.radiance_and_pdf(dir);
+                            (value, power_heuristic(p, light_pdf))
+                        }
+                    };
+                    add(&mut radiance, throughput, value, weight);
+                }
                 break;
             };
             if !self.max_depth.allows_segment_after(vertex) {
@@ -107,24 +116,42 @@ impl PathTracer<'_> {
             let sp = self.accel.surface_point(self.scene, &hit);
             let n = sp.shading_normal;
             let wo = -dir;
-            let bsdf = Lambertian { albedo: sp.albedo };
+            let material = &self.scene.materials[self.scene.triangle_material[hit.triangle as usize] as usize];
+            let bsdf = Bsdf::for_material(material, sp.albedo);
 
-            // 1. Next-event estimation of the environment.
+            // 1. Next-event estimation of the environment (the 2-D value is drawn even without
+            // one, so the BSDF's numbers do not depend on the lighting).
             let (u1, u2) = sampler.next_2d();
-            let light = self.environment.sample(u1, u2);
-            let f = bsdf.eval(n, wo, light.wi);
-            if light.pdf > 0.0 && f.iter().any(|&c| c > 0.0) {
-                let shadow_origin = sp.ray_origin(light.wi);
-                if !self.accel.occluded(shadow_origin, light.wi, f32::INFINITY) {
-                    let weight = power_heuristic(light.pdf, bsdf.pdf(n, wo, light.wi)) / light.pdf;
-                    let contribution = [f[0] * throughput[0], f[1] * throughput[1], f[2] * throughput[2]];
-                    add(&mut radiance, contribution, light.radiance, weight);
+            if let Some(env) = environment {
+                let light = env.sample(u1, u2);
+                let f = bsdf.eval(n, wo, light.wi);
+                if light.pdf > 0.0 && f.iter().any(|&c| c > 0.0) {
+                    let shadow_origin = sp.ray_origin(light.wi);
+                    if !self.accel.occluded(shadow_origin, light.wi, f32::INFINITY) {
+                        let weight = power_heuristic(light.pdf, bsdf.pdf(n, wo, light.wi)) / light.pdf;
+                        add(&mut radiance, mul(f, throughput), light.radiance, weight);
+                    }
                 }
             }
 
-            // 2. BSDF sampling continues the path (one-sided: ends it when seen from behind).
-            let (u1, u2) = sampler.next_2d();
-            let Some(sample) = bsdf.sample(n, wo, u1 as f32, u2 as f32) else { break };
+            // 2. Punctual lights: f · I cos θ / r² · V, no MIS.
+            for light in &self.lighting.punctual {
+                let Some(incident) = trace::lights::incident(light, sp.position, n) else { continue };
+                let wi = incident.direction;
+                // f = (f · cos θ) / cos θ, against the same normal `incident` used.
+                let cos = n.dot(wi);
+                let f = bsdf.eval(n, wo, wi);
+                if cos <= 0.0 || f.iter().all(|&c| c <= 0.0) {
+                    continue;
+                }
+                if !trace::lights::shadowed(self.accel, &sp, light, wi) {
+                    let e = incident.irradiance.map(|e| e as f32);
+                    add(&mut radiance, mul(f, throughput), e, 1.0 / cos);
+                }
+            }
+
+            // 3. BSDF sampling continues the path (one-sided: ends it when seen from behind).
+            let Some(sample) = bsdf.sample(n, wo, sampler) else { break };
             for (t, w) in throughput.iter_mut().zip(sample.weight) {
                 *t *= w;
             }
@@ -145,6 +172,10 @@ impl PathTracer<'_> {
         }
         radiance
     }
+}
+
+fn mul(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
 }
 
 /// radiance += throughput · value · weight, in f64.

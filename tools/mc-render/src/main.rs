@@ -8,23 +8,37 @@ use formats::envmap::LatLongMap;
 use formats::scene::Scene;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
 use indicatif::{ProgressBar, ProgressStyle};
-use mc_render::{render, Environment, MaxDepth, RenderSettings};
+use formats::scene::PunctualLight;
+use mc_render::{render, Environment, Lighting, MaxDepth, RenderSettings};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use trace::SceneAccel;
 
-/// Path-traces a scene under a lat-long environment map (next-event estimation with
-/// multiple importance sampling, one-sided Lambertian surfaces) and writes an RGB EXR with a
-/// JSON sidecar. The independent ground truth for relume's precomputed-transfer images.
+/// Path-traces a scene under a lat-long environment map and/or point and spot lights
+/// (next-event estimation, multiple importance sampling against the environment; one-sided
+/// Lambertian or glTF metallic-roughness surfaces) and writes an RGB EXR with a JSON sidecar.
+/// The independent ground truth for relume's precomputed-transfer images.
 #[derive(Parser, Debug)]
 #[command(name = "mc-render", version)]
 struct Cli {
     /// Scene: .gltf/.glb (with a camera) or .obj.
     scene: PathBuf,
     /// Lat-long environment map (EXR or HDR, linear RGB radiance, width = 2 × height).
+    /// Optional when the scene has KHR_lights_punctual lights or --lights is given.
     #[arg(long, value_name = "ENV")]
-    env: PathBuf,
+    env: Option<PathBuf>,
+    /// Point/spot lights (LIGHTS.json: a list of lights, or a list of per-frame lists; see
+    /// dtit-build). They replace the scene's KHR_lights_punctual lights. Without --lights and
+    /// --env the scene's own lights are used.
+    #[arg(long, value_name = "LIGHTS.json")]
+    lights: Option<PathBuf>,
+    /// Which frame of a per-frame LIGHTS.json to render.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "lights")]
+    light_frame: usize,
+    /// Light the scene by its KHR_lights_punctual lights too when --env is given.
+    #[arg(long, conflicts_with = "lights")]
+    scene_lights: bool,
     /// Rotate the lighting by this many degrees about +Y (right-handed: +X goes to −Z at 90).
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
     rotate_y: f64,
@@ -84,9 +98,21 @@ fn run(cli: &Cli) -> Result<()> {
     }
 
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
-    let map = LatLongMap::read(&cli.env)
-        .with_context(|| format!("reading environment map {}", cli.env.display()))?;
-    let map = if cli.rotate_y != 0.0 { map.rotated_y(cli.rotate_y) } else { map };
+    let map = match &cli.env {
+        Some(env) => {
+            let map = LatLongMap::read(env).with_context(|| format!("reading environment map {}", env.display()))?;
+            Some(if cli.rotate_y != 0.0 { map.rotated_y(cli.rotate_y) } else { map })
+        }
+        None => None,
+    };
+    let punctual = punctual_lights(cli, &scene)?;
+    let parameters = parameters(cli, &punctual);
+    if map.is_none() && punctual.is_empty() {
+        bail!(
+            "{}: no light: the scene has no KHR_lights_punctual lights; give --env ENV or --lights LIGHTS.json",
+            cli.scene.display()
+        );
+    }
     let settings = RenderSettings {
         width: cli.width,
         height: cli.height,
@@ -105,10 +131,10 @@ fn run(cli: &Cli) -> Result<()> {
     let started = Instant::now();
     let (image, rays) = pool.install(|| -> Result<_> {
         let accel = SceneAccel::build(&scene);
-        let environment = Environment::new(map);
+        let lighting = Lighting { environment: map.map(Environment::new), punctual };
         let progress = progress_bar(cli.quiet, cli.height as u64);
         let rays_before = accel.rays_cast();
-        let image = render(&scene, &accel, &environment, &settings, &|| progress.inc(1))?;
+        let image = render(&scene, &accel, &lighting, &settings, &|| progress.inc(1))?;
         progress.finish_and_clear();
         Ok((image, accel.rays_cast() - rays_before))
     })?;
@@ -137,7 +163,7 @@ fn run(cli: &Cli) -> Result<()> {
             content_hash: scene.content_hash.clone(),
         }),
         shape: Some([cli.height, cli.width]),
-        parameters: parameters(cli),
+        parameters,
         statistics: statistics.clone(),
         command: std::env::args().collect(),
         created_by: format!("mc-render {}", env!("CARGO_PKG_VERSION")),
@@ -163,15 +189,35 @@ fn run(cli: &Cli) -> Result<()> {
     Ok(())
 }
 
-fn parameters(cli: &Cli) -> Map<String, Value> {
+/// The punctual lights of the render: `--lights` (one frame of it), else the scene's own when
+/// no `--env` is given or `--scene-lights` asks for them, else none.
+fn punctual_lights(cli: &Cli, scene: &Scene) -> Result<Vec<PunctualLight>> {
+    if let Some(path) = &cli.lights {
+        let frames = dtit_build::read_lights(path).with_context(|| format!("reading lights {}", path.display()))?;
+        let count = frames.len();
+        return frames.into_iter().nth(cli.light_frame).with_context(|| {
+            format!("{}: --light-frame {} but the file has {count} frame(s)", path.display(), cli.light_frame)
+        });
+    }
+    Ok(if cli.env.is_none() || cli.scene_lights { scene.lights.clone() } else { Vec::new() })
+}
+
+fn parameters(cli: &Cli, lights: &[PunctualLight]) -> Map<String, Value> {
     let mut p = Map::new();
-    p.insert("environment".into(), json!(std::path::absolute(&cli.env).unwrap_or_else(|_| cli.env.clone())));
+    let absolute = |path: &PathBuf| std::path::absolute(path).unwrap_or_else(|_| path.clone());
+    p.insert("environment".into(), json!(cli.env.as_ref().map(absolute)));
+    p.insert("lights_file".into(), json!(cli.lights.as_ref().map(absolute)));
+    p.insert("light_frame".into(), json!(cli.lights.as_ref().map(|_| cli.light_frame)));
+    p.insert("punctual_lights".into(), json!(lights));
     p.insert("rotate_y_degrees".into(), json!(cli.rotate_y));
     p.insert("spp".into(), json!(cli.spp));
     p.insert("max_depth".into(), json!(cli.max_depth));
     p.insert("seed".into(), json!(cli.seed));
     p.insert("pixel_filter".into(), json!("box"));
-    p.insert("integrator".into(), json!("path: environment NEE + cosine BSDF sampling, power-heuristic MIS"));
+    p.insert(
+        "integrator".into(),
+        json!("path: environment NEE + BSDF sampling (power-heuristic MIS), punctual-light NEE (no MIS)"),
+    );
     p
 }
 

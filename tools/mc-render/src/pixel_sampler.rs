@@ -28,19 +28,31 @@ pub struct PixelSampler {
 
 impl PixelSampler {
     pub fn new(seed: u64, pixel_index: u64, spp: usize) -> PixelSampler {
-        let mut rng = Rng::for_stream(seed, pixel_index);
         let side = (spp as f64).sqrt().round() as usize;
         let strata = if side * side == spp && spp > 1 { side } else { 0 };
-        let mut perms = Vec::new();
-        if strata > 0 {
-            perms.reserve(STRATIFIED_PAIRS * spp);
+        let perms = Vec::with_capacity(if strata > 0 { STRATIFIED_PAIRS * spp } else { 0 });
+        let mut sampler =
+            PixelSampler { rng: Rng::for_stream(seed, pixel_index), strata, perms, spp, sample: 0, pair: 0 };
+        sampler.shuffle_strata();
+        sampler
+    }
+
+    /// Moves on to another pixel: the same numbers as `PixelSampler::new(seed, pixel_index,
+    /// spp)`, reusing this sampler's buffer (no allocation per pixel).
+    pub fn start_pixel(&mut self, seed: u64, pixel_index: u64) {
+        self.rng = Rng::for_stream(seed, pixel_index);
+        self.shuffle_strata();
+    }
+
+    fn shuffle_strata(&mut self) {
+        self.perms.clear();
+        if self.strata > 0 {
             for _ in 0..STRATIFIED_PAIRS {
-                let start = perms.len();
-                perms.extend(0..spp as u32);
-                shuffle(&mut perms[start..], &mut rng);
+                let start = self.perms.len();
+                self.perms.extend(0..self.spp as u32);
+                shuffle(&mut self.perms[start..], &mut self.rng);
             }
         }
-        PixelSampler { rng, strata, perms, spp, sample: 0, pair: 0 }
     }
 
     /// Starts sample `k` (0 ≤ k < spp) of the pixel; the next 2-D value is the film position.
@@ -112,5 +124,10 @@ mod tests {
         assert_eq!(draw(1, 7), draw(1, 7));
         assert_ne!(draw(1, 7), draw(2, 7));
         assert_ne!(draw(1, 7), draw(1, 8));
+        // A reused sampler gives the numbers of a fresh one.
+        let mut reused = PixelSampler::new(1, 3, 9);
+        reused.start_pixel(1, 7);
+        reused.start_sample(3);
+        assert_eq!((reused.next_2d(), reused.next_2d(), reused.next_1d()), draw(1, 7));
     }
 }

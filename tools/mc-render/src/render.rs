@@ -5,7 +5,7 @@
 //! only, not on the number of threads.
 
 use crate::integrator::{MaxDepth, PathTracer};
-use crate::lighting::Environment;
+use crate::lighting::Lighting;
 use crate::pixel_sampler::PixelSampler;
 use formats::image::RgbImage;
 use formats::scene::Scene;
@@ -32,16 +32,18 @@ pub enum RenderError {
     NoCamera { scene: PathBuf },
     #[error("{scene}: camera {index} requested but the scene has {count} camera(s)")]
     CameraOutOfRange { scene: PathBuf, index: usize, count: usize },
+    #[error("{scene}: nothing emits light (give an environment map or punctual lights)")]
+    NoLight { scene: PathBuf },
     #[error("invalid render settings: {0}")]
     Settings(String),
 }
 
-/// Renders `scene` under `environment`; `on_row_done` is called once per finished row (from
+/// Renders `scene` under `lighting`; `on_row_done` is called once per finished row (from
 /// worker threads), e.g. to advance a progress bar.
 pub fn render(
     scene: &Scene,
     accel: &SceneAccel,
-    environment: &Environment,
+    lighting: &Lighting,
     settings: &RenderSettings,
     on_row_done: &(dyn Fn() + Sync),
 ) -> Result<RgbImage, RenderError> {
@@ -65,17 +67,20 @@ pub fn render(
             })
         }
     };
-    let tracer = PathTracer { scene, accel, environment, max_depth: settings.max_depth };
+    if lighting.is_empty() {
+        return Err(RenderError::NoLight { scene: scene.source.clone() });
+    }
+    let tracer = PathTracer { scene, accel, lighting, max_depth: settings.max_depth };
     let eye = camera.position().as_vec3();
     let (w, h) = (settings.width, settings.height);
 
     let rows: Vec<Vec<[f32; 3]>> = (0..h)
         .into_par_iter()
         .map(|j| {
+            let mut sampler = PixelSampler::new(settings.seed, (j * w) as u64, settings.spp);
             let row = (0..w)
                 .map(|i| {
-                    let pixel_index = (j * w + i) as u64;
-                    let mut sampler = PixelSampler::new(settings.seed, pixel_index, settings.spp);
+                    sampler.start_pixel(settings.seed, (j * w + i) as u64);
                     let mut sum = [0.0f64; 3];
                     for k in 0..settings.spp {
                         sampler.start_sample(k);

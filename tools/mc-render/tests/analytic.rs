@@ -5,7 +5,7 @@ use formats::envmap::LatLongMap;
 use formats::image::RgbImage;
 use formats::scene::{Camera, Scene};
 use glam::{DMat4, DVec3, Vec3};
-use mc_render::{render, Environment, MaxDepth, RenderSettings};
+use mc_render::{render, Environment, Lighting, MaxDepth, RenderSettings};
 use std::path::PathBuf;
 use trace::SceneAccel;
 
@@ -46,12 +46,12 @@ fn camera_to_world(eye: DVec3, target: DVec3, up: DVec3) -> DMat4 {
     DMat4::from_cols(right.extend(0.0), true_up.extend(0.0), (-forward).extend(0.0), eye.extend(1.0))
 }
 
-fn uniform_sky() -> Environment {
+fn uniform_sky() -> Lighting {
     let mut image = RgbImage::new(32, 16);
     for p in &mut image.pixels {
         *p = SKY;
     }
-    Environment::new(LatLongMap { image })
+    Lighting::from(Environment::new(LatLongMap { image }))
 }
 
 /// Pixels whose whole area sees the plane (`true`) or misses it (`false`): the four corners
@@ -154,7 +154,7 @@ fn sunlit_plane_faces_get_light_only_from_their_side() {
             image.set(x, y, [10.0; 3]);
         }
     }
-    let env = Environment::new(LatLongMap { image });
+    let env = Lighting::from(Environment::new(LatLongMap { image }));
     for (normal, lit) in [(Vec3::X, true), (-Vec3::X, false)] {
         // Plane x = 0 facing `normal`, camera in front of it.
         let q = if normal.x > 0.0 { [[0, 1, 2], [0, 2, 3]] } else { [[0, 2, 1], [0, 3, 2]] };

@@ -16,7 +16,7 @@ use common::{asset, average, block_means, mask_pixels, mean, rmse};
 use formats::envmap::LatLongMap;
 use formats::image::{read_rgb, RgbImage};
 use formats::scene::Scene;
-use mc_render::{render, Environment, MaxDepth, RenderSettings};
+use mc_render::{render, Environment, Lighting, MaxDepth, RenderSettings};
 use trace::SceneAccel;
 
 const SPP: usize = 16;
@@ -65,7 +65,7 @@ fn agreement(a: &RgbImage, b: &RgbImage, reference: &RgbImage, mask: &[usize], n
 fn check(name: &str, depth: u32) {
     let scene = Scene::load(&asset("bunny/bunny_on_plane.gltf")).unwrap();
     let accel = SceneAccel::build(&scene);
-    let env = Environment::new(LatLongMap::read(&asset("envmaps/courtyard.exr")).unwrap());
+    let env = Lighting::from(Environment::new(LatLongMap::read(&asset("envmaps/courtyard.exr")).unwrap()));
     let reference = read_rgb(&asset(&format!("refs/{name}.exr"))).unwrap();
     let mask = mask_pixels(&read_rgb(&asset("refs/bunny_mask.exr")).unwrap());
     assert!(mask.len() > 10_000, "mask has {} pixels", mask.len());

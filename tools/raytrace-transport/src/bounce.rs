@@ -26,6 +26,13 @@
 //!
 //! The S first directions of a point are stratified on a jittered grid over the cosine
 //! hemisphere (Malley's method on the concentric disk), later ones are independent.
+//!
+//! Glossy surfaces (any material but the Lambertian roughness 1, metallic 0; see
+//! [`crate::glossy`]): a path vertex on one continues along a sample of its BRDF
+//! ([`PbrBrdf::sample`], GGX visible normals or the diffuse base) and multiplies the
+//! throughput by f cos / pdf instead of the albedo; paths from a glossy camera hit start that
+//! way too ([`PathTracer::glossy_point`]). Lambertian vertices draw exactly the random numbers
+//! they drew before, so a Lambertian scene's rows do not change.
 
 use crate::integrate::{Counts, RayOrigins};
 use crate::occluders::Occluders;
@@ -34,7 +41,8 @@ use crate::strata::Strata;
 use formats::basis::Basis;
 use formats::scene::Scene;
 use glam::Vec3;
-use trace::brdf::ShadingFrame;
+use crate::glossy::surface_brdf;
+use trace::brdf::{PbrBrdf, ShadingFrame};
 use trace::sampling::{cosine_hemisphere, Rng};
 use trace::SceneAccel;
 
@@ -79,16 +87,57 @@ impl PathTracer<'_> {
                 counts.bounce_energy[0] += energy_scale;
                 continue;
             }
-            self.walk(origins.for_direction(dir), dir, rng, scale, energy_scale, acc, sh_values, counts);
+            self.walk(origins.for_direction(dir), dir, [1.0; 3], rng, scale, energy_scale, acc, sh_values, counts);
         }
     }
 
-    /// Follows one path from `origin` along `dir` (the point's first direction).
+    /// [`PathTracer::point`] for a glossy camera hit (`brdf`, unit shading normal `normal`,
+    /// `wo` towards the camera): first directions from [`PbrBrdf::sample`] — stratified
+    /// (u1, u2), the lobe chosen by a third number — starting with throughput f cos / pdf, so
+    /// `scale` holds no albedo. A first direction that escapes is direct light (in the glossy
+    /// direct part already) and adds nothing.
+    #[allow(clippy::too_many_arguments)]
+    pub fn glossy_point(
+        &self,
+        brdf: &PbrBrdf,
+        normal: Vec3,
+        wo: Vec3,
+        origins: &RayOrigins,
+        occluders: &Occluders,
+        rng: &mut Rng,
+        scale: [f64; 3],
+        acc: &mut [f64],
+        sh_values: &mut [f64],
+        counts: &mut Counts,
+    ) {
+        let paths = self.strata.count();
+        let energy_scale = 1.0 / paths as f64;
+        for k in 0..paths {
+            let (u1, u2) = self.strata.sample(k, rng);
+            let u_lobe = rng.next_f32();
+            counts.bounce_paths += 1;
+            let Some(sample) = brdf.sample(normal, wo, u_lobe, u1, u2) else {
+                continue;
+            };
+            let throughput = sample.weight.map(f64::from);
+            let dir = sample.wi;
+            if origins.normal.dot(dir) >= 0.0 && !occluders.may_occlude_direction(dir) {
+                counts.bounce_rays_skipped += 1;
+                counts.bounce_energy[0] += energy_scale * (throughput.iter().sum::<f64>() / 3.0);
+                continue;
+            }
+            self.walk(origins.for_direction(dir), dir, throughput, rng, scale, energy_scale, acc, sh_values, counts);
+        }
+    }
+
+    /// Follows one path from `origin` along `dir` (the point's first direction), starting
+    /// with `throughput` (1 after a cosine-sampled diffuse direction).
     #[allow(clippy::too_many_arguments)]
     fn walk(
         &self,
         mut origin: Vec3,
         mut dir: Vec3,
+        mut throughput: [f64; 3],
         rng: &mut Rng,
         scale: [f64; 3],
         energy_scale: f64,
@@ -96,7 +145,6 @@ impl PathTracer<'_> {
         sh_values: &mut [f64],
         counts: &mut Counts,
     ) {
-        let mut throughput = [1.0f64; 3];
         for bounce in 0..=self.max_bounces {
             counts.bounce_rays += 1;
             let Some(hit) = self.accel.intersect(origin, dir, f32::INFINITY) else {
@@ -117,14 +165,31 @@ impl PathTracer<'_> {
             if surface.geometric_normal.dot(wo) <= 0.0 || normal.dot(wo) <= 0.0 {
                 return;
             }
-            for (t, a) in throughput.iter_mut().zip(surface.albedo) {
-                *t *= a as f64;
+            let brdf = surface_brdf(self.scene, &surface);
+            if brdf.is_lambertian() {
+                counts.diffuse_bounce_vertices += 1;
+                for (t, a) in throughput.iter_mut().zip(surface.albedo) {
+                    *t *= a as f64;
+                }
+                if throughput.iter().all(|&t| t == 0.0) {
+                    return;
+                }
+                let local = cosine_hemisphere(rng.next_f32(), rng.next_f32());
+                dir = ShadingFrame::new(normal).to_world(local).normalize();
+            } else {
+                // Glossy vertex: continue along a BRDF sample, weight f cos / pdf.
+                counts.glossy_bounce_vertices += 1;
+                let Some(sample) = brdf.sample(normal, wo, rng.next_f32(), rng.next_f32(), rng.next_f32()) else {
+                    return;
+                };
+                for (t, w) in throughput.iter_mut().zip(sample.weight) {
+                    *t *= w as f64;
+                }
+                if throughput.iter().all(|&t| t == 0.0) {
+                    return;
+                }
+                dir = sample.wi;
             }
-            if throughput.iter().all(|&t| t == 0.0) {
-                return;
-            }
-            let local = cosine_hemisphere(rng.next_f32(), rng.next_f32());
-            dir = ShadingFrame::new(normal).to_world(local).normalize();
             origin = surface.ray_origin(dir);
         }
     }

@@ -2,6 +2,7 @@
 
 use crate::bounce::{self, PathTracer};
 use crate::error::TransportError;
+use crate::glossy::{self, GlossyPoint, Mis};
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
 use crate::occluders::{BoundsTree, Cone, Occluders};
 use crate::spec::{Bounces, PixelSpec, RowSpec, TransportSpec};
@@ -36,7 +37,8 @@ pub struct Statistics {
     /// Outputs (vertices or pixels) and matrix rows (outputs × channels).
     pub outputs: usize,
     pub rows: usize,
-    /// All rays cast: transport (visibility) rays plus camera rays.
+    /// All rays cast: transport (visibility) rays, camera rays, bounce rays and the visibility
+    /// rays of BRDF samples.
     pub rays_traced: u64,
     pub transport_rays: u64,
     pub camera_rays: u64,
@@ -66,6 +68,21 @@ pub struct Statistics {
     pub pilot_rays: u64,
     /// Skip rule (c): rows per output (1 when grey or albedo-separable, 3 when colours mix).
     pub channels: usize,
+    /// Skip rule 5, glossy work only for glossy materials: camera samples that hit a
+    /// Lambertian / a glossy surface, texel samples integrated with the Lambertian integrand /
+    /// with the BRDF, glossy hits that got BRDF (VNDF) samples, those samples and their
+    /// visibility rays (and the ones that provably escape), and path vertices continued
+    /// diffusely / by BRDF sampling.
+    pub diffuse_hits: u64,
+    pub glossy_hits: u64,
+    pub diffuse_samples: u64,
+    pub glossy_samples: u64,
+    pub mis_hits: u64,
+    pub brdf_samples: u64,
+    pub brdf_rays: u64,
+    pub brdf_rays_skipped: u64,
+    pub diffuse_bounce_vertices: u64,
+    pub glossy_bounce_vertices: u64,
     pub seconds: f64,
     pub threads: usize,
     pub rays_per_second: f64,
@@ -75,7 +92,7 @@ pub struct Statistics {
 impl Statistics {
     fn new(counts: &Counts, plan: &Plan, bounces: usize, seconds: f64, threads: usize) -> Statistics {
         let (outputs, rows) = (plan.outputs, plan.outputs * plan.channels);
-        let rays = counts.transport_rays + counts.camera_rays + counts.bounce_rays;
+        let rays = counts.transport_rays + counts.camera_rays + counts.bounce_rays + counts.brdf_rays;
         let per_second = if seconds > 0.0 { rays as f64 / seconds } else { 0.0 };
         Statistics {
             outputs,
@@ -105,6 +122,16 @@ impl Statistics {
             pilot_outputs: 0,
             pilot_rays: 0,
             channels: plan.channels,
+            diffuse_hits: counts.diffuse_hits,
+            glossy_hits: counts.glossy_hits,
+            diffuse_samples: counts.diffuse_samples,
+            glossy_samples: counts.glossy_samples,
+            mis_hits: counts.mis_hits,
+            brdf_samples: counts.brdf_samples,
+            brdf_rays: counts.brdf_rays,
+            brdf_rays_skipped: counts.brdf_rays_skipped,
+            diffuse_bounce_vertices: counts.diffuse_bounce_vertices,
+            glossy_bounce_vertices: counts.glossy_bounce_vertices,
             seconds,
             threads,
             rays_per_second: per_second,
@@ -124,6 +151,8 @@ pub struct Plan<'s> {
     table: TexelTable,
     texel_strata: Strata,
     pixel_strata: Option<Strata>,
+    /// The BRDF-sample technique of glossy camera hits, for those that use it.
+    mis: Mis,
     channels: usize,
     outputs: usize,
 }
@@ -159,6 +188,7 @@ impl<'s> Plan<'s> {
             table: TexelTable::new(spec.integration_resolution()),
             texel_strata: Strata::for_count(spec.texel_samples),
             pixel_strata,
+            mis: Mis::new(&spec.glossy, spec.integration_resolution(), spec.texel_samples),
             channels,
             outputs,
         })
@@ -252,7 +282,7 @@ impl<'s> Plan<'s> {
         let mut stats = Statistics::new(&totals, self, bounces, seconds, pool.current_num_threads());
         if let Some((outputs, counts)) = pilot {
             stats.pilot_outputs = outputs;
-            stats.pilot_rays = counts.camera_rays + counts.transport_rays + counts.bounce_rays;
+            stats.pilot_rays = counts.camera_rays + counts.transport_rays + counts.bounce_rays + counts.brdf_rays;
         }
         Ok(stats)
     }
@@ -316,6 +346,7 @@ impl<'s> Plan<'s> {
         let mut counts = Counts::default();
         let mut rng = Rng::for_stream(self.spec.seed, index as u64);
         let mut bounce_rng = Rng::for_stream(self.spec.seed ^ BOUNCE_STREAM, index as u64);
+        let mut brdf_rng = Rng::for_stream(self.spec.seed ^ BRDF_STREAM, index as u64);
         scratch.accumulator.fill(0.0);
         match self.spec.rows {
             RowSpec::Vertices => match unit_normal(self.scene.normals[index]) {
@@ -331,7 +362,8 @@ impl<'s> Plan<'s> {
                 None => counts.degenerate_normals += 1,
             },
             RowSpec::Pixels(pixel) => {
-                self.pixel(run, &pixel, index, &mut rng, &mut bounce_rng, scratch, &mut counts);
+                let mut streams = Streams { texels: &mut rng, bounces: &mut bounce_rng, brdf: &mut brdf_rng };
+                self.pixel(run, &pixel, index, &mut streams, scratch, &mut counts);
             }
         }
         for (o, a) in out.iter_mut().zip(&scratch.accumulator) {
@@ -382,8 +414,7 @@ impl<'s> Plan<'s> {
         run: &Run,
         spec: &PixelSpec,
         index: usize,
-        rng: &mut Rng,
-        bounce_rng: &mut Rng,
+        streams: &mut Streams,
         scratch: &mut OutputScratch,
         counts: &mut Counts,
     ) {
@@ -394,7 +425,7 @@ impl<'s> Plan<'s> {
         let (x, y) = (index % spec.width, index / spec.width);
         let eye = camera.position().as_vec3();
         for k in 0..strata.count() {
-            let (fx, fy) = strata.sample(k, rng);
+            let (fx, fy) = strata.sample(k, streams.texels);
             let px = x as f64 + fx as f64;
             let py = y as f64 + fy as f64;
             let dir_world = camera.ray_direction(px, py, spec.width, spec.height);
@@ -427,16 +458,82 @@ impl<'s> Plan<'s> {
                     counts.degenerate_normals += 1;
                     break;
                 };
-                let weight = surface.albedo.map(|a| a as f64 * inv_samples);
                 let origins = RayOrigins::new(ng, |d| surface.ray_origin(d));
                 let cones = std::mem::take(&mut scratch.cones);
                 let occluders = self.occluders(surface.position, ng, origins.front, counts, cones);
-                self.point(run, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
+                let brdf = glossy::surface_brdf(self.scene, &surface);
+                if brdf.is_lambertian() {
+                    // Skip rule 5: the diffuse path, no BRDF evaluation or sample.
+                    counts.diffuse_hits += 1;
+                    let weight = surface.albedo.map(|a| a as f64 * inv_samples);
+                    let (rng, bounce_rng) = (&mut *streams.texels, &mut *streams.bounces);
+                    self.point(run, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
+                } else {
+                    counts.glossy_hits += 1;
+                    let hit = GlossyHit { brdf, normal, wo: -dir, origins: &origins, occluders: &occluders };
+                    self.glossy_point(run, &hit, inv_samples, streams, scratch, counts);
+                }
                 if let Occluders::Cones(cones) = occluders {
                     scratch.cones = cones;
                 }
                 break;
             }
+        }
+    }
+
+    /// Adds a glossy camera hit's view-dependent direct row (texel strata, plus BRDF samples
+    /// by MIS where the lobe is sharp: [`crate::glossy`]) and its bounce row, times
+    /// `weight` (1 / camera samples: the albedo is inside the BRDF), to `scratch.accumulator`.
+    fn glossy_point(
+        &self,
+        run: &Run,
+        hit: &GlossyHit,
+        weight: f64,
+        streams: &mut Streams,
+        scratch: &mut OutputScratch,
+        counts: &mut Counts,
+    ) {
+        let columns = self.spec.basis.len();
+        let channels = self.channels;
+        let brdf_samples = glossy::use_brdf_samples(
+            &self.spec.glossy,
+            hit.brdf.lobe(),
+            self.spec.integration_resolution(),
+            self.spec.texel_samples,
+            self.projection(),
+        );
+        let point = GlossyPoint::new(hit.brdf, hit.normal, hit.wo, brdf_samples.then_some(self.mis));
+        let OutputScratch { integral, accumulator, .. } = scratch;
+        if run.direct {
+            let mut add = |column: usize, value: [f64; 3]| {
+                for c in 0..channels {
+                    accumulator[c * columns + column] += value[c] * weight;
+                }
+            };
+            run.integrator.point_with(&point, hit.normal, hit.origins, hit.occluders, streams.texels, integral, counts, &mut add);
+            if point.uses_brdf_samples() {
+                counts.mis_hits += 1;
+                let sh_values = &mut integral.sh_values;
+                run.integrator.brdf_samples(&point, hit.origins, hit.occluders, streams.brdf, sh_values, counts, &mut add);
+            }
+        }
+        if let Some(paths) = run.paths {
+            if *hit.occluders == Occluders::Nothing {
+                counts.bounce_points_skipped += 1;
+            }
+            let scale = [weight / paths.strata.count() as f64; 3];
+            paths.glossy_point(
+                &hit.brdf,
+                hit.normal,
+                hit.wo,
+                hit.origins,
+                hit.occluders,
+                streams.bounces,
+                scale,
+                accumulator,
+                &mut integral.sh_values,
+                counts,
+            );
         }
     }
 
@@ -473,6 +570,29 @@ impl<'s> Plan<'s> {
 /// Bounce paths draw from their own stream per output, `Rng::for_stream(seed ^ this, output)`,
 /// so that the direct part of a row is the same with and without bounces.
 const BOUNCE_STREAM: u64 = 0xb0c3_5eed_0f1e_c7ed;
+
+/// BRDF samples at glossy hits draw from `Rng::for_stream(seed ^ this, output)`: the texel
+/// samples of a glossy row are the same with and without them.
+const BRDF_STREAM: u64 = 0x6c05_5b7d_f0a1_3e29;
+
+/// The random streams of one output.
+struct Streams<'r> {
+    /// Camera jitter and texel samples.
+    texels: &'r mut Rng,
+    bounces: &'r mut Rng,
+    brdf: &'r mut Rng,
+}
+
+/// A camera sample's hit on a glossy surface.
+struct GlossyHit<'h> {
+    brdf: trace::brdf::PbrBrdf,
+    /// Unit shading normal.
+    normal: Vec3,
+    /// Unit direction towards the camera.
+    wo: Vec3,
+    origins: &'h RayOrigins,
+    occluders: &'h Occluders,
+}
 
 /// `--bounces auto` estimates the energy per bounce on every this-many-th output.
 pub const PILOT_STRIDE: usize = 16;

@@ -74,6 +74,24 @@ pub struct Counts {
     /// paths as the mean of the channels' throughputs divided by the paths per point: under a
     /// uniform white environment, the radiance each bounce adds, summed over points.
     pub bounce_energy: [f64; Bounces::MAX + 1],
+    /// Texel samples above the horizon integrated with the Lambertian integrand (vertex rows,
+    /// diffuse camera hits) and with a glossy BRDF (skip rule 5: glossy work only where a
+    /// material is glossy).
+    pub diffuse_samples: u64,
+    pub glossy_samples: u64,
+    /// Camera samples that hit a Lambertian surface / a glossy one, and glossy hits whose lobe
+    /// got BRDF (VNDF) samples combined by MIS.
+    pub diffuse_hits: u64,
+    pub glossy_hits: u64,
+    pub mis_hits: u64,
+    /// VNDF samples drawn at glossy hits, the visibility rays they cast, and those that provably
+    /// escape (no ray).
+    pub brdf_samples: u64,
+    pub brdf_rays: u64,
+    pub brdf_rays_skipped: u64,
+    /// Path vertices continued by cosine sampling (Lambertian) and by BRDF sampling (glossy).
+    pub diffuse_bounce_vertices: u64,
+    pub glossy_bounce_vertices: u64,
 }
 
 impl Default for Counts {
@@ -95,6 +113,16 @@ impl Default for Counts {
             bounce_rays_skipped: 0,
             bounce_points_skipped: 0,
             bounce_energy: [0.0; Bounces::MAX + 1],
+            diffuse_samples: 0,
+            glossy_samples: 0,
+            diffuse_hits: 0,
+            glossy_hits: 0,
+            mis_hits: 0,
+            brdf_samples: 0,
+            brdf_rays: 0,
+            brdf_rays_skipped: 0,
+            diffuse_bounce_vertices: 0,
+            glossy_bounce_vertices: 0,
         }
     }
 }
@@ -119,6 +147,16 @@ impl std::ops::Add for Counts {
             bounce_rays_skipped: self.bounce_rays_skipped + o.bounce_rays_skipped,
             bounce_points_skipped: self.bounce_points_skipped + o.bounce_points_skipped,
             bounce_energy: std::array::from_fn(|k| self.bounce_energy[k] + o.bounce_energy[k]),
+            diffuse_samples: self.diffuse_samples + o.diffuse_samples,
+            glossy_samples: self.glossy_samples + o.glossy_samples,
+            diffuse_hits: self.diffuse_hits + o.diffuse_hits,
+            glossy_hits: self.glossy_hits + o.glossy_hits,
+            mis_hits: self.mis_hits + o.mis_hits,
+            brdf_samples: self.brdf_samples + o.brdf_samples,
+            brdf_rays: self.brdf_rays + o.brdf_rays,
+            brdf_rays_skipped: self.brdf_rays_skipped + o.brdf_rays_skipped,
+            diffuse_bounce_vertices: self.diffuse_bounce_vertices + o.diffuse_bounce_vertices,
+            glossy_bounce_vertices: self.glossy_bounce_vertices + o.glossy_bounce_vertices,
         }
     }
 }
@@ -168,8 +206,9 @@ pub struct Scratch {
     /// one vectorised pass, then traced and accumulated texel by texel.
     batch: DirectionBatch,
     pending: Vec<PendingTexel>,
-    /// Visible samples of the current texel: direction and J·cos (SH only).
-    visible: Vec<(Vec3, f64)>,
+    /// Visible samples of the current texel: direction and J·g per channel (SH only).
+    visible: Vec<(Vec3, [f64; 3])>,
+    /// SH projections per channel, channel-major (up to 3 × L²).
     sh_sum: Vec<f64>,
     /// Values of the L² basis functions at one direction.
     pub sh_values: Vec<f64>,
@@ -187,7 +226,7 @@ impl Scratch {
             batch: DirectionBatch::with_capacity(r * texel_samples),
             pending: Vec::with_capacity(r),
             visible: Vec::with_capacity(texel_samples),
-            sh_sum: vec![0.0; sh_len],
+            sh_sum: vec![0.0; 3 * sh_len],
             sh_values: vec![0.0; sh_len],
         }
     }
@@ -202,15 +241,38 @@ pub struct Integrator<'a> {
     pub projection: Projection,
 }
 
+/// The integrand of one point: f(ω_o, ω)·cos θ per channel, times the texel technique's
+/// multiple-importance weight where other samples share the integral. Monomorphised into the
+/// texel loop, so the Lambertian case compiles to the first-light loop.
+pub trait Integrand<const N: usize> {
+    /// Factor of every texel sum (Lambert takes its 1/π out of the loop).
+    const NORMALISATION: f64;
+    /// Which sample counter the point's texel samples go to.
+    const GLOSSY: bool;
+    /// Value at the unit direction `dir`, with cos θ = n·dir > 0 and the face Jacobian
+    /// |d|⁻³ of the sample ([`crate::texels::FaceFrame::direction`]).
+    fn eval(&self, dir: Vec3, cos: f32, jacobian: f32) -> [f64; N];
+}
+
+/// The diffuse point: f·cos = cos θ / π (the albedo stays outside the row).
+pub struct Lambertian;
+
+impl Integrand<1> for Lambertian {
+    const NORMALISATION: f64 = FRAC_1_PI;
+    const GLOSSY: bool = false;
+    #[inline(always)]
+    fn eval(&self, _dir: Vec3, cos: f32, _jacobian: f32) -> [f64; 1] {
+        [cos as f64]
+    }
+}
+
 impl Integrator<'_> {
-    /// Integrates the transport of a point with unit shading normal `normal`, whose rays leave
-    /// from `origins`, and hands each non-zero column to `emit(column, value)` (each column at
-    /// most once; columns not emitted are zero). `occluders` bounds what the front-side rays
-    /// (`origins.normal`·ω ≥ 0) can hit; [`Occluders::Everywhere`] traces every ray.
-    ///
-    /// The horizon test is separable: on a face, n·d(a, b) = n·m + a (n·u) + b (n·v) is linear
-    /// in (a, b), so its maximum over a texel's four corners is n·m plus the larger edge term
-    /// of the texel's column plus that of its row; the texel is wholly below iff that is ≤ 0.
+    /// Integrates the transport of a diffuse point with unit shading normal `normal`, whose
+    /// rays leave from `origins`, and hands each non-zero column to `emit(column, value)` (each
+    /// column at most once; columns not emitted are zero). `occluders` bounds what the
+    /// front-side rays (`origins.normal`·ω ≥ 0) can hit; [`Occluders::Everywhere`] traces every
+    /// ray.
+    #[allow(clippy::too_many_arguments)]
     pub fn point(
         &self,
         normal: Vec3,
@@ -221,13 +283,38 @@ impl Integrator<'_> {
         counts: &mut Counts,
         mut emit: impl FnMut(usize, f64),
     ) {
+        self.point_with(&Lambertian, normal, origins, occluders, rng, scratch, counts, |column, [value]| {
+            emit(column, value)
+        });
+    }
+
+    /// [`Integrator::point`] for any integrand: column j gets ∫_texel_j g(ω) V(ω) dω per
+    /// channel, g = `integrand` (which is zero below the horizon of `normal`).
+    ///
+    /// The horizon test is separable: on a face, n·d(a, b) = n·m + a (n·u) + b (n·v) is linear
+    /// in (a, b), so its maximum over a texel's four corners is n·m plus the larger edge term
+    /// of the texel's column plus that of its row; the texel is wholly below iff that is ≤ 0.
+    #[allow(clippy::too_many_arguments)]
+    pub fn point_with<const N: usize, I: Integrand<N>>(
+        &self,
+        integrand: &I,
+        normal: Vec3,
+        origins: &RayOrigins,
+        occluders: &Occluders,
+        rng: &mut Rng,
+        scratch: &mut Scratch,
+        counts: &mut Counts,
+        mut emit: impl FnMut(usize, [f64; N]),
+    ) {
         let r = self.table.resolution();
         let samples = self.strata.count();
         let texels_per_face = (r * r) as u64;
         let edges = self.table.edges();
+        let sh_len = scratch.sh_values.len();
         if let Projection::Sh { .. } = self.projection {
             scratch.sh_sum.fill(0.0);
         }
+        let mut evaluated = 0u64;
         for face in 0..6 {
             let frame = self.table.face(face);
             let centre = normal.dot(frame.major);
@@ -265,22 +352,24 @@ impl Integrator<'_> {
                 }
                 // 2. Directions and Jacobians, vectorised.
                 frame.directions(&mut scratch.batch);
-                // 3. Visibility and weights w_k = ΔΩ J_k / ΣJ, with the 1/π of the BRDF.
+                // 3. Visibility and weights w_k = ΔΩ J_k / ΣJ, with the integrand's constant.
                 for p in &scratch.pending {
                     let (axis, cone_cos, cone_sin) = self.table.cone(p.texel);
                     let free = self.shadowed && !occluders.may_occlude(axis, cone_cos, cone_sin);
                     let mut jacobian_sum = 0.0f64;
-                    let mut visible_sum = 0.0f64;
+                    let mut visible_sum = [0.0f64; N];
                     scratch.visible.clear();
                     for i in p.first..p.end {
                         let dir = scratch.batch.direction(i);
-                        let jacobian = scratch.batch.jacobian[i] as f64;
+                        let jacobian_f32 = scratch.batch.jacobian[i];
+                        let jacobian = jacobian_f32 as f64;
                         jacobian_sum += jacobian;
                         let cos = normal.dot(dir);
                         if cos <= 0.0 {
                             counts.samples_below_horizon += 1;
                             continue;
                         }
+                        evaluated += 1;
                         if free && origins.normal.dot(dir) >= 0.0 {
                             counts.samples_unoccludable += 1;
                         } else if self.shadowed {
@@ -289,24 +378,32 @@ impl Integrator<'_> {
                                 continue;
                             }
                         }
-                        let weighted = jacobian * cos as f64;
-                        visible_sum += weighted;
+                        let value = integrand.eval(dir, cos, jacobian_f32);
+                        let weighted = value.map(|v| jacobian * v);
+                        for (sum, w) in visible_sum.iter_mut().zip(weighted) {
+                            *sum += w;
+                        }
                         if let Projection::Sh { .. } = self.projection {
-                            scratch.visible.push((dir, weighted));
+                            let mut padded = [0.0; 3];
+                            padded[..N].copy_from_slice(&weighted);
+                            scratch.visible.push((dir, padded));
                         }
                     }
-                    if visible_sum == 0.0 {
+                    if visible_sum.iter().all(|&s| s == 0.0) {
                         continue;
                     }
-                    let scale = self.table.solid_angle(p.texel) * FRAC_1_PI / jacobian_sum;
+                    let scale = self.table.solid_angle(p.texel) * I::NORMALISATION / jacobian_sum;
                     match self.projection {
-                        Projection::Texels => emit(p.texel, visible_sum * scale),
+                        Projection::Texels => emit(p.texel, visible_sum.map(|s| s * scale)),
                         Projection::Sh { order } => {
                             for &(dir, weighted) in &scratch.visible {
                                 formats::sh::eval(order, dir.as_dvec3(), &mut scratch.sh_values);
-                                let w = weighted * scale;
-                                for (sum, y) in scratch.sh_sum.iter_mut().zip(&scratch.sh_values) {
-                                    *sum += w * y;
+                                for c in 0..N {
+                                    let w = weighted[c] * scale;
+                                    let sums = &mut scratch.sh_sum[c * sh_len..(c + 1) * sh_len];
+                                    for (sum, y) in sums.iter_mut().zip(&scratch.sh_values) {
+                                        *sum += w * y;
+                                    }
                                 }
                             }
                         }
@@ -314,9 +411,14 @@ impl Integrator<'_> {
                 }
             }
         }
+        if I::GLOSSY {
+            counts.glossy_samples += evaluated;
+        } else {
+            counts.diffuse_samples += evaluated;
+        }
         if let Projection::Sh { .. } = self.projection {
-            for (i, &value) in scratch.sh_sum.iter().enumerate() {
-                emit(i, value);
+            for i in 0..sh_len {
+                emit(i, std::array::from_fn(|c| scratch.sh_sum[c * sh_len + i]));
             }
         }
     }

@@ -1,4 +1,4 @@
-//! # raytrace-transport: the shadowed (and interreflected) diffuse transport matrix of a scene
+//! # raytrace-transport: the shadowed (and interreflected) transport matrix of a scene
 //!
 //! Precomputed radiance transfer (Sloan, Kautz & Snyder 2002; Ng, Ramamoorthi & Hanrahan 2003
 //! for the cube-map "all-frequency" basis) splits rendering under distant lighting into a
@@ -53,9 +53,17 @@
 //! `--bounces auto` first runs the walks alone on every 16th output and takes the smallest N at
 //! which bounce N + 1 would add less than `--bounce-tolerance` of the energy
 //! ([`bounce::choose_bounces`]); the sidecar statistics give N and the energy per bounce.
-//! The rows stay diffuse: every surface is Lambertian with its base colour as albedo (vertex
-//! and pixel rows alike; the glTF roughness/metallic of a material are not used yet, see
-//! `trace::brdf` for the microfacet model).
+//! Path vertices on glossy surfaces continue by BRDF sampling (below).
+//!
+//! ## Glossy pixel rows ([`glossy`])
+//!
+//! A camera sample that hits a material other than the Lambertian "roughness 1, metallic 0"
+//! gets the view-dependent row entry_j = ∫_texel_j f(ω, ω_o) V(ω) max(0, n·ω) dω, ω_o towards
+//! the camera, f the glTF metallic–roughness BRDF (`trace::brdf::PbrBrdf`, base colour = the
+//! vertex albedo): texel-stratified samples as above, plus GGX visible-normal samples combined
+//! by multiple importance sampling (Veach 1997, §9.2) where the lobe is too sharp for the
+//! texel strata. Pixel rows stay `albedo_applied: true`. Vertex rows stay Lambertian (a
+//! vertex has no view direction; the sidecar says `"vertex_rows_brdf": "lambertian"`).
 //!
 //! ## Skipping what a scene does not need
 //!
@@ -65,7 +73,10 @@
 //! or only boxes in other directions) cost no ray — a convex object alone traces none;
 //! (c) one row per output while the transport is albedo-separable and grey, three only when
 //! colours mix ([`Plan::new`]); (d) path directions that provably escape cost no ray, and a
-//! coloured scene in which no vertex sees another surface keeps one channel.
+//! coloured scene in which no vertex sees another surface keeps one channel; (5) glossy work
+//! only for glossy materials: a Lambertian hit takes the diffuse path, draws the same random
+//! numbers and gives the same bytes as before glossy transport existed, and the statistics
+//! count diffuse and glossy hits, texel samples and BRDF samples apart.
 //!
 //! ## Ray origins
 //!
@@ -84,7 +95,8 @@
 //!
 //! ## Determinism
 //!
-//! Output o draws its random numbers from `Rng::for_stream(seed, o)` only, in a fixed order, so
+//! Output o draws its random numbers from `Rng::for_stream(seed, o)` (and, for bounce paths and
+//! BRDF samples, from two more streams of (seed, o)) only, in a fixed order, so
 //! the matrix depends on the seed and not on the thread count or schedule. Rows are produced in
 //! chunks of outputs computed in parallel and handed to a sink in order: memory is bounded by a
 //! chunk, not by the matrix.
@@ -92,6 +104,7 @@
 pub mod bounce;
 pub mod compute;
 pub mod error;
+pub mod glossy;
 pub mod integrate;
 pub mod occluders;
 pub mod spec;
@@ -100,4 +113,4 @@ pub mod texels;
 
 pub use compute::{compute, compute_matrix, Plan, Statistics};
 pub use error::TransportError;
-pub use spec::{Bounces, PixelSpec, RowSpec, TransportSpec};
+pub use spec::{Bounces, BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec};

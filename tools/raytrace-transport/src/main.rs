@@ -1,4 +1,4 @@
-//! `raytrace-transport`: the shadowed diffuse transport matrix of a scene, as a float32 `.npy`
+//! `raytrace-transport`: the shadowed transport matrix of a scene, as a float32 `.npy`
 //! (rows × basis columns) with its JSON sidecar. The algorithm lives in the library
 //! (`raytrace_transport`); this binary parses flags, loads the scene, connects the rows to a
 //! streaming `.npy` writer and maps errors to exit codes (0 ok, 2 usage or runtime error).
@@ -10,19 +10,24 @@ use formats::npy::MatrixWriter;
 use formats::scene::Scene;
 use formats::sidecar::{self, SceneRef, Sidecar};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use raytrace_transport::{PixelSpec, Plan, RowSpec, Statistics, TransportSpec};
+use raytrace_transport::{
+    BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, Plan, RowSpec, Statistics, TransportSpec,
+};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use trace::brdf::PbrBrdf;
 use trace::SceneAccel;
 
 const TOOL: &str = "raytrace-transport";
 
-/// Ray-trace the shadowed diffuse transport matrix of a scene: one row per vertex or camera
-/// pixel, one column per lighting basis function (cube-map texel or spherical harmonic).
+/// Ray-trace the shadowed transport matrix of a scene: one row per vertex or camera pixel,
+/// one column per lighting basis function (cube-map texel or spherical harmonic).
 ///
-/// Transport maps environment radiance to outgoing radiance, B = ρ/π ∫ L V max(0, n·ω) dω, so
-/// relighting is a matrix–vector product with the lighting's coefficients in the same basis.
+/// Transport maps environment radiance to outgoing radiance, B = ρ/π ∫ L V max(0, n·ω) dω for
+/// a diffuse point, so relighting is a matrix–vector product with the lighting's coefficients
+/// in the same basis. Pixel rows of glossy materials are view-dependent,
+/// ∫ L f(ω, ω_o) V max(0, n·ω) dω with ω_o towards the camera; vertex rows stay Lambertian.
 #[derive(Parser, Debug)]
 #[command(name = TOOL, version, max_term_width = 100)]
 struct Args {
@@ -30,8 +35,10 @@ struct Args {
     scene: PathBuf,
 
     /// What the rows are: `vertices` (one per mesh vertex, albedo not applied: relight
-    /// multiplies by it) or `pixels` (one per pixel of the scene camera and colour channel,
-    /// albedo applied, background included).
+    /// multiplies by it; always Lambertian, whatever the vertex's material) or `pixels` (one
+    /// per pixel of the scene camera and colour channel, albedo applied, background included;
+    /// view-dependent where a material is glossy: the glTF metallic-roughness BRDF towards the
+    /// camera, Lambertian only for roughness 1 and metallic 0).
     #[arg(long, value_enum)]
     rows: Rows,
 
@@ -66,11 +73,12 @@ struct Args {
     #[arg(long)]
     unshadowed: bool,
 
-    /// Diffuse interreflections (Sloan et al. 2002): `0` = direct light only, N = light after
-    /// up to N bounces (Mitsuba's max_depth N + 2), `auto` = until one more bounce adds less
-    /// than --bounce-tolerance of the energy (a pilot pass on every 16th output decides; the
-    /// count is in the sidecar statistics). Coloured bounce surfaces make vertex rows
-    /// 3-channel (row vertex·3 + c); vertex rows still exclude the vertex's own albedo.
+    /// Interreflections (Sloan et al. 2002): `0` = direct light only, N = light after up to N
+    /// bounces (Mitsuba's max_depth N + 2), `auto` = until one more bounce adds less than
+    /// --bounce-tolerance of the energy (a pilot pass on every 16th output decides; the count
+    /// is in the sidecar statistics). Paths continue by BRDF sampling at glossy surfaces and
+    /// cosine sampling at Lambertian ones. Coloured bounce surfaces make vertex rows 3-channel
+    /// (row vertex·3 + c); vertex rows still exclude the vertex's own albedo.
     #[arg(long, default_value = "0", value_name = "N|auto")]
     bounces: raytrace_transport::Bounces,
 
@@ -81,6 +89,22 @@ struct Args {
     /// Interreflection paths per point (stratified cosine-weighted first directions).
     #[arg(long, default_value_t = 128, value_name = "S")]
     bounce_samples: usize,
+
+    /// Glossy pixel hits: GGX visible-normal samples per hit, combined with the texel samples
+    /// by multiple importance sampling (see --brdf-sampling).
+    #[arg(long, default_value_t = 64, value_name = "N")]
+    brdf_samples: usize,
+
+    /// When glossy pixel hits add BRDF samples: `auto` = only for lobes too sharp for the
+    /// texel samples (GGX α below two texel-sample spacings, π/(2R·√texel-samples)), `mis` =
+    /// at every glossy hit, `texels` = never (texel-stratified samples only).
+    #[arg(long, value_enum, default_value_t = BrdfSamplingArg::Auto)]
+    brdf_sampling: BrdfSamplingArg,
+
+    /// Multiple-importance-sampling weights of texel and BRDF samples (Veach 1997, §9.2):
+    /// `power` (β = 2) or `balance`.
+    #[arg(long, value_enum, default_value_t = MisHeuristicArg::Power)]
+    mis_heuristic: MisHeuristicArg,
 
     /// Trace every ray, even those that provably hit nothing (a convex object alone, the sky
     /// side of a plane); the rows are the same, only slower: for measuring the skipping.
@@ -113,6 +137,19 @@ struct Args {
 enum Rows {
     Vertices,
     Pixels,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum BrdfSamplingArg {
+    Auto,
+    Mis,
+    Texels,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum MisHeuristicArg {
+    Power,
+    Balance,
 }
 
 fn main() -> ExitCode {
@@ -166,6 +203,18 @@ fn run(args: &Args) -> Result<()> {
     };
     spec.bounce_samples = args.bounce_samples;
     spec.skip_unoccludable = !args.no_skip;
+    spec.glossy = GlossySpec {
+        brdf_samples: args.brdf_samples,
+        sampling: match args.brdf_sampling {
+            BrdfSamplingArg::Auto => BrdfSampling::Auto,
+            BrdfSamplingArg::Mis => BrdfSampling::Mis,
+            BrdfSamplingArg::Texels => BrdfSampling::Texels,
+        },
+        heuristic: match args.mis_heuristic {
+            MisHeuristicArg::Power => MisHeuristic::Power,
+            MisHeuristicArg::Balance => MisHeuristic::Balance,
+        },
+    };
     // Validate before the (slow) BVH build, so bad requests fail at once.
     spec.validate(&scene)?;
     let accel = pool.install(|| SceneAccel::build(&scene));
@@ -189,7 +238,8 @@ fn run(args: &Args) -> Result<()> {
         eprintln!(
             "{TOOL}: {} rows x {} columns, {} rays in {:.2} s ({:.2} M rays/s, {:.2} M/s per thread), \
              {} texels ({} samples) skipped below the horizon, {} unoccludable samples skipped, \
-             {} bounce(s): {} bounce rays ({} skipped)",
+             {} bounce(s): {} bounce rays ({} skipped); camera hits {} diffuse / {} glossy \
+             ({} with {} BRDF samples), texel samples {} diffuse / {} glossy",
             stats.rows,
             n_cols,
             stats.rays_traced,
@@ -202,6 +252,12 @@ fn run(args: &Args) -> Result<()> {
             stats.bounces,
             stats.bounce_rays,
             stats.bounce_rays_skipped,
+            stats.diffuse_hits,
+            stats.glossy_hits,
+            stats.mis_hits,
+            stats.brdf_samples,
+            stats.diffuse_samples,
+            stats.glossy_samples,
         );
     }
     Ok(())
@@ -238,6 +294,22 @@ fn describe(args: &Args, scene: &Scene, plan: &Plan, threads: usize) -> Result<S
             "rows exclude the albedo of the vertex itself (relight multiplies by it); bounce light includes the albedos it came off"
         }),
     );
+    let glossy: Vec<&str> = scene
+        .materials
+        .iter()
+        .filter(|m| !PbrBrdf { base_color: m.base_color, roughness: m.roughness, metallic: m.metallic }.is_lambertian())
+        .map(|m| m.name.as_str())
+        .collect();
+    parameters.insert("glossy_materials".into(), json!(glossy));
+    parameters.insert("vertex_rows_brdf".into(), json!("lambertian"));
+    parameters.insert(
+        "pixel_rows_brdf".into(),
+        json!("gltf metallic-roughness (GGX, height-correlated Smith, Schlick) towards the camera; lambertian where roughness 1 and metallic 0"),
+    );
+    parameters.insert("bounce_vertex_brdf".into(), json!("material (BRDF sampling at glossy vertices, cosine at lambertian ones)"));
+    parameters.insert("brdf_samples".into(), json!(spec.glossy.brdf_samples));
+    parameters.insert("brdf_sampling".into(), json!(spec.glossy.sampling.name()));
+    parameters.insert("mis_heuristic".into(), json!(spec.glossy.heuristic.name()));
     parameters.insert("threads".into(), json!(threads));
     parameters.insert("chunk_outputs".into(), json!(plan.chunk_outputs()));
     Ok(Sidecar {

@@ -83,6 +83,64 @@ pub struct TransportSpec {
     /// Skip rays that provably hit nothing ([`crate::occluders`]); `false` traces them all
     /// (same rows, for benchmarks).
     pub skip_unoccludable: bool,
+    /// How pixel rows integrate non-Lambertian (glossy) materials ([`crate::glossy`]).
+    pub glossy: GlossySpec,
+}
+
+/// Sampling of the view-dependent transport at glossy camera hits ([`crate::glossy`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GlossySpec {
+    /// GGX visible-normal (VNDF) samples per glossy camera hit, combined with the texel
+    /// samples by multiple importance sampling, when [`GlossySpec::sampling`] asks for them.
+    pub brdf_samples: usize,
+    pub sampling: BrdfSampling,
+    pub heuristic: MisHeuristic,
+}
+
+impl Default for GlossySpec {
+    fn default() -> Self {
+        GlossySpec { brdf_samples: 64, sampling: BrdfSampling::Auto, heuristic: MisHeuristic::Power }
+    }
+}
+
+/// Whether a glossy hit adds BRDF samples to the texel-stratified ones.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BrdfSampling {
+    /// Only where it pays: lobes too sharp for the texel strata to resolve
+    /// ([`crate::glossy::lobe_is_sharp`]).
+    Auto,
+    /// At every glossy hit (MIS with the texel samples).
+    Mis,
+    /// Never: texel-stratified samples only.
+    Texels,
+}
+
+/// The multiple-importance-sampling weights of Veach 1997, §9.2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MisHeuristic {
+    /// w_i = n_i p_i / Σ_k n_k p_k (§9.2.2).
+    Balance,
+    /// w_i = (n_i p_i)² / Σ_k (n_k p_k)², the power heuristic with β = 2 (§9.2.4).
+    Power,
+}
+
+impl BrdfSampling {
+    pub fn name(self) -> &'static str {
+        match self {
+            BrdfSampling::Auto => "auto",
+            BrdfSampling::Mis => "mis",
+            BrdfSampling::Texels => "texels",
+        }
+    }
+}
+
+impl MisHeuristic {
+    pub fn name(self) -> &'static str {
+        match self {
+            MisHeuristic::Balance => "balance",
+            MisHeuristic::Power => "power",
+        }
+    }
 }
 
 /// How many diffuse interreflections the rows include.
@@ -146,6 +204,7 @@ impl TransportSpec {
             bounces: Bounces::Fixed(0),
             bounce_samples: 64,
             skip_unoccludable: true,
+            glossy: GlossySpec::default(),
         }
     }
 
@@ -161,6 +220,9 @@ impl TransportSpec {
         }
         if self.bounce_samples == 0 {
             return Err(TransportError::ZeroSamples("--bounce-samples"));
+        }
+        if self.glossy.brdf_samples == 0 {
+            return Err(TransportError::ZeroSamples("--brdf-samples"));
         }
         if let Bounces::Auto { tolerance } = self.bounces {
             if !(tolerance > 0.0 && tolerance < 1.0) {

@@ -184,3 +184,43 @@ fn bad_bounce_flags_exit_2() {
     assert_fails("unshadowed-bounces", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--unshadowed"], &["--unshadowed"]);
     assert_fails("zero-bounce-samples", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--bounce-samples", "0"], &["--bounce-samples"]);
 }
+
+#[test]
+fn glossy_flags_are_documented_and_checked() {
+    let o = run(&["--help"]);
+    let help = String::from_utf8(o.stdout).unwrap();
+    for flag in ["--brdf-samples", "--brdf-sampling", "--mis-heuristic", "always Lambertian"] {
+        assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
+    }
+    let gltf = asset("bunny/bunny_on_plane.gltf");
+    let gltf = gltf.to_str().unwrap();
+    assert_fails("zero-brdf-samples", &[gltf, "--rows", "pixels", "--basis", "cube:4", "--brdf-samples", "0"], &["--brdf-samples"]);
+    // A value clap rejects: its usage error, exit 2.
+    let o = run(&[gltf, "--rows", "pixels", "--basis", "cube:4", "--mis-heuristic", "max", "-o", "unused.npy"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--mis-heuristic"), "{}", stderr(&o));
+}
+
+/// The sidecar says which BRDF the rows use, and a Lambertian scene counts no glossy work.
+#[test]
+fn sidecar_names_the_brdfs_and_counts_glossy_work() {
+    let dir = scratch("glossy");
+    let out = dir.join("T.npy");
+    let o = run(&[
+        asset("bunny/bunny_on_plane.gltf").to_str().unwrap(),
+        "--rows", "pixels", "--basis", "cube:4", "--width", "8", "--pixel-samples", "1", "--quiet",
+        "-o", out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(formats::sidecar::sidecar_path(&out)).unwrap()).unwrap();
+    let (parameters, stats) = (&json["parameters"], &json["statistics"]);
+    assert_eq!(parameters["vertex_rows_brdf"], "lambertian");
+    assert_eq!(parameters["glossy_materials"], serde_json::json!([]));
+    assert_eq!(parameters["brdf_sampling"], "auto");
+    assert_eq!(parameters["mis_heuristic"], "power");
+    assert_eq!(stats["glossy_hits"], 0);
+    assert_eq!(stats["glossy_samples"], 0);
+    assert_eq!(stats["brdf_samples"], 0);
+    assert!(stats["diffuse_hits"].as_u64().unwrap() > 0 && stats["diffuse_samples"].as_u64().unwrap() > 0);
+}
