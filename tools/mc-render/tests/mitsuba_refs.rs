@@ -1,6 +1,8 @@
-//! mc-render against the Mitsuba 3 references (`assets/refs/`, see `refs.json`): the bunny on
-//! its plane under `courtyard.exr`, 256×256 through the scene camera, direct light (depth 2)
-//! and one interreflection (depth 3), compared inside `bunny_mask.exr`.
+//! mc-render against the Mitsuba 3 references (`assets/refs/`, see `refs.json`), 256×256
+//! through each scene's camera: the bunny on its plane under `courtyard.exr`, direct light
+//! (depth 2) and one interreflection (depth 3), compared inside `bunny_mask.exr`; the Cornell
+//! box lit by its KHR_lights_punctual point light, direct (depth 2) and converged global
+//! illumination (depth −1), compared inside `cornell_mask.exr`.
 //!
 //! Agreement is judged against the noise, measured rather than assumed: two renders with
 //! different seeds give our noise (rmse(a, b)/√2 per render), `refs.json` gives the
@@ -62,24 +64,17 @@ fn agreement(a: &RgbImage, b: &RgbImage, reference: &RgbImage, mask: &[usize], n
     Agreement { rel_rmse, tolerance, block_rel_rmse, block_tolerance }
 }
 
-fn check(name: &str, depth: u32) {
-    let scene = Scene::load(&asset("bunny/bunny_on_plane.gltf")).unwrap();
+/// Renders `scene` twice (seeds 1, 2) and checks both agreements against `refs/{name}.exr`.
+fn check(name: &str, scene: &str, lighting: &Lighting, mask: &str, max_depth: MaxDepth, spp: usize) {
+    let scene = Scene::load(&asset(scene)).unwrap();
     let accel = SceneAccel::build(&scene);
-    let env = Lighting::from(Environment::new(LatLongMap::read(&asset("envmaps/courtyard.exr")).unwrap()));
     let reference = read_rgb(&asset(&format!("refs/{name}.exr"))).unwrap();
-    let mask = mask_pixels(&read_rgb(&asset("refs/bunny_mask.exr")).unwrap());
+    let mask = mask_pixels(&read_rgb(&asset(mask)).unwrap());
     assert!(mask.len() > 10_000, "mask has {} pixels", mask.len());
 
-    let settings = |seed| RenderSettings {
-        width: 256,
-        height: 256,
-        camera: 0,
-        spp: SPP,
-        max_depth: MaxDepth::Limited(depth),
-        seed,
-    };
-    let a = render(&scene, &accel, &env, &settings(1), &|| {}).unwrap();
-    let b = render(&scene, &accel, &env, &settings(2), &|| {}).unwrap();
+    let settings = |seed| RenderSettings { width: 256, height: 256, camera: 0, spp, max_depth, seed };
+    let a = render(&scene, &accel, lighting, &settings(1), &|| {}).unwrap();
+    let b = render(&scene, &accel, lighting, &settings(2), &|| {}).unwrap();
     let r = agreement(&a, &b, &reference, &mask, noise_ref(name));
     eprintln!(
         "{name}: rel RMSE {:.4} (tolerance {:.4}); 16×16-block rel RMSE {:.4} (tolerance {:.4})",
@@ -89,12 +84,40 @@ fn check(name: &str, depth: u32) {
     assert!(r.block_rel_rmse <= r.block_tolerance, "{name}: block rel RMSE {} > {}", r.block_rel_rmse, r.block_tolerance);
 }
 
+fn courtyard() -> Lighting {
+    Lighting::from(Environment::new(LatLongMap::read(&asset("envmaps/courtyard.exr")).unwrap()))
+}
+
+/// The Cornell box's own point light (refs.json lists the same one).
+fn cornell_light() -> Lighting {
+    let scene = Scene::load(&asset("cornell/cornell_box.gltf")).unwrap();
+    assert_eq!(scene.lights.len(), 1);
+    let light = &scene.lights[0];
+    assert_eq!((light.position, light.intensity, light.color), ([0.278, 0.45, 0.279], 0.5, [1.0; 3]));
+    Lighting { environment: None, punctual: scene.lights }
+}
+
 #[test]
 fn direct_light_agrees_with_mitsuba() {
-    check("bunny_courtyard_direct", 2);
+    let bunny = "bunny/bunny_on_plane.gltf";
+    check("bunny_courtyard_direct", bunny, &courtyard(), "refs/bunny_mask.exr", MaxDepth::Limited(2), SPP);
 }
 
 #[test]
 fn one_bounce_agrees_with_mitsuba() {
-    check("bunny_courtyard_onebounce", 3);
+    let bunny = "bunny/bunny_on_plane.gltf";
+    check("bunny_courtyard_onebounce", bunny, &courtyard(), "refs/bunny_mask.exr", MaxDepth::Limited(3), SPP);
+}
+
+#[test]
+fn cornell_point_light_direct_agrees_with_mitsuba() {
+    let cornell = "cornell/cornell_box.gltf";
+    // Direct light from a point light is noise-free but for the pixel footprint: 4 spp suffice.
+    check("cornell_point_direct", cornell, &cornell_light(), "refs/cornell_mask.exr", MaxDepth::Limited(2), 4);
+}
+
+#[test]
+fn cornell_point_light_global_illumination_agrees_with_mitsuba() {
+    let cornell = "cornell/cornell_box.gltf";
+    check("cornell_point_full", cornell, &cornell_light(), "refs/cornell_mask.exr", MaxDepth::Unlimited, 4);
 }

@@ -398,9 +398,9 @@ impl Integrator<'_> {
                         Projection::Sh { order } => {
                             for &(dir, weighted) in &scratch.visible {
                                 formats::sh::eval(order, dir.as_dvec3(), &mut scratch.sh_values);
-                                for c in 0..N {
-                                    let w = weighted[c] * scale;
-                                    let sums = &mut scratch.sh_sum[c * sh_len..(c + 1) * sh_len];
+                                let channels = scratch.sh_sum.chunks_exact_mut(sh_len).zip(&weighted[..N]);
+                                for (sums, weighted) in channels {
+                                    let w = weighted * scale;
                                     for (sum, y) in sums.iter_mut().zip(&scratch.sh_values) {
                                         *sum += w * y;
                                     }
