@@ -36,6 +36,10 @@ DEMO_RES ?= 128
 THREADS ?= $(shell nproc)
 
 .PHONY: all demo test bench tools check-tools clean FORCE
+
+# $(call json_number,KEY,FILE): the first number stored under "KEY" in a JSON file (the demo
+# needs neither jq nor Python).
+json_number = sed -n "s/.*\"$(1)\": *\([-0-9.eE+]*\).*/\1/p" $(2) | head -1
 all: tools
 
 $(addprefix $(BIN)/,$(TOOLS)) &: FORCE
@@ -44,9 +48,11 @@ $(addprefix $(BIN)/,$(TOOLS)) &: FORCE
 tools: $(addprefix $(BIN)/,$(TOOLS))
 
 include pipelines/first-light.mk
+include pipelines/wavelet.mk
 
 demo: $(DEMO_OUTPUTS)
 	@cat $(OUT)/report.txt
+	@echo; cat $(OUT)/wavelet_report.txt
 	@echo "images: $(OUT)/*.png"
 
 # Tests: everything in the `ci` profile (optimised, debug assertions on, quick to build).

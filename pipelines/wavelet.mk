@@ -41,16 +41,16 @@ WL_IMAGES := $(foreach k,$(WL_TERMS),$(foreach s,$(WL_SELECT),wavelet_K$(k)_$(s)
 # against mc-render, relight ms/frame; and the model's size.
 $(OUT)/wavelet_report.txt: $(addprefix $(OUT)/,$(addsuffix .exr,$(WL_IMAGES))) $(OUT)/cube32_pixels.exr \
     $(OUT)/mc_reference.exr $(IMGCMP)
-	@{ printf 'wavelet model %s: %s\n' "$(WL_KEEP)" "$$(python3 -c 'import json,sys; s=json.load(open(sys.argv[1]))["statistics"]; \
-	    print("%.0f coefficients/row, transport error %.2e, %d -> %d bytes (%.1fx; packed %.1fx)" % (s["nnz_per_row"], \
-	    s["relative_frobenius_error"], s["dense_f32_bytes"], s["npz_bytes"], s["compression_ratio"], s["packed_compression_ratio"]))' \
-	    $(OUT)/T_haar32_pixels.npz.json)"; \
+	@{ j=$(OUT)/T_haar32_pixels.npz.json; \
+	  printf 'wavelet model %s: %s coefficients/row, transport error %s, %s -> %s bytes (%sx; packed %sx)\n' "$(WL_KEEP)" \
+	    $$(for k in nnz_per_row relative_frobenius_error dense_f32_bytes npz_bytes compression_ratio packed_compression_ratio; do \
+	      $(call json_number,$$k,$$j); done); \
 	  printf '%-26s %-24s %-24s %s\n' image "vs cube32 (uncompressed)" "vs mc-render $(MC_SPP) spp" "relight ms/frame (median of 16)"; \
 	  for i in $(WL_IMAGES); do \
 	    cube=$$($(IMGCMP) $(OUT)/$$i.exr $(OUT)/cube32_pixels.exr --mask $(MITSUBA_MASK) | cut -d' ' -f1-2); \
 	    mc=$$($(IMGCMP) $(OUT)/$$i.exr $(OUT)/mc_reference.exr --mask $(MITSUBA_MASK) | cut -d' ' -f1-2); \
-	    ms=$$(python3 -c 'import json,sys; m=json.load(open(sys.argv[1]))["median_ms"]; \
-	      print("projection %.1f, synthesis %.1f, total %.1f" % (m["projection"], m["synthesis"], m["total"]))' $(OUT)/$$i.timings.json); \
+	    ms=$$(printf 'projection %.1f, synthesis %.1f, total %.1f' $$(for k in projection synthesis total; do \
+	      $(call json_number,$$k,$(OUT)/$$i.timings.json); done)); \
 	    printf '%-26s %-24s %-24s %s\n' "$$i" "$$cube" "$$mc" "$$ms"; \
 	  done; } > $@.tmp && mv $@.tmp $@
 

@@ -1,7 +1,8 @@
 //! Bench helper: error and speed versus kept coefficients from one precompute. Loads a model
 //! built with a large `--keep-top`, re-selects every row to each K (`DtitModel::truncated`),
 //! relights the scene's own lights (or frame 0 of a LIGHTS.json) and writes
-//! `OUTDIR/k<K>_{direct,indirect,total}.exr`, then prints one CSV line per K:
+//! `OUTDIR/k<K>_{direct,indirect,total}.{exr,png}` (the PNGs side by side are the artefact
+//! sheet: blocky indirect light at small K), then prints one CSV line per K:
 //! `keep,nnz,bytes,shadow_ms,transform_ms,matvec_ms,wall_ms,cpu_ms,total_rel_rmse,
 //! indirect_rel_rmse,direct_rel_rmse` (timings per frame, mean over FRAMES frames; cpu_ms is
 //! process CPU time per frame from /proc/self/stat, which a busy machine does not inflate the
@@ -11,7 +12,7 @@
 //! `dtit_sweep SCENE DTIT.npz OUTDIR K1,K2,... [THREADS] [FRAMES] [REF_DIRECT REF_FULL MASK]`
 
 use dtit_build::{DtitModel, Keep};
-use formats::image::{read_rgb, write_exr};
+use formats::image::{read_rgb, write_exr, write_png};
 use formats::scene::Scene;
 use std::path::Path;
 use std::time::Instant;
@@ -59,6 +60,7 @@ fn main() -> Result<(), Error> {
             let frame = relighter.relight(&lights);
             for (what, image) in [("direct", &frame.direct), ("indirect", &frame.indirect), ("total", &frame.total)] {
                 write_exr(&outdir.join(format!("k{k}_{what}.exr")), image)?;
+                write_png(&outdir.join(format!("k{k}_{what}.png")), image, 0.0)?;
             }
             let (mut s, mut t, mut v) = (0.0, 0.0, 0.0);
             let (start, cpu_start) = (Instant::now(), cpu_ms());

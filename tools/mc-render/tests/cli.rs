@@ -27,7 +27,7 @@ fn help_renders_every_flag() {
     assert!(out.status.success());
     let help = String::from_utf8(out.stdout).unwrap();
     for flag in [
-        "--env", "--rotate-y", "--width", "--height", "--camera", "--spp", "--max-depth", "--seed", "--threads",
+        "--env", "--lights", "--light-frame", "--scene-lights", "--rotate-y", "--width", "--height", "--camera", "--spp", "--max-depth", "--seed", "--threads",
         "--quiet", "--output", "--png", "--exposure", "--sidecar-stats", "--version",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
@@ -145,4 +145,79 @@ fn renders_an_exr_png_and_sidecar_independent_of_threads() {
     assert_eq!(sidecar.parameters["max_depth"], 3);
     assert_eq!(sidecar.parameters["seed"], 5);
     assert!(sidecar.statistics["seconds"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn scene_lights_light_the_cornell_box_without_an_environment() {
+    let dir = temp_dir("cornell");
+    let out_exr = dir.join("cornell.exr");
+    let out = mc_render(&[
+        s(&asset("cornell/cornell_box.gltf")),
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--spp",
+        "1",
+        "--quiet",
+        "-o",
+        s(&out_exr),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let image = formats::image::read_rgb(&out_exr).unwrap();
+    assert!(image.pixels.iter().any(|p| p[0] > 0.0), "the point light must light the box");
+    let sidecar = formats::sidecar::read(&formats::sidecar::sidecar_path(&out_exr)).unwrap();
+    assert_eq!(sidecar.parameters["punctual_lights"].as_array().map(Vec::len), Some(1));
+    assert!(sidecar.parameters["environment"].is_null());
+}
+
+#[test]
+fn no_light_at_all_is_a_usage_error() {
+    let dir = temp_dir("nolight");
+    let out_exr = dir.join("out.exr");
+    let out = mc_render(&[s(&asset("bunny/bunny_on_plane.gltf")), "--quiet", "-o", s(&out_exr)]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bunny_on_plane.gltf") && err.contains("--env") && err.contains("--lights"), "{err}");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+}
+
+#[test]
+fn lights_file_frames_replace_the_scene_lights_and_a_missing_frame_is_an_error() {
+    let dir = temp_dir("lightsfile");
+    let lights = dir.join("LIGHTS.json");
+    // Frame 0: dark (no lights); frame 1: a point light under the ceiling.
+    std::fs::write(&lights, r#"[[], [{"type": "point", "position": [0.278, 0.5, 0.279], "intensity": 0.3}]]"#).unwrap();
+    let render_frame = |frame: &str, name: &str| {
+        let out_exr = dir.join(format!("{name}.exr"));
+        let out = mc_render(&[
+            s(&asset("cornell/cornell_box.gltf")),
+            "--lights",
+            s(&lights),
+            "--light-frame",
+            frame,
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--spp",
+            "1",
+            "--quiet",
+            "-o",
+            s(&out_exr),
+        ]);
+        (out, out_exr)
+    };
+    let (out, exr) = render_frame("1", "lit");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(formats::image::read_rgb(&exr).unwrap().pixels.iter().any(|p| p[1] > 0.0));
+    // A dark frame and no environment: nothing emits light.
+    let (out, exr) = render_frame("0", "dark");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!exr.exists());
+    let (out, exr) = render_frame("2", "missing");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("LIGHTS.json") && err.contains("2 frame"), "{err}");
+    assert!(!exr.exists());
 }

@@ -93,7 +93,9 @@ fn cornell_light() -> Lighting {
     let scene = Scene::load(&asset("cornell/cornell_box.gltf")).unwrap();
     assert_eq!(scene.lights.len(), 1);
     let light = &scene.lights[0];
-    assert_eq!((light.position, light.intensity, light.color), ([0.278, 0.45, 0.279], 0.5, [1.0; 3]));
+    let near = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+    assert!(near(&light.position, &[0.278, 0.45, 0.279]) && near(&[light.intensity], &[0.5]), "{light:?}");
+    assert!(near(&light.color, &[1.0; 3]) && light.kind == formats::scene::LightKind::Point, "{light:?}");
     Lighting { environment: None, punctual: scene.lights }
 }
 
