@@ -70,8 +70,24 @@ check-tools:
 	    echo "make test needs idiff: run  sudo apt-get install -y openimageio-tools" >&2; exit 2; \
 	  fi; }
 
-bench: tools
+# Each benchmark runs its peer side by side in the same run and writes raw CSV under
+# bench/results/ (Python scripts there may pip-install numpy/scipy/scikit-learn/PyWavelets/
+# embreex; nothing else in relume needs Python).
+BENCHES := bench-first-light bench-embree bench-wavelet bench-cpca bench-bounces bench-dtit
+.PHONY: bench $(BENCHES)
+bench: $(BENCHES)
+bench-first-light: tools
 	bench/first-light.sh
+bench-embree:
+	bench/embree/run.sh
+bench-wavelet: tools
+	bench/wavelet/k_sweep.sh
+bench-cpca: tools
+	bench/cpca/run.sh
+bench-bounces: tools
+	bench/bounces/run.sh && bench/bounces/glossy.sh
+bench-dtit: tools
+	bench/dtit/run.sh
 
 clean:
 	rm -rf out bench/results/tmp

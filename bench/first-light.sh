@@ -27,7 +27,7 @@ command -v /usr/bin/time >/dev/null || { echo "bench needs GNU time: apt-get ins
 measure() {
   local log=$TMP/time.log
   /usr/bin/time -f '%e %M' -o "$log" "$@" >/dev/null
-  awk '{printf "%s %.1f", $1, $2/1024}' "$log"
+  awk '{printf "%s %.1f\n", $1, $2/1024}' "$log"
 }
 relrmse() { "$BIN/img-compare" "$1" "$2" --mask "$MASK" | awk '{print $2}'; }
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2], {}, {'d': d}))" "$1" "$2"; }
@@ -35,7 +35,7 @@ json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval
 echo "machine: $(nproc) cores, $(awk '/MemTotal/{printf "%.0f GiB", $2/1048576}' /proc/meminfo), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)" >&2
 
 # Ground truth for the error columns: a long mc-render (independent of the transport code).
-REF=$TMP/mc_ref.exr
+REF=$TMP/mc_ref_$RES.exr
 if [ ! -f "$REF" ]; then
   echo "reference: mc-render 4096 spp ..." >&2
   "$BIN/mc-render" "$SCENE" --env "$ENV" --width "$RES" --height "$RES" --spp 4096 --seed 1 \

@@ -3,17 +3,21 @@
 # iterative CPCA), and relit from the model (`relight MODEL.npz`, which projects the lighting
 # once per frame onto every cluster mean and basis vector, then R multiply-adds per row).
 #
-# Variables (from the Makefile): RAYTRACE CLUSTER PCAFIT RELIGHT OUT, and SCENE ENV DEMO_RES
-# THREADS TIMED. Knobs: CPCA_K (clusters), CPCA_R (components), CPCA_ITER (iterative passes),
-# CPCA_BASES (transport bases, as file tags sh10 / cube16).
+# Variables (from the Makefile and pipelines/first-light.mk, included before this file):
+# RAYTRACE CLUSTER PCAFIT RELIGHT IMGCMP OUT SCENE ENV DEMO_RES THREADS TIMED MITSUBA_MASK and the
+# rule for $(OUT)/mc_reference.exr. Knobs: CPCA_K (clusters), CPCA_R (components), CPCA_ITER
+# (iterative passes), CPCA_BASES (transport bases, as file tags sh10 / cube16). The default is
+# SH order 10 only, which runs in well under a minute on 2 cores; cube16 adds ~1.5 min (its
+# iterative fit reassigns 6064 rows of 1536 columns against 64 × 9 vectors per pass).
 #
-# `relight MODEL.npz --env ENV` on a pca-model is the interface the issue specifies (relight reads
-# the model with pca_fit::PcaModel::read); the last rule assumes it.
+# `make cpca` builds $(OUT)/cpca/report.txt: per model the transport's relative squared error,
+# the storage, the relit image's relative RMSE (in the Mitsuba mask) against the uncompressed
+# transport relit and against mc-render, and relight's median ms/frame.
 
 CPCA_K ?= 64
 CPCA_R ?= 8
 CPCA_ITER ?= 10
-CPCA_BASES ?= sh10 cube16
+CPCA_BASES ?= sh10
 CPCA_OUT := $(OUT)/cpca
 CPCA_COMMON := --threads $(THREADS)
 CPCA_RES := --width $(DEMO_RES) --height $(DEMO_RES)
@@ -46,17 +50,41 @@ $(CPCA_OUT)/%.exr: $(CPCA_OUT)/%.npz $(ENV) $(RELIGHT)
 	@$(TIMED) "relight cpca $*" $(RELIGHT) $< --env $(ENV) $(CPCA_RES) --frames 16 $(CPCA_COMMON) --quiet \
 	  -o $@ --png $(CPCA_OUT)/$*.png --timings $(CPCA_OUT)/$*.timings.json
 
+# ---- the uncompressed transport relit, the reference for what compression costs ----------
+$(CPCA_OUT)/dense_%.exr: $(CPCA_OUT)/T_%_vertices.npy $(ENV) $(RELIGHT)
+	@$(TIMED) "relight dense $*" $(RELIGHT) $< --env $(ENV) $(CPCA_RES) $(CPCA_COMMON) --quiet -o $@
+
 CPCA_MODELS := $(foreach b,$(CPCA_BASES),$(foreach m,static iterative,$(m)_$(b)_k$(CPCA_K)_r$(CPCA_R)))
+# The models, labels and transport are reached through pattern rules only: keep them (make would
+# delete them as intermediates, and rebuild them on the next run).
+.SECONDARY: $(addprefix $(CPCA_OUT)/,$(addsuffix .npz,$(CPCA_MODELS))) \
+    $(foreach b,$(CPCA_BASES),$(CPCA_OUT)/T_$(b)_vertices.npy $(CPCA_OUT)/labels_$(b)_k$(CPCA_K).npy)
+# The value of a one-line `"key": value,` JSON member.
+cpca_value := sed -E 's/^[^:]*: *//; s/,$$//'
 
 # One line per model: relative squared error of the transport and storage (from pca-fit's
-# report), relight ms/frame (from relight's timings).
-$(CPCA_OUT)/report.txt: $(addprefix $(CPCA_OUT)/,$(addsuffix .exr,$(CPCA_MODELS)))
-	@{ printf '%-28s %14s %12s %s\n' model rel_sq_error bytes "relight timings"; \
+# report), relative RMSE of the image in the mask against the dense relight and mc-render,
+# relight's median synthesis and total ms/frame.
+$(CPCA_OUT)/report.txt: $(addprefix $(CPCA_OUT)/,$(addsuffix .exr,$(CPCA_MODELS))) \
+    $(foreach b,$(CPCA_BASES),$(CPCA_OUT)/dense_$(b).exr) $(OUT)/mc_reference.exr $(IMGCMP)
+	@{ printf '%-26s %12s %10s %12s %12s %10s %10s\n' model rel_sq_error bytes img_vs_dense img_vs_mc synth_ms total_ms; \
 	  for m in $(CPCA_MODELS); do \
-	    err=$$(grep -m1 '^  "relative_squared_error"' $(CPCA_OUT)/$$m.report.json | tr -dc '0-9.e+-'); \
-	    bytes=$$(grep -m1 '^  "storage_bytes"' $(CPCA_OUT)/$$m.report.json | tr -dc '0-9'); \
-	    printf '%-28s %14s %12s ' $$m "$$err" "$$bytes"; \
-	    tr -d '\n ' < $(CPCA_OUT)/$$m.timings.json | head -c 200; echo; \
+	    b=$$(echo $$m | cut -d_ -f2); \
+	    err=$$(grep -m1 '^  "relative_squared_error"' $(CPCA_OUT)/$$m.report.json | $(cpca_value)); \
+	    bytes=$$(grep -m1 '^  "storage_bytes"' $(CPCA_OUT)/$$m.report.json | $(cpca_value)); \
+	    vd=$$($(IMGCMP) $(CPCA_OUT)/$$m.exr $(CPCA_OUT)/dense_$$b.exr --mask $(MITSUBA_MASK) | cut -d' ' -f2); \
+	    vm=$$($(IMGCMP) $(CPCA_OUT)/$$m.exr $(OUT)/mc_reference.exr --mask $(MITSUBA_MASK) | cut -d' ' -f2); \
+	    synth=$$(grep -m1 '"synthesis"' $(CPCA_OUT)/$$m.timings.json | $(cpca_value)); \
+	    total=$$(grep -m1 '"total"' $(CPCA_OUT)/$$m.timings.json | $(cpca_value)); \
+	    printf '%-26s %12.4e %10s %12s %12s %10.3f %10.3f\n' $$m "$$err" "$$bytes" "$$vd" "$$vm" "$$synth" "$$total"; \
+	  done; \
+	  for b in $(CPCA_BASES); do \
+	    printf '%-26s %12s %10s %12s %12s\n' dense_$$b 0 $$(( $$(stat -c %s $(CPCA_OUT)/T_$${b}_vertices.npy) )) 0 \
+	      "$$($(IMGCMP) $(CPCA_OUT)/dense_$$b.exr $(OUT)/mc_reference.exr --mask $(MITSUBA_MASK) | cut -d' ' -f2)"; \
 	  done; } > $@.tmp && mv $@.tmp $@
+
+.PHONY: cpca
+cpca: $(CPCA_OUT)/report.txt
+	@cat $<
 
 DEMO_OUTPUTS += $(CPCA_OUT)/report.txt

@@ -22,6 +22,7 @@ pub mod envmap;
 pub mod error;
 pub mod haar;
 pub mod image;
+pub mod lights;
 pub mod npy;
 pub mod npz;
 pub mod scene;

@@ -3,7 +3,7 @@
 //! relights the scene's own lights (or frame 0 of a LIGHTS.json) and writes
 //! `OUTDIR/k<K>_{direct,indirect,total}.{exr,png}` (the PNGs side by side are the artefact
 //! sheet: blocky indirect light at small K), then prints one CSV line per K:
-//! `keep,nnz,bytes,shadow_ms,transform_ms,matvec_ms,wall_ms,cpu_ms,total_rel_rmse,
+//! `keep,nnz,bytes,shadow_rays,shadow_ms,transform_ms,matvec_ms,wall_ms,cpu_ms,total_rel_rmse,
 //! indirect_rel_rmse,direct_rel_rmse` (timings per frame, mean over FRAMES frames; cpu_ms is
 //! process CPU time per frame from /proc/self/stat, which a busy machine does not inflate the
 //! way it does wall time; errors by `img_compare::compare` inside MASK against REF_FULL,
@@ -53,7 +53,7 @@ fn main() -> Result<(), Error> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     pool.install(|| -> Result<(), Error> {
         let accel = trace::SceneAccel::build(&scene);
-        println!("keep,nnz,bytes,shadow_ms,transform_ms,matvec_ms,wall_ms,cpu_ms,total_rel_rmse,indirect_rel_rmse,direct_rel_rmse");
+        println!("keep,nnz,bytes,shadow_rays,shadow_ms,transform_ms,matvec_ms,wall_ms,cpu_ms,total_rel_rmse,indirect_rel_rmse,direct_rel_rmse");
         for &k in &keeps {
             let m = model.truncated(Keep::Top(k));
             let relighter = m.bind(&scene, &accel)?;
@@ -84,7 +84,7 @@ fn main() -> Result<(), Error> {
                 }
                 None => ",,".into(),
             };
-            println!("{k},{},{bytes},{:.3},{:.3},{:.3},{wall:.3},{cpu:.3},{errors}", m.nnz(), s / n, t / n, v / n);
+            println!("{k},{},{bytes},{},{:.3},{:.3},{:.3},{wall:.3},{cpu:.3},{errors}", m.nnz(), frame.timings.shadow_rays, s / n, t / n, v / n);
         }
         Ok(())
     })

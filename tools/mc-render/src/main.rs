@@ -28,8 +28,8 @@ struct Cli {
     /// Optional when the scene has KHR_lights_punctual lights or --lights is given.
     #[arg(long, value_name = "ENV")]
     env: Option<PathBuf>,
-    /// Point/spot lights (LIGHTS.json: a list of lights, or a list of per-frame lists; see
-    /// dtit-build). They replace the scene's KHR_lights_punctual lights. Without --lights and
+    /// Point/spot lights (LIGHTS.json: a list of lights, or a list of per-frame lists; format in
+    /// formats::lights). They replace the scene's KHR_lights_punctual lights. Without --lights and
     /// --env the scene's own lights are used.
     #[arg(long, value_name = "LIGHTS.json")]
     lights: Option<PathBuf>,
@@ -193,7 +193,7 @@ fn run(cli: &Cli) -> Result<()> {
 /// no `--env` is given or `--scene-lights` asks for them, else none.
 fn punctual_lights(cli: &Cli, scene: &Scene) -> Result<Vec<PunctualLight>> {
     if let Some(path) = &cli.lights {
-        let frames = dtit_build::read_lights(path).with_context(|| format!("reading lights {}", path.display()))?;
+        let frames = formats::lights::read_lights(path).with_context(|| format!("reading lights {}", path.display()))?;
         let count = frames.len();
         return frames.into_iter().nth(cli.light_frame).with_context(|| {
             format!("{}: --light-frame {} but the file has {count} frame(s)", path.display(), cli.light_frame)

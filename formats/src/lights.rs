@@ -1,4 +1,5 @@
-//! `LIGHTS.json`: punctual lights given by hand, for one frame or a sequence.
+//! `LIGHTS.json`: punctual lights given by hand, for one frame or a sequence (read by
+//! `relight`/`dtit-build` and by `mc-render`, so it lives with the other file formats).
 //!
 //! The file is either a list of lights (one frame) or a list of such lists (one per frame; a
 //! frame's list may be empty: a dark frame). A light is an object with the fields of a glTF
@@ -13,12 +14,12 @@
 //! | `intensity` | default 1 | ≥ 0; `intensity × color` is the radiant intensity |
 //! | `innerConeAngle`, `outerConeAngle` | defaults 0, π/4 | spot cone, radians, 0 ≤ inner < outer ≤ π/2; also accepted nested as glTF does: `"spot": {"innerConeAngle": …, "outerConeAngle": …}` |
 //! | `name` | optional | |
-//! | `range` | optional | > 0; no light beyond it ([`trace::lights`]) |
+//! | `range` | optional | > 0; no light beyond it (see `trace::lights`) |
 //!
 //! Unknown fields are errors (a misspelt `"intesity"` must not silently become 1).
 
-use crate::error::{DtitError, Result};
-use formats::scene::{LightKind, PunctualLight};
+use crate::{FormatError, Result};
+use crate::scene::{LightKind, PunctualLight};
 use serde::Deserialize;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 use std::path::Path;
@@ -49,7 +50,7 @@ struct SpotCone {
 /// Parses a LIGHTS.json text into one list of lights per frame (`source` names the file in
 /// errors). A single list gives one frame.
 pub fn parse_lights(text: &str, source: &Path) -> Result<Vec<Vec<PunctualLight>>> {
-    let fail = |what: String| DtitError::Lights { path: source.to_path_buf(), what };
+    let fail = |what: String| FormatError::invalid(source, what);
     let value: serde_json::Value = serde_json::from_str(text).map_err(|e| fail(format!("not valid JSON: {e}")))?;
     let serde_json::Value::Array(items) = &value else {
         return Err(fail("expected a list of lights or a list of per-frame lists".into()));
@@ -86,7 +87,7 @@ pub fn parse_lights(text: &str, source: &Path) -> Result<Vec<Vec<PunctualLight>>
 
 /// Reads and parses a LIGHTS.json file.
 pub fn read_lights(path: &Path) -> Result<Vec<Vec<PunctualLight>>> {
-    let text = std::fs::read_to_string(path).map_err(|e| formats::FormatError::io(path, e))?;
+    let text = std::fs::read_to_string(path).map_err(|e| FormatError::io(path, e))?;
     parse_lights(&text, path)
 }
 
