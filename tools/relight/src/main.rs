@@ -200,7 +200,9 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         layout.basis.to_string(),
         model.describe(),
     );
-    eprintln!("relight: {}", report.summary());
+    if !args.quiet {
+        eprintln!("relight: {}", report.summary());
+    }
 
     formats::image::write_exr(&args.output, &image).context("writing the image")?;
     let out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
