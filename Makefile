@@ -49,10 +49,12 @@ tools: $(addprefix $(BIN)/,$(TOOLS))
 
 include pipelines/first-light.mk
 include pipelines/wavelet.mk
+include pipelines/cpca.mk
 
 demo: $(DEMO_OUTPUTS)
 	@cat $(OUT)/report.txt
 	@echo; cat $(OUT)/wavelet_report.txt
+	@echo; cat $(OUT)/cpca/report.txt
 	@echo "images: $(OUT)/*.png"
 
 # Tests: everything in the `ci` profile (optimised, debug assertions on, quick to build).
