@@ -101,9 +101,14 @@ impl LatLongMap {
     /// first/last row's centre to the pole) — the reference renderer's lookup.
     pub fn radiance_bilinear(&self, dir: DVec3) -> [f32; 3] {
         let (u, v) = Self::uv(dir);
+        self.radiance_bilinear_uv(u, v)
+    }
+    /// [`LatLongMap::radiance_bilinear`] at lat-long coordinates (u, v) (u taken modulo 1), for
+    /// callers that already know them (a rotated lookup is then a shift of u, with no trigonometry).
+    pub fn radiance_bilinear_uv(&self, u: f64, v: f64) -> [f32; 3] {
         let (w, h) = (self.width(), self.height());
         // Continuous texel coordinates with texel centres at integers.
-        let px = u * w as f64 - 0.5;
+        let px = u.rem_euclid(1.0) * w as f64 - 0.5;
         let py = (v * h as f64 - 0.5).clamp(0.0, (h - 1) as f64);
         let x0f = px.floor();
         let fx = px - x0f;

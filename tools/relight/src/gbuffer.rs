@@ -160,7 +160,7 @@ impl GBuffer {
                             }
                             v
                         }
-                        Lookup::Background { u, v } => radiance_bilinear_uv(env, u + u_shift, v),
+                        Lookup::Background { u, v } => env.radiance_bilinear_uv(u + u_shift, v),
                     };
                     for c in 0..3 {
                         sum[c] += value[c];
@@ -170,31 +170,6 @@ impl GBuffer {
             });
         image
     }
-}
-
-/// [`LatLongMap::radiance_bilinear`] at lat-long coordinates (u, v) (u taken modulo 1) instead
-/// of a direction: the same arithmetic (texel centres at integer texel coordinates, wrap in u,
-/// constant from the first/last row's centre to the pole; tested equal), without the two
-/// atan2 per lookup that dominated a frame's image stage. Local until `formats` offers it
-/// (requested as `LatLongMap::radiance_bilinear_uv`).
-fn radiance_bilinear_uv(map: &LatLongMap, u: f64, v: f64) -> [f32; 3] {
-    let (w, h) = (map.width(), map.height());
-    let px = u.rem_euclid(1.0) * w as f64 - 0.5;
-    let py = (v * h as f64 - 0.5).clamp(0.0, (h - 1) as f64);
-    let x0f = px.floor();
-    let fx = px - x0f;
-    let x0 = (x0f as i64).rem_euclid(w as i64) as usize;
-    let x1 = (x0 + 1) % w;
-    let y0 = (py.floor() as usize).min(h - 1);
-    let y1 = (y0 + 1).min(h - 1);
-    let fy = py - y0 as f64;
-    let texel = |x: usize, y: usize| map.image.pixels[y * w + x];
-    let (a, b, c, d) = (texel(x0, y0), texel(x1, y0), texel(x0, y1), texel(x1, y1));
-    std::array::from_fn(|i| {
-        let top = a[i] as f64 * (1.0 - fx) + b[i] as f64 * fx;
-        let bottom = c[i] as f64 * (1.0 - fx) + d[i] as f64 * fx;
-        (top * (1.0 - fy) + bottom * fy) as f32
-    })
 }
 
 /// The image size for a camera: both given → as given; one given → the other from the
@@ -240,7 +215,7 @@ mod tests {
         let map = test_map();
         for dir in directions() {
             let (u, v) = LatLongMap::uv(dir);
-            assert_eq!(radiance_bilinear_uv(&map, u, v), map.radiance_bilinear(dir), "{dir}");
+            assert_eq!(map.radiance_bilinear_uv(u, v), map.radiance_bilinear(dir), "{dir}");
         }
     }
 
@@ -252,7 +227,7 @@ mod tests {
             let rotated = map.rotated_y(degrees);
             for dir in directions() {
                 let (u, v) = LatLongMap::uv(dir);
-                let found = radiance_bilinear_uv(&map, u + degrees / 360.0, v);
+                let found = map.radiance_bilinear_uv(u + degrees / 360.0, v);
                 let expected = rotated.radiance_bilinear(dir);
                 for c in 0..3 {
                     assert!((found[c] - expected[c]).abs() < 1e-4, "{degrees}° {dir}: {found:?} vs {expected:?}");
