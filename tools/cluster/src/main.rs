@@ -92,32 +92,15 @@ fn beside(output: &Path, suffix: &str) -> PathBuf {
 
 /// The input's sidecar when it has one; a bare one (with a warning) when not.
 fn input_sidecar(input: &Path, rows: usize, cols: usize, quiet: bool) -> Result<Sidecar> {
-    let path = sidecar::sidecar_path(input);
-    if !path.exists() {
-        if !quiet {
-            eprintln!("cluster: warning: {} has no sidecar; basis, rows and scene are unknown", input.display());
+    Ok(match sidecar::read_for_matrix(input, rows, cols)? {
+        Some(sc) => sc,
+        None => {
+            if !quiet {
+                eprintln!("cluster: warning: {} has no sidecar; basis, rows and scene are unknown", input.display());
+            }
+            Sidecar::bare_matrix(rows, cols)
         }
-        return Ok(Sidecar {
-            kind: "matrix".into(),
-            basis: None,
-            rows: None,
-            channels: 1,
-            albedo_applied: false,
-            scene: None,
-            shape: Some([rows, cols]),
-            parameters: Default::default(),
-            statistics: Default::default(),
-            command: vec![],
-            created_by: String::new(),
-        });
-    }
-    let sc = sidecar::read(&path)?;
-    if let Some(shape) = sc.shape {
-        if shape != [rows, cols] {
-            bail!("{}: sidecar says shape {:?}, the matrix is {rows}×{cols}", path.display(), shape);
-        }
-    }
-    Ok(sc)
+    })
 }
 
 fn run(args: &Args) -> Result<()> {

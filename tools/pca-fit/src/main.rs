@@ -73,32 +73,15 @@ fn main() -> ExitCode {
 
 /// The input's sidecar when it has one; a bare one (with a warning) when not.
 fn input_sidecar(input: &Path, rows: usize, cols: usize, quiet: bool) -> Result<Sidecar> {
-    let path = sidecar::sidecar_path(input);
-    if !path.exists() {
-        if !quiet {
-            eprintln!("pca-fit: warning: {} has no sidecar; assuming 1 channel, basis and scene unknown", input.display());
+    Ok(match sidecar::read_for_matrix(input, rows, cols)? {
+        Some(sc) => sc,
+        None => {
+            if !quiet {
+                eprintln!("pca-fit: warning: {} has no sidecar; assuming 1 channel, basis and scene unknown", input.display());
+            }
+            Sidecar::bare_matrix(rows, cols)
         }
-        return Ok(Sidecar {
-            kind: "matrix".into(),
-            basis: None,
-            rows: None,
-            channels: 1,
-            albedo_applied: false,
-            scene: None,
-            shape: Some([rows, cols]),
-            parameters: Default::default(),
-            statistics: Default::default(),
-            command: vec![],
-            created_by: String::new(),
-        });
-    }
-    let sc = sidecar::read(&path)?;
-    if let Some(shape) = sc.shape {
-        if shape != [rows, cols] {
-            bail!("{}: sidecar says shape {:?}, the matrix is {rows}×{cols}", path.display(), shape);
-        }
-    }
-    Ok(sc)
+    })
 }
 
 /// Reads the labels and checks that they were made for this matrix (length, scene).
