@@ -133,3 +133,41 @@ pub fn idiff_masked(
 pub fn exists(p: &Path) -> bool {
     p.exists()
 }
+
+/// Writes `a − b` pixel by pixel to `out` (EXR): what one render adds over another, e.g. the
+/// bounce light between two path depths. `b` may have an integer multiple of `a`'s resolution;
+/// it is box-reduced first (exact for box-filtered renders, as in `img-compare`).
+pub fn write_difference(a: &Path, b: &Path, out: &Path) {
+    let read = |p: &Path| formats::image::read_rgb(p).unwrap_or_else(|e| panic!("{e}"));
+    let (a_img, b_img) = (read(a), read(b));
+    let (b_img, _) = img_compare::match_resolution(&a_img, &b_img, None)
+        .unwrap_or_else(|e| panic!("{} − {}: {e}", a.display(), b.display()));
+    let mut diff = a_img.clone();
+    for (d, q) in diff.pixels.iter_mut().zip(&b_img.pixels) {
+        for c in 0..3 {
+            d[c] -= q[c];
+        }
+    }
+    formats::image::write_exr(out, &diff).unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// [`compare`] on `block`×`block` pixel averages: the test and the (box-reduced) reference are
+/// zeroed outside the mask, both are averaged over blocks, and the blocks at least half inside
+/// the mask are compared. Averaging n = block² pixels cuts independent per-pixel noise by
+/// √n, so the spatial layout of a faint, noisy component (bounce light) can be checked where
+/// its per-pixel noise exceeds the signal.
+pub fn compare_blocks(test: &Path, reference: &Path, mask: &Path, block: usize) -> Compared {
+    let read = |p: &Path| formats::image::read_rgb(p).unwrap_or_else(|e| panic!("{e}"));
+    let (test_img, mask_img) = (read(test), read(mask));
+    let (ref_img, mask_img) = img_compare::match_resolution(&test_img, &read(reference), Some(&mask_img))
+        .unwrap_or_else(|e| panic!("{} vs {}: {e}", test.display(), reference.display()));
+    let mask_img = mask_img.unwrap();
+    let reduce = |img: &formats::image::RgbImage| {
+        img_compare::downsample_box(&img_compare::apply_mask(img, &mask_img), block)
+    };
+    // The reduced mask is each block's covered fraction; compare keeps blocks where it is ≥ ½.
+    let coverage = img_compare::downsample_box(&mask_img, block);
+    let c = img_compare::compare(&reduce(&test_img), &reduce(&ref_img), Some(&coverage))
+        .unwrap_or_else(|e| panic!("{} vs {}: {e}", test.display(), reference.display()));
+    Compared { rel_rmse: c.rel_rmse, mean_ratio: c.mean_ratio }
+}
