@@ -143,6 +143,16 @@ pub fn compare(
     })
 }
 
+/// `minuend − subtrahend` per pixel (same size), e.g. an indirect-only reference as a full
+/// global-illumination render minus a direct-only one of the same scene.
+pub fn difference(minuend: &RgbImage, subtrahend: &RgbImage) -> Result<RgbImage, CompareError> {
+    if minuend.width != subtrahend.width || minuend.height != subtrahend.height {
+        return Err(CompareError::Size(minuend.width, minuend.height, subtrahend.width, subtrahend.height));
+    }
+    let pixels = minuend.pixels.iter().zip(&subtrahend.pixels).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
+    Ok(RgbImage { width: minuend.width, height: minuend.height, pixels })
+}
+
 /// `image` with every pixel outside the mask set to zero (for `idiff` inside a mask).
 pub fn apply_mask(image: &RgbImage, mask: &RgbImage) -> RgbImage {
     let mut out = image.clone();
@@ -198,5 +208,14 @@ mod tests {
         assert_eq!(m.get(0, 0)[0], 0.0);
         assert_eq!(m.get(1, 0)[0], 1.0);
         assert!(match_resolution(&constant(3, 3, 0.0), &big, None).is_err());
+    }
+
+    #[test]
+    fn difference_subtracts_per_pixel_and_checks_sizes() {
+        let mut full = constant(2, 1, 3.0);
+        full.pixels[1] = [5.0, 6.0, 7.0];
+        let d = difference(&full, &constant(2, 1, 1.0)).unwrap();
+        assert_eq!(d.pixels, vec![[2.0; 3], [4.0, 5.0, 6.0]]);
+        assert!(difference(&full, &constant(1, 2, 1.0)).is_err());
     }
 }

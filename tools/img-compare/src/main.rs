@@ -1,4 +1,4 @@
-//! `img-compare TEST REFERENCE [--mask MASK] [--max-rel-rmse X]`: prints the relative RMSE
+//! `img-compare TEST REFERENCE [--minus IMAGE] [--mask MASK] [--max-rel-rmse X]`: prints the relative RMSE
 //! inside the mask; exit 0 within tolerance, 1 above it, 2 on error.
 
 use anyhow::{Context, Result};
@@ -17,6 +17,10 @@ struct Args {
     test: PathBuf,
     /// The reference image.
     reference: PathBuf,
+    /// Compare against REFERENCE − IMAGE (IMAGE at REFERENCE's resolution), e.g. an indirect
+    /// render against a full global-illumination reference minus its direct-only render.
+    #[arg(long, value_name = "IMAGE")]
+    minus: Option<PathBuf>,
     /// Mask EXR: compare where R ≥ ½.
     #[arg(long)]
     mask: Option<PathBuf>,
@@ -34,7 +38,11 @@ struct Args {
 
 fn run(args: &Args) -> Result<bool> {
     let test = read_rgb(&args.test)?;
-    let reference = read_rgb(&args.reference)?;
+    let mut reference = read_rgb(&args.reference)?;
+    if let Some(minus) = &args.minus {
+        reference = img_compare::difference(&reference, &read_rgb(minus)?)
+            .with_context(|| format!("{} − {}", args.reference.display(), minus.display()))?;
+    }
     let mask = args.mask.as_deref().map(read_rgb).transpose()?;
     let (reference, mask) = img_compare::match_resolution(&test, &reference, mask.as_ref())
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;

@@ -75,4 +75,20 @@ pub enum RelightError {
     PixelSamples(usize),
     #[error("image size {width} × {height}: {why}")]
     ImageSize { width: usize, height: usize, why: String },
+    #[error(transparent)]
+    Dtit(#[from] dtit_build::DtitError),
+    /// A DTIT model's sidecar and archive were made from different scenes.
+    #[error("the sidecar records scene content hash {sidecar}, the model archive {model}: they are not one model")]
+    DtitSidecarHash { sidecar: String, model: String },
+    /// Neither a LIGHTS.json nor the scene gives a light.
+    #[error("no lights: the scene has no KHR_lights_punctual light; give --lights LIGHTS.json")]
+    NoLights,
+    #[error("--frames 0: relight at least one frame")]
+    Frames,
+    /// DTIT writes several images named after OUT.exr.
+    #[error("-o {0}: a DTIT model writes OUT.exr, OUT.direct.exr and OUT.indirect.exr (and PNGs); give a file name ending in .exr")]
+    DtitOutputName(std::path::PathBuf),
+    /// Flags of one model family given to the other (environment map vs punctual lights).
+    #[error("{flag} does not apply to a {kind} model ({why})")]
+    NotApplicable { flag: &'static str, kind: &'static str, why: &'static str },
 }

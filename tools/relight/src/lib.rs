@@ -24,6 +24,9 @@
 //!   interpolates the relit vertex radiance at the hits and looks escaped rays up in the
 //!   rotated map.
 //! - [`relighter`]: one frame, timed by stage; [`timing`] the medians over `--frames N`.
+//! - [`dtit`]: direct-to-indirect transfer models (`kind: "dtit"`, Hašan, Pellacini and Bala
+//!   2006), relit by moving point and spot lights instead of an environment map: the frame
+//!   sequence, output names and timings around `dtit_build`'s per-frame relighting.
 //!
 //! Rotation convention (DESIGN.md): rotating the lighting by α about +Y (right-handed, +X → −Z
 //! at 90°) makes the texel at u light from u − α/2π, i.e. at 90° the map rolled a quarter of its
@@ -32,6 +35,7 @@
 //! The library takes typed values (matrices, sidecars, scenes, maps); reading files is left to
 //! the CLI through `formats`.
 
+pub mod dtit;
 pub mod error;
 pub mod gbuffer;
 pub mod lighting;

@@ -12,36 +12,57 @@ use indicatif::{ProgressBar, ProgressStyle};
 use relight::gbuffer::{image_size, GBuffer};
 use pca_fit::PcaModel;
 use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
-use relight::{frame_rotation, ImageTarget, Model, ModelKind, ModelLayout, Relighter, TimingReport, TransportModel};
+use relight::{
+    frame_rotation, ImageTarget, Model, ModelKind, ModelLayout, RelightError, Relighter, TimingReport, TransportModel,
+};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Relight a precomputed transport model under an environment map.
+mod dtit_cli;
+
+/// Relight a precomputed transport model under an environment map, or a direct-to-indirect
+/// transfer model under point and spot lights.
 ///
-/// The map is rotated about +Y, projected into the model's basis (cube texel averages, SH
-/// coefficients, or the cube's Haar wavelets) and multiplied by the transport: a dense matrix,
-/// a Haar-wavelet model (the K highest-ranked lighting terms, sparse × sparse product) or a
-/// (clustered) PCA model (the lighting projected onto every cluster mean and basis vector,
-/// then R multiply-adds per row), by the sidecar's `kind`. Pixel rows are the image directly;
-/// vertex rows are rasterised through the scene camera (jittered primary rays, barycentric
-/// interpolation, the environment as background). The EXR is linear radiance, written with a
-/// sidecar; the PNG is sRGB with --exposure applied.
+/// Environment-lit models: the map is rotated about +Y, projected into the model's basis (cube
+/// texel averages, SH coefficients, or the cube's Haar wavelets) and multiplied by the
+/// transport: a dense matrix, a Haar-wavelet model (the K highest-ranked lighting terms, sparse
+/// × sparse product) or a (clustered) PCA model (the lighting projected onto every cluster mean
+/// and basis vector, then R multiply-adds per row), by the sidecar's `kind`. Pixel rows are the
+/// image directly; vertex rows are rasterised through the scene camera (jittered primary rays,
+/// barycentric interpolation, the environment as background). The EXR is linear radiance,
+/// written with a sidecar; the PNG is sRGB with --exposure applied.
+///
+/// DTIT models (kind `dtit`, from dtit-build; Hašan, Pellacini & Bala 2006) are lit by the
+/// scene's KHR_lights_punctual lights, or by --lights LIGHTS.json (a list of lights: one frame;
+/// a list of lists: one frame each). Per frame: direct light with shadow rays at the gathers and
+/// view samples, the Haar transform of the gather vector, the sparse mat-vec(s). The scene is
+/// the one in the model's sidecar (or --scene), its content hash checked. Written for each
+/// frame: OUT.exr (total = direct + indirect), OUT.direct.exr, OUT.indirect.exr, each with its
+/// sidecar OUT….exr.json and an sRGB PNG of the same name (OUT.png, OUT.direct.png, …). When
+/// more than one frame is written, the frame index follows the stem: OUT.000.exr,
+/// OUT.000.direct.exr, OUT.000.indirect.exr, OUT.001.exr, ...
 #[derive(Parser, Debug)]
 #[command(name = "relight", version)]
 struct Args {
     /// Transport model with its sidecar MODEL.json: a dense float32 `.npy` (kind `transport`,
     /// rows × basis coefficients; `-` reads it from stdin, with --sidecar), a CSR `.npz` from
-    /// wavelet-encode (kind `wavelet-transport`, basis haar:R) or a pca-fit `.npz` (kind
-    /// `pca-model`).
+    /// wavelet-encode (kind `wavelet-transport`, basis haar:R), a pca-fit `.npz` (kind
+    /// `pca-model`) or a dtit-build `.npz` (kind `dtit`).
     model: PathBuf,
-    /// Environment map: a lat-long EXR or HDR of linear radiance (width = 2 × height).
+    /// Environment map: a lat-long EXR or HDR of linear radiance (width = 2 × height). Required
+    /// for every kind but `dtit`.
     #[arg(long, value_name = "ENV")]
-    env: PathBuf,
+    env: Option<PathBuf>,
+    /// DTIT models: point and spot lights replacing the scene's KHR_lights_punctual lights (a
+    /// list of lights = one frame, a list of per-frame lists = a sequence; format in
+    /// formats::lights).
+    #[arg(long, value_name = "LIGHTS.json")]
+    lights: Option<PathBuf>,
     /// Rotate the lighting by DEG about +Y (right-handed: +X → −Z at 90°; the texel at u then
     /// lights from u − DEG/360).
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
     rotate_y: f64,
-    /// Exposure of the PNG in stops (the EXR stays linear).
+    /// Exposure of the PNG(s) in stops (the EXR stays linear).
     #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
     /// Wavelet models: relight each frame with its K highest-ranked Haar lighting terms
@@ -53,12 +74,14 @@ struct Args {
     /// et al. 2003) [default: magnitude].
     #[arg(long, value_enum, value_name = "RULE", requires = "terms")]
     select: Option<Select>,
-    /// Relight N frames, the lighting rotated by --rotate-y + k·360°/N, and report the median
-    /// ms/frame of each stage. The image written is frame 0.
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
-    frames: u64,
-    /// Scene of vertex rows (default: the path in the model's sidecar); its content hash must
-    /// match the sidecar's.
+    /// Relight N frames and report the median ms/frame of each stage. Environment maps: the
+    /// lighting rotated by --rotate-y + k·360°/N, the image written is frame 0 [default: 1].
+    /// DTIT: frame k is lit by frame k mod L of the L light frames (the sequence repeats), the
+    /// first min(N, L) frames are written [default: L].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    frames: Option<u64>,
+    /// Scene of vertex rows and of DTIT models (default: the path in the model's sidecar); its
+    /// content hash must match the sidecar's.
     #[arg(long, value_name = "SCENE")]
     scene: Option<PathBuf>,
     /// Camera index in the scene (vertex rows).
@@ -89,7 +112,7 @@ struct Args {
     /// Output image (linear RGB EXR, with a sidecar OUT.exr.json).
     #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
     output: PathBuf,
-    /// Also write an sRGB PNG.
+    /// Also write an sRGB PNG (DTIT models always write one beside each EXR).
     #[arg(long, value_name = "OUT.png")]
     png: Option<PathBuf>,
     /// Write the median ms/frame of each stage as JSON.
@@ -144,12 +167,22 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     }
     let sidecar_path = args.sidecar.clone().unwrap_or_else(|| sidecar::sidecar_path(&args.model));
     let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
-    let layout = ModelLayout::from_sidecar(&model_sidecar)
-        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     let kind = ModelKind::from_sidecar(&model_sidecar)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
+    if kind == ModelKind::Dtit {
+        return dtit_cli::relight(args, threads, &sidecar_path, &model_sidecar);
+    }
+    let not_here = |flag| RelightError::NotApplicable { flag, kind: kind.name(), why: "it is lit by --env" };
+    if args.lights.is_some() {
+        return Err(not_here("--lights")).with_context(|| format!("model {}", args.model.display()));
+    }
+    let env_path = args.env.as_ref().ok_or_else(|| {
+        anyhow::anyhow!("a {} model is lit by an environment map: give --env ENV", kind.name())
+    })?;
+    let layout = ModelLayout::from_sidecar(&model_sidecar)
+        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     let model = load_model(args, kind, &sidecar_path, &layout)?;
-    let env = LatLongMap::read(&args.env).context("reading the environment map")?;
+    let env = LatLongMap::read(env_path).context("reading the environment map")?;
 
     let (target, scene_ref) = match layout.rows {
         RowMeaning::Pixels { width, height, .. } => {
@@ -172,7 +205,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         eprintln!("relight: {}, {threads} thread(s)", model.describe());
     }
 
-    let frames = args.frames as usize;
+    let frames = args.frames.unwrap_or(1) as usize;
     let progress = if args.quiet || frames == 1 {
         ProgressBar::hidden()
     } else {
@@ -244,6 +277,7 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
             let pca = PcaModel::read(&args.model).context("reading the PCA model")?;
             Model::Pca(PcaTransport::new(layout.clone(), pca).with_context(fits)?)
         }
+        ModelKind::Dtit => unreachable!("DTIT models are relit by dtit_cli"),
     })
 }
 
@@ -307,7 +341,7 @@ fn image_sidecar(
         "model": absolute(&args.model),
         "model_basis": layout.basis.to_string(),
         "model_rows": match layout.rows { RowMeaning::Pixels { .. } => "pixels", _ => "vertices" },
-        "env": absolute(&args.env),
+        "env": args.env.as_deref().map(absolute),
         "model_kind": model_kind.name(),
         "terms": args.terms,
         "select": args.select.map(|s| format!("{s:?}").to_lowercase()),

@@ -76,7 +76,7 @@ impl TimingReport {
 }
 
 /// Median (mean of the middle two for an even count).
-fn median_ms(mut values: Vec<f64>) -> f64 {
+pub(crate) fn median_ms(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);
     let n = values.len();
     if n % 2 == 1 {

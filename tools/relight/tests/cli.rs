@@ -353,10 +353,184 @@ fn help_renders_every_flag() {
     for flag in [
         "--env", "--rotate-y", "--exposure", "--frames", "--scene", "--width", "--height", "--pixel-samples",
         "--seed", "--threads", "--quiet", "--sidecar", "--output", "--png", "--timings", "--version", "--terms",
-        "--select",
+        "--select", "--lights", "OUT.direct.exr", "OUT.000.exr",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }
     let result = relight(&[os("--env")]);
     assert_eq!(result.status.code(), Some(2), "usage error");
+}
+
+// ---- DTIT models (kind `dtit`, relit by punctual lights) -----------------------------------
+
+fn cornell_scene_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/cornell/cornell_box.gltf")
+}
+
+/// A tiny DTIT model of the Cornell box (8×8 pixels, 16 gathers, 2 bounces) with the sidecar
+/// dtit-build writes (kind `dtit`, pixel rows, the scene's path and hash): `dir/dtit.npz(.json)`.
+fn dtit_fixture(dir: &Path) -> PathBuf {
+    let scene_path = cornell_scene_path();
+    let scene = Scene::load(&scene_path).unwrap();
+    let accel = trace::SceneAccel::build(&scene);
+    let options = dtit_build::BuildOptions {
+        camera: 0,
+        width: 8,
+        height: 8,
+        pixel_samples: 1,
+        transfer_samples: 1,
+        gathers: 16,
+        bounces: 2,
+        keep: dtit_build::Keep::Top(16),
+        seed: 0,
+    };
+    let (model, _) = dtit_build::build(&scene, &accel, &options, |_| {}).unwrap();
+    let path = dir.join("dtit.npz");
+    model.save(&path).unwrap();
+    let sidecar = Sidecar {
+        kind: "dtit".into(),
+        basis: None,
+        rows: Some(RowMeaning::Pixels { width: 8, height: 8, camera: 0, pixel_samples: 1 }),
+        channels: 1,
+        albedo_applied: false,
+        scene: Some(SceneRef { path: scene_path, content_hash: scene.content_hash.clone() }),
+        shape: Some([64, 16]),
+        parameters: Default::default(),
+        statistics: Default::default(),
+        command: vec!["tests/cli.rs".into()],
+        created_by: "relight tests".into(),
+    };
+    sidecar::write(&sidecar::sidecar_path(&path), &sidecar).unwrap();
+    path
+}
+
+/// Every file in `dir` but the fixtures: what a run wrote.
+fn outputs_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with("dtit.npz") && !n.ends_with("lights.json") && !n.starts_with("fixture"))
+        .collect();
+    names.sort();
+    names
+}
+
+const TWO_FRAMES: &str = r#"[[{"type": "point", "position": [0.2, 0.4, 0.3], "intensity": 0.4}],
+ [{"type": "spot", "position": [0.3, 0.5, 0.2], "direction": [0, -1, 0.3], "outerConeAngle": 0.7}]]"#;
+
+#[test]
+fn dtit_model_writes_direct_indirect_total_per_frame_and_timings() {
+    let dir = scratch("dtit-ok");
+    let model = dtit_fixture(&dir);
+    // The scene's own light, one frame: OUT.exr, OUT.direct.exr, OUT.indirect.exr (+ PNG, sidecar).
+    let (out, timings) = (dir.join("own.exr"), dir.join("own.json"));
+    let result = relight(&[os(&model), os("--frames"), os("3"), os("--quiet"), os("-o"), os(&out), os("--timings"), os(&timings)]);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let read = |name: &str| formats::image::read_rgb(&dir.join(name)).unwrap();
+    let (total, direct, indirect) = (read("own.exr"), read("own.direct.exr"), read("own.indirect.exr"));
+    assert_eq!((total.width, total.height), (8, 8));
+    for ((t, d), i) in total.pixels.iter().zip(&direct.pixels).zip(&indirect.pixels) {
+        for c in 0..3 {
+            assert!((t[c] - (d[c] + i[c])).abs() <= 1e-6 * t[c].abs().max(1.0), "total = direct + indirect");
+        }
+    }
+    assert!(indirect.pixels.iter().flatten().any(|&v| v > 0.0), "some indirect light");
+    for name in ["own.png", "own.direct.png", "own.indirect.png"] {
+        assert!(dir.join(name).exists(), "{name}");
+    }
+    let side = sidecar::read(&sidecar::sidecar_path(&dir.join("own.indirect.exr"))).unwrap();
+    assert_eq!((side.kind.as_str(), side.parameters["component"].as_str()), ("image", Some("indirect")));
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&timings).unwrap()).unwrap();
+    assert_eq!((t["frames"].as_u64(), t["rows"].as_u64(), t["cols"].as_u64()), (Some(3), Some(64), Some(16)));
+    for stage in ["shadow_rays", "transform", "matvec", "total"] {
+        assert!(t["median_ms"][stage].as_f64().unwrap() >= 0.0, "median_ms.{stage}");
+    }
+    assert!(t["frames_per_second"].as_f64().unwrap() > 0.0);
+
+    // A two-frame LIGHTS.json relit 5 times: the 2 distinct frames are written, indexed.
+    let seq_dir = scratch("dtit-seq");
+    let lights = seq_dir.join("lights.json");
+    std::fs::write(&lights, TWO_FRAMES).unwrap();
+    let (out, timings) = (seq_dir.join("seq.exr"), seq_dir.join("seq.t.json"));
+    let result = relight(&[
+        os(&model), os("--lights"), os(&lights), os("--frames"), os("5"), os("--quiet"), os("-o"), os(&out),
+        os("--timings"), os(&timings),
+    ]);
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let mut expected: Vec<String> = ["000", "001"]
+        .iter()
+        .flat_map(|f| ["", ".direct", ".indirect"].map(|c| format!("seq.{f}{c}")))
+        .flat_map(|stem| [format!("{stem}.exr"), format!("{stem}.exr.json"), format!("{stem}.png")])
+        .chain(["seq.t.json".to_string()])
+        .collect();
+    expected.sort();
+    assert_eq!(outputs_in(&seq_dir), expected);
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&timings).unwrap()).unwrap();
+    assert_eq!(t["frames"], 5);
+    // The two frames differ (the lights moved).
+    let f0 = formats::image::read_rgb(&seq_dir.join("seq.000.exr")).unwrap();
+    let f1 = formats::image::read_rgb(&seq_dir.join("seq.001.exr")).unwrap();
+    assert_ne!(f0.pixels, f1.pixels);
+}
+
+#[test]
+fn dtit_bad_lights_scene_and_flags_are_refused_without_output() {
+    let dir = scratch("dtit-errors");
+    let model = dtit_fixture(&dir);
+    let out = dir.join("out.exr");
+    let run = |extra: &[&std::ffi::OsStr]| {
+        let mut args = vec![os(&model), os("--quiet"), os("-o"), os(&out)];
+        args.extend_from_slice(extra);
+        relight(&args)
+    };
+    let check = |result: &Output, what: &[&str]| {
+        assert_failed_without_output(result, &out, what);
+        assert_eq!(outputs_in(&dir), Vec::<String>::new(), "nothing written");
+    };
+
+    // Missing and malformed LIGHTS.json: the file and the problem are named.
+    let missing = dir.join("missing_lights.json");
+    check(&run(&[os("--lights"), os(&missing)]), &["missing_lights.json"]);
+    let bad = dir.join("bad_lights.json");
+    std::fs::write(&bad, r#"[{"type": "point", "position": [0.2, 0.4, 0.3], "intesity": 2}]"#).unwrap();
+    check(&run(&[os("--lights"), os(&bad)]), &["bad_lights.json", "intesity"]);
+    std::fs::write(&bad, r#"[{"type": "spot", "position": [0.2, 0.4, 0.3]}]"#).unwrap();
+    check(&run(&[os("--lights"), os(&bad)]), &["bad_lights.json", "direction"]);
+    std::fs::write(&bad, "[{").unwrap();
+    check(&run(&[os("--lights"), os(&bad)]), &["bad_lights.json", "JSON"]);
+
+    // Another scene through --scene: its hash is not the model's.
+    check(&run(&[os("--scene"), os(&bunny_scene_path())]), &["content hash", "bunny_on_plane.gltf"]);
+    // The sidecar's hash edited: the sidecar and the archive disagree.
+    let json = sidecar::sidecar_path(&model);
+    let original = sidecar::read(&json).unwrap();
+    let mut edited = original.clone();
+    edited.scene.as_mut().unwrap().content_hash = "0123456789abcdef".into();
+    sidecar::write(&json, &edited).unwrap();
+    check(&run(&[]), &["0123456789abcdef", "content hash"]);
+    sidecar::write(&json, &original).unwrap();
+
+    // Environment-map flags do not apply, -o must be an EXR name, and --lights needs a DTIT model.
+    let env = dir.join("fixture_env.exr");
+    formats::image::write_exr(&env, &common::smooth_env(32).image).unwrap();
+    check(&run(&[os("--env"), os(&env)]), &["--env", "dtit"]);
+    check(&run(&[os("--rotate-y"), os("30")]), &["--rotate-y"]);
+    check(&run(&[os("--png"), os(&dir.join("x.png"))]), &["--png"]);
+    let png_out = dir.join("out.png");
+    let result = relight(&[os(&model), os("--quiet"), os("-o"), os(&png_out)]);
+    assert_failed_without_output(&result, &png_out, &["out.png", ".exr"]);
+    // A truncated archive.
+    let bytes = std::fs::read(&model).unwrap();
+    std::fs::write(&model, &bytes[..bytes.len() / 2]).unwrap();
+    check(&run(&[]), &["dtit.npz"]);
+
+    let pixels = scratch("dtit-errors-dense");
+    let (dense, env) = pixel_fixture(&pixels);
+    let lights = pixels.join("lights.json");
+    std::fs::write(&lights, TWO_FRAMES).unwrap();
+    let dense_out = pixels.join("out.exr");
+    let result = relight(&[os(&dense), os("--env"), os(&env), os("--lights"), os(&lights), os("-o"), os(&dense_out)]);
+    assert_failed_without_output(&result, &dense_out, &["--lights", "transport"]);
+    let result = relight(&[os(&dense), os("-o"), os(&dense_out)]);
+    assert_failed_without_output(&result, &dense_out, &["--env"]);
 }

@@ -32,11 +32,14 @@ pub enum ModelKind {
     WaveletTransport,
     /// `kind: "pca-model"`: a `pca-fit` `.npz` (svd, pca or cpca) in its input's basis.
     PcaModel,
+    /// `kind: "dtit"`: a `dtit-build` `.npz`, relit by punctual lights ([`crate::dtit`]), not by
+    /// an environment map; it has no [`Model`] variant.
+    Dtit,
 }
 
 impl ModelKind {
     /// The `kind` strings accepted, for error messages.
-    pub const SUPPORTED: &'static str = "transport, wavelet-transport, pca-model";
+    pub const SUPPORTED: &'static str = "transport, wavelet-transport, pca-model, dtit";
 
     /// The model's kind, checked against the basis its sidecar records.
     pub fn from_sidecar(sidecar: &Sidecar) -> Result<ModelKind> {
@@ -44,6 +47,7 @@ impl ModelKind {
             "transport" => ModelKind::DenseTransport,
             "wavelet-transport" => ModelKind::WaveletTransport,
             "pca-model" => ModelKind::PcaModel,
+            "dtit" => ModelKind::Dtit,
             other => return Err(RelightError::UnsupportedKind(other.to_string())),
         };
         if let Some(basis) = sidecar.basis {
@@ -58,6 +62,7 @@ impl ModelKind {
             ModelKind::DenseTransport => "transport",
             ModelKind::WaveletTransport => "wavelet-transport",
             ModelKind::PcaModel => "pca-model",
+            ModelKind::Dtit => "dtit",
         }
     }
 

@@ -1,0 +1,200 @@
+//! `relight DTIT.npz`: the file side of relighting a direct-to-indirect transfer model (the
+//! frame logic is `relight::dtit`, the per-frame work `dtit_build`). Everything is read and
+//! checked before the first ray; the images are written only after every frame was relit, and
+//! a failed write removes what was written before it.
+
+use crate::Args;
+use anyhow::{Context, Result};
+use dtit_build::{read_lights, DtitModel};
+use formats::scene::Scene;
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use indicatif::{ProgressBar, ProgressStyle};
+use relight::dtit::{check_scene, describe, relight_frames, Component, DtitTimingReport, FramePlan, OutputNames};
+use relight::RelightError;
+use std::path::Path;
+
+const KIND: &str = "dtit";
+
+pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: &Sidecar) -> Result<()> {
+    let model_name = || format!("model {}", args.model.display());
+    check_flags(args).with_context(model_name)?;
+    if formats::atomic::is_stdio(&args.model) {
+        anyhow::bail!("a {KIND} model is a .npz archive: give its file name, not `-`");
+    }
+    OutputNames::new(&args.output, 1)?;
+
+    let model = DtitModel::load(&args.model).context("reading the DTIT model")?;
+    if let Some(RowMeaning::Pixels { width, height, .. }) = model_sidecar.rows {
+        if (width, height) != (model.view.width, model.view.height) {
+            anyhow::bail!(
+                "model {} is {}x{} pixels, its sidecar {} says {width}x{height}",
+                args.model.display(),
+                model.view.width,
+                model.view.height,
+                sidecar_path.display()
+            );
+        }
+    }
+    let (width, height) = (model.view.width, model.view.height);
+    if args.width.is_some_and(|w| w != width) || args.height.is_some_and(|h| h != height) {
+        anyhow::bail!(
+            "--width/--height ask for {} × {}, but the DTIT model's view samples are a {width} × {height} image",
+            args.width.unwrap_or(width),
+            args.height.unwrap_or(height)
+        );
+    }
+
+    let recorded = model_sidecar
+        .scene
+        .as_ref()
+        .ok_or(RelightError::NoSceneRef)
+        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
+    let scene_path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
+    let scene = Scene::load(&scene_path).context("loading the model's scene")?;
+    check_scene(model_sidecar, &model, &scene)
+        .with_context(|| format!("scene {} for model {}", scene_path.display(), args.model.display()))?;
+
+    let sequence = match &args.lights {
+        Some(path) => read_lights(path).context("reading the lights")?,
+        None if scene.lights.is_empty() => {
+            return Err(RelightError::NoLights).with_context(|| format!("scene {}", scene_path.display()));
+        }
+        None => vec![scene.lights.clone()],
+    };
+    let plan = FramePlan::new(sequence, args.frames.map(|n| n as usize))?;
+    let names = OutputNames::new(&args.output, plan.written())?;
+
+    let accel = trace::SceneAccel::build(&scene);
+    let relighter = model.bind(&scene, &accel).context("binding the model to its scene")?;
+    if !args.quiet {
+        eprintln!("relight: {}, {threads} thread(s)", describe(&model));
+    }
+    let progress = if args.quiet || plan.frames == 1 {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(plan.frames as u64).with_style(
+            ProgressStyle::with_template("relight {bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
+                .expect("valid progress template"),
+        )
+    };
+    let relit = relight_frames(&relighter, &plan, || progress.inc(1));
+    progress.finish_and_clear();
+    let report = DtitTimingReport::new(&relit.timings, threads, &model);
+    if !args.quiet {
+        eprintln!("relight: {}", report.summary());
+    }
+
+    let scene_ref = SceneRef {
+        path: std::path::absolute(&scene_path).unwrap_or(scene_path),
+        content_hash: scene.content_hash.clone(),
+    };
+    let base = base_sidecar(args, &model, &model_sidecar.rows, &plan, scene_ref, &report)?;
+    let mut written = Vec::new();
+    let result = (|| -> Result<()> {
+        for (k, frame) in relit.frames.iter().enumerate() {
+            for component in Component::ALL {
+                let image = component.image(frame);
+                let exr = names.path(k, component, "exr");
+                written.push(exr.clone());
+                formats::image::write_exr(&exr, image).context("writing the image")?;
+                let side = image_sidecar(&base, &plan, k, component);
+                let side_path = sidecar::sidecar_path(&exr);
+                written.push(side_path.clone());
+                sidecar::write(&side_path, &side).context("writing the image's sidecar")?;
+                let png = names.path(k, component, "png");
+                written.push(png.clone());
+                formats::image::write_png(&png, image, args.exposure).context("writing the PNG")?;
+            }
+        }
+        if let Some(path) = &args.timings {
+            written.push(path.clone());
+            let json = serde_json::to_vec_pretty(&report).context("encoding the timings")?;
+            formats::atomic::write_atomic(path, &json).context("writing the timings")?;
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        // No partial output: each file is written atomically, the set is removed as a whole.
+        for path in &written {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+    result
+}
+
+/// Flags of environment-lit models are errors here, not silently ignored.
+fn check_flags(args: &Args) -> relight::Result<()> {
+    let not_here = |flag, why| Err(RelightError::NotApplicable { flag, kind: KIND, why });
+    if args.env.is_some() {
+        return not_here("--env", "it is lit by point and spot lights: the scene's, or --lights LIGHTS.json");
+    }
+    if args.rotate_y != 0.0 {
+        return not_here("--rotate-y", "move the lights with --lights LIGHTS.json instead");
+    }
+    if args.terms.is_some() || args.select.is_some() {
+        return not_here("--terms/--select", "they choose Haar lighting terms of wavelet-transport models");
+    }
+    if args.png.is_some() {
+        return not_here("--png", "a PNG is written beside every EXR, named after -o");
+    }
+    Ok(())
+}
+
+/// The sidecar every image of the run shares; [`image_sidecar`] adds which image it is.
+fn base_sidecar(
+    args: &Args,
+    model: &DtitModel,
+    model_rows: &Option<RowMeaning>,
+    plan: &FramePlan,
+    scene: SceneRef,
+    report: &DtitTimingReport,
+) -> Result<Sidecar> {
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let view = &model.view;
+    let camera = match model_rows {
+        Some(RowMeaning::Pixels { camera, .. }) => *camera,
+        _ => 0,
+    };
+    let lights = args
+        .lights
+        .as_deref()
+        .map_or_else(|| "scene KHR_lights_punctual".into(), |p| absolute(p).display().to_string());
+    let parameters = serde_json::json!({
+        "model": absolute(&args.model),
+        "model_kind": KIND,
+        "frames": plan.frames,
+        "lights": lights,
+        "exposure_ev": args.exposure,
+    });
+    Ok(Sidecar {
+        kind: "image".into(),
+        basis: None,
+        rows: Some(RowMeaning::Pixels {
+            width: view.width,
+            height: view.height,
+            camera,
+            pixel_samples: view.samples_per_pixel,
+        }),
+        channels: 3,
+        albedo_applied: true,
+        scene: Some(scene),
+        shape: None,
+        parameters: parameters.as_object().cloned().unwrap_or_default(),
+        statistics: serde_json::to_value(report)?.as_object().cloned().unwrap_or_default(),
+        command: std::env::args().collect(),
+        created_by: format!("relight {}", env!("CARGO_PKG_VERSION")),
+    })
+}
+
+/// The sidecar of one image: the run's, with its frame, component and light count.
+fn image_sidecar(base: &Sidecar, plan: &FramePlan, frame: usize, component: Component) -> Sidecar {
+    let mut sidecar = base.clone();
+    for (key, value) in [
+        ("frame", serde_json::json!(frame)),
+        ("component", serde_json::json!(component.name())),
+        ("light_count", serde_json::json!(plan.lights(frame).len())),
+    ] {
+        sidecar.parameters.insert(key.into(), value);
+    }
+    sidecar
+}
