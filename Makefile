@@ -30,8 +30,13 @@ TIMED := pipelines/timed.sh
 SCENE ?= assets/bunny/bunny_on_plane.gltf
 ENV ?= assets/envmaps/courtyard.exr
 OUT ?= out/demo
-# The demo renders at half the references' 256×256 (they are box-reduced exactly for the
-# comparison) so that it runs in about a minute on 2 cores.
+# Demo knobs (`make demo VAR=value`): SCENE, ENV, OUT, DEMO_RES, THREADS, PROFILE (the cargo
+# profile whose tools run), and each pipeline's own: MC_SPP (first-light.mk), WL_* (wavelet.mk),
+# CPCA_* (cpca.mk), BN_* (bounces.mk), DTIT_* (dtit.mk). The demo renders at half the references' 256×256 (they are
+# box-reduced exactly for the comparison); with the defaults its stages take ~200 CPU-seconds
+# (bounces.mk ~50 of them) on 2 cores. tests/make_rebuild.rs runs this same graph with
+# every knob small (a generated 24-vertex scene, DEMO_RES=16) and checks that a second run
+# rebuilds nothing and that a new ENV reruns only the lighting stages.
 DEMO_RES ?= 128
 THREADS ?= $(shell nproc)
 
@@ -50,11 +55,15 @@ tools: $(addprefix $(BIN)/,$(TOOLS))
 include pipelines/first-light.mk
 include pipelines/wavelet.mk
 include pipelines/cpca.mk
+include pipelines/bounces.mk
+include pipelines/dtit.mk
 
 demo: $(DEMO_OUTPUTS)
 	@cat $(OUT)/report.txt
 	@echo; cat $(OUT)/wavelet_report.txt
 	@echo; cat $(OUT)/cpca/report.txt
+	@echo; cat $(BN_OUT)/report.txt
+	@echo; cat $(OUT)/dtit/report.txt
 	@echo "images: $(OUT)/*.png"
 
 # Tests: everything in the `ci` profile (optimised, debug assertions on, quick to build).
