@@ -24,9 +24,8 @@
 #
 # `make bounces` builds $(OUT)/bounces/report.txt (rel RMSE in the Mitsuba mask, and the energy
 # the bounces add, mean(N bounces)/mean(0 bounces) − 1 in the mask, for relume and the reference)
-# and the images $(OUT)/bounces/*.png; with OpenImageIO's oiiotool (openimageio-tools, which
-# `make test` installs) also side_by_side.png (0 | N bounces | mc-render) and added_x4.png (the
-# light the bounces add, ×4: relume | mc-render).
+# and the images $(OUT)/bounces/*.png, with side_by_side.png (N bounces | mc-render) and
+# added_x4.png (the light the bounces add, ×4: relume | mc-render), made by img-compare.
 
 BN_BOUNCES ?= 3
 BN_BOUNCE_SAMPLES ?= 1024
@@ -74,19 +73,13 @@ bn_compare = $(IMGCMP) $(1) $(2) --mask $(MITSUBA_MASK) | cut -d' ' -f1-2,7-8
 # $(call bn_added,TEST,REF): mean(TEST)/mean(REF) − 1 inside the mask, as a signed percentage.
 bn_added = $(IMGCMP) $(1) $(2) --mask $(MITSUBA_MASK) | awk '{ printf "%+.2f %%", ($$8 - 1) * 100 }'
 
-# ---- figures: 0 | N bounces | mc-render, and the light added ×4 (relume | mc-render) --------
-# oiiotool does the arithmetic and the sRGB encoding; without it the list says so (the demo
-# itself needs only the Rust toolchain).
-$(BN_OUT)/figures.txt: $(BN_OUT)/relume_b0.exr $(BN_OUT)/relume_b$(BN_BOUNCES).exr $(BN_MC) $(BN_MC0)
-	@{ if command -v oiiotool >/dev/null; then \
-	    oiiotool $(BN_OUT)/relume_b0.exr $(BN_OUT)/relume_b$(BN_BOUNCES).exr $(BN_MC) --mosaic 3x1 \
-	      --colorconvert linear sRGB -d uint8 -o $(BN_OUT)/side_by_side.png; \
-	    oiiotool $(BN_OUT)/relume_b$(BN_BOUNCES).exr $(BN_OUT)/relume_b0.exr --sub \
-	      $(BN_MC) $(BN_MC0) --sub --mosaic 2x1 --mulc 4 \
-	      --colorconvert linear sRGB -d uint8 -o $(BN_OUT)/added_x4.png; \
-	    echo "side by side (0 bounces | $(BN_BOUNCES) bounces | mc-render depth $(BN_DEPTH)): $(BN_OUT)/side_by_side.png"; \
-	    echo "light added by $(BN_BOUNCES) bounces, x4 (relume | mc-render depth $(BN_DEPTH) - depth 2): $(BN_OUT)/added_x4.png"; \
-	  else echo "(no side_by_side.png / added_x4.png: they need oiiotool, from openimageio-tools)"; fi; \
+# ---- figures: N bounces | mc-render, and the light added ×4 (relume | mc-render) ------------
+$(BN_OUT)/figures.txt: $(BN_OUT)/relume_b0.exr $(BN_OUT)/relume_b$(BN_BOUNCES).exr $(BN_MC) $(BN_MC0) $(IMGCMP)
+	@{ $(IMGCMP) $(BN_OUT)/relume_b$(BN_BOUNCES).exr $(BN_MC) --side-by-side $(BN_OUT)/side_by_side.png >/dev/null; \
+	  $(IMGCMP) $(BN_OUT)/relume_b$(BN_BOUNCES).exr $(BN_MC) --test-minus $(BN_OUT)/relume_b0.exr --minus $(BN_MC0) \
+	    --side-by-side $(BN_OUT)/added_x4.png --exposure 2 >/dev/null; \
+	  echo "side by side ($(BN_BOUNCES) bounces | mc-render depth $(BN_DEPTH)): $(BN_OUT)/side_by_side.png"; \
+	  echo "light added by $(BN_BOUNCES) bounces, x4 (relume | mc-render depth $(BN_DEPTH) - depth 2): $(BN_OUT)/added_x4.png"; \
 	  echo "relit: $(patsubst %,$(BN_OUT)/relume_b%.png,$(BN_COUNTS)); reference $(BN_OUT)/mc_depth$(BN_DEPTH).png"; \
 	} > $@.tmp && mv $@.tmp $@
 

@@ -153,6 +153,23 @@ pub fn difference(minuend: &RgbImage, subtrahend: &RgbImage) -> Result<RgbImage,
     Ok(RgbImage { width: minuend.width, height: minuend.height, pixels })
 }
 
+/// `left | right` side by side (same height), for a figure of a render next to its reference.
+pub fn side_by_side(left: &RgbImage, right: &RgbImage) -> Result<RgbImage, CompareError> {
+    if left.height != right.height {
+        return Err(CompareError::Size(left.width, left.height, right.width, right.height));
+    }
+    let mut out = RgbImage::new(left.width + right.width, left.height);
+    for y in 0..left.height {
+        for x in 0..left.width {
+            out.set(x, y, left.get(x, y));
+        }
+        for x in 0..right.width {
+            out.set(left.width + x, y, right.get(x, y));
+        }
+    }
+    Ok(out)
+}
+
 /// `image` with every pixel outside the mask set to zero (for `idiff` inside a mask).
 pub fn apply_mask(image: &RgbImage, mask: &RgbImage) -> RgbImage {
     let mut out = image.clone();
@@ -217,5 +234,13 @@ mod tests {
         let d = difference(&full, &constant(2, 1, 1.0)).unwrap();
         assert_eq!(d.pixels, vec![[2.0; 3], [4.0, 5.0, 6.0]]);
         assert!(difference(&full, &constant(1, 2, 1.0)).is_err());
+    }
+
+    #[test]
+    fn side_by_side_places_left_then_right() {
+        let s = side_by_side(&constant(2, 2, 1.0), &constant(3, 2, 2.0)).unwrap();
+        assert_eq!((s.width, s.height), (5, 2));
+        assert_eq!((s.get(1, 1)[0], s.get(2, 1)[0], s.get(4, 0)[0]), (1.0, 2.0, 2.0));
+        assert!(side_by_side(&constant(2, 2, 1.0), &constant(2, 3, 1.0)).is_err());
     }
 }

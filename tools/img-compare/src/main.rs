@@ -1,4 +1,5 @@
-//! `img-compare TEST REFERENCE [--minus IMAGE] [--mask MASK] [--max-rel-rmse X]`: prints the relative RMSE
+//! `img-compare TEST REFERENCE [--test-minus IMAGE] [--minus IMAGE] [--mask MASK]
+//! [--max-rel-rmse X] [--side-by-side PNG]`: prints the relative RMSE
 //! inside the mask; exit 0 within tolerance, 1 above it, 2 on error.
 
 use anyhow::{Context, Result};
@@ -21,6 +22,10 @@ struct Args {
     /// render against a full global-illumination reference minus its direct-only render.
     #[arg(long, value_name = "IMAGE")]
     minus: Option<PathBuf>,
+    /// Take TEST − IMAGE (IMAGE at TEST's resolution) as the image under test, e.g. the light
+    /// that bounces add: a 3-bounce render minus its 0-bounce render.
+    #[arg(long, value_name = "IMAGE")]
+    test_minus: Option<PathBuf>,
     /// Mask EXR: compare where R ≥ ½.
     #[arg(long)]
     mask: Option<PathBuf>,
@@ -30,6 +35,13 @@ struct Args {
     /// Write the figures as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Write a PNG figure: the test image | the reference (at the test's resolution, after
+    /// --minus/--test-minus), both at --exposure.
+    #[arg(long, value_name = "PNG")]
+    side_by_side: Option<PathBuf>,
+    /// Exposure of the --side-by-side figure, in stops (2 is ×4).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
     /// Write PREFIX.test.exr and PREFIX.ref.exr: both at the test's resolution, zero outside
     /// the mask, for `idiff`.
     #[arg(long, value_name = "PREFIX")]
@@ -37,7 +49,11 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<bool> {
-    let test = read_rgb(&args.test)?;
+    let mut test = read_rgb(&args.test)?;
+    if let Some(minus) = &args.test_minus {
+        test = img_compare::difference(&test, &read_rgb(minus)?)
+            .with_context(|| format!("{} − {}", args.test.display(), minus.display()))?;
+    }
     let mut reference = read_rgb(&args.reference)?;
     if let Some(minus) = &args.minus {
         reference = img_compare::difference(&reference, &read_rgb(minus)?)
@@ -54,6 +70,9 @@ fn run(args: &Args) -> Result<bool> {
     );
     if let Some(j) = &args.json {
         formats::atomic::write_atomic(j, serde_json::to_string_pretty(&c)?.as_bytes())?;
+    }
+    if let Some(figure) = &args.side_by_side {
+        formats::image::write_png(figure, &img_compare::side_by_side(&test, &reference)?, args.exposure)?;
     }
     if let Some(prefix) = &args.write_masked {
         let (t, r) = match &mask {
