@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Interreflection bench: precompute time and error versus bounces and paths per point, and
 # rays/s with and without skipping (rows are identical either way) on the default scene and on
-# a convex-ish one. Raw rows: bench/results/bounces.csv, bench/results/bounces_skip.csv.
+# a convex-ish one (bench/bounces/skip.sh). Raw rows: bench/results/bounces.csv,
+# bench/results/bounces_skip.csv.
 #
 #   BENCH_RES (default 64)          pixel rows / reference resolution of the sweep
 #   BENCH_REF_SPP (default 1024)    mc-render reference samples per pixel
@@ -22,7 +23,6 @@ CONVEX=assets/bunny/bunny.obj
 ENV=assets/envmaps/courtyard.exr
 TMP=bench/results/tmp/bounces
 CSV=bench/results/bounces.csv
-SKIP_CSV=bench/results/bounces_skip.csv
 BASIS=sh:8
 mkdir -p "$TMP"
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2], {}, {'d': d}))" "$1" "$2"; }
@@ -67,22 +67,6 @@ if [ "${BENCH_MITSUBA:-1}" = 1 ]; then
   echo "256x256 one bounce vs Mitsuba: rel RMSE $e" >&2
 fi
 
-# ---- rays/s with and without skipping (vertex rows; rows are bit-identical) ---------------
-echo "machine,scene,bounces,skip,seconds,rays_traced,visibility_rays,rays_skipped_unoccludable,rays_skipped_below_horizon,bounce_rays,bounce_rays_skipped,points_without_occluders,points_occludable_everywhere,rays_per_s,identical" > "$SKIP_CSV"
-for scene in "$SCENE" "$CONVEX"; do
-  for bounces in 0 1; do
-    for skip in yes no; do
-      flag=""; [ "$skip" = no ] && flag="--no-skip"
-      t=$TMP/V_${skip}.npy
-      "$BIN/raytrace-transport" "$scene" --rows vertices --basis cube:16 --texel-samples 1 \
-        --bounces "$bounces" --bounce-samples 64 --threads "$THREADS" --quiet $flag -o "$t"
-      s=$t.json
-      same=""
-      [ "$skip" = no ] && { cmp -s "$TMP/V_yes.npy" "$TMP/V_no.npy" && same=yes || same=NO; }
-      echo "\"$MACHINE\",$(basename "$scene"),$bounces,$skip,$(json "$s" "d['statistics']['seconds']"),$(json "$s" "d['statistics']['rays_traced']"),$(json "$s" "d['statistics']['transport_rays']"),$(json "$s" "d['statistics']['rays_skipped_unoccludable']"),$(json "$s" "d['statistics']['rays_skipped_below_horizon']"),$(json "$s" "d['statistics']['bounce_rays']"),$(json "$s" "d['statistics']['bounce_rays_skipped']"),$(json "$s" "d['statistics']['points_without_occluders']"),$(json "$s" "d['statistics']['points_occludable_everywhere']"),$(json "$s" "round(d['statistics']['rays_per_second'])"),$same" >> "$SKIP_CSV"
-      echo "$(basename "$scene") bounces $bounces skip $skip: $(json "$s" "round(d['statistics']['seconds'], 2)") s, $(json "$s" "d['statistics']['rays_traced']") rays $same" >&2
-    done
-  done
-done
+# ---- rays/s and CPU time with and without skipping (vertex rows; rows are bit-identical) ----
+BIN="$BIN" BENCH_THREADS="$THREADS" bench/bounces/skip.sh
 column -s, -t < "$CSV" >&2 || true
-column -s, -t < "$SKIP_CSV" >&2 || true

@@ -4,7 +4,7 @@ use crate::bounce::{self, PathTracer};
 use crate::error::TransportError;
 use crate::glossy::{self, GlossyPoint, Mis};
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
-use crate::occluders::{BoundsTree, Cone, Occluders};
+use crate::occluders::{BoundsTree, Cone, Occluders, TexelConeTree};
 use crate::spec::{Bounces, PixelSpec, RowSpec, TransportSpec};
 use crate::strata::Strata;
 use crate::texels::TexelTable;
@@ -149,6 +149,8 @@ pub struct Plan<'s> {
     /// Bounds of the potential occluders, when skipping is on.
     bounds: Option<BoundsTree>,
     table: TexelTable,
+    /// `table`'s texel cones as a quadtree (the per-face skip test).
+    cone_tree: TexelConeTree,
     texel_strata: Strata,
     pixel_strata: Option<Strata>,
     /// The BRDF-sample technique of glossy camera hits, for those that use it.
@@ -180,12 +182,14 @@ impl<'s> Plan<'s> {
             }
             RowSpec::Pixels(p) => (p.width * p.height, coloured, Some(Strata::for_count(p.pixel_samples))),
         };
+        let table = TexelTable::new(spec.integration_resolution());
         Ok(Plan {
             scene,
             accel,
             bounds,
             spec,
-            table: TexelTable::new(spec.integration_resolution()),
+            cone_tree: TexelConeTree::new(&table),
+            table,
             texel_strata: Strata::for_count(spec.texel_samples),
             pixel_strata,
             mis: Mis::new(&spec.glossy, spec.integration_resolution(), spec.texel_samples),
@@ -294,6 +298,7 @@ impl<'s> Plan<'s> {
         let integrator = Integrator {
             accel: self.accel,
             table: &self.table,
+            cone_tree: &self.cone_tree,
             strata: self.texel_strata,
             shadowed: self.spec.shadowed,
             projection,

@@ -19,7 +19,7 @@
 //! ([`crate::occluders`]) is unoccluded: its front-side samples count as visible without a ray
 //! (the random numbers are still drawn, so the row is bit-identical to tracing them).
 
-use crate::occluders::Occluders;
+use crate::occluders::{Occluders, TexelConeTree};
 use crate::spec::Bounces;
 use crate::strata::Strata;
 use crate::texels::{DirectionBatch, TexelTable};
@@ -206,6 +206,9 @@ pub struct Scratch {
     /// one vectorised pass, then traced and accumulated texel by texel.
     batch: DirectionBatch,
     pending: Vec<PendingTexel>,
+    /// Per texel of the current face: no potential occluder in its cone
+    /// ([`Occluders::free_texels`]).
+    free: Vec<bool>,
     /// Visible samples of the current texel: direction and J·g per channel (SH only).
     visible: Vec<(Vec3, [f64; 3])>,
     /// SH projections per channel, channel-major (up to 3 × L²).
@@ -225,6 +228,7 @@ impl Scratch {
             column_max: vec![0.0; r],
             batch: DirectionBatch::with_capacity(r * texel_samples),
             pending: Vec::with_capacity(r),
+            free: vec![false; r * r],
             visible: Vec::with_capacity(texel_samples),
             sh_sum: vec![0.0; 3 * sh_len],
             sh_values: vec![0.0; sh_len],
@@ -236,6 +240,8 @@ impl Scratch {
 pub struct Integrator<'a> {
     pub accel: &'a SceneAccel,
     pub table: &'a TexelTable,
+    /// The texel cones of `table` as a quadtree, for the skip test of a whole face.
+    pub cone_tree: &'a TexelConeTree,
     pub strata: Strata,
     pub shadowed: bool,
     pub projection: Projection,
@@ -325,6 +331,9 @@ impl Integrator<'_> {
                 counts.samples_below_horizon += texels_per_face * samples as u64;
                 continue;
             }
+            if self.shadowed {
+                occluders.free_texels(self.cone_tree, face, normal, &mut scratch.free);
+            }
             for (max, e) in scratch.column_max.iter_mut().zip(edges.windows(2)) {
                 *max = (e[0] * along_s).max(e[1] * along_s);
             }
@@ -354,8 +363,7 @@ impl Integrator<'_> {
                 frame.directions(&mut scratch.batch);
                 // 3. Visibility and weights w_k = ΔΩ J_k / ΣJ, with the integrand's constant.
                 for p in &scratch.pending {
-                    let (axis, cone_cos, cone_sin) = self.table.cone(p.texel);
-                    let free = self.shadowed && !occluders.may_occlude(axis, cone_cos, cone_sin);
+                    let free = self.shadowed && scratch.free[p.texel - face * r * r];
                     let mut jacobian_sum = 0.0f64;
                     let mut visible_sum = [0.0f64; N];
                     scratch.visible.clear();
