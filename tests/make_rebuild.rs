@@ -289,7 +289,9 @@ fn second_demo_rebuilds_nothing_and_new_lighting_reruns_only_relight() {
         .filter(|p| p.extension().is_some_and(|e| e == "exr"))
         .filter(|p| std::fs::read_to_string(p.with_extension("exr.json")).is_ok_and(|j| j.contains(&env_quoted)))
         .collect();
-    let lighting_stages = first.stages.iter().filter(|s| is_stage(s, LIGHTING_STAGES)).count();
+    // DTIT's relight stages are lit by point lights (the scene's, LIGHTS.json), not by ENV.
+    let lighting_stages =
+        first.stages.iter().filter(|s| is_stage(s, LIGHTING_STAGES) && !s.starts_with("relight dtit")).count();
     assert_eq!(
         lit_by_env.len(),
         lighting_stages,
