@@ -7,6 +7,7 @@
 
 pub mod accel;
 pub mod brdf;
+pub mod light_buffer;
 pub mod lights;
 pub mod sampling;
 

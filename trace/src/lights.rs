@@ -13,9 +13,12 @@
 //! scene sets a range).
 //!
 //! Visibility is one shadow ray per light from [`SurfacePoint::ray_origin`] to the light's
-//! position (a segment, so nothing behind the light occludes).
+//! position (a segment, so nothing behind the light occludes), cast through the BVH
+//! ([`shadowed`]) or, when many points are lit by one light position, through that light's
+//! [`LightBuffer`] ([`shadowed_in`], the same ray against fewer triangles).
 
 use crate::accel::{SceneAccel, SurfacePoint};
+use crate::light_buffer::LightBuffer;
 use formats::scene::{LightKind, PunctualLight};
 use glam::{DVec3, Vec3};
 
@@ -80,21 +83,43 @@ pub fn incident(light: &PunctualLight, position: Vec3, normal: Vec3) -> Option<I
     Some(Incident { direction: direction.as_vec3(), irradiance: intensity.map(|i| i * scale) })
 }
 
+/// Where shadow rays toward `light` end: its position in f32.
+pub fn light_target(light: &PunctualLight) -> Vec3 {
+    DVec3::from(light.position).as_vec3()
+}
+
 /// `true` when the segment from `point` to the light's position is blocked.
 pub fn shadowed(accel: &SceneAccel, point: &SurfacePoint, light: &PunctualLight, direction: Vec3) -> bool {
     let origin = point.ray_origin(direction);
-    let target = DVec3::from(light.position).as_vec3();
+    let target = light_target(light);
     // Unnormalised direction with t_max = 1: exactly the segment to the light.
     accel.occluded(origin, target - origin, 1.0)
+}
+
+/// [`shadowed`] answered by a light buffer built at the light's [`light_target`]: the same ray,
+/// tested against the triangles of its direction cell only.
+pub fn shadowed_in(buffer: &LightBuffer, point: &SurfacePoint, direction: Vec3) -> bool {
+    buffer.occluded(point.ray_origin(direction))
 }
 
 /// Shadowed irradiance E = Σ I · cos θ / r² · V at a surface point from all `lights`
 /// (θ against the shading normal), per colour channel.
 pub fn direct_irradiance(accel: &SceneAccel, point: &SurfacePoint, lights: &[PunctualLight]) -> [f64; 3] {
+    direct_irradiance_by(point, lights, |k, direction| shadowed(accel, point, &lights[k], direction))
+}
+
+/// [`direct_irradiance`] with visibility from `is_shadowed(k, direction)`, asked once per light
+/// `k` that reaches the point (`direction`: unit, toward the light); e.g. [`shadowed_in`] with
+/// light `k`'s buffer.
+pub fn direct_irradiance_by(
+    point: &SurfacePoint,
+    lights: &[PunctualLight],
+    mut is_shadowed: impl FnMut(usize, Vec3) -> bool,
+) -> [f64; 3] {
     let mut sum = [0.0f64; 3];
-    for light in lights {
+    for (k, light) in lights.iter().enumerate() {
         let Some(inc) = incident(light, point.position, point.shading_normal) else { continue };
-        if !shadowed(accel, point, light, inc.direction) {
+        if !is_shadowed(k, inc.direction) {
             for (s, e) in sum.iter_mut().zip(inc.irradiance) {
                 *s += e;
             }

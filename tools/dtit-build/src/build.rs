@@ -191,22 +191,23 @@ fn final_gather_matrix(
     compressed_rows(view.pixels(), gathers.len(), keep, progress, |p, row| {
         for location in view.pixel(p)[..transfer_samples].iter().flatten() {
             let receiver = location.point(scene, accel);
-            accumulate_row(accel, &receiver, &gathers.points, gathers.area, weight, row);
+            accumulate_row(accel, &receiver, gathers, weight, row);
         }
     })
 }
 
-/// K: one row per gather, the kernel from every other gather.
+/// K: one row per gather, the kernel from every gather (its own stratum too, which lights it
+/// only where the stratum spans a crease).
 fn bounce_matrix(accel: &SceneAccel, gathers: &Gathers, keep: Keep, progress: &mut dyn FnMut(usize)) -> CsrMatrix {
     compressed_rows(gathers.len(), gathers.len(), keep, progress, |g, row| {
-        accumulate_row(accel, &gathers.points[g], &gathers.points, gathers.area, 1.0, row);
+        accumulate_row(accel, &gathers.points[g], gathers, 1.0, row);
     })
 }
 
 /// Scales a row of form factors down to sum 1 if it sums to more: a receiver sees at most its
-/// hemisphere, and a sum above 1 comes only from gathers that clump by chance within a gather
-/// spacing of the receiver (across a crease), where the kernel's point evaluation over-counts.
-/// This keeps every bounce energy-conserving (‖D_ρ K‖∞ ≤ max ρ < 1, so the bounce series
+/// hemisphere, and the kernel is exact in expectation, so a sum above 1 is sampling noise of
+/// the far-field point form (gathers that land by chance on their strata's near sides). This
+/// keeps every bounce energy-conserving (‖D_ρ K‖∞ ≤ max ρ < 1, so the bounce series
 /// converges).
 fn cap_row_sum(row: &mut [f64]) {
     let sum: f64 = row.iter().sum();

@@ -5,7 +5,11 @@
 //! Stratified in area: the triangles' areas are laid end to end on [0, A) (A the total area,
 //! in the scene's triangle order, in which each Cornell-box quad's cells are contiguous) and
 //! gather k takes the point at (k + ξ)/N · A of that line, uniformly within its triangle
-//! (pbrt-v4 `SampleUniformTriangle`). Every gather stands for the same area A/N.
+//! (pbrt-v4 `SampleUniformTriangle`). Every gather stands for the same area A/N: its
+//! *stratum*, the stretch [k/N · A, (k+1)/N · A) of that line. A triangle t overlapping it by a
+//! length a holds the gather with probability a/(A/N), uniformly over the whole triangle, so
+//! the gather's position is distributed as Σ_t (a_t/area_t) · uniform(t): its [`PatchPiece`]s.
+//! [`crate::kernel`] integrates near pairs over exactly that distribution.
 //!
 //! ## Order (Hašan, Pellacini & Bala 2006, §4: "we organise the gather samples into a
 //! hierarchy ... and map it onto a 2-D domain so that 2-D Haar wavelets apply")
@@ -27,6 +31,7 @@ use crate::error::{DtitError, Result};
 use crate::samples::SurfaceLocation;
 use formats::scene::Scene;
 use trace::sampling::Rng;
+use glam::DVec3;
 use trace::{Hit, SceneAccel, SurfacePoint};
 
 /// Offset mixed into the seed for gather placement, so gather and view streams differ.
@@ -42,6 +47,22 @@ pub struct Gathers {
     pub points: Vec<SurfacePoint>,
     /// Area each gather stands for (total surface area / N).
     pub area: f64,
+    /// Gather g's stratum is `pieces[patch_start[g]..patch_start[g + 1]]` (N + 1 entries).
+    pub patch_start: Vec<u32>,
+    pub pieces: Vec<PatchPiece>,
+}
+
+/// One triangle's share of a gather's stratum (see the module docs): the stratum holds the
+/// fraction `weight` ∈ (0, 1] of the triangle's area, spread uniformly over the triangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchPiece {
+    pub vertices: [DVec3; 3],
+    /// Unit normal of the front face (counter-clockwise winding): the side it emits to.
+    pub normal: DVec3,
+    pub weight: f64,
+    /// Bounding sphere of the triangle: its centroid and the farthest vertex's distance.
+    pub centre: DVec3,
+    pub radius: f64,
 }
 
 impl Gathers {
@@ -50,6 +71,11 @@ impl Gathers {
     }
     pub fn is_empty(&self) -> bool {
         self.locations.is_empty()
+    }
+
+    /// The pieces of gather g's stratum.
+    pub fn patch(&self, g: usize) -> &[PatchPiece] {
+        &self.pieces[self.patch_start[g] as usize..self.patch_start[g + 1] as usize]
     }
 }
 
@@ -102,12 +128,45 @@ pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Resu
 
     let mut locations = vec![placed[0]; count];
     let mut ordered_points = vec![points[0]; count];
+    let mut stratum = vec![0; count];
     for (m, &sample) in tree_order.iter().enumerate() {
         let g = square_index(m, side);
         locations[g] = placed[sample as usize];
         ordered_points[g] = points[sample as usize];
+        stratum[g] = sample as usize;
     }
-    Ok(Gathers { side, locations, points: ordered_points, area: total / count as f64 })
+    let mut patch_start = Vec::with_capacity(count + 1);
+    let mut pieces = Vec::new();
+    patch_start.push(0);
+    for &k in &stratum {
+        stratum_pieces(scene, &cumulative, k, count, &mut pieces);
+        patch_start.push(pieces.len() as u32);
+    }
+    Ok(Gathers { side, locations, points: ordered_points, area: total / count as f64, patch_start, pieces })
+}
+
+/// Appends the pieces of stratum k of `count`: every triangle overlapping [k/count · A,
+/// (k+1)/count · A) on the line of `cumulative` areas (A its last entry).
+fn stratum_pieces(scene: &Scene, cumulative: &[f64], k: usize, count: usize, pieces: &mut Vec<PatchPiece>) {
+    let total = cumulative[cumulative.len() - 1];
+    let (lo, hi) = (k as f64 / count as f64 * total, (k + 1) as f64 / count as f64 * total);
+    let first = cumulative.partition_point(|&c| c <= lo);
+    for t in first..cumulative.len() {
+        let start = if t == 0 { 0.0 } else { cumulative[t - 1] };
+        if start >= hi {
+            break;
+        }
+        let (area, overlap) = (cumulative[t] - start, cumulative[t].min(hi) - start.max(lo));
+        if overlap <= 0.0 || area <= 0.0 {
+            continue;
+        }
+        let vertices = scene.triangles[t].map(|v| scene.positions[v as usize].as_dvec3());
+        let [a, b, c] = vertices;
+        let centre = (a + b + c) / 3.0;
+        let radius = vertices.iter().map(|v| v.distance(centre)).fold(0.0, f64::max);
+        let normal = (b - a).cross(c - a).normalize_or_zero();
+        pieces.push(PatchPiece { vertices, normal, weight: (overlap / area).min(1.0), centre, radius });
+    }
 }
 
 /// Sorts `samples` (a power-of-two count) into the depth-first leaf order of a balanced

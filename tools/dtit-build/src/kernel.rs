@@ -1,65 +1,111 @@
 //! The transfer kernel: how much a gather sample's diffuse emission lights a receiver point.
 //!
-//! A gather g stands for a patch of area A around it that emits radiance B_g uniformly
-//! (Lambertian). A diffuse receiver x (albedo ρ) then leaves with radiance ρ · F(x → patch) · B_g,
-//! F the point-to-patch form factor (1/π ∫ cos θₓ dω over the patch). The matrices store F
-//! with visibility and **without** the receiver's albedo (relight multiplies by it), so a row
-//! of a closed room sums to 1.
+//! A gather g stands for its stratum, a patch of area A = (total area)/N ([`crate::gathers`]),
+//! that emits radiance B_g uniformly (Lambertian). A diffuse receiver x (albedo ρ) then leaves
+//! with radiance ρ · F(x → patch) · B_g, F the point-to-patch form factor
+//! 1/π ∫ cos θₓ cos θ_y / r² V dA(y). The matrices store F with visibility and **without** the
+//! receiver's albedo (relight multiplies by it), so a row of a closed room sums to 1.
 //!
-//! ## The near-singular 1/r² term
-//! The point-to-point form factor A cos θₓ cos θ_g / (π r²) diverges where a receiver comes
-//! close to a gather (a corner, a block's foot): one gather's weight grows without bound while
-//! its true patch's form factor cannot exceed 1. We use the point-to-disk form factor
+//! ## An unbiased, bounded kernel
+//! The gather is a random point of its stratum, distributed as Σ_t w_t · uniform(t) over the
+//! stratum's triangles ([`PatchPiece`]), so the point form A cos θₓ cos θ_g / (π r²) · V is an
+//! *unbiased* estimate of the stratum's form factor (Monte Carlo with one stratified sample).
+//! But it is unbounded as r → 0: at creases and contacts one gather's weight can exceed 1.
+//! Bounding it by a regularised form such as the point-to-disk A cos cos / (π r² + A) (exact
+//! only on a parallel disk's axis) biases every entry low by the factor πr²/(πr² + A): on the
+//! Cornell box the rows summed to 0.932, 0.967 and 0.984 of the true visible form factor at
+//! 1024, 4096 and 16384 gathers, a loss that compounds with every bounce. Instead:
 //!
-//! ```text
-//!   F ≈ A cos θₓ cos θ_g / (π r² + A)
-//! ```
+//! - **near** (any piece of the stratum within [`NEAR_FIELD_REACH`] · √A of x): the entry is the
+//!   point form's expectation over the gather's position, Σ_t w_t F(x → t), each triangle's
+//!   exact form factor ([`point_to_triangle`]: Lambert's formula on its part above x's
+//!   tangent plane) times the gather point's visibility;
+//! - **far**: the point form, then at most 1/(π c²) (c = [`NEAR_FIELD_REACH`]).
 //!
-//! which is *exact* for a receiver on the axis of a parallel disk of area A (F = R²/(h² + R²),
-//! A = πR²; e.g. Wallace, Elmquist & Haines 1989, "A Ray Tracing Algorithm for Progressive
-//! Radiosity", §3), tends to the point form far away, and is bounded by 1 as r → 0. Its bias
-//! against the exact form factor of a square patch of side s ([`point_to_polygon`], Lambert's
-//! formula), measured by `near_singular_bias_against_exact_square_patches` for a parallel
-//! patch offset sideways and a perpendicular one (a corner), at distance d:
-//!
-//! | d / s | 0.25 | 0.5 | 1 | 2 | 4 | 8 |
-//! |---|---|---|---|---|---|---|
-//! | parallel | −21 % | −19 % | −10 % | −3.3 % | −0.9 % | −0.2 % |
-//! | perpendicular | −36 % | +2 % | +14 % | +6.8 % | +2.0 % | +0.5 % |
-//!
-//! (the unregularised point form is +130 % at d = s/2 on the axis and unbounded closer in).
-//! So gathers are biased only within a few gather spacings (√(A/N), ~1 cm for 16k gathers in
-//! the Cornell box) of a receiver: at creases and contacts, a small share of any pixel's
-//! indirect light.
+//! Which applies depends only on the stratum, not on where in it the gather landed, so the
+//! estimate stays unbiased; the near field is exact up to the radiosity assumption (B constant
+//! over a stratum) and visibility sampled at one point. The far-field bound holds because the
+//! gather lies on one of its pieces, so it is more than c · √A away. The Cornell rows now sum
+//! to 0.994, 0.999 and 0.9995 of the truth at 1024, 4096 and 16384 gathers, and the relit
+//! indirect mean at 4096 gathers (no compression, exact bounce series) went from 0.95 to 1.00
+//! of Mitsuba's. The unit tests check the near field against brute force and
+//! `tests/energy.rs` the row sums of a closed box against 1. The cost is a few Lambert
+//! evaluations for the handful of strata within c · √A, next to one visibility ray per gather.
 //!
 //! Visibility: one segment between the two points, each end offset off its surface
 //! ([`trace::SurfacePoint::ray_origin`]) and the far end pulled back by [`SHADOW_EPSILON`], so
 //! neither point's own triangle occludes.
 
+use crate::gathers::{Gathers, PatchPiece};
 use glam::{DVec3, Vec3};
 use trace::{SceneAccel, SurfacePoint};
 
-/// The point-to-disk form factor A cos θₓ cos θ_g / (π r² + A) (cosines clamped at 0).
-pub fn disk_form_factor(area: f64, cos_receiver: f64, cos_gather: f64, distance_squared: f64) -> f64 {
+/// Strata with a piece within this many √A (A the area per gather) of the receiver are
+/// integrated exactly; beyond it a far-field entry is at most 1/(π · 2²) ≈ 0.08.
+pub const NEAR_FIELD_REACH: f64 = 2.0;
+
+/// The point form A cos θₓ cos θ_g / (π r²) (cosines clamped at 0).
+pub fn point_form_factor(area: f64, cos_receiver: f64, cos_gather: f64, distance_squared: f64) -> f64 {
     if cos_receiver <= 0.0 || cos_gather <= 0.0 {
         return 0.0;
     }
-    area * cos_receiver * cos_gather / (std::f64::consts::PI * distance_squared + area)
+    area * cos_receiver * cos_gather / (std::f64::consts::PI * distance_squared)
 }
 
-/// Unshadowed kernel from `gather` (a patch of `area`) to `receiver`, and the unit direction
-/// from the receiver to the gather; `None` when either faces away (or the points coincide).
-pub fn unshadowed(receiver: &SurfacePoint, gather: &SurfacePoint, area: f64) -> Option<(f64, Vec3)> {
-    let d = gather.position - receiver.position;
-    let r2 = f64::from(d.length_squared());
-    if r2 == 0.0 {
-        return None;
+/// `true` when a piece of the stratum lies within `reach` of `x`.
+pub fn is_near(x: DVec3, pieces: &[PatchPiece], reach: f64) -> bool {
+    pieces.iter().any(|p| x.distance_squared(p.centre) < (p.radius + reach).powi(2))
+}
+
+/// The expectation over the gather's position of the point form: Σ_t w_t F(x → t), the exact
+/// form factor from x (unit normal `n`) to the stratum's pieces, unshadowed.
+pub fn patch_form_factor(x: DVec3, n: DVec3, pieces: &[PatchPiece]) -> f64 {
+    pieces.iter().map(|p| p.weight * point_to_triangle(x, n, p)).sum()
+}
+
+/// Exact form factor from a differential area at `x` (unit normal `n`) to a one-sided triangle:
+/// zero when x is not in front of it, else Lambert's formula ([`point_to_polygon`]) on the
+/// part above x's tangent plane (Sutherland–Hodgman against that one plane).
+pub fn point_to_triangle(x: DVec3, n: DVec3, piece: &PatchPiece) -> f64 {
+    if piece.normal.dot(x - piece.vertices[0]) <= 0.0 {
+        return 0.0;
     }
-    let dir = d / (r2.sqrt() as f32);
+    let height = piece.vertices.map(|v| n.dot(v - x));
+    if height.iter().all(|&h| h <= 0.0) {
+        return 0.0;
+    }
+    let mut clipped = [DVec3::ZERO; 4];
+    let mut len = 0;
+    for i in 0..3 {
+        let (j, a, b) = ((i + 1) % 3, piece.vertices[i], piece.vertices[(i + 1) % 3]);
+        if height[i] > 0.0 {
+            clipped[len] = a;
+            len += 1;
+        }
+        if (height[i] > 0.0) != (height[j] > 0.0) {
+            clipped[len] = a + (b - a) * (height[i] / (height[i] - height[j]));
+            len += 1;
+        }
+    }
+    point_to_polygon(x, n, &clipped[..len])
+}
+
+/// Unshadowed point-form kernel from `gather` (a patch of `area`) to `receiver`, and the unit
+/// direction from the receiver to the gather; `None` when either faces away (or the points
+/// coincide).
+pub fn unshadowed(receiver: &SurfacePoint, gather: &SurfacePoint, area: f64) -> Option<(f64, Vec3)> {
+    let (r2, dir) = direction(receiver, gather)?;
     let cos_r = f64::from(receiver.shading_normal.dot(dir));
     let cos_g = -f64::from(gather.shading_normal.dot(dir));
-    let f = disk_form_factor(area, cos_r, cos_g, r2);
+    let f = point_form_factor(area, cos_r, cos_g, r2);
     (f > 0.0).then_some((f, dir))
+}
+
+/// Squared distance and unit direction from the receiver to the gather (`None` if they coincide).
+fn direction(receiver: &SurfacePoint, gather: &SurfacePoint) -> Option<(f64, Vec3)> {
+    let d = gather.position - receiver.position;
+    let r2 = f64::from(d.length_squared());
+    (r2 > 0.0).then(|| (r2, d / (r2.sqrt() as f32)))
 }
 
 /// The segment's end stops this fraction short of the gather (pbrt-v4's `ShadowEpsilon` in
@@ -75,21 +121,30 @@ pub fn blocked(accel: &SceneAccel, receiver: &SurfacePoint, gather: &SurfacePoin
     accel.occluded(origin, target - origin, 1.0 - SHADOW_EPSILON)
 }
 
+/// The shadowed kernel from gather g to `receiver` (see the module docs).
+pub fn kernel(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, g: usize) -> f64 {
+    let gather = &gathers.points[g];
+    let pieces = gathers.patch(g);
+    let x = receiver.position.as_dvec3();
+    if is_near(x, pieces, NEAR_FIELD_REACH * gathers.area.sqrt()) {
+        let f = patch_form_factor(x, receiver.shading_normal.as_dvec3(), pieces);
+        // A receiver on the gather itself (K's diagonal) has nothing in between.
+        let visible = f > 0.0 && direction(receiver, gather).is_none_or(|(_, dir)| !blocked(accel, receiver, gather, dir));
+        return if visible { f } else { 0.0 };
+    }
+    match unshadowed(receiver, gather, gathers.area) {
+        Some((f, dir)) if !blocked(accel, receiver, gather, dir) => f,
+        _ => 0.0,
+    }
+}
+
 /// Adds `weight ×` the shadowed kernel from every gather to `receiver` into `row` (one entry
 /// per gather, in gather order).
-pub fn accumulate_row(
-    accel: &SceneAccel,
-    receiver: &SurfacePoint,
-    gathers: &[SurfacePoint],
-    area: f64,
-    weight: f64,
-    row: &mut [f64],
-) {
-    for (value, gather) in row.iter_mut().zip(gathers) {
-        if let Some((f, dir)) = unshadowed(receiver, gather, area) {
-            if !blocked(accel, receiver, gather, dir) {
-                *value += weight * f;
-            }
+pub fn accumulate_row(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, weight: f64, row: &mut [f64]) {
+    for (g, value) in row.iter_mut().enumerate() {
+        let f = kernel(accel, receiver, gathers, g);
+        if f > 0.0 {
+            *value += weight * f;
         }
     }
 }
@@ -125,17 +180,6 @@ mod tests {
     use std::f64::consts::PI;
 
     #[test]
-    fn disk_form_factor_is_exact_on_the_axis_of_a_parallel_disk() {
-        for (radius, height) in [(0.1f64, 1.0f64), (1.0, 1.0), (2.0, 0.5), (1.0, 0.0)] {
-            let exact = radius * radius / (height * height + radius * radius);
-            let got = disk_form_factor(PI * radius * radius, 1.0, 1.0, height * height);
-            assert!((got - exact).abs() < 1e-12, "R={radius} h={height}: {got} vs {exact}");
-        }
-        assert_eq!(disk_form_factor(1.0, -0.1, 1.0, 1.0), 0.0);
-        assert_eq!(disk_form_factor(1.0, 1.0, 0.0, 1.0), 0.0);
-    }
-
-    #[test]
     fn lambert_polygon_formula_matches_known_values() {
         // Receiver under the centre of a parallel square of side 2 at height 1: the classic
         // closed form for a parallel rectangle corner, times four.
@@ -161,51 +205,119 @@ mod tests {
         assert!((huge - 1.0).abs() < 1e-6, "{huge}");
     }
 
-    /// The bias of the disk kernel against the exact square-patch form factor, receiver facing
-    /// the patch (parallel, offset sideways) and perpendicular to it (a corner), at distances
-    /// in units of the patch side s. This is the measurement the module docs quote.
-    #[test]
-    fn near_singular_bias_against_exact_square_patches() {
-        let s = 0.01f64;
-        let area = s * s;
-        let patch = |centre: DVec3, u: DVec3, v: DVec3| {
-            let (u, v) = (u * (s / 2.0), v * (s / 2.0));
-            vec![centre - u - v, centre + u - v, centre + u + v, centre - u + v]
-        };
-        let mut worst_far = 0.0f64;
-        let mut worst_mid = 0.0f64;
-        let mut worst_near = 0.0f64;
-        for d in [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 4.0, 8.0] {
-            // Parallel patch facing down at height d·s, receiver offset sideways by d·s/2.
-            let x = DVec3::ZERO;
-            let centre = DVec3::new(0.5 * d * s, 0.0, d * s);
-            let exact = point_to_polygon(x, DVec3::Z, &patch(centre, DVec3::X, DVec3::Y));
-            let r = centre - x;
-            let cos = r.z / r.length();
-            let approx = disk_form_factor(area, cos, cos, r.length_squared());
-            // Perpendicular patch (a wall standing at distance d·s, facing −X).
-            let wall = DVec3::new(d * s, 0.0, 0.5 * s);
-            let exact_wall = point_to_polygon(x, DVec3::Z, &patch(wall, DVec3::Y, DVec3::Z));
-            let rw = wall - x;
-            let approx_wall = disk_form_factor(area, rw.z / rw.length(), rw.x / rw.length(), rw.length_squared());
-            for (a, e) in [(approx, exact), (approx_wall, exact_wall)] {
-                let bias = (a - e) / e;
-                if d >= 4.0 {
-                    worst_far = worst_far.max(bias.abs());
-                } else if d >= 1.0 {
-                    worst_mid = worst_mid.max(bias.abs());
-                } else {
-                    worst_near = worst_near.max(bias.abs());
+    fn piece(vertices: [DVec3; 3], weight: f64) -> PatchPiece {
+        let [a, b, c] = vertices;
+        let centre = (a + b + c) / 3.0;
+        let radius = vertices.iter().map(|v| v.distance(centre)).fold(0.0, f64::max);
+        PatchPiece { vertices, normal: (b - a).cross(c - a).normalize(), weight, centre, radius }
+    }
+
+    /// ∫ cos θₓ cos θ_y / (π r²) dA over the triangle by the midpoint rule on a fine
+    /// barycentric grid (n² sub-triangles of each orientation): the brute-force truth.
+    fn quadrature(x: DVec3, n: DVec3, p: &PatchPiece, cells: usize) -> f64 {
+        let [a, b, c] = p.vertices;
+        let sub_area = 0.5 * (b - a).cross(c - a).length() / (cells * cells) as f64;
+        let mut sum = 0.0;
+        for i in 0..cells {
+            for j in 0..cells - i {
+                // Upward sub-triangle centroid, and the downward one beside it.
+                let mut centroids = vec![(i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0)];
+                if i + j + 1 < cells {
+                    centroids.push((i as f64 + 2.0 / 3.0, j as f64 + 2.0 / 3.0));
+                }
+                for (u, v) in centroids {
+                    let y = a + (b - a) * (u / cells as f64) + (c - a) * (v / cells as f64);
+                    let d = y - x;
+                    let r2 = d.length_squared();
+                    let cos_x = n.dot(d) / r2.sqrt();
+                    let cos_y = -p.normal.dot(d) / r2.sqrt();
+                    if cos_x > 0.0 && cos_y > 0.0 {
+                        sum += sub_area * cos_x * cos_y / (PI * r2);
+                    }
                 }
             }
         }
-        assert!(worst_far < 0.025, "bias at 4 patch sides and beyond: {worst_far}");
-        assert!(worst_mid < 0.15, "bias at 1 to 4 patch sides: {worst_mid}");
-        assert!(worst_near < 0.4, "bias within one patch side: {worst_near}");
-        // The unregularised point form, by contrast, is more than twice the exact value at half a side on the axis.
-        let (h, r2) = (0.5 * s, 0.25 * s * s);
-        let point_form = area / (PI * r2);
-        let exact = point_to_polygon(DVec3::ZERO, DVec3::Z, &patch(DVec3::new(0.0, 0.0, h), DVec3::X, DVec3::Y));
-        assert!(point_form / exact > 2.0, "point form {point_form} vs exact {exact}");
+        sum
+    }
+
+    /// Differential area at the origin facing +Z, rectangle in the plane x = d facing −X over
+    /// y ∈ [0, b], z ∈ [0, c] (one edge on the receiver's plane): the catalogued closed form
+    /// F = 1/(2π) [atan(b/d) − d/√(d² + c²) · atan(b/√(d² + c²))] (Howell's catalogue, C-14).
+    fn perpendicular_rectangle(b: f64, c: f64, d: f64) -> f64 {
+        let h = (d * d + c * c).sqrt();
+        ((b / d).atan() - d / h * (b / h).atan()) / (2.0 * PI)
+    }
+
+    #[test]
+    fn triangle_form_factor_matches_closed_forms_and_quadrature() {
+        // A perpendicular wall (two triangles) standing on the receiver's plane: the exact
+        // form factor needs no clipping here, and must match the catalogued closed form.
+        for (b, c, d) in [(1.0, 1.0, 1.0), (0.3, 2.0, 0.1), (2.0, 0.5, 0.05)] {
+            let q = [DVec3::new(d, 0.0, 0.0), DVec3::new(d, b, 0.0), DVec3::new(d, b, c), DVec3::new(d, 0.0, c)];
+            // Wound so the front faces −X (towards the receiver).
+            let pieces = [piece([q[0], q[2], q[1]], 1.0), piece([q[0], q[3], q[2]], 1.0)];
+            let exact = perpendicular_rectangle(b, c, d);
+            let got = patch_form_factor(DVec3::ZERO, DVec3::Z, &pieces);
+            assert!((got - exact).abs() < 1e-9 * exact.max(1e-3), "b={b} c={c} d={d}: {got} vs {exact}");
+            let brute: f64 = pieces.iter().map(|p| quadrature(DVec3::ZERO, DVec3::Z, p, 400)).sum();
+            assert!((got - brute).abs() < 2e-3 * exact + 1e-6, "quadrature {brute} vs {got}");
+        }
+        // Triangles crossing the receiver's tangent plane (clipped) and tilted, near and far,
+        // against quadrature, which clips by the cosine.
+        let tilted = [
+            [DVec3::new(0.05, -0.1, -0.05), DVec3::new(0.1, 0.1, 0.2), DVec3::new(0.02, 0.05, 0.1)],
+            [DVec3::new(0.3, 0.2, -0.4), DVec3::new(-0.2, 0.4, 0.5), DVec3::new(0.4, 0.5, 0.3)],
+            [DVec3::new(0.01, 0.0, 0.0), DVec3::new(0.0, 0.01, 0.02), DVec3::new(0.02, 0.02, -0.01)],
+        ];
+        for vertices in tilted {
+            for p in [piece(vertices, 1.0), piece([vertices[0], vertices[2], vertices[1]], 1.0)] {
+                let got = point_to_triangle(DVec3::ZERO, DVec3::Z, &p);
+                let brute = quadrature(DVec3::ZERO, DVec3::Z, &p, 600);
+                assert!((got - brute).abs() < 5e-3 * brute.max(1e-3), "{vertices:?}: {got} vs quadrature {brute}");
+            }
+        }
+        // Wholly below the horizon, or seen from behind: nothing.
+        let below = piece([DVec3::new(0.0, 0.0, -1.0), DVec3::new(1.0, 0.0, -1.0), DVec3::new(0.0, 1.0, -1.0)], 1.0);
+        let above_facing_up = piece([DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.0, 1.0, 1.0)], 1.0);
+        assert_eq!(point_to_triangle(DVec3::ZERO, DVec3::Z, &below), 0.0);
+        assert_eq!(point_to_triangle(DVec3::ZERO, DVec3::Z, &above_facing_up), 0.0);
+    }
+
+    /// The near-field entry is the mean of the far-field point form over where the gather can
+    /// land in its stratum (Σ_t w_t · uniform(t)), here checked against that mean taken by
+    /// brute force for a receiver at a crease, where the point form alone is unbounded and the
+    /// point-to-disk bound A/(πr² + A) is far too low on average.
+    #[test]
+    fn near_field_is_the_expectation_of_the_point_form() {
+        use trace::sampling::Rng;
+        // A stratum of a whole wall triangle and a third of a second one, 1 cm from a
+        // receiver on the floor at the foot of the wall.
+        let s = 0.02;
+        let q = [DVec3::new(s, 0.0, 0.0), DVec3::new(s, s, 0.0), DVec3::new(s, s, s), DVec3::new(s, 0.0, s)];
+        let pieces = [piece([q[0], q[2], q[1]], 1.0), piece([q[0], q[3], q[2]], 1.0 / 3.0)];
+        let x = DVec3::new(0.5 * s, 0.5 * s, 0.0);
+        let near = patch_form_factor(x, DVec3::Z, &pieces);
+        let area: f64 = pieces.iter().map(|p| p.weight * 0.5 * s * s).sum();
+        let mut rng = Rng::for_stream(5, 0);
+        let (mut mean, mut disk, samples) = (0.0, 0.0, 2_000_000);
+        for _ in 0..samples {
+            // Pick a piece by its share of the stratum's area, then a uniform point on it.
+            let p = if rng.next_f64() * area < 0.5 * s * s { &pieces[0] } else { &pieces[1] };
+            let (su, u2) = (rng.next_f64().sqrt(), rng.next_f64());
+            let [a, b, c] = p.vertices;
+            let y = a * (1.0 - su) + b * (su * (1.0 - u2)) + c * (su * u2);
+            let d = y - x;
+            let r = d.length();
+            let (cos_x, cos_y) = (d.z / r, -p.normal.dot(d) / r);
+            mean += point_form_factor(area, cos_x, cos_y, r * r);
+            disk += area * cos_x * cos_y / (PI * r * r + area);
+        }
+        mean /= samples as f64;
+        disk /= samples as f64;
+        // The point form here has a finite variance (the wall keeps its distance); 2M samples
+        // leave a relative standard error under 0.1 %.
+        assert!((near - mean).abs() < 5e-3 * near, "near-field {near} vs brute-force mean {mean}");
+        // The point-to-disk bound, averaged the same way, is biased low (−31 % here).
+        assert!(disk < 0.8 * near, "the point-to-disk kernel's mean {disk} vs {near}");
     }
 }

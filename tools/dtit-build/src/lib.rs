@@ -13,11 +13,13 @@
 //!   and normal and laid out in Morton order on a √N × √N square, so the 2-D Haar transform
 //!   of [`formats::haar`] compresses rows;
 //! - [`view`]: the camera's view samples (sub-pixel jittered first hits);
-//! - [`kernel`]: the gather → receiver form factor with visibility, with the bounded
-//!   point-to-disk form of the near-singular 1/r² term;
+//! - [`kernel`]: the gather → receiver form factor with visibility: exact (Lambert's
+//!   polygon formula over the gather's stratum) where the stratum is near the receiver, the
+//!   unbiased point form A·cos·cos′/(πr²) elsewhere;
 //! - [`compress`]: per-row Haar transform and top-K / energy selection into CSR;
 //! - [`build`]: the precompute (F, and K for multiple bounces), parallel and streamed;
 //! - [`model`]: [`DtitModel`] and its `.npz` file (F in scipy's CSR layout);
+//! - [`transfer`]: the per-frame transfer, compact matrices and the coarse bounce solver;
 //! - [`relight`]: per-frame relighting, [`DtitModel::bind`] → [`DtitRelighter::relight`] →
 //!   [`DtitFrame`] (direct, indirect, total, timings);
 //! - [`lights_file`]: LIGHTS.json (one frame or per-frame lists of point/spot lights).
@@ -46,6 +48,7 @@ pub mod kernel;
 pub mod model;
 pub mod relight;
 pub mod samples;
+pub mod transfer;
 pub mod view;
 
 pub use build::{build, BuildOptions, BuildStatistics};
@@ -53,5 +56,6 @@ pub use compress::Keep;
 pub use error::{DtitError, Result};
 pub use formats::lights::{parse_lights, read_lights};
 pub use model::DtitModel;
-pub use relight::{DtitFrame, DtitRelighter, FrameTimings, ViewVisibility};
+pub use relight::{DtitFrame, DtitRelighter, FrameTimings, ShadowAccel, ViewVisibility};
 pub use samples::SurfaceLocation;
+pub use transfer::BounceSolver;

@@ -21,16 +21,22 @@
 //! F and K are stored in the Haar basis over the gather square ([`crate::compress`]);
 //! columns are wavelet coefficients, rows pixels (row-major, row 0 at the top) or gathers.
 //! Both exclude the receiver's albedo.
+//!
+//! Relighting does not read these CSR matrices directly: at first use the model derives a
+//! [`Transfer`] from them (compact matrices, the coarse bounce matrix; [`crate::transfer`]),
+//! cached with the model. The file contract is unaffected.
 
 use crate::compress::{truncate_rows, Keep};
 use crate::error::{DtitError, Result};
 use crate::gathers::{square_side, Gathers};
 use crate::samples::SurfaceLocation;
+use crate::transfer::{BounceSolver, Transfer};
 use crate::view::ViewSamples;
 use formats::npy::{NpyArray, NpyElement};
 use formats::npz::{CsrMatrix, NpzReader, NpzWriter};
 use formats::scene::Scene;
 use std::path::Path;
+use std::sync::OnceLock;
 
 /// A precomputed direct-to-indirect transfer model of one scene and camera.
 #[derive(Clone, Debug, PartialEq)]
@@ -52,6 +58,34 @@ pub struct DtitModel {
     /// K, N × N, Haar coefficients over the gather square, albedo excluded (bounces > 1).
     pub bounce: Option<CsrMatrix>,
     pub bounces: usize,
+    /// How relighting computes the bounces (not stored in the file).
+    bounce_solver: BounceSolver,
+    /// The relighting form of F and K, derived at first use.
+    transfer: TransferCache,
+}
+
+/// A [`Transfer`] derived on first use. It is a function of the model, so it takes no part in
+/// equality, and a clone starts empty (a clone may be changed, e.g. by
+/// [`DtitModel::truncated`], before it relights).
+#[derive(Default)]
+struct TransferCache(OnceLock<Transfer>);
+
+impl Clone for TransferCache {
+    fn clone(&self) -> Self {
+        TransferCache::default()
+    }
+}
+
+impl PartialEq for TransferCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for TransferCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.get().is_some() { "TransferCache(ready)" } else { "TransferCache(empty)" })
+    }
 }
 
 impl DtitModel {
@@ -77,6 +111,27 @@ impl DtitModel {
             final_gather,
             bounce,
             bounces,
+            bounce_solver: BounceSolver::default(),
+            transfer: TransferCache::default(),
+        }
+    }
+
+    /// The matrices in the form relighting uses, derived from `final_gather`, `bounce` and the
+    /// albedos on the first call (about a second at 16k gathers; call it before timing frames)
+    /// and cached. Change the matrices only on a fresh clone: the cache is not invalidated.
+    pub fn transfer(&self) -> &Transfer {
+        self.transfer.0.get_or_init(|| Transfer::new(self, self.bounce_solver))
+    }
+
+    pub fn bounce_solver(&self) -> BounceSolver {
+        self.bounce_solver
+    }
+
+    /// Chooses how relighting computes the bounces (default [`BounceSolver::default`]).
+    pub fn set_bounce_solver(&mut self, solver: BounceSolver) {
+        if solver != self.bounce_solver {
+            self.bounce_solver = solver;
+            self.transfer = TransferCache::default();
         }
     }
 
@@ -205,6 +260,8 @@ impl DtitModel {
             final_gather,
             bounce,
             bounces,
+            bounce_solver: BounceSolver::default(),
+            transfer: TransferCache::default(),
         })
     }
 }
@@ -261,7 +318,7 @@ fn read_csr(npz: &mut NpzReader, path: &Path, prefix: &str) -> Result<CsrMatrix>
     let m = CsrMatrix { rows: to_usize(rows, "shape")?, cols: to_usize(cols, "shape")?, indptr, indices, data: data.data };
     m.validate(path)?;
     if m.data.iter().any(|v| !v.is_finite()) {
-        return Err(DtitError::Format(formats::FormatError::non_finite(path, format!("{}", name("data")))));
+        return Err(DtitError::Format(formats::FormatError::non_finite(path, name("data"))));
     }
     Ok(m)
 }

@@ -11,23 +11,31 @@
 //!    (shadow boundaries, silhouettes, creases, horizons). Shading (cos θ / r²,
 //!    the spot factor) is always evaluated per sample; only the binary visibility is shared,
 //!    so the two agree except where an occluder or a gap is smaller than two pixels.
+//!    The rays go through a per-frame light buffer per light ([`ShadowAccel::LightBuffer`],
+//!    [`trace::light_buffer`], the default) or the scene's BVH ([`ShadowAccel::Bvh`]): the same
+//!    rays with the same answers, the buffer testing only the triangles in the ray's direction
+//!    cell that lie nearer the light than the point.
 //! 2. *Bounces* (B > 1): b₀ = B; b_{k+1} = ρ_g ⊙ (K · W b_k), W the Haar transform of the
-//!    gather square; the gather radiance used is Σ_{k<B} b_k = (I + M) B.
+//!    gather square; the gather radiance used is Σ_{k<B} b_k = (I + M) B. The first bounce
+//!    goes through K, the later ones by default through a precomputed series on clusters of
+//!    gathers ([`crate::transfer::BounceSolver`]).
 //! 3. *Final gather*: indirect_p = ρ_p ⊙ (F · W Σ b_k). F and K hold W-transformed rows, and W
-//!    is orthonormal, so row · x = (W row) · (W x).
+//!    is orthonormal, so row · x = (W row) · (W x). Steps 2–3 are [`crate::transfer`], on
+//!    compact in-memory copies of F and K (4 B per coefficient).
 //!
 //! Everything runs on the current rayon pool. Bind once ([`DtitModel::bind`]) and relight
 //! many frames: binding rebuilds the surface points of all samples from the scene.
 
 use crate::error::{DtitError, Result};
 use crate::model::DtitModel;
-use formats::haar::{forward_face, HaarScratch};
+use crate::view::ViewSamples;
 use formats::image::RgbImage;
-use formats::npz::CsrMatrix;
 use formats::scene::{PunctualLight, Scene};
+use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
-use trace::lights::{diffuse_radiance, direct_diffuse, incident, shadowed, Incident};
+use trace::light_buffer::{LightBuffer, Occluders, DEFAULT_RESOLUTION};
+use trace::lights::{diffuse_radiance, direct_irradiance_by, incident, light_target, shadowed, shadowed_in};
 use trace::{SceneAccel, SurfacePoint};
 
 /// Where one frame's time went, in milliseconds.
@@ -65,6 +73,28 @@ pub struct DtitRelighter<'a> {
     gather_points: Vec<SurfacePoint>,
     view_points: Vec<Option<SurfacePoint>>,
     visibility: ViewVisibility,
+    /// Per view sample: every 2×2 block around its pixel was cast from the sample's own
+    /// surface ([`same_surface`]), so it may share their verdict (geometry only: fixed at bind).
+    view_shares: Vec<bool>,
+    /// The scene's triangles for the per-frame light buffers.
+    occluders: Occluders,
+    shadow_accel: ShadowAccel,
+}
+
+/// What answers the frame's shadow rays: the same rays, with the same verdicts, either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShadowAccel {
+    /// The scene's BVH ([`SceneAccel::occluded`]).
+    Bvh,
+    /// A light buffer per light and frame with this many cells per cube-face side
+    /// ([`trace::light_buffer`]; Haines & Greenberg 1986).
+    LightBuffer { resolution: usize },
+}
+
+impl Default for ShadowAccel {
+    fn default() -> Self {
+        ShadowAccel::LightBuffer { resolution: DEFAULT_RESOLUTION }
+    }
 }
 
 /// How the view samples' shadow rays are chosen (the gathers always trace their own).
@@ -97,8 +127,19 @@ impl DtitModel {
             return Err(DtitError::model(&scene.source, format!("model sample on triangle {} of {triangles}", l.triangle)));
         }
         let gather_points = self.gathers.par_iter().map(|l| l.point(scene, accel)).collect();
-        let view_points = self.view.locations.par_iter().map(|l| l.map(|l| l.point(scene, accel))).collect();
-        Ok(DtitRelighter { model: self, accel, gather_points, view_points, visibility: ViewVisibility::default() })
+        let view_points: Vec<Option<SurfacePoint>> =
+            self.view.locations.par_iter().map(|l| l.map(|l| l.point(scene, accel))).collect();
+        let view_shares = BlockGrid::new(&self.view).view_shares(&view_points);
+        Ok(DtitRelighter {
+            model: self,
+            accel,
+            gather_points,
+            view_points,
+            view_shares,
+            visibility: ViewVisibility::default(),
+            occluders: Occluders::new(scene),
+            shadow_accel: ShadowAccel::default(),
+        })
     }
 
     /// Binds and relights one frame (for a sequence, [`DtitModel::bind`] once and call
@@ -117,47 +158,14 @@ impl DtitRelighter<'_> {
         let mut timings = FrameTimings::default();
 
         let start = Instant::now();
-        let rays_before = self.accel.rays_cast();
-        let gather_direct: Vec<[f32; 3]> =
-            self.gather_points.par_iter().with_min_len(256).map(|p| direct_diffuse(self.accel, p, lights)).collect();
-        let direct_pixels = self.direct_view(lights);
+        let shadows = self.light_shadows(lights);
+        let (gather_direct, gather_rays) = self.gather_radiance(lights, &shadows);
+        let (direct_pixels, view_rays) = self.direct_view(lights, &shadows);
         timings.shadow_ms = ms_since(start);
-        timings.shadow_rays = self.accel.rays_cast() - rays_before;
+        timings.shadow_rays = gather_rays + view_rays;
 
-        // (I + M) B as the Neumann series Σ_{k<B} b_k.
-        let mut gather_total = gather_direct.clone();
-        if let Some(k) = &model.bounce {
-            let mut current = gather_direct;
-            for _ in 1..model.bounces {
-                let start = Instant::now();
-                let wavelet = haar_rgb(&current, model.gather_side);
-                timings.transform_ms += ms_since(start);
-                let start = Instant::now();
-                current = sparse_times(k, &wavelet);
-                for (b, albedo) in current.iter_mut().zip(&model.gather_albedo) {
-                    for c in 0..3 {
-                        b[c] *= albedo[c];
-                    }
-                }
-                for (t, b) in gather_total.iter_mut().zip(&current) {
-                    for c in 0..3 {
-                        t[c] += b[c];
-                    }
-                }
-                timings.matvec_ms += ms_since(start);
-            }
-        }
-        let start = Instant::now();
-        let wavelet = haar_rgb(&gather_total, model.gather_side);
-        timings.transform_ms += ms_since(start);
-        let start = Instant::now();
-        let mut indirect_pixels = sparse_times(&model.final_gather, &wavelet);
-        for (v, albedo) in indirect_pixels.iter_mut().zip(&model.pixel_albedo) {
-            for c in 0..3 {
-                v[c] *= albedo[c];
-            }
-        }
-        timings.matvec_ms += ms_since(start);
+        // Indirect = ρ_p ⊙ F·W (I + M) B ([`crate::transfer`]).
+        let indirect_pixels = model.transfer().indirect(&gather_direct, &mut timings);
 
         let total_pixels =
             direct_pixels.iter().zip(&indirect_pixels).map(|(d, i)| [d[0] + i[0], d[1] + i[1], d[2] + i[2]]).collect();
@@ -170,94 +178,207 @@ impl DtitRelighter<'_> {
         self.visibility = visibility;
     }
 
-    /// The direct image: per pixel, the mean over its view samples of ρ/π Σ_lights E · V.
-    fn direct_view(&self, lights: &[PunctualLight]) -> Vec<[f32; 3]> {
-        let view = &self.model.view;
-        let (width, height, spp) = (view.width, view.height, view.samples_per_pixel);
-        // Per light, the unshadowed irradiance of every sample (None: no light arrives).
-        let mut sums = vec![[0.0f64; 3]; view.locations.len()];
-        for light in lights {
-            let incidents: Vec<Option<Incident>> = self
-                .view_points
-                .par_iter()
-                .with_min_len(256)
-                .map(|p| p.as_ref().and_then(|p| incident(light, p.position, p.shading_normal)))
-                .collect();
-            let trace = |s: usize| {
-                let (p, inc) = (self.view_points[s].as_ref(), incidents[s].as_ref());
-                p.zip(inc).map(|(p, inc)| !shadowed(self.accel, p, light, inc.direction))
-            };
-            // Verdict of sample 0 of the top-left pixel of every 2×2 block, with its point.
-            let (blocks_x, blocks_y) = (width.div_ceil(2), height.div_ceil(2));
-            let blocks: Vec<Option<(bool, &SurfacePoint)>> = match self.visibility {
-                ViewVisibility::Exact => Vec::new(),
-                ViewVisibility::Adaptive => (0..blocks_x * blocks_y)
-                    .into_par_iter()
-                    .with_min_len(64)
-                    .map(|b| {
-                        let s = ((b / blocks_x) * 2 * width + (b % blocks_x) * 2) * spp;
-                        trace(s).zip(self.view_points[s].as_ref())
-                    })
-                    .collect(),
-            };
-            // The verdict shared by the (up to) four blocks around pixel (x, y), if they agree
-            // and lie on the same surface as `point` (so a silhouette never shares).
-            let shared = |x: usize, y: usize, point: &SurfacePoint| -> Option<bool> {
-                if blocks.is_empty() {
-                    return None;
+    /// Chooses what answers the shadow rays (default [`ShadowAccel::LightBuffer`] at
+    /// [`DEFAULT_RESOLUTION`]).
+    pub fn set_shadow_accel(&mut self, shadow_accel: ShadowAccel) {
+        self.shadow_accel = shadow_accel;
+    }
+
+    /// This frame's shadow-ray oracle of every light (building the light buffers).
+    fn light_shadows<'s>(&'s self, lights: &'s [PunctualLight]) -> Vec<LightShadows<'s>> {
+        lights
+            .iter()
+            .map(|light| match self.shadow_accel {
+                ShadowAccel::Bvh => LightShadows::Bvh(self.accel, light),
+                ShadowAccel::LightBuffer { resolution } => {
+                    LightShadows::Buffer(LightBuffer::build(&self.occluders, light_target(light), resolution))
                 }
-                let (bx, by) = (x / 2, y / 2);
-                let mut verdict = None;
-                for (cx, cy) in [(bx, by), (bx + 1, by), (bx, by + 1), (bx + 1, by + 1)] {
-                    if cx >= blocks_x || cy >= blocks_y {
-                        continue;
-                    }
-                    let (v, block) = blocks[cy * blocks_x + cx]?;
-                    if verdict.is_some_and(|w| w != v) || !same_surface(block, point) {
-                        return None;
-                    }
-                    verdict = Some(v);
-                }
-                verdict
-            };
-            sums.par_chunks_mut(spp).enumerate().with_min_len(64).for_each(|(pixel, pixel_sums)| {
-                let (x, y) = (pixel % width, pixel / width);
-                for (k, sum) in pixel_sums.iter_mut().enumerate() {
-                    let s = pixel * spp + k;
-                    let (Some(inc), Some(point)) = (incidents[s], self.view_points[s].as_ref()) else { continue };
-                    let lit = match shared(x, y, point) {
-                        Some(v) => v,
-                        None => trace(s).unwrap_or(false),
-                    };
-                    if lit {
-                        for c in 0..3 {
-                            sum[c] += inc.irradiance[c];
-                        }
-                    }
-                }
-            });
-        }
-        sums.par_chunks(spp)
-            .enumerate()
-            .with_min_len(64)
-            .map(|(pixel, pixel_sums)| {
-                let mut mean = [0.0f64; 3];
-                for (k, e) in pixel_sums.iter().enumerate() {
-                    if let Some(p) = &self.view_points[pixel * spp + k] {
-                        let l = diffuse_radiance(p.albedo, *e);
-                        for c in 0..3 {
-                            mean[c] += f64::from(l[c]);
-                        }
-                    }
-                }
-                mean.map(|m| (m / spp as f64) as f32)
             })
             .collect()
     }
 
+    /// Direct radiance ρ/π E leaving every gather (as [`trace::lights::direct_diffuse`]) and
+    /// the number of shadow rays cast.
+    fn gather_radiance(&self, lights: &[PunctualLight], shadows: &[LightShadows]) -> (Vec<[f32; 3]>, u64) {
+        let lit: Vec<([f32; 3], u32)> = self
+            .gather_points
+            .par_iter()
+            .with_min_len(256)
+            .map(|p| {
+                let mut rays = 0;
+                let e = direct_irradiance_by(p, lights, |k, direction| {
+                    rays += 1;
+                    shadows[k].shadowed(p, direction)
+                });
+                (diffuse_radiance(p.albedo, e), rays)
+            })
+            .collect();
+        let rays = lit.iter().map(|&(_, r)| u64::from(r)).sum();
+        (lit.into_iter().map(|(l, _)| l).collect(), rays)
+    }
+
+    /// The direct image: per pixel, the mean over its view samples of ρ/π Σ_lights E · V; and
+    /// the number of shadow rays cast.
+    fn direct_view(&self, lights: &[PunctualLight], shadows: &[LightShadows]) -> (Vec<[f32; 3]>, u64) {
+        let view = &self.model.view;
+        let (width, height, spp) = (view.width, view.height, view.samples_per_pixel);
+        let blocks = BlockGrid::new(view);
+        // Per light, the verdict of every 2×2 block's sample (None where no light arrives).
+        let verdicts: Vec<Vec<Option<bool>>> = match self.visibility {
+            ViewVisibility::Exact => Vec::new(),
+            ViewVisibility::Adaptive => lights
+                .iter()
+                .zip(shadows)
+                .map(|(light, shadows)| {
+                    (0..blocks.len())
+                        .into_par_iter()
+                        .with_min_len(64)
+                        .map(|b| {
+                            let p = self.view_points[blocks.sample(b)].as_ref()?;
+                            let inc = incident(light, p.position, p.shading_normal)?;
+                            Some(!shadows.shadowed(p, inc.direction))
+                        })
+                        .collect()
+                })
+                .collect(),
+        };
+        let block_rays: usize = verdicts.iter().map(|v| v.iter().flatten().count()).sum();
+        let pixels: Vec<([f32; 3], u32)> = (0..width * height)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|pixel| {
+                let (x, y) = (pixel % width, pixel / width);
+                let mut rays = 0;
+                let mut mean = [0.0f64; 3];
+                for s in pixel * spp..(pixel + 1) * spp {
+                    let Some(point) = self.view_points[s].as_ref() else { continue };
+                    // Σ_lights E · V at this sample, lights in order.
+                    let mut e = [0.0f64; 3];
+                    for (k, light) in lights.iter().enumerate() {
+                        let Some(inc) = incident(light, point.position, point.shading_normal) else { continue };
+                        let block_verdict = verdicts.get(k).and_then(|v| {
+                            let shared = if self.view_shares[s] { blocks.agreed(v, x, y) } else { None };
+                            shared.or_else(|| blocks.own(v, s))
+                        });
+                        let lit = block_verdict.unwrap_or_else(|| {
+                            rays += 1;
+                            !shadows[k].shadowed(point, inc.direction)
+                        });
+                        if lit {
+                            for (e, i) in e.iter_mut().zip(inc.irradiance) {
+                                *e += i;
+                            }
+                        }
+                    }
+                    let l = diffuse_radiance(point.albedo, e);
+                    for c in 0..3 {
+                        mean[c] += f64::from(l[c]);
+                    }
+                }
+                (mean.map(|m| (m / spp as f64) as f32), rays)
+            })
+            .collect();
+        let rays = block_rays as u64 + pixels.iter().map(|&(_, r)| u64::from(r)).sum::<u64>();
+        (pixels.into_iter().map(|(p, _)| p).collect(), rays)
+    }
+
     /// Direct radiance leaving every gather under `lights` (gather order), for inspection.
     pub fn gather_direct(&self, lights: &[PunctualLight]) -> Vec<[f32; 3]> {
-        self.gather_points.par_iter().map(|p| direct_diffuse(self.accel, p, lights)).collect()
+        self.gather_radiance(lights, &self.light_shadows(lights)).0
+    }
+}
+
+/// One light's shadow rays for a frame: through the BVH, or through its light buffer.
+enum LightShadows<'s> {
+    Bvh(&'s SceneAccel, &'s PunctualLight),
+    Buffer(LightBuffer<'s>),
+}
+
+impl LightShadows<'_> {
+    /// `true` when the segment from `point` toward the light (unit `direction`) is blocked.
+    fn shadowed(&self, point: &SurfacePoint, direction: Vec3) -> bool {
+        match self {
+            LightShadows::Bvh(accel, light) => shadowed(accel, point, light, direction),
+            LightShadows::Buffer(buffer) => shadowed_in(buffer, point, direction),
+        }
+    }
+}
+
+/// The 2×2 pixel blocks of [`ViewVisibility::Adaptive`]: block b's verdict is that of sample 0
+/// of its top-left pixel. A sample shares the verdict of the (up to) four blocks around its
+/// pixel when they agree and all lie on the sample's surface (so a silhouette never shares).
+struct BlockGrid {
+    blocks_x: usize,
+    blocks_y: usize,
+    width: usize,
+    spp: usize,
+}
+
+impl BlockGrid {
+    fn new(view: &ViewSamples) -> BlockGrid {
+        BlockGrid {
+            blocks_x: view.width.div_ceil(2),
+            blocks_y: view.height.div_ceil(2),
+            width: view.width,
+            spp: view.samples_per_pixel,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.blocks_x * self.blocks_y
+    }
+
+    /// The view sample that speaks for block `b`.
+    fn sample(&self, b: usize) -> usize {
+        ((b / self.blocks_x) * 2 * self.width + (b % self.blocks_x) * 2) * self.spp
+    }
+
+    /// The blocks around pixel (x, y) (those inside the grid).
+    fn around(&self, x: usize, y: usize) -> impl Iterator<Item = usize> + '_ {
+        let (bx, by) = (x / 2, y / 2);
+        [(bx, by), (bx + 1, by), (bx, by + 1), (bx + 1, by + 1)]
+            .into_iter()
+            .filter(|&(cx, cy)| cx < self.blocks_x && cy < self.blocks_y)
+            .map(|(cx, cy)| cy * self.blocks_x + cx)
+    }
+
+    /// Per view sample: whether every block around its pixel speaks from a point on the
+    /// sample's surface.
+    fn view_shares(&self, points: &[Option<SurfacePoint>]) -> Vec<bool> {
+        (0..points.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|s| {
+                let Some(point) = &points[s] else { return false };
+                let pixel = s / self.spp;
+                self.around(pixel % self.width, pixel / self.width)
+                    .all(|b| points[self.sample(b)].as_ref().is_some_and(|block| same_surface(block, point)))
+            })
+            .collect()
+    }
+
+    /// The verdict all blocks around pixel (x, y) agree on, if they all have one and agree.
+    fn agreed(&self, verdicts: &[Option<bool>], x: usize, y: usize) -> Option<bool> {
+        let mut agreed = None;
+        for b in self.around(x, y) {
+            let v = verdicts[b]?;
+            if agreed.is_some_and(|w| w != v) {
+                return None;
+            }
+            agreed = Some(v);
+        }
+        agreed
+    }
+
+    /// Sample `s`'s own verdict when it is the one that speaks for its block (its ray was
+    /// already cast for the block).
+    fn own(&self, verdicts: &[Option<bool>], s: usize) -> Option<bool> {
+        let pixel = s / self.spp;
+        let (x, y) = (pixel % self.width, pixel / self.width);
+        if !s.is_multiple_of(self.spp) || x % 2 != 0 || y % 2 != 0 {
+            return None;
+        }
+        verdicts[(y / 2) * self.blocks_x + x / 2]
     }
 }
 
@@ -273,39 +394,3 @@ fn ms_since(start: Instant) -> f64 {
     start.elapsed().as_secs_f64() * 1e3
 }
 
-/// The Haar transform of each colour channel of a gather vector on the side × side square.
-pub fn haar_rgb(values: &[[f32; 3]], side: usize) -> Vec<[f32; 3]> {
-    let n = side * side;
-    debug_assert_eq!(values.len(), n);
-    let channels: Vec<Vec<f32>> = (0..3)
-        .into_par_iter()
-        .map(|c| {
-            let plane: Vec<f32> = values.iter().map(|v| v[c]).collect();
-            let mut coeffs = vec![0.0f32; n];
-            forward_face(&plane, &mut coeffs, &mut HaarScratch::new());
-            coeffs
-        })
-        .collect();
-    (0..n).map(|i| [channels[0][i], channels[1][i], channels[2][i]]).collect()
-}
-
-/// y = A x for an RGB x (three right-hand sides in one pass over A), rows in parallel, sums in
-/// f64.
-pub fn sparse_times(a: &CsrMatrix, x: &[[f32; 3]]) -> Vec<[f32; 3]> {
-    (0..a.rows)
-        .into_par_iter()
-        .with_min_len(256)
-        .map(|r| {
-            let (lo, hi) = (a.indptr[r], a.indptr[r + 1]);
-            let mut sum = [0.0f64; 3];
-            for (&col, &v) in a.indices[lo..hi].iter().zip(&a.data[lo..hi]) {
-                let xv = x[col as usize];
-                let v = f64::from(v);
-                sum[0] += v * f64::from(xv[0]);
-                sum[1] += v * f64::from(xv[1]);
-                sum[2] += v * f64::from(xv[2]);
-            }
-            sum.map(|s| s as f32)
-        })
-        .collect()
-}

@@ -4,7 +4,7 @@
 
 use dtit_build::compress::{Keep, RowCompressor};
 use dtit_build::kernel::point_to_polygon;
-use dtit_build::relight::{haar_rgb, sparse_times};
+use dtit_build::transfer::{haar_rgb, sparse_times};
 use dtit_build::{build, BuildOptions, DtitModel};
 use formats::haar::{inverse_face, HaarScratch};
 use formats::scene::{Camera, LightKind, PunctualLight, Scene};
@@ -129,12 +129,14 @@ fn one_gather_between_two_small_patches_matches_lamberts_form_factor() {
     blocked.triangle_material.extend([0, 0]);
     let accel = SceneAccel::build(&blocked);
     let receiver = model.view.locations[0].unwrap().point(&blocked, &accel);
-    let gather = model.gathers[0].point(&blocked, &accel);
-    let mut row = [0.0f64];
-    dtit_build::kernel::accumulate_row(&accel, &receiver, &[gather], model.gather_area, 1.0, &mut row);
-    assert_eq!(row[0], 0.0, "the blocker hides the emitter");
     let open = SceneAccel::build(&scene);
-    dtit_build::kernel::accumulate_row(&open, &receiver, &[gather], model.gather_area, 1.0, &mut row);
+    // The model's gather (same placement on the scene without the blocker).
+    let gathers = dtit_build::gathers::place(&scene, &open, 1, 0).unwrap();
+    assert_eq!(gathers.locations[0], model.gathers[0]);
+    let mut row = [0.0f64];
+    dtit_build::kernel::accumulate_row(&accel, &receiver, &gathers, 1.0, &mut row);
+    assert_eq!(row[0], 0.0, "the blocker hides the emitter");
+    dtit_build::kernel::accumulate_row(&open, &receiver, &gathers, 1.0, &mut row);
     assert!((row[0] - f).abs() < 1e-6 * f, "without it the kernel is F again: {} vs {f}", row[0]);
 }
 
