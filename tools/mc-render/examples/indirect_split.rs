@@ -1,4 +1,6 @@
-//! Where mc-render's one-bounce light differs from Mitsuba's, for the depth-3 bias hunt:
+//! Where mc-render's one-bounce light differs from Mitsuba's reference (whose one-bounce light
+//! is biased by Mitsuba's `ldsampler`: see `tests/mitsuba_refs.rs` and
+//! `crosscheck/mitsuba_sampler_bias.py`):
 //!
 //! `cargo run --profile ci -p mc-render --example indirect_split -- [SPP]`
 //!
