@@ -62,10 +62,12 @@ mod noise {
     pub const MC_GLOSSY_LIGHT_MEAN: f64 = 0.006;
 }
 
-/// The bounce light's mean from raytrace-transport is ~2 % below mc-render's and Mitsuba's
-/// (0.971–0.986 against Mitsuba over seeds and bases sh:8, sh:12, cube:16, with or without
-/// `--no-skip`; mc-render against Mitsuba 0.987–1.000): a small bias (0.2 % of the image), allowed
-/// with a margin, on top of 4 σ of the ratio's noise.
+/// The bounce light's mean from raytrace-transport is 0.971–0.986 of Mitsuba's over seeds and
+/// bases (sh:8, sh:12, cube:16, with or without `--no-skip`): ~1.3 % of that is the Mitsuba
+/// reference's own sampler bias (mc-render at 3 × 4096 spp is 0.9867 of it; see the block bound
+/// of `one_bounce_matches_mitsuba`), ~0.3 % the coarse lighting basis blurring the sky's edge seen
+/// by the bunny's steep sides (cube:32 gives 0.9882, a uniform sky 1.0002 against mc-render), the
+/// rest the seed's noise. 2.5 % is allowed for these on top of 4 σ of the ratio's noise.
 const LIGHT_MEAN_BIAS: f64 = 0.025;
 
 fn light_mean_bound(noises: &[f64]) -> f64 {
@@ -249,8 +251,12 @@ fn bounce_light_matches_mc_render() {
 ///   0.984, 0.984.
 /// - 8×8 blocks: 1.5 · √(noise_relit² + 5.5 %²) = 0.097. Both our renderers differ from
 ///   Mitsuba's bounce light by ~5.5 % per block beyond their noise (mc-render: 0.072, 0.078,
-///   0.068 with 4.6 % noise), though not in the mean (mc-render 0.987–1.000): mc-render's known
-///   depth-3 difference from Mitsuba, under investigation. Measured 0.070, 0.061, 0.065.
+///   0.068 with 4.6 % noise), though not in the mean (mc-render 0.987–1.000). The difference is
+///   the reference's: it was rendered with Mitsuba 3's `ldsampler`, which correlates a path's
+///   bounce direction with the next vertex's light sample (its one-bounce light is +2.3 % against
+///   Mitsuba's `independent` sampler, with a spatial pattern of ±4 % on the plane; mc-render
+///   agrees with `independent` to noise: tools/mc-render/crosscheck/mitsuba_sampler_bias.py).
+///   Measured 0.070, 0.061, 0.065.
 #[test]
 fn one_bounce_matches_mitsuba() {
     let r = lambertian();

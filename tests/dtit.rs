@@ -33,13 +33,14 @@ const LIGHTS: &str = r#"[
 const MC_SPP: &str = "128";
 
 /// DTIT's own error at this configuration, per frame: (total, indirect), the rel RMSE in the
-/// mask against mc-render at 2 × 512 spp (measured 0.089, 0.196 | 0.144, 0.223) with that
-/// reference's noise (0.023, 0.057 | 0.050, 0.093) removed in quadrature. The indirect error is
-/// mostly a deficit of energy from the coarse 1024-gather discretisation (mean ratio 0.89 for
-/// the point light, 0.95 for the spot), which shrinks with more gathers (bench/dtit); the
-/// spot's total error is mostly its direct light's sharp cone and shadow edges, box-filtered by
-/// 4 view samples per pixel here and 2 × 512 paths in the reference.
-const MEASURED: [(f64, f64); 2] = [(0.086, 0.188), (0.135, 0.203)];
+/// mask against mc-render with the reference's noise removed in quadrature, √(rmse² − noise²):
+/// measured 0.0696 (noise 0.0452) and 0.1419 (0.1110) for the point light, 0.1502 (0.0990) and
+/// 0.2466 (0.1837) for the spot, i.e. 0.053, 0.088 | 0.113, 0.165, rounded up below. (Before the
+/// exact near-field kernel the indirect light was 11 % dark here and these were 0.086, 0.188 |
+/// 0.135, 0.203.) What remains is the 1024-gather discretisation and Haar truncation (mean ratio
+/// 0.963 for the point light's indirect), and for the spot mostly its direct light's sharp cone
+/// and shadow edges, box-filtered by 4 view samples per pixel here.
+const MEASURED: [(f64, f64); 2] = [(0.06, 0.10), (0.12, 0.17)];
 const MARGIN: f64 = 1.3;
 
 fn sub(a: &RgbImage, b: &RgbImage) -> RgbImage {
