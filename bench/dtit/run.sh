@@ -42,3 +42,5 @@ PY
 done
 column -s, -t < bench/results/dtit_build.csv
 column -s, -t < bench/results/dtit_keep.csv
+# The artefact sheet of the largest gather count: every K next to the reference.
+bench/dtit/sheet.sh "$TMP/g${GATHERS##* }" "$KEEPS"
