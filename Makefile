@@ -32,11 +32,11 @@ ENV ?= assets/envmaps/courtyard.exr
 OUT ?= out/demo
 # Demo knobs (`make demo VAR=value`): SCENE, ENV, OUT, DEMO_RES, THREADS, PROFILE (the cargo
 # profile whose tools run), and each pipeline's own: MC_SPP (first-light.mk), WL_* (wavelet.mk),
-# CPCA_* (cpca.mk), BN_* (bounces.mk), DTIT_* (dtit.mk). The demo renders at half the references' 256×256 (they are
-# box-reduced exactly for the comparison); with the defaults its stages take ~200 CPU-seconds
-# (bounces.mk ~50 of them) on 2 cores. tests/make_rebuild.rs runs this same graph with
-# every knob small (a generated 24-vertex scene, DEMO_RES=16) and checks that a second run
-# rebuilds nothing and that a new ENV reruns only the lighting stages.
+# CPCA_* (cpca.mk), BN_* (bounces.mk), DTIT_* (dtit.mk). The demo renders at half the
+# references' 256×256 (they are box-reduced exactly for the comparison); with the defaults its
+# stages take ~150 s on 2 cores (bounces.mk ~25 s, dtit.mk ~12 s). tests/make_rebuild.rs runs
+# this same graph with every knob small (a generated 24-vertex scene, DEMO_RES=16) and checks
+# that a second run rebuilds nothing and that a new ENV reruns only the lighting stages.
 DEMO_RES ?= 128
 THREADS ?= $(shell nproc)
 
