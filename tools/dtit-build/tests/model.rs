@@ -173,8 +173,8 @@ fn closed_box_rows_sum_to_one_and_the_furnace_series_follows_the_albedo() {
     let ones = vec![[1.0f32; 3]; model.gather_count()];
     let w = haar_rgb(&ones, model.gather_side);
     // Every direction from a point inside a closed box meets a wall: Σ_g F = 1 for a receiver
-    // farther than a gather spacing from every crease. Closer in, the bounded kernel misses
-    // part of the adjacent wall (the bias of `kernel`); no row may sum to much more than 1.
+    // farther than a gather spacing from every crease (the point form is unbiased there; the
+    // near field is integrated exactly, see `kernel`); no row may sum to much more than 1.
     let spacing = model.gather_area.sqrt() as f32;
     let crease_distance = |p: Vec3| {
         [p.x, 1.0 - p.x, p.y, 1.0 - p.y, p.z, 1.0 - p.z].into_iter().filter(|&d| d > 1e-4).fold(1.0f32, f32::min)
@@ -194,7 +194,7 @@ fn closed_box_rows_sum_to_one_and_the_furnace_series_follows_the_albedo() {
             .collect();
         let mean = interior.iter().sum::<f64>() / interior.len() as f64;
         assert!(interior.len() > sums.len() / 3, "{what}: {} interior rows", interior.len());
-        assert!((mean - 0.985).abs() < 0.02, "{what}: mean row sum {mean} away from creases");
+        assert!((mean - 1.0).abs() < 0.01, "{what}: mean row sum {mean} away from creases");
         let max = sums.iter().map(|s| s[0]).fold(0.0f32, f32::max);
         assert!(max < 1.0 + 1e-5, "{what}: a row sums to {max} > 1: more energy out than in");
     }
