@@ -109,6 +109,24 @@ pub struct PunctualLight {
     pub range: Option<f64>,
 }
 
+impl PunctualLight {
+    /// An unnamed point light of radiant intensity `intensity × color` at `position`, with
+    /// glTF's defaults for the rest (direction −Z, cone angles 0 and π/4, no range).
+    pub fn point(position: [f64; 3], color: [f64; 3], intensity: f64) -> Self {
+        PunctualLight {
+            kind: LightKind::Point,
+            name: None,
+            position,
+            direction: [0.0, 0.0, -1.0],
+            color,
+            intensity,
+            inner_cone_angle: 0.0,
+            outer_cone_angle: std::f64::consts::FRAC_PI_4,
+            range: None,
+        }
+    }
+}
+
 /// What loading had to drop.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SceneWarnings {

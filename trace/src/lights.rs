@@ -143,21 +143,11 @@ pub fn diffuse_radiance(albedo: [f32; 3], irradiance: [f64; 3]) -> [f32; 3] {
 mod tests {
     use super::*;
     use formats::scene::Scene;
-    use std::f64::consts::{FRAC_PI_4, PI};
+    use std::f64::consts::PI;
     use std::path::PathBuf;
 
     fn point_light(position: [f64; 3], intensity: f64) -> PunctualLight {
-        PunctualLight {
-            kind: LightKind::Point,
-            name: None,
-            position,
-            direction: [0.0, 0.0, -1.0],
-            color: [1.0, 0.5, 0.25],
-            intensity,
-            inner_cone_angle: 0.0,
-            outer_cone_angle: FRAC_PI_4,
-            range: None,
-        }
+        PunctualLight::point(position, [1.0, 0.5, 0.25], intensity)
     }
 
     fn spot_down(inner: f64, outer: f64) -> PunctualLight {

@@ -4,7 +4,7 @@
 //! cube-face seams, and lights inside, outside and almost on the scene's surfaces, at several
 //! cube resolutions.
 
-use formats::scene::{LightKind, PunctualLight, Scene};
+use formats::scene::{PunctualLight, Scene};
 use glam::Vec3;
 use std::path::Path;
 use trace::light_buffer::{LightBuffer, Occluders};
@@ -132,17 +132,7 @@ fn agree_on_points(
 }
 
 fn light_at(position: Vec3) -> PunctualLight {
-    PunctualLight {
-        kind: LightKind::Point,
-        name: None,
-        position: position.as_dvec3().into(),
-        direction: [0.0, 0.0, -1.0],
-        color: [1.0; 3],
-        intensity: 1.0,
-        inner_cone_angle: 0.0,
-        outer_cone_angle: std::f64::consts::FRAC_PI_4,
-        range: None,
-    }
+    PunctualLight::point(position.as_dvec3().into(), [1.0; 3], 1.0)
 }
 
 /// Runs every kind of query for one light; `expect_mixed`: the scene must both shadow and

@@ -29,17 +29,7 @@ fn camera_at(eye: DVec3, target: DVec3, up: DVec3, yfov: f64) -> Camera {
 }
 
 fn point_light(position: [f64; 3], intensity: f64) -> PunctualLight {
-    PunctualLight {
-        kind: LightKind::Point,
-        name: None,
-        position,
-        direction: [0.0, 0.0, -1.0],
-        color: [1.0; 3],
-        intensity,
-        inner_cone_angle: 0.0,
-        outer_cone_angle: std::f64::consts::FRAC_PI_4,
-        range: None,
-    }
+    PunctualLight::point(position, [1.0; 3], intensity)
 }
 
 /// A square grid of `cells`² quads: corner `origin`, edges `u`, `v` (front face along u × v).

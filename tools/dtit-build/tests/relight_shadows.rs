@@ -6,7 +6,7 @@
 
 use dtit_build::relight::ShadowAccel;
 use dtit_build::{build, read_lights, BuildOptions, DtitModel, DtitRelighter, Keep, ViewVisibility};
-use formats::scene::{LightKind, PunctualLight, Scene};
+use formats::scene::{PunctualLight, Scene};
 use std::path::{Path, PathBuf};
 use trace::lights::direct_diffuse;
 use trace::SceneAccel;
@@ -31,17 +31,7 @@ fn small_model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
 }
 
 fn point_light(position: [f64; 3], intensity: f64) -> PunctualLight {
-    PunctualLight {
-        kind: LightKind::Point,
-        name: None,
-        position,
-        direction: [0.0, 0.0, -1.0],
-        color: [1.0, 0.8, 0.6],
-        intensity,
-        inner_cone_angle: 0.0,
-        outer_cone_angle: std::f64::consts::FRAC_PI_4,
-        range: None,
-    }
+    PunctualLight::point(position, [1.0, 0.8, 0.6], intensity)
 }
 
 /// Light sets to relight under: the scene's, every frame of the moving-lights sequence (a

@@ -253,20 +253,9 @@ pub fn describe(model: &DtitModel) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use formats::scene::LightKind;
 
     fn light(x: f64) -> PunctualLight {
-        PunctualLight {
-            kind: LightKind::Point,
-            name: None,
-            position: [x, 0.0, 0.0],
-            direction: [0.0, 0.0, -1.0],
-            color: [1.0; 3],
-            intensity: 1.0,
-            inner_cone_angle: 0.0,
-            outer_cone_angle: std::f64::consts::FRAC_PI_4,
-            range: None,
-        }
+        PunctualLight::point([x, 0.0, 0.0], [1.0; 3], 1.0)
     }
 
     #[test]
