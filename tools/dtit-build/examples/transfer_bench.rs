@@ -21,14 +21,8 @@ use std::time::Instant;
 
 type Error = Box<dyn std::error::Error + Send + Sync>;
 
-/// utime + stime of this process in milliseconds (Linux; USER_HZ = 100).
-fn cpu_ms() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let after = stat.rsplit(')').next().unwrap_or("");
-    let fields: Vec<&str> = after.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok()).unwrap_or(f64::NAN);
-    (ticks(11) + ticks(12)) * 10.0
-}
+mod common;
+use common::cpu_ms;
 
 /// The f64 Neumann series on the CSR matrices: the relighting path before `transfer`.
 fn reference_indirect(model: &DtitModel, direct: &[[f32; 3]]) -> Vec<[f32; 3]> {

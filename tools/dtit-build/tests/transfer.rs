@@ -10,32 +10,18 @@ use dtit_build::transfer::{CompactMatrix, Rgb4, Transfer};
 use dtit_build::{build, BounceSolver, BuildOptions, FrameTimings};
 use formats::npz::CsrMatrix;
 use std::path::PathBuf;
+use trace::sampling::Rng;
 
-/// SplitMix64: a deterministic stream in [0, 1).
-struct Stream(u64);
-
-impl Stream {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// Rows of up to `max_len` sorted distinct columns, values of both signs over six decades
-/// (like Haar rows: a few large coefficients, many small), an empty and an all-zero row.
-fn random_csr(rows: usize, cols: usize, max_len: usize, rng: &mut Stream) -> CsrMatrix {
+fn random_csr(rows: usize, cols: usize, max_len: usize, rng: &mut Rng) -> CsrMatrix {
     let mut m = CsrMatrix { rows, cols, indptr: vec![0], indices: Vec::new(), data: Vec::new() };
     for r in 0..rows {
-        let len = if r == 0 { 0 } else { 1 + (rng.next() * max_len as f64) as usize };
-        let mut columns: Vec<u32> = (0..len).map(|_| (rng.next() * cols as f64) as u32).collect();
+        let len = if r == 0 { 0 } else { 1 + (rng.next_f64() * max_len as f64) as usize };
+        let mut columns: Vec<u32> = (0..len).map(|_| (rng.next_f64() * cols as f64) as u32).collect();
         columns.sort_unstable();
         columns.dedup();
         for &c in &columns {
-            let magnitude = 10f64.powf(-6.0 * rng.next());
-            let sign = if rng.next() < 0.5 { -1.0 } else { 1.0 };
+            let magnitude = 10f64.powf(-6.0 * rng.next_f64());
+            let sign = if rng.next_f64() < 0.5 { -1.0 } else { 1.0 };
             m.indices.push(c);
             m.data.push(if r == 1 { 0.0 } else { (sign * magnitude) as f32 });
         }
@@ -46,14 +32,14 @@ fn random_csr(rows: usize, cols: usize, max_len: usize, rng: &mut Stream) -> Csr
 
 #[test]
 fn compact_product_matches_the_f64_product_within_the_quantisation_bound() {
-    let mut rng = Stream(7);
+    let mut rng = Rng::for_stream(7, 0);
     // 4096 columns: u16 indices; 70000: past u16, u32 indices.
     for (rows, cols, max_len) in [(300, 4096, 512), (40, 70_000, 300)] {
         let m = random_csr(rows, cols, max_len, &mut rng);
         let compact = CompactMatrix::from_csr(&m);
         assert_eq!((compact.rows(), compact.cols(), compact.nnz()), (rows, cols, m.nnz()));
         let x3: Vec<[f32; 3]> =
-            (0..cols).map(|_| std::array::from_fn(|_| (4.0 * rng.next() - 1.0) as f32)).collect();
+            (0..cols).map(|_| std::array::from_fn(|_| (4.0 * rng.next_f64() - 1.0) as f32)).collect();
         let x4: Vec<Rgb4> = x3.iter().map(|&[r, g, b]| [r, g, b, 0.0]).collect();
         let exact = sparse_times(&m, &x3);
         let fast = compact.times(&x4);
@@ -146,15 +132,15 @@ fn max_relative_difference(test: &[Rgb4], truth: &[[f64; 3]]) -> f64 {
 fn coarse_bounces_are_exact_when_transport_is_constant_over_receiver_clusters() {
     let (side, cluster_side, bounces) = (16, 4, 6);
     let n = side * side;
-    let mut rng = Stream(11);
+    let mut rng = Rng::for_stream(11, 0);
     let coarse_side = side / cluster_side;
     let cluster = |g: usize| (g / side / cluster_side) * coarse_side + (g % side) / cluster_side;
     let cluster_rows: Vec<Vec<f64>> =
-        (0..coarse_side * coarse_side).map(|_| (0..n).map(|_| 1.6 * rng.next() / n as f64).collect()).collect();
+        (0..coarse_side * coarse_side).map(|_| (0..n).map(|_| 1.6 * rng.next_f64() / n as f64).collect()).collect();
     let t: Vec<Vec<f64>> = (0..n).map(|g| cluster_rows[cluster(g)].clone()).collect();
-    let albedo: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|_| (0.2 + 0.7 * rng.next()) as f32)).collect();
+    let albedo: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|_| (0.2 + 0.7 * rng.next_f64()) as f32)).collect();
     let direct: Vec<[f32; 3]> =
-        (0..n).map(|_| std::array::from_fn(|_| if rng.next() < 0.3 { 0.0 } else { rng.next() as f32 })).collect();
+        (0..n).map(|_| std::array::from_fn(|_| if rng.next_f64() < 0.3 { 0.0 } else { rng.next_f64() as f32 })).collect();
     let truth = dense_series(&t, &albedo, &direct, bounces);
     let k = haar_rows(&t);
     for solver in [
@@ -184,8 +170,8 @@ fn uniform_kernel_series_has_its_closed_form() {
     let n = side * side;
     let t = vec![vec![a / n as f64; n]; n];
     let k = haar_rows(&t);
-    let mut rng = Stream(5);
-    let direct: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|c| (rng.next() * (c + 1) as f64) as f32)).collect();
+    let mut rng = Rng::for_stream(5, 0);
+    let direct: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|c| (rng.next_f64() * (c + 1) as f64) as f32)).collect();
     let mean: [f64; 3] = std::array::from_fn(|c| direct.iter().map(|b| f64::from(b[c])).sum::<f64>() / n as f64);
     let series: f64 = (1..bounces as i32).map(|k| (a * f64::from(rho)).powi(k)).sum();
     let truth: Vec<[f64; 3]> =
