@@ -32,6 +32,7 @@
 
 use crate::envmap::LatLongMap;
 use crate::image::RgbImage;
+use crate::quadrature::gauss_legendre;
 use crate::FormatError;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -315,7 +316,7 @@ impl LatLongToCube {
                 let mut crossings = Vec::with_capacity(planes.len() + 2);
                 for piece in edges.windows(2) {
                     let n = ((nodes_per_column as f64 * (piece[1] - piece[0]) / dphi).ceil() as usize).max(4);
-                    for (node, weight) in crate::sh::gauss_legendre(n) {
+                    for (node, weight) in gauss_legendre(n) {
                         let phi = piece[0] + 0.5 * (node + 1.0) * (piece[1] - piece[0]);
                         let w = 0.5 * weight * (piece[1] - piece[0]);
                         Self::add_meridian(phi, w, &row_cos, resolution, &planes, &mut crossings, &mut texels);

@@ -25,6 +25,7 @@ pub mod image;
 pub mod lights;
 pub mod npy;
 pub mod npz;
+pub mod quadrature;
 pub mod scene;
 pub mod sh;
 pub mod sidecar;

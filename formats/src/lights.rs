@@ -3,7 +3,8 @@
 //!
 //! The file is either a list of lights (one frame) or a list of such lists (one per frame; a
 //! frame's list may be empty: a dark frame). A light is an object with the fields of a glTF
-//! KHR_lights_punctual light placed in world space, in the conventions of DESIGN.md:
+//! KHR_lights_punctual light placed in world space, in the conventions of
+//! `docs/CONVENTIONS.md`, and is checked as a glTF light is ([`PunctualLight::validate`]):
 //!
 //! | field | | meaning |
 //! |---|---|---|
@@ -21,7 +22,7 @@
 use crate::{FormatError, Result};
 use crate::scene::{LightKind, PunctualLight};
 use serde::Deserialize;
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+use std::f64::consts::FRAC_PI_4;
 use std::path::Path;
 
 #[derive(Deserialize)]
@@ -91,24 +92,9 @@ pub fn read_lights(path: &Path) -> Result<Vec<Vec<PunctualLight>>> {
     parse_lights(&text, path)
 }
 
+/// Fills in the defaults, normalises the direction, then applies the validation every light
+/// gets ([`PunctualLight::validate`], shared with the glTF reader).
 fn to_light(e: LightEntry) -> std::result::Result<PunctualLight, String> {
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-    if !finite(&e.position) {
-        return Err(format!("position {:?} is not finite", e.position));
-    }
-    let color = e.color.unwrap_or([1.0; 3]);
-    if !finite(&color) || color.iter().any(|&c| c < 0.0) {
-        return Err(format!("color {color:?} must be finite and ≥ 0"));
-    }
-    let intensity = e.intensity.unwrap_or(1.0);
-    if !(intensity.is_finite() && intensity >= 0.0) {
-        return Err(format!("intensity {intensity} must be finite and ≥ 0"));
-    }
-    if let Some(range) = e.range {
-        if !(range > 0.0) {
-            return Err(format!("range {range} must be > 0"));
-        }
-    }
     let flat = e.inner_cone_angle.is_some() || e.outer_cone_angle.is_some();
     let (inner, outer) = match (&e.spot, flat) {
         (Some(_), true) => return Err("cone angles given both flat and in \"spot\": give one".into()),
@@ -127,20 +113,19 @@ fn to_light(e: LightEntry) -> std::result::Result<PunctualLight, String> {
         }
         (LightKind::Point, None) => [0.0, 0.0, -1.0],
     };
-    if e.kind == LightKind::Spot && !(0.0 <= inner && inner < outer && outer <= FRAC_PI_2) {
-        return Err(format!("cone angles inner {inner} outer {outer} (need 0 ≤ inner < outer ≤ π/2, radians)"));
-    }
-    Ok(PunctualLight {
+    let light = PunctualLight {
         kind: e.kind,
         name: e.name,
         position: e.position,
         direction,
-        color,
-        intensity,
+        color: e.color.unwrap_or([1.0; 3]),
+        intensity: e.intensity.unwrap_or(1.0),
         inner_cone_angle: inner,
         outer_cone_angle: outer,
         range: e.range,
-    })
+    };
+    light.validate().map_err(|e| e.to_string())?;
+    Ok(light)
 }
 
 #[cfg(test)]

@@ -41,9 +41,11 @@
 
 use crate::cubemap::{face_direction, texel_solid_angle, CubeMap, CubeMapTexel};
 use crate::envmap::LatLongMap;
+use crate::quadrature::gauss_legendre;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::{PI, SQRT_2};
+use std::ops::Range;
 use std::sync::OnceLock;
 
 /// Largest order [`eval`] supports (the recurrence tables are built once up to it).
@@ -143,37 +145,6 @@ pub fn eval(order: usize, dir: DVec3, out: &mut [f64]) {
     }
 }
 
-/// Gauss–Legendre nodes and weights on [−1, 1] (Newton iteration on P_n, Numerical Recipes
-/// §4.6 `gauleg`): exact for polynomials of degree ≤ 2n − 1.
-pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-    let mut nodes = vec![(0.0, 0.0); n];
-    for i in 0..n.div_ceil(2) {
-        let mut x = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-        let mut derivative = 0.0;
-        for _ in 0..100 {
-            // P_n(x) and P_n'(x) by Bonnet's recurrence.
-            let (mut p0, mut p1) = (1.0, x);
-            for k in 2..=n {
-                let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                p0 = p1;
-                p1 = p2;
-            }
-            let pn = if n == 0 { 1.0 } else if n == 1 { x } else { p1 };
-            let pn_1 = if n == 1 { 1.0 } else { p0 };
-            derivative = n as f64 * (x * pn - pn_1) / (x * x - 1.0);
-            let dx = pn / derivative;
-            x -= dx;
-            if dx.abs() < 1e-16 {
-                break;
-            }
-        }
-        let w = 2.0 / ((1.0 - x * x) * derivative * derivative);
-        nodes[i] = (-x, w);
-        nodes[n - 1 - i] = (x, w);
-    }
-    nodes
-}
-
 /// Number of coefficient chunks a projection is split into (fixed, so that the summation
 /// order and therefore the result do not depend on the thread count).
 const PROJECTION_CHUNKS: usize = 64;
@@ -182,6 +153,30 @@ fn add_into(total: &mut [[f64; 3]], part: &[[f64; 3]]) {
     for (t, p) in total.iter_mut().zip(part) {
         (0..3).for_each(|c| t[c] += p[c]);
     }
+}
+
+/// Runs `project_rows(rows, acc)` over `rows` rows split into [`PROJECTION_CHUNKS`] fixed
+/// chunks in parallel, each adding its rows' contributions to a zeroed order-L accumulator,
+/// then adds the chunks' sums in chunk order.
+fn sum_over_row_chunks(
+    rows: usize,
+    order: usize,
+    project_rows: impl Fn(Range<usize>, &mut [[f64; 3]]) + Sync + Send,
+) -> Vec<[f64; 3]> {
+    let rows_per_chunk = rows.div_ceil(PROJECTION_CHUNKS);
+    let parts: Vec<Vec<[f64; 3]>> = (0..rows.div_ceil(rows_per_chunk))
+        .into_par_iter()
+        .map(|chunk| {
+            let mut acc = vec![[0.0f64; 3]; order * order];
+            project_rows(chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(rows), &mut acc);
+            acc
+        })
+        .collect();
+    let mut total = vec![[0.0f64; 3]; order * order];
+    for part in &parts {
+        add_into(&mut total, part);
+    }
+    total
 }
 
 /// Projects a lat-long map (piecewise constant, exact texel solid angles) onto order L:
@@ -216,59 +211,48 @@ pub fn project_latlong(map: &LatLongMap, order: usize) -> Vec<[f64; 3]> {
     // degree ≤ L in θ, i.e. at most L·π/H radians of phase per row.
     let dtheta = PI / h as f64;
     let nodes = gauss_legendre(4 + 2 * (order as f64 * dtheta).ceil() as usize);
-    let rows_per_chunk = h.div_ceil(PROJECTION_CHUNKS);
-    let parts: Vec<Vec<[f64; 3]>> = (0..h.div_ceil(rows_per_chunk))
-        .into_par_iter()
-        .map(|chunk| {
-            let mut acc = vec![[0.0f64; 3]; order * order];
-            // θ-integrals of K_l^m P_l^m over the row, triangular (l, m).
-            let mut theta_part = vec![0.0f64; triangular(order, 0)];
-            // Σ_x L(x, y) · column integral, per m: (cos part, sin part) × RGB.
-            let mut row_sums = vec![([0.0f64; 3], [0.0f64; 3]); order];
-            for y in chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(h) {
-                theta_part.iter_mut().for_each(|v| *v = 0.0);
-                let theta0 = y as f64 * dtheta;
-                for &(node, weight) in &nodes {
-                    let theta = theta0 + 0.5 * (node + 1.0) * dtheta;
-                    let (sin_t, cos_t) = theta.sin_cos();
-                    let mut sin_m = weight * 0.5 * dtheta * sin_t;
-                    for m in 0..order {
-                        sine_free_legendre(order, m, cos_t, |l, q| {
-                            theta_part[triangular(l, m)] += q * sin_m;
-                        });
-                        sin_m *= sin_t;
-                    }
+    sum_over_row_chunks(h, order, |rows, acc| {
+        // θ-integrals of K_l^m P_l^m over the row, triangular (l, m).
+        let mut theta_part = vec![0.0f64; triangular(order, 0)];
+        // Σ_x L(x, y) · column integral, per m: (cos part, sin part) × RGB.
+        let mut row_sums = vec![([0.0f64; 3], [0.0f64; 3]); order];
+        for y in rows {
+            theta_part.iter_mut().for_each(|v| *v = 0.0);
+            let theta0 = y as f64 * dtheta;
+            for &(node, weight) in &nodes {
+                let theta = theta0 + 0.5 * (node + 1.0) * dtheta;
+                let (sin_t, cos_t) = theta.sin_cos();
+                let mut sin_m = weight * 0.5 * dtheta * sin_t;
+                for m in 0..order {
+                    sine_free_legendre(order, m, cos_t, |l, q| {
+                        theta_part[triangular(l, m)] += q * sin_m;
+                    });
+                    sin_m *= sin_t;
                 }
-                for (m, sums) in row_sums.iter_mut().enumerate() {
-                    *sums = ([0.0; 3], [0.0; 3]);
-                    for (x, &(cm, sm)) in columns[m].iter().enumerate() {
-                        for (c, &v) in map.image.get(x, y).iter().enumerate() {
-                            sums.0[c] += cm * v as f64;
-                            sums.1[c] += sm * v as f64;
-                        }
-                    }
-                }
-                for l in 0..order {
-                    let g = theta_part[triangular(l, 0)];
-                    (0..3).for_each(|c| acc[index(l, 0)][c] += g * row_sums[0].0[c]);
-                    for m in 1..=l {
-                        let g = SQRT_2 * theta_part[triangular(l, m)];
-                        let (cos_sum, sin_sum) = row_sums[m];
-                        for c in 0..3 {
-                            acc[index(l, m as i64)][c] += g * cos_sum[c];
-                            acc[index(l, -(m as i64))][c] += g * sin_sum[c];
-                        }
+            }
+            for (m, sums) in row_sums.iter_mut().enumerate() {
+                *sums = ([0.0; 3], [0.0; 3]);
+                for (x, &(cm, sm)) in columns[m].iter().enumerate() {
+                    for (c, &v) in map.image.get(x, y).iter().enumerate() {
+                        sums.0[c] += cm * v as f64;
+                        sums.1[c] += sm * v as f64;
                     }
                 }
             }
-            acc
-        })
-        .collect();
-    let mut total = vec![[0.0f64; 3]; order * order];
-    for part in &parts {
-        add_into(&mut total, part);
-    }
-    total
+            for l in 0..order {
+                let g = theta_part[triangular(l, 0)];
+                (0..3).for_each(|c| acc[index(l, 0)][c] += g * row_sums[0].0[c]);
+                for m in 1..=l {
+                    let g = SQRT_2 * theta_part[triangular(l, m)];
+                    let (cos_sum, sin_sum) = row_sums[m];
+                    for c in 0..3 {
+                        acc[index(l, m as i64)][c] += g * cos_sum[c];
+                        acc[index(l, -(m as i64))][c] += g * sin_sum[c];
+                    }
+                }
+            }
+        }
+    })
 }
 
 /// Projects a cube map (each texel constant over its solid angle) onto order L: L² RGB
@@ -281,44 +265,33 @@ pub fn project_cubemap(cube: &CubeMap, order: usize) -> Vec<[f64; 3]> {
     // A texel spans ≤ 2/R radians; the basis has ≤ L·2/R radians of phase across it.
     let rule = gauss_legendre(2 + (2.0 * order as f64 / r as f64).ceil() as usize);
     let texel_rows = 6 * r;
-    let rows_per_chunk = texel_rows.div_ceil(PROJECTION_CHUNKS);
-    let parts: Vec<Vec<[f64; 3]>> = (0..texel_rows.div_ceil(rows_per_chunk))
-        .into_par_iter()
-        .map(|chunk| {
-            let mut acc = vec![[0.0f64; 3]; order * order];
-            let mut basis = vec![0.0f64; order * order];
-            let mut integral = vec![0.0f64; order * order];
-            for face_row in chunk * rows_per_chunk..((chunk + 1) * rows_per_chunk).min(texel_rows) {
-                for col in 0..r {
-                    let texel = CubeMapTexel::from_index(face_row * r + col, r);
-                    integral.iter_mut().for_each(|v| *v = 0.0);
-                    let mut weight_sum = 0.0;
-                    for &(ns, ws) in &rule {
-                        for &(nt, wt) in &rule {
-                            let s = (col as f64 + 0.5 * (ns + 1.0)) / r as f64;
-                            let t = (texel.row as f64 + 0.5 * (nt + 1.0)) / r as f64;
-                            let d = face_direction(texel.face, s, t);
-                            let weight = ws * wt * d.length_squared().powf(-1.5);
-                            weight_sum += weight;
-                            eval(order, d, &mut basis);
-                            integral.iter_mut().zip(&basis).for_each(|(i, b)| *i += weight * b);
-                        }
-                    }
-                    let scale = texel_solid_angle(texel, r) / weight_sum;
-                    let l = cube.texel(texel);
-                    for (a, &i) in acc.iter_mut().zip(&integral) {
-                        (0..3).for_each(|c| a[c] += scale * i * l[c] as f64);
+    sum_over_row_chunks(texel_rows, order, |rows, acc| {
+        let mut basis = vec![0.0f64; order * order];
+        let mut integral = vec![0.0f64; order * order];
+        for face_row in rows {
+            for col in 0..r {
+                let texel = CubeMapTexel::from_index(face_row * r + col, r);
+                integral.iter_mut().for_each(|v| *v = 0.0);
+                let mut weight_sum = 0.0;
+                for &(ns, ws) in &rule {
+                    for &(nt, wt) in &rule {
+                        let s = (col as f64 + 0.5 * (ns + 1.0)) / r as f64;
+                        let t = (texel.row as f64 + 0.5 * (nt + 1.0)) / r as f64;
+                        let d = face_direction(texel.face, s, t);
+                        let weight = ws * wt * d.length_squared().powf(-1.5);
+                        weight_sum += weight;
+                        eval(order, d, &mut basis);
+                        integral.iter_mut().zip(&basis).for_each(|(i, b)| *i += weight * b);
                     }
                 }
+                let scale = texel_solid_angle(texel, r) / weight_sum;
+                let l = cube.texel(texel);
+                for (a, &i) in acc.iter_mut().zip(&integral) {
+                    (0..3).for_each(|c| a[c] += scale * i * l[c] as f64);
+                }
             }
-            acc
-        })
-        .collect();
-    let mut total = vec![[0.0f64; 3]; order * order];
-    for part in &parts {
-        add_into(&mut total, part);
-    }
-    total
+        }
+    })
 }
 
 /// Evaluates an SH expansion (RGB) at a direction.
@@ -525,18 +498,6 @@ mod tests {
             for (b, &v) in row.iter().enumerate() {
                 let expect = if a == b { 1.0 } else { 0.0 };
                 assert!((v - expect).abs() < 1e-10, "order 64: G[{}][{}] = {v}", some[a], some[b]);
-            }
-        }
-    }
-
-    #[test]
-    fn gauss_legendre_integrates_polynomials_exactly() {
-        for n in [1, 2, 5, 12, 33] {
-            let rule = gauss_legendre(n);
-            for k in 0..2 * n {
-                let sum: f64 = rule.iter().map(|&(x, w)| w * x.powi(k as i32)).sum();
-                let expect = if k % 2 == 1 { 0.0 } else { 2.0 / (k + 1) as f64 };
-                assert!((sum - expect).abs() < 1e-13, "n={n} k={k}: {sum}");
             }
         }
     }
