@@ -6,19 +6,15 @@ use formats::haar::{
     forward_cube, forward_cube_standard, forward_face, forward_face_standard, inverse_cube, inverse_cube_standard,
     inverse_face, inverse_face_standard, DetailKind, FaceCoefficient, HaarCoefficient, HaarScratch,
 };
+use rng::SplitMix64;
 
 /// Deterministic uniform values in [-1, 1) (splitmix64), plus a few spikes so that the data
 /// is not all of one scale.
 fn test_vector(len: usize, seed: u64) -> Vec<f64> {
-    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1);
+    let mut rng = SplitMix64::new(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1));
     (0..len)
         .map(|i| {
-            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            let u = (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            let u = rng.next_f64() * 2.0 - 1.0;
             if i % 37 == 5 { 100.0 * u } else { u }
         })
         .collect()

@@ -9,10 +9,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use formats::scene::Scene;
-use glam::{Vec3, Vec3A};
+use glam::Vec3;
 use obvhs::ray::Ray;
 use obvhs::rt_triangle::RtTriangle;
-use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
 use trace::SceneAccel;
@@ -63,14 +62,7 @@ fn main() {
 
     time("SceneAccel::occluded", &|o, d| accel.occluded(o, d, f32::INFINITY));
 
-    let tris: Vec<Triangle> = scene
-        .triangles
-        .iter()
-        .map(|t| {
-            let [v0, v1, v2] = t.map(|v| Vec3A::from(scene.positions[v as usize]));
-            Triangle { v0, v1, v2 }
-        })
-        .collect();
+    let tris = trace::accel::scene_triangles(&scene);
     let params = BvhBuildParams::medium_build();
     let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, params, &mut Duration::default());
     let bvh2_tris: Vec<RtTriangle> = bvh2.primitive_indices.iter().map(|&i| (&tris[i as usize]).into()).collect();

@@ -81,14 +81,7 @@ pub struct SceneAccel {
 impl SceneAccel {
     /// Builds the BVH over all triangles of `scene` (in parallel on the current rayon pool).
     pub fn build(scene: &Scene) -> SceneAccel {
-        let tris: Vec<Triangle> = scene
-            .triangles
-            .iter()
-            .map(|t| {
-                let [v0, v1, v2] = t.map(|v| Vec3A::from(scene.positions[v as usize]));
-                Triangle { v0, v1, v2 }
-            })
-            .collect();
+        let tris = scene_triangles(scene);
         let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(
             &tris,
             BvhBuildParams::medium_build(),
@@ -170,6 +163,19 @@ impl SceneAccel {
     pub fn rays_cast(&self) -> u64 {
         self.rays.total()
     }
+}
+
+/// The scene's triangles as obvhs builds its trees from them, in `Scene::triangles` order (for
+/// [`SceneAccel::build`], and for benchmarks of obvhs' own trees over the same input).
+pub fn scene_triangles(scene: &Scene) -> Vec<Triangle> {
+    scene
+        .triangles
+        .iter()
+        .map(|t| {
+            let [v0, v1, v2] = t.map(|v| Vec3A::from(scene.positions[v as usize]));
+            Triangle { v0, v1, v2 }
+        })
+        .collect()
 }
 
 /// Möller–Trumbore in the layout of obvhs' `RtTriangle` (e1 = v0 − v1, e2 = v2 − v0,

@@ -36,10 +36,13 @@
 //!
 //! Lambertian test scenes: glTF's "roughness 1, metallic 0" still has a 4 % specular layer in
 //! this model, while the reference scenes (and Mitsuba's `diffuse`) mean a pure Lambertian by
-//! it. [`PbrBrdf::is_lambertian`] names that case so callers can keep the pure diffuse path
-//! (and skip glossy work) for it.
+//! it. [`PbrBrdf::is_lambertian`] names that case, and [`MaterialBrdf::for_material`] is the one
+//! rule every estimator uses to pick the model of a material: [`Lambert`] for it (callers keep
+//! the pure diffuse path and skip glossy work), [`PbrBrdf`] for everything else.
 
+use crate::accel::SurfacePoint;
 use crate::sampling::{cosine_hemisphere, orthonormal_frame};
+use formats::scene::{Material, Scene};
 use glam::Vec3;
 use std::f32::consts::{FRAC_1_PI, PI};
 
@@ -351,6 +354,90 @@ impl PbrBrdf {
     }
 }
 
+/// The reflectance model of a surface: [`Lambert`] for the reference scenes' Lambertian
+/// materials (roughness 1, metallic 0: [`PbrBrdf::is_lambertian`]), the glTF
+/// metallic–roughness [`PbrBrdf`] otherwise. One rule for the transport precompute (its
+/// diffuse and glossy rows, its bounces) and the Monte Carlo reference alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MaterialBrdf {
+    Lambert(Lambert),
+    Pbr(PbrBrdf),
+}
+
+impl MaterialBrdf {
+    /// The model of `material` with the point's base colour (baseColorFactor × texture ×
+    /// COLOR_0, interpolated from the vertices).
+    pub fn for_material(material: &Material, base_color: [f32; 3]) -> MaterialBrdf {
+        let pbr = PbrBrdf { base_color, roughness: material.roughness, metallic: material.metallic };
+        if pbr.is_lambertian() {
+            MaterialBrdf::Lambert(Lambert { albedo: base_color })
+        } else {
+            MaterialBrdf::Pbr(pbr)
+        }
+    }
+
+    /// The model at a surface point: its triangle's material, its interpolated albedo as the
+    /// base colour.
+    pub fn at(scene: &Scene, surface: &SurfacePoint) -> MaterialBrdf {
+        let material = &scene.materials[scene.triangle_material[surface.triangle as usize] as usize];
+        MaterialBrdf::for_material(material, surface.albedo)
+    }
+
+    /// f · cos θi about the unit shading normal `n`.
+    pub fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> [f32; 3] {
+        match self {
+            MaterialBrdf::Lambert(b) => b.eval(n, wo, wi),
+            MaterialBrdf::Pbr(b) => b.eval(n, wo, wi),
+        }
+    }
+
+    /// Density of [`MaterialBrdf::sample`] producing `wi`.
+    pub fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+        match self {
+            MaterialBrdf::Lambert(b) => b.pdf(n, wo, wi),
+            MaterialBrdf::Pbr(b) => b.pdf(n, wo, wi),
+        }
+    }
+
+    /// A direction from (u1, u2) and, for the two-lobe model only, a lobe choice `u_lobe()`
+    /// (drawn only then, so a Lambertian surface consumes two numbers, as before glossy
+    /// materials existed). `None` when `wo` is below the surface or the sample falls under it.
+    pub fn sample(&self, n: Vec3, wo: Vec3, u1: f32, u2: f32, u_lobe: impl FnOnce() -> f32) -> Option<BrdfSample> {
+        match self {
+            MaterialBrdf::Lambert(b) => b.sample(n, wo, u1, u2),
+            MaterialBrdf::Pbr(b) => b.sample(n, wo, u_lobe(), u1, u2),
+        }
+    }
+}
+
+/// Directional albedo E(ωo) = ∫ f cos θi dωi of the F = 1 GGX lobe of width `alpha` for the
+/// local direction `wo`, by a midpoint quadrature over the microfacet normal in the variable
+/// ξ = tan²θm / (α² + tan²θm) of the GGX projected-area CDF, where D(m) cos θm dm = dξ dφ / 2π:
+/// independent of the visible-normal sampler, the reference that sampling is tested against.
+/// With dωi = 4 |ωo·m| dm, E = ∫ D G₂ (ωo·m) / (cos θo cos θm) dξ dφ/2π over facets facing ωo
+/// whose reflection stays above the surface; `n_xi × n_phi` cells.
+pub fn ggx_albedo_quadrature(alpha: f32, wo: Vec3, n_xi: usize, n_phi: usize) -> f64 {
+    let mut sum = 0.0f64;
+    for i in 0..n_xi {
+        let xi = (i as f64 + 0.5) / n_xi as f64;
+        let tan_m = alpha as f64 * (xi / (1.0 - xi)).sqrt();
+        let cos_m = 1.0 / (1.0 + tan_m * tan_m).sqrt();
+        let sin_m = tan_m * cos_m;
+        for j in 0..n_phi {
+            let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / n_phi as f64;
+            let m = Vec3::new((sin_m * phi.cos()) as f32, (sin_m * phi.sin()) as f32, cos_m as f32);
+            let om = wo.dot(m);
+            let wi = reflect(wo, m);
+            if om <= 0.0 || wi.z <= 0.0 {
+                continue;
+            }
+            let g2 = smith_g2(alpha, wo.z, wi.z) as f64;
+            sum += g2 * om as f64 / (wo.z as f64 * cos_m);
+        }
+    }
+    sum / (n_xi * n_phi) as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,32 +462,9 @@ mod tests {
         sum * 2.0 * std::f64::consts::PI / (n_cos * n_phi) as f64
     }
 
-    /// Directional albedo of the F = 1 GGX lobe by quadrature over the microfacet normal, in
-    /// the variable ξ = tan²θm / (α² + tan²θm) of the GGX projected-area CDF, where
-    /// D(m) cos θm dm = dξ dφ / 2π: independent of the visible-normal sampler. With
-    /// dωi = 4 |ωo·m| dm, E = ∫ D G₂ (ωo·m) / (cos θo cos θm) dξ dφ/2π over facets facing ωo
-    /// whose reflection stays above the surface.
+    /// [`ggx_albedo_quadrature`] on the grid these tests were calibrated with.
     fn lobe_albedo_quadrature(alpha: f32, wo: Vec3) -> f64 {
-        let (n_xi, n_phi) = (600, 256);
-        let mut sum = 0.0f64;
-        for i in 0..n_xi {
-            let xi = (i as f64 + 0.5) / n_xi as f64;
-            let tan_m = alpha as f64 * (xi / (1.0 - xi)).sqrt();
-            let cos_m = 1.0 / (1.0 + tan_m * tan_m).sqrt();
-            let sin_m = tan_m * cos_m;
-            for j in 0..n_phi {
-                let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / n_phi as f64;
-                let m = Vec3::new((sin_m * phi.cos()) as f32, (sin_m * phi.sin()) as f32, cos_m as f32);
-                let om = wo.dot(m);
-                let wi = reflect(wo, m);
-                if om <= 0.0 || wi.z <= 0.0 {
-                    continue;
-                }
-                let g2 = smith_g2(alpha, wo.z, wi.z) as f64;
-                sum += g2 * om as f64 / (wo.z as f64 * cos_m);
-            }
-        }
-        sum / (n_xi * n_phi) as f64
+        ggx_albedo_quadrature(alpha, wo, 600, 256)
     }
 
     #[test]

@@ -1,70 +1,13 @@
-//! Deterministic sampling: PCG32 (O'Neill 2014) with one stream per (seed, index), so results
-//! depend on the seed and not on the thread schedule; stratified 2-D patterns; orthonormal
-//! frames (Duff et al. 2017, "Building an Orthonormal Basis, Revisited").
+//! Deterministic sampling: the random streams of the `rng` crate (PCG32, one stream per
+//! (seed, index), re-exported here), stratified 2-D patterns, orthonormal frames (Duff et al.
+//! 2017, "Building an Orthonormal Basis, Revisited"), the cosine hemisphere, and the weights
+//! that combine sampling techniques (Veach 1997, §9.2). pbrt-v4's `util/sampling.h` is the
+//! model: one home for each of these, whatever estimator uses them.
 
 use glam::Vec3;
 use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
 
-/// PCG32 random number generator (O'Neill 2014, "PCG: A Family of Simple Fast
-/// Space-Efficient Statistically Good Algorithms for Random Number Generation"):
-/// 64-bit LCG state, XSH-RR output, odd increment selecting one of 2⁶³ streams.
-#[derive(Clone, Debug)]
-pub struct Rng {
-    state: u64,
-    inc: u64,
-}
-
-/// The LCG multiplier of `pcg32` (Knuth's MMIX constant, as in O'Neill's reference code).
-const PCG_MULTIPLIER: u64 = 6_364_136_223_846_793_005;
-
-/// splitmix64 (Steele, Lea & Flood 2014): a bijective 64-bit mixer whose outputs of
-/// consecutive inputs are statistically unrelated, used to turn (seed, index) into PCG state.
-fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-impl Rng {
-    /// O'Neill's `pcg32_srandom_r(initstate, initseq)`.
-    fn seeded(initstate: u64, initseq: u64) -> Rng {
-        let mut rng = Rng { state: 0, inc: (initseq << 1) | 1 };
-        rng.next_u32();
-        rng.state = rng.state.wrapping_add(initstate);
-        rng.next_u32();
-        rng
-    }
-
-    /// The stream for `(seed, index)` (e.g. index = row); distinct indices give independent
-    /// streams. The pair is hashed with splitmix64 (a bijection, so for a fixed seed distinct
-    /// indices give distinct keys) into both the starting state and the stream selector, so
-    /// neighbouring rows get unrelated sequences rather than shifted copies of one.
-    pub fn for_stream(seed: u64, index: u64) -> Rng {
-        let key = splitmix64(splitmix64(seed) ^ index);
-        Rng::seeded(splitmix64(key), splitmix64(key ^ 0x5851_f42d_4c95_7f2d))
-    }
-
-    pub fn next_u32(&mut self) -> u32 {
-        let old = self.state;
-        self.state = old.wrapping_mul(PCG_MULTIPLIER).wrapping_add(self.inc);
-        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
-        let rot = (old >> 59) as u32;
-        xorshifted.rotate_right(rot)
-    }
-
-    /// Uniform in [0, 1): the top 24 bits, so every value is exact and < 1.
-    pub fn next_f32(&mut self) -> f32 {
-        (self.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
-    }
-
-    /// Uniform in [0, 1): 53 bits from two outputs.
-    pub fn next_f64(&mut self) -> f64 {
-        let hi = u64::from(self.next_u32());
-        let lo = u64::from(self.next_u32());
-        (((hi << 32) | lo) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-}
+pub use rng::{splitmix64, Rng, SplitMix64};
 
 /// Sample k of an n×n jittered grid: ((i + ξ₁)/n, (j + ξ₂)/n), k = j·n + i.
 pub fn jittered(k: usize, n: usize, rng: &mut Rng) -> (f32, f32) {
@@ -78,6 +21,50 @@ pub fn jittered(k: usize, n: usize, rng: &mut Rng) -> (f32, f32) {
 
 /// The largest f32 below 1.
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// Jittered stratification of the unit square for any sample count: a count S is split into the
+/// most nearly square nx × ny grid with nx·ny = S (nx the largest divisor of S not above √S:
+/// 4 → 2×2, 6 → 2×3, 7 → 1×7), one jittered sample per cell (Cook 1986, "Stochastic sampling in
+/// computer graphics", §4).
+///
+/// A cell is scaled by the reciprocal 1/nx where [`jittered`] divides by n: the two agree
+/// exactly when the side is a power of two and differ in the last bit otherwise, so each keeps
+/// the arithmetic its outputs were made with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Strata {
+    pub nx: usize,
+    pub ny: usize,
+    inv_nx: f32,
+    inv_ny: f32,
+}
+
+impl Strata {
+    /// The most nearly square grid with exactly `count` (≥ 1) cells.
+    pub fn for_count(count: usize) -> Strata {
+        assert!(count > 0, "a stratification needs at least one sample");
+        let mut nx = (count as f64).sqrt() as usize;
+        while nx > 1 && count % nx != 0 {
+            nx -= 1;
+        }
+        let nx = nx.max(1);
+        let ny = count / nx;
+        Strata { nx, ny, inv_nx: 1.0 / nx as f32, inv_ny: 1.0 / ny as f32 }
+    }
+
+    pub fn count(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// Sample k (k = j·nx + i) jittered inside cell (i, j): ((i + ξ₁)/nx, (j + ξ₂)/ny), in [0,1)².
+    #[inline]
+    pub fn sample(&self, k: usize, rng: &mut Rng) -> (f32, f32) {
+        let (i, j) = (k % self.nx, k / self.nx);
+        let x = (i as f32 + rng.next_f32()) * self.inv_nx;
+        let y = (j as f32 + rng.next_f32()) * self.inv_ny;
+        // Rounding can reach 1.0 for ξ just below 1; keep the sample inside its square.
+        (x.min(ONE_MINUS_EPSILON), y.min(ONE_MINUS_EPSILON))
+    }
+}
 
 /// Two unit vectors (t, b) with (t, b, n) right-handed orthonormal (t × b = n), for unit n.
 /// Duff et al. 2017, Listing 3: branchless, continuous except across n.z = 0's sign change.
@@ -113,16 +100,94 @@ fn concentric_disk(u1: f32, u2: f32) -> (f32, f32) {
     (r * theta.cos(), r * theta.sin())
 }
 
+// ---------------------------------------------------------------------------------------------
+// Combining sampling techniques (multiple importance sampling)
+// ---------------------------------------------------------------------------------------------
+
+/// A sample density (f32 or f64): what the MIS heuristics are computed in, so that each caller
+/// keeps its own precision.
+pub trait Density:
+    Copy + PartialOrd + std::ops::Add<Output = Self> + std::ops::Mul<Output = Self> + std::ops::Div<Output = Self>
+{
+    const ZERO: Self;
+}
+
+impl Density for f32 {
+    const ZERO: f32 = 0.0;
+}
+
+impl Density for f64 {
+    const ZERO: f64 = 0.0;
+}
+
+/// The balance heuristic of Veach 1997, §9.2.2: w_f = f / (f + g) for the technique with
+/// sample density f (n_f p_f, its sample count times its pdf) against one of density g;
+/// 0 where neither can sample.
+#[inline]
+pub fn balance_heuristic<T: Density>(f: T, g: T) -> T {
+    let sum = f + g;
+    if sum > T::ZERO {
+        f / sum
+    } else {
+        T::ZERO
+    }
+}
+
+/// The power heuristic with β = 2 (Veach 1997, §9.2.4, eq. 9.13; pbrt-v4 `PowerHeuristic`):
+/// w_f = f² / (f² + g²), densities as in [`balance_heuristic`]; 0 where neither can sample.
+#[inline]
+pub fn power_heuristic<T: Density>(f: T, g: T) -> T {
+    let (a, b) = (f * f, g * g);
+    if a + b > T::ZERO {
+        a / (a + b)
+    } else {
+        T::ZERO
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::Rng;
+    use super::*;
 
-    /// The first outputs of O'Neill's reference `pcg32-demo` (pcg-c, `pcg32_srandom_r(&rng, 42,
-    /// 54)`).
     #[test]
-    fn matches_the_pcg32_reference_sequence() {
-        let mut rng = Rng::seeded(42, 54);
-        let got: Vec<u32> = (0..6).map(|_| rng.next_u32()).collect();
-        assert_eq!(got, vec![0xa15c02b7, 0x7b47f409, 0xba1d3330, 0x83d2f293, 0xbfa4784b, 0xcbed606e]);
+    fn grids_are_exact_and_nearly_square() {
+        for (count, nx, ny) in [(1, 1, 1), (2, 1, 2), (4, 2, 2), (6, 2, 3), (7, 1, 7), (12, 3, 4), (16, 4, 4)] {
+            let s = Strata::for_count(count);
+            assert_eq!((s.nx, s.ny), (nx, ny), "count {count}");
+            assert_eq!(s.count(), count);
+        }
+    }
+
+    #[test]
+    fn each_sample_stays_in_its_cell() {
+        let s = Strata::for_count(6);
+        let mut rng = Rng::for_stream(3, 9);
+        for round in 0..200 {
+            for k in 0..6 {
+                let (x, y) = s.sample(k, &mut rng);
+                let (i, j) = (k % s.nx, k / s.nx);
+                assert!((0.0..1.0).contains(&x) && (0.0..1.0).contains(&y), "round {round}");
+                // Inside the cell up to rounding of (i + ξ)/n at the cell's upper edge.
+                let tol = 1e-6;
+                assert!(x >= i as f32 / s.nx as f32 - tol && x <= (i + 1) as f32 / s.nx as f32 + tol);
+                assert!(y >= j as f32 / s.ny as f32 - tol && y <= (j + 1) as f32 / s.ny as f32 + tol);
+            }
+        }
+    }
+
+    #[test]
+    fn heuristics_weights_sum_to_one() {
+        for (a, b) in [(0.3f32, 2.0f32), (1.0, 1.0), (5.0, 0.0)] {
+            assert!((power_heuristic(a, b) + power_heuristic(b, a) - 1.0).abs() < 1e-6);
+            assert!((balance_heuristic(a, b) + balance_heuristic(b, a) - 1.0).abs() < 1e-6);
+        }
+        for (a, b) in [(1.0f64, 1.0), (1e-3, 5e4), (7.0, 0.0), (2.5, 3.5)] {
+            assert!((power_heuristic(a, b) + power_heuristic(b, a) - 1.0).abs() < 1e-12, "{a} {b}");
+            assert!((balance_heuristic(a, b) + balance_heuristic(b, a) - 1.0).abs() < 1e-12, "{a} {b}");
+        }
+        assert_eq!(power_heuristic(0.0f32, 0.0), 0.0);
+        assert_eq!(balance_heuristic(0.0f64, 0.0), 0.0);
+        // β = 2 favours the denser technique more than the balance heuristic does.
+        assert!(power_heuristic(3.0f64, 1.0) > balance_heuristic(3.0, 1.0));
     }
 }

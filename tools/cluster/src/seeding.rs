@@ -17,7 +17,7 @@ use crate::distance::{dot, refined_distance, squared_distance, squared_norm, BLO
 use crate::points::{Points, RowKey};
 use rayon::prelude::*;
 use std::collections::HashSet;
-use trace::sampling::Rng;
+use rng::Rng;
 
 /// How the initial centroids are chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

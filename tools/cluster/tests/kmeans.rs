@@ -3,7 +3,7 @@
 
 use cluster::seeding::{kmeans_plus_plus, random_distinct_rows, row_norms};
 use cluster::{kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Points, Progress, StopRule};
-use trace::sampling::Rng;
+use rng::Rng;
 
 /// `blobs` Gaussian blobs of `per_blob` rows in `dim` dimensions, centres 100σ apart.
 fn blobs(blobs: usize, per_blob: usize, dim: usize, seed: u64) -> (Vec<f32>, Vec<usize>) {

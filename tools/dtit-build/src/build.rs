@@ -127,7 +127,7 @@ pub fn build(
 
     let start = Instant::now();
     let gathers = gathers::place(scene, accel, options.gathers, options.seed)?;
-    let view = trace_view(accel, camera, options.width, options.height, options.pixel_samples, options.seed)?;
+    let view = trace_view(scene, accel, camera, options.width, options.height, options.pixel_samples, options.seed)?;
     stats.gather_seconds = start.elapsed().as_secs_f64();
     stats.view_samples = view.locations.len();
     stats.view_samples_hit = view.locations.iter().flatten().count();

@@ -1,15 +1,14 @@
 //! View samples: what the fixed camera sees, with sub-pixel samples for anti-aliasing.
 //!
-//! Every pixel gets S = n² jittered camera rays (one random stream per pixel,
-//! `Rng::for_stream(seed, pixel)`, stratified on the n × n grid); a sample keeps its first
+//! Every pixel gets S = n² jittered camera rays ([`trace::camera`]: one random stream per pixel,
+//! stratified on the n × n grid); a sample keeps its first
 //! hit's location, or nothing when the ray escapes (no environment lights a DTIT interior). A
 //! pixel's value is the mean of its samples (the box filter of the reference renders).
 
 use crate::error::{DtitError, Result};
 use crate::samples::SurfaceLocation;
-use formats::scene::Camera;
-use rayon::prelude::*;
-use trace::sampling::{jittered, Rng};
+use formats::scene::{Camera, Scene};
+use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::SceneAccel;
 
 /// The camera's view samples: `width × height` pixels (row-major, row 0 at the top), each with
@@ -37,6 +36,7 @@ impl ViewSamples {
 /// Casts the jittered camera rays (parallel over image rows; deterministic for a seed at any
 /// thread count).
 pub fn trace_view(
+    scene: &Scene,
     accel: &SceneAccel,
     camera: &Camera,
     width: usize,
@@ -53,17 +53,11 @@ pub fn trace_view(
             "--pixel-samples {samples_per_pixel}: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
         )));
     }
-    let origin = camera.position().as_vec3();
-    let mut locations = vec![None; width * height * samples_per_pixel];
-    locations.par_chunks_mut(width * samples_per_pixel).enumerate().for_each(|(j, row)| {
-        for (i, pixel) in row.chunks_exact_mut(samples_per_pixel).enumerate() {
-            let mut rng = Rng::for_stream(seed, (j * width + i) as u64);
-            for (k, sample) in pixel.iter_mut().enumerate() {
-                let (sx, sy) = jittered(k, strata, &mut rng);
-                let dir = camera.ray_direction(i as f64 + f64::from(sx), j as f64 + f64::from(sy), width, height);
-                *sample = accel.intersect(origin, dir.as_vec3(), f32::INFINITY).map(|h| SurfaceLocation::from_hit(&h));
-            }
-        }
+    let rays = CameraRays::new(camera, width, height);
+    let locations = rays.trace_pixels(scene, accel, PixelStrata::Square(strata), seed, |_, hit| match hit {
+        // Every side of a surface is a view sample.
+        PrimaryHit::Front(seen) | PrimaryHit::Back(seen) => Some(SurfaceLocation::from_hit(&seen.hit)),
+        PrimaryHit::Escaped => None,
     });
     Ok(ViewSamples { width, height, samples_per_pixel, locations })
 }

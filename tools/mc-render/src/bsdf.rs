@@ -3,11 +3,13 @@
 //! for a pair of directions), `sample` (a direction with its weight f · cos θᵢ / pdf) and `pdf`
 //! (the density `sample` would have produced a direction with).
 //!
-//! The models are [`trace::brdf`]'s, the one implementation relume has:
+//! The models, and the rule that picks one per material, are [`trace::brdf`]'s
+//! ([`trace::brdf::MaterialBrdf`]), the one implementation relume has:
 //!
-//! - [`Lambert`] for materials of roughness 1 and metallic 0 ([`PbrBrdf::is_lambertian`]): the
+//! - [`Lambert`](trace::brdf::Lambert) for materials of roughness 1 and metallic 0
+//!   ([`PbrBrdf::is_lambertian`](trace::brdf::PbrBrdf::is_lambertian)): the
 //!   reference scenes' (and Mitsuba 3's `diffuse`) pure Lambertian, cosine-sampled;
-//! - [`PbrBrdf`] otherwise: the glTF 2.0 metallic–roughness BRDF (GGX with height-correlated
+//! - [`PbrBrdf`](trace::brdf::PbrBrdf) otherwise: the glTF 2.0 metallic–roughness BRDF (GGX with height-correlated
 //!   Smith masking, Schlick Fresnel, Lambertian base), sampled by picking a lobe and drawing a
 //!   visible GGX normal (Heitz 2018) or a cosine direction; `pdf` is the mixture density, so
 //!   the integrator's MIS against the environment sees the density it really sampled with.
@@ -19,65 +21,26 @@
 //! ignored.
 
 use crate::pixel_sampler::PixelSampler;
-use formats::scene::Material;
 use glam::Vec3;
 pub use trace::brdf::BrdfSample;
-use trace::brdf::{Lambert, PbrBrdf};
+/// The reflectance model of one surface point: [`trace::brdf::MaterialBrdf`], the one rule
+/// (Lambert or glTF metallic–roughness per material) the transport precompute uses too.
+pub use trace::brdf::MaterialBrdf as Bsdf;
 
-/// The reflectance model of one surface point.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Bsdf {
-    Lambert(Lambert),
-    Pbr(PbrBrdf),
-}
-
-impl Bsdf {
-    /// The model for `material` with the point's base colour (baseColorFactor × texture ×
-    /// COLOR_0, interpolated from the vertices).
-    pub fn for_material(material: &Material, base_color: [f32; 3]) -> Bsdf {
-        let pbr = PbrBrdf { base_color, roughness: material.roughness, metallic: material.metallic };
-        if pbr.is_lambertian() {
-            Bsdf::Lambert(Lambert { albedo: base_color })
-        } else {
-            Bsdf::Pbr(pbr)
-        }
-    }
-
-    /// f · cos θᵢ about the unit shading normal `n`.
-    pub fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> [f32; 3] {
-        match self {
-            Bsdf::Lambert(b) => b.eval(n, wo, wi),
-            Bsdf::Pbr(b) => b.eval(n, wo, wi),
-        }
-    }
-
-    /// Density of [`Bsdf::sample`] producing `wi`.
-    pub fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
-        match self {
-            Bsdf::Lambert(b) => b.pdf(n, wo, wi),
-            Bsdf::Pbr(b) => b.pdf(n, wo, wi),
-        }
-    }
-
-    /// A direction drawn from the model: one stratified 2-D value for the direction and, for
-    /// the two-lobe model only, one more value picking the lobe (so Lambertian paths use the
-    /// same random numbers as before glossy materials existed). `None` when `wo` is below the
-    /// surface or the sample falls under it.
-    pub fn sample(&self, n: Vec3, wo: Vec3, sampler: &mut PixelSampler) -> Option<BrdfSample> {
-        let (u1, u2) = sampler.next_2d();
-        match self {
-            Bsdf::Lambert(b) => b.sample(n, wo, u1 as f32, u2 as f32),
-            Bsdf::Pbr(b) => {
-                let u_lobe = sampler.next_1d() as f32;
-                b.sample(n, wo, u_lobe, u1 as f32, u2 as f32)
-            }
-        }
-    }
+/// A direction drawn from `bsdf`: one stratified 2-D value for the direction and, for the
+/// two-lobe model only, one more value picking the lobe (so Lambertian paths use the same
+/// random numbers as before glossy materials existed). `None` when `wo` is below the surface
+/// or the sample falls under it.
+pub fn sample_bsdf(bsdf: &Bsdf, n: Vec3, wo: Vec3, sampler: &mut PixelSampler) -> Option<BrdfSample> {
+    let (u1, u2) = sampler.next_2d();
+    bsdf.sample(n, wo, u1 as f32, u2 as f32, || sampler.next_1d() as f32)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use formats::scene::Material;
+    use trace::brdf::{Lambert, PbrBrdf};
 
     fn material(roughness: f32, metallic: f32) -> Material {
         Material { name: "m".into(), base_color: [1.0; 3], roughness, metallic, double_sided: false }
@@ -106,7 +69,7 @@ mod tests {
         let mut sampler = PixelSampler::new(0, 0, 7);
         for bsdf in [Bsdf::for_material(&material(1.0, 0.0), [0.5; 3]), Bsdf::for_material(&material(0.4, 0.5), [0.5; 3])] {
             for _ in 0..2000 {
-                let Some(s) = bsdf.sample(n, wo, &mut sampler) else { continue };
+                let Some(s) = sample_bsdf(&bsdf, n, wo, &mut sampler) else { continue };
                 assert!(n.dot(s.wi) > 0.0);
                 assert!((s.pdf - bsdf.pdf(n, wo, s.wi)).abs() <= 1e-3 * s.pdf);
                 let f = bsdf.eval(n, wo, s.wi);

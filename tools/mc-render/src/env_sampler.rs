@@ -20,7 +20,7 @@
 //!
 //! The map is sampled as it is given: rotate it first ([`formats::envmap::LatLongMap::rotated_y`]).
 
-use crate::distribution::Distribution2D;
+use trace::distribution::Distribution2D;
 use formats::envmap::LatLongMap;
 use glam::DVec3;
 

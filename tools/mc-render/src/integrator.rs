@@ -12,7 +12,7 @@
 //! 1. *environment sample*: a direction from the environment's distribution; if the BSDF is
 //!    non-zero there, one shadow ray ([`SceneAccel::occluded`] from
 //!    [`trace::SurfacePoint::ray_origin`], offset by the point's floating-point error bound);
-//!    weight p_light² / (p_light² + p_bsdf²) (power heuristic, β = 2; Veach 1997 §9.2);
+//!    weight p_light² / (p_light² + p_bsdf²) ([`power_heuristic`], β = 2; Veach 1997 §9.2);
 //! 2. *punctual lights*: one segment shadow ray to each point/spot light
 //!    ([`trace::lights::incident`], [`trace::lights::shadowed`]), weight 1 — delta lights
 //!    cannot be hit by BSDF sampling, so there is nothing to combine;
@@ -22,11 +22,12 @@
 //!
 //! Rays from the camera that escape see the environment with weight 1.
 
-use crate::bsdf::Bsdf;
+use crate::bsdf::{sample_bsdf, Bsdf};
 use crate::lighting::Lighting;
 use crate::pixel_sampler::PixelSampler;
 use formats::scene::Scene;
 use glam::Vec3;
+use trace::sampling::power_heuristic;
 use trace::SceneAccel;
 
 /// Surface interactions after which Russian roulette starts (Mitsuba 3's default `rr_depth`).
@@ -68,16 +69,6 @@ impl MaxDepth {
     }
 }
 
-/// Power heuristic with β = 2 for one sample from each of two strategies (Veach 1997 eq. 9.13).
-fn power_heuristic(pdf_this: f32, pdf_other: f32) -> f32 {
-    let (a, b) = (pdf_this * pdf_this, pdf_other * pdf_other);
-    if a + b > 0.0 {
-        a / (a + b)
-    } else {
-        0.0
-    }
-}
-
 /// Traces paths through one scene under one set of lights.
 pub struct PathTracer<'a> {
     pub scene: &'a Scene,
@@ -116,8 +107,7 @@ impl PathTracer<'_> {
             let sp = self.accel.surface_point(self.scene, &hit);
             let n = sp.shading_normal;
             let wo = -dir;
-            let material = &self.scene.materials[self.scene.triangle_material[hit.triangle as usize] as usize];
-            let bsdf = Bsdf::for_material(material, sp.albedo);
+            let bsdf = Bsdf::at(self.scene, &sp);
 
             // 1. Next-event estimation of the environment (the 2-D value is drawn even without
             // one, so the BSDF's numbers do not depend on the lighting).
@@ -151,7 +141,7 @@ impl PathTracer<'_> {
             }
 
             // 3. BSDF sampling continues the path (one-sided: ends it when seen from behind).
-            let Some(sample) = bsdf.sample(n, wo, sampler) else { break };
+            let Some(sample) = sample_bsdf(&bsdf, n, wo, sampler) else { break };
             for (t, w) in throughput.iter_mut().zip(sample.weight) {
                 *t *= w;
             }
@@ -200,13 +190,5 @@ mod tests {
         assert!(MaxDepth::Limited(2).allows_segment_after(0));
         assert!(!MaxDepth::Limited(2).allows_segment_after(1));
         assert!(MaxDepth::Unlimited.allows_segment_after(1000));
-    }
-
-    #[test]
-    fn power_heuristic_weights_sum_to_one() {
-        for (a, b) in [(0.3f32, 2.0f32), (1.0, 1.0), (5.0, 0.0)] {
-            assert!((power_heuristic(a, b) + power_heuristic(b, a) - 1.0).abs() < 1e-6);
-        }
-        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
     }
 }

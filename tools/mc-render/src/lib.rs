@@ -5,14 +5,16 @@
 //! against Mitsuba 3 renders (`assets/refs/`). It therefore shares nothing with the transport
 //! code: no cube maps, no basis projections, no gather samples. It reads the lat-long map
 //! directly (bilinear lookups, as [`formats::envmap::LatLongMap::radiance_bilinear`]) and
-//! path-traces with the BVH, ray offsets, BRDFs and punctual-light math of [`trace`].
+//! path-traces with the primitives of [`trace`]: the camera rays, BVH, ray offsets, the BRDF of
+//! each material, the MIS weights, piecewise-constant distributions and punctual-light math.
+//! The estimator is its own; the primitives are the ones every stage shares.
 //!
 //! - [`render::render`]: the image through a scene camera, box-filtered pixels, rows in
 //!   parallel, deterministic per (seed, pixel);
 //! - [`integrator`]: the path tracer (Mitsuba's `path` semantics for `max_depth`),
 //!   next-event estimation of the environment + BSDF sampling combined by MIS, and of
 //!   point/spot lights (delta lights, no MIS);
-//! - [`env_sampler`] (over [`distribution`]): the environment's importance-sampling
+//! - [`env_sampler`] (over [`trace::distribution`]): the environment's importance-sampling
 //!   distribution;
 //! - [`bsdf`]: the one-sided Lambertian (Mitsuba's `diffuse`) and the glTF metallic–roughness
 //!   BRDF of [`trace::brdf`];
@@ -36,7 +38,6 @@
 //! ```
 
 pub mod bsdf;
-pub mod distribution;
 pub mod env_sampler;
 pub mod integrator;
 pub mod lighting;

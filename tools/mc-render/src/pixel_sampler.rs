@@ -1,5 +1,6 @@
-//! The random numbers of one pixel: a PCG stream of its own ([`Rng::for_stream`] with the
-//! pixel index), so an image depends on the seed alone, not on threads or tile order.
+//! The random numbers of one pixel: a PCG stream of its own ([`CameraRays::pixel_stream`], the
+//! pixel's stream of every stage), so an image depends on the seed alone, not on threads or tile
+//! order.
 //!
 //! When the sample count is a perfect square n², each 2-D dimension of the first few path
 //! vertices is stratified over the pixel's samples: the film position on an n×n jittered grid
@@ -10,6 +11,7 @@
 //!
 //! Values are f64: the environment's CDF has half a million cells, finer than f32 resolves.
 
+use trace::camera::CameraRays;
 use trace::sampling::Rng;
 
 /// 2-D dimensions stratified per sample: the film, then (light, BSDF) for 4 vertices.
@@ -31,8 +33,8 @@ impl PixelSampler {
         let side = (spp as f64).sqrt().round() as usize;
         let strata = if side * side == spp && spp > 1 { side } else { 0 };
         let perms = Vec::with_capacity(if strata > 0 { STRATIFIED_PAIRS * spp } else { 0 });
-        let mut sampler =
-            PixelSampler { rng: Rng::for_stream(seed, pixel_index), strata, perms, spp, sample: 0, pair: 0 };
+        let rng = CameraRays::pixel_stream(seed, pixel_index as usize);
+        let mut sampler = PixelSampler { rng, strata, perms, spp, sample: 0, pair: 0 };
         sampler.shuffle_strata();
         sampler
     }
@@ -40,7 +42,7 @@ impl PixelSampler {
     /// Moves on to another pixel: the same numbers as `PixelSampler::new(seed, pixel_index,
     /// spp)`, reusing this sampler's buffer (no allocation per pixel).
     pub fn start_pixel(&mut self, seed: u64, pixel_index: u64) {
-        self.rng = Rng::for_stream(seed, pixel_index);
+        self.rng = CameraRays::pixel_stream(seed, pixel_index as usize);
         self.shuffle_strata();
     }
 

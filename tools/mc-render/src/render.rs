@@ -1,6 +1,6 @@
-//! Rendering an image through a scene camera: for each pixel, `spp` paths through positions
-//! spread over the pixel's area (a box filter, stratified when `spp` is a square; see
-//! [`crate::pixel_sampler`]), averaged in f64. Rows are rendered in parallel on the current
+//! Rendering an image through a scene camera ([`trace::camera`], the camera every stage shares):
+//! for each pixel, `spp` paths through positions spread over the pixel's area (a box filter,
+//! stratified when `spp` is a square; see [`crate::pixel_sampler`]), averaged in f64. Rows are rendered in parallel on the current
 //! rayon pool; each pixel draws from its own random stream, so the image depends on the seed
 //! only, not on the number of threads.
 
@@ -11,6 +11,7 @@ use formats::image::RgbImage;
 use formats::scene::Scene;
 use rayon::prelude::*;
 use std::path::PathBuf;
+use trace::camera::CameraRays;
 use trace::SceneAccel;
 
 /// What to render.
@@ -71,8 +72,8 @@ pub fn render(
         return Err(RenderError::NoLight { scene: scene.source.clone() });
     }
     let tracer = PathTracer { scene, accel, lighting, max_depth: settings.max_depth };
-    let eye = camera.position().as_vec3();
     let (w, h) = (settings.width, settings.height);
+    let rays = CameraRays::new(camera, w, h);
 
     let rows: Vec<Vec<[f32; 3]>> = (0..h)
         .into_par_iter()
@@ -85,8 +86,8 @@ pub fn render(
                     for k in 0..settings.spp {
                         sampler.start_sample(k);
                         let (dx, dy) = sampler.next_2d();
-                        let dir = camera.ray_direction(i as f64 + dx, j as f64 + dy, w, h).as_vec3();
-                        let l = tracer.radiance(eye, dir, &mut sampler);
+                        let dir = rays.direction(i, j, dx, dy).as_vec3();
+                        let l = tracer.radiance(rays.eye(), dir, &mut sampler);
                         for c in 0..3 {
                             sum[c] += l[c];
                         }

@@ -15,7 +15,7 @@ use glam::{DMat4, DVec3, Vec3};
 use mc_render::{render, Environment, Lighting, MaxDepth, RenderSettings};
 use std::f64::consts::PI;
 use std::path::PathBuf;
-use trace::brdf::{reflect, smith_g2, GgxLobe, PbrBrdf};
+use trace::brdf::{ggx_albedo_quadrature, GgxLobe, PbrBrdf};
 use trace::SceneAccel;
 
 const SKY: f32 = 1.5;
@@ -62,29 +62,10 @@ fn at_angle(theta: f64) -> Vec3 {
     Vec3::new(theta.sin() as f32, 0.0, theta.cos() as f32)
 }
 
-/// Directional albedo of the F = 1 GGX lobe, by quadrature over the microfacet normal in the
-/// variable ξ = tan²θm / (α² + tan²θm), for which D(m) cos θm dm = dξ dφ / 2π (the GGX
-/// projected-area CDF); with dωᵢ = 4 |ωo·m| dm, E = ∫ G₂ (ωo·m) / (cos θo cos θm) dξ dφ/2π
-/// over facets facing ωo whose mirror direction stays above the surface.
+/// Directional albedo of the F = 1 GGX lobe, by quadrature over the microfacet normal
+/// ([`ggx_albedo_quadrature`]: independent of every sampler).
 fn ggx_albedo(alpha: f32, wo: Vec3) -> f64 {
-    let (n_xi, n_phi) = (800, 400);
-    let mut sum = 0.0f64;
-    for i in 0..n_xi {
-        let xi = (i as f64 + 0.5) / n_xi as f64;
-        let tan_m = alpha as f64 * (xi / (1.0 - xi)).sqrt();
-        let cos_m = 1.0 / (1.0 + tan_m * tan_m).sqrt();
-        let sin_m = tan_m * cos_m;
-        for j in 0..n_phi {
-            let phi = 2.0 * PI * (j as f64 + 0.5) / n_phi as f64;
-            let m = Vec3::new((sin_m * phi.cos()) as f32, (sin_m * phi.sin()) as f32, cos_m as f32);
-            let om = wo.dot(m);
-            let wi = reflect(wo, m);
-            if om > 0.0 && wi.z > 0.0 {
-                sum += smith_g2(alpha, wo.z, wi.z) as f64 * om as f64 / (wo.z as f64 * cos_m);
-            }
-        }
-    }
-    sum / (n_xi * n_phi) as f64
+    ggx_albedo_quadrature(alpha, wo, 800, 400)
 }
 
 /// ∫ f cos θᵢ dωᵢ of the full material (green channel), midpoint rule in (cos θᵢ, φ) —

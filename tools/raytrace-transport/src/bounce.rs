@@ -37,13 +37,11 @@
 use crate::integrate::{Counts, RayOrigins};
 use crate::occluders::Occluders;
 use crate::spec::Bounces;
-use crate::strata::Strata;
 use formats::basis::Basis;
 use formats::scene::Scene;
 use glam::Vec3;
-use crate::glossy::surface_brdf;
-use trace::brdf::{PbrBrdf, ShadingFrame};
-use trace::sampling::{cosine_hemisphere, Rng};
+use trace::brdf::{MaterialBrdf, PbrBrdf, ShadingFrame};
+use trace::sampling::{cosine_hemisphere, Rng, Strata};
 use trace::SceneAccel;
 
 /// The random-walk estimator of one run.
@@ -82,12 +80,8 @@ impl PathTracer<'_> {
             let (u1, u2) = self.strata.sample(k, rng);
             let dir = frame.to_world(cosine_hemisphere(u1, u2)).normalize();
             counts.bounce_paths += 1;
-            if origins.normal.dot(dir) >= 0.0 && !occluders.may_occlude_direction(dir) {
-                counts.bounce_rays_skipped += 1;
-                counts.bounce_energy[0] += energy_scale;
-                continue;
-            }
-            self.walk(origins.for_direction(dir), dir, [1.0; 3], rng, scale, energy_scale, acc, sh_values, counts);
+            let start = PathStart { dir, throughput: [1.0; 3], scale, energy_scale };
+            self.start(&start, origins, occluders, rng, acc, sh_values, counts);
         }
     }
 
@@ -119,15 +113,33 @@ impl PathTracer<'_> {
             let Some(sample) = brdf.sample(normal, wo, u_lobe, u1, u2) else {
                 continue;
             };
-            let throughput = sample.weight.map(f64::from);
-            let dir = sample.wi;
-            if origins.normal.dot(dir) >= 0.0 && !occluders.may_occlude_direction(dir) {
-                counts.bounce_rays_skipped += 1;
-                counts.bounce_energy[0] += energy_scale * (throughput.iter().sum::<f64>() / 3.0);
-                continue;
-            }
-            self.walk(origins.for_direction(dir), dir, throughput, rng, scale, energy_scale, acc, sh_values, counts);
+            let start = PathStart { dir: sample.wi, throughput: sample.weight.map(f64::from), scale, energy_scale };
+            self.start(&start, origins, occluders, rng, acc, sh_values, counts);
         }
+    }
+
+    /// Starts one path from a point along its first direction: one that provably escapes
+    /// costs no ray (its light is direct, in the direct row already; only its energy is
+    /// counted), any other is followed by [`PathTracer::walk`].
+    #[allow(clippy::too_many_arguments)]
+    fn start(
+        &self,
+        start: &PathStart,
+        origins: &RayOrigins,
+        occluders: &Occluders,
+        rng: &mut Rng,
+        acc: &mut [f64],
+        sh_values: &mut [f64],
+        counts: &mut Counts,
+    ) {
+        let dir = start.dir;
+        if origins.normal.dot(dir) >= 0.0 && !occluders.may_occlude_direction(dir) {
+            counts.bounce_rays_skipped += 1;
+            counts.bounce_energy[0] += start.energy_scale * mean(start.throughput);
+            return;
+        }
+        let origin = origins.for_direction(dir);
+        self.walk(origin, dir, start.throughput, rng, start.scale, start.energy_scale, acc, sh_values, counts);
     }
 
     /// Follows one path from `origin` along `dir` (the point's first direction), starting
@@ -148,7 +160,7 @@ impl PathTracer<'_> {
         for bounce in 0..=self.max_bounces {
             counts.bounce_rays += 1;
             let Some(hit) = self.accel.intersect(origin, dir, f32::INFINITY) else {
-                counts.bounce_energy[bounce] += energy_scale * (throughput.iter().sum::<f64>() / 3.0);
+                counts.bounce_energy[bounce] += energy_scale * mean(throughput);
                 if bounce > 0 {
                     self.add_escape(dir, throughput, scale, acc, sh_values);
                 }
@@ -165,30 +177,32 @@ impl PathTracer<'_> {
             if surface.geometric_normal.dot(wo) <= 0.0 || normal.dot(wo) <= 0.0 {
                 return;
             }
-            let brdf = surface_brdf(self.scene, &surface);
-            if brdf.is_lambertian() {
-                counts.diffuse_bounce_vertices += 1;
-                for (t, a) in throughput.iter_mut().zip(surface.albedo) {
-                    *t *= a as f64;
+            match MaterialBrdf::at(self.scene, &surface) {
+                MaterialBrdf::Lambert(lambert) => {
+                    counts.diffuse_bounce_vertices += 1;
+                    for (t, a) in throughput.iter_mut().zip(lambert.albedo) {
+                        *t *= a as f64;
+                    }
+                    if throughput.iter().all(|&t| t == 0.0) {
+                        return;
+                    }
+                    let local = cosine_hemisphere(rng.next_f32(), rng.next_f32());
+                    dir = ShadingFrame::new(normal).to_world(local).normalize();
                 }
-                if throughput.iter().all(|&t| t == 0.0) {
-                    return;
+                MaterialBrdf::Pbr(brdf) => {
+                    // Glossy vertex: continue along a BRDF sample, weight f cos / pdf.
+                    counts.glossy_bounce_vertices += 1;
+                    let Some(sample) = brdf.sample(normal, wo, rng.next_f32(), rng.next_f32(), rng.next_f32()) else {
+                        return;
+                    };
+                    for (t, w) in throughput.iter_mut().zip(sample.weight) {
+                        *t *= w as f64;
+                    }
+                    if throughput.iter().all(|&t| t == 0.0) {
+                        return;
+                    }
+                    dir = sample.wi;
                 }
-                let local = cosine_hemisphere(rng.next_f32(), rng.next_f32());
-                dir = ShadingFrame::new(normal).to_world(local).normalize();
-            } else {
-                // Glossy vertex: continue along a BRDF sample, weight f cos / pdf.
-                counts.glossy_bounce_vertices += 1;
-                let Some(sample) = brdf.sample(normal, wo, rng.next_f32(), rng.next_f32(), rng.next_f32()) else {
-                    return;
-                };
-                for (t, w) in throughput.iter_mut().zip(sample.weight) {
-                    *t *= w as f64;
-                }
-                if throughput.iter().all(|&t| t == 0.0) {
-                    return;
-                }
-                dir = sample.wi;
             }
             origin = surface.ray_origin(dir);
         }
@@ -219,6 +233,22 @@ impl PathTracer<'_> {
             }
         }
     }
+}
+
+/// A path's first direction and what its escaping light is worth.
+struct PathStart {
+    dir: Vec3,
+    /// Throughput after the first direction (1 after a cosine-sampled diffuse direction).
+    throughput: [f64; 3],
+    /// Per-channel factor of the path's contribution to the row.
+    scale: [f64; 3],
+    /// 1 / paths per point: the weight of the path's energy.
+    energy_scale: f64,
+}
+
+/// Mean of the channels (the energy of a throughput under a white environment).
+fn mean(throughput: [f64; 3]) -> f64 {
+    throughput.iter().sum::<f64>() / 3.0
 }
 
 /// The energy each bounce adds, as fractions of the total, from summed

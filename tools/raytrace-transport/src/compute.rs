@@ -6,7 +6,6 @@ use crate::glossy::{self, GlossyPoint, Mis};
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
 use crate::occluders::{BoundsTree, Cone, Occluders, TexelConeTree};
 use crate::spec::{Bounces, PixelSpec, RowSpec, TransportSpec};
-use crate::strata::Strata;
 use crate::texels::TexelTable;
 use formats::basis::Basis;
 use formats::npy::DenseMatrix;
@@ -17,8 +16,10 @@ use rayon::prelude::*;
 use rayon::ThreadPool;
 use serde::Serialize;
 use std::time::Instant;
-use trace::sampling::Rng;
-use trace::SceneAccel;
+use trace::brdf::MaterialBrdf;
+use trace::camera::{self, CameraRays, PixelStrata, PrimaryHit};
+use trace::sampling::{Rng, Strata};
+use trace::{SceneAccel, SurfacePoint};
 
 /// A chunk holds about this many matrix entries (16 MiB of f32), within [`MIN_CHUNK_OUTPUTS`,
 /// `MAX_CHUNK_OUTPUTS`] outputs: enough rows per chunk to keep every thread busy, few enough
@@ -423,66 +424,82 @@ impl<'s> Plan<'s> {
         scratch: &mut OutputScratch,
         counts: &mut Counts,
     ) {
-        let camera = &self.scene.cameras[spec.camera];
-        let strata = self.pixel_strata.expect("pixel rows have a pixel stratification");
+        let rays = CameraRays::new(&self.scene.cameras[spec.camera], spec.width, spec.height);
+        let strata = PixelStrata::Grid(self.pixel_strata.expect("pixel rows have a pixel stratification"));
         let columns = self.spec.basis.len();
         let inv_samples = 1.0 / strata.count() as f64;
-        let (x, y) = (index % spec.width, index / spec.width);
-        let eye = camera.position().as_vec3();
+        let (x, y) = rays.pixel(index);
         for k in 0..strata.count() {
-            let (fx, fy) = strata.sample(k, streams.texels);
-            let px = x as f64 + fx as f64;
-            let py = y as f64 + fy as f64;
-            let dir_world = camera.ray_direction(px, py, spec.width, spec.height);
+            let dir_world = rays.sample_direction(x, y, k, &strata, streams.texels);
             let dir = dir_world.as_vec3();
-            let mut origin = eye;
+            let mut origin = rays.eye();
             let mut back_faces = 0;
             loop {
                 counts.camera_rays += 1;
-                let Some(hit) = self.accel.intersect(origin, dir, f32::INFINITY) else {
-                    counts.escaped_camera_samples += 1;
-                    if run.direct {
-                        self.add_escape(dir_world, inv_samples, columns, &mut scratch.integral, &mut scratch.accumulator);
-                    }
-                    break;
-                };
-                let surface = self.accel.surface_point(self.scene, &hit);
-                let ng = surface.geometric_normal;
-                if ng.dot(dir) >= 0.0 {
-                    // One-sided surface seen from behind: the ray passes through.
-                    counts.back_faces_passed += 1;
-                    back_faces += 1;
-                    if back_faces > MAX_BACK_FACES {
-                        counts.lost_camera_samples += 1;
+                let seen = match camera::hit_from(self.scene, self.accel, origin, dir) {
+                    PrimaryHit::Escaped => {
+                        counts.escaped_camera_samples += 1;
+                        if run.direct {
+                            self.add_escape(dir_world, inv_samples, columns, &mut scratch.integral, &mut scratch.accumulator);
+                        }
                         break;
                     }
-                    origin = surface.ray_origin(dir);
-                    continue;
-                }
-                let Some(normal) = unit_normal(surface.shading_normal) else {
-                    counts.degenerate_normals += 1;
-                    break;
+                    PrimaryHit::Back(seen) => {
+                        // One-sided surface seen from behind: the ray passes through.
+                        counts.back_faces_passed += 1;
+                        back_faces += 1;
+                        if back_faces > MAX_BACK_FACES {
+                            counts.lost_camera_samples += 1;
+                            break;
+                        }
+                        origin = seen.surface.ray_origin(dir);
+                        continue;
+                    }
+                    PrimaryHit::Front(seen) => seen,
                 };
-                let origins = RayOrigins::new(ng, |d| surface.ray_origin(d));
-                let cones = std::mem::take(&mut scratch.cones);
-                let occluders = self.occluders(surface.position, ng, origins.front, counts, cones);
-                let brdf = glossy::surface_brdf(self.scene, &surface);
-                if brdf.is_lambertian() {
-                    // Skip rule 5: the diffuse path, no BRDF evaluation or sample.
-                    counts.diffuse_hits += 1;
-                    let weight = surface.albedo.map(|a| a as f64 * inv_samples);
-                    let (rng, bounce_rng) = (&mut *streams.texels, &mut *streams.bounces);
-                    self.point(run, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
-                } else {
-                    counts.glossy_hits += 1;
-                    let hit = GlossyHit { brdf, normal, wo: -dir, origins: &origins, occluders: &occluders };
-                    self.glossy_point(run, &hit, inv_samples, streams, scratch, counts);
-                }
-                if let Occluders::Cones(cones) = occluders {
-                    scratch.cones = cones;
-                }
+                self.camera_hit(run, &seen.surface, dir, inv_samples, streams, scratch, counts);
                 break;
             }
+        }
+    }
+
+    /// Adds what a camera sample sees at the front of a surface: the diffuse rows (times the
+    /// albedo) or the glossy view-dependent ones, each times `weight` (1 / camera samples).
+    #[allow(clippy::too_many_arguments)]
+    fn camera_hit(
+        &self,
+        run: &Run,
+        surface: &SurfacePoint,
+        dir: Vec3,
+        weight: f64,
+        streams: &mut Streams,
+        scratch: &mut OutputScratch,
+        counts: &mut Counts,
+    ) {
+        let ng = surface.geometric_normal;
+        let Some(normal) = unit_normal(surface.shading_normal) else {
+            counts.degenerate_normals += 1;
+            return;
+        };
+        let origins = RayOrigins::new(ng, |d| surface.ray_origin(d));
+        let cones = std::mem::take(&mut scratch.cones);
+        let occluders = self.occluders(surface.position, ng, origins.front, counts, cones);
+        match MaterialBrdf::at(self.scene, surface) {
+            MaterialBrdf::Lambert(lambert) => {
+                // Skip rule 5: the diffuse path, no BRDF evaluation or sample.
+                counts.diffuse_hits += 1;
+                let weight = lambert.albedo.map(|a| a as f64 * weight);
+                let (rng, bounce_rng) = (&mut *streams.texels, &mut *streams.bounces);
+                self.point(run, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
+            }
+            MaterialBrdf::Pbr(brdf) => {
+                counts.glossy_hits += 1;
+                let hit = GlossyHit { brdf, normal, wo: -dir, origins: &origins, occluders: &occluders };
+                self.glossy_point(run, &hit, weight, streams, scratch, counts);
+            }
+        }
+        if let Occluders::Cones(cones) = occluders {
+            scratch.cones = cones;
         }
     }
 

@@ -12,7 +12,8 @@
 //! interpolated vertex albedo and roughness/metallic from `Scene::materials` of the hit
 //! triangle. The albedo is inside f, so pixel rows keep `albedo_applied = true`, one row per
 //! channel when the base colours are coloured. A material with roughness 1 and metallic 0
-//! is the reference scenes' Lambertian ([`PbrBrdf::is_lambertian`]) and keeps the diffuse path
+//! is the reference scenes' Lambertian (`trace::brdf::MaterialBrdf::for_material`, the rule
+//! mc-render uses too) and keeps the diffuse path
 //! of [`crate::integrate`] bit for bit, with no BRDF evaluation and no BRDF sample (skip
 //! rule 5); the statistics count diffuse and glossy samples apart.
 //!
@@ -69,24 +70,14 @@
 use crate::integrate::{Counts, Integrand, Integrator, Projection, RayOrigins};
 use crate::occluders::Occluders;
 use crate::spec::{BrdfSampling, GlossySpec, MisHeuristic};
-use crate::strata::Strata;
-use formats::scene::Scene;
 use glam::Vec3;
 use trace::brdf::{GgxLobe, PbrBrdf, ShadingFrame};
-use trace::sampling::Rng;
-use trace::SurfacePoint;
+use trace::sampling::{balance_heuristic, power_heuristic, Rng, Strata};
 
 /// Lobes with α below this many texel-sample spacings get BRDF samples under
 /// [`BrdfSampling::Auto`], for cube-texel columns and for SH columns (module docs: measured).
 pub const SHARP_LOBE_SPACINGS_CUBE: f32 = 1.0;
 pub const SHARP_LOBE_SPACINGS_SH: f32 = 4.0;
-
-/// The BRDF at a surface point: base colour = its interpolated vertex albedo (glTF
-/// baseColorFactor × texture × COLOR_0), roughness and metallic from its triangle's material.
-pub fn surface_brdf(scene: &Scene, surface: &SurfacePoint) -> PbrBrdf {
-    let material = &scene.materials[scene.triangle_material[surface.triangle as usize] as usize];
-    PbrBrdf { base_color: surface.albedo, roughness: material.roughness, metallic: material.metallic }
-}
 
 /// Whether a GGX lobe of width `alpha` is too sharp for texel strata of `resolution` with
 /// `texel_samples` samples each, projected as `projection` (module docs: α < c δ,
@@ -125,8 +116,8 @@ impl Mis {
     #[inline]
     fn weight(&self, own: f64, other: f64) -> f64 {
         match self.heuristic {
-            MisHeuristic::Balance => own / (own + other),
-            MisHeuristic::Power => (own * own) / (own * own + other * other),
+            MisHeuristic::Balance => balance_heuristic(own, other),
+            MisHeuristic::Power => power_heuristic(own, other),
         }
     }
 

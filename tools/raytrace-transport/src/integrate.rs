@@ -21,11 +21,10 @@
 
 use crate::occluders::{Occluders, TexelConeTree};
 use crate::spec::Bounces;
-use crate::strata::Strata;
 use crate::texels::{DirectionBatch, TexelTable};
 use glam::Vec3;
 use std::f64::consts::FRAC_1_PI;
-use trace::sampling::Rng;
+use trace::sampling::{Rng, Strata};
 use trace::SceneAccel;
 
 /// How a point's samples become matrix columns.

@@ -108,7 +108,6 @@ pub mod glossy;
 pub mod integrate;
 pub mod occluders;
 pub mod spec;
-pub mod strata;
 pub mod texels;
 
 pub use compute::{compute, compute_matrix, Plan, Statistics};

@@ -14,20 +14,9 @@ use formats::npy::DenseMatrix;
 use formats::sidecar::RowMeaning;
 use relight::model::{DenseTransport, ModelLayout};
 use relight::{Lighting, TransportModel};
+use rng::SplitMix64;
 
 const ROWS: usize = 2000;
-
-/// SplitMix64 in [0, 1).
-struct Uniform(u64);
-impl Uniform {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn measure(name: &str, matrix: DenseMatrix, lighting: Lighting) {
     let basis = lighting.basis();
@@ -72,32 +61,32 @@ fn measure(name: &str, matrix: DenseMatrix, lighting: Lighting) {
 fn main() {
     let basis = Basis::Cube { resolution: 32 };
     let cols = basis.len();
-    let mut rng = Uniform(1);
+    let mut rng = SplitMix64::new(1);
     println!("relative error against an f64 sum, relative to Σ|T·L|, {ROWS} rows of {cols}");
 
-    let cube_rows = |rng: &mut Uniform| {
+    let cube_rows = |rng: &mut SplitMix64| {
         let mut m = DenseMatrix::zeros(ROWS, cols);
         for v in &mut m.data {
             // cos·ΔΩ/π of a cube:32 texel is ≲ 1e-3; half the texels are below the horizon or occluded.
-            *v = if rng.next() < 0.5 { 0.0 } else { (rng.next() * 1e-3) as f32 };
+            *v = if rng.next_f64() < 0.5 { 0.0 } else { (rng.next_f64() * 1e-3) as f32 };
         }
         m
     };
     let sun: Vec<[f64; 3]> = (0..cols)
         .map(|j| {
-            let l = if j == 2 * 1024 + 500 { 3.0e4 } else { 0.5 * rng.next() };
+            let l = if j == 2 * 1024 + 500 { 3.0e4 } else { 0.5 * rng.next_f64() };
             [l; 3]
         })
         .collect();
     let m = cube_rows(&mut rng);
     measure("non-negative rows, sun map", m, Lighting::from_rgb(basis, &sun));
-    let uniform: Vec<[f64; 3]> = (0..cols).map(|_| [rng.next(); 3]).collect();
+    let uniform: Vec<[f64; 3]> = (0..cols).map(|_| [rng.next_f64(); 3]).collect();
     let m = cube_rows(&mut rng);
     measure("non-negative rows, random map", m, Lighting::from_rgb(basis, &uniform));
     let mut m = DenseMatrix::zeros(ROWS, cols);
     for v in &mut m.data {
-        *v = (2.0 * rng.next() - 1.0) as f32;
+        *v = (2.0 * rng.next_f64() - 1.0) as f32;
     }
-    let signed: Vec<[f64; 3]> = (0..cols).map(|_| [2.0 * rng.next() - 1.0; 3]).collect();
+    let signed: Vec<[f64; 3]> = (0..cols).map(|_| [2.0 * rng.next_f64() - 1.0; 3]).collect();
     measure("signed rows, signed lighting", m, Lighting::from_rgb(basis, &signed));
 }

@@ -1,7 +1,7 @@
 //! The primary-ray G-buffer that turns vertex outputs into an image of the scene camera.
 //!
-//! Built once: every pixel gets `n × n` jittered sub-pixel samples (one random stream per pixel,
-//! `trace::sampling::Rng::for_stream(seed, pixel)`), each cast as a camera ray; a sample keeps
+//! Built once: every pixel gets `n × n` jittered sub-pixel samples (the camera rays of
+//! [`trace::camera`], one random stream per pixel), each cast as a camera ray; a sample keeps
 //! the hit triangle's vertices and barycentric weights, or, when the ray escapes, its
 //! direction. Each frame then resolves the image from the relit vertex radiance alone: a
 //! sample's value is the barycentric interpolation of its triangle's vertex radiance (Gouraud
@@ -16,7 +16,7 @@ use formats::image::RgbImage;
 use formats::scene::{Camera, Scene};
 use glam::Vec3;
 use rayon::prelude::*;
-use trace::sampling::{jittered, Rng};
+use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::SceneAccel;
 
 /// What one camera sample sees.
@@ -79,25 +79,14 @@ impl GBuffer {
         if samples_per_pixel == 0 || strata * strata != samples_per_pixel {
             return Err(RelightError::PixelSamples(samples_per_pixel));
         }
-        let origin = camera.position().as_vec3();
-        let mut samples = vec![PrimarySample::Escaped { direction: Vec3::ZERO }; width * height * samples_per_pixel];
-        samples.par_chunks_mut(width * samples_per_pixel).enumerate().for_each(|(j, row)| {
-            for (i, pixel) in row.chunks_exact_mut(samples_per_pixel).enumerate() {
-                let mut rng = Rng::for_stream(seed, (j * width + i) as u64);
-                for (k, sample) in pixel.iter_mut().enumerate() {
-                    let (sx, sy) = jittered(k, strata, &mut rng);
-                    let direction = camera
-                        .ray_direction(i as f64 + sx as f64, j as f64 + sy as f64, width, height)
-                        .as_vec3();
-                    *sample = match accel.intersect(origin, direction, f32::INFINITY) {
-                        Some(hit) => PrimarySample::Surface {
-                            vertices: scene.triangles[hit.triangle as usize],
-                            weights: [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2],
-                        },
-                        None => PrimarySample::Escaped { direction },
-                    };
-                }
-            }
+        let rays = CameraRays::new(camera, width, height);
+        let samples = rays.trace_pixels(scene, accel, PixelStrata::Square(strata), seed, |direction, hit| match hit {
+            // Every side of a surface shows its vertices' radiance.
+            PrimaryHit::Front(seen) | PrimaryHit::Back(seen) => PrimarySample::Surface {
+                vertices: scene.triangles[seen.hit.triangle as usize],
+                weights: [1.0 - seen.hit.b1 - seen.hit.b2, seen.hit.b1, seen.hit.b2],
+            },
+            PrimaryHit::Escaped => PrimarySample::Escaped { direction },
         });
         Ok(GBuffer::from_samples(width, height, samples_per_pixel, samples))
     }

@@ -13,22 +13,14 @@ use formats::npz::CsrMatrix;
 use relight::gbuffer::{GBuffer, PrimarySample};
 use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::{ImageTarget, Lighting, Model, ModelLayout, Relighter, RelightError, TransportModel};
+use rng::SplitMix64;
 use wavelet_encode::{encode_stream, DenseRows, EncodeConfig, HaarLighting, KeepRule};
-
-/// SplitMix64 in [0, 1).
-fn uniform(state: &mut u64) -> f32 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-}
 
 /// Non-negative transport-like rows: a smooth cosine-like lobe, a sharp "shadow" cutting part
 /// of it off, and noise, so that the Haar coefficients span every scale.
 fn transport(rows: usize, resolution: usize) -> DenseMatrix {
     let cols = 6 * resolution * resolution;
-    let mut state = 11;
+    let mut rng = SplitMix64::new(11);
     let mut m = DenseMatrix::zeros(rows, cols);
     for r in 0..rows {
         let edge = (r * 5) % resolution;
@@ -36,7 +28,7 @@ fn transport(rows: usize, resolution: usize) -> DenseMatrix {
             let (face, t, s) = (j / (resolution * resolution), (j / resolution) % resolution, j % resolution);
             let lobe = 1.0 + ((face + r) % 6) as f32 * 0.3 + (s + 2 * t) as f32 / resolution as f32;
             let shadow = if face == r % 6 && s < edge { 0.05 } else { 1.0 };
-            *v = 1e-3 * (lobe * shadow + 0.2 * uniform(&mut state));
+            *v = 1e-3 * (lobe * shadow + 0.2 * rng.next_f32());
         }
     }
     m
@@ -181,8 +173,8 @@ fn wavelet_model_refuses_another_basis_and_zero_terms() {
 fn pca_model(outputs: usize, channels: usize, cols: usize) -> pca_fit::PcaModel {
     let rows = outputs * channels;
     let (clusters, max_rank) = (3, 4);
-    let mut state = 5;
-    let mut random = |n: usize, offset: f32| (0..n).map(|_| uniform(&mut state) - offset).collect::<Vec<f32>>();
+    let mut rng = SplitMix64::new(5);
+    let mut random = |n: usize, offset: f32| (0..n).map(|_| rng.next_f32() - offset).collect::<Vec<f32>>();
     let ranks = vec![4, 2, 0];
     let labels: Vec<u32> = (0..rows).map(|i| ((i * 7) % clusters) as u32).collect();
     let means = random(clusters * cols, 0.0);

@@ -162,6 +162,7 @@ mod tests {
     use super::*;
     use formats::basis::Basis;
     use formats::sidecar::RowMeaning;
+    use trace::sampling::SplitMix64;
 
     fn layout(outputs: usize, channels: usize, basis: Basis) -> ModelLayout {
         ModelLayout {
@@ -171,15 +172,6 @@ mod tests {
             albedo_applied: true,
             scene: None,
         }
-    }
-
-    /// SplitMix64, enough for test data (the library's streams come from `trace::sampling`).
-    fn uniform(state: &mut u64) -> f64 {
-        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = *state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// f64 reference: Σ T·L and Σ |T·L| per output and channel.
@@ -196,17 +188,18 @@ mod tests {
     }
 
     fn check(outputs: usize, channels: usize, basis: Basis, signed: bool, tol: f64) {
-        let mut state = 7u64 + outputs as u64;
+        // SplitMix64, enough for test data (the library's streams are `trace::sampling::Rng`'s).
+        let mut rng = SplitMix64::new(7 + outputs as u64);
         let cols = basis.len();
         let mut m = DenseMatrix::zeros(outputs * channels, cols);
         for v in &mut m.data {
-            let u = uniform(&mut state);
+            let u = rng.next_f64();
             *v = if signed { (2.0 * u - 1.0) as f32 } else { u as f32 };
         }
         let rgb: Vec<[f64; 3]> = (0..cols)
             .map(|_| {
-                let base = uniform(&mut state);
-                [base, 2.0 * base, 0.5 * uniform(&mut state) + if signed { -0.25 } else { 0.0 }]
+                let base = rng.next_f64();
+                [base, 2.0 * base, 0.5 * rng.next_f64() + if signed { -0.25 } else { 0.0 }]
             })
             .collect();
         let lighting = Lighting::from_rgb(basis, &rgb);

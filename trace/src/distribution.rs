@@ -165,7 +165,7 @@ mod tests {
     /// inversion, pbrt-v4 §A.4.2), zero-weight runs and bucket edges included.
     #[test]
     fn guided_inversion_equals_binary_search() {
-        let mut rng = trace::sampling::Rng::for_stream(9, 0);
+        let mut rng = crate::sampling::Rng::for_stream(9, 0);
         let mut weights: Vec<f64> = (0..777).map(|_| rng.next_f64().powi(8)).collect();
         for w in &mut weights[100..300] {
             *w = 0.0;
