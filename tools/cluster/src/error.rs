@@ -16,7 +16,7 @@ pub enum ClusterError {
          choose K <= {distinct}"
     )]
     TooFewDistinctRows { k: usize, distinct: usize, rows: usize },
-    #[error("--candidates must be at least 1")]
+    #[error("0 k-means++ candidates per step: give at least 1")]
     ZeroCandidates,
     #[error("tolerance {0} must be finite and >= 0")]
     BadTolerance(f64),

@@ -33,9 +33,11 @@ pub mod distance;
 pub mod error;
 pub mod lloyd;
 pub mod points;
+pub mod report;
 pub mod seeding;
 
 pub use error::ClusterError;
 pub use lloyd::{kmeans, KMeansConfig, KMeansResult, Progress, StopRule};
 pub use points::Points;
+pub use report::{Parameters, Report, Seconds, Statistics};
 pub use seeding::{default_candidates, Init};

@@ -58,26 +58,26 @@ impl BuildOptions {
         gathers::square_side(self.gathers)?;
         self.keep.validate()?;
         if self.bounces == 0 {
-            return Err(DtitError::Parameter("--bounces 0: give at least 1 (1 = one indirect bounce, the final gather)".into()));
+            return Err(DtitError::option("bounces", "0 bounces: give at least 1 (1 = one indirect bounce, the final gather)"));
         }
         if self.width == 0 || self.height == 0 {
-            return Err(DtitError::Parameter(format!(
-                "image size {}x{}: width and height must be at least 1",
-                self.width, self.height
-            )));
+            return Err(DtitError::option(
+                "width",
+                format!("image size {}x{}: width and height must be at least 1", self.width, self.height),
+            ));
         }
         let strata = self.pixel_samples.isqrt();
         if self.pixel_samples == 0 || strata * strata != self.pixel_samples {
-            return Err(DtitError::Parameter(format!(
-                "--pixel-samples {}: must be a square number (1, 4, 9, 16, …)",
-                self.pixel_samples
-            )));
+            return Err(DtitError::option(
+                "pixel_samples",
+                format!("{} pixel samples: must be a square number (1, 4, 9, 16, …)", self.pixel_samples),
+            ));
         }
         if self.transfer_samples == 0 || self.transfer_samples > self.pixel_samples {
-            return Err(DtitError::Parameter(format!(
-                "--transfer-samples {}: must be in 1..={} (the pixel samples)",
-                self.transfer_samples, self.pixel_samples
-            )));
+            return Err(DtitError::option(
+                "transfer_samples",
+                format!("{} transfer samples: must be in 1..={} (the pixel samples)", self.transfer_samples, self.pixel_samples),
+            ));
         }
         if scene.lights.is_empty() {
             return Err(DtitError::NoLights(scene.source.clone()));

@@ -12,7 +12,8 @@ use formats::haar::{forward_face, HaarScratch};
 use formats::npz::CsrMatrix;
 
 /// Which wavelet coefficients of a row are kept.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Keep {
     /// The K largest in magnitude (ties: lower index first).
     Top(usize),
@@ -24,9 +25,9 @@ pub enum Keep {
 impl Keep {
     pub fn validate(&self) -> Result<()> {
         match *self {
-            Keep::Top(0) => Err(DtitError::Parameter("--keep-top 0 keeps nothing: give at least 1".into())),
+            Keep::Top(0) => Err(DtitError::option("keep", "keeping the top 0 coefficients keeps nothing: keep at least 1")),
             Keep::Energy(f) if !(f > 0.0 && f <= 1.0) => {
-                Err(DtitError::Parameter(format!("--keep-energy {f}: must be in (0, 1]")))
+                Err(DtitError::option("keep", format!("energy fraction {f}: must be in (0, 1]")))
             }
             _ => Ok(()),
         }

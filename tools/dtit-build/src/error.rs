@@ -11,14 +11,17 @@ pub enum DtitError {
     #[error("{scene}: no camera {index} (the scene has {count} camera(s); OBJ scenes have none)")]
     NoCamera { scene: PathBuf, index: usize, count: usize },
     /// DTIT relights an interior by its punctual lights; the scene has none.
-    #[error("{0}: no KHR_lights_punctual point or spot light (DTIT relights punctual lights; add one, relight --lights can then move it)")]
+    #[error("{0}: no KHR_lights_punctual point or spot light (DTIT relights punctual lights: add one; relighting can then move it)")]
     NoLights(PathBuf),
     /// The gather count is not a power of four (the gathers fill a √N × √N Haar square).
-    #[error("--gathers {0}: must be a power of 4 (1, 4, 16, …, 4096, 16384, 65536) so that the gathers fill a square of power-of-two side")]
+    #[error("{0} gathers: must be a power of 4 (1, 4, 16, …, 4096, 16384, 65536) so that the gathers fill a square of power-of-two side")]
     GatherCount(usize),
     /// A parameter out of range (zero samples, zero image size, a keep rule that keeps nothing).
     #[error("{0}")]
     Parameter(String),
+    /// A [`crate::BuildOptions`] field out of range; `option` is the field's name.
+    #[error("{what}")]
+    BadOption { option: &'static str, what: String },
     /// A file that cannot be read or written, or that is not what it should be.
     #[error(transparent)]
     Format(#[from] formats::FormatError),
@@ -31,6 +34,9 @@ pub enum DtitError {
 }
 
 impl DtitError {
+    pub(crate) fn option(option: &'static str, what: impl Into<String>) -> Self {
+        DtitError::BadOption { option, what: what.into() }
+    }
     pub(crate) fn model(path: impl Into<PathBuf>, what: impl Into<String>) -> Self {
         DtitError::Model { path: path.into(), what: what.into() }
     }

@@ -50,7 +50,7 @@ pub fn trace_view(
     let strata = samples_per_pixel.isqrt();
     if samples_per_pixel == 0 || strata * strata != samples_per_pixel {
         return Err(DtitError::Parameter(format!(
-            "--pixel-samples {samples_per_pixel}: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
+            "{samples_per_pixel} pixel samples: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
         )));
     }
     let origin = camera.position().as_vec3();

@@ -1,18 +1,22 @@
 //! `img-compare TEST REFERENCE [--test-minus IMAGE] [--minus IMAGE] [--mask MASK]
 //! [--max-rel-rmse X] [--side-by-side PNG]`: prints the relative RMSE
-//! inside the mask; exit 0 within tolerance, 1 above it, 2 on error.
+//! inside the mask; exit 0 within tolerance, 1 above it, 2 on error (`cli`'s exit codes).
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use cli::Status;
 use formats::image::{read_rgb, write_exr};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+const TOOL: cli::Tool = cli::tool!("img-compare");
 
 /// Relative RMSE of a render against a reference inside a mask (RMSE over the mask pixels'
 /// RGB / mean reference value). A reference at an integer multiple of the test's resolution is
 /// box-reduced to it first (exact for box-filtered renders).
 #[derive(Parser, Debug)]
-#[command(name = "img-compare", version, about)]
+#[command(name = TOOL.name, version, about)]
 struct Args {
     /// The image under test (EXR or HDR).
     test: PathBuf,
@@ -46,9 +50,17 @@ struct Args {
     /// the mask, for `idiff`.
     #[arg(long, value_name = "PREFIX")]
     write_masked: Option<PathBuf>,
+    /// `--seed` (the comparison draws no random numbers), `--threads`, `--quiet`.
+    #[command(flatten)]
+    common: cli::CommonArgs,
 }
 
-fn run(args: &Args) -> Result<bool> {
+fn run(args: &Args) -> Result<Status> {
+    let pool = args.common.thread_pool()?;
+    pool.install(|| compare(args))
+}
+
+fn compare(args: &Args) -> Result<Status> {
     let mut test = read_rgb(&args.test)?;
     if let Some(minus) = &args.test_minus {
         test = img_compare::difference(&test, &read_rgb(minus)?)
@@ -64,10 +76,12 @@ fn run(args: &Args) -> Result<bool> {
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
     let c = img_compare::compare(&test, &reference, mask.as_ref())
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
-    println!(
+    writeln!(
+        std::io::stdout(),
         "rel_rmse {:.6} rmse {:.6} mean_ref {:.6} mean_ratio {:.6} max_abs {:.6} pixels {}",
         c.rel_rmse, c.rmse, c.mean_reference, c.mean_ratio, c.max_abs, c.pixels
-    );
+    )
+    .context("writing the figures")?;
     if let Some(j) = &args.json {
         formats::atomic::write_atomic(j, serde_json::to_string_pretty(&c)?.as_bytes())?;
     }
@@ -87,20 +101,14 @@ fn run(args: &Args) -> Result<bool> {
         write_exr(&name(".test.exr"), &t)?;
         write_exr(&name(".ref.exr"), &r)?;
     }
-    Ok(args.max_rel_rmse.is_none_or(|max| c.rel_rmse <= max))
+    Ok(match args.max_rel_rmse {
+        // NaN is above every tolerance.
+        Some(max) if !(c.rel_rmse <= max) => Status::OutOfTolerance(format!("relative RMSE above --max-rel-rmse {max}")),
+        _ => Status::Success,
+    })
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => {
-            eprintln!("img-compare: relative RMSE above --max-rel-rmse {}", args.max_rel_rmse.unwrap());
-            ExitCode::from(1)
-        }
-        Err(e) => {
-            eprintln!("img-compare: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
+    TOOL.main(|| run(&args))
 }

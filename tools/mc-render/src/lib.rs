@@ -40,10 +40,12 @@ pub mod distribution;
 pub mod env_sampler;
 pub mod integrator;
 pub mod lighting;
+pub mod parameters;
 pub mod pixel_sampler;
 pub mod render;
 
 pub use env_sampler::EnvSampler;
 pub use integrator::MaxDepth;
 pub use lighting::{Environment, Lighting};
+pub use parameters::{Parameters, Statistics};
 pub use render::{render, RenderError, RenderSettings};

@@ -1,26 +1,29 @@
 //! `mc-render`: the brute-force Monte Carlo reference renderer (thin CLI over the library).
 //!
-//! Exit codes: 0 ok, 2 usage or runtime error (message on stderr, no output file).
+//! Exit codes are `cli`'s: 0 ok, 2 usage or runtime error (message on stderr, no output file).
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
+use cli::provenance::{absolute, to_map};
+use cli::Progress;
 use formats::envmap::LatLongMap;
-use formats::scene::Scene;
+use formats::scene::{PunctualLight, Scene};
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
-use indicatif::{ProgressBar, ProgressStyle};
-use formats::scene::PunctualLight;
-use mc_render::{render, Environment, Lighting, MaxDepth, RenderSettings};
-use serde_json::{json, Map, Value};
-use std::path::{Path, PathBuf};
+use mc_render::{render, Environment, Lighting, MaxDepth, Parameters, RenderSettings, Statistics};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
 use std::time::Instant;
 use trace::SceneAccel;
+
+const TOOL: cli::Tool = cli::tool!("mc-render");
 
 /// Path-traces a scene under a lat-long environment map and/or point and spot lights
 /// (next-event estimation, multiple importance sampling against the environment; one-sided
 /// Lambertian or glTF metallic-roughness surfaces) and writes an RGB EXR with a JSON sidecar.
 /// The independent ground truth for relume's precomputed-transfer images.
 #[derive(Parser, Debug)]
-#[command(name = "mc-render", version)]
+#[command(name = TOOL.name, version)]
 struct Cli {
     /// Scene: .gltf/.glb (with a camera) or .obj.
     scene: PathBuf,
@@ -42,12 +45,8 @@ struct Cli {
     /// Rotate the lighting by this many degrees about +Y (right-handed: +X goes to −Z at 90).
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
     rotate_y: f64,
-    /// Image width in pixels.
-    #[arg(long, default_value_t = 256)]
-    width: usize,
-    /// Image height in pixels.
-    #[arg(long, default_value_t = 256)]
-    height: usize,
+    #[command(flatten)]
+    size: cli::ImageSize,
     /// Index of the scene camera to render through.
     #[arg(long, value_name = "N", default_value_t = 0)]
     camera: usize,
@@ -59,15 +58,9 @@ struct Cli {
     /// (Russian roulette after 5 bounces).
     #[arg(long, value_name = "D", default_value_t = 2, allow_negative_numbers = true)]
     max_depth: i64,
-    /// Seed of the random streams (one per pixel).
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    seed: u64,
-    /// Worker threads (default: all cores). The image does not depend on it.
-    #[arg(long, value_name = "N")]
-    threads: Option<usize>,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
+    /// `--seed` (one random stream per pixel), `--threads`, `--quiet`.
+    #[command(flatten)]
+    common: cli::CommonArgs,
     /// Output EXR (RGB float32); its sidecar goes to OUT.exr.json.
     #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
     output: PathBuf,
@@ -82,22 +75,20 @@ struct Cli {
     sidecar_stats: bool,
 }
 
-fn main() {
+fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Err(e) = run(&cli) {
-        eprintln!("mc-render: error: {e:#}");
-        std::process::exit(2);
-    }
+    TOOL.main(|| run(&cli))
 }
 
 fn run(cli: &Cli) -> Result<()> {
     let max_depth = MaxDepth::from_mitsuba(cli.max_depth)
         .with_context(|| format!("--max-depth {}: must be -1 (unlimited) or at least 1", cli.max_depth))?;
     for out in std::iter::once(&cli.output).chain(cli.png.as_ref()) {
-        check_output_dir(out)?;
+        cli::output::check_dir(out)?;
     }
 
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
+    let (width, height) = cli.size.for_scene_camera(&scene, cli.camera)?;
     let map = match &cli.env {
         Some(env) => {
             let map = LatLongMap::read(env).with_context(|| format!("reading environment map {}", env.display()))?;
@@ -106,67 +97,47 @@ fn run(cli: &Cli) -> Result<()> {
         None => None,
     };
     let punctual = punctual_lights(cli, &scene)?;
-    let parameters = parameters(cli, &punctual);
     if map.is_none() && punctual.is_empty() {
         bail!(
             "{}: no light: the scene has no KHR_lights_punctual lights; give --env ENV or --lights LIGHTS.json",
             cli.scene.display()
         );
     }
-    let settings = RenderSettings {
-        width: cli.width,
-        height: cli.height,
-        camera: cli.camera,
-        spp: cli.spp,
-        max_depth,
-        seed: cli.seed,
+    let settings = RenderSettings { width, height, camera: cli.camera, spp: cli.spp, max_depth, seed: cli.common.seed };
+    let parameters = Parameters {
+        environment: cli.env.as_deref().map(absolute),
+        lights_file: cli.lights.as_deref().map(absolute),
+        light_frame: cli.lights.as_ref().map(|_| cli.light_frame),
+        ..Parameters::new(&settings, punctual.clone(), cli.rotate_y)
     };
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(cli.threads.unwrap_or(0))
-        .build()
-        .context("building the thread pool")?;
+    let pool = cli.common.thread_pool()?;
     let threads = pool.current_num_threads();
 
     let started = Instant::now();
     let (image, rays) = pool.install(|| -> Result<_> {
         let accel = SceneAccel::build(&scene);
         let lighting = Lighting { environment: map.map(Environment::new), punctual };
-        let progress = progress_bar(cli.quiet, cli.height as u64);
+        let progress = Progress::new(&TOOL, cli.common.quiet, height as u64, "rows");
         let rays_before = accel.rays_cast();
         let image = render(&scene, &accel, &lighting, &settings, &|| progress.inc(1))?;
-        progress.finish_and_clear();
+        progress.finish();
         Ok((image, accel.rays_cast() - rays_before))
     })?;
     let seconds = started.elapsed().as_secs_f64();
 
     formats::image::write_exr(&cli.output, &image)
         .with_context(|| format!("writing {}", cli.output.display()))?;
-    let mut statistics = Map::new();
-    statistics.insert("seconds".into(), json!(seconds));
-    statistics.insert("rays".into(), json!(rays));
-    statistics.insert("rays_per_second".into(), json!(rays as f64 / seconds.max(1e-9)));
-    statistics.insert("threads".into(), json!(threads));
+    let statistics = Statistics::new(seconds, rays, threads);
     let sidecar = Sidecar {
-        kind: "image".into(),
-        basis: None,
-        rows: Some(RowMeaning::Pixels {
-            width: cli.width,
-            height: cli.height,
-            camera: cli.camera,
-            pixel_samples: cli.spp,
-        }),
+        rows: Some(RowMeaning::Pixels { width, height, camera: cli.camera, pixel_samples: cli.spp }),
         channels: 3,
         albedo_applied: true,
-        scene: Some(SceneRef {
-            path: std::path::absolute(&cli.scene).unwrap_or_else(|_| cli.scene.clone()),
-            content_hash: scene.content_hash.clone(),
-        }),
-        shape: Some([cli.height, cli.width]),
-        parameters,
-        statistics: statistics.clone(),
-        command: std::env::args().collect(),
-        created_by: format!("mc-render {}", env!("CARGO_PKG_VERSION")),
+        scene: Some(SceneRef { path: absolute(&cli.scene), content_hash: scene.content_hash.clone() }),
+        shape: Some([height, width]),
+        parameters: to_map("parameters", &parameters)?,
+        statistics: to_map("statistics", &statistics)?,
+        ..TOOL.sidecar("image")
     };
     let sidecar_file = sidecar::sidecar_path(&cli.output);
     sidecar::write(&sidecar_file, &sidecar).with_context(|| format!("writing {}", sidecar_file.display()))?;
@@ -174,18 +145,17 @@ fn run(cli: &Cli) -> Result<()> {
         formats::image::write_png(png, &image, cli.exposure).with_context(|| format!("writing {}", png.display()))?;
     }
     if cli.sidecar_stats {
-        println!("{}", Value::Object(statistics));
+        writeln!(std::io::stdout(), "{}", serde_json::Value::Object(sidecar.statistics)).context("writing the statistics")?;
     }
-    if !cli.quiet {
-        eprintln!(
-            "mc-render: {}x{} at {} spp, depth {}, in {seconds:.2} s ({:.2} M rays/s, {threads} threads)",
-            cli.width,
-            cli.height,
+    TOOL.info(
+        cli.common.quiet,
+        format_args!(
+            "{width}x{height} at {} spp, depth {}, in {seconds:.2} s ({:.2} M rays/s, {threads} threads)",
             cli.spp,
             cli.max_depth,
-            rays as f64 / seconds.max(1e-9) / 1e6
-        );
-    }
+            statistics.rays_per_second / 1e6
+        ),
+    );
     Ok(())
 }
 
@@ -200,47 +170,4 @@ fn punctual_lights(cli: &Cli, scene: &Scene) -> Result<Vec<PunctualLight>> {
         });
     }
     Ok(if cli.env.is_none() || cli.scene_lights { scene.lights.clone() } else { Vec::new() })
-}
-
-fn parameters(cli: &Cli, lights: &[PunctualLight]) -> Map<String, Value> {
-    let mut p = Map::new();
-    let absolute = |path: &PathBuf| std::path::absolute(path).unwrap_or_else(|_| path.clone());
-    p.insert("environment".into(), json!(cli.env.as_ref().map(absolute)));
-    p.insert("lights_file".into(), json!(cli.lights.as_ref().map(absolute)));
-    p.insert("light_frame".into(), json!(cli.lights.as_ref().map(|_| cli.light_frame)));
-    p.insert("punctual_lights".into(), json!(lights));
-    p.insert("rotate_y_degrees".into(), json!(cli.rotate_y));
-    p.insert("spp".into(), json!(cli.spp));
-    p.insert("max_depth".into(), json!(cli.max_depth));
-    p.insert("seed".into(), json!(cli.seed));
-    p.insert("pixel_filter".into(), json!("box"));
-    p.insert(
-        "integrator".into(),
-        json!("path: environment NEE + BSDF sampling (power-heuristic MIS), punctual-light NEE (no MIS)"),
-    );
-    p
-}
-
-/// Fails before rendering when an output could not be written anyway.
-fn check_output_dir(path: &Path) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        bail!("{}: output directory {} does not exist", path.display(), dir.display());
-    }
-    Ok(())
-}
-
-fn progress_bar(quiet: bool, rows: u64) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(rows);
-    bar.set_style(
-        ProgressStyle::with_template("mc-render {bar:40} {pos}/{len} rows {elapsed}<{eta}")
-            .expect("static template"),
-    );
-    bar
 }

@@ -221,3 +221,28 @@ fn lights_file_frames_replace_the_scene_lights_and_a_missing_frame_is_an_error()
     assert!(err.contains("LIGHTS.json") && err.contains("2 frame"), "{err}");
     assert!(!exr.exists());
 }
+
+/// `--width` alone follows the camera's aspect ratio, as in every tool (it used to give
+/// W × 256 whatever the camera).
+#[test]
+fn width_alone_takes_the_height_from_the_camera_aspect_ratio() {
+    let dir = temp_dir("aspect");
+    let text = std::fs::read_to_string(asset("bunny/bunny_on_plane.gltf")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["cameras"][0]["perspective"]["aspectRatio"] = serde_json::json!(2.0);
+    let scene = dir.join("wide.gltf");
+    std::fs::write(&scene, serde_json::to_string(&json).unwrap()).unwrap();
+    std::fs::copy(asset("bunny/bunny_on_plane.bin"), dir.join("bunny_on_plane.bin")).unwrap();
+    let size_of = |extra: &[&str], name: &str| {
+        let out_exr = dir.join(name);
+        let mut args = vec![s(&scene), "--env", s(&asset("envmaps/courtyard.exr")), "--spp", "1", "--quiet", "-o", s(&out_exr)];
+        args.extend_from_slice(extra);
+        let out = mc_render(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let image = formats::image::read_rgb(&out_exr).unwrap();
+        (image.width, image.height)
+    };
+    assert_eq!(size_of(&["--width", "16"], "w.exr"), (16, 8));
+    assert_eq!(size_of(&["--height", "6"], "h.exr"), (12, 6));
+    assert_eq!(size_of(&["--width", "5", "--height", "7"], "wh.exr"), (5, 7));
+}

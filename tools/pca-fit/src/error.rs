@@ -12,11 +12,11 @@ pub enum PcaError {
     LabelsLength { labels: usize, rows: usize },
     #[error("label {value} at row {row} is negative")]
     NegativeLabel { row: usize, value: i64 },
-    #[error("--mode cpca needs --labels (a clustering of the rows, e.g. from `cluster`)")]
+    #[error("clustered PCA needs labels (a clustering of the rows, e.g. from `cluster`)")]
     MissingLabels,
-    #[error("--labels applies to --mode cpca only; {mode} is one global subspace")]
+    #[error("labels apply to clustered PCA only; {mode} is one global subspace")]
     LabelsNotUsed { mode: &'static str },
-    #[error("--iterate applies to --mode cpca only")]
+    #[error("iterative refitting applies to clustered PCA only")]
     IterateNeedsClusters,
     #[error("energy fraction {0} must be in [0, 1]")]
     BadEnergy(f64),

@@ -30,10 +30,12 @@ pub mod error;
 pub mod fit;
 pub mod model;
 pub mod relight;
+pub mod report;
 pub mod subspace;
 
 pub use error::PcaError;
 pub use fit::{fit, FitConfig, FitResult, Mode};
 pub use model::PcaModel;
 pub use relight::ProjectedLighting;
+pub use report::{FitError, Parameters, Report, Seconds, Statistics};
 pub use subspace::RankRule;

@@ -77,7 +77,7 @@ fn bad_inputs_exit_2_with_a_message_and_no_output() {
     let (i, s, m) = (input.to_str().unwrap(), short.to_str().unwrap(), model.to_str().unwrap());
     for (args, needle) in [
         (vec![i, "--mode", "cpca", "--labels", s, "--rank", "1", "-o", m], "5 labels"),
-        (vec![i, "--mode", "cpca", "--rank", "1", "-o", m], "needs --labels"),
+        (vec![i, "--mode", "cpca", "--rank", "1", "-o", m], "--labels: clustered PCA needs labels"),
         (vec![i, "--mode", "pca", "--rank", "1", "--energy", "0.9", "-o", m], "cannot be used with"),
         (vec![i, "--mode", "pca", "-o", m], "--rank"),
         (vec![i, "--mode", "pca", "--energy", "2", "-o", m], "energy"),

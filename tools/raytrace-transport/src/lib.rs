@@ -107,10 +107,12 @@ pub mod error;
 pub mod glossy;
 pub mod integrate;
 pub mod occluders;
+pub mod parameters;
 pub mod spec;
 pub mod strata;
 pub mod texels;
 
 pub use compute::{compute, compute_matrix, Plan, Statistics};
-pub use error::TransportError;
+pub use error::{SampleCount, TransportError};
+pub use parameters::Parameters;
 pub use spec::{Bounces, BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec};

@@ -1,25 +1,25 @@
 //! `raytrace-transport`: the shadowed transport matrix of a scene, as a float32 `.npy`
 //! (rows × basis columns) with its JSON sidecar. The algorithm lives in the library
 //! (`raytrace_transport`); this binary parses flags, loads the scene, connects the rows to a
-//! streaming `.npy` writer and maps errors to exit codes (0 ok, 2 usage or runtime error).
+//! streaming `.npy` writer; the exit codes are `cli`'s (0 ok, 2 usage or runtime error).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
+use cli::provenance::{absolute, to_map};
+use cli::{FlagContext, Progress};
 use formats::basis::Basis;
 use formats::npy::MatrixWriter;
 use formats::scene::Scene;
 use formats::sidecar::{self, SceneRef, Sidecar};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use raytrace_transport::{
-    BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, Plan, RowSpec, Statistics, TransportSpec,
+    BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
+    TransportSpec,
 };
-use serde_json::{json, Map, Value};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use trace::brdf::PbrBrdf;
 use trace::SceneAccel;
 
-const TOOL: &str = "raytrace-transport";
+const TOOL: cli::Tool = cli::tool!("raytrace-transport");
 
 /// Ray-trace the shadowed transport matrix of a scene: one row per vertex or camera pixel,
 /// one column per lighting basis function (cube-map texel or spherical harmonic).
@@ -29,7 +29,7 @@ const TOOL: &str = "raytrace-transport";
 /// in the same basis. Pixel rows of glossy materials are view-dependent,
 /// ∫ L f(ω, ω_o) V max(0, n·ω) dω with ω_o towards the camera; vertex rows stay Lambertian.
 #[derive(Parser, Debug)]
-#[command(name = TOOL, version, max_term_width = 100)]
+#[command(name = TOOL.name, version, max_term_width = 100)]
 struct Args {
     /// Scene: glTF 2.0 (.gltf, .glb) or OBJ (+MTL; no camera).
     scene: PathBuf,
@@ -47,14 +47,9 @@ struct Args {
     #[arg(long)]
     basis: String,
 
-    /// Image width for `--rows pixels` (default 256).
-    #[arg(long)]
-    width: Option<usize>,
-
-    /// Image height for `--rows pixels` (default: from the width and the camera's aspect
-    /// ratio).
-    #[arg(long)]
-    height: Option<usize>,
+    /// The image of `--rows pixels`.
+    #[command(flatten)]
+    size: cli::ImageSize,
 
     /// Which scene camera `--rows pixels` uses.
     #[arg(long, default_value_t = 0)]
@@ -111,26 +106,13 @@ struct Args {
     #[arg(long)]
     no_skip: bool,
 
-    /// Seed of the random streams (one per row); same seed → same bytes at any thread count.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// `--seed` (one random stream per row), `--threads`, `--quiet`.
+    #[command(flatten)]
+    common: cli::CommonArgs,
 
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
-
-    /// No progress bar and no summary line.
-    #[arg(long)]
-    quiet: bool,
-
-    /// Where to write the JSON sidecar (default: OUT.json; required with `-o -`, and then
-    /// written before the first byte of data).
-    #[arg(long)]
-    sidecar: Option<PathBuf>,
-
-    /// Output `.npy` (float32, rows × columns), or `-` for stdout.
-    #[arg(short = 'o', long = "output", value_name = "OUT.npy|-")]
-    output: PathBuf,
+    /// `-o OUT.npy|-` (float32, rows × columns) and `--sidecar`.
+    #[command(flatten)]
+    output: cli::StreamOutput,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -154,49 +136,24 @@ enum MisHeuristicArg {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("{TOOL}: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
-}
-
-/// A closed downstream pipe (`| head`) is not an error of this tool.
-fn is_broken_pipe(e: &anyhow::Error) -> bool {
-    e.chain()
-        .any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+    TOOL.main(|| run(&args))
 }
 
 fn run(args: &Args) -> Result<()> {
     let basis: Basis = args.basis.parse().with_context(|| format!("--basis {}", args.basis))?;
-    let streaming = formats::atomic::is_stdio(&args.output);
-    let sidecar_path = match (&args.sidecar, streaming) {
-        (Some(p), _) => p.clone(),
-        (None, false) => sidecar::sidecar_path(&args.output),
-        (None, true) => bail!("-o - streams the matrix to stdout: give --sidecar FILE for its sidecar"),
-    };
-    let threads = match args.threads {
-        Some(0) => bail!("--threads must be at least 1"),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("starting worker threads")?;
+    let sidecar_path = args.output.sidecar_path()?;
+    let pool = args.common.thread_pool()?;
+    let threads = pool.current_num_threads();
 
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
     let rows = match args.rows {
         Rows::Vertices => RowSpec::Vertices,
-        Rows::Pixels => RowSpec::Pixels(PixelSpec::for_camera(
-            &scene,
-            args.camera,
-            args.width,
-            args.height,
-            args.pixel_samples,
-        )?),
+        Rows::Pixels => {
+            let (width, height) = args.size.for_scene_camera(&scene, args.camera)?;
+            RowSpec::Pixels(PixelSpec::for_camera(&scene, args.camera, width, height, args.pixel_samples)?)
+        }
     };
-    let mut spec = TransportSpec::direct(rows, basis, args.texel_samples, !args.unshadowed, args.seed);
+    let mut spec = TransportSpec::direct(rows, basis, args.texel_samples, !args.unshadowed, args.common.seed);
     spec.bounces = match args.bounces {
         raytrace_transport::Bounces::Auto { .. } => raytrace_transport::Bounces::Auto { tolerance: args.bounce_tolerance },
         fixed => fixed,
@@ -216,27 +173,32 @@ fn run(args: &Args) -> Result<()> {
         },
     };
     // Validate before the (slow) BVH build, so bad requests fail at once.
-    spec.validate(&scene)?;
+    spec.validate(&scene).flagged(flag_of)?;
     let accel = pool.install(|| SceneAccel::build(&scene));
-    let plan = Plan::new(&scene, &accel, spec)?;
+    let plan = Plan::new(&scene, &accel, spec).flagged(flag_of)?;
 
     let mut record = describe(args, &scene, &plan, threads)?;
-    if streaming {
+    if args.output.is_stdout() {
         // The stream's reader takes the sidecar after the header: it must exist first.
         sidecar::write(&sidecar_path, &record)?;
     }
     let [n_rows, n_cols] = plan.shape();
-    let mut writer = MatrixWriter::create(&args.output, n_rows, n_cols)?;
-    let bar = progress_bar(args.quiet, plan.outputs() as u64, args.rows);
-    let stats = plan.compute(&pool, |chunk| writer.write_rows(chunk), |done| bar.set_position(done as u64))?;
+    let mut writer = MatrixWriter::create(&args.output.output, n_rows, n_cols)?;
+    let unit = match args.rows {
+        Rows::Vertices => "vertices",
+        Rows::Pixels => "pixels",
+    };
+    let progress = Progress::new(&TOOL, args.common.quiet, plan.outputs() as u64, unit);
+    let stats = plan.compute(&pool, |chunk| writer.write_rows(chunk), |done| progress.set_position(done as u64))?;
     writer.finish()?;
-    bar.finish_and_clear();
+    progress.finish();
 
-    record.statistics = statistics_json(&stats)?;
+    record.statistics = to_map("statistics", &stats)?;
     sidecar::write(&sidecar_path, &record)?;
-    if !args.quiet {
-        eprintln!(
-            "{TOOL}: {} rows x {} columns, {} rays in {:.2} s ({:.2} M rays/s, {:.2} M/s per thread), \
+    TOOL.info(
+        args.common.quiet,
+        format_args!(
+            "{} rows x {} columns, {} rays in {:.2} s ({:.2} M rays/s, {:.2} M/s per thread), \
              {} texels ({} samples) skipped below the horizon, {} unoccludable samples skipped, \
              {} bounce(s): {} bounce rays ({} skipped); camera hits {} diffuse / {} glossy \
              ({} with {} BRDF samples), texel samples {} diffuse / {} glossy",
@@ -258,96 +220,36 @@ fn run(args: &Args) -> Result<()> {
             stats.brdf_samples,
             stats.diffuse_samples,
             stats.glossy_samples,
-        );
-    }
+        ),
+    );
     Ok(())
+}
+
+/// The flag that set the value a request error is about.
+fn flag_of(e: &TransportError) -> Option<&'static str> {
+    Some(match e {
+        TransportError::ZeroSamples(SampleCount::Texel) => "--texel-samples",
+        TransportError::ZeroSamples(SampleCount::Bounce) => "--bounce-samples",
+        TransportError::ZeroSamples(SampleCount::Brdf) => "--brdf-samples",
+        TransportError::ZeroSamples(SampleCount::Pixel) => "--pixel-samples",
+        TransportError::ZeroResolution { .. } => "--width/--height",
+        TransportError::BadTolerance(_) => "--bounce-tolerance",
+        TransportError::UnshadowedBounces => "--unshadowed",
+        TransportError::UnsupportedBasis(_) | TransportError::Basis(_) => "--basis",
+        TransportError::NoCamera { .. } => "--camera",
+    })
 }
 
 /// The sidecar, statistics still empty.
 fn describe(args: &Args, scene: &Scene, plan: &Plan, threads: usize) -> Result<Sidecar> {
-    let spec = plan.spec();
-    let texel = plan.texel_strata();
-    let mut parameters = Map::new();
-    parameters.insert("texel_samples".into(), json!(spec.texel_samples));
-    parameters.insert("texel_strata".into(), json!([texel.nx, texel.ny]));
-    parameters.insert("integration_cube_resolution".into(), json!(spec.integration_resolution()));
-    if let (RowSpec::Pixels(p), Some(strata)) = (spec.rows, plan.pixel_strata()) {
-        parameters.insert("pixel_samples".into(), json!(p.pixel_samples));
-        parameters.insert("pixel_strata".into(), json!([strata.nx, strata.ny]));
-    }
-    parameters.insert("seed".into(), json!(spec.seed));
-    parameters.insert("shadowed".into(), json!(spec.shadowed));
-    parameters.insert(
-        "bounces".into(),
-        match spec.bounces {
-            raytrace_transport::Bounces::Fixed(n) => json!(n),
-            raytrace_transport::Bounces::Auto { tolerance } => json!({"auto": {"tolerance": tolerance}}),
-        },
-    );
-    parameters.insert("bounce_samples".into(), json!(spec.bounce_samples));
-    parameters.insert("skip_unoccludable".into(), json!(spec.skip_unoccludable));
-    parameters.insert(
-        "albedo_note".into(),
-        json!(if plan.albedo_applied() {
-            "rows include the albedo of every surface"
-        } else {
-            "rows exclude the albedo of the vertex itself (relight multiplies by it); bounce light includes the albedos it came off"
-        }),
-    );
-    let glossy: Vec<&str> = scene
-        .materials
-        .iter()
-        .filter(|m| !PbrBrdf { base_color: m.base_color, roughness: m.roughness, metallic: m.metallic }.is_lambertian())
-        .map(|m| m.name.as_str())
-        .collect();
-    parameters.insert("glossy_materials".into(), json!(glossy));
-    parameters.insert("vertex_rows_brdf".into(), json!("lambertian"));
-    parameters.insert(
-        "pixel_rows_brdf".into(),
-        json!("gltf metallic-roughness (GGX, height-correlated Smith, Schlick) towards the camera; lambertian where roughness 1 and metallic 0"),
-    );
-    parameters.insert("bounce_vertex_brdf".into(), json!("material (BRDF sampling at glossy vertices, cosine at lambertian ones)"));
-    parameters.insert("brdf_samples".into(), json!(spec.glossy.brdf_samples));
-    parameters.insert("brdf_sampling".into(), json!(spec.glossy.sampling.name()));
-    parameters.insert("mis_heuristic".into(), json!(spec.glossy.heuristic.name()));
-    parameters.insert("threads".into(), json!(threads));
-    parameters.insert("chunk_outputs".into(), json!(plan.chunk_outputs()));
     Ok(Sidecar {
-        kind: "transport".into(),
-        basis: Some(spec.basis),
+        basis: Some(plan.spec().basis),
         rows: Some(plan.row_meaning()),
         channels: plan.channels(),
         albedo_applied: plan.albedo_applied(),
-        scene: Some(SceneRef { path: absolute(&args.scene)?, content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef { path: absolute(&args.scene), content_hash: scene.content_hash.clone() }),
         shape: Some(plan.shape()),
-        parameters,
-        statistics: Map::new(),
-        command: std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect(),
-        created_by: format!("{TOOL} {}", env!("CARGO_PKG_VERSION")),
+        parameters: to_map("parameters", &Parameters::new(plan, scene, threads))?,
+        ..TOOL.sidecar("transport")
     })
-}
-
-fn absolute(path: &Path) -> Result<PathBuf> {
-    std::path::absolute(path).with_context(|| format!("{}: cannot make the path absolute", path.display()))
-}
-
-fn statistics_json(stats: &Statistics) -> Result<Map<String, Value>> {
-    match serde_json::to_value(stats)? {
-        Value::Object(map) => Ok(map),
-        other => bail!("statistics serialised to {other}, not an object"),
-    }
-}
-
-fn progress_bar(quiet: bool, outputs: u64, rows: Rows) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let unit = match rows {
-        Rows::Vertices => "vertices",
-        Rows::Pixels => "pixels",
-    };
-    let bar = ProgressBar::with_draw_target(Some(outputs), ProgressDrawTarget::stderr());
-    let template = format!("{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} (eta {{eta}})");
-    bar.set_style(ProgressStyle::with_template(&template).expect("valid template").progress_chars("=> "));
-    bar
 }

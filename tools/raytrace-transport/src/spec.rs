@@ -1,8 +1,8 @@
 //! What to compute: which rows, in which basis, with how many samples.
 
-use crate::error::TransportError;
+use crate::error::{SampleCount, TransportError};
 use formats::basis::Basis;
-use formats::scene::{Camera, Scene};
+use formats::scene::Scene;
 
 /// Which outputs the matrix rows are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -25,41 +25,19 @@ pub struct PixelSpec {
 }
 
 impl PixelSpec {
-    /// Default image width when neither width nor height is given.
-    pub const DEFAULT_WIDTH: usize = 256;
-
-    /// The pixels of camera `camera` of `scene`, sized by [`PixelSpec::resolve_size`]; a scene
-    /// without that camera is an error naming the scene file.
+    /// The `width` × `height` pixels of camera `camera` of `scene`; a scene without that
+    /// camera is an error naming the scene file.
     pub fn for_camera(
         scene: &Scene,
         camera: usize,
-        width: Option<usize>,
-        height: Option<usize>,
+        width: usize,
+        height: usize,
         pixel_samples: usize,
     ) -> Result<PixelSpec, TransportError> {
-        let cam = scene.cameras.get(camera).ok_or_else(|| TransportError::NoCamera {
-            scene: scene.source.clone(),
-            index: camera,
-            count: scene.cameras.len(),
-        })?;
-        let (width, height) = Self::resolve_size(cam, width, height);
-        Ok(PixelSpec { camera, width, height, pixel_samples })
-    }
-
-    /// Image size from optional width and height: a missing side follows the camera's aspect
-    /// ratio (width/height, square when the file gives none), so that the image keeps the
-    /// field of view the scene was authored with; neither given → width 256.
-    pub fn resolve_size(camera: &Camera, width: Option<usize>, height: Option<usize>) -> (usize, usize) {
-        let aspect = camera.aspect_ratio.filter(|a| a.is_finite() && *a > 0.0).unwrap_or(1.0);
-        match (width, height) {
-            (Some(w), Some(h)) => (w, h),
-            (Some(w), None) => (w, ((w as f64 / aspect).round() as usize).max(1)),
-            (None, Some(h)) => (((h as f64 * aspect).round() as usize).max(1), h),
-            (None, None) => {
-                let w = Self::DEFAULT_WIDTH;
-                (w, ((w as f64 / aspect).round() as usize).max(1))
-            }
+        if camera >= scene.cameras.len() {
+            return Err(TransportError::NoCamera { scene: scene.source.clone(), index: camera, count: scene.cameras.len() });
         }
+        Ok(PixelSpec { camera, width, height, pixel_samples })
     }
 }
 
@@ -71,7 +49,7 @@ pub struct TransportSpec {
     pub basis: Basis,
     /// Rays per cube texel above the horizon (for `sh:L`: per texel of the integration cube).
     pub texel_samples: usize,
-    /// `false`: V = 1, no visibility rays (`--unshadowed`).
+    /// `false`: V = 1, no visibility rays (unshadowed transport).
     pub shadowed: bool,
     pub seed: u64,
     /// Diffuse interreflections ([`crate::bounce`]): none (direct light only), a fixed count, or
@@ -216,13 +194,13 @@ impl TransportSpec {
             return Err(TransportError::UnsupportedBasis(self.basis));
         }
         if self.texel_samples == 0 {
-            return Err(TransportError::ZeroSamples("--texel-samples"));
+            return Err(TransportError::ZeroSamples(SampleCount::Texel));
         }
         if self.bounce_samples == 0 {
-            return Err(TransportError::ZeroSamples("--bounce-samples"));
+            return Err(TransportError::ZeroSamples(SampleCount::Bounce));
         }
         if self.glossy.brdf_samples == 0 {
-            return Err(TransportError::ZeroSamples("--brdf-samples"));
+            return Err(TransportError::ZeroSamples(SampleCount::Brdf));
         }
         if let Bounces::Auto { tolerance } = self.bounces {
             if !(tolerance > 0.0 && tolerance < 1.0) {
@@ -244,7 +222,7 @@ impl TransportSpec {
                 return Err(TransportError::ZeroResolution { width: p.width, height: p.height });
             }
             if p.pixel_samples == 0 {
-                return Err(TransportError::ZeroSamples("--pixel-samples"));
+                return Err(TransportError::ZeroSamples(SampleCount::Pixel));
             }
         }
         Ok(())

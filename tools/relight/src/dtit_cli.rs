@@ -3,14 +3,15 @@
 //! checked before the first ray; the images are written only after every frame was relit, and
 //! a failed write removes what was written before it.
 
-use crate::Args;
+use crate::{flag_of, Args, TOOL};
 use anyhow::{Context, Result};
+use cli::provenance::{absolute, to_map};
+use cli::{FlagContext, NotApplicable, Progress};
 use dtit_build::{read_lights, DtitModel};
 use formats::scene::Scene;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
-use indicatif::{ProgressBar, ProgressStyle};
 use relight::dtit::{check_scene, describe, relight_frames, Component, DtitTimingReport, FramePlan, OutputNames};
-use relight::RelightError;
+use relight::{DtitImageParameters, RelightError};
 use std::path::Path;
 
 const KIND: &str = "dtit";
@@ -21,7 +22,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     if formats::atomic::is_stdio(&args.model) {
         anyhow::bail!("a {KIND} model is a .npz archive: give its file name, not `-`");
     }
-    OutputNames::new(&args.output, 1)?;
+    OutputNames::new(&args.output, 1).flagged(flag_of)?;
 
     let model = DtitModel::load(&args.model).context("reading the DTIT model")?;
     if let Some(RowMeaning::Pixels { width, height, .. }) = model_sidecar.rows {
@@ -36,11 +37,11 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
         }
     }
     let (width, height) = (model.view.width, model.view.height);
-    if args.width.is_some_and(|w| w != width) || args.height.is_some_and(|h| h != height) {
+    if !args.size.fits(width, height) {
         anyhow::bail!(
             "--width/--height ask for {} × {}, but the DTIT model's view samples are a {width} × {height} image",
-            args.width.unwrap_or(width),
-            args.height.unwrap_or(height)
+            args.size.width.unwrap_or(width),
+            args.size.height.unwrap_or(height)
         );
     }
 
@@ -57,37 +58,28 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     let sequence = match &args.lights {
         Some(path) => read_lights(path).context("reading the lights")?,
         None if scene.lights.is_empty() => {
-            return Err(RelightError::NoLights).with_context(|| format!("scene {}", scene_path.display()));
+            return Err(RelightError::NoLights)
+                .with_context(|| format!("scene {} (give --lights LIGHTS.json)", scene_path.display()));
         }
         None => vec![scene.lights.clone()],
     };
-    let plan = FramePlan::new(sequence, args.frames.map(|n| n as usize))?;
-    let names = OutputNames::new(&args.output, plan.written())?;
+    let plan = FramePlan::new(sequence, args.frames.map(|n| n as usize)).flagged(flag_of)?;
+    let names = OutputNames::new(&args.output, plan.written()).flagged(flag_of)?;
 
     let accel = trace::SceneAccel::build(&scene);
     let relighter = model.bind(&scene, &accel).context("binding the model to its scene")?;
-    if !args.quiet {
-        eprintln!("relight: {}, {threads} thread(s)", describe(&model));
-    }
-    let progress = if args.quiet || plan.frames == 1 {
-        ProgressBar::hidden()
+    TOOL.info(args.common.quiet, format_args!("{}, {threads} thread(s)", describe(&model)));
+    let progress = if plan.frames == 1 {
+        Progress::hidden()
     } else {
-        ProgressBar::new(plan.frames as u64).with_style(
-            ProgressStyle::with_template("relight {bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
-                .expect("valid progress template"),
-        )
+        Progress::new(&TOOL, args.common.quiet, plan.frames as u64, "frames")
     };
     let relit = relight_frames(&relighter, &plan, || progress.inc(1));
-    progress.finish_and_clear();
+    progress.finish();
     let report = DtitTimingReport::new(&relit.timings, threads, &model);
-    if !args.quiet {
-        eprintln!("relight: {}", report.summary());
-    }
+    TOOL.info(args.common.quiet, report.summary());
 
-    let scene_ref = SceneRef {
-        path: std::path::absolute(&scene_path).unwrap_or(scene_path),
-        content_hash: scene.content_hash.clone(),
-    };
+    let scene_ref = SceneRef { path: absolute(&scene_path), content_hash: scene.content_hash.clone() };
     let base = base_sidecar(args, &model, &model_sidecar.rows, &plan, scene_ref, &report)?;
     let mut written = Vec::new();
     let result = (|| -> Result<()> {
@@ -97,7 +89,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
                 let exr = names.path(k, component, "exr");
                 written.push(exr.clone());
                 formats::image::write_exr(&exr, image).context("writing the image")?;
-                let side = image_sidecar(&base, &plan, k, component);
+                let side = image_sidecar(&base, &plan, k, component)?;
                 let side_path = sidecar::sidecar_path(&exr);
                 written.push(side_path.clone());
                 sidecar::write(&side_path, &side).context("writing the image's sidecar")?;
@@ -123,8 +115,8 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
 }
 
 /// Flags of environment-lit models are errors here, not silently ignored.
-fn check_flags(args: &Args) -> relight::Result<()> {
-    let not_here = |flag, why| Err(RelightError::NotApplicable { flag, kind: KIND, why });
+fn check_flags(args: &Args) -> Result<(), NotApplicable> {
+    let not_here = |flag, why| Err(NotApplicable { flag, what: format!("{KIND} model"), why });
     if args.env.is_some() {
         return not_here("--env", "it is lit by point and spot lights: the scene's, or --lights LIGHTS.json");
     }
@@ -140,7 +132,8 @@ fn check_flags(args: &Args) -> relight::Result<()> {
     Ok(())
 }
 
-/// The sidecar every image of the run shares; [`image_sidecar`] adds which image it is.
+/// The sidecar every image of the run shares, and its parameters; [`image_sidecar`] adds
+/// which image it is.
 fn base_sidecar(
     args: &Args,
     model: &DtitModel,
@@ -148,27 +141,25 @@ fn base_sidecar(
     plan: &FramePlan,
     scene: SceneRef,
     report: &DtitTimingReport,
-) -> Result<Sidecar> {
-    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+) -> Result<(Sidecar, DtitImageParameters)> {
     let view = &model.view;
     let camera = match model_rows {
         Some(RowMeaning::Pixels { camera, .. }) => *camera,
         _ => 0,
     };
-    let lights = args
-        .lights
-        .as_deref()
-        .map_or_else(|| "scene KHR_lights_punctual".into(), |p| absolute(p).display().to_string());
-    let parameters = serde_json::json!({
-        "model": absolute(&args.model),
-        "model_kind": KIND,
-        "frames": plan.frames,
-        "lights": lights,
-        "exposure_ev": args.exposure,
-    });
-    Ok(Sidecar {
-        kind: "image".into(),
-        basis: None,
+    let lights =
+        args.lights.as_deref().map_or_else(|| "scene KHR_lights_punctual".into(), |p| absolute(p).display().to_string());
+    let parameters = DtitImageParameters {
+        model: absolute(&args.model),
+        model_kind: KIND,
+        frames: plan.frames,
+        lights,
+        exposure_ev: args.exposure,
+        frame: 0,
+        component: Component::ALL[0].name(),
+        light_count: 0,
+    };
+    let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels {
             width: view.width,
             height: view.height,
@@ -178,23 +169,20 @@ fn base_sidecar(
         channels: 3,
         albedo_applied: true,
         scene: Some(scene),
-        shape: None,
-        parameters: parameters.as_object().cloned().unwrap_or_default(),
-        statistics: serde_json::to_value(report)?.as_object().cloned().unwrap_or_default(),
-        command: std::env::args().collect(),
-        created_by: format!("relight {}", env!("CARGO_PKG_VERSION")),
-    })
+        statistics: to_map("statistics", report)?,
+        ..TOOL.sidecar("image")
+    };
+    Ok((sidecar, parameters))
 }
 
 /// The sidecar of one image: the run's, with its frame, component and light count.
-fn image_sidecar(base: &Sidecar, plan: &FramePlan, frame: usize, component: Component) -> Sidecar {
-    let mut sidecar = base.clone();
-    for (key, value) in [
-        ("frame", serde_json::json!(frame)),
-        ("component", serde_json::json!(component.name())),
-        ("light_count", serde_json::json!(plan.lights(frame).len())),
-    ] {
-        sidecar.parameters.insert(key.into(), value);
-    }
-    sidecar
+fn image_sidecar(
+    (base, parameters): &(Sidecar, DtitImageParameters),
+    plan: &FramePlan,
+    frame: usize,
+    component: Component,
+) -> Result<Sidecar> {
+    let parameters =
+        DtitImageParameters { frame, component: component.name(), light_count: plan.lights(frame).len(), ..parameters.clone() };
+    Ok(Sidecar { parameters: to_map("parameters", &parameters)?, ..base.clone() })
 }

@@ -24,9 +24,6 @@ pub enum RelightError {
     /// K lighting terms for a wavelet model must be at least one.
     #[error("{0} lighting terms: relight with at least one")]
     Terms(usize),
-    /// Lighting-term options given for a model that relights with every coefficient.
-    #[error("--terms and --select choose Haar lighting terms of wavelet-transport models; this is a {0} model")]
-    TermsNotApplicable(&'static str),
     /// A model file whose channel count disagrees with its sidecar.
     #[error("the model stores {model}-channel rows, its sidecar says {sidecar}")]
     ChannelsMismatch { model: usize, sidecar: usize },
@@ -71,7 +68,7 @@ pub enum RelightError {
     /// 1-channel pixel rows without albedo cannot be completed: a pixel has no single albedo.
     #[error("pixel rows must have albedo applied (a pixel has no single albedo to multiply by)")]
     PixelAlbedo,
-    #[error("--pixel-samples {0}: must be a square number (1, 4, 9, 16, ...) for the n×n jittered grid")]
+    #[error("{0} pixel samples: must be a square number (1, 4, 9, 16, ...) for the n×n jittered grid")]
     PixelSamples(usize),
     #[error("image size {width} × {height}: {why}")]
     ImageSize { width: usize, height: usize, why: String },
@@ -81,14 +78,11 @@ pub enum RelightError {
     #[error("the sidecar records scene content hash {sidecar}, the model archive {model}: they are not one model")]
     DtitSidecarHash { sidecar: String, model: String },
     /// Neither a LIGHTS.json nor the scene gives a light.
-    #[error("no lights: the scene has no KHR_lights_punctual light; give --lights LIGHTS.json")]
+    #[error("no lights: the scene has no KHR_lights_punctual light and no other lights were given")]
     NoLights,
-    #[error("--frames 0: relight at least one frame")]
+    #[error("0 frames: relight at least one frame")]
     Frames,
     /// DTIT writes several images named after OUT.exr.
-    #[error("-o {0}: a DTIT model writes OUT.exr, OUT.direct.exr and OUT.indirect.exr (and PNGs); give a file name ending in .exr")]
+    #[error("{0}: a DTIT model writes OUT.exr, OUT.direct.exr and OUT.indirect.exr (and PNGs): the name must end in .exr")]
     DtitOutputName(std::path::PathBuf),
-    /// Flags of one model family given to the other (environment map vs punctual lights).
-    #[error("{flag} does not apply to a {kind} model ({why})")]
-    NotApplicable { flag: &'static str, kind: &'static str, why: &'static str },
 }

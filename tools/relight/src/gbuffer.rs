@@ -172,18 +172,6 @@ impl GBuffer {
     }
 }
 
-/// The image size for a camera: both given → as given; one given → the other from the
-/// camera's aspect ratio (square when it has none); none → `default_width` wide.
-pub fn image_size(camera: &Camera, width: Option<usize>, height: Option<usize>, default_width: usize) -> (usize, usize) {
-    let aspect = camera.aspect_ratio.unwrap_or(1.0);
-    match (width, height) {
-        (Some(w), Some(h)) => (w, h),
-        (Some(w), None) => (w, ((w as f64 / aspect).round() as usize).max(1)),
-        (None, Some(h)) => (((h as f64 * aspect).round() as usize).max(1), h),
-        (None, None) => (default_width, ((default_width as f64 / aspect).round() as usize).max(1)),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

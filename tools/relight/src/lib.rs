@@ -40,11 +40,13 @@ pub mod error;
 pub mod gbuffer;
 pub mod lighting;
 pub mod model;
+pub mod parameters;
 pub mod relighter;
 pub mod timing;
 
 pub use error::{RelightError, Result};
 pub use lighting::Lighting;
 pub use model::{Model, ModelKind, ModelLayout, TransportModel};
+pub use parameters::{DtitImageParameters, ImageParameters};
 pub use relighter::{frame_rotation, Frame, FrameTiming, ImageTarget, Relighter};
 pub use timing::TimingReport;

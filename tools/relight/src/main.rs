@@ -1,24 +1,28 @@
 //! `relight`: relights a precomputed transport model under an environment map and writes the
 //! image. Thin CLI over the `relight` library; files are read and written through `formats`.
-//! Exit codes: 0 ok, 2 usage or runtime error (nothing is written then).
+//! The exit codes are `cli`'s: 0 ok, 2 usage or runtime error (nothing is written then).
 
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
+use cli::provenance::{absolute, to_map};
+use cli::{FlagContext, NotApplicable, Progress};
 use formats::envmap::LatLongMap;
 use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
-use indicatif::{ProgressBar, ProgressStyle};
-use relight::gbuffer::{image_size, GBuffer};
 use pca_fit::PcaModel;
+use relight::gbuffer::GBuffer;
 use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::{
-    frame_rotation, ImageTarget, Model, ModelKind, ModelLayout, RelightError, Relighter, TimingReport, TransportModel,
+    frame_rotation, ImageParameters, ImageTarget, Model, ModelKind, ModelLayout, RelightError, Relighter, TimingReport,
+    TransportModel,
 };
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod dtit_cli;
+
+const TOOL: cli::Tool = cli::tool!("relight");
 
 /// Relight a precomputed transport model under an environment map, or a direct-to-indirect
 /// transfer model under point and spot lights.
@@ -42,7 +46,7 @@ mod dtit_cli;
 /// more than one frame is written, the frame index follows the stem: OUT.000.exr,
 /// OUT.000.direct.exr, OUT.000.indirect.exr, OUT.001.exr, ...
 #[derive(Parser, Debug)]
-#[command(name = "relight", version)]
+#[command(name = TOOL.name, version)]
 struct Args {
     /// Transport model with its sidecar MODEL.json: a dense float32 `.npy` (kind `transport`,
     /// rows × basis coefficients; `-` reads it from stdin, with --sidecar), a CSR `.npz` from
@@ -87,25 +91,16 @@ struct Args {
     /// Camera index in the scene (vertex rows).
     #[arg(long, value_name = "N", default_value_t = 0)]
     camera: usize,
-    /// Image width for vertex rows [default: 256; from --height and the camera aspect if only
-    /// that is given].
-    #[arg(long, value_name = "W")]
-    width: Option<usize>,
-    /// Image height for vertex rows [default: from the width and the camera aspect].
-    #[arg(long, value_name = "H")]
-    height: Option<usize>,
+    /// The image of vertex rows (pixel rows and DTIT models fix their own: the flags must
+    /// agree with it).
+    #[command(flatten)]
+    size: cli::ImageSize,
     /// Jittered primary rays per pixel for vertex rows (a square: 1, 4, 9, ...), box filter.
     #[arg(long, value_name = "S", default_value_t = 4)]
     pixel_samples: usize,
-    /// Seed of the sub-pixel jitter.
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    seed: u64,
-    /// Worker threads [default: all cores].
-    #[arg(long, value_name = "N")]
-    threads: Option<usize>,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
+    /// `--seed` (of the sub-pixel jitter of vertex rows), `--threads`, `--quiet`.
+    #[command(flatten)]
+    common: cli::CommonArgs,
     /// The model's sidecar, when it is not MODEL.json (required when MODEL is `-`).
     #[arg(long, value_name = "FILE")]
     sidecar: Option<PathBuf>,
@@ -128,6 +123,16 @@ enum Select {
     Transport,
 }
 
+impl Select {
+    fn name(self) -> &'static str {
+        match self {
+            Select::Magnitude => "magnitude",
+            Select::Area => "area",
+            Select::Transport => "transport",
+        }
+    }
+}
+
 impl From<Select> for TermRule {
     fn from(s: Select) -> TermRule {
         match s {
@@ -138,27 +143,27 @@ impl From<Select> for TermRule {
     }
 }
 
-/// Default image width for vertex rows.
-const DEFAULT_WIDTH: usize = 256;
-
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("relight: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
+    TOOL.main(|| run(&args))
 }
 
 fn run(args: &Args) -> Result<()> {
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = args.threads {
-        pool = pool.num_threads(n);
-    }
-    let pool = pool.build().context("building the thread pool")?;
+    let pool = args.common.thread_pool()?;
     pool.install(|| relight(args, pool.current_num_threads()))
+}
+
+/// The flag behind a relighting error.
+fn flag_of(e: &RelightError) -> Option<&'static str> {
+    match e {
+        RelightError::PixelSamples(_) => Some("--pixel-samples"),
+        RelightError::Terms(_) => Some("--terms"),
+        RelightError::Frames => Some("--frames"),
+        RelightError::DtitOutputName(_) => Some("-o"),
+        RelightError::NoCamera { .. } => Some("--camera"),
+        RelightError::ImageSize { .. } => Some("--width/--height"),
+        _ => None,
+    }
 }
 
 fn relight(args: &Args, threads: usize) -> Result<()> {
@@ -172,9 +177,9 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     if kind == ModelKind::Dtit {
         return dtit_cli::relight(args, threads, &sidecar_path, &model_sidecar);
     }
-    let not_here = |flag| RelightError::NotApplicable { flag, kind: kind.name(), why: "it is lit by --env" };
     if args.lights.is_some() {
-        return Err(not_here("--lights")).with_context(|| format!("model {}", args.model.display()));
+        let not_here = NotApplicable { flag: "--lights", what: format!("{} model", kind.name()), why: "it is lit by --env" };
+        return Err(not_here).with_context(|| format!("model {}", args.model.display()));
     }
     let env_path = args.env.as_ref().ok_or_else(|| {
         anyhow::anyhow!("a {} model is lit by an environment map: give --env ENV", kind.name())
@@ -186,11 +191,11 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
 
     let (target, scene_ref) = match layout.rows {
         RowMeaning::Pixels { width, height, .. } => {
-            if args.width.is_some_and(|w| w != width) || args.height.is_some_and(|h| h != height) {
+            if !args.size.fits(width, height) {
                 anyhow::bail!(
                     "--width/--height ask for {} × {}, but the model's pixel rows are a {width} × {height} image",
-                    args.width.unwrap_or(width),
-                    args.height.unwrap_or(height)
+                    args.size.width.unwrap_or(width),
+                    args.size.height.unwrap_or(height)
                 );
             }
             (ImageTarget::Pixels { width, height }, layout.scene.clone())
@@ -200,20 +205,12 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
             (target, Some(scene_ref))
         }
     };
-    let relighter = Relighter::new(&model, &env, target)?;
-    if !args.quiet {
-        eprintln!("relight: {}, {threads} thread(s)", model.describe());
-    }
+    let relighter = Relighter::new(&model, &env, target).flagged(flag_of)?;
+    TOOL.info(args.common.quiet, format_args!("{}, {threads} thread(s)", model.describe()));
 
     let frames = args.frames.unwrap_or(1) as usize;
-    let progress = if args.quiet || frames == 1 {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(frames as u64).with_style(
-            ProgressStyle::with_template("relight {bar:40} {pos}/{len} frames, {per_sec}, eta {eta}")
-                .expect("valid progress template"),
-        )
-    };
+    let progress =
+        if frames == 1 { Progress::hidden() } else { Progress::new(&TOOL, args.common.quiet, frames as u64, "frames") };
     let mut image = None;
     let mut timings = Vec::with_capacity(frames);
     for k in 0..frames {
@@ -222,7 +219,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         image.get_or_insert(frame.image);
         progress.inc(1);
     }
-    progress.finish_and_clear();
+    progress.finish();
     let image = image.expect("at least one frame");
 
     let report = TimingReport::new(
@@ -233,9 +230,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         layout.basis.to_string(),
         model.describe(),
     );
-    if !args.quiet {
-        eprintln!("relight: {}", report.summary());
-    }
+    TOOL.info(args.common.quiet, report.summary());
 
     formats::image::write_exr(&args.output, &image).context("writing the image")?;
     let out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
@@ -253,7 +248,9 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
 /// Reads the model file of `kind`, checked against its sidecar's layout.
 fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelLayout) -> Result<Model> {
     if kind != ModelKind::WaveletTransport && (args.terms.is_some() || args.select.is_some()) {
-        return Err(relight::RelightError::TermsNotApplicable(kind.name()))
+        let flag = if args.terms.is_some() { "--terms" } else { "--select" };
+        let why = "--terms and --select choose the Haar lighting terms of wavelet-transport models";
+        return Err(NotApplicable { flag, what: format!("{} model", kind.name()), why })
             .with_context(|| format!("model {}", args.model.display()));
     }
     if kind != ModelKind::DenseTransport && formats::atomic::is_stdio(&args.model) {
@@ -271,7 +268,7 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
                 count: args.terms.map(|k| k as usize),
                 rule: args.select.unwrap_or(Select::Magnitude).into(),
             };
-            Model::Wavelet(WaveletTransport::new(layout.clone(), &csr, terms).with_context(fits)?)
+            Model::Wavelet(WaveletTransport::new(layout.clone(), &csr, terms).flagged(flag_of).with_context(fits)?)
         }
         ModelKind::PcaModel => {
             let pca = PcaModel::read(&args.model).context("reading the PCA model")?;
@@ -305,17 +302,16 @@ fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, Scen
     let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&path).context("loading the model's scene")?;
     layout.check_scene(&scene).with_context(|| format!("scene {}", path.display()))?;
-    let camera = scene.cameras.get(args.camera).ok_or(relight::RelightError::NoCamera {
-        index: args.camera,
-        count: scene.cameras.len(),
-    })?;
-    let (width, height) = image_size(camera, args.width, args.height, DEFAULT_WIDTH);
+    let camera = scene
+        .cameras
+        .get(args.camera)
+        .ok_or(relight::RelightError::NoCamera { index: args.camera, count: scene.cameras.len() })
+        .flagged(flag_of)?;
+    let (width, height) = args.size.for_camera(camera);
     let accel = trace::SceneAccel::build(&scene);
-    let gbuffer = GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.seed)?;
-    let scene_ref = SceneRef {
-        path: std::path::absolute(&path).unwrap_or(path),
-        content_hash: scene.content_hash.clone(),
-    };
+    let gbuffer = GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.common.seed)
+        .flagged(flag_of)?;
+    let scene_ref = SceneRef { path: absolute(&path), content_hash: scene.content_hash.clone() };
     Ok((ImageTarget::Vertices { gbuffer, albedo: scene.albedo }, scene_ref))
 }
 
@@ -328,40 +324,33 @@ fn image_sidecar(
     scene: Option<SceneRef>,
     report: &TimingReport,
 ) -> Result<Sidecar> {
-    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    let pixel_samples = match layout.rows {
-        RowMeaning::Pixels { pixel_samples, .. } => pixel_samples,
-        _ => args.pixel_samples,
+    let (camera, pixel_samples) = match layout.rows {
+        RowMeaning::Pixels { camera, pixel_samples, .. } => (camera, pixel_samples),
+        _ => (args.camera, args.pixel_samples),
     };
-    let camera = match layout.rows {
-        RowMeaning::Pixels { camera, .. } => camera,
-        _ => args.camera,
+    let parameters = ImageParameters {
+        model: absolute(&args.model),
+        model_kind: model_kind.name(),
+        model_basis: layout.basis.to_string(),
+        model_rows: match layout.rows {
+            RowMeaning::Pixels { .. } => "pixels",
+            _ => "vertices",
+        },
+        env: args.env.as_deref().map(absolute),
+        terms: args.terms,
+        select: args.select.map(Select::name),
+        rotate_y_deg: args.rotate_y,
+        exposure_ev: args.exposure,
+        frames: args.frames,
+        seed: args.common.seed,
     };
-    let parameters = serde_json::json!({
-        "model": absolute(&args.model),
-        "model_basis": layout.basis.to_string(),
-        "model_rows": match layout.rows { RowMeaning::Pixels { .. } => "pixels", _ => "vertices" },
-        "env": args.env.as_deref().map(absolute),
-        "model_kind": model_kind.name(),
-        "terms": args.terms,
-        "select": args.select.map(|s| format!("{s:?}").to_lowercase()),
-        "rotate_y_deg": args.rotate_y,
-        "exposure_ev": args.exposure,
-        "frames": args.frames,
-        "seed": args.seed,
-    });
-    let statistics = serde_json::to_value(report)?;
     Ok(Sidecar {
-        kind: "image".into(),
-        basis: None,
         rows: Some(RowMeaning::Pixels { width: image.width, height: image.height, camera, pixel_samples }),
         channels: 3,
         albedo_applied: true,
         scene,
-        shape: None,
-        parameters: parameters.as_object().cloned().unwrap_or_default(),
-        statistics: statistics.as_object().cloned().unwrap_or_default(),
-        command: std::env::args().collect(),
-        created_by: format!("relight {}", env!("CARGO_PKG_VERSION")),
+        parameters: to_map("parameters", &parameters)?,
+        statistics: to_map("statistics", report)?,
+        ..TOOL.sidecar("image")
     })
 }

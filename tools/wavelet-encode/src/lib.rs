@@ -19,6 +19,7 @@
 pub mod encode;
 pub mod error;
 pub mod lighting;
+pub mod parameters;
 pub mod product;
 pub mod quantize;
 pub mod select;
@@ -26,6 +27,7 @@ pub mod select;
 pub use encode::{encode_stream, DenseRows, EncodeConfig, EncodeStatistics, RowSource};
 pub use error::EncodeError;
 pub use lighting::{select_terms, HaarLighting, SparseLighting, TermRanking};
+pub use parameters::{Parameters, Statistics};
 pub use product::ColumnBlocks;
 pub use quantize::Quantizer;
 pub use select::KeepRule;

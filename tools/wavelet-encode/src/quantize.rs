@@ -15,7 +15,7 @@ pub struct Quantizer {
 impl Quantizer {
     pub fn new(bits: u32) -> Result<Self, crate::EncodeError> {
         if !(6..=16).contains(&bits) {
-            return Err(crate::EncodeError::Parameter(format!("--quantize {bits}: bits must be in 6..=16")));
+            return Err(crate::EncodeError::Parameter(format!("{bits}-bit quantisation: bits must be in 6..=16")));
         }
         Ok(Quantizer { bits })
     }

@@ -24,9 +24,9 @@ impl KeepRule {
     pub fn validate(&self) -> Result<(), crate::EncodeError> {
         let bad = |m: String| Err(crate::EncodeError::Parameter(m));
         match *self {
-            KeepRule::Top(0) => bad("--keep-top must be at least 1".into()),
-            KeepRule::Energy(f) if !(f > 0.0 && f <= 1.0) => bad(format!("--keep-energy {f}: must be in (0, 1]")),
-            KeepRule::Threshold(t) if !(t >= 0.0 && t.is_finite()) => bad(format!("--threshold {t}: must be ≥ 0")),
+            KeepRule::Top(0) => bad("keeping the top 0 coefficients keeps nothing: keep at least 1".into()),
+            KeepRule::Energy(f) if !(f > 0.0 && f <= 1.0) => bad(format!("energy fraction {f}: must be in (0, 1]")),
+            KeepRule::Threshold(t) if !(t >= 0.0 && t.is_finite()) => bad(format!("threshold {t}: must be finite and ≥ 0")),
             _ => Ok(()),
         }
     }

@@ -1,0 +1,32 @@
+//! Typed errors of the shared CLI layer (request errors found before any work starts).
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The image size comes from a camera the scene does not have.
+    #[error("{scene}: no camera {index} (the scene has {count} camera(s); OBJ scenes have none)")]
+    NoCamera { scene: PathBuf, index: usize, count: usize },
+    /// `-o -` streams the data to stdout, so the sidecar needs a file of its own.
+    #[error("-o - streams the data to stdout: give --sidecar FILE for its sidecar")]
+    StreamNeedsSidecar,
+    /// An output that cannot go to stdout (an archive, or several files).
+    #[error("-o -: {why}; give a file name")]
+    NotStreamable { why: &'static str },
+    /// An output whose directory does not exist: refused before the work, not after it.
+    #[error("{path}: output directory {dir} does not exist")]
+    NoOutputDir { path: PathBuf, dir: PathBuf },
+    #[error("starting worker threads: {0}")]
+    ThreadPool(#[from] rayon::ThreadPoolBuildError),
+    /// A parameter struct that does not serialise to a JSON object (a programming error).
+    #[error("{what} serialised to {found}, not a JSON object")]
+    NotAnObject { what: &'static str, found: String },
+    #[error("encoding {what} as JSON: {source}")]
+    Json {
+        what: &'static str,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    Format(#[from] formats::FormatError),
+}

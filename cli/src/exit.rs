@@ -1,0 +1,147 @@
+//! One `main` for every tool: relume's exit-code table (as ripgrep's and OpenImageIO `idiff`'s):
+//! 0 ok, 1 the run finished but a result is out of tolerance, 2 usage or runtime error. A closed
+//! downstream pipe (`tool -o - | head`) ends the run quietly with 0: the reader wanted no more.
+//! Errors are printed once, on stderr, with their whole `anyhow` chain. (Usage errors are
+//! clap's: it prints them and exits with 2 itself.)
+
+use std::fmt::Display;
+use std::process::ExitCode;
+
+/// A tool's name and version, for messages and sidecars: `const TOOL: Tool = cli::tool!("relight");`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tool {
+    pub name: &'static str,
+    pub version: &'static str,
+}
+
+/// The [`Tool`] of the calling crate, its version from the crate's `Cargo.toml`.
+#[macro_export]
+macro_rules! tool {
+    ($name:expr) => {
+        $crate::Tool::new($name, env!("CARGO_PKG_VERSION"))
+    };
+}
+
+/// How a run that did not fail ended.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// Exit 0.
+    Success,
+    /// Exit 1: the run finished, but a result is out of tolerance (the message says which).
+    OutOfTolerance(String),
+}
+
+impl From<()> for Status {
+    fn from(_: ()) -> Status {
+        Status::Success
+    }
+}
+
+impl Tool {
+    pub const fn new(name: &'static str, version: &'static str) -> Tool {
+        Tool { name, version }
+    }
+
+    /// `<tool> <version>`, the sidecars' `created_by`.
+    pub fn created_by(&self) -> String {
+        format!("{} {}", self.name, self.version)
+    }
+
+    /// Runs the tool and maps the outcome to its exit code, printing an error once.
+    pub fn main<S: Into<Status>>(&self, run: impl FnOnce() -> anyhow::Result<S>) -> ExitCode {
+        ExitCode::from(self.exit_status(run().map(Into::into)))
+    }
+
+    /// The exit status of an outcome, with its message on stderr: 0, 1 or 2.
+    pub fn exit_status(&self, outcome: anyhow::Result<Status>) -> u8 {
+        match outcome {
+            Ok(Status::Success) => 0,
+            Ok(Status::OutOfTolerance(why)) => {
+                eprintln!("{}: {why}", self.name);
+                1
+            }
+            Err(e) if is_broken_pipe(&e) => 0,
+            Err(e) => {
+                eprintln!("{}: error: {e:#}", self.name);
+                2
+            }
+        }
+    }
+
+    /// `<tool>: <message>` on stderr unless `quiet` (summary lines).
+    pub fn info(&self, quiet: bool, message: impl Display) {
+        if !quiet {
+            eprintln!("{}: {message}", self.name);
+        }
+    }
+
+    /// `<tool>: warning: <message>` on stderr unless `quiet`.
+    pub fn warn(&self, quiet: bool, message: impl Display) {
+        if !quiet {
+            eprintln!("{}: warning: {message}", self.name);
+        }
+    }
+
+    /// A sidecar of kind `kind` made by this run: the command line and `created_by` filled in,
+    /// everything else empty (one grey channel, no basis, rows, scene or shape), to complete
+    /// with struct-update syntax.
+    pub fn sidecar(&self, kind: &str) -> formats::sidecar::Sidecar {
+        formats::sidecar::Sidecar {
+            kind: kind.into(),
+            basis: None,
+            rows: None,
+            channels: 1,
+            albedo_applied: false,
+            scene: None,
+            shape: None,
+            parameters: Default::default(),
+            statistics: Default::default(),
+            command: crate::provenance::command_line(),
+            created_by: self.created_by(),
+        }
+    }
+}
+
+/// Whether a closed downstream pipe caused the error, anywhere in its chain.
+pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|cause| {
+        cause.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use anyhow::Context;
+    use std::io;
+
+    const TOOL: Tool = tool!("test-tool");
+
+    #[test]
+    fn exit_codes() {
+        assert_eq!(TOOL.exit_status(Ok(Status::Success)), 0);
+        assert_eq!(TOOL.exit_status(Ok(Status::OutOfTolerance("relative RMSE 0.2 above 0.1".into()))), 1);
+        assert_eq!(TOOL.exit_status(Err(anyhow::anyhow!("no such file"))), 2);
+        let other_io = Err(io::Error::new(io::ErrorKind::PermissionDenied, "denied")).context("writing x");
+        assert_eq!(TOOL.exit_status(other_io), 2);
+    }
+
+    #[test]
+    fn a_broken_pipe_anywhere_in_the_chain_is_success() {
+        let pipe = || io::Error::new(io::ErrorKind::BrokenPipe, "closed");
+        let direct: anyhow::Result<Status> = Err(pipe().into());
+        assert_eq!(TOOL.exit_status(direct), 0);
+        // Through a library error that keeps its source, and a context on top.
+        let wrapped = Err(formats::FormatError::io("-", pipe())).context("writing the matrix");
+        assert_eq!(TOOL.exit_status(wrapped), 0);
+    }
+
+    #[test]
+    fn created_by_names_the_tool_and_version() {
+        assert_eq!(TOOL.created_by(), format!("test-tool {}", env!("CARGO_PKG_VERSION")));
+        let sidecar = TOOL.sidecar("image");
+        assert_eq!((sidecar.kind.as_str(), sidecar.channels), ("image", 1));
+        assert_eq!(sidecar.created_by, TOOL.created_by());
+        assert!(!sidecar.command.is_empty());
+    }
+}

@@ -1,0 +1,89 @@
+//! What a DTIT model's sidecar records: the precompute's request (`parameters`) and what it
+//! cost (`statistics`).
+
+use crate::build::{BuildOptions, BuildStatistics};
+use crate::compress::Keep;
+use crate::model::DtitModel;
+use serde::Serialize;
+
+/// The sidecar's `parameters` of a DTIT model (serialised with sorted keys).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Parameters {
+    pub gathers: usize,
+    pub gather_square_side: usize,
+    pub gather_order: &'static str,
+    pub gather_area: f64,
+    pub bounces: usize,
+    /// `{"top": K}` or `{"energy": F}`.
+    pub keep: Keep,
+    pub column_basis: &'static str,
+    pub kernel: &'static str,
+    pub pixel_samples: usize,
+    pub transfer_samples: usize,
+    pub seed: u64,
+}
+
+impl Parameters {
+    pub fn new(options: &BuildOptions, model: &DtitModel) -> Parameters {
+        Parameters {
+            gathers: options.gathers,
+            gather_square_side: model.gather_side,
+            gather_order: "k-d tree over (position, normal·extent/4), Morton layout on the square",
+            gather_area: model.gather_area,
+            bounces: options.bounces,
+            keep: options.keep,
+            column_basis: "orthonormal non-standard Haar over the gather square (formats::haar)",
+            kernel: "point-to-disk form factor A cos cos' / (pi r^2 + A), visibility by one segment",
+            pixel_samples: options.pixel_samples,
+            transfer_samples: options.transfer_samples,
+            seed: options.seed,
+        }
+    }
+}
+
+/// The sidecar's `statistics` of a DTIT model.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Statistics {
+    pub seconds: f64,
+    pub threads: usize,
+    pub rays: u64,
+    pub view_samples: usize,
+    pub view_samples_hit: usize,
+    pub gather_and_view_seconds: f64,
+    pub final_gather_seconds: f64,
+    pub bounce_seconds: f64,
+    pub final_gather_nnz: usize,
+    pub bounce_nnz: usize,
+    /// Entries of the dense matrices the compressed ones stand for.
+    pub dense_entries: usize,
+}
+
+impl Statistics {
+    pub fn new(stats: &BuildStatistics, options: &BuildOptions, seconds: f64, threads: usize) -> Statistics {
+        let pixels = options.width * options.height;
+        Statistics {
+            seconds,
+            threads,
+            rays: stats.rays,
+            view_samples: stats.view_samples,
+            view_samples_hit: stats.view_samples_hit,
+            gather_and_view_seconds: stats.gather_seconds,
+            final_gather_seconds: stats.final_gather_seconds,
+            bounce_seconds: stats.bounce_seconds,
+            final_gather_nnz: stats.final_gather_nnz,
+            bounce_nnz: stats.bounce_nnz,
+            dense_entries: pixels * options.gathers + if options.bounces > 1 { options.gathers.pow(2) } else { 0 },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keep_rules_are_recorded_by_name() {
+        assert_eq!(serde_json::to_value(Keep::Top(8)).unwrap(), serde_json::json!({"top": 8}));
+        assert_eq!(serde_json::to_value(Keep::Energy(0.9)).unwrap(), serde_json::json!({"energy": 0.9}));
+    }
+}
