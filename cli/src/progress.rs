@@ -31,37 +31,42 @@ impl Progress {
 
     /// Counts `total` `unit`s (`"rows"`, `"pixels"`, ...).
     pub fn new(tool: &Tool, quiet: bool, total: u64, unit: &str) -> Progress {
-        Self::choose(quiet, || {
-            let template = format!("{{prefix}} {{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} (eta {{eta}}) {{msg}}");
-            let style = ProgressStyle::with_template(&template).expect("valid template").progress_chars("=> ");
-            let bar = ProgressBar::new(total).with_style(style).with_prefix(tool.name);
-            (bar, Log::new(tool.name, Some(total), unit))
-        })
+        Self::choose(
+            quiet,
+            || {
+                let template =
+                    format!("{{prefix}} {{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} (eta {{eta}}) {{msg}}");
+                let style = ProgressStyle::with_template(&template).expect("valid template").progress_chars("=> ");
+                ProgressBar::new(total).with_style(style).with_prefix(tool.name)
+            },
+            || Log::new(tool.name, Some(total), unit),
+        )
     }
 
     /// A stage without a count (one long library call): a spinner and a message.
     pub fn spinner(tool: &Tool, quiet: bool, message: impl Into<String>) -> Progress {
-        let message = message.into();
-        let progress = Self::choose(quiet, || {
-            let style = ProgressStyle::with_template("{prefix} {spinner} {elapsed_precise} {msg}").expect("valid template");
-            let bar = ProgressBar::new_spinner().with_style(style).with_prefix(tool.name);
-            bar.enable_steady_tick(Duration::from_millis(200));
-            (bar, Log::new(tool.name, None, ""))
-        });
+        let progress = Self::choose(
+            quiet,
+            || {
+                let style =
+                    ProgressStyle::with_template("{prefix} {spinner} {elapsed_precise} {msg}").expect("valid template");
+                let bar = ProgressBar::new_spinner().with_style(style).with_prefix(tool.name);
+                bar.enable_steady_tick(Duration::from_millis(200));
+                bar
+            },
+            || Log::new(tool.name, None, ""),
+        );
         progress.set_message(message);
         progress
     }
 
-    fn choose(quiet: bool, make: impl FnOnce() -> (ProgressBar, Log)) -> Progress {
-        if quiet {
-            return Progress::hidden();
-        }
-        let (bar, log) = make();
-        let display = if std::io::stderr().is_terminal() {
-            Display::Bar(bar)
+    fn choose(quiet: bool, bar: impl FnOnce() -> ProgressBar, log: impl FnOnce() -> Log) -> Progress {
+        let display = if quiet {
+            Display::Hidden
+        } else if std::io::stderr().is_terminal() {
+            Display::Bar(bar())
         } else {
-            bar.finish_and_clear();
-            Display::Log(log)
+            Display::Log(log())
         };
         Progress { display }
     }

@@ -233,9 +233,10 @@ fn width_alone_takes_the_height_from_the_camera_aspect_ratio() {
     let scene = dir.join("wide.gltf");
     std::fs::write(&scene, serde_json::to_string(&json).unwrap()).unwrap();
     std::fs::copy(asset("bunny/bunny_on_plane.bin"), dir.join("bunny_on_plane.bin")).unwrap();
+    let env = asset("envmaps/courtyard.exr");
     let size_of = |extra: &[&str], name: &str| {
         let out_exr = dir.join(name);
-        let mut args = vec![s(&scene), "--env", s(&asset("envmaps/courtyard.exr")), "--spp", "1", "--quiet", "-o", s(&out_exr)];
+        let mut args = vec![s(&scene), "--env", s(&env), "--spp", "1", "--quiet", "-o", s(&out_exr)];
         args.extend_from_slice(extra);
         let out = mc_render(&args);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
