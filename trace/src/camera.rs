@@ -122,9 +122,21 @@ impl<'c> CameraRays<'c> {
         self.direction(i, j, f64::from(fx), f64::from(fy))
     }
 
-    /// The first surface along the camera ray in direction `dir` (unit), front or back.
+    /// The first surface along the camera ray in direction `dir` (unit), classified by the side
+    /// it is seen from (the module docs' back-face rule).
     pub fn first_hit(&self, scene: &Scene, accel: &SceneAccel, dir: Vec3) -> PrimaryHit {
-        hit_from(scene, accel, self.eye, dir)
+        match accel.intersect(self.eye, dir, f32::INFINITY) {
+            None => PrimaryHit::Escaped,
+            Some(hit) => {
+                let surface = accel.surface_point(scene, &hit);
+                let seen = SurfaceHit { hit, surface };
+                if surface.geometric_normal.dot(dir) >= 0.0 {
+                    PrimaryHit::Back(seen)
+                } else {
+                    PrimaryHit::Front(seen)
+                }
+            }
+        }
     }
 
     /// Casts every sample of every pixel, `strata.count()` per pixel, and keeps
@@ -155,22 +167,5 @@ impl<'c> CameraRays<'c> {
             })
             .collect();
         rows.into_iter().flatten().collect()
-    }
-}
-
-/// The first surface along the ray from `origin` in direction `dir`, classified by the side
-/// it is seen from.
-pub fn hit_from(scene: &Scene, accel: &SceneAccel, origin: Vec3, dir: Vec3) -> PrimaryHit {
-    match accel.intersect(origin, dir, f32::INFINITY) {
-        None => PrimaryHit::Escaped,
-        Some(hit) => {
-            let surface = accel.surface_point(scene, &hit);
-            let seen = SurfaceHit { hit, surface };
-            if surface.geometric_normal.dot(dir) >= 0.0 {
-                PrimaryHit::Back(seen)
-            } else {
-                PrimaryHit::Front(seen)
-            }
-        }
     }
 }

@@ -1,9 +1,10 @@
 //! View samples: what the fixed camera sees, with sub-pixel samples for anti-aliasing.
 //!
 //! Every pixel gets S = n² jittered camera rays ([`trace::camera`]: one random stream per pixel,
-//! stratified on the n × n grid); a sample keeps its first
-//! hit's location, or nothing when the ray escapes (no environment lights a DTIT interior). A
-//! pixel's value is the mean of its samples (the box filter of the reference renders).
+//! stratified on the n × n grid); a sample keeps its first hit's location, or nothing when the
+//! ray escapes (no environment lights a DTIT interior) or meets the back of a one-sided surface
+//! (black, the camera's back-face rule). A pixel's value is the mean of its samples (the box
+//! filter of the reference renders).
 
 use crate::error::{DtitError, Result};
 use crate::samples::SurfaceLocation;
@@ -12,7 +13,7 @@ use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::SceneAccel;
 
 /// The camera's view samples: `width × height` pixels (row-major, row 0 at the top), each with
-/// `samples_per_pixel` samples (`None` where the ray escapes).
+/// `samples_per_pixel` samples (`None` where the ray escapes or meets a back face).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViewSamples {
     pub width: usize,
@@ -55,9 +56,9 @@ pub fn trace_view(
     }
     let rays = CameraRays::new(camera, width, height);
     let locations = rays.trace_pixels(scene, accel, PixelStrata::Square(strata), seed, |_, hit| match hit {
-        // Every side of a surface is a view sample.
-        PrimaryHit::Front(seen) | PrimaryHit::Back(seen) => Some(SurfaceLocation::from_hit(&seen.hit)),
-        PrimaryHit::Escaped => None,
+        PrimaryHit::Front(seen) => Some(SurfaceLocation::from_hit(&seen.hit)),
+        // The back of a one-sided surface is black: nothing to light there.
+        PrimaryHit::Back(_) | PrimaryHit::Escaped => None,
     });
     Ok(ViewSamples { width, height, samples_per_pixel, locations })
 }

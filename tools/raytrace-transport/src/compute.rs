@@ -17,7 +17,7 @@ use rayon::ThreadPool;
 use serde::Serialize;
 use std::time::Instant;
 use trace::brdf::MaterialBrdf;
-use trace::camera::{self, CameraRays, PixelStrata, PrimaryHit};
+use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::sampling::{Rng, Strata};
 use trace::{SceneAccel, SurfacePoint};
 
@@ -27,10 +27,6 @@ use trace::{SceneAccel, SurfacePoint};
 const CHUNK_ENTRIES: usize = 4 << 20;
 const MIN_CHUNK_OUTPUTS: usize = 64;
 const MAX_CHUNK_OUTPUTS: usize = 1024;
-
-/// A camera ray passing through more back faces than this is dropped (counted): only a
-/// pathological stack of one-sided sheets gets there.
-const MAX_BACK_FACES: u32 = 64;
 
 /// What a run did, for the sidecar and the summary line.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -47,7 +43,10 @@ pub struct Statistics {
     /// Texel samples not cast because they were below the point's horizon.
     pub rays_skipped_below_horizon: u64,
     pub escaped_camera_samples: u64,
+    /// Camera samples whose first hit is the back of a one-sided surface (black; the name is
+    /// older than the rule, kept so that sidecars keep their keys).
     pub back_faces_passed: u64,
+    /// Always 0 since camera rays stop at back faces (kept so that sidecars keep their keys).
     pub lost_camera_samples: u64,
     pub degenerate_normals: u64,
     /// Skip rule (b): visibility samples no geometry can occlude (no ray), and points with no
@@ -432,33 +431,17 @@ impl<'s> Plan<'s> {
         for k in 0..strata.count() {
             let dir_world = rays.sample_direction(x, y, k, &strata, streams.texels);
             let dir = dir_world.as_vec3();
-            let mut origin = rays.eye();
-            let mut back_faces = 0;
-            loop {
-                counts.camera_rays += 1;
-                let seen = match camera::hit_from(self.scene, self.accel, origin, dir) {
-                    PrimaryHit::Escaped => {
-                        counts.escaped_camera_samples += 1;
-                        if run.direct {
-                            self.add_escape(dir_world, inv_samples, columns, &mut scratch.integral, &mut scratch.accumulator);
-                        }
-                        break;
+            counts.camera_rays += 1;
+            match rays.first_hit(self.scene, self.accel, dir) {
+                PrimaryHit::Escaped => {
+                    counts.escaped_camera_samples += 1;
+                    if run.direct {
+                        self.add_escape(dir_world, inv_samples, columns, &mut scratch.integral, &mut scratch.accumulator);
                     }
-                    PrimaryHit::Back(seen) => {
-                        // One-sided surface seen from behind: the ray passes through.
-                        counts.back_faces_passed += 1;
-                        back_faces += 1;
-                        if back_faces > MAX_BACK_FACES {
-                            counts.lost_camera_samples += 1;
-                            break;
-                        }
-                        origin = seen.surface.ray_origin(dir);
-                        continue;
-                    }
-                    PrimaryHit::Front(seen) => seen,
-                };
-                self.camera_hit(run, &seen.surface, dir, inv_samples, streams, scratch, counts);
-                break;
+                }
+                // One-sided surface seen from behind: black, and it hides what lies behind it.
+                PrimaryHit::Back(_) => counts.back_faces_passed += 1,
+                PrimaryHit::Front(seen) => self.camera_hit(run, &seen.surface, dir, inv_samples, streams, scratch, counts),
             }
         }
     }

@@ -41,7 +41,7 @@ pub enum Projection {
 pub struct Counts {
     /// Visibility rays cast by the integral.
     pub transport_rays: u64,
-    /// Camera rays cast (pixel rows), including continuations through back faces.
+    /// Camera rays cast (pixel rows), one per camera sample.
     pub camera_rays: u64,
     /// Texels wholly below a point's horizon (no ray, no random number).
     pub texels_below_horizon: u64,
@@ -50,9 +50,9 @@ pub struct Counts {
     pub samples_below_horizon: u64,
     /// Camera samples that escaped to the environment.
     pub escaped_camera_samples: u64,
-    /// Back faces camera rays passed through (one-sided surfaces).
+    /// Camera samples whose first hit is a back face (one-sided surfaces: black).
     pub back_faces_passed: u64,
-    /// Camera samples dropped after passing through too many back faces.
+    /// Camera samples dropped (none since camera rays stop at back faces).
     pub lost_camera_samples: u64,
     /// Points whose normal was not a finite non-zero vector (row left zero).
     pub degenerate_normals: u64,

@@ -88,10 +88,12 @@
 //!
 //! ## One-sided surfaces
 //!
-//! glTF surfaces are one-sided (`doubleSided: false`): a camera ray that reaches the back of a
-//! triangle passes through it and continues, as a rasteriser with back-face culling would show
-//! it. Transport (visibility) rays treat every hit as occluding, front or back, as the
-//! Mitsuba 3 references do: surfaces shade one-sided but still cast shadows.
+//! glTF surfaces are one-sided (`doubleSided: false`): a camera ray whose first hit is the back
+//! of a triangle sees black there, and nothing behind it (`trace::camera`, the rule of every
+//! stage's camera: relight's G-buffer, DTIT's view samples, mc-render, whose one-sided BSDFs are
+//! black from behind as Mitsuba 3's are). Bounce paths end at back faces the same way, and
+//! transport (visibility) rays treat every hit as occluding, front or back, as the Mitsuba 3
+//! references do: surfaces shade one-sided but still cast shadows.
 //!
 //! ## Determinism
 //!

@@ -253,25 +253,23 @@ fn plane_pixels_sum_to_the_albedo() {
 }
 
 #[test]
-fn camera_rays_pass_through_back_faces() {
-    // A quad facing down (u × v = −Y) seen from above: one-sided, so invisible from the camera;
-    // every pixel sees the sky below it (the −Y face: all pixel directions are within 45° of −Y).
+fn camera_rays_stop_at_back_faces() {
+    // A quad facing down (u × v = −Y) seen from above: one-sided, so black from the camera, and
+    // it hides the sky below it (trace::camera's rule, as mc-render and Mitsuba 3 render it):
+    // every pixel row is zero, no sample escapes, and no transport ray is cast.
     let mut scene = SceneBuilder::default()
         .quad(Vec3::new(-50.0, 0.0, -50.0), Vec3::new(100.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 100.0), GREY)
         .build();
     scene.cameras.push(camera_looking(DVec3::new(0.0, 1.0, 0.0), DVec3::NEG_Y, DVec3::Z, 60.0));
-    let r = 4;
     let accel = SceneAccel::build(&scene);
     let (m, stats) = compute_matrix(&scene, &accel, spec(pixel_spec(4, 1), "cube:4", 4), &pool(2)).unwrap();
     assert_eq!(stats.back_faces_passed, 16);
-    assert_eq!(stats.escaped_camera_samples, 16);
+    assert_eq!(stats.camera_rays, 16);
+    assert_eq!(stats.escaped_camera_samples, 0);
+    assert_eq!(stats.lost_camera_samples, 0);
     assert_eq!(stats.transport_rays, 0);
-    let neg_y = formats::cubemap::CubeFace::NegY as usize;
     for p in 0..m.rows {
-        assert_eq!(row_sum(m.row(p)), 1.0);
-        for (j, &value) in m.row(p).iter().enumerate() {
-            assert!(value == 0.0 || j / (r * r) == neg_y, "pixel {p}: texel {j}");
-        }
+        assert!(m.row(p).iter().all(|&value| value == 0.0), "pixel {p} sees the back face: black");
     }
     // From below the same quad is the front face: lit by the lower hemisphere, sum = albedo.
     scene.cameras[0] = camera_looking(DVec3::new(0.0, -1.0, 0.0), DVec3::Y, DVec3::Z, 60.0);

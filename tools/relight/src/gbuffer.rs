@@ -3,12 +3,12 @@
 //! Built once: every pixel gets `n × n` jittered sub-pixel samples (the camera rays of
 //! [`trace::camera`], one random stream per pixel), each cast as a camera ray; a sample keeps
 //! the hit triangle's vertices and barycentric weights, or, when the ray escapes, its
-//! direction. Each frame then resolves the image from the relit vertex radiance alone: a
-//! sample's value is the barycentric interpolation of its triangle's vertex radiance (Gouraud
-//! shading, which is what per-vertex PRT displays, Sloan et al. 2002 §5), or the environment's
-//! radiance along the escape direction (bilinear, as the reference renderer looks it up, in the
-//! map rotated like the lighting), and a
-//! pixel is the mean of its samples (a box filter, as the references use).
+//! direction (a sample on the back of a one-sided surface is black). Each frame then resolves
+//! the image from the relit vertex radiance alone: a sample's value is the barycentric
+//! interpolation of its triangle's vertex radiance (Gouraud shading, which is what per-vertex
+//! PRT displays, Sloan et al. 2002 §5), or the environment's radiance along the escape
+//! direction (bilinear, as the reference renderer looks it up, in the map rotated like the
+//! lighting), and a pixel is the mean of its samples (a box filter, as the references use).
 
 use crate::error::{RelightError, Result};
 use formats::envmap::LatLongMap;
@@ -26,6 +26,8 @@ pub enum PrimarySample {
     Surface { vertices: [u32; 3], weights: [f32; 3] },
     /// Nothing: the environment along this unit direction.
     Escaped { direction: Vec3 },
+    /// The back of a one-sided surface: black ([`trace::camera`]'s back-face rule).
+    BackFace,
 }
 
 /// A sample as a frame reads it.
@@ -35,6 +37,8 @@ enum Lookup {
     /// Lat-long coordinates of the escape direction in the unrotated map: a rotation about +Y
     /// only shifts u, so a frame needs no trigonometry per sample.
     Background { u: f64, v: f64 },
+    /// A back face.
+    Black,
 }
 
 impl From<PrimarySample> for Lookup {
@@ -45,6 +49,7 @@ impl From<PrimarySample> for Lookup {
                 let (u, v) = LatLongMap::uv(direction.as_dvec3());
                 Lookup::Background { u, v }
             }
+            PrimarySample::BackFace => Lookup::Black,
         }
     }
 }
@@ -81,11 +86,11 @@ impl GBuffer {
         }
         let rays = CameraRays::new(camera, width, height);
         let samples = rays.trace_pixels(scene, accel, PixelStrata::Square(strata), seed, |direction, hit| match hit {
-            // Every side of a surface shows its vertices' radiance.
-            PrimaryHit::Front(seen) | PrimaryHit::Back(seen) => PrimarySample::Surface {
+            PrimaryHit::Front(seen) => PrimarySample::Surface {
                 vertices: scene.triangles[seen.hit.triangle as usize],
                 weights: [1.0 - seen.hit.b1 - seen.hit.b2, seen.hit.b1, seen.hit.b2],
             },
+            PrimaryHit::Back(_) => PrimarySample::BackFace,
             PrimaryHit::Escaped => PrimarySample::Escaped { direction },
         });
         Ok(GBuffer::from_samples(width, height, samples_per_pixel, samples))
@@ -150,6 +155,7 @@ impl GBuffer {
                             v
                         }
                         Lookup::Background { u, v } => env.radiance_bilinear_uv(u + u_shift, v),
+                        Lookup::Black => [0.0; 3],
                     };
                     for c in 0..3 {
                         sum[c] += value[c];
@@ -176,7 +182,34 @@ pub fn image_size(camera: &Camera, width: Option<usize>, height: Option<usize>, 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::DVec3;
+    use glam::{DMat4, DVec3};
+    use std::path::PathBuf;
+
+    /// A one-sided quad seen from behind is black and hides the sky behind it (the camera's
+    /// back-face rule, as mc-render renders it).
+    #[test]
+    fn back_faces_are_black() {
+        let s = 10.0;
+        let positions = vec![Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)];
+        // Clockwise seen from above: the front faces −Y.
+        let triangles = vec![[0, 2, 1], [0, 3, 2]];
+        let mut scene =
+            Scene::from_triangles(PathBuf::from("quad"), positions, vec![-Vec3::Y; 4], vec![[0.5; 3]; 4], triangles).unwrap();
+        // Above the quad, looking straight down (+Z up in the image).
+        let to_world = DMat4::from_cols(
+            DVec3::NEG_X.extend(0.0),
+            DVec3::Z.extend(0.0),
+            DVec3::Y.extend(0.0),
+            DVec3::new(0.013, 2.0, 0.029).extend(1.0),
+        );
+        scene.cameras.push(Camera { name: "down".into(), to_world, yfov: 0.8, aspect_ratio: None });
+        let accel = SceneAccel::build(&scene);
+        let gbuffer = GBuffer::build(&scene, &accel, &scene.cameras[0], 4, 4, 4, 0).unwrap();
+        assert!(gbuffer.samples().iter().all(|&s| s == PrimarySample::BackFace));
+        assert_eq!(gbuffer.coverage(), 0.0);
+        let image = gbuffer.resolve(&[[1.0; 3]; 4], &test_map(), 0.0);
+        assert!(image.pixels.iter().all(|&p| p == [0.0; 3]));
+    }
 
     fn test_map() -> LatLongMap {
         let (w, h) = (64, 32);
