@@ -26,9 +26,11 @@ fn camera(eye: DVec3, forward: DVec3, up: DVec3, yfov: f64) -> Camera {
 fn quad_below_camera(up: bool) -> Scene {
     let s = 10.0;
     let positions = vec![Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)];
-    let (normal, triangles) = if up { (Vec3::Y, vec![[0, 1, 2], [0, 2, 3]]) } else { (-Vec3::Y, vec![[0, 2, 1], [0, 3, 2]]) };
-    let mut scene = Scene::from_triangles(PathBuf::from("quad"), positions, vec![normal; 4], vec![[0.5; 3]; 4], triangles)
-        .expect("a valid quad");
+    let (normal, triangles) =
+        if up { (Vec3::Y, vec![[0, 1, 2], [0, 2, 3]]) } else { (-Vec3::Y, vec![[0, 2, 1], [0, 3, 2]]) };
+    let mut scene =
+        Scene::from_triangles(PathBuf::from("quad"), positions, vec![normal; 4], vec![[0.5; 3]; 4], triangles)
+            .expect("a valid quad");
     scene.cameras.push(camera(DVec3::new(0.013, 2.0, 0.029), DVec3::NEG_Y, DVec3::Z, 0.8));
     scene
 }
