@@ -82,10 +82,8 @@ impl PunctualLight {
         if !(self.intensity.is_finite() && self.intensity >= 0.0) {
             return Err(InvalidLight::Intensity(self.intensity));
         }
-        if let Some(range) = self.range {
-            if !(range > 0.0) {
-                return Err(InvalidLight::Range(range));
-            }
+        if let Some(range) = self.range.filter(|r| r.is_nan() || *r <= 0.0) {
+            return Err(InvalidLight::Range(range));
         }
         let (inner, outer) = (self.inner_cone_angle, self.outer_cone_angle);
         if self.kind == LightKind::Spot && !(0.0 <= inner && inner < outer && outer <= FRAC_PI_2) {
