@@ -23,9 +23,9 @@
 //! corners; the spec leaves the choice to the implementation) the face is picked in the
 //! order x, then y, then z.
 //!
-//! Texel solid angles are exact: the area of a gnomonic rectangle [a₀,a₁]×[b₀,b₁] on the
+//! Texel solid angles are exact: the area of a gnomonic rectangle \[a₀,a₁\]×\[b₀,b₁\] on the
 //! plane at distance 1 is F(a₁,b₁) − F(a₀,b₁) − F(a₁,b₀) + F(a₀,b₀) with
-//! F(a, b) = atan2(ab, √(a² + b² + 1)) (the solid angle of the rectangle [0,a]×[0,b]).
+//! F(a, b) = atan2(ab, √(a² + b² + 1)) (the solid angle of the rectangle \[0,a\]×\[0,b\]).
 //!
 //! Lat-long → cube resampling ([`LatLongToCube`]) averages each texel's solid angle (a box
 //! filter) over the lat-long map read as piecewise constant, so a small sun keeps its energy.
@@ -80,7 +80,7 @@ impl CubeMapTexel {
     }
 }
 
-/// Unnormalised direction of face coordinates (s, t) ∈ [0,1]² on `face` (the table in the
+/// Unnormalised direction of face coordinates (s, t) ∈ \[0,1\]² on `face` (the table in the
 /// module docs, solved for the direction with |ma| = 1).
 pub fn face_direction(face: CubeFace, s: f64, t: f64) -> DVec3 {
     let (a, b) = (2.0 * s - 1.0, 2.0 * t - 1.0);
@@ -94,7 +94,7 @@ pub fn face_direction(face: CubeFace, s: f64, t: f64) -> DVec3 {
     }
 }
 
-/// The face and (s, t) ∈ [0,1]² that a (non-zero) direction points at.
+/// The face and (s, t) ∈ \[0,1\]² that a (non-zero) direction points at.
 pub fn direction_to_face(dir: DVec3) -> (CubeFace, f64, f64) {
     let (ax, ay, az) = (dir.x.abs(), dir.y.abs(), dir.z.abs());
     // (face, sc, tc, |ma|) straight from the table.
@@ -131,7 +131,7 @@ pub fn direction_to_texel(dir: DVec3, resolution: usize) -> CubeMapTexel {
     }
 }
 
-/// Unit direction through a point of a texel, `(fs, ft)` ∈ [0,1]² within the texel
+/// Unit direction through a point of a texel, `(fs, ft)` ∈ \[0,1\]² within the texel
 /// (½, ½ = the centre).
 pub fn texel_direction(texel: CubeMapTexel, resolution: usize, fs: f64, ft: f64) -> DVec3 {
     let r = resolution as f64;
@@ -239,7 +239,7 @@ struct Overlap {
 /// overlap solid angles w_cj: cube texel c = Σ_j w_cj L_j / Σ_j w_cj over lat-long texels j
 /// (the lat-long map read as piecewise constant).
 ///
-/// The overlap of lat-long texel j (φ ∈ [φ₀,φ₁], θ ∈ [θ₀,θ₁]) with cube texel c is
+/// The overlap of lat-long texel j (φ ∈ \[φ₀,φ₁\], θ ∈ \[θ₀,θ₁\]) with cube texel c is
 /// ∫_{φ₀}^{φ₁} g_cj(φ) dφ with g_cj(φ) = ∫ sin θ dθ over the part of the meridian at φ that
 /// lies in both. g is computed exactly: every cube grid line lies on a plane through the
 /// origin (x = t·y, y = t·x, ... for the grid values t = 2k/R − 1), which crosses a meridian

@@ -337,7 +337,7 @@ pub fn clamped_cosine_convolution(l: usize) -> f64 {
 }
 
 /// Coefficients of the zonal function with zonal coefficients `zonal[l]` (about +Y) turned to
-/// point along `axis`: c_lm = √(4π/(2l+1))·zonal[l]·Y_lm(axis) (the addition theorem).
+/// point along `axis`: c_lm = √(4π/(2l+1))·`zonal[l]`·Y_lm(axis) (the addition theorem).
 /// For example the transfer vector of an unshadowed white Lambertian point with normal n is
 /// `zonal_about(n, [clamped_cosine_band(l) for l < L])`.
 pub fn zonal_about(axis: DVec3, zonal: &[f64]) -> Vec<f64> {

@@ -6,8 +6,10 @@
 use glam::{DVec3, Vec3};
 use std::path::PathBuf;
 
+use super::camera::Camera;
 use super::hash::content_hash;
-use super::{Camera, Material, PunctualLight, Scene, SceneWarnings};
+use super::light::PunctualLight;
+use super::types::{Material, Scene, SceneWarnings};
 use crate::FormatError;
 
 #[derive(Default)]

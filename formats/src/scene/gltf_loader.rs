@@ -7,7 +7,7 @@
 //! albedo. Cameras keep their world transform with the scale removed; KHR_lights_punctual point
 //! and spot lights are parsed (world position, −Z direction of their node) and validated like
 //! every light. Primitives that are not triangle lists, orthographic cameras and directional
-//! lights are skipped and listed in [`SceneWarnings::skipped`](super::SceneWarnings::skipped).
+//! lights are skipped and listed in [`SceneWarnings::skipped`](super::types::SceneWarnings::skipped).
 
 use glam::{DMat3, DMat4, DQuat, DVec3};
 use gltf::json::extensions::scene::khr_lights_punctual as json_lights;
@@ -15,9 +15,11 @@ use gltf::json::validation::Checked;
 use std::collections::HashMap;
 use std::path::Path;
 
+use super::camera::Camera;
 use super::clean::{usable_normal, RawScene};
+use super::light::{LightKind, PunctualLight};
 use super::texture::{decode_srgb, LinearImage};
-use super::{Camera, LightKind, Material, PunctualLight};
+use super::types::Material;
 use crate::FormatError;
 
 pub(super) fn load(path: &Path) -> crate::Result<RawScene> {

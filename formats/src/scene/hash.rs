@@ -4,7 +4,7 @@
 //! Stages record it in sidecars and refuse inputs made from another scene. Not cryptographic:
 //! it tells scenes apart, it does not resist forgery.
 
-use super::Scene;
+use super::types::Scene;
 
 struct Fnv1a64(u64);
 

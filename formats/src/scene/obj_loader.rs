@@ -7,7 +7,7 @@ use glam::{DVec3, Vec3};
 use std::path::Path;
 
 use super::clean::{usable_normal, RawScene};
-use super::{Material, DEFAULT_ALBEDO};
+use super::types::{Material, DEFAULT_ALBEDO};
 use crate::FormatError;
 
 pub(super) fn load(path: &Path) -> crate::Result<RawScene> {

@@ -1,0 +1,98 @@
+//! The scene as every stage sees it: the flattened world-space triangle set with per-vertex
+//! attributes, its materials, cameras and lights, and what loading had to drop.
+
+use glam::{DVec3, Vec3};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+use super::camera::Camera;
+use super::light::PunctualLight;
+
+/// Surface material of a triangle (pbrMetallicRoughness; Lambertian when roughness 1,
+/// metallic 0).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    pub name: String,
+    pub base_color: [f32; 3],
+    pub roughness: f32,
+    pub metallic: f32,
+    pub double_sided: bool,
+}
+
+impl Material {
+    /// The material of generated scenes and of OBJ faces without `usemtl`: Lambertian, white
+    /// factor (the per-vertex albedo carries the colour).
+    pub(super) fn lambertian(name: &str, base_color: [f32; 3]) -> Material {
+        Material {
+            name: name.to_string(),
+            base_color,
+            roughness: 1.0,
+            metallic: 0.0,
+            double_sided: false,
+        }
+    }
+}
+
+/// What loading had to drop.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SceneWarnings {
+    pub degenerate_triangles: usize,
+    pub non_finite_vertices: usize,
+    /// One line per element that was not loaded (a non-triangle primitive, an orthographic
+    /// camera, a directional light, an OBJ's missing MTL file), saying what and why.
+    #[serde(default)]
+    pub skipped: Vec<String>,
+}
+
+/// The flattened scene: one world-space triangle set with per-vertex attributes.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub source: PathBuf,
+    pub positions: Vec<Vec3>,
+    /// Unit smooth shading normals.
+    pub normals: Vec<Vec3>,
+    /// Linear RGB albedo (base colour) per vertex.
+    pub albedo: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    /// Material index of each triangle.
+    pub triangle_material: Vec<u32>,
+    pub materials: Vec<Material>,
+    pub cameras: Vec<Camera>,
+    pub lights: Vec<PunctualLight>,
+    pub warnings: SceneWarnings,
+    /// Hex digest of the flattened geometry, attributes, materials and cameras: stages record
+    /// it in sidecars and refuse inputs made from another scene.
+    pub content_hash: String,
+}
+
+/// Albedo of OBJ faces without a material and of generated scenes given no albedo.
+pub const DEFAULT_ALBEDO: [f32; 3] = [0.8, 0.8, 0.8];
+
+impl Scene {
+    /// `true` when every vertex albedo is grey (r = g = b), so transport needs one channel.
+    pub fn albedo_is_grey(&self) -> bool {
+        self.albedo.iter().all(|a| a[0] == a[1] && a[1] == a[2])
+    }
+
+    /// Bounding-box diagonal (for scale-relative epsilons) of the vertices used by triangles.
+    pub fn extent(&self) -> f32 {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for &v in self.triangles.iter().flatten() {
+            let p = self.positions[v as usize].as_dvec3();
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        (hi - lo).length() as f32
+    }
+
+    /// Per vertex: `true` when at least one triangle uses it (a vertex whose triangles were all
+    /// dropped keeps its row but has no surface around it).
+    pub fn referenced_vertices(&self) -> Vec<bool> {
+        let mut used = vec![false; self.positions.len()];
+        for &v in self.triangles.iter().flatten() {
+            used[v as usize] = true;
+        }
+        used
+    }
+}
