@@ -6,7 +6,7 @@
 //! directory of this test (`cargo test --workspace` builds them there).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 const TOOLS: [&str; 8] =
     ["raytrace-transport", "relight", "mc-render", "img-compare", "wavelet-encode", "cluster", "pca-fit", "dtit-build"];
@@ -25,8 +25,9 @@ fn bin_dir() -> PathBuf {
 fn help(tool: &str) -> String {
     let path = bin_dir().join(tool);
     assert!(path.exists(), "{} not built: run `cargo build --profile ci --bins` first", path.display());
-    // A fixed width: clap wraps the help to the terminal, and reads COLUMNS when there is none.
-    let out = Command::new(&path).arg("--help").env("COLUMNS", "100").output().unwrap();
+    // A fixed width: clap wraps the help to the terminal (of stdout, stderr or stdin), and reads
+    // COLUMNS when there is none.
+    let out = Command::new(&path).arg("--help").env("COLUMNS", "100").stdin(Stdio::null()).output().unwrap();
     assert!(out.status.success(), "{tool} --help: {}", String::from_utf8_lossy(&out.stderr));
     String::from_utf8(out.stdout).unwrap()
 }
