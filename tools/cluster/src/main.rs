@@ -48,8 +48,8 @@ struct Args {
     /// shift; stricter whenever TOL × K × columns ≤ 1).
     #[arg(long, value_enum, default_value_t = StopArg::TotalShift)]
     stop: StopArg,
-    /// `--seed` (of the seeding only; results are deterministic for a seed), `--threads`,
-    /// `--quiet`.
+    // `--seed` (of the seeding only; results are deterministic for a seed), `--threads`,
+    // `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
     /// Output labels `.npy`; centroids and report are written beside it.

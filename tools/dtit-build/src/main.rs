@@ -36,7 +36,7 @@ struct Args {
     #[arg(long)]
     gathers: usize,
 
-    /// The image of the view samples.
+    // The image of the view samples.
     #[command(flatten)]
     size: cli::ImageSize,
 
@@ -69,7 +69,7 @@ struct Args {
     #[arg(long, value_name = "F")]
     keep_energy: Option<f64>,
 
-    /// `--seed` (of the gather placement and sub-pixel jitter), `--threads`, `--quiet`.
+    // `--seed` (of the gather placement and sub-pixel jitter), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
 

@@ -50,7 +50,7 @@ struct Args {
     /// the mask, for `idiff`.
     #[arg(long, value_name = "PREFIX")]
     write_masked: Option<PathBuf>,
-    /// `--seed` (the comparison draws no random numbers), `--threads`, `--quiet`.
+    // `--seed` (the comparison draws no random numbers), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
 }

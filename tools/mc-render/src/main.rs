@@ -58,7 +58,7 @@ struct Cli {
     /// (Russian roulette after 5 bounces).
     #[arg(long, value_name = "D", default_value_t = 2, allow_negative_numbers = true)]
     max_depth: i64,
-    /// `--seed` (one random stream per pixel), `--threads`, `--quiet`.
+    // `--seed` (one random stream per pixel), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
     /// Output EXR (RGB float32); its sidecar goes to OUT.exr.json.

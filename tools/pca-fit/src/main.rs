@@ -41,7 +41,7 @@ struct Args {
     /// Stop iterating when a pass improves the total squared error by at most this fraction.
     #[arg(long, default_value_t = 1e-4)]
     tol: f64,
-    /// `--seed` (pca-fit draws no random numbers), `--threads`, `--quiet`.
+    // `--seed` (pca-fit draws no random numbers), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
     /// Output model `.npz`; the report is written beside it.

@@ -47,7 +47,7 @@ struct Args {
     #[arg(long)]
     basis: String,
 
-    /// The image of `--rows pixels`.
+    // The image of `--rows pixels`.
     #[command(flatten)]
     size: cli::ImageSize,
 
@@ -106,11 +106,11 @@ struct Args {
     #[arg(long)]
     no_skip: bool,
 
-    /// `--seed` (one random stream per row), `--threads`, `--quiet`.
+    // `--seed` (one random stream per row), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
 
-    /// `-o OUT.npy|-` (float32, rows × columns) and `--sidecar`.
+    // `-o OUT.npy|-` (float32, rows × columns) and `--sidecar`.
     #[command(flatten)]
     output: cli::StreamOutput,
 }

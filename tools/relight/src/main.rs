@@ -91,14 +91,14 @@ struct Args {
     /// Camera index in the scene (vertex rows).
     #[arg(long, value_name = "N", default_value_t = 0)]
     camera: usize,
-    /// The image of vertex rows (pixel rows and DTIT models fix their own: the flags must
-    /// agree with it).
+    // The image of vertex rows (pixel rows and DTIT models fix their own: the flags must
+    // agree with it).
     #[command(flatten)]
     size: cli::ImageSize,
     /// Jittered primary rays per pixel for vertex rows (a square: 1, 4, 9, ...), box filter.
     #[arg(long, value_name = "S", default_value_t = 4)]
     pixel_samples: usize,
-    /// `--seed` (of the sub-pixel jitter of vertex rows), `--threads`, `--quiet`.
+    // `--seed` (of the sub-pixel jitter of vertex rows), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
     /// The model's sidecar, when it is not MODEL.json (required when MODEL is `-`).

@@ -85,7 +85,7 @@ struct Args {
     #[arg(long, requires = "env")]
     basis: Option<String>,
 
-    /// `--seed` (the encoding is deterministic: recorded only), `--threads`, `--quiet`.
+    // `--seed` (the encoding is deterministic: recorded only), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
 
