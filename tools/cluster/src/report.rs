@@ -99,7 +99,13 @@ pub struct Seconds {
 }
 
 impl<'r> Report<'r> {
-    pub fn new(tool: String, result: &'r KMeansResult, parameters: Parameters, threads: usize, seconds: Seconds) -> Self {
+    pub fn new(
+        tool: String,
+        result: &'r KMeansResult,
+        parameters: Parameters,
+        threads: usize,
+        seconds: Seconds,
+    ) -> Self {
         Report {
             tool,
             input: parameters.input.clone(),

@@ -83,7 +83,13 @@ mod tests {
 
     #[test]
     fn keep_rules_are_recorded_by_name() {
-        assert_eq!(serde_json::to_value(Keep::Top(8)).unwrap(), serde_json::json!({"top": 8}));
-        assert_eq!(serde_json::to_value(Keep::Energy(0.9)).unwrap(), serde_json::json!({"energy": 0.9}));
+        assert_eq!(
+            serde_json::to_value(Keep::Top(8)).unwrap(),
+            serde_json::json!({"top": 8})
+        );
+        assert_eq!(
+            serde_json::to_value(Keep::Energy(0.9)).unwrap(),
+            serde_json::json!({"energy": 0.9})
+        );
     }
 }

@@ -29,7 +29,16 @@ impl Parameters {
             RankRule::Fixed(r) => (Some(r), None),
             RankRule::Energy(e) => (None, Some(e)),
         };
-        Parameters { mode: config.mode.name(), rank, energy, iterate: config.iterate, tol: config.tol, input, labels, input_kind }
+        Parameters {
+            mode: config.mode.name(),
+            rank,
+            energy,
+            iterate: config.iterate,
+            tol: config.tol,
+            input,
+            labels,
+            input_kind,
+        }
     }
 }
 
@@ -46,8 +55,16 @@ impl FitError {
     pub fn new(errors: &[ClusterError]) -> FitError {
         let squared_error: f64 = errors.iter().map(|e| e.squared_error).sum();
         let squared_norm: f64 = errors.iter().map(|e| e.squared_norm).sum();
-        let relative = if squared_norm > 0.0 { squared_error / squared_norm } else { 0.0 };
-        FitError { squared_error, squared_norm, relative }
+        let relative = if squared_norm > 0.0 {
+            squared_error / squared_norm
+        } else {
+            0.0
+        };
+        FitError {
+            squared_error,
+            squared_norm,
+            relative,
+        }
     }
 }
 

@@ -50,7 +50,14 @@ impl Parameters {
         let glossy_materials = scene
             .materials
             .iter()
-            .filter(|m| !PbrBrdf { base_color: m.base_color, roughness: m.roughness, metallic: m.metallic }.is_lambertian())
+            .filter(|m| {
+                !PbrBrdf {
+                    base_color: m.base_color,
+                    roughness: m.roughness,
+                    metallic: m.metallic,
+                }
+                .is_lambertian()
+            })
             .map(|m| m.name.clone())
             .collect();
         Parameters {
@@ -97,7 +104,9 @@ impl Serialize for Bounces {
         }
         match *self {
             Bounces::Fixed(n) => Recorded::Fixed(n),
-            Bounces::Auto { tolerance } => Recorded::Auto { auto: Tolerance { tolerance } },
+            Bounces::Auto { tolerance } => Recorded::Auto {
+                auto: Tolerance { tolerance },
+            },
         }
         .serialize(serializer)
     }

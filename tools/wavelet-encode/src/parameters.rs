@@ -30,7 +30,13 @@ pub struct Parameters {
 impl Parameters {
     /// The parameters of `config`; `weight` names its ranking, `input_known` whether the input
     /// came with a sidecar.
-    pub fn new(config: &EncodeConfig, weight: &'static str, input: PathBuf, seed: u64, input_known: bool) -> Parameters {
+    pub fn new(
+        config: &EncodeConfig,
+        weight: &'static str,
+        input: PathBuf,
+        seed: u64,
+        input_known: bool,
+    ) -> Parameters {
         Parameters {
             keep: config.rule,
             weight,
@@ -120,7 +126,11 @@ impl Statistics {
         let [rows, cols] = shape;
         let value_bytes = config.quantizer.map_or(4.0, |q| q.bits() as f64 / 8.0);
         let index_bytes = if cols <= 1 << 16 { 2.0 } else { 4.0 };
-        let steps = if config.quantizer.is_some() { 4.0 * rows as f64 } else { 0.0 };
+        let steps = if config.quantizer.is_some() {
+            4.0 * rows as f64
+        } else {
+            0.0
+        };
         let packed = stats.nnz as f64 * (value_bytes + index_bytes) + 4.0 * (rows + 1) as f64 + steps;
         let dense_bytes = (rows * cols * 4) as f64;
         Statistics {
@@ -149,14 +159,21 @@ impl Statistics {
 /// How much of a lighting's energy its K largest coefficients hold, for K in 10 … 1000
 /// (`energy_fraction_top_K`): how sparse it is in the Haar basis.
 pub fn top_energy_fractions(lighting: &HaarLighting) -> BTreeMap<String, f64> {
-    let mut energies: Vec<f64> = lighting.coeffs.iter().map(|v| v.iter().map(|&c| (c as f64).powi(2)).sum()).collect();
+    let mut energies: Vec<f64> = lighting
+        .coeffs
+        .iter()
+        .map(|v| v.iter().map(|&c| (c as f64).powi(2)).sum())
+        .collect();
     energies.sort_unstable_by(|a, b| b.total_cmp(a));
     let total: f64 = energies.iter().sum();
     [10, 20, 50, 100, 200, 500, 1000]
         .into_iter()
         .map(|k| {
             let kept: f64 = energies.iter().take(k).sum();
-            (format!("energy_fraction_top_{k}"), if total > 0.0 { kept / total } else { 1.0 })
+            (
+                format!("energy_fraction_top_{k}"),
+                if total > 0.0 { kept / total } else { 1.0 },
+            )
         })
         .collect()
 }
@@ -168,9 +185,18 @@ mod tests {
 
     #[test]
     fn keep_rules_are_recorded_with_their_rule_name() {
-        assert_eq!(serde_json::to_value(KeepRule::Top(3)).unwrap(), json!({"rule": "top", "n": 3}));
-        assert_eq!(serde_json::to_value(KeepRule::Energy(0.9)).unwrap(), json!({"rule": "energy", "fraction": 0.9}));
-        assert_eq!(serde_json::to_value(KeepRule::Threshold(0.5)).unwrap(), json!({"rule": "threshold", "t": 0.5}));
+        assert_eq!(
+            serde_json::to_value(KeepRule::Top(3)).unwrap(),
+            json!({"rule": "top", "n": 3})
+        );
+        assert_eq!(
+            serde_json::to_value(KeepRule::Energy(0.9)).unwrap(),
+            json!({"rule": "energy", "fraction": 0.9})
+        );
+        assert_eq!(
+            serde_json::to_value(KeepRule::Threshold(0.5)).unwrap(),
+            json!({"rule": "threshold", "t": 0.5})
+        );
     }
 
     #[test]
