@@ -63,16 +63,31 @@ pub trait HaarReal:
 {
     const HALF: Self;
     const FRAC_1_SQRT_2: Self;
+    fn from_f32(value: f32) -> Self;
+    /// Rounds to f32 (the storage precision).
+    fn to_f32(self) -> f32;
 }
 
 impl HaarReal for f32 {
     const HALF: f32 = 0.5;
     const FRAC_1_SQRT_2: f32 = std::f32::consts::FRAC_1_SQRT_2;
+    fn from_f32(value: f32) -> f32 {
+        value
+    }
+    fn to_f32(self) -> f32 {
+        self
+    }
 }
 
 impl HaarReal for f64 {
     const HALF: f64 = 0.5;
     const FRAC_1_SQRT_2: f64 = std::f64::consts::FRAC_1_SQRT_2;
+    fn from_f32(value: f32) -> f64 {
+        value as f64
+    }
+    fn to_f32(self) -> f32 {
+        self as f32
+    }
 }
 
 /// The face resolution R of a face with `len` = R² texels; panics unless R is a power of two.
@@ -205,6 +220,46 @@ pub fn forward_cube<T: HaarReal>(texels: &[T], coeffs: &mut [T], scratch: &mut H
 /// Inverse of [`forward_cube`].
 pub fn inverse_cube<T: HaarReal>(coeffs: &[T], texels: &mut [T], scratch: &mut HaarScratch<T>) {
     for_each_face(coeffs, texels, |src, dst| inverse_face(src, dst, scratch));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Colour: one transform per channel
+// ---------------------------------------------------------------------------------------------
+
+/// Runs `transform` (a face or cube transform above, e.g. `|x, y, s| forward_cube(x, y, s)`)
+/// on each colour channel of `len` values, computing in `T` and rounding the result to f32;
+/// `value(c, i)` is channel c of value i. The channels run in parallel (rayon, in the current
+/// pool); each is a plane of its own, so the result does not depend on the thread count.
+pub fn transform_channels<T: HaarReal>(
+    len: usize,
+    value: impl Fn(usize, usize) -> f32 + Sync,
+    transform: impl Fn(&[T], &mut [T], &mut HaarScratch<T>) + Sync,
+) -> [Vec<f32>; 3] {
+    use rayon::prelude::*;
+    let mut planes: Vec<Vec<f32>> = (0..3)
+        .into_par_iter()
+        .map(|c| {
+            let plane: Vec<T> = (0..len).map(|i| T::from_f32(value(c, i))).collect();
+            let mut coeffs = vec![T::default(); len];
+            transform(&plane, &mut coeffs, &mut HaarScratch::new());
+            coeffs.into_iter().map(T::to_f32).collect()
+        })
+        .collect();
+    let blue = planes.pop().expect("three channels");
+    let green = planes.pop().expect("three channels");
+    let red = planes.pop().expect("three channels");
+    [red, green, blue]
+}
+
+/// [`transform_channels`] of RGB values padded to `L` ≥ 3 lanes, back in that layout (lanes
+/// after the third zero).
+pub fn transform_rgb<T: HaarReal, const L: usize>(
+    values: &[[f32; L]],
+    transform: impl Fn(&[T], &mut [T], &mut HaarScratch<T>) + Sync,
+) -> Vec<[f32; L]> {
+    assert!(L >= 3, "an RGB value has three channels");
+    let planes = transform_channels(values.len(), |c, i| values[i][c], transform);
+    (0..values.len()).map(|i| std::array::from_fn(|l| if l < 3 { planes[l][i] } else { 0.0 })).collect()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -415,6 +470,19 @@ mod tests {
         forward_face(&[a, b, c, d], &mut coeffs, &mut HaarScratch::new());
         let expected = [(a + b + c + d) / 2.0, (a - b + c - d) / 2.0, (a + b - c - d) / 2.0, (a - b - c + d) / 2.0];
         assert_eq!(coeffs, expected);
+    }
+
+    #[test]
+    fn colour_transforms_are_the_per_channel_transforms() {
+        let values: Vec<[f32; 4]> = (0..16).map(|i| [i as f32, (i * i % 5) as f32, 1.0 - i as f32 * 0.1, 7.0]).collect();
+        let rgb = transform_rgb::<f64, 4>(&values, |x, y, s| forward_face(x, y, s));
+        for c in 0..3 {
+            let plane: Vec<f64> = values.iter().map(|v| v[c] as f64).collect();
+            let mut coeffs = vec![0.0; 16];
+            forward_face(&plane, &mut coeffs, &mut HaarScratch::new());
+            assert!(rgb.iter().zip(&coeffs).all(|(v, &k)| v[c] == k as f32), "channel {c}");
+        }
+        assert!(rgb.iter().all(|v| v[3] == 0.0), "the padding lane stays zero");
     }
 
     #[test]

@@ -26,7 +26,9 @@ pub mod lights;
 pub mod npy;
 pub mod npz;
 pub mod scene;
+pub mod schema;
 pub mod sh;
 pub mod sidecar;
+pub mod sparse;
 
 pub use error::{FormatError, Result};

@@ -596,11 +596,19 @@ pub fn write_array<T: NpyElement>(path: &Path, array: &NpyArray<T>) -> crate::Re
 ///
 /// Panics if the shape does not hold `array.data.len()` elements.
 pub fn encode_array<T: NpyElement>(array: &NpyArray<T>) -> Vec<u8> {
-    if let Err(e) = check_shape(Path::new("array"), &array.shape, array.data.len()) {
+    encode_slice(&array.shape, &array.data)
+}
+
+/// Encodes `data` of shape `shape` as `.npy` bytes, without first collecting it into an
+/// [`NpyArray`].
+///
+/// Panics if the shape does not hold `data.len()` elements.
+pub fn encode_slice<T: NpyElement>(shape: &[usize], data: &[T]) -> Vec<u8> {
+    if let Err(e) = check_shape(Path::new("array"), shape, data.len()) {
         panic!("{e}");
     }
-    let mut out = Vec::with_capacity(128 + array.data.len() * T::SIZE);
-    write_array_to(&mut out, &array.shape, &array.data).expect("writing to memory cannot fail");
+    let mut out = Vec::with_capacity(128 + data.len() * T::SIZE);
+    write_array_to(&mut out, shape, data).expect("writing to memory cannot fail");
     out
 }
 

@@ -92,8 +92,40 @@ impl NpzWriter {
     }
 
     pub fn add<T: NpyElement>(&mut self, name: &str, array: &NpyArray<T>) {
-        let bytes = crate::npy::encode_array(array);
+        self.add_slice(name, &array.shape, &array.data);
+    }
+
+    /// Member `name` holding `data` in the given shape (C order).
+    pub fn add_slice<T: NpyElement>(&mut self, name: &str, shape: &[usize], data: &[T]) {
+        let bytes = crate::npy::encode_slice(shape, data);
         self.add_member(name, &bytes);
+    }
+
+    /// A CSR matrix as the members `<prefix>indices`, `<prefix>indptr`, `<prefix>shape` and
+    /// `<prefix>data` (and `format` = b'csr' for the unprefixed one), in the order and with the
+    /// index dtypes of `scipy.sparse.save_npz` (int32 while nnz and both dimensions fit, else
+    /// int64). With an empty prefix the archive is a scipy sparse file; other members may
+    /// follow (`scipy.sparse.load_npz` ignores them). The matrix is not validated here
+    /// ([`CsrMatrix::validate`] is the caller's).
+    pub fn add_csr(&mut self, prefix: &str, m: &CsrMatrix) {
+        let name = |member: &str| format!("{prefix}{member}");
+        let fits_i32 = [m.rows, m.cols, m.nnz()].iter().all(|&n| n <= i32::MAX as usize);
+        if fits_i32 {
+            let indices: Vec<i32> = m.indices.iter().map(|&c| c as i32).collect();
+            self.add_slice(&name("indices"), &[m.nnz()], &indices);
+            let indptr: Vec<i32> = m.indptr.iter().map(|&p| p as i32).collect();
+            self.add_slice(&name("indptr"), &[m.rows + 1], &indptr);
+        } else {
+            let indices: Vec<i64> = m.indices.iter().map(|&c| i64::from(c)).collect();
+            self.add_slice(&name("indices"), &[m.nnz()], &indices);
+            let indptr: Vec<i64> = m.indptr.iter().map(|&p| p as i64).collect();
+            self.add_slice(&name("indptr"), &[m.rows + 1], &indptr);
+        }
+        if prefix.is_empty() {
+            self.add_bytes_scalar("format", b"csr");
+        }
+        self.add_slice(&name("shape"), &[2], &[m.rows as i64, m.cols as i64]);
+        self.add_slice(&name("data"), &[m.nnz()], &m.data);
     }
 
     /// A 0-d fixed-width bytes array (`|S<n>`), as scipy stores `format`.
@@ -224,8 +256,67 @@ impl NpzReader {
         Ok(value)
     }
 
+    /// The CSR matrix stored by [`NpzWriter::add_csr`] under `prefix` (or by
+    /// `scipy.sparse.save_npz`, prefix empty).
+    ///
+    /// Accepts int32 or int64 `indices`/`indptr` and float32 or float64 `data`; refuses another
+    /// sparse format (`csc`, `coo`, ...), a broken structure (see [`CsrMatrix::validate`]) and
+    /// non-finite values. Errors name the archive and the member.
+    pub fn csr(&mut self, prefix: &str) -> crate::Result<CsrMatrix> {
+        let path = self.path.clone();
+        let name = |member: &str| format!("{prefix}{member}");
+        let member = |m: &str| member_name(&path, &name(m));
+        if prefix.is_empty() {
+            let format = self.get_bytes_scalar("format")?;
+            if format != b"csr" {
+                return Err(FormatError::mismatch(
+                    &path,
+                    format!("sparse format '{}': relume reads csr only", String::from_utf8_lossy(&format)),
+                ));
+            }
+        }
+        let shape = self.get_integers(&name("shape"))?;
+        let &[rows, cols] = shape.data.as_slice() else {
+            return Err(FormatError::invalid(member("shape"), format!("expected 2 dimensions, found {:?}", shape.data)));
+        };
+        let (Ok(rows), Ok(cols)) = (usize::try_from(rows), usize::try_from(cols)) else {
+            return Err(FormatError::invalid(member("shape"), format!("negative dimension in ({rows}, {cols})")));
+        };
+        let one_d = |m: &str, shape: &[usize]| {
+            if shape.len() == 1 {
+                Ok(())
+            } else {
+                Err(FormatError::invalid(member(m), format!("expected a 1-D array, found shape {shape:?}")))
+            }
+        };
+        let indptr = self.get_integers(&name("indptr"))?;
+        one_d("indptr", &indptr.shape)?;
+        let indptr = indptr
+            .data
+            .into_iter()
+            .map(|p| usize::try_from(p).map_err(|_| FormatError::invalid(member("indptr"), format!("negative offset {p}"))))
+            .collect::<crate::Result<Vec<_>>>()?;
+        let indices = self.get_integers(&name("indices"))?;
+        one_d("indices", &indices.shape)?;
+        let indices = indices
+            .data
+            .into_iter()
+            .map(|c| {
+                u32::try_from(c).map_err(|_| FormatError::invalid(member("indices"), format!("column index {c} out of range")))
+            })
+            .collect::<crate::Result<Vec<_>>>()?;
+        let data = self.get_floats(&name("data"))?;
+        one_d("data", &data.shape)?;
+        if let Some(i) = data.data.iter().position(|v| !v.is_finite()) {
+            return Err(FormatError::non_finite(member("data"), format!("stored value {i} is {}", data.data[i])));
+        }
+        let m = CsrMatrix { rows, cols, indptr, indices, data: data.data };
+        m.validate(&path)?;
+        Ok(m)
+    }
+
     /// An integer member as `i64`, whether stored as int32 or int64.
-    fn get_integers(&mut self, name: &str) -> crate::Result<NpyArray<i64>> {
+    pub(crate) fn get_integers(&mut self, name: &str) -> crate::Result<NpyArray<i64>> {
         match self.header(name)?.descr.as_str() {
             "<i4" => {
                 let a = self.get::<i32>(name)?;
@@ -236,7 +327,7 @@ impl NpzReader {
     }
 
     /// A float member as `f32`, whether stored as float32 or float64.
-    fn get_floats(&mut self, name: &str) -> crate::Result<NpyArray<f32>> {
+    pub(crate) fn get_floats(&mut self, name: &str) -> crate::Result<NpyArray<f32>> {
         match self.header(name)?.descr.as_str() {
             "<f8" => {
                 let a = self.get::<f64>(name)?;
@@ -255,72 +346,13 @@ impl NpzReader {
 pub fn write_csr(path: &Path, m: &CsrMatrix) -> crate::Result<()> {
     m.validate(path)?;
     let mut npz = NpzWriter::new();
-    // scipy's get_index_dtype: int32 while nnz and both dimensions fit.
-    let fits_i32 = [m.rows, m.cols, m.nnz()].iter().all(|&n| n <= i32::MAX as usize);
-    // Member order as save_npz writes them.
-    if fits_i32 {
-        npz.add("indices", &NpyArray { shape: vec![m.nnz()], data: m.indices.iter().map(|&c| c as i32).collect() });
-        npz.add("indptr", &NpyArray { shape: vec![m.rows + 1], data: m.indptr.iter().map(|&p| p as i32).collect() });
-    } else {
-        npz.add("indices", &NpyArray { shape: vec![m.nnz()], data: m.indices.iter().map(|&c| c as i64).collect() });
-        npz.add("indptr", &NpyArray { shape: vec![m.rows + 1], data: m.indptr.iter().map(|&p| p as i64).collect() });
-    }
-    npz.add_bytes_scalar("format", b"csr");
-    npz.add("shape", &NpyArray { shape: vec![2], data: vec![m.rows as i64, m.cols as i64] });
-    npz.add("data", &NpyArray { shape: vec![m.nnz()], data: m.data.clone() });
+    npz.add_csr("", m);
     npz.write(path)
 }
 
-/// Reads a CSR matrix written by relume or by `scipy.sparse.save_npz`.
-///
-/// Accepts int32 or int64 `indices`/`indptr` and float32 or float64 `data`; refuses another
-/// sparse format (`csc`, `coo`, ...), a broken structure (see [`CsrMatrix::validate`]) and
-/// non-finite values.
+/// Reads a CSR matrix written by relume or by `scipy.sparse.save_npz` ([`NpzReader::csr`]).
 pub fn read_csr(path: &Path) -> crate::Result<CsrMatrix> {
-    let mut npz = NpzReader::open(path)?;
-    let format = npz.get_bytes_scalar("format")?;
-    if format != b"csr" {
-        return Err(FormatError::mismatch(
-            path,
-            format!("sparse format '{}': relume reads csr only", String::from_utf8_lossy(&format)),
-        ));
-    }
-    let shape = npz.get_integers("shape")?;
-    let &[rows, cols] = shape.data.as_slice() else {
-        return Err(FormatError::invalid(member_name(path, "shape"), format!("expected 2 dimensions, found {:?}", shape.data)));
-    };
-    let (Ok(rows), Ok(cols)) = (usize::try_from(rows), usize::try_from(cols)) else {
-        return Err(FormatError::invalid(member_name(path, "shape"), format!("negative dimension in ({rows}, {cols})")));
-    };
-    let one_d = |name: &str, shape: &[usize]| {
-        if shape.len() == 1 {
-            Ok(())
-        } else {
-            Err(FormatError::invalid(member_name(path, name), format!("expected a 1-D array, found shape {shape:?}")))
-        }
-    };
-    let indptr = npz.get_integers("indptr")?;
-    one_d("indptr", &indptr.shape)?;
-    let indptr = indptr
-        .data
-        .into_iter()
-        .map(|p| usize::try_from(p).map_err(|_| FormatError::invalid(member_name(path, "indptr"), format!("negative offset {p}"))))
-        .collect::<crate::Result<Vec<_>>>()?;
-    let indices = npz.get_integers("indices")?;
-    one_d("indices", &indices.shape)?;
-    let indices = indices
-        .data
-        .into_iter()
-        .map(|c| u32::try_from(c).map_err(|_| FormatError::invalid(member_name(path, "indices"), format!("column index {c} out of range"))))
-        .collect::<crate::Result<Vec<_>>>()?;
-    let data = npz.get_floats("data")?;
-    one_d("data", &data.shape)?;
-    if let Some(i) = data.data.iter().position(|v| !v.is_finite()) {
-        return Err(FormatError::non_finite(member_name(path, "data"), format!("stored value {i} is {}", data.data[i])));
-    }
-    let m = CsrMatrix { rows, cols, indptr, indices, data: data.data };
-    m.validate(path)?;
-    Ok(m)
+    NpzReader::open(path)?.csr("")
 }
 
 #[cfg(test)]

@@ -4,7 +4,104 @@
 
 use crate::basis::Basis;
 use serde::{Deserialize, Serialize};
+use std::fmt;
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// What a file is, as its sidecar's `kind` says. Serialised as the strings below (the JSON of
+/// every sidecar stays what it was when `kind` was a free string); reading a sidecar of any
+/// other kind is an error that names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SidecarKind {
+    /// `transport`: a dense float32 transport matrix (`raytrace-transport`).
+    Transport,
+    /// `wavelet-transport`: a `haar:R` CSR transport ([`crate::schema::wavelet`]).
+    WaveletTransport,
+    /// `pca-model`: an SVD, PCA or CPCA model ([`crate::schema::pca`]).
+    PcaModel,
+    /// `dtit`: a direct-to-indirect transfer model ([`crate::schema::dtit`]).
+    Dtit,
+    /// `lighting`: an environment's Haar lighting coefficients ([`crate::schema::wavelet`]).
+    Lighting,
+    /// `cluster-labels`: one cluster index per matrix row.
+    ClusterLabels,
+    /// `cluster-centroids`: one centroid row per cluster.
+    ClusterCentroids,
+    /// `image`: a rendered or relit image.
+    Image,
+    /// `matrix`: a bare matrix that came without a sidecar ([`Sidecar::bare_matrix`]).
+    Matrix,
+}
+
+impl SidecarKind {
+    pub const ALL: [SidecarKind; 9] = [
+        SidecarKind::Transport,
+        SidecarKind::WaveletTransport,
+        SidecarKind::PcaModel,
+        SidecarKind::Dtit,
+        SidecarKind::Lighting,
+        SidecarKind::ClusterLabels,
+        SidecarKind::ClusterCentroids,
+        SidecarKind::Image,
+        SidecarKind::Matrix,
+    ];
+
+    /// The `kind` string of the sidecar JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SidecarKind::Transport => "transport",
+            SidecarKind::WaveletTransport => "wavelet-transport",
+            SidecarKind::PcaModel => "pca-model",
+            SidecarKind::Dtit => "dtit",
+            SidecarKind::Lighting => "lighting",
+            SidecarKind::ClusterLabels => "cluster-labels",
+            SidecarKind::ClusterCentroids => "cluster-centroids",
+            SidecarKind::Image => "image",
+            SidecarKind::Matrix => "matrix",
+        }
+    }
+}
+
+impl fmt::Display for SidecarKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for SidecarKind {
+    type Err = crate::FormatError;
+    fn from_str(s: &str) -> crate::Result<SidecarKind> {
+        SidecarKind::ALL.into_iter().find(|k| k.as_str() == s).ok_or_else(|| {
+            let known: Vec<&str> = SidecarKind::ALL.iter().map(|k| k.as_str()).collect();
+            crate::FormatError::Parameter(format!("unknown sidecar kind '{s}' (known: {})", known.join(", ")))
+        })
+    }
+}
+
+impl PartialEq<str> for SidecarKind {
+    fn eq(&self, other: &str) -> bool {
+        self.as_str() == other
+    }
+}
+
+impl PartialEq<&str> for SidecarKind {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
+impl Serialize for SidecarKind {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for SidecarKind {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<SidecarKind, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
 
 /// What a matrix row means.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,8 +137,8 @@ pub struct SceneRef {
 /// Matrix row `output·channels + c` is colour channel c of output `output`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sidecar {
-    /// What the file is: "transport", "wavelet-transport", "pca-model", "dtit", ...
-    pub kind: String,
+    /// What the file is.
+    pub kind: SidecarKind,
     pub basis: Option<Basis>,
     pub rows: Option<RowMeaning>,
     /// 1 (grey, or albedo-separable) or 3 (RGB).
@@ -101,7 +198,7 @@ mod tests {
         let mut parameters = serde_json::Map::new();
         parameters.insert("samples".into(), 256.into());
         Sidecar {
-            kind: "transport".into(),
+            kind: SidecarKind::Transport,
             basis: Some(Basis::Cube { resolution: 8 }),
             rows: Some(RowMeaning::Pixels { width: 4, height: 3, camera: 0, pixel_samples: 1 }),
             channels: 3,
@@ -139,6 +236,24 @@ mod tests {
         let err = read(&dir.path().join("missing.json")).unwrap_err();
         assert!(matches!(err, crate::FormatError::Io { .. }) && err.to_string().contains("missing.json"), "{err}");
     }
+
+    #[test]
+    fn kinds_serialise_as_their_strings_and_unknown_kinds_are_named() {
+        for kind in SidecarKind::ALL {
+            let json = serde_json::to_string(&kind).unwrap();
+            assert_eq!(json, format!("\"{}\"", kind.as_str()));
+            assert_eq!(serde_json::from_str::<SidecarKind>(&json).unwrap(), kind);
+            assert_eq!(kind.as_str().parse::<SidecarKind>().unwrap(), kind);
+        }
+        assert_eq!(SidecarKind::WaveletTransport, "wavelet-transport");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("odd.json");
+        let mut json = serde_json::to_value(example()).unwrap();
+        json["kind"] = "spherical-wavelet-transport".into();
+        std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+        let err = read(&path).unwrap_err().to_string();
+        assert!(err.contains("odd.json") && err.contains("'spherical-wavelet-transport'"), "{err}");
+    }
 }
 
 impl Sidecar {
@@ -146,7 +261,7 @@ impl Sidecar {
     /// channel, everything else unknown.
     pub fn bare_matrix(rows: usize, cols: usize) -> Sidecar {
         Sidecar {
-            kind: "matrix".into(),
+            kind: SidecarKind::Matrix,
             basis: None,
             rows: None,
             channels: 1,
