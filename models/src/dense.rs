@@ -10,7 +10,7 @@
 //! 6064 × 100: 0.37 vs 0.40 ms, 2 threads; the matrix stream is the limit), so there is one
 //! loop.
 //!
-//! Accumulation precision: f32. Measured by `cargo run --release -p relight --example
+//! Accumulation precision: f32. Measured by `cargo run --release -p relume-models --example
 //! accumulation_error` against an f64 sum on 2000 rows of 6144 (cube:32), relative to Σ|T·L|:
 //! non-negative transport under a map with a 3·10⁴ sun texel: mean 1.3e-7, max 1.0e-6; under a
 //! random map: mean 5e-8, max 2.2e-7; random signed rows and lighting: mean 5e-9, max 2.5e-8.
@@ -19,9 +19,9 @@
 //! the image comparisons resolve, so f64 accumulation (half the lanes per register) would buy
 //! nothing; `f32_accumulation_matches_f64` below pins the bound at 1e-5.
 
-use super::{ModelLayout, TransportModel};
 use crate::error::Result;
 use crate::lighting::Lighting;
+use crate::model::{ModelLayout, TransportModel};
 use formats::npy::DenseMatrix;
 use rayon::prelude::*;
 

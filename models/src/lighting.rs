@@ -1,6 +1,6 @@
 //! Lighting: an environment map projected into a model's basis, one RGB value per basis
 //! coefficient, stored as three structure-of-arrays f32 channels so that the synthesis loops
-//! read each channel contiguously and vectorise.
+//! read each channel contiguously and vectorise. Every model kind takes this one type.
 //!
 //! - `cube:R`: the solid-angle average of the map over each cube texel
 //!   ([`formats::cubemap::LatLongToCube`], a box filter, so a small sun keeps its
@@ -8,10 +8,9 @@
 //!   outgoing radiance.
 //! - `sh:L`: the map's real orthonormal SH coefficients ([`formats::sh::project_latlong`]).
 //! - `haar:R`: the `cube:R` texel averages, transformed per face to the orthonormal
-//!   non-standard Haar basis ([`wavelet_encode::HaarLighting::from_cube`], the transform the
-//!   transport rows went through), so T̂·L̂ = T·L (Parseval; Ng, Ramamoorthi and Hanrahan
-//!   2003, §4). Which K of these terms a frame keeps is the model's choice
-//!   ([`crate::model::wavelet`]).
+//!   non-standard Haar basis ([`Lighting::haar`], the transform the transport rows went
+//!   through), so T̂·L̂ = T·L (Parseval; Ng, Ramamoorthi and Hanrahan 2003, §4). Which K of
+//!   these terms a frame keeps is the model's choice ([`crate::wavelet`]).
 //!
 //! Rotation about +Y: the cube lighting is the filter applied to the rotated map
 //! ([`formats::envmap::LatLongMap::rotated_y`]); SH coefficients are rotated exactly in SH
@@ -20,9 +19,10 @@
 //! transforms it again (the `projection` stage of the frame timings measures that cost).
 
 use formats::basis::Basis;
-use formats::cubemap::LatLongToCube;
+use formats::cubemap::{CubeMap, LatLongToCube};
 use formats::envmap::LatLongMap;
-use wavelet_encode::HaarLighting;
+use formats::haar::{forward_cube, inverse_cube, transform_channels};
+use formats::npy::NpyArray;
 
 /// One RGB lighting value per basis coefficient, structure of arrays.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,6 +39,31 @@ impl Lighting {
         let channel = |c: usize| coefficients.iter().map(|v| v[c].into() as f32).collect();
         Lighting { basis, channels: [channel(0), channel(1), channel(2)] }
     }
+
+    /// Lighting from its red, green and blue arrays (`basis.len()` each).
+    pub fn from_channels(basis: Basis, channels: [Vec<f32>; 3]) -> Lighting {
+        for channel in &channels {
+            assert_eq!(channel.len(), basis.len(), "{basis} lighting needs {} coefficients", basis.len());
+        }
+        Lighting { basis, channels }
+    }
+
+    /// The `haar:R` lighting of a cube map of texel radiance: each colour channel's per-face
+    /// Haar transform ([`formats::haar::forward_cube`], in f64), the lighting vector of a
+    /// `cube:R` transport transformed exactly like its rows.
+    pub fn haar(cube: &CubeMap) -> Lighting {
+        let n = cube.texels.len();
+        let channels = transform_channels::<f64>(n, |c, i| cube.texels[i][c], |x, y, s| forward_cube(x, y, s));
+        Lighting::from_channels(Basis::Haar { resolution: cube.resolution }, channels)
+    }
+
+    /// The cube map that `haar:R` lighting synthesises (the inverse of [`Lighting::haar`]).
+    pub fn haar_to_cube(&self) -> CubeMap {
+        let Basis::Haar { resolution } = self.basis else { panic!("{} lighting is not in a Haar basis", self.basis) };
+        let planes = transform_channels::<f64>(self.len(), |c, j| self.channels[c][j], |x, y, s| inverse_cube(x, y, s));
+        CubeMap { resolution, texels: (0..self.len()).map(|i| [planes[0][i], planes[1][i], planes[2][i]]).collect() }
+    }
+
     pub fn basis(&self) -> Basis {
         self.basis
     }
@@ -56,6 +81,15 @@ impl Lighting {
     /// The RGB value of coefficient `j`.
     pub fn rgb(&self, j: usize) -> [f32; 3] {
         [self.channels[0][j], self.channels[1][j], self.channels[2][j]]
+    }
+    /// The RGB value of every coefficient, in order.
+    pub fn iter_rgb(&self) -> impl ExactSizeIterator<Item = [f32; 3]> + '_ {
+        (0..self.len()).map(|j| self.rgb(j))
+    }
+    /// The coefficient table as a float32 array of shape (coefficients, 3)
+    /// ([`formats::schema::wavelet::lighting_table`]).
+    pub fn to_array(&self) -> NpyArray<f32> {
+        formats::schema::wavelet::lighting_table([self.channel(0), self.channel(1), self.channel(2)])
     }
 }
 
@@ -115,7 +149,7 @@ impl<'a> LightingProjector<'a> {
         };
         match &self.method {
             Method::Cube(filter) => Lighting::from_rgb(self.basis, &filtered(filter).texels),
-            Method::Haar(filter) => Lighting::from_rgb(self.basis, &HaarLighting::from_cube(&filtered(filter)).coeffs),
+            Method::Haar(filter) => Lighting::haar(&filtered(filter)),
             Method::Sh { order, unrotated } => {
                 Lighting::from_rgb(self.basis, &rotate_sh_about_y(unrotated, *order, rotation_deg))
             }
@@ -195,8 +229,7 @@ mod tests {
         for degrees in [0.0, 33.75] {
             let (texels, coeffs) = (cube_proj.lighting(degrees), haar_proj.lighting(degrees));
             assert_eq!(coeffs.basis(), haar);
-            let haar_lighting = HaarLighting { resolution: 4, coeffs: (0..coeffs.len()).map(|j| coeffs.rgb(j)).collect() };
-            let back = haar_lighting.to_cube();
+            let back = coeffs.haar_to_cube();
             for c in 0..3 {
                 let energy = |v: &[f32]| v.iter().map(|&x| (x as f64).powi(2)).sum::<f64>();
                 let (e_cube, e_haar) = (energy(texels.channel(c)), energy(coeffs.channel(c)));

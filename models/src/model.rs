@@ -1,26 +1,22 @@
 //! Transport models: what turns a lighting vector into one RGB radiance per output.
 //!
-//! Every model kind is a module of its own implementing [`TransportModel`], and a variant of
-//! [`Model`], the type the CLI loads and the [`crate::Relighter`] drives: the dense matrix
-//! ([`dense`]), Haar-wavelet transport ([`wavelet`], Ng et al. 2003) and (clustered) PCA
-//! models ([`pca`], Sloan et al. 2003). The sidecar's `kind` says which ([`ModelKind`]). What the rows mean — basis, vertices or
-//! pixels, channels, albedo — is the same for every kind and lives in [`ModelLayout`], read from
-//! the model's sidecar; applying albedo and building the image is done once, outside the
-//! models.
+//! Every environment-lit model kind is a module of its own implementing [`TransportModel`],
+//! and a variant of [`Model`], the type a relighter loads and drives: the dense matrix
+//! ([`crate::dense`]), Haar-wavelet transport ([`crate::wavelet`], Ng et al. 2003) and
+//! (clustered) PCA models ([`crate::pca`], Sloan et al. 2003). The sidecar's `kind` says which
+//! ([`ModelKind`]). What the rows mean — basis, vertices or pixels, channels, albedo — is the
+//! same for every kind and lives in [`ModelLayout`], read from the model's sidecar; applying
+//! albedo and building the image is done once, outside the models. DTIT models
+//! ([`crate::dtit`]) are lit by punctual lights and have no [`Model`] variant.
 
-pub mod dense;
-pub mod pca;
-pub mod wavelet;
-
-use crate::error::{RelightError, Result};
+use crate::dense::DenseTransport;
+use crate::error::{ModelError, Result};
 use crate::lighting::Lighting;
+use crate::pca::PcaTransport;
+use crate::wavelet::WaveletTransport;
 use formats::basis::Basis;
 use formats::scene::Scene;
-use formats::sidecar::{RowMeaning, SceneRef, Sidecar};
-
-pub use dense::DenseTransport;
-pub use pca::PcaTransport;
-pub use wavelet::{LightingTerms, TermRule, WaveletTransport};
+use formats::sidecar::{RowMeaning, SceneRef, Sidecar, SidecarKind};
 
 /// The model kinds relight can synthesise, by the sidecar's `kind`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,12 +39,12 @@ impl ModelKind {
 
     /// The model's kind, checked against the basis its sidecar records.
     pub fn from_sidecar(sidecar: &Sidecar) -> Result<ModelKind> {
-        let kind = match sidecar.kind.as_str() {
-            "transport" => ModelKind::DenseTransport,
-            "wavelet-transport" => ModelKind::WaveletTransport,
-            "pca-model" => ModelKind::PcaModel,
-            "dtit" => ModelKind::Dtit,
-            other => return Err(RelightError::UnsupportedKind(other.to_string())),
+        let kind = match sidecar.kind {
+            SidecarKind::Transport => ModelKind::DenseTransport,
+            SidecarKind::WaveletTransport => ModelKind::WaveletTransport,
+            SidecarKind::PcaModel => ModelKind::PcaModel,
+            SidecarKind::Dtit => ModelKind::Dtit,
+            other => return Err(ModelError::UnsupportedKind(other)),
         };
         if let Some(basis) = sidecar.basis {
             kind.check_basis(basis)?;
@@ -56,14 +52,19 @@ impl ModelKind {
         Ok(kind)
     }
 
+    /// The sidecar kind of this model's files.
+    pub fn sidecar_kind(self) -> SidecarKind {
+        match self {
+            ModelKind::DenseTransport => SidecarKind::Transport,
+            ModelKind::WaveletTransport => SidecarKind::WaveletTransport,
+            ModelKind::PcaModel => SidecarKind::PcaModel,
+            ModelKind::Dtit => SidecarKind::Dtit,
+        }
+    }
+
     /// The sidecar's `kind` string.
     pub fn name(self) -> &'static str {
-        match self {
-            ModelKind::DenseTransport => "transport",
-            ModelKind::WaveletTransport => "wavelet-transport",
-            ModelKind::PcaModel => "pca-model",
-            ModelKind::Dtit => "dtit",
-        }
+        self.sidecar_kind().as_str()
     }
 
     /// Wavelet models are `haar:R` by construction (the sparse lighting is Haar); dense and
@@ -72,7 +73,7 @@ impl ModelKind {
         match (self, basis) {
             (ModelKind::WaveletTransport, Basis::Haar { .. }) => Ok(()),
             (ModelKind::WaveletTransport, _) => {
-                Err(RelightError::KindBasis { kind: self.name(), basis, expected: "haar:R" })
+                Err(ModelError::KindBasis { kind: self.name(), basis, expected: "haar:R" })
             }
             _ => Ok(()),
         }
@@ -96,16 +97,16 @@ pub struct ModelLayout {
 }
 
 impl ModelLayout {
-    /// Reads and checks the fields relight needs from a model sidecar.
+    /// Reads and checks the fields relighting needs from a model sidecar.
     pub fn from_sidecar(sidecar: &Sidecar) -> Result<ModelLayout> {
-        let basis = sidecar.basis.ok_or(RelightError::MissingField("basis"))?;
+        let basis = sidecar.basis.ok_or(ModelError::MissingField("basis"))?;
         basis.validate()?;
-        let rows = sidecar.rows.clone().ok_or(RelightError::MissingField("rows"))?;
+        let rows = sidecar.rows.clone().ok_or(ModelError::MissingField("rows"))?;
         if let RowMeaning::GatherSamples { .. } = rows {
-            return Err(RelightError::UnsupportedRows("gather samples"));
+            return Err(ModelError::UnsupportedRows("gather samples"));
         }
         if sidecar.channels != 1 && sidecar.channels != 3 {
-            return Err(RelightError::Channels(sidecar.channels));
+            return Err(ModelError::Channels(sidecar.channels));
         }
         let layout = ModelLayout {
             basis,
@@ -117,7 +118,7 @@ impl ModelLayout {
         if let Some(found) = sidecar.shape {
             let expected = [layout.matrix_rows(), layout.basis.len()];
             if found != expected {
-                return Err(RelightError::SidecarShape { found, expected });
+                return Err(ModelError::SidecarShape { found, expected });
             }
         }
         Ok(layout)
@@ -136,16 +137,16 @@ impl ModelLayout {
     /// Checks that `scene` is the one vertex rows were computed from: the same content hash as
     /// the sidecar records, and one vertex per output.
     pub fn check_scene(&self, scene: &Scene) -> Result<()> {
-        let recorded = self.scene.as_ref().ok_or(RelightError::NoSceneRef)?;
+        let recorded = self.scene.as_ref().ok_or(ModelError::NoSceneRef)?;
         if scene.content_hash != recorded.content_hash {
-            return Err(RelightError::SceneMismatch {
+            return Err(ModelError::SceneMismatch {
                 found: scene.content_hash.clone(),
                 expected: recorded.content_hash.clone(),
                 recorded: recorded.path.display().to_string(),
             });
         }
         if scene.positions.len() != self.outputs() {
-            return Err(RelightError::VertexCount { model: self.outputs(), scene: scene.positions.len() });
+            return Err(ModelError::VertexCount { model: self.outputs(), scene: scene.positions.len() });
         }
         Ok(())
     }
@@ -155,7 +156,7 @@ impl ModelLayout {
         if rows == self.matrix_rows() && cols == self.basis.len() {
             return Ok(());
         }
-        Err(RelightError::ShapeMismatch {
+        Err(ModelError::ShapeMismatch {
             found_rows: rows,
             found_cols: cols,
             expected_rows: self.matrix_rows(),

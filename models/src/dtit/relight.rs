@@ -18,17 +18,18 @@
 //! 2. *Bounces* (B > 1): b₀ = B; b_{k+1} = ρ_g ⊙ (K · W b_k), W the Haar transform of the
 //!    gather square; the gather radiance used is Σ_{k<B} b_k = (I + M) B. The first bounce
 //!    goes through K, the later ones by default through a precomputed series on clusters of
-//!    gathers ([`crate::transfer::BounceSolver`]).
+//!    gathers ([`crate::dtit::transfer::BounceSolver`]).
 //! 3. *Final gather*: indirect_p = ρ_p ⊙ (F · W Σ b_k). F and K hold W-transformed rows, and W
-//!    is orthonormal, so row · x = (W row) · (W x). Steps 2–3 are [`crate::transfer`], on
+//!    is orthonormal, so row · x = (W row) · (W x). Steps 2–3 are [`crate::dtit::transfer`], on
 //!    compact in-memory copies of F and K (4 B per coefficient).
 //!
 //! Everything runs on the current rayon pool. Bind once ([`DtitModel::bind`]) and relight
 //! many frames: binding rebuilds the surface points of all samples from the scene.
 
-use crate::error::{DtitError, Result};
-use crate::model::DtitModel;
-use crate::view::ViewSamples;
+use super::model::DtitModel;
+use super::timings::{ms_since, FrameTimings};
+use super::view::ViewSamples;
+use crate::error::{ModelError, Result};
 use formats::image::RgbImage;
 use formats::scene::{PunctualLight, Scene};
 use glam::Vec3;
@@ -37,25 +38,6 @@ use std::time::Instant;
 use trace::light_buffer::{LightBuffer, Occluders, DEFAULT_RESOLUTION};
 use trace::lights::{diffuse_radiance, direct_irradiance_by, incident, light_target, shadowed, shadowed_in};
 use trace::{SceneAccel, SurfacePoint};
-
-/// Where one frame's time went, in milliseconds.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FrameTimings {
-    /// Direct light at gathers and view samples (shadow rays and shading).
-    pub shadow_ms: f64,
-    /// Haar transforms of the gather vectors.
-    pub transform_ms: f64,
-    /// Sparse matrix–vector products (F, and K per extra bounce).
-    pub matvec_ms: f64,
-    /// Shadow rays cast.
-    pub shadow_rays: u64,
-}
-
-impl FrameTimings {
-    pub fn total_ms(&self) -> f64 {
-        self.shadow_ms + self.transform_ms + self.matvec_ms
-    }
-}
 
 /// One relit frame: direct, indirect and their sum, linear radiance.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,7 +95,7 @@ impl DtitModel {
     /// indices) and rebuilds the sample points. `accel` must be built from `scene`.
     pub fn bind<'a>(&'a self, scene: &Scene, accel: &'a SceneAccel) -> Result<DtitRelighter<'a>> {
         if scene.content_hash != self.scene_hash {
-            return Err(DtitError::model(
+            return Err(ModelError::dtit_scene(
                 &scene.source,
                 format!(
                     "scene content hash {} differs from the model's {} (the model was built from another scene)",
@@ -124,7 +106,7 @@ impl DtitModel {
         let triangles = scene.triangles.len();
         let locations = self.gathers.iter().chain(self.view.locations.iter().flatten());
         if let Some(l) = locations.clone().find(|l| l.triangle as usize >= triangles) {
-            return Err(DtitError::model(&scene.source, format!("model sample on triangle {} of {triangles}", l.triangle)));
+            return Err(ModelError::dtit_scene(&scene.source, format!("model sample on triangle {} of {triangles}", l.triangle)));
         }
         let gather_points = self.gathers.par_iter().map(|l| l.point(scene, accel)).collect();
         let view_points: Vec<Option<SurfacePoint>> =
@@ -164,7 +146,7 @@ impl DtitRelighter<'_> {
         timings.shadow_ms = ms_since(start);
         timings.shadow_rays = gather_rays + view_rays;
 
-        // Indirect = ρ_p ⊙ F·W (I + M) B ([`crate::transfer`]).
+        // Indirect = ρ_p ⊙ F·W (I + M) B ([`crate::dtit::transfer`]).
         let indirect_pixels = model.transfer().indirect(&gather_direct, &mut timings);
 
         let total_pixels =
@@ -388,9 +370,5 @@ fn same_surface(block: &SurfacePoint, point: &SurfacePoint) -> bool {
     let offset = point.position - block.position;
     block.shading_normal.dot(point.shading_normal) > 0.99
         && block.shading_normal.dot(offset).abs() <= 0.05 * offset.length()
-}
-
-fn ms_since(start: Instant) -> f64 {
-    start.elapsed().as_secs_f64() * 1e3
 }
 

@@ -24,7 +24,7 @@
 //! After the first bounce the incident light e_k = T b_{k−1} is smooth over the surfaces and
 //! carries a shrinking share of the energy, yet the exact series pays a full pass over K for
 //! each of the B − 1 bounces. A c×c block of the gather square is c² consecutive leaves of
-//! the gathers' k-d tree ([`crate::gathers`]: each 2×2 block at every scale is one subtree),
+//! the gathers' k-d tree (`dtit-build`'s gather order: each 2×2 block at every scale is one subtree),
 //! i.e. a cluster of neighbouring gathers with similar normals. Represent the incident light of
 //! the later bounces by its cluster means, e_k ≈ P ē_k (P repeats a cluster's value on its
 //! gathers, R takes the mean over a cluster), keeping every gather's own albedo,
@@ -49,11 +49,10 @@
 //! smooth e. C is built once per model from the mean of each receiver cluster's K rows,
 //! inverse-Haar transformed (O(N²/c² + nnz(K)) work), S by B−2−E dense products (faer).
 
-use crate::model::DtitModel;
-use crate::relight::FrameTimings;
-use formats::haar::{forward_face, inverse_face, HaarScratch};
+use super::timings::{ms_since, FrameTimings};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
+use formats::haar::{forward_face, inverse_face, transform_rgb, HaarScratch};
 use formats::npz::CsrMatrix;
 use rayon::prelude::*;
 use std::ops::Index;
@@ -361,7 +360,8 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
     acc.iter().sum::<f32>() + tail
 }
 
-/// Everything a frame's transfer needs, derived once from a model ([`DtitModel::transfer`]).
+/// Everything a frame's transfer needs, derived once from a model's matrices
+/// ([`crate::dtit::DtitModel::transfer`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transfer {
     gather_side: usize,
@@ -376,18 +376,6 @@ pub struct Transfer {
 }
 
 impl Transfer {
-    pub fn new(model: &DtitModel, solver: BounceSolver) -> Transfer {
-        Transfer::from_parts(
-            model.gather_side,
-            model.bounces,
-            &model.final_gather,
-            model.bounce.as_ref(),
-            &model.gather_albedo,
-            &model.pixel_albedo,
-            solver,
-        )
-    }
-
     /// From the pieces of a model: F and K as Haar rows over the `side` × `side` gather
     /// square, `bounces` (K only when > 1), the albedo of every gather and pixel.
     pub fn from_parts(
@@ -448,7 +436,7 @@ impl Transfer {
         let mut incident = Vec::new();
         for _ in 0..self.exact_bounces {
             let start = Instant::now();
-            let wavelet = haar_channels(&current, self.gather_side);
+            let wavelet = haar_rgb(&current, self.gather_side);
             timings.transform_ms += ms_since(start);
             let start = Instant::now();
             incident = k.times(&wavelet);
@@ -475,7 +463,7 @@ impl Transfer {
     pub fn indirect(&self, direct: &[[f32; 3]], timings: &mut FrameTimings) -> Vec<[f32; 3]> {
         let total = self.gather_radiance(direct, timings);
         let start = Instant::now();
-        let wavelet = haar_channels(&total, self.gather_side);
+        let wavelet = haar_rgb(&total, self.gather_side);
         timings.transform_ms += ms_since(start);
         let start = Instant::now();
         let pixels = self.final_gather.times(&wavelet);
@@ -498,30 +486,12 @@ fn add_to(total: &mut [Rgb4], x: &[Rgb4]) {
     }
 }
 
-fn ms_since(start: Instant) -> f64 {
-    start.elapsed().as_secs_f64() * 1e3
-}
-
-/// The Haar transform of each of the first three channels of a gather vector on the
-/// side × side square (further lanes are left zero).
-fn haar_channels<const L: usize>(values: &[[f32; L]], side: usize) -> Vec<[f32; L]> {
-    let n = side * side;
-    assert_eq!(values.len(), n, "a gather vector of {} for {side}² gathers", values.len());
-    let channels: Vec<Vec<f32>> = (0..3)
-        .into_par_iter()
-        .map(|c| {
-            let plane: Vec<f32> = values.iter().map(|v| v[c]).collect();
-            let mut coeffs = vec![0.0f32; n];
-            forward_face(&plane, &mut coeffs, &mut HaarScratch::new());
-            coeffs
-        })
-        .collect();
-    (0..n).map(|i| std::array::from_fn(|l| if l < 3 { channels[l][i] } else { 0.0 })).collect()
-}
-
-/// The Haar transform of each colour channel of a gather vector on the side × side square.
-pub fn haar_rgb(values: &[[f32; 3]], side: usize) -> Vec<[f32; 3]> {
-    haar_channels(values, side)
+/// The Haar transform ([`formats::haar::forward_face`], in f32) of each colour channel of a
+/// gather vector on the side × side square; lanes after the third (the padding of [`Rgb4`])
+/// are left zero.
+pub fn haar_rgb<const L: usize>(values: &[[f32; L]], side: usize) -> Vec<[f32; L]> {
+    assert_eq!(values.len(), side * side, "a gather vector of {} for {side}² gathers", values.len());
+    transform_rgb::<f32, L>(values, |x, y, s| forward_face(x, y, s))
 }
 
 /// y = A x for an RGB x (three right-hand sides in one pass over A), rows in parallel, sums in

@@ -5,8 +5,8 @@
 //! hit's location, or nothing when the ray escapes (no environment lights a DTIT interior). A
 //! pixel's value is the mean of its samples (the box filter of the reference renders).
 
-use crate::error::{DtitError, Result};
-use crate::samples::SurfaceLocation;
+use super::samples::SurfaceLocation;
+use crate::error::{ModelError as DtitError, Result};
 use formats::scene::Camera;
 use rayon::prelude::*;
 use trace::sampling::{jittered, Rng};

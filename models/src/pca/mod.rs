@@ -4,14 +4,22 @@
 //! A row x of cluster k is stored as μ_k + Σ_j c_j b_kj, so x·L = μ_k·L + Σ_j c_j (b_kj·L).
 //! Per frame the lighting (in the model's basis, cube:R or sh:L, as for the dense transport it
 //! was fitted to) is projected once onto every cluster mean and basis vector
-//! ([`pca_fit::PcaModel::project_lighting`], K·(R+1)·d multiply-adds per colour channel);
-//! then each row costs R multiply-adds ([`pca_fit::PcaModel::relight_into`]), whatever the
-//! number d of lighting coefficients. Global SVD and PCA models are the one-cluster case.
+//! ([`PcaModel::project_lighting`], K·(R+1)·d multiply-adds per colour channel); then each row
+//! costs R multiply-adds ([`PcaModel::relight_into`]), whatever the number d of lighting
+//! coefficients. Global SVD and PCA models are the one-cluster case.
+//!
+//! - [`model`]: [`PcaModel`], its file ([`formats::schema::pca`]) and reconstruction;
+//! - [`relight`]: the per-frame kernel ([`ProjectedLighting`]).
 
-use super::{ModelLayout, TransportModel};
-use crate::error::{RelightError, Result};
+pub mod model;
+pub mod relight;
+
+pub use model::{ClusterError, Mode, PcaModel};
+pub use relight::ProjectedLighting;
+
+use crate::error::{ModelError, Result};
 use crate::lighting::Lighting;
-use pca_fit::PcaModel;
+use crate::model::{ModelLayout, TransportModel};
 
 /// A PCA / CPCA model with its layout.
 pub struct PcaTransport {
@@ -24,7 +32,7 @@ impl PcaTransport {
     pub fn new(layout: ModelLayout, model: PcaModel) -> Result<PcaTransport> {
         layout.check_shape(model.rows, model.cols)?;
         if model.channels != layout.channels {
-            return Err(RelightError::ChannelsMismatch { model: model.channels, sidecar: layout.channels });
+            return Err(ModelError::ChannelsMismatch { model: model.channels, sidecar: layout.channels });
         }
         Ok(PcaTransport { layout, model })
     }
@@ -41,8 +49,7 @@ impl TransportModel for PcaTransport {
 
     fn synthesize(&self, lighting: &Lighting, out: &mut [[f32; 3]]) {
         assert_eq!(lighting.basis(), self.layout.basis, "lighting and model bases differ");
-        let rgb: Vec<[f32; 3]> = (0..lighting.len()).map(|j| lighting.rgb(j)).collect();
-        let projected = self.model.project_lighting(&rgb).expect("lighting sized for the model's basis");
+        let projected = self.model.project_lighting(lighting).expect("lighting sized for the model's basis");
         self.model.relight_into(&projected, out).expect("one output slot per model output");
     }
 

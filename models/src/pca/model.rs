@@ -1,33 +1,14 @@
-//! The compressed transport: K clusters, each a mean and up to R orthonormal basis rows, and
-//! per-row coefficients. Global SVD and PCA are the case K = 1 (SVD with a zero mean).
-//!
-//! ## `.npz` layout (read with `numpy.load`)
-//!
-//! | member         | dtype   | shape      | meaning                                             |
-//! |----------------|---------|------------|-----------------------------------------------------|
-//! | `mode`         | `\|S4`  | ()         | `b'svd'`, `b'pca'` or `b'cpca'`                      |
-//! | `channels`     | int64   | ()         | 1 or 3: matrix row `o·channels + c` is channel c of output o |
-//! | `labels`       | int32   | (n,)       | cluster of each row (all 0 for svd/pca)             |
-//! | `ranks`        | int32   | (K,)       | components kept by each cluster (0 for an empty one)|
-//! | `means`        | float32 | (K, d)     | cluster means (zero for svd and empty clusters)     |
-//! | `bases`        | float32 | (K, R, d)  | orthonormal rows; `bases[k, j]` is zero for j ≥ ranks[k] |
-//! | `coefficients` | float32 | (n, R)     | row i's coordinates; zero for j ≥ ranks[labels[i]]  |
-//!
-//! R is the largest rank. The zero padding makes the reconstruction one expression:
-//!
-//! ```python
-//! m = np.load("model.npz")
-//! X = m["means"][m["labels"]] + np.einsum("ir,ird->id", m["coefficients"], m["bases"][m["labels"]])
-//! # or, with less memory:
-//! for k in range(len(m["ranks"])):
-//!     rows = m["labels"] == k
-//!     X[rows] = m["means"][k] + m["coefficients"][rows] @ m["bases"][k]
-//! ```
+//! The compressed transport of a PCA model: K clusters, each a mean and up to R orthonormal
+//! basis rows, and per-row coefficients. Global SVD and PCA are the case K = 1 (SVD with a zero
+//! mean). The file is [`formats::schema::pca`]'s `.npz`.
 
-use crate::{Mode, PcaError};
-use formats::npy::{DenseMatrix, NpyArray, NpyElement};
-use formats::npz::{NpzReader, NpzWriter};
+pub use formats::schema::pca::Mode;
+
+use crate::error::Result;
+use formats::npy::DenseMatrix;
+use formats::schema::pca::PcaArchive;
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// Rows per parallel block in reconstructions and error sums (fixed, so sums are reproducible).
@@ -156,82 +137,39 @@ impl PcaModel {
         4 * (means + bases + coefficients + labels)
     }
 
-    /// Writes the `.npz` described in the module docs, atomically.
-    pub fn write(&self, path: &Path) -> Result<(), PcaError> {
-        let mut npz = NpzWriter::new();
-        npz.add_bytes_scalar("mode", self.mode.name().as_bytes());
-        npz.add("channels", &NpyArray { shape: vec![], data: vec![self.channels as i64] });
-        npz.add("labels", &NpyArray { shape: vec![self.rows], data: self.labels.iter().map(|&l| l as i32).collect() });
-        npz.add("ranks", &NpyArray { shape: vec![self.clusters], data: self.ranks.iter().map(|&r| r as i32).collect() });
-        npz.add("means", &NpyArray { shape: vec![self.clusters, self.cols], data: self.means.clone() });
-        npz.add(
-            "bases",
-            &NpyArray { shape: vec![self.clusters, self.max_rank, self.cols], data: self.bases.clone() },
-        );
-        npz.add("coefficients", &NpyArray { shape: vec![self.rows, self.max_rank], data: self.coefficients.clone() });
-        npz.write(path)?;
-        Ok(())
+    /// Writes the model's `.npz` ([`formats::schema::pca`]) atomically.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let archive = PcaArchive {
+            mode: self.mode,
+            channels: self.channels,
+            rows: self.rows,
+            cols: self.cols,
+            clusters: self.clusters,
+            max_rank: self.max_rank,
+            labels: Cow::Borrowed(&self.labels),
+            ranks: Cow::Borrowed(&self.ranks),
+            means: Cow::Borrowed(&self.means),
+            bases: Cow::Borrowed(&self.bases),
+            coefficients: Cow::Borrowed(&self.coefficients),
+        };
+        Ok(archive.write(path)?)
     }
 
     /// Reads and validates a model written by [`PcaModel::write`] (or by numpy in that layout).
-    pub fn read(path: &Path) -> Result<PcaModel, PcaError> {
-        let bad = |what: String| PcaError::BadModel { path: path.to_owned(), what };
-        let mut npz = NpzReader::open(path)?;
-        fn member<T: NpyElement>(npz: &mut NpzReader, name: &str, rank: usize, path: &Path) -> Result<NpyArray<T>, PcaError> {
-            let a = npz.get::<T>(name)?;
-            if a.shape.len() != rank {
-                return Err(PcaError::BadModel {
-                    path: path.to_owned(),
-                    what: format!("`{name}` has shape {:?}, expected {rank} dimensions", a.shape),
-                });
-            }
-            Ok(a)
-        }
-        let mode_bytes = npz.get_bytes_scalar("mode")?;
-        let mode = Mode::from_name(std::str::from_utf8(&mode_bytes).unwrap_or("").trim_end_matches('\0'))
-            .ok_or_else(|| bad(format!("`mode` is {:?}, expected svd, pca or cpca", String::from_utf8_lossy(&mode_bytes))))?;
-        let channels = member::<i64>(&mut npz, "channels", 0, path)?.data[0];
-        let labels = member::<i32>(&mut npz, "labels", 1, path)?;
-        let ranks = member::<i32>(&mut npz, "ranks", 1, path)?;
-        let means = member::<f32>(&mut npz, "means", 2, path)?;
-        let bases = member::<f32>(&mut npz, "bases", 3, path)?;
-        let coefficients = member::<f32>(&mut npz, "coefficients", 2, path)?;
-        let (rows, clusters, cols, max_rank) = (labels.shape[0], ranks.shape[0], means.shape[1], bases.shape[1]);
-        if channels != 1 && channels != 3 {
-            return Err(bad(format!("`channels` is {channels}, expected 1 or 3")));
-        }
-        if means.shape[0] != clusters || bases.shape != [clusters, max_rank, cols] || coefficients.shape != [rows, max_rank] {
-            return Err(bad(format!(
-                "inconsistent shapes: labels {:?}, ranks {:?}, means {:?}, bases {:?}, coefficients {:?}",
-                labels.shape, ranks.shape, means.shape, bases.shape, coefficients.shape
-            )));
-        }
-        if rows % channels as usize != 0 {
-            return Err(bad(format!("{rows} rows are not a multiple of {channels} channels")));
-        }
-        if let Some((i, &l)) = labels.data.iter().enumerate().find(|(_, &l)| l < 0 || l as usize >= clusters) {
-            return Err(bad(format!("labels[{i}] = {l} is not a cluster in 0..{clusters}")));
-        }
-        if let Some((k, &r)) = ranks.data.iter().enumerate().find(|(_, &r)| r < 0 || r as usize > max_rank) {
-            return Err(bad(format!("ranks[{k}] = {r} is not in 0..={max_rank}")));
-        }
-        for (name, data) in [("means", &means.data), ("bases", &bases.data), ("coefficients", &coefficients.data)] {
-            if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-                return Err(bad(format!("`{name}` holds a non-finite value at flat index {i}")));
-            }
-        }
+    pub fn read(path: &Path) -> Result<PcaModel> {
+        let a = PcaArchive::read(path)?;
         Ok(PcaModel {
-            mode,
-            channels: channels as usize,
-            rows,
-            cols,
-            clusters,
-            max_rank,
-            labels: labels.data.iter().map(|&l| l as u32).collect(),
-            ranks: ranks.data.iter().map(|&r| r as usize).collect(),
-            means: means.data,
-            bases: bases.data,
-            coefficients: coefficients.data,
+            mode: a.mode,
+            channels: a.channels,
+            rows: a.rows,
+            cols: a.cols,
+            clusters: a.clusters,
+            max_rank: a.max_rank,
+            labels: a.labels.into_owned(),
+            ranks: a.ranks.into_owned(),
+            means: a.means.into_owned(),
+            bases: a.bases.into_owned(),
+            coefficients: a.coefficients.into_owned(),
         })
     }
 }

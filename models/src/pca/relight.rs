@@ -6,7 +6,9 @@
 //! each row costs R multiply-adds per channel ([`PcaModel::relight_into`]), independent of
 //! the number of lighting coefficients d.
 
-use crate::{PcaError, PcaModel};
+use crate::error::{ModelError, Result};
+use crate::lighting::Lighting;
+use crate::pca::PcaModel;
 use rayon::prelude::*;
 
 /// The lighting of one frame, projected onto the model (f64 dot products).
@@ -18,14 +20,15 @@ pub struct ProjectedLighting {
     pub bases: Vec<[f64; 3]>,
 }
 
-fn dot_rgb(v: &[f32], lighting: &[[f32; 3]]) -> [f64; 3] {
-    let mut acc = [0.0f64; 3];
-    for (&x, l) in v.iter().zip(lighting) {
-        for c in 0..3 {
-            acc[c] += x as f64 * l[c] as f64;
+/// v·L per colour channel, each an f64 sum in coefficient order.
+fn dot_rgb(v: &[f32], lighting: &Lighting) -> [f64; 3] {
+    std::array::from_fn(|c| {
+        let mut acc = 0.0f64;
+        for (&x, &l) in v.iter().zip(lighting.channel(c)) {
+            acc += x as f64 * l as f64;
         }
-    }
-    acc
+        acc
+    })
 }
 
 /// Outputs per parallel task.
@@ -37,11 +40,11 @@ impl PcaModel {
         self.rows / self.channels
     }
 
-    /// Projects `lighting` (one RGB triple per matrix column, in the transport's basis) onto
+    /// Projects `lighting` (one RGB value per matrix column, in the transport's basis) onto
     /// every cluster mean and basis vector.
-    pub fn project_lighting(&self, lighting: &[[f32; 3]]) -> Result<ProjectedLighting, PcaError> {
+    pub fn project_lighting(&self, lighting: &Lighting) -> Result<ProjectedLighting> {
         if lighting.len() != self.cols {
-            return Err(PcaError::LightingLength { found: lighting.len(), expected: self.cols });
+            return Err(ModelError::LightingLength { found: lighting.len(), expected: self.cols });
         }
         let means = (0..self.clusters).into_par_iter().map(|k| dot_rgb(self.mean(k), lighting)).collect();
         let bases = (0..self.clusters * self.max_rank)
@@ -61,9 +64,9 @@ impl PcaModel {
     /// RGB of every output under the projected lighting. With 3 channels, row `3o + c` gives
     /// channel c of output o (lit by the lighting's channel c); with 1 channel, row o gives all
     /// three channels of output o. `out.len()` must be [`PcaModel::outputs`].
-    pub fn relight_into(&self, p: &ProjectedLighting, out: &mut [[f32; 3]]) -> Result<(), PcaError> {
+    pub fn relight_into(&self, p: &ProjectedLighting, out: &mut [[f32; 3]]) -> Result<()> {
         if out.len() != self.outputs() {
-            return Err(PcaError::OutputLength { found: out.len(), expected: self.outputs() });
+            return Err(ModelError::OutputLength { found: out.len(), expected: self.outputs() });
         }
         let r = self.max_rank;
         // Row `row` under the lighting's channels `lit` (all three for grey rows, one for RGB).
@@ -93,7 +96,7 @@ impl PcaModel {
     }
 
     /// [`PcaModel::project_lighting`] then [`PcaModel::relight_into`].
-    pub fn relight(&self, lighting: &[[f32; 3]]) -> Result<Vec<[f32; 3]>, PcaError> {
+    pub fn relight(&self, lighting: &Lighting) -> Result<Vec<[f32; 3]>> {
         let p = self.project_lighting(lighting)?;
         let mut out = vec![[0.0; 3]; self.outputs()];
         self.relight_into(&p, &mut out)?;

@@ -8,8 +8,8 @@
 //! walks its K columns, and accumulates that block's outputs in f64. The result does not
 //! depend on the thread count.
 
-use crate::lighting::SparseLighting;
-use crate::EncodeError;
+use crate::error::{ModelError, Result};
+use crate::wavelet::terms::SparseLighting;
 use formats::npz::CsrMatrix;
 use rayon::prelude::*;
 
@@ -39,12 +39,9 @@ pub struct ColumnBlocks {
 impl ColumnBlocks {
     /// Re-lays a CSR transport whose row `output·channels + c` is channel c of an output
     /// (`channels` 3), or whose single row per output serves all three channels (`channels` 1).
-    pub fn from_csr(csr: &CsrMatrix, channels: usize) -> Result<ColumnBlocks, EncodeError> {
+    pub fn from_csr(csr: &CsrMatrix, channels: usize) -> Result<ColumnBlocks> {
         if !(channels == 1 || channels == 3) || csr.rows % channels != 0 {
-            return Err(EncodeError::Parameter(format!(
-                "{} rows cannot be {channels}-channel outputs (channels must be 1 or 3 and divide the rows)",
-                csr.rows
-            )));
+            return Err(ModelError::RowChannels { rows: csr.rows, channels });
         }
         let blocks = (0..csr.rows.div_ceil(BLOCK_ROWS))
             .into_par_iter()
@@ -90,7 +87,7 @@ impl ColumnBlocks {
         self.blocks.iter().map(|b| b.data.len()).sum()
     }
 
-    /// ‖T·ⱼ‖ for every column j (for [`crate::lighting::TermRanking::Transport`]).
+    /// ‖T·ⱼ‖ for every column j (for [`crate::wavelet::TermRanking::Transport`]).
     pub fn column_norms(&self) -> Vec<f64> {
         let mut energy = vec![0.0f64; self.cols];
         for b in &self.blocks {
@@ -104,12 +101,12 @@ impl ColumnBlocks {
 
     /// B = T̂·L̂ into `out` (one RGB value per output), in parallel over row blocks in the
     /// current rayon pool. Cost Σⱼ nnz(T̂·ⱼ) over the kept terms j.
-    pub fn relight(&self, lighting: &SparseLighting, out: &mut [[f32; 3]]) -> Result<(), EncodeError> {
+    pub fn relight(&self, lighting: &SparseLighting, out: &mut [[f32; 3]]) -> Result<()> {
         if out.len() != self.outputs() {
-            return Err(EncodeError::Parameter(format!("{} outputs for a {}-output transport", out.len(), self.outputs())));
+            return Err(ModelError::OutputLength { found: out.len(), expected: self.outputs() });
         }
         if let Some(&j) = lighting.indices.iter().find(|&&j| j as usize >= self.cols) {
-            return Err(EncodeError::Parameter(format!("lighting term {j} beyond the {} columns", self.cols)));
+            return Err(ModelError::LightingTerm { term: j, cols: self.cols });
         }
         let per_block = BLOCK_ROWS / self.channels;
         let channels = self.channels;

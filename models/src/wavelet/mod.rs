@@ -1,12 +1,12 @@
 //! Haar-wavelet transport: all-frequency relighting by a sparse × sparse product (Ng,
 //! Ramamoorthi and Hanrahan 2003, §4–5).
 //!
-//! The model is a `haar:R` CSR matrix from `wavelet-encode` (each `cube:R` transport row in
-//! the orthonormal per-face Haar basis, only its significant coefficients kept). Per frame the
-//! lighting arrives in the same basis ([`crate::lighting`]: cube filter, then the Haar
-//! transform); the model keeps its K highest-ranked terms ([`wavelet_encode::select_terms`],
-//! the "non-linear wavelet lighting approximation" of §5) and walks only those K columns of
-//! the transport ([`wavelet_encode::ColumnBlocks`]: row blocks stored by columns, parallel
+//! The model is a `haar:R` CSR matrix from `wavelet-encode` ([`formats::schema::wavelet`]:
+//! each `cube:R` transport row in the orthonormal per-face Haar basis, only its significant
+//! coefficients kept). Per frame the lighting arrives in the same basis ([`crate::lighting`]:
+//! cube filter, then the Haar transform); the model keeps its K highest-ranked terms
+//! ([`select_terms`], the "non-linear wavelet lighting approximation" of §5) and walks only
+//! those K columns of the transport ([`ColumnBlocks`]: row blocks stored by columns, parallel
 //! over blocks, f64 accumulation), so a frame costs Σⱼ nnz(T̂·ⱼ) over the kept terms, not
 //! nnz(T̂).
 //!
@@ -14,13 +14,21 @@
 //! or by ‖Lⱼ‖·‖T̂·ⱼ‖ (transport: the Cauchy–Schwarz bound on the term's contribution to the
 //! image, Ng 2003's transport-weighted choice); with every term kept the product is T·L
 //! exactly (Parseval), which the tests pin against the dense model.
+//!
+//! - [`terms`]: the ranking and choice of the K terms ([`TermRanking`], [`SparseLighting`]);
+//! - [`blocks`]: the blocked-CSC layout and its product ([`ColumnBlocks`]).
 
-use super::{ModelKind, ModelLayout, TransportModel};
-use crate::error::{RelightError, Result};
+pub mod blocks;
+pub mod terms;
+
+pub use blocks::ColumnBlocks;
+pub use terms::{select_terms, SparseLighting, TermRanking};
+
+use crate::error::{ModelError, Result};
 use crate::lighting::Lighting;
+use crate::model::{ModelKind, ModelLayout, TransportModel};
 use formats::basis::Basis;
 use formats::npz::CsrMatrix;
-use wavelet_encode::{select_terms, ColumnBlocks, HaarLighting, TermRanking};
 
 /// How a frame's lighting terms are ranked (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,7 +68,7 @@ impl WaveletTransport {
         let Basis::Haar { resolution } = layout.basis else { unreachable!("checked above") };
         layout.check_shape(csr.rows, csr.cols)?;
         if terms.count == Some(0) {
-            return Err(RelightError::Terms(0));
+            return Err(ModelError::Terms(0));
         }
         let blocks = ColumnBlocks::from_csr(csr, layout.channels)?;
         let ranking = match terms.rule {
@@ -84,9 +92,7 @@ impl TransportModel for WaveletTransport {
 
     fn synthesize(&self, lighting: &Lighting, out: &mut [[f32; 3]]) {
         assert_eq!(lighting.basis(), self.layout.basis, "lighting and model bases differ");
-        let Basis::Haar { resolution } = self.layout.basis else { unreachable!("checked in new") };
-        let coefficients = HaarLighting { resolution, coeffs: (0..lighting.len()).map(|j| lighting.rgb(j)).collect() };
-        let kept = select_terms(&coefficients, self.terms.count.unwrap_or(usize::MAX), &self.ranking)
+        let kept = select_terms(lighting, self.terms.count.unwrap_or(usize::MAX), &self.ranking)
             .expect("ranking weights sized for this basis in new");
         self.blocks.relight(&kept, out).expect("one output slot per model output, terms within the columns");
     }

@@ -1,4 +1,4 @@
-//! Lighting in the `haar:R` basis and the choice of its K relit terms (Ng, Ramamoorthi,
+//! The choice of the K relit terms of `haar:R` lighting (Ng, Ramamoorthi,
 //! Hanrahan 2003, §5: "non-linear wavelet lighting approximation").
 //!
 //! Relighting is B = Σⱼ Tⱼ Lⱼ over the K kept lighting coefficients j. Which K to keep:
@@ -13,53 +13,10 @@
 //!
 //! One index set serves all three colour channels, so the product walks each column once.
 
-use formats::cubemap::CubeMap;
-use formats::haar::{forward_cube, inverse_cube, support_solid_angles, HaarScratch};
-use formats::npy::NpyArray;
-
-/// RGB lighting coefficients in the `haar:R` order (6R² of them).
-#[derive(Clone, Debug, PartialEq)]
-pub struct HaarLighting {
-    pub resolution: usize,
-    pub coeffs: Vec<[f32; 3]>,
-}
-
-/// Applies a cube transform to each colour channel in f64.
-fn per_channel(texels: &[[f32; 3]], mut transform: impl FnMut(&[f64], &mut [f64])) -> Vec<[f32; 3]> {
-    let mut out = vec![[0.0f32; 3]; texels.len()];
-    let mut src = vec![0.0f64; texels.len()];
-    let mut dst = vec![0.0f64; texels.len()];
-    for c in 0..3 {
-        for (s, t) in src.iter_mut().zip(texels) {
-            *s = t[c] as f64;
-        }
-        transform(&src, &mut dst);
-        for (o, d) in out.iter_mut().zip(&dst) {
-            o[c] = *d as f32;
-        }
-    }
-    out
-}
-
-impl HaarLighting {
-    /// Projects a cube map (texel radiance) onto `haar:R`: the lighting vector of a `cube:R`
-    /// transport, transformed exactly like its rows.
-    pub fn from_cube(cube: &CubeMap) -> HaarLighting {
-        let mut scratch = HaarScratch::new();
-        let coeffs = per_channel(&cube.texels, |s, d| forward_cube(s, d, &mut scratch));
-        HaarLighting { resolution: cube.resolution, coeffs }
-    }
-    /// The cube map these coefficients synthesise (the inverse transform).
-    pub fn to_cube(&self) -> CubeMap {
-        let mut scratch = HaarScratch::new();
-        let texels = per_channel(&self.coeffs, |s, d| inverse_cube(s, d, &mut scratch));
-        CubeMap { resolution: self.resolution, texels }
-    }
-    /// The coefficient table as a float32 array of shape (6R², 3).
-    pub fn to_array(&self) -> NpyArray<f32> {
-        NpyArray { shape: vec![self.coeffs.len(), 3], data: self.coeffs.iter().flatten().copied().collect() }
-    }
-}
+use crate::error::{ModelError, Result};
+use crate::lighting::Lighting;
+use formats::basis::Basis;
+use formats::haar::support_solid_angles;
 
 /// How lighting terms are ranked (see the module docs).
 #[derive(Clone, Debug, PartialEq)]
@@ -104,31 +61,28 @@ impl SparseLighting {
     pub fn is_empty(&self) -> bool {
         self.indices.is_empty()
     }
-    /// The dense coefficient vector (zeros where no term was kept).
-    pub fn to_dense(&self, resolution: usize) -> HaarLighting {
-        let mut coeffs = vec![[0.0; 3]; 6 * resolution * resolution];
+    /// The dense `haar:R` lighting (zeros where no term was kept).
+    pub fn to_dense(&self, resolution: usize) -> Lighting {
+        let mut channels: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; 6 * resolution * resolution]);
         for (&j, v) in self.indices.iter().zip(&self.values) {
-            coeffs[j as usize] = *v;
+            for c in 0..3 {
+                channels[c][j as usize] = v[c];
+            }
         }
-        HaarLighting { resolution, coeffs }
+        Lighting::from_channels(Basis::Haar { resolution }, channels)
     }
 }
 
 /// Keeps the K highest-ranked non-zero terms of `lighting` (all of them when K exceeds their
 /// number). Ties go to the lower index, so the choice is deterministic.
-pub fn select_terms(lighting: &HaarLighting, k: usize, ranking: &TermRanking) -> Result<SparseLighting, crate::EncodeError> {
+pub fn select_terms(lighting: &Lighting, k: usize, ranking: &TermRanking) -> Result<SparseLighting> {
     if let TermRanking::Area(w) | TermRanking::Transport(w) = ranking {
-        if w.len() != lighting.coeffs.len() {
-            return Err(crate::EncodeError::Parameter(format!(
-                "{} ranking weights for {} lighting coefficients",
-                w.len(),
-                lighting.coeffs.len()
-            )));
+        if w.len() != lighting.len() {
+            return Err(ModelError::RankingWeights { weights: w.len(), coefficients: lighting.len() });
         }
     }
     let mut ranked: Vec<(f64, u32)> = lighting
-        .coeffs
-        .iter()
+        .iter_rgb()
         .enumerate()
         .filter(|(_, v)| v.iter().any(|&c| c != 0.0))
         .map(|(j, v)| {
@@ -143,6 +97,6 @@ pub fn select_terms(lighting: &HaarLighting, k: usize, ranking: &TermRanking) ->
     }
     let mut indices: Vec<u32> = ranked.into_iter().map(|(_, j)| j).collect();
     indices.sort_unstable();
-    let values = indices.iter().map(|&j| lighting.coeffs[j as usize]).collect();
+    let values = indices.iter().map(|&j| lighting.rgb(j as usize)).collect();
     Ok(SparseLighting { indices, values })
 }

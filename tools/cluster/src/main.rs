@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
 use cluster::{kmeans, Init, KMeansConfig, KMeansResult, Points, Progress, StopRule};
 use formats::npy::{self, NpyArray};
-use formats::sidecar::{self, Sidecar};
+use formats::sidecar::{self, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -188,8 +188,8 @@ fn write_outputs(args: &Args, source: &Sidecar, r: &KMeansResult, threads: usize
         "threads": threads,
         "seconds": seconds[1],
     });
-    let make_sidecar = |kind: &str, shape: Option<[usize; 2]>| Sidecar {
-        kind: kind.into(),
+    let make_sidecar = |kind: SidecarKind, shape: Option<[usize; 2]>| Sidecar {
+        kind,
         shape,
         parameters: parameters.as_object().cloned().unwrap_or_default(),
         statistics: statistics.as_object().cloned().unwrap_or_default(),
@@ -200,7 +200,7 @@ fn write_outputs(args: &Args, source: &Sidecar, r: &KMeansResult, threads: usize
 
     let centroids_path = beside(&args.output, ".centroids.npy");
     npy::write_array(&centroids_path, &NpyArray { shape: vec![r.k, r.cols], data: r.centroids.clone() })?;
-    sidecar::write(&sidecar::sidecar_path(&centroids_path), &make_sidecar("cluster-centroids", Some([r.k, r.cols])))?;
+    sidecar::write(&sidecar::sidecar_path(&centroids_path), &make_sidecar(SidecarKind::ClusterCentroids, Some([r.k, r.cols])))?;
 
     let report = json!({
         "tool": created_by,
@@ -225,7 +225,7 @@ fn write_outputs(args: &Args, source: &Sidecar, r: &KMeansResult, threads: usize
     bytes.push(b'\n');
     formats::atomic::write_atomic(&report_path, &bytes)?;
 
-    sidecar::write(&sidecar::sidecar_path(&args.output), &make_sidecar("cluster-labels", None))?;
+    sidecar::write(&sidecar::sidecar_path(&args.output), &make_sidecar(SidecarKind::ClusterLabels, None))?;
     let labels: Vec<i32> = r.labels.iter().map(|&l| l as i32).collect();
     npy::write_array(&args.output, &NpyArray { shape: vec![labels.len()], data: labels })?;
     Ok(())

@@ -2,7 +2,7 @@
 
 use formats::basis::Basis;
 use formats::npy::{self, DenseMatrix};
-use formats::sidecar::{self, RowMeaning, Sidecar};
+use formats::sidecar::{self, RowMeaning, Sidecar, SidecarKind};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -18,7 +18,7 @@ fn write_input(dir: &Path, m: &DenseMatrix) -> PathBuf {
     let path = dir.join("T.npy");
     npy::write_matrix(&path, m).unwrap();
     let sc = Sidecar {
-        kind: "transport".into(),
+        kind: SidecarKind::Transport,
         basis: Some(Basis::Sh { order: 2 }),
         rows: Some(RowMeaning::Vertices { count: m.rows }),
         channels: 1,

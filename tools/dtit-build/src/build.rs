@@ -20,14 +20,14 @@
 //! so memory is one dense row per thread plus the compressed matrices. Rows depend only on the
 //! seed, never on the schedule: the result is the same at any thread count.
 
-use crate::compress::{CsrBuilder, Keep, RowCompressor, SparseRow};
+use crate::compress::{validate_keep, RowCompressor};
 use crate::error::{DtitError, Result};
 use crate::gathers::{self, Gathers};
 use crate::kernel::accumulate_row;
-use crate::model::DtitModel;
-use crate::view::{trace_view, ViewSamples};
 use formats::npz::CsrMatrix;
 use formats::scene::{Camera, Scene};
+use formats::sparse::{CsrBuilder, KeepRule, SparseRow};
+use models::dtit::{trace_view, DtitModel, ViewSamples};
 use rayon::prelude::*;
 use std::time::Instant;
 use trace::SceneAccel;
@@ -48,7 +48,7 @@ pub struct BuildOptions {
     /// Light bounces carried by the model: 1 = the final gather only, B > 1 adds B − 1 bounces
     /// between gathers.
     pub bounces: usize,
-    pub keep: Keep,
+    pub keep: KeepRule,
     pub seed: u64,
 }
 
@@ -56,7 +56,7 @@ impl BuildOptions {
     /// Checks every parameter and that the scene has the camera and a punctual light.
     pub fn validate<'s>(&self, scene: &'s Scene) -> Result<&'s Camera> {
         gathers::square_side(self.gathers)?;
-        self.keep.validate()?;
+        validate_keep(self.keep)?;
         if self.bounces == 0 {
             return Err(DtitError::Parameter("--bounces 0: give at least 1 (1 = one indirect bounce, the final gather)".into()));
         }
@@ -149,7 +149,8 @@ pub fn build(
     stats.rays = accel.rays_cast() - rays_before;
 
     let pixel_albedo = pixel_albedo(scene, accel, &view, options.transfer_samples);
-    let model = DtitModel::new(scene, view, pixel_albedo, &gathers, final_gather, bounce, options.bounces);
+    let model =
+        DtitModel::new(scene.content_hash.clone(), view, pixel_albedo, gathers.stored(), final_gather, bounce, options.bounces);
     Ok((model, stats))
 }
 
@@ -184,7 +185,7 @@ fn final_gather_matrix(
     view: &ViewSamples,
     transfer_samples: usize,
     gathers: &Gathers,
-    keep: Keep,
+    keep: KeepRule,
     progress: &mut dyn FnMut(usize),
 ) -> CsrMatrix {
     let weight = 1.0 / transfer_samples as f64;
@@ -198,7 +199,7 @@ fn final_gather_matrix(
 
 /// K: one row per gather, the kernel from every gather (its own stratum too, which lights it
 /// only where the stratum spans a crease).
-fn bounce_matrix(accel: &SceneAccel, gathers: &Gathers, keep: Keep, progress: &mut dyn FnMut(usize)) -> CsrMatrix {
+fn bounce_matrix(accel: &SceneAccel, gathers: &Gathers, keep: KeepRule, progress: &mut dyn FnMut(usize)) -> CsrMatrix {
     compressed_rows(gathers.len(), gathers.len(), keep, progress, |g, row| {
         accumulate_row(accel, &gathers.points[g], gathers, 1.0, row);
     })
@@ -221,7 +222,7 @@ fn cap_row_sum(row: &mut [f64]) {
 fn compressed_rows(
     rows: usize,
     cols: usize,
-    keep: Keep,
+    keep: KeepRule,
     progress: &mut dyn FnMut(usize),
     fill: impl Fn(usize, &mut [f64]) + Sync,
 ) -> CsrMatrix {

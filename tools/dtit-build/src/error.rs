@@ -1,5 +1,5 @@
-//! Errors of the DTIT precompute and relighting. Request errors are found before a ray is
-//! cast or a byte is written; model errors name the file and what is wrong with it.
+//! Errors of the DTIT precompute. Request errors are found before a ray is cast or a byte is
+//! written; model errors name the file and what is wrong with it.
 
 use std::path::PathBuf;
 
@@ -22,16 +22,7 @@ pub enum DtitError {
     /// A file that cannot be read or written, or that is not what it should be.
     #[error(transparent)]
     Format(#[from] formats::FormatError),
-    /// A model file whose members disagree with each other or with the scene.
-    #[error("{path}: {what}")]
-    Model { path: PathBuf, what: String },
-    /// A LIGHTS.json that is not a valid list of lights (or of per-frame lists).
-    #[error("{path}: {what}")]
-    Lights { path: PathBuf, what: String },
-}
-
-impl DtitError {
-    pub(crate) fn model(path: impl Into<PathBuf>, what: impl Into<String>) -> Self {
-        DtitError::Model { path: path.into(), what: what.into() }
-    }
+    /// What the model refuses (the view samples' parameters, a model that does not fit).
+    #[error(transparent)]
+    Model(#[from] models::ModelError),
 }

@@ -28,8 +28,8 @@
 //! [`formats::haar::forward_face`]).
 
 use crate::error::{DtitError, Result};
-use crate::samples::SurfaceLocation;
 use formats::scene::Scene;
+use models::dtit::{StoredGathers, SurfaceLocation};
 use trace::sampling::Rng;
 use glam::DVec3;
 use trace::{Hit, SceneAccel, SurfacePoint};
@@ -77,14 +77,23 @@ impl Gathers {
     pub fn patch(&self, g: usize) -> &[PatchPiece] {
         &self.pieces[self.patch_start[g] as usize..self.patch_start[g + 1] as usize]
     }
+
+    /// What a model stores of the gathers: locations, the points for inspection, the area.
+    pub fn stored(&self) -> StoredGathers {
+        StoredGathers {
+            side: self.side,
+            locations: self.locations.clone(),
+            positions: self.points.iter().map(|p| p.position.to_array()).collect(),
+            normals: self.points.iter().map(|p| p.shading_normal.to_array()).collect(),
+            albedo: self.points.iter().map(|p| p.albedo).collect(),
+            area: self.area,
+        }
+    }
 }
 
 /// The side √N of a gather square, or an error unless N is a power of four.
 pub fn square_side(count: usize) -> Result<usize> {
-    if count == 0 || !count.is_power_of_two() || count.trailing_zeros() % 2 != 0 {
-        return Err(DtitError::GatherCount(count));
-    }
-    Ok(1 << (count.trailing_zeros() / 2))
+    formats::schema::dtit::gather_square_side(count).ok_or(DtitError::GatherCount(count))
 }
 
 /// Places `count` gathers (a power of four) on the scene and orders them on the square.

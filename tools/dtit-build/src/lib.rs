@@ -12,31 +12,39 @@
 //! - [`gathers`]: N = 4ᴸ area-uniform stratified gathers, ordered by a k-d tree over position
 //!   and normal and laid out in Morton order on a √N × √N square, so the 2-D Haar transform
 //!   of [`formats::haar`] compresses rows;
-//! - [`view`]: the camera's view samples (sub-pixel jittered first hits);
 //! - [`kernel`]: the gather → receiver form factor with visibility: exact (Lambert's
 //!   polygon formula over the gather's stratum) where the stratum is near the receiver, the
 //!   unbiased point form A·cos·cos′/(πr²) elsewhere;
-//! - [`compress`]: per-row Haar transform and top-K / energy selection into CSR;
-//! - [`build`]: the precompute (F, and K for multiple bounces), parallel and streamed;
-//! - [`model`]: [`DtitModel`] and its `.npz` file (F in scipy's CSR layout);
-//! - [`transfer`]: the per-frame transfer, compact matrices and the coarse bounce solver;
-//! - [`relight`]: per-frame relighting, [`DtitModel::bind`] → [`DtitRelighter::relight`] →
-//!   [`DtitFrame`] (direct, indirect, total, timings);
-//! - [`lights_file`]: LIGHTS.json (one frame or per-frame lists of point/spot lights).
+//! - [`compress`]: per-row Haar transform and top-K / energy selection
+//!   ([`formats::sparse`]) into CSR;
+//! - [`build`]: the precompute (F, and K for multiple bounces), parallel and streamed, into a
+//!   [`DtitModel`].
 //!
-//! Direct lighting itself is [`trace::lights`], shared with relight and mc-render.
+//! What the precompute writes is read by [`models::dtit`]: the model and its `.npz`
+//! ([`formats::schema::dtit`]), the view samples ([`models::dtit::view`]), the per-frame
+//! transfer and relighting ([`DtitModel::bind`] → [`models::dtit::DtitRelighter::relight`]);
+//! LIGHTS.json is [`formats::lights`]. Direct lighting itself is [`trace::lights`], shared with
+//! relight and mc-render.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! use dtit_build::{read_lights, DtitModel};
+//! use dtit_build::{build, BuildOptions};
+//! use formats::sparse::KeepRule;
 //! let scene = formats::scene::Scene::load("assets/cornell/cornell_box.gltf".as_ref())?;
 //! let accel = trace::SceneAccel::build(&scene);
-//! let model = DtitModel::load("dtit.npz".as_ref())?;
-//! let relighter = model.bind(&scene, &accel)?;
-//! for lights in read_lights("LIGHTS.json".as_ref())? {
-//!     let frame = relighter.relight(&lights);
-//!     println!("{:.1} ms", frame.timings.total_ms());
-//! }
+//! let options = BuildOptions {
+//!     camera: 0,
+//!     width: 64,
+//!     height: 64,
+//!     pixel_samples: 4,
+//!     transfer_samples: 1,
+//!     gathers: 1024,
+//!     bounces: 2,
+//!     keep: KeepRule::Top(64),
+//!     seed: 0,
+//! };
+//! let (model, _statistics) = build(&scene, &accel, &options, |_rows| {})?;
+//! model.save("dtit.npz".as_ref())?;
 //! # Ok(()) }
 //! ```
 
@@ -45,17 +53,8 @@ pub mod compress;
 pub mod error;
 pub mod gathers;
 pub mod kernel;
-pub mod model;
-pub mod relight;
-pub mod samples;
-pub mod transfer;
-pub mod view;
 
 pub use build::{build, BuildOptions, BuildStatistics};
-pub use compress::Keep;
 pub use error::{DtitError, Result};
-pub use formats::lights::{parse_lights, read_lights};
-pub use model::DtitModel;
-pub use relight::{DtitFrame, DtitRelighter, FrameTimings, ShadowAccel, ViewVisibility};
-pub use samples::SurfaceLocation;
-pub use transfer::BounceSolver;
+pub use formats::sparse::KeepRule;
+pub use models::dtit::DtitModel;

@@ -5,9 +5,9 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Parser};
-use dtit_build::{BuildOptions, BuildStatistics, DtitModel, Keep};
+use dtit_build::{BuildOptions, BuildStatistics, DtitModel, KeepRule};
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{json, Map};
 use std::path::PathBuf;
@@ -112,8 +112,8 @@ fn run(args: &Args) -> Result<()> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     let keep = match (args.keep_top, args.keep_energy) {
-        (Some(k), None) => Keep::Top(k),
-        (None, Some(f)) => Keep::Energy(f),
+        (Some(k), None) => KeepRule::Top(k),
+        (None, Some(f)) => KeepRule::Energy(f),
         _ => bail!("give exactly one of --keep-top and --keep-energy"),
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("starting worker threads")?;
@@ -205,10 +205,8 @@ fn make_sidecar(
     let absolute = std::path::absolute(&args.scene).unwrap_or_else(|_| args.scene.clone());
     let pixels = options.width * options.height;
     let mut parameters = Map::new();
-    let keep = match options.keep {
-        Keep::Top(k) => json!({ "top": k }),
-        Keep::Energy(f) => json!({ "energy": f }),
-    };
+    // {"top": K} or {"energy": F}.
+    let keep = serde_json::to_value(options.keep)?;
     for (key, value) in [
         ("gathers", json!(options.gathers)),
         ("gather_square_side", json!(model.gather_side)),
@@ -241,7 +239,7 @@ fn make_sidecar(
         statistics.insert(key.into(), value);
     }
     Ok(Sidecar {
-        kind: "dtit".into(),
+        kind: SidecarKind::Dtit,
         basis: None,
         rows: Some(RowMeaning::Pixels {
             width: options.width,

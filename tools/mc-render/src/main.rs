@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use formats::envmap::LatLongMap;
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use formats::scene::PunctualLight;
 use mc_render::{render, Environment, Lighting, MaxDepth, RenderSettings};
@@ -148,7 +148,7 @@ fn run(cli: &Cli) -> Result<()> {
     statistics.insert("rays_per_second".into(), json!(rays as f64 / seconds.max(1e-9)));
     statistics.insert("threads".into(), json!(threads));
     let sidecar = Sidecar {
-        kind: "image".into(),
+        kind: SidecarKind::Image,
         basis: None,
         rows: Some(RowMeaning::Pixels {
             width: cli.width,

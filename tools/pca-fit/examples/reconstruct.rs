@@ -10,7 +10,7 @@
 
 use anyhow::{bail, Context, Result};
 use formats::npy;
-use formats::sidecar::{self, Sidecar};
+use formats::sidecar::{self, Sidecar, SidecarKind};
 use pca_fit::PcaModel;
 use std::path::PathBuf;
 
@@ -30,13 +30,13 @@ fn run() -> Result<()> {
     let model = PcaModel::read(&model_path)?;
     let model_sidecar = sidecar::read(&sidecar::sidecar_path(&model_path)).context("reading the model's sidecar")?;
     if model_sidecar.kind != "pca-model" {
-        bail!("{}: sidecar kind is {:?}, expected \"pca-model\"", model_path.display(), model_sidecar.kind);
+        bail!("{}: sidecar kind is '{}', expected 'pca-model'", model_path.display(), model_sidecar.kind);
     }
     let dense = model.reconstruct_dense();
     let mut parameters = serde_json::Map::new();
     parameters.insert("reconstructed_from".into(), serde_json::json!(model_path));
     let sc = Sidecar {
-        kind: "transport".into(),
+        kind: SidecarKind::Transport,
         shape: Some([dense.rows, dense.cols]),
         parameters,
         statistics: Default::default(),

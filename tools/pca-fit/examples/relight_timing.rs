@@ -3,10 +3,13 @@
 //!
 //!     cargo run --release -p pca-fit --example relight_timing -- MODEL.npz [FRAMES] [THREADS]
 //!
+//! The lighting's basis is the one MODEL.npz.json records.
+//!
 //! Each frame gets a different lighting vector (the values do not change the cost); prints the
 //! median and min–max ms/frame of the projection, the per-row synthesis and their sum.
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
+use models::Lighting;
 use pca_fit::PcaModel;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -24,12 +27,14 @@ fn run() -> Result<()> {
     let frames: usize = args.get(1).map_or(Ok(32), |s| s.parse())?;
     let threads: usize = args.get(2).map_or(Ok(0), |s| s.parse())?;
     let model = PcaModel::read(&path)?;
+    let basis = formats::sidecar::read_for(&path, None)?.basis.context("the model's sidecar records no basis")?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let mut out = vec![[0.0f32; 3]; model.outputs()];
     let (mut project, mut synth) = (Vec::new(), Vec::new());
     for f in 0..frames {
         let lighting: Vec<[f32; 3]> =
             (0..model.cols).map(|j| [((j + f) % 7) as f32 * 0.1, ((j * 3 + f) % 5) as f32 * 0.1, 0.3]).collect();
+        let lighting = Lighting::from_rgb(basis, &lighting);
         pool.install(|| -> Result<()> {
             let t = Instant::now();
             let p = model.project_lighting(&lighting)?;

@@ -1,7 +1,5 @@
 //! Typed errors of the PCA library. The CLI adds the input file names.
 
-use std::path::PathBuf;
-
 #[derive(Debug, thiserror::Error)]
 pub enum PcaError {
     #[error("the matrix has no rows or no columns ({rows}×{cols})")]
@@ -24,14 +22,8 @@ pub enum PcaError {
     BadTolerance(f64),
     #[error("{rows} rows are not a whole number of outputs with {channels} channels")]
     Channels { rows: usize, channels: usize },
-    #[error("lighting has {found} coefficients, the model has {expected} columns")]
-    LightingLength { found: usize, expected: usize },
-    #[error("output buffer holds {found} outputs, the model has {expected}")]
-    OutputLength { found: usize, expected: usize },
     #[error("the SVD of cluster {cluster} did not converge")]
     SvdFailed { cluster: usize },
-    #[error("{path}: not a pca-fit model: {what}")]
-    BadModel { path: PathBuf, what: String },
     #[error(transparent)]
     Format(#[from] formats::FormatError),
 }

@@ -10,36 +10,12 @@
 //! `--rank R` keeps R, and `--energy E` keeps the ranks the static fit chose.
 
 use crate::subspace::{fit_subspace, RankRule, Subspace};
-use crate::{PcaError, PcaModel};
+use crate::PcaError;
+use models::pca::{Mode, PcaModel};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use formats::npy::DenseMatrix;
 use rayon::prelude::*;
-
-/// What is fitted.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Mode {
-    /// One global truncated SVD, no centring.
-    Svd,
-    /// One global PCA (mean-centred).
-    Pca,
-    /// Clustered PCA: per cluster a mean and R components.
-    Cpca,
-}
-
-impl Mode {
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Svd => "svd",
-            Mode::Pca => "pca",
-            Mode::Cpca => "cpca",
-        }
-    }
-    pub fn from_name(s: &str) -> Option<Mode> {
-        [Mode::Svd, Mode::Pca, Mode::Cpca].into_iter().find(|m| m.name() == s)
-    }
-}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct FitConfig {

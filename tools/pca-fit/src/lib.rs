@@ -12,8 +12,9 @@
 //!   cluster gets its own mean and r components — *static* CPCA — and optionally the
 //!   clustering is refined by reconstruction error — *iterative* CPCA ([`fit`]).
 //!
-//! The result is a [`PcaModel`]: `.npz` layout in [`model`], relighting straight from it in
-//! [`relight`] (each row costs R multiply-adds per frame once the lighting is projected).
+//! The result is a [`PcaModel`] ([`models::pca`]): its `.npz` layout is
+//! [`formats::schema::pca`], relighting straight from it [`models::pca::relight`] (each row
+//! costs R multiply-adds per frame once the lighting is projected).
 //!
 //! ```
 //! use formats::npy::DenseMatrix;
@@ -28,12 +29,9 @@
 
 pub mod error;
 pub mod fit;
-pub mod model;
-pub mod relight;
 pub mod subspace;
 
 pub use error::PcaError;
-pub use fit::{fit, FitConfig, FitResult, Mode};
-pub use model::PcaModel;
-pub use relight::ProjectedLighting;
+pub use fit::{fit, FitConfig, FitResult};
+pub use models::pca::{Mode, PcaModel};
 pub use subspace::RankRule;

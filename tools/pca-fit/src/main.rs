@@ -3,7 +3,7 @@
 use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
 use formats::npy;
-use formats::sidecar::{self, Sidecar};
+use formats::sidecar::{self, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use pca_fit::{fit, FitConfig, FitResult, Mode, RankRule};
 use serde_json::json;
@@ -162,7 +162,7 @@ fn write_outputs(
     args: &Args,
     source: &Sidecar,
     r: &FitResult,
-    errors: &[pca_fit::model::ClusterError],
+    errors: &[models::pca::ClusterError],
     relative: f64,
     total_norm: f64,
     threads: usize,
@@ -229,7 +229,7 @@ fn write_outputs(
     formats::atomic::write_atomic(&report_path, &bytes)?;
 
     let sc = Sidecar {
-        kind: "pca-model".into(),
+        kind: SidecarKind::PcaModel,
         shape: Some([m.rows, m.cols]),
         parameters: parameters.as_object().cloned().unwrap_or_default(),
         statistics: statistics.as_object().cloned().unwrap_or_default(),

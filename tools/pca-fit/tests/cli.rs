@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use formats::basis::Basis;
 use formats::npy::{self, DenseMatrix, NpyArray};
-use formats::sidecar::{self, RowMeaning, Sidecar};
+use formats::sidecar::{self, RowMeaning, Sidecar, SidecarKind};
 use pca_fit::PcaModel;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -21,7 +21,7 @@ fn write_input(dir: &Path, m: &DenseMatrix, labels: &[i32]) -> (PathBuf, PathBuf
     let path = dir.join("T.npy");
     npy::write_matrix(&path, m).unwrap();
     let sc = Sidecar {
-        kind: "transport".into(),
+        kind: SidecarKind::Transport,
         basis: Some(Basis::Sh { order: 3 }),
         rows: Some(RowMeaning::Vertices { count: m.rows / 3 }),
         channels: 3,

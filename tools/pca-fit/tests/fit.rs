@@ -7,6 +7,8 @@ use common::*;
 use faer::{Mat, Par, Side};
 use formats::npy::DenseMatrix;
 use pca_fit::subspace::fit_subspace;
+use formats::basis::Basis;
+use models::{Lighting, ModelError};
 use pca_fit::{fit, FitConfig, Mode, PcaError, PcaModel, RankRule};
 
 fn config(mode: Mode, rank: usize) -> FitConfig {
@@ -244,17 +246,19 @@ fn relighting_the_model_equals_relighting_its_dense_reconstruction() {
     let mut g = Gauss::new(9);
     let (x, labels) = subspace_union(5, 36, 4, 25, 0.3, &mut g);
     let lighting: Vec<[f32; 3]> = (0..25).map(|_| [g.next() as f32, g.uniform() as f32, 1.0]).collect();
+    let sh5 = Lighting::from_rgb(Basis::Sh { order: 5 }, &lighting);
     for channels in [1, 3] {
         let cfg = FitConfig { channels, ..config(Mode::Cpca, 3) };
         let model = fit(&x, Some(&labels), &cfg).unwrap().model;
         let want = relight_dense(&model.reconstruct_dense(), channels, &lighting);
-        let got = model.relight(&lighting).unwrap();
+        let got = model.relight(&sh5).unwrap();
         let scale = want.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
         let worst = got.iter().flatten().zip(want.iter().flatten()).fold(0.0f64, |m, (&a, &b)| m.max((a as f64 - b).abs()));
         assert!(worst <= 1e-5 * scale, "channels {channels}: max difference {worst:e} of {scale:e}");
     }
     let model = fit(&x, Some(&labels), &config(Mode::Cpca, 3)).unwrap().model;
-    assert!(matches!(model.relight(&lighting[..24]), Err(PcaError::LightingLength { found: 24, expected: 25 })));
+    let sh4 = Lighting::from_rgb(Basis::Sh { order: 4 }, &lighting[..16]);
+    assert!(matches!(model.relight(&sh4), Err(ModelError::LightingLength { found: 16, expected: 25 })));
 }
 
 #[test]

@@ -8,7 +8,7 @@ use clap::{Parser, ValueEnum};
 use formats::basis::Basis;
 use formats::npy::MatrixWriter;
 use formats::scene::Scene;
-use formats::sidecar::{self, SceneRef, Sidecar};
+use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use raytrace_transport::{
     BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, Plan, RowSpec, Statistics, TransportSpec,
@@ -313,7 +313,7 @@ fn describe(args: &Args, scene: &Scene, plan: &Plan, threads: usize) -> Result<S
     parameters.insert("threads".into(), json!(threads));
     parameters.insert("chunk_outputs".into(), json!(plan.chunk_outputs()));
     Ok(Sidecar {
-        kind: "transport".into(),
+        kind: SidecarKind::Transport,
         basis: Some(spec.basis),
         rows: Some(plan.row_meaning()),
         channels: plan.channels(),

@@ -3,7 +3,7 @@
 //!
 //! A DTIT model carries its own view samples, gathers and transfer matrices; the per-frame
 //! work — direct light with shadow rays at gathers and view samples, the Haar transform of the
-//! gather vector, the sparse mat-vec(s) — is [`dtit_build::DtitRelighter`]. This module adds
+//! gather vector, the sparse mat-vec(s) — is [`models::dtit::DtitRelighter`]. This module adds
 //! what `relight DTIT.npz` needs around it:
 //!
 //! - [`check_scene`]: the scene relight loaded is the one the model's sidecar records (content
@@ -18,7 +18,8 @@
 
 use crate::error::{RelightError, Result};
 use crate::timing::median_ms;
-use dtit_build::{DtitFrame, DtitModel, DtitRelighter, FrameTimings};
+use models::dtit::{DtitFrame, DtitModel, DtitRelighter, FrameTimings};
+use models::ModelError;
 use formats::scene::{PunctualLight, Scene};
 use formats::sidecar::Sidecar;
 use serde::Serialize;
@@ -28,7 +29,7 @@ use std::path::{Path, PathBuf};
 /// sidecar and the model archive agree on it. [`DtitModel::bind`] checks the archive's hash
 /// against the scene again; this gives the error in the sidecar's terms first.
 pub fn check_scene(sidecar: &Sidecar, model: &DtitModel, scene: &Scene) -> Result<()> {
-    let recorded = sidecar.scene.as_ref().ok_or(RelightError::NoSceneRef)?;
+    let recorded = sidecar.scene.as_ref().ok_or(ModelError::NoSceneRef)?;
     if recorded.content_hash != model.scene_hash {
         return Err(RelightError::DtitSidecarHash {
             sidecar: recorded.content_hash.clone(),
@@ -36,11 +37,12 @@ pub fn check_scene(sidecar: &Sidecar, model: &DtitModel, scene: &Scene) -> Resul
         });
     }
     if scene.content_hash != recorded.content_hash {
-        return Err(RelightError::SceneMismatch {
+        return Err(ModelError::SceneMismatch {
             found: scene.content_hash.clone(),
             expected: recorded.content_hash.clone(),
             recorded: recorded.path.display().to_string(),
-        });
+        }
+        .into());
     }
     Ok(())
 }

@@ -1,13 +1,14 @@
 //! `relight DTIT.npz`: the file side of relighting a direct-to-indirect transfer model (the
-//! frame logic is `relight::dtit`, the per-frame work `dtit_build`). Everything is read and
+//! frame logic is `relight::dtit`, the per-frame work `models::dtit`). Everything is read and
 //! checked before the first ray; the images are written only after every frame was relit, and
 //! a failed write removes what was written before it.
 
 use crate::Args;
 use anyhow::{Context, Result};
-use dtit_build::{read_lights, DtitModel};
+use formats::lights::read_lights;
+use models::dtit::DtitModel;
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use relight::dtit::{check_scene, describe, relight_frames, Component, DtitTimingReport, FramePlan, OutputNames};
 use relight::RelightError;
@@ -47,7 +48,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     let recorded = model_sidecar
         .scene
         .as_ref()
-        .ok_or(RelightError::NoSceneRef)
+        .ok_or(models::ModelError::NoSceneRef)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     let scene_path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&scene_path).context("loading the model's scene")?;
@@ -167,7 +168,7 @@ fn base_sidecar(
         "exposure_ev": args.exposure,
     });
     Ok(Sidecar {
-        kind: "image".into(),
+        kind: SidecarKind::Image,
         basis: None,
         rows: Some(RowMeaning::Pixels {
             width: view.width,

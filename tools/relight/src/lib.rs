@@ -3,8 +3,8 @@
 //! A transport model maps lighting, expressed in a basis over the sphere of directions, to the
 //! outgoing radiance of every output (a scene vertex, or a pixel of a fixed camera). Relighting
 //! is therefore linear: project the environment map into the model's basis once per frame
-//! ([`lighting`]), then evaluate every output as a short linear combination of the lighting
-//! coefficients ([`model`]) — precomputed radiance transfer (Sloan, Kautz and Snyder 2002, §4–5;
+//! ([`models::lighting`]), then evaluate every output as a short linear combination of the
+//! lighting coefficients ([`model`]) — precomputed radiance transfer (Sloan, Kautz and Snyder 2002, §4–5;
 //! Ng, Ramamoorthi and Hanrahan 2003, §3 for the cube-texel basis).
 //!
 //! ```text
@@ -12,25 +12,21 @@
 //! model (dense T | wavelet T̂, K terms of L | CPCA μ, b, c) ─────────────┴─ T·L ─ ×albedo ─ image
 //! ```
 //!
-//! - [`lighting`]: the environment map (rotated per frame) in the model's basis (cube texel
-//!   averages, SH, or the cube's Haar wavelets), three f32 arrays (structure of arrays).
-//! - [`model`]: the model kinds behind one trait ([`model::TransportModel`]), one [`Model`]
-//!   variant each, chosen by the sidecar's `kind`: the dense matrix (T·L), Haar-wavelet
-//!   transport (K lighting terms, sparse × sparse; Ng, Ramamoorthi and Hanrahan 2003) and
-//!   (clustered) PCA (lighting projected onto the cluster bases, R multiply-adds per row;
-//!   Sloan, Hall, Hart and Snyder 2003). [`model::ModelLayout`] holds what the rows mean
-//!   (basis, vertices or pixels, channels, albedo), read from the model's sidecar.
+//! - [`models`] (the `relume-models` crate): the lighting projections ([`Lighting`], cube
+//!   texel averages, SH or the cube's Haar wavelets) and the model kinds behind one trait
+//!   ([`TransportModel`]), one [`Model`] variant each, chosen by the sidecar's kind; re-exported
+//!   here as [`model`] for the CLI;
 //! - [`gbuffer`]: for vertex rows, the camera's jittered primary rays cast once; each frame
 //!   interpolates the relit vertex radiance at the hits and looks escaped rays up in the
 //!   rotated map.
 //! - [`relighter`]: one frame, timed by stage; [`timing`] the medians over `--frames N`.
 //! - [`dtit`]: direct-to-indirect transfer models (`kind: "dtit"`, Hašan, Pellacini and Bala
 //!   2006), relit by moving point and spot lights instead of an environment map: the frame
-//!   sequence, output names and timings around `dtit_build`'s per-frame relighting.
+//!   sequence, output names and timings around [`models::dtit`]'s per-frame relighting.
 //!
-//! Rotation convention (DESIGN.md): rotating the lighting by α about +Y (right-handed, +X → −Z
-//! at 90°) makes the texel at u light from u − α/2π, i.e. at 90° the map rolled a quarter of its
-//! width to the left.
+//! Rotation convention (`docs/CONVENTIONS.md`): rotating the lighting by α about +Y
+//! (right-handed, +X → −Z at 90°) makes the texel at u light from u − α/2π, i.e. at 90° the map
+//! rolled a quarter of its width to the left.
 //!
 //! The library takes typed values (matrices, sidecars, scenes, maps); reading files is left to
 //! the CLI through `formats`.
@@ -38,13 +34,18 @@
 pub mod dtit;
 pub mod error;
 pub mod gbuffer;
-pub mod lighting;
-pub mod model;
 pub mod relighter;
 pub mod timing;
 
+/// The model kinds relight drives, from [`models`].
+pub mod model {
+    pub use models::dense::DenseTransport;
+    pub use models::model::{Model, ModelKind, ModelLayout, TransportModel};
+    pub use models::pca::PcaTransport;
+    pub use models::wavelet::{LightingTerms, TermRule, WaveletTransport};
+}
+
 pub use error::{RelightError, Result};
-pub use lighting::Lighting;
-pub use model::{Model, ModelKind, ModelLayout, TransportModel};
+pub use models::{Lighting, Model, ModelError, ModelKind, ModelLayout, TransportModel};
 pub use relighter::{frame_rotation, Frame, FrameTiming, ImageTarget, Relighter};
 pub use timing::TimingReport;

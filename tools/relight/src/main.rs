@@ -7,10 +7,10 @@ use clap::{Parser, ValueEnum};
 use formats::envmap::LatLongMap;
 use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use relight::gbuffer::{image_size, GBuffer};
-use pca_fit::PcaModel;
+use models::pca::PcaModel;
 use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::{
     frame_rotation, ImageTarget, Model, ModelKind, ModelLayout, RelightError, Relighter, TimingReport, TransportModel,
@@ -301,7 +301,7 @@ fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result
 
 /// Loads and checks the scene of vertex rows and casts the camera's primary rays.
 fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, SceneRef)> {
-    let recorded = layout.scene.as_ref().ok_or(relight::RelightError::NoSceneRef)?;
+    let recorded = layout.scene.as_ref().ok_or(models::ModelError::NoSceneRef)?;
     let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&path).context("loading the model's scene")?;
     layout.check_scene(&scene).with_context(|| format!("scene {}", path.display()))?;
@@ -352,7 +352,7 @@ fn image_sidecar(
     });
     let statistics = serde_json::to_value(report)?;
     Ok(Sidecar {
-        kind: "image".into(),
+        kind: SidecarKind::Image,
         basis: None,
         rows: Some(RowMeaning::Pixels { width: image.width, height: image.height, camera, pixel_samples }),
         channels: 3,

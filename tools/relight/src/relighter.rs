@@ -3,8 +3,7 @@
 
 use crate::error::{RelightError, Result};
 use crate::gbuffer::GBuffer;
-use crate::lighting::{Lighting, LightingProjector};
-use crate::model::{Model, TransportModel};
+use models::{Lighting, LightingProjector, Model, ModelError, TransportModel};
 use formats::envmap::LatLongMap;
 use formats::image::RgbImage;
 use formats::sidecar::RowMeaning;
@@ -70,12 +69,12 @@ impl<'a> Relighter<'a> {
             }
             (RowMeaning::Vertices { count }, ImageTarget::Vertices { albedo, .. }) => {
                 if albedo.len() != *count {
-                    return Err(RelightError::VertexCount { model: *count, scene: albedo.len() });
+                    return Err(ModelError::VertexCount { model: *count, scene: albedo.len() }.into());
                 }
             }
-            (RowMeaning::Pixels { .. }, _) => return Err(RelightError::UnsupportedRows("pixels without a pixel target")),
-            (RowMeaning::Vertices { .. }, _) => return Err(RelightError::UnsupportedRows("vertices without a G-buffer")),
-            (RowMeaning::GatherSamples { .. }, _) => return Err(RelightError::UnsupportedRows("gather samples")),
+            (RowMeaning::Pixels { .. }, _) => return Err(ModelError::UnsupportedRows("pixels without a pixel target").into()),
+            (RowMeaning::Vertices { .. }, _) => return Err(ModelError::UnsupportedRows("vertices without a G-buffer").into()),
+            (RowMeaning::GatherSamples { .. }, _) => return Err(ModelError::UnsupportedRows("gather samples").into()),
         }
         let projector = LightingProjector::new(env, layout.basis);
         Ok(Relighter { model, projector, target })

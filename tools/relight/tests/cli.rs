@@ -5,7 +5,7 @@ mod common;
 use formats::basis::Basis;
 use formats::npy::DenseMatrix;
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -27,7 +27,7 @@ fn os<P: AsRef<std::ffi::OsStr> + ?Sized>(p: &P) -> &std::ffi::OsStr {
 
 fn transport_sidecar(basis: Basis, rows: RowMeaning, channels: usize, scene: Option<SceneRef>) -> Sidecar {
     Sidecar {
-        kind: "transport".into(),
+        kind: SidecarKind::Transport,
         basis: Some(basis),
         rows: Some(rows),
         channels,
@@ -236,7 +236,7 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     let wavelet = dir.join("wavelet.npz");
     formats::npz::write_csr(&wavelet, &csr).unwrap();
     let wavelet_sidecar =
-        Sidecar { kind: "wavelet-transport".into(), basis: Some(Basis::Haar { resolution: 4 }), ..dense_sidecar.clone() };
+        Sidecar { kind: SidecarKind::WaveletTransport, basis: Some(Basis::Haar { resolution: 4 }), ..dense_sidecar.clone() };
     sidecar::write(&sidecar::sidecar_path(&wavelet), &wavelet_sidecar).unwrap();
 
     let cols = matrix.cols;
@@ -263,7 +263,7 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     };
     let pca = dir.join("pca.npz");
     model.write(&pca).unwrap();
-    sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: "pca-model".into(), ..dense_sidecar.clone() }).unwrap();
+    sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: SidecarKind::PcaModel, ..dense_sidecar.clone() }).unwrap();
     let pca_dense = write_model(dir, "pca_dense", &model.reconstruct_dense(), &dense_sidecar);
     (dense, wavelet, pca, pca_dense, env)
 }
@@ -338,10 +338,10 @@ fn wrong_kind_wrong_basis_and_misplaced_terms_are_refused() {
     let original = sidecar::read(&wavelet_json).unwrap();
     sidecar::write(&wavelet_json, &Sidecar { basis: Some(Basis::Cube { resolution: 4 }), ..original.clone() }).unwrap();
     assert_failed_without_output(&run(&wavelet, &[]), &out, &["wavelet.npz.json", "haar:R", "cube:4"]);
-    sidecar::write(&wavelet_json, &Sidecar { kind: "lighting".into(), ..original.clone() }).unwrap();
+    sidecar::write(&wavelet_json, &Sidecar { kind: SidecarKind::Lighting, ..original.clone() }).unwrap();
     assert_failed_without_output(&run(&wavelet, &[]), &out, &["wavelet.npz.json", "'lighting'", "wavelet-transport"]);
     // A dense matrix where the sidecar promises a wavelet model.
-    sidecar::write(&sidecar::sidecar_path(&dense), &Sidecar { basis: Some(Basis::Haar { resolution: 4 }), kind: "wavelet-transport".into(), ..original }).unwrap();
+    sidecar::write(&sidecar::sidecar_path(&dense), &Sidecar { basis: Some(Basis::Haar { resolution: 4 }), kind: SidecarKind::WaveletTransport, ..original }).unwrap();
     assert_failed_without_output(&run(&dense, &[]), &out, &["pixels.npy"]);
 }
 
@@ -388,7 +388,7 @@ fn dtit_fixture(dir: &Path) -> PathBuf {
     let path = dir.join("dtit.npz");
     model.save(&path).unwrap();
     let sidecar = Sidecar {
-        kind: "dtit".into(),
+        kind: SidecarKind::Dtit,
         basis: None,
         rows: Some(RowMeaning::Pixels { width: 8, height: 8, camera: 0, pixel_samples: 1 }),
         channels: 1,

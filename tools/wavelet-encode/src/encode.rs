@@ -1,16 +1,16 @@
 //! Streaming transport encoder: rows arrive in chunks (a file or a pipe), each row is
 //! transformed to `haar:R` ([`formats::haar`]), its significant coefficients are kept
-//! ([`crate::select`]) and optionally quantised ([`crate::quantize`]), and the result is
+//! ([`formats::sparse`], the doubling energy search) and optionally quantised ([`crate::quantize`]), and the result is
 //! appended to a CSR matrix. Memory: one chunk of dense rows plus the kept entries (∝ nnz),
 //! never the dense matrix. Rows of a chunk are encoded in parallel (rayon, in the caller's
 //! pool) and appended in order, so the output does not depend on the thread count.
 
 use crate::quantize::Quantizer;
-use crate::select::{select, KeepRule, Selection};
 use crate::EncodeError;
 use formats::haar::{forward_cube, HaarScratch};
 use formats::npy::MatrixReader;
 use formats::npz::CsrMatrix;
+use formats::sparse::{CsrBuilder, EnergySearch, KeepRule, Selection};
 use rayon::prelude::*;
 
 /// A source of dense float32 rows (a [`MatrixReader`], or an in-memory matrix in tests).
@@ -146,7 +146,7 @@ struct RowStatistics {
 struct Workspace {
     coeffs: Vec<f32>,
     haar: HaarScratch<f32>,
-    selection: Selection,
+    selection: Selection<f32>,
 }
 
 /// One encoded row: its kept columns (ascending) and values.
@@ -163,8 +163,7 @@ fn encode_row(texels: &[f32], row: usize, config: &EncodeConfig, ws: &mut Worksp
     ws.coeffs.resize(texels.len(), 0.0);
     forward_cube(texels, &mut ws.coeffs, &mut ws.haar);
     let coeffs = &ws.coeffs;
-    select(coeffs, config.rule, config.weights.as_deref(), &mut ws.selection);
-    let kept = &ws.selection.kept;
+    let kept = ws.selection.select(coeffs, config.rule, config.weights.as_deref(), EnergySearch::Doubling);
     let mut values: Vec<f32> = kept.iter().map(|&i| coeffs[i as usize]).collect();
     let step = config.quantizer.map_or(0.0, |q| q.quantize_row(&mut values));
 
@@ -218,8 +217,7 @@ pub fn encode_stream(
         }
     }
     let rows = source.rows();
-    let mut csr = CsrMatrix { rows, cols, indptr: Vec::with_capacity(rows + 1), indices: Vec::new(), data: Vec::new() };
-    csr.indptr.push(0);
+    let mut csr = CsrBuilder::new(cols);
     let mut stats = EncodeStatistics::default();
     let mut chunk = vec![0.0f32; config.chunk_rows.max(1) * cols];
     let mut done = 0;
@@ -235,9 +233,7 @@ pub fn encode_stream(
             .collect();
         for row in encoded {
             let row = row?;
-            csr.indices.extend_from_slice(&row.indices);
-            csr.data.extend_from_slice(&row.values);
-            csr.indptr.push(csr.data.len());
+            csr.push_row(&row.indices, &row.values);
             stats.add_row(&row.stats);
         }
         done += n;
@@ -246,5 +242,5 @@ pub fn encode_stream(
     if done != rows {
         return Err(EncodeError::Parameter(format!("the source ended after {done} of {rows} rows")));
     }
-    Ok((csr, stats))
+    Ok((csr.finish(), stats))
 }

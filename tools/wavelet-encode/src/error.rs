@@ -12,7 +12,10 @@ pub enum EncodeError {
     /// The matrix does not have 6R² columns for the resolution the sidecar declares.
     #[error("{cols} columns do not form a cube map of resolution {resolution} (6·R² = {expected})")]
     Columns { cols: usize, resolution: usize, expected: usize },
-    /// A parameter out of range (keep fraction, bits, K, weights of the wrong length, ...).
+    /// A keep rule that keeps nothing or is out of range.
+    #[error(transparent)]
+    Keep(#[from] formats::sparse::InvalidKeepRule),
+    /// A parameter out of range (bits, K, weights of the wrong length, ...).
     #[error("{0}")]
     Parameter(String),
 }

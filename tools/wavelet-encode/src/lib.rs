@@ -10,42 +10,42 @@
 //!
 //! Pieces:
 //! - [`encode`]: streaming row encoder (chunks, parallel per chunk) → CSR `haar:R` matrix
-//!   and kept-energy statistics; [`select`] which coefficients a row keeps; [`quantize`]
-//!   the optional per-row uniform quantiser;
-//! - [`lighting`]: cube map → `haar:R` coefficients, and the choice of K relit terms
-//!   (magnitude, area-weighted, transport-weighted);
-//! - [`product`]: the relighting product over a blocked column layout, parallel over rows.
+//!   ([`formats::schema::wavelet`]) and kept-energy statistics; which coefficients a row keeps
+//!   is [`formats::sparse`]'s keep rule ([`KeepRule`]); [`quantize`] the optional per-row
+//!   uniform quantiser;
+//! - [`lighting_prior`]: the expected magnitude of each lighting term over a set of
+//!   environments, for ranking transport coefficients by the lighting they will meet.
+//!
+//! The read side — the `haar:R` lighting, the choice of K relit terms and the sparse × sparse
+//! product — is [`models::wavelet`] and [`models::Lighting`].
 
 pub mod encode;
 pub mod error;
-pub mod lighting;
-pub mod product;
 pub mod quantize;
-pub mod select;
 
 pub use encode::{encode_stream, DenseRows, EncodeConfig, EncodeStatistics, RowSource};
 pub use error::EncodeError;
-pub use lighting::{select_terms, HaarLighting, SparseLighting, TermRanking};
-pub use product::ColumnBlocks;
+pub use formats::sparse::KeepRule;
 pub use quantize::Quantizer;
-pub use select::KeepRule;
+
+use models::Lighting;
 
 /// RMS lighting coefficient over a set of environments (all channels): the expected
 /// magnitude of each `haar:R` lighting term, for ranking transport coefficients by the
 /// lighting they will meet (`--weight lighting`).
-pub fn lighting_prior(lightings: &[HaarLighting]) -> Result<Vec<f32>, EncodeError> {
+pub fn lighting_prior(lightings: &[Lighting]) -> Result<Vec<f32>, EncodeError> {
     let Some(first) = lightings.first() else {
         return Err(EncodeError::Parameter("a lighting prior needs at least one environment".into()));
     };
-    if let Some(l) = lightings.iter().find(|l| l.coeffs.len() != first.coeffs.len()) {
+    if let Some(l) = lightings.iter().find(|l| l.len() != first.len()) {
         return Err(EncodeError::Parameter(format!(
             "lighting priors of different sizes ({} and {} coefficients)",
-            first.coeffs.len(),
-            l.coeffs.len()
+            first.len(),
+            l.len()
         )));
     }
     let n = (3 * lightings.len()) as f64;
-    Ok((0..first.coeffs.len())
-        .map(|j| (lightings.iter().flat_map(|l| l.coeffs[j]).map(|c| (c as f64).powi(2)).sum::<f64>() / n).sqrt() as f32)
+    Ok((0..first.len())
+        .map(|j| (lightings.iter().flat_map(|l| l.rgb(j)).map(|c| (c as f64).powi(2)).sum::<f64>() / n).sqrt() as f32)
         .collect())
 }

@@ -10,13 +10,14 @@ use formats::basis::Basis;
 use formats::cubemap::CubeMap;
 use formats::envmap::LatLongMap;
 use formats::npy::MatrixReader;
-use formats::sidecar::{self, Sidecar};
+use formats::sidecar::{self, Sidecar, SidecarKind};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-use wavelet_encode::{encode_stream, EncodeConfig, EncodeStatistics, HaarLighting, KeepRule, Quantizer};
+use models::Lighting;
+use wavelet_encode::{encode_stream, EncodeConfig, EncodeStatistics, KeepRule, Quantizer};
 
 const TOOL: &str = "wavelet-encode";
 
@@ -158,7 +159,7 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
 
     // How much of the lighting's energy its K largest coefficients hold: how sparse it is.
     let mut energies: Vec<f64> =
-        lighting.coeffs.iter().map(|v| v.iter().map(|&c| (c as f64).powi(2)).sum()).collect();
+        lighting.iter_rgb().map(|v| v.iter().map(|&c| (c as f64).powi(2)).sum()).collect();
     energies.sort_unstable_by(|a, b| b.total_cmp(a));
     let total: f64 = energies.iter().sum();
     let mut statistics = Map::new();
@@ -169,7 +170,7 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
     let mut parameters = Map::new();
     parameters.insert("env".into(), json!(std::path::absolute(env)?));
     let out = Sidecar {
-        kind: "lighting".into(),
+        kind: SidecarKind::Lighting,
         basis: Some(Basis::Haar { resolution }),
         rows: None,
         channels: 3,
@@ -185,21 +186,21 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
     Ok(())
 }
 
-fn project_env(env: &Path, resolution: usize) -> Result<HaarLighting> {
+fn project_env(env: &Path, resolution: usize) -> Result<Lighting> {
     let map = LatLongMap::read(env).context("cannot read the environment map")?;
-    Ok(HaarLighting::from_cube(&CubeMap::from_latlong(&map, resolution)))
+    Ok(Lighting::haar(&CubeMap::from_latlong(&map, resolution)))
 }
 
 // ---- transport encoding -------------------------------------------------------------------
 
 fn keep_rule(args: &Args) -> Result<KeepRule> {
-    let rule = match (args.keep_top, args.keep_energy, args.threshold) {
-        (Some(n), None, None) => KeepRule::Top(n),
-        (None, Some(f), None) => KeepRule::Energy(f),
-        (None, None, Some(t)) => KeepRule::Threshold(t),
+    let (rule, flag) = match (args.keep_top, args.keep_energy, args.threshold) {
+        (Some(n), None, None) => (KeepRule::Top(n), "--keep-top"),
+        (None, Some(f), None) => (KeepRule::Energy(f), "--keep-energy"),
+        (None, None, Some(t)) => (KeepRule::Threshold(t), "--threshold"),
         _ => bail!("give exactly one of --keep-top N, --keep-energy F, --threshold T"),
     };
-    rule.validate()?;
+    rule.validate().context(flag)?;
     Ok(rule)
 }
 
@@ -285,7 +286,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
 
-    formats::npz::write_csr(&args.output, &csr).context("cannot write the compressed transport")?;
+    formats::schema::wavelet::write_transport(&args.output, &csr).context("cannot write the compressed transport")?;
     let npz_bytes = std::fs::metadata(&args.output).with_context(|| format!("{}", args.output.display()))?.len();
     let out = output_sidecar(args, input, input_sidecar, &config, &stats, [rows, cols], npz_bytes, seconds, threads);
     sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
@@ -373,7 +374,7 @@ fn output_sidecar(
     });
     let Value::Object(statistics) = statistics else { unreachable!("a json! object") };
     let base = input_sidecar.unwrap_or(Sidecar {
-        kind: String::new(),
+        kind: SidecarKind::Matrix,
         basis: None,
         rows: None,
         channels: 1,
@@ -386,7 +387,7 @@ fn output_sidecar(
         created_by: String::new(),
     });
     Sidecar {
-        kind: "wavelet-transport".into(),
+        kind: SidecarKind::WaveletTransport,
         basis: Some(Basis::Haar { resolution: config.resolution }),
         rows: base.rows,
         channels: base.channels,

@@ -4,7 +4,7 @@
 mod common;
 use formats::basis::Basis;
 use formats::npy::{DenseMatrix, NpyArray};
-use formats::sidecar::{self, RowMeaning, Sidecar};
+use formats::sidecar::{self, RowMeaning, Sidecar, SidecarKind};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -20,7 +20,7 @@ fn scratch_dir(name: &str) -> PathBuf {
 
 fn transport_sidecar(basis: Basis, m: &DenseMatrix) -> Sidecar {
     Sidecar {
-        kind: "transport".into(),
+        kind: SidecarKind::Transport,
         basis: Some(basis),
         rows: Some(RowMeaning::Vertices { count: m.rows / 3 }),
         channels: 3,

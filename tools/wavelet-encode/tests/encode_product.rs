@@ -2,11 +2,14 @@
 //! against dense brute force in texel space.
 
 mod common;
+use formats::basis::Basis;
 use formats::cubemap::CubeMap;
 use formats::haar::{forward_cube, inverse_cube, HaarScratch};
 use formats::npy::DenseMatrix;
 use formats::npz::CsrMatrix;
 use std::path::Path;
+use models::wavelet::{select_terms, ColumnBlocks, TermRanking};
+use models::Lighting;
 use wavelet_encode::*;
 
 fn encode(m: &DenseMatrix, r: usize, rule: KeepRule, quantizer: Option<Quantizer>, chunk_rows: usize, threads: usize) -> (CsrMatrix, EncodeStatistics) {
@@ -112,8 +115,8 @@ fn test_cube(r: usize) -> CubeMap {
 fn lighting_projection_round_trips_and_magnitude_selection_is_the_best_k_term() {
     let r = 8;
     let cube = test_cube(r);
-    let lighting = HaarLighting::from_cube(&cube);
-    let back = lighting.to_cube();
+    let lighting = Lighting::haar(&cube);
+    let back = lighting.haar_to_cube();
     for (a, b) in cube.texels.iter().zip(&back.texels) {
         for c in 0..3 {
             assert!((a[c] - b[c]).abs() <= 1e-4 * a[c].abs().max(1.0));
@@ -125,22 +128,23 @@ fn lighting_projection_round_trips_and_magnitude_selection_is_the_best_k_term() 
     for (ranking, weight) in [(TermRanking::Magnitude, vec![1.0; area.len()]), (TermRanking::Area(area.clone()), area.clone())] {
         let sparse = select_terms(&lighting, k, &ranking).unwrap();
         assert_eq!(sparse.len(), k);
-        let score = |j: usize| lighting.coeffs[j].iter().map(|&c| (c as f64).powi(2)).sum::<f64>().sqrt() * weight[j];
+        let score = |j: usize| lighting.rgb(j).iter().map(|&c| (c as f64).powi(2)).sum::<f64>().sqrt() * weight[j];
         let smallest_kept = sparse.indices.iter().map(|&j| score(j as usize)).fold(f64::INFINITY, f64::min);
-        let largest_dropped = (0..lighting.coeffs.len())
+        let largest_dropped = (0..lighting.len())
             .filter(|j| !sparse.indices.contains(&(*j as u32)))
             .map(score)
             .fold(0.0, f64::max);
         assert!(smallest_kept >= largest_dropped, "{}", ranking.name());
         for (&j, v) in sparse.indices.iter().zip(&sparse.values) {
-            assert_eq!(*v, lighting.coeffs[j as usize]);
+            assert_eq!(*v, lighting.rgb(j as usize));
         }
     }
     // Area weighting prefers a coarse term to a finer one of somewhat larger magnitude.
-    let mut two = HaarLighting { resolution: r, coeffs: vec![[0.0; 3]; 6 * r * r] };
     let (coarse, fine) = (1, 6 * r * r - 1); // face +X's coarsest detail, face −Z's last finest one
-    two.coeffs[coarse] = [1.0; 3];
-    two.coeffs[fine] = [2.0; 3];
+    let mut two = vec![[0.0f32; 3]; 6 * r * r];
+    two[coarse] = [1.0; 3];
+    two[fine] = [2.0; 3];
+    let two = Lighting::from_rgb(Basis::Haar { resolution: r }, &two);
     assert_eq!(select_terms(&two, 1, &TermRanking::Magnitude).unwrap().indices, [fine as u32]);
     assert_eq!(select_terms(&two, 1, &TermRanking::Area(area)).unwrap().indices, [coarse as u32]);
 }
@@ -156,7 +160,7 @@ fn transport_pair(outputs: usize, channels: usize, r: usize) -> (DenseMatrix, Cs
 fn sparse_product_equals_the_texel_space_product_with_the_truncated_lighting() {
     let r = 8;
     let cube = test_cube(r);
-    let lighting = HaarLighting::from_cube(&cube);
+    let lighting = Lighting::haar(&cube);
     for channels in [1, 3] {
         // 1100 outputs: more than one row block, the last one partial.
         let outputs = 1100;
@@ -168,7 +172,7 @@ fn sparse_product_equals_the_texel_space_product_with_the_truncated_lighting() {
             let mut out = vec![[0.0f32; 3]; outputs];
             blocks.relight(&sparse, &mut out).unwrap();
             // Independent: synthesise the truncated lighting in texel space, then Σ T·L there.
-            let truncated = sparse.to_dense(r).to_cube();
+            let truncated = sparse.to_dense(r).haar_to_cube();
             for o in (0..outputs).step_by(37) {
                 for c in 0..3 {
                     let row = if channels == 3 { dense.row(o * 3 + c) } else { dense.row(o) };
@@ -192,10 +196,11 @@ fn column_norms_and_transport_ranking() {
         assert!((norms[j] - brute).abs() <= 1e-9 * brute.max(1.0));
     }
     // A lighting term whose column is empty is never chosen by transport weighting.
-    let mut lighting = HaarLighting::from_cube(&test_cube(r));
+    let mut lighting: Vec<[f32; 3]> = Lighting::haar(&test_cube(r)).iter_rgb().collect();
     let empty = (0..csr.cols).find(|&j| norms[j] == 0.0);
     if let Some(j) = empty {
-        lighting.coeffs[j] = [1e6; 3];
+        lighting[j] = [1e6; 3];
+        let lighting = Lighting::from_rgb(Basis::Haar { resolution: r }, &lighting);
         let chosen = select_terms(&lighting, 10, &TermRanking::Transport(norms.clone())).unwrap();
         assert!(!chosen.indices.contains(&(j as u32)));
     }
@@ -205,14 +210,11 @@ fn column_norms_and_transport_ranking() {
 #[test]
 fn lighting_prior_is_the_rms_coefficient() {
     let r = 4;
-    let a = HaarLighting::from_cube(&test_cube(r));
-    let mut b = a.clone();
-    for v in b.coeffs.iter_mut() {
-        *v = [0.0; 3];
-    }
+    let a = Lighting::haar(&test_cube(r));
+    let b = Lighting::from_rgb(a.basis(), &vec![[0.0f32; 3]; a.len()]);
     let prior = lighting_prior(&[a.clone(), b]).unwrap();
     for (j, p) in prior.iter().enumerate() {
-        let expected = (a.coeffs[j].iter().map(|c| (*c as f64).powi(2)).sum::<f64>() / 6.0).sqrt();
+        let expected = (a.rgb(j).iter().map(|c| (*c as f64).powi(2)).sum::<f64>() / 6.0).sqrt();
         assert!((*p as f64 - expected).abs() <= 1e-6 * expected.max(1e-3));
     }
     let mut scratch = HaarScratch::<f32>::new();

@@ -1,8 +1,14 @@
-//! Row coefficient selection and quantisation against brute force and their stated bounds.
+//! Row coefficient selection (the encoder's keep rules, [`formats::sparse`] with the doubling
+//! energy search) and quantisation against brute force and their stated bounds.
 
 mod common;
+use formats::sparse::{EnergySearch, KeepRule, Selection};
 use wavelet_encode::quantize::Quantizer;
-use wavelet_encode::select::{select, KeepRule, Selection};
+
+/// The encoder's selection of the coefficients `c` to keep.
+fn select(c: &[f32], rule: KeepRule, weights: Option<&[f32]>, sel: &mut Selection<f32>) {
+    sel.select(c, rule, weights, EnergySearch::Doubling);
+}
 
 fn sorted_by_score(c: &[f32], w: Option<&[f32]>) -> Vec<u32> {
     let mut idx: Vec<u32> = (0..c.len() as u32).filter(|&i| c[i as usize] != 0.0).collect();
