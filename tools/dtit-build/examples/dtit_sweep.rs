@@ -11,7 +11,8 @@
 //!
 //! `dtit_sweep SCENE DTIT.npz OUTDIR K1,K2,... [THREADS] [FRAMES] [REF_DIRECT REF_FULL MASK]`
 
-use dtit_build::{DtitModel, Keep};
+use formats::sparse::KeepRule;
+use models::dtit::DtitModel;
 use formats::image::{read_rgb, write_exr, write_png};
 use formats::scene::Scene;
 use std::path::Path;
@@ -48,7 +49,7 @@ fn main() -> Result<(), Error> {
         let accel = trace::SceneAccel::build(&scene);
         println!("keep,nnz,bytes,shadow_rays,shadow_ms,transform_ms,matvec_ms,wall_ms,cpu_ms,total_rel_rmse,indirect_rel_rmse,direct_rel_rmse");
         for &k in &keeps {
-            let m = model.truncated(Keep::Top(k));
+            let m = model.truncated(KeepRule::Top(k));
             let relighter = m.bind(&scene, &accel)?;
             let frame = relighter.relight(&lights);
             for (what, image) in [("direct", &frame.direct), ("indirect", &frame.indirect), ("total", &frame.total)] {

@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release -p dtit-build --example relight_frames -- SCENE DTIT.npz PREFIX [FRAMES] [LIGHTS.json] [THREADS]`
 
-use dtit_build::{read_lights, DtitModel};
+use formats::lights::read_lights;
+use models::dtit::DtitModel;
 use formats::image::write_exr;
 use formats::scene::Scene;
 use std::path::Path;

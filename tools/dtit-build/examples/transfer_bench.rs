@@ -12,8 +12,9 @@
 //! with SOLVERS a comma list of `reference`, `exact`, `coarse:E:C` (E exact bounces, the
 //! later ones on C × C clusters).
 
-use dtit_build::transfer::{haar_rgb, sparse_times};
-use dtit_build::{BounceSolver, DtitModel, FrameTimings, Keep};
+use formats::sparse::KeepRule;
+use models::dtit::transfer::{haar_rgb, sparse_times};
+use models::dtit::{BounceSolver, DtitModel, FrameTimings};
 use formats::image::{read_rgb, RgbImage};
 use formats::scene::Scene;
 use std::path::Path;
@@ -63,7 +64,7 @@ fn main() -> Result<(), Error> {
     let args: Vec<String> = std::env::args().collect();
     let scene = Scene::load(Path::new(&args[1]))?;
     let keep: usize = args[3].parse()?;
-    let model = DtitModel::load(Path::new(&args[2]))?.truncated(Keep::Top(keep));
+    let model = DtitModel::load(Path::new(&args[2]))?.truncated(KeepRule::Top(keep));
     let solvers: Vec<&str> = args[4].split(',').collect();
     let threads: usize = args.get(5).map_or(Ok(2), |s| s.parse())?;
     let frames: usize = args.get(6).map_or(Ok(10), |s| s.parse())?;

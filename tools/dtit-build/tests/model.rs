@@ -2,10 +2,10 @@
 //! patches (Lambert's polygon form factor), energy in a closed box (row sums, the furnace
 //! series), the gather order's Haar compression, determinism, the model file round trip.
 
-use dtit_build::compress::{Keep, RowCompressor};
+use dtit_build::compress::RowCompressor;
 use dtit_build::kernel::point_to_polygon;
-use dtit_build::transfer::{haar_rgb, sparse_times};
-use dtit_build::{build, BuildOptions, DtitModel};
+use dtit_build::{build, BuildOptions, DtitModel, KeepRule};
+use models::dtit::transfer::{haar_rgb, sparse_times};
 use formats::haar::{inverse_face, HaarScratch};
 use formats::scene::{Camera, LightKind, PunctualLight, Scene};
 use glam::{DMat4, DVec3, Vec3};
@@ -49,7 +49,7 @@ fn add_grid(positions: &mut Vec<Vec3>, triangles: &mut Vec<[u32; 3]>, origin: Ve
     }
 }
 
-fn options(width: usize, gathers: usize, bounces: usize, keep: Keep) -> BuildOptions {
+fn options(width: usize, gathers: usize, bounces: usize, keep: KeepRule) -> BuildOptions {
     BuildOptions { camera: 0, width, height: width, pixel_samples: 1, transfer_samples: 1, gathers, bounces, keep, seed: 0 }
 }
 
@@ -72,7 +72,7 @@ fn one_gather_between_two_small_patches_matches_lamberts_form_factor() {
     scene.lights.push(point_light([0.0, 0.9, 0.0], 1.0));
     let accel = SceneAccel::build(&scene);
 
-    let (model, stats) = build(&scene, &accel, &options(1, 1, 1, Keep::Top(1)), |_| {}).unwrap();
+    let (model, stats) = build(&scene, &accel, &options(1, 1, 1, KeepRule::Top(1)), |_| {}).unwrap();
     assert_eq!(stats.view_samples_hit, 1, "the camera must see the receiver");
     assert_eq!(model.gather_count(), 1);
     let g = model.gather_positions[0];
@@ -159,7 +159,7 @@ fn closed_box_rows_sum_to_one_and_the_furnace_series_follows_the_albedo() {
     let scene = closed_box(8, rho);
     let accel = SceneAccel::build(&scene);
     let bounces = 4;
-    let (model, _) = build(&scene, &accel, &options(8, 1024, bounces, Keep::Energy(1.0)), |_| {}).unwrap();
+    let (model, _) = build(&scene, &accel, &options(8, 1024, bounces, KeepRule::Energy(1.0)), |_| {}).unwrap();
     let ones = vec![[1.0f32; 3]; model.gather_count()];
     let w = haar_rgb(&ones, model.gather_side);
     // Every direction from a point inside a closed box meets a wall: Σ_g F = 1 for a receiver
@@ -199,7 +199,7 @@ fn closed_box_rows_sum_to_one_and_the_furnace_series_follows_the_albedo() {
     assert!(max_indirect > 0.0);
     assert!(max_indirect <= 1.02 * series * max_direct, "indirect {max_indirect} > {series} × {max_direct}");
     // And the bounces add energy in the ratio of the albedo: a model with one bounce has less.
-    let (one, _) = build(&scene, &accel, &options(8, 1024, 1, Keep::Energy(1.0)), |_| {}).unwrap();
+    let (one, _) = build(&scene, &accel, &options(8, 1024, 1, KeepRule::Energy(1.0)), |_| {}).unwrap();
     let single = one.relight(&accel, &scene, &scene.lights).unwrap();
     let sum = |img: &formats::image::RgbImage| img.pixels.iter().map(|p| f64::from(p[0])).sum::<f64>();
     let ratio = sum(&frame.indirect) / sum(&single.indirect);
@@ -227,7 +227,7 @@ fn gather_order_round_trips_and_makes_smooth_rows_sparse() {
         .collect();
     let mut compressor = RowCompressor::default();
     let mut relative_error = |row: &[f64], keep: usize| {
-        let kept = compressor.compress(row, Keep::Top(keep));
+        let kept = compressor.compress(row, KeepRule::Top(keep));
         let mut coeffs = vec![0.0; row.len()];
         for (&i, &v) in kept.indices.iter().zip(&kept.values) {
             coeffs[i as usize] = f64::from(v);
@@ -260,7 +260,7 @@ fn same_seed_same_model_at_any_thread_count_and_the_file_round_trips() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let accel = SceneAccel::build(&scene);
-            let mut o = options(12, 64, 2, Keep::Top(16));
+            let mut o = options(12, 64, 2, KeepRule::Top(16));
             o.pixel_samples = 4;
             o.transfer_samples = 2;
             o.seed = seed;
@@ -308,7 +308,7 @@ fn asset(rel: &str) -> PathBuf {
 fn adaptive_view_visibility_matches_exact_with_fewer_rays() {
     let scene = Scene::load(&asset("cornell/cornell_box.gltf")).unwrap();
     let accel = SceneAccel::build(&scene);
-    let mut o = options(48, 16, 1, Keep::Top(4));
+    let mut o = options(48, 16, 1, KeepRule::Top(4));
     o.pixel_samples = 4;
     let (model, _) = build(&scene, &accel, &o, |_| {}).unwrap();
     let mut relighter = model.bind(&scene, &accel).unwrap();
@@ -321,9 +321,9 @@ fn adaptive_view_visibility_matches_exact_with_fewer_rays() {
     };
     for lights in [scene.lights.clone(), vec![point_light([0.4, 0.3, 0.1], 0.3), spot]] {
         let adaptive = relighter.relight(&lights);
-        relighter.set_view_visibility(dtit_build::ViewVisibility::Exact);
+        relighter.set_view_visibility(models::dtit::ViewVisibility::Exact);
         let exact = relighter.relight(&lights);
-        relighter.set_view_visibility(dtit_build::ViewVisibility::Adaptive);
+        relighter.set_view_visibility(models::dtit::ViewVisibility::Adaptive);
         let (mut err, mut norm) = (0.0f64, 0.0f64);
         for (a, e) in adaptive.direct.pixels.iter().zip(&exact.direct.pixels) {
             for c in 0..3 {

@@ -4,8 +4,9 @@
 //! direct image and the gathers' direct light are those of `trace::lights::direct_diffuse`
 //! (through the BVH) at every sample, computed here independently of the relighter.
 
-use dtit_build::relight::ShadowAccel;
-use dtit_build::{build, read_lights, BuildOptions, DtitModel, DtitRelighter, Keep, ViewVisibility};
+use dtit_build::{build, BuildOptions, KeepRule};
+use formats::lights::read_lights;
+use models::dtit::{DtitFrame, DtitModel, DtitRelighter, ShadowAccel, ViewVisibility};
 use formats::scene::{PunctualLight, Scene};
 use std::path::{Path, PathBuf};
 use trace::lights::direct_diffuse;
@@ -24,7 +25,7 @@ fn small_model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
         transfer_samples: 1,
         gathers: 64,
         bounces: 1,
-        keep: Keep::Top(8),
+        keep: KeepRule::Top(8),
         seed: 3,
     };
     build(scene, accel, &options, |_| {}).unwrap().0
@@ -44,7 +45,7 @@ fn light_sets(scene: &Scene) -> Vec<Vec<PunctualLight>> {
     sets
 }
 
-fn relight(relighter: &mut DtitRelighter, shadows: ShadowAccel, lights: &[PunctualLight]) -> dtit_build::DtitFrame {
+fn relight(relighter: &mut DtitRelighter, shadows: ShadowAccel, lights: &[PunctualLight]) -> DtitFrame {
     relighter.set_shadow_accel(shadows);
     relighter.relight(lights)
 }

@@ -224,15 +224,7 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     let matrix = formats::npy::read_matrix(&dense).unwrap();
     let dense_sidecar = sidecar::read(&sidecar::sidecar_path(&dense)).unwrap();
 
-    let config = wavelet_encode::EncodeConfig {
-        resolution: 4,
-        rule: wavelet_encode::KeepRule::Threshold(0.0),
-        weights: None,
-        quantizer: None,
-        chunk_rows: 3,
-    };
-    let rows = &mut wavelet_encode::DenseRows { matrix: &matrix, next_row: 0 };
-    let (csr, _) = wavelet_encode::encode_stream(rows, &config, &|_| {}).unwrap();
+    let csr = common::encode_all(&matrix, 4);
     let wavelet = dir.join("wavelet.npz");
     formats::npz::write_csr(&wavelet, &csr).unwrap();
     let wavelet_sidecar =
@@ -248,8 +240,8 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     bases[max_rank * cols..].fill(0.0);
     let coefficients: Vec<f32> =
         (0..8 * max_rank).map(|i| if labels[i / max_rank] == 0 { (i % 3) as f32 * 0.5 } else { 0.0 }).collect();
-    let model = pca_fit::PcaModel {
-        mode: pca_fit::Mode::Cpca,
+    let model = models::PcaModel {
+        mode: models::pca::Mode::Cpca,
         channels: 1,
         rows: 8,
         cols,
@@ -369,22 +361,38 @@ fn cornell_scene_path() -> PathBuf {
 
 /// A tiny DTIT model of the Cornell box (8×8 pixels, 16 gathers, 2 bounces) with the sidecar
 /// dtit-build writes (kind `dtit`, pixel rows, the scene's path and hash): `dir/dtit.npz(.json)`.
+/// The view samples are the camera's; the gathers sit at the centroids of 16 triangles spread
+/// over the scene; F and K spread a gather's light evenly (their rows are the Haar transform of
+/// a constant row: one scaling coefficient), which is all relight's file side needs.
 fn dtit_fixture(dir: &Path) -> PathBuf {
+    use models::dtit::{trace_view, DtitModel, StoredGathers, SurfaceLocation};
     let scene_path = cornell_scene_path();
     let scene = Scene::load(&scene_path).unwrap();
     let accel = trace::SceneAccel::build(&scene);
-    let options = dtit_build::BuildOptions {
-        camera: 0,
-        width: 8,
-        height: 8,
-        pixel_samples: 1,
-        transfer_samples: 1,
-        gathers: 16,
-        bounces: 2,
-        keep: dtit_build::Keep::Top(16),
-        seed: 0,
+    let view = trace_view(&accel, &scene.cameras[0], 8, 8, 1, 0).unwrap();
+    let pixel_albedo =
+        view.locations.iter().map(|l| l.map_or([0.0; 3], |l| l.point(&scene, &accel).albedo)).collect();
+    let triangles = scene.triangles.len() as u32;
+    let locations: Vec<SurfaceLocation> =
+        (0..16).map(|g| SurfaceLocation { triangle: g * triangles / 16, b1: 1.0 / 3.0, b2: 1.0 / 3.0 }).collect();
+    let points: Vec<_> = locations.iter().map(|l| l.point(&scene, &accel)).collect();
+    let gathers = StoredGathers {
+        side: 4,
+        positions: points.iter().map(|p| p.position.to_array()).collect(),
+        normals: points.iter().map(|p| p.shading_normal.to_array()).collect(),
+        albedo: points.iter().map(|p| p.albedo).collect(),
+        locations,
+        area: 0.25,
     };
-    let (model, _) = dtit_build::build(&scene, &accel, &options, |_| {}).unwrap();
+    // Each row Σ_g 0.05 b_g: the Haar scaling coefficient of the 4×4 gather square is Σ_g b_g / 4.
+    let spread = |rows: usize| formats::npz::CsrMatrix {
+        rows,
+        cols: 16,
+        indptr: (0..=rows).collect(),
+        indices: vec![0; rows],
+        data: vec![0.2; rows],
+    };
+    let model = DtitModel::new(scene.content_hash.clone(), view, pixel_albedo, gathers, spread(64), Some(spread(16)), 2);
     let path = dir.join("dtit.npz");
     model.save(&path).unwrap();
     let sidecar = Sidecar {

@@ -9,11 +9,9 @@ use common::*;
 use formats::basis::Basis;
 use formats::envmap::LatLongMap;
 use formats::npy::DenseMatrix;
-use formats::npz::CsrMatrix;
 use relight::gbuffer::{GBuffer, PrimarySample};
 use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
-use relight::{ImageTarget, Lighting, Model, ModelLayout, Relighter, RelightError, TransportModel};
-use wavelet_encode::{encode_stream, DenseRows, EncodeConfig, HaarLighting, KeepRule};
+use relight::{ImageTarget, Lighting, Model, ModelError, ModelLayout, Relighter, TransportModel};
 
 /// SplitMix64 in [0, 1).
 fn uniform(state: &mut u64) -> f32 {
@@ -49,12 +47,6 @@ fn sun_env(width: usize) -> LatLongMap {
     env.image.set(x, y, [3e3, 2.5e3, 2e3]);
     env.image.set(x + 1, y, [1e3, 1e3, 8e2]);
     env
-}
-
-/// Every coefficient of every row, in `haar:R` (the exact, unquantised encoding).
-fn encode_all(m: &DenseMatrix, resolution: usize) -> CsrMatrix {
-    let config = EncodeConfig { resolution, rule: KeepRule::Threshold(0.0), weights: None, quantizer: None, chunk_rows: 7 };
-    encode_stream(&mut DenseRows { matrix: m, next_row: 0 }, &config, &|_| {}).unwrap().0
 }
 
 fn with_basis(layout: &ModelLayout, basis: Basis) -> ModelLayout {
@@ -140,11 +132,11 @@ fn wavelet_model_with_k_terms_equals_dense_relight_of_the_k_term_lighting() {
             let found = relight(&model, &env, target(), degrees);
 
             let haar = Relighter::new(&model, &env, target()).unwrap().lighting(degrees);
-            let mut truncated = HaarLighting { resolution, coeffs: vec![[0.0; 3]; haar.len()] };
+            let mut truncated = vec![[0.0f32; 3]; haar.len()];
             for j in brute_force_terms(&haar, k, &weight) {
-                truncated.coeffs[j] = haar.rgb(j);
+                truncated[j] = haar.rgb(j);
             }
-            let texels = truncated.to_cube().texels;
+            let texels = Lighting::from_rgb(Basis::Haar { resolution }, &truncated).haar_to_cube().texels;
             let mut expected = vec![[0.0f32; 3]; outputs];
             dense.synthesize(&Lighting::from_rgb(Basis::Cube { resolution }, &texels), &mut expected);
             // The K-term lighting rings below zero, so outputs can be small against the terms
@@ -166,19 +158,19 @@ fn wavelet_model_refuses_another_basis_and_zero_terms() {
     let csr = encode_all(&transport(3, resolution), resolution);
     let cube = pixel_layout(Basis::Cube { resolution }, 3, 1, 1);
     let err = WaveletTransport::new(cube.clone(), &csr, LightingTerms::ALL).err().unwrap();
-    assert!(matches!(err, RelightError::KindBasis { .. }), "{err}");
+    assert!(matches!(err, ModelError::KindBasis { .. }), "{err}");
     assert!(err.to_string().contains("haar:R") && err.to_string().contains("cube:4"), "{err}");
     let haar = with_basis(&cube, Basis::Haar { resolution });
     let zero = LightingTerms { count: Some(0), rule: TermRule::Magnitude };
-    assert!(matches!(WaveletTransport::new(haar.clone(), &csr, zero), Err(RelightError::Terms(0))));
+    assert!(matches!(WaveletTransport::new(haar.clone(), &csr, zero), Err(ModelError::Terms(0))));
     // 3 rows cannot be 2 pixels.
     let two = with_basis(&pixel_layout(Basis::Cube { resolution }, 2, 1, 1), Basis::Haar { resolution });
-    assert!(matches!(WaveletTransport::new(two, &csr, LightingTerms::ALL), Err(RelightError::ShapeMismatch { .. })));
+    assert!(matches!(WaveletTransport::new(two, &csr, LightingTerms::ALL), Err(ModelError::ShapeMismatch { .. })));
 }
 
 /// A clustered model with uneven ranks (one cluster of rank 0: its rows are the mean) and
 /// arbitrary, non-orthonormal bases: relighting from it is linear algebra, whatever the fit.
-fn pca_model(outputs: usize, channels: usize, cols: usize) -> pca_fit::PcaModel {
+fn pca_model(outputs: usize, channels: usize, cols: usize) -> models::PcaModel {
     let rows = outputs * channels;
     let (clusters, max_rank) = (3, 4);
     let mut state = 5;
@@ -195,8 +187,8 @@ fn pca_model(outputs: usize, channels: usize, cols: usize) -> pca_fit::PcaModel 
     for (i, &l) in labels.iter().enumerate() {
         coefficients[i * max_rank + ranks[l as usize]..(i + 1) * max_rank].fill(0.0);
     }
-    pca_fit::PcaModel {
-        mode: pca_fit::Mode::Cpca,
+    models::PcaModel {
+        mode: models::pca::Mode::Cpca,
         channels,
         rows,
         cols,
@@ -248,8 +240,8 @@ fn pca_model_refuses_a_layout_it_does_not_fit() {
     let one_channel = vertex_layout(sh4, 30, 1, false);
     assert!(matches!(
         PcaTransport::new(one_channel, model.clone()),
-        Err(RelightError::ChannelsMismatch { model: 3, sidecar: 1 })
+        Err(ModelError::ChannelsMismatch { model: 3, sidecar: 1 })
     ));
     let wrong_basis = vertex_layout(Basis::Sh { order: 3 }, 10, 3, false);
-    assert!(matches!(PcaTransport::new(wrong_basis, model), Err(RelightError::ShapeMismatch { .. })));
+    assert!(matches!(PcaTransport::new(wrong_basis, model), Err(ModelError::ShapeMismatch { .. })));
 }

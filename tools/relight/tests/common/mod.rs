@@ -3,7 +3,11 @@
 
 use formats::basis::Basis;
 use formats::envmap::LatLongMap;
+use formats::haar::{forward_cube, HaarScratch};
 use formats::image::RgbImage;
+use formats::npy::DenseMatrix;
+use formats::npz::CsrMatrix;
+use formats::sparse::CsrBuilder;
 use formats::sidecar::{RowMeaning, SceneRef};
 use glam::DVec3;
 use relight::ModelLayout;
@@ -66,4 +70,18 @@ pub fn assert_close(found: [f32; 3], expected: [f64; 3], rel: f64, what: &str) {
         let err = (found[c] as f64 - expected[c]).abs() / expected[c].abs().max(1e-12);
         assert!(err <= rel, "{what}: channel {c}: {} vs {} (rel. err {err:.2e} > {rel:.0e})", found[c], expected[c]);
     }
+}
+
+/// Every non-zero coefficient of every `cube:R` row, in `haar:R`: the exact, unquantised
+/// encoding that `wavelet-encode --threshold 0` writes.
+pub fn encode_all(m: &DenseMatrix, resolution: usize) -> CsrMatrix {
+    assert_eq!(m.cols, 6 * resolution * resolution);
+    let (mut builder, mut coeffs, mut scratch) = (CsrBuilder::new(m.cols), vec![0.0f32; m.cols], HaarScratch::new());
+    for r in 0..m.rows {
+        forward_cube(m.row(r), &mut coeffs, &mut scratch);
+        let kept: Vec<u32> = (0..m.cols as u32).filter(|&j| coeffs[j as usize] != 0.0).collect();
+        let values: Vec<f32> = kept.iter().map(|&j| coeffs[j as usize]).collect();
+        builder.push_row(&kept, &values);
+    }
+    builder.finish()
 }

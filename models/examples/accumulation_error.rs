@@ -1,7 +1,7 @@
 //! Measures the f32 accumulation error of the dense mat-vec kernel against an f64 sum, on
-//! 6144-long rows (cube:32), to justify accumulating in f32 (see `model/dense.rs`).
+//! 6144-long rows (cube:32), to justify accumulating in f32 (see `models/src/dense.rs`).
 //!
-//! `cargo run --release -p relight --example accumulation_error`
+//! `cargo run --release -p relume-models --example accumulation_error`
 //!
 //! Three row/lighting families: non-negative cube-like transport (cos·ΔΩ/π with random
 //! visibility) under a map with a sun (one texel 10⁴ × the rest), the same under uniform
@@ -12,8 +12,7 @@
 use formats::basis::Basis;
 use formats::npy::DenseMatrix;
 use formats::sidecar::RowMeaning;
-use relight::model::{DenseTransport, ModelLayout};
-use relight::{Lighting, TransportModel};
+use models::{DenseTransport, Lighting, ModelLayout, TransportModel};
 
 const ROWS: usize = 2000;
 
