@@ -442,6 +442,30 @@ mod tests {
         assert_eq!(zip.by_name("data.npy").unwrap().compression(), zip::CompressionMethod::Deflated);
     }
 
+    #[test]
+    fn prefixed_csr_members_sit_beside_a_scipy_matrix() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("two.npz");
+        let mut second = example();
+        second.data.iter_mut().for_each(|v| *v *= -2.0);
+        let mut npz = NpzWriter::new();
+        npz.add_csr("", &example());
+        npz.add_csr("k_", &second);
+        npz.add_slice("extra", &[2], &[1.5f64, 2.5]);
+        npz.write(&path).unwrap();
+        let mut r = NpzReader::open(&path).unwrap();
+        assert_eq!(
+            r.names(),
+            ["indices", "indptr", "format", "shape", "data", "k_indices", "k_indptr", "k_shape", "k_data", "extra"]
+        );
+        assert_eq!(r.csr("").unwrap(), example());
+        assert_eq!(r.csr("k_").unwrap(), second);
+        // The unprefixed matrix is what scipy (and read_csr) reads.
+        assert_eq!(read_csr(&path).unwrap(), example());
+        let err = r.csr("missing_").unwrap_err();
+        assert!(err.to_string().contains("missing_shape"), "{err}");
+    }
+
     /// Writes an archive the way numpy could: any member dtypes, stored (uncompressed).
     fn write_stored(path: &Path, members: &[(&str, Vec<u8>)]) {
         let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
