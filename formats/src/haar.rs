@@ -226,7 +226,7 @@ pub fn inverse_cube<T: HaarReal>(coeffs: &[T], texels: &mut [T], scratch: &mut H
 // Colour: one transform per channel
 // ---------------------------------------------------------------------------------------------
 
-/// Runs `transform` (a face or cube transform above, e.g. `|x, y, s| forward_cube(x, y, s)`)
+/// Runs `transform` (a face or cube transform above, e.g. [`forward_cube`])
 /// on each colour channel of `len` values, computing in `T` and rounding the result to f32;
 /// `value(c, i)` is channel c of value i. The channels run in parallel (rayon, in the current
 /// pool); each is a plane of its own, so the result does not depend on the thread count.
@@ -475,7 +475,7 @@ mod tests {
     #[test]
     fn colour_transforms_are_the_per_channel_transforms() {
         let values: Vec<[f32; 4]> = (0..16).map(|i| [i as f32, (i * i % 5) as f32, 1.0 - i as f32 * 0.1, 7.0]).collect();
-        let rgb = transform_rgb::<f64, 4>(&values, |x, y, s| forward_face(x, y, s));
+        let rgb = transform_rgb::<f64, 4>(&values, forward_face);
         for c in 0..3 {
             let plane: Vec<f64> = values.iter().map(|v| v[c] as f64).collect();
             let mut coeffs = vec![0.0; 16];

@@ -292,7 +292,9 @@ mod tests {
         assert!(KeepRule::Top(1).validate().is_ok());
         assert!(KeepRule::Energy(0.0).validate().is_err() && KeepRule::Energy(1.5).validate().is_err());
         assert!(KeepRule::Energy(f64::NAN).validate().is_err() && KeepRule::Energy(1.0).validate().is_ok());
-        assert!(KeepRule::Threshold(-1.0).validate().is_err() && KeepRule::Threshold(f64::INFINITY).validate().is_err());
+        assert!(
+            KeepRule::Threshold(-1.0).validate().is_err() && KeepRule::Threshold(f64::INFINITY).validate().is_err()
+        );
         assert!(KeepRule::Threshold(0.0).validate().is_ok());
     }
 
@@ -315,7 +317,8 @@ mod tests {
 
     #[test]
     fn truncating_equals_selecting_fewer_and_the_builder_appends_rows() {
-        let rows: Vec<Vec<f32>> = (0..5).map(|r| (0..64).map(|i| ((i * (r + 3)) % 17) as f32 - 8.0).collect()).collect();
+        let rows: Vec<Vec<f32>> =
+            (0..5).map(|r| (0..64).map(|i| ((i * (r + 3)) % 17) as f32 - 8.0).collect()).collect();
         let build = |rule: KeepRule| {
             let mut builder = CsrBuilder::new(64);
             let mut selection = Selection::new();

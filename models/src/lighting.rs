@@ -53,14 +53,14 @@ impl Lighting {
     /// `cube:R` transport transformed exactly like its rows.
     pub fn haar(cube: &CubeMap) -> Lighting {
         let n = cube.texels.len();
-        let channels = transform_channels::<f64>(n, |c, i| cube.texels[i][c], |x, y, s| forward_cube(x, y, s));
+        let channels = transform_channels::<f64>(n, |c, i| cube.texels[i][c], forward_cube);
         Lighting::from_channels(Basis::Haar { resolution: cube.resolution }, channels)
     }
 
     /// The cube map that `haar:R` lighting synthesises (the inverse of [`Lighting::haar`]).
     pub fn haar_to_cube(&self) -> CubeMap {
         let Basis::Haar { resolution } = self.basis else { panic!("{} lighting is not in a Haar basis", self.basis) };
-        let planes = transform_channels::<f64>(self.len(), |c, j| self.channels[c][j], |x, y, s| inverse_cube(x, y, s));
+        let planes = transform_channels::<f64>(self.len(), |c, j| self.channels[c][j], inverse_cube);
         CubeMap { resolution, texels: (0..self.len()).map(|i| [planes[0][i], planes[1][i], planes[2][i]]).collect() }
     }
 

@@ -95,7 +95,9 @@ fn dense_series(t: &[Vec<f64>], albedo: &[[f32; 3]], direct: &[[f32; 3]], bounce
             .iter()
             .zip(albedo)
             .map(|(row, rho)| {
-                std::array::from_fn(|c| f64::from(rho[c]) * row.iter().zip(&current).map(|(t, b)| t * b[c]).sum::<f64>())
+                std::array::from_fn(|c| {
+                    f64::from(rho[c]) * row.iter().zip(&current).map(|(t, b)| t * b[c]).sum::<f64>()
+                })
             })
             .collect();
         for (s, b) in total.iter_mut().zip(&current) {
@@ -141,8 +143,9 @@ fn coarse_bounces_are_exact_when_transport_is_constant_over_receiver_clusters() 
         (0..coarse_side * coarse_side).map(|_| (0..n).map(|_| 1.6 * rng.next_f64() / n as f64).collect()).collect();
     let t: Vec<Vec<f64>> = (0..n).map(|g| cluster_rows[cluster(g)].clone()).collect();
     let albedo: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|_| (0.2 + 0.7 * rng.next_f64()) as f32)).collect();
-    let direct: Vec<[f32; 3]> =
-        (0..n).map(|_| std::array::from_fn(|_| if rng.next_f64() < 0.3 { 0.0 } else { rng.next_f64() as f32 })).collect();
+    let direct: Vec<[f32; 3]> = (0..n)
+        .map(|_| std::array::from_fn(|_| if rng.next_f64() < 0.3 { 0.0 } else { rng.next_f64() as f32 }))
+        .collect();
     let truth = dense_series(&t, &albedo, &direct, bounces);
     let k = haar_rows(&t);
     for solver in [
@@ -173,7 +176,8 @@ fn uniform_kernel_series_has_its_closed_form() {
     let t = vec![vec![a / n as f64; n]; n];
     let k = haar_rows(&t);
     let mut rng = Rng::for_stream(5, 0);
-    let direct: Vec<[f32; 3]> = (0..n).map(|_| std::array::from_fn(|c| (rng.next_f64() * (c + 1) as f64) as f32)).collect();
+    let direct: Vec<[f32; 3]> =
+        (0..n).map(|_| std::array::from_fn(|c| (rng.next_f64() * (c + 1) as f64) as f32)).collect();
     let mean: [f64; 3] = std::array::from_fn(|c| direct.iter().map(|b| f64::from(b[c])).sum::<f64>() / n as f64);
     let series: f64 = (1..bounces as i32).map(|k| (a * f64::from(rho)).powi(k)).sum();
     let truth: Vec<[f64; 3]> =
@@ -184,4 +188,3 @@ fn uniform_kernel_series_has_its_closed_form() {
         assert!(d < 1e-5, "{solver:?}: max difference {d}");
     }
 }
-

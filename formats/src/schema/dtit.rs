@@ -70,7 +70,7 @@ pub struct DtitArchive<'a> {
 
 /// The side √N of the gather square of N gathers, or `None` unless N is a power of four.
 pub fn gather_square_side(count: usize) -> Option<usize> {
-    if count == 0 || !count.is_power_of_two() || count.trailing_zeros() % 2 != 0 {
+    if count == 0 || !count.is_power_of_two() || !count.trailing_zeros().is_multiple_of(2) {
         return None;
     }
     Some(1 << (count.trailing_zeros() / 2))
@@ -200,7 +200,12 @@ fn scalar_int(npz: &mut NpzReader, path: &Path, name: &str) -> crate::Result<i64
 }
 
 /// A member of element type T with exactly `shape`.
-fn get_shaped<T: NpyElement>(npz: &mut NpzReader, path: &Path, name: &str, shape: &[usize]) -> crate::Result<NpyArray<T>> {
+fn get_shaped<T: NpyElement>(
+    npz: &mut NpzReader,
+    path: &Path,
+    name: &str,
+    shape: &[usize],
+) -> crate::Result<NpyArray<T>> {
     let a: NpyArray<T> = npz.get(name)?;
     if a.shape != shape {
         return Err(FormatError::invalid(path, format!("{name}: shape {:?}, expected {shape:?}", a.shape)));

@@ -98,7 +98,12 @@ impl PcaArchive<'_> {
     pub fn read(path: &Path) -> crate::Result<PcaArchive<'static>> {
         let bad = |what: String| FormatError::invalid(path, format!("not a pca-fit model: {what}"));
         let mut npz = NpzReader::open(path)?;
-        fn member<T: NpyElement>(npz: &mut NpzReader, name: &str, rank: usize, path: &Path) -> crate::Result<NpyArray<T>> {
+        fn member<T: NpyElement>(
+            npz: &mut NpzReader,
+            name: &str,
+            rank: usize,
+            path: &Path,
+        ) -> crate::Result<NpyArray<T>> {
             let a = npz.get::<T>(name)?;
             if a.shape.len() != rank {
                 return Err(FormatError::invalid(
@@ -109,8 +114,9 @@ impl PcaArchive<'_> {
             Ok(a)
         }
         let mode_bytes = npz.get_bytes_scalar("mode")?;
-        let mode = Mode::from_name(std::str::from_utf8(&mode_bytes).unwrap_or("").trim_end_matches('\0'))
-            .ok_or_else(|| bad(format!("`mode` is {:?}, expected svd, pca or cpca", String::from_utf8_lossy(&mode_bytes))))?;
+        let mode = Mode::from_name(std::str::from_utf8(&mode_bytes).unwrap_or("").trim_end_matches('\0')).ok_or_else(
+            || bad(format!("`mode` is {:?}, expected svd, pca or cpca", String::from_utf8_lossy(&mode_bytes))),
+        )?;
         let channels = member::<i64>(&mut npz, "channels", 0, path)?.data[0];
         let labels = member::<i32>(&mut npz, "labels", 1, path)?;
         let ranks = member::<i32>(&mut npz, "ranks", 1, path)?;
@@ -121,7 +127,10 @@ impl PcaArchive<'_> {
         if channels != 1 && channels != 3 {
             return Err(bad(format!("`channels` is {channels}, expected 1 or 3")));
         }
-        if means.shape[0] != clusters || bases.shape != [clusters, max_rank, cols] || coefficients.shape != [rows, max_rank] {
+        if means.shape[0] != clusters
+            || bases.shape != [clusters, max_rank, cols]
+            || coefficients.shape != [rows, max_rank]
+        {
             return Err(bad(format!(
                 "inconsistent shapes: labels {:?}, ranks {:?}, means {:?}, bases {:?}, coefficients {:?}",
                 labels.shape, ranks.shape, means.shape, bases.shape, coefficients.shape

@@ -491,7 +491,7 @@ fn add_to(total: &mut [Rgb4], x: &[Rgb4]) {
 /// are left zero.
 pub fn haar_rgb<const L: usize>(values: &[[f32; L]], side: usize) -> Vec<[f32; L]> {
     assert_eq!(values.len(), side * side, "a gather vector of {} for {side}² gathers", values.len());
-    transform_rgb::<f32, L>(values, |x, y, s| forward_face(x, y, s))
+    transform_rgb::<f32, L>(values, forward_face)
 }
 
 /// y = A x for an RGB x (three right-hand sides in one pass over A), rows in parallel, sums in
