@@ -85,9 +85,9 @@ impl Tool {
     /// A sidecar of kind `kind` made by this run: the command line and `created_by` filled in,
     /// everything else empty (one grey channel, no basis, rows, scene or shape), to complete
     /// with struct-update syntax.
-    pub fn sidecar(&self, kind: &str) -> formats::sidecar::Sidecar {
+    pub fn sidecar(&self, kind: formats::sidecar::SidecarKind) -> formats::sidecar::Sidecar {
         formats::sidecar::Sidecar {
-            kind: kind.into(),
+            kind,
             basis: None,
             rows: None,
             channels: 1,
@@ -144,7 +144,7 @@ mod tests {
     #[test]
     fn created_by_names_the_tool_and_version() {
         assert_eq!(TOOL.created_by(), format!("test-tool {}", env!("CARGO_PKG_VERSION")));
-        let sidecar = TOOL.sidecar("image");
+        let sidecar = TOOL.sidecar(formats::sidecar::SidecarKind::Image);
         assert_eq!((sidecar.kind.as_str(), sidecar.channels), ("image", 1));
         assert_eq!(sidecar.created_by, TOOL.created_by());
         assert!(!sidecar.command.is_empty());

@@ -27,7 +27,9 @@ pub mod npy;
 pub mod npz;
 pub mod quadrature;
 pub mod scene;
+pub mod schema;
 pub mod sh;
 pub mod sidecar;
+pub mod sparse;
 
 pub use error::{FormatError, Result};

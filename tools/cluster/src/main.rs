@@ -6,7 +6,7 @@ use cli::provenance::{to_map, write_json};
 use cli::{FlagContext, Progress};
 use cluster::{kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Parameters, Points, Report, Seconds, Statistics, StopRule};
 use formats::npy::{self, NpyArray};
-use formats::sidecar::{self, Sidecar};
+use formats::sidecar::{self, Sidecar, SidecarKind};
 use std::path::Path;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -165,8 +165,8 @@ fn write_outputs(
     threads: usize,
     seconds: Seconds,
 ) -> Result<()> {
-    let parameters = Parameters::new(config, r, args.input.clone(), source.kind.clone());
-    let make_sidecar = |kind: &str, shape: Option<[usize; 2]>| -> Result<Sidecar> {
+    let parameters = Parameters::new(config, r, args.input.clone(), source.kind);
+    let make_sidecar = |kind: SidecarKind, shape: Option<[usize; 2]>| -> Result<Sidecar> {
         let fresh = TOOL.sidecar(kind);
         Ok(Sidecar {
             kind: fresh.kind,
@@ -181,12 +181,12 @@ fn write_outputs(
 
     let centroids_path = cli::output::beside(&args.output, ".npy", ".centroids.npy");
     npy::write_array(&centroids_path, &NpyArray { shape: vec![r.k, r.cols], data: r.centroids.clone() })?;
-    sidecar::write(&sidecar::sidecar_path(&centroids_path), &make_sidecar("cluster-centroids", Some([r.k, r.cols]))?)?;
+    sidecar::write(&sidecar::sidecar_path(&centroids_path), &make_sidecar(SidecarKind::ClusterCentroids, Some([r.k, r.cols]))?)?;
 
     let report = Report::new(TOOL.created_by(), r, parameters.clone(), threads, seconds);
     write_json(&cli::output::beside(&args.output, ".npy", ".report.json"), "the report", &report)?;
 
-    sidecar::write(&sidecar::sidecar_path(&args.output), &make_sidecar("cluster-labels", None)?)?;
+    sidecar::write(&sidecar::sidecar_path(&args.output), &make_sidecar(SidecarKind::ClusterLabels, None)?)?;
     let labels: Vec<i32> = r.labels.iter().map(|&l| l as i32).collect();
     npy::write_array(&args.output, &NpyArray { shape: vec![labels.len()], data: labels })?;
     Ok(())

@@ -19,12 +19,12 @@ pub struct Parameters {
     pub seed: u64,
     /// The input matrix as given, its sidecar's kind and its shape.
     pub input: PathBuf,
-    pub input_kind: String,
+    pub input_kind: formats::sidecar::SidecarKind,
     pub input_shape: [usize; 2],
 }
 
 impl Parameters {
-    pub fn new(config: &KMeansConfig, result: &KMeansResult, input: PathBuf, input_kind: String) -> Parameters {
+    pub fn new(config: &KMeansConfig, result: &KMeansResult, input: PathBuf, input_kind: formats::sidecar::SidecarKind) -> Parameters {
         Parameters {
             k: result.k,
             init: config.init,

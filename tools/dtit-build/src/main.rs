@@ -7,9 +7,9 @@ use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Parser};
 use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, Progress};
-use dtit_build::{BuildOptions, DtitError, Keep, Parameters, Statistics};
+use dtit_build::{BuildOptions, DtitError, KeepRule, Parameters, Statistics};
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -86,8 +86,8 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<()> {
     cli::output::refuse_stdout(&args.output, "the model is a .npz archive, which cannot stream")?;
     let keep = match (args.keep_top, args.keep_energy) {
-        (Some(k), None) => Keep::Top(k),
-        (None, Some(f)) => Keep::Energy(f),
+        (Some(k), None) => KeepRule::Top(k),
+        (None, Some(f)) => KeepRule::Energy(f),
         _ => bail!("give exactly one of --keep-top and --keep-energy"),
     };
     let pool = args.common.thread_pool()?;
@@ -139,7 +139,7 @@ fn run(args: &Args) -> Result<()> {
         shape: Some([pixels, options.gathers]),
         parameters: to_map("parameters", &Parameters::new(&options, &model))?,
         statistics: to_map("statistics", &Statistics::new(&stats, &options, seconds, threads))?,
-        ..TOOL.sidecar("dtit")
+        ..TOOL.sidecar(SidecarKind::Dtit)
     };
     sidecar::write(&sidecar::sidecar_path(&args.output), &sidecar).inspect_err(|_| {
         // No model without its sidecar.

@@ -2,8 +2,8 @@
 //! cost (`statistics`).
 
 use crate::build::{BuildOptions, BuildStatistics};
-use crate::compress::Keep;
-use crate::model::DtitModel;
+use formats::sparse::KeepRule;
+use models::dtit::DtitModel;
 use serde::Serialize;
 
 /// The sidecar's `parameters` of a DTIT model (serialised with sorted keys).
@@ -15,7 +15,7 @@ pub struct Parameters {
     pub gather_area: f64,
     pub bounces: usize,
     /// `{"top": K}` or `{"energy": F}`.
-    pub keep: Keep,
+    pub keep: KeepRule,
     pub column_basis: &'static str,
     pub kernel: &'static str,
     pub pixel_samples: usize,
@@ -84,11 +84,11 @@ mod tests {
     #[test]
     fn keep_rules_are_recorded_by_name() {
         assert_eq!(
-            serde_json::to_value(Keep::Top(8)).unwrap(),
+            serde_json::to_value(KeepRule::Top(8)).unwrap(),
             serde_json::json!({"top": 8})
         );
         assert_eq!(
-            serde_json::to_value(Keep::Energy(0.9)).unwrap(),
+            serde_json::to_value(KeepRule::Energy(0.9)).unwrap(),
             serde_json::json!({"energy": 0.9})
         );
     }

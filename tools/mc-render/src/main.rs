@@ -8,7 +8,7 @@ use cli::provenance::{absolute, to_map};
 use cli::Progress;
 use formats::envmap::LatLongMap;
 use formats::scene::{PunctualLight, Scene};
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
 use mc_render::{render, Environment, Lighting, MaxDepth, Parameters, RenderSettings, Statistics};
 use std::io::Write;
 use std::path::PathBuf;
@@ -137,7 +137,7 @@ fn run(cli: &Cli) -> Result<()> {
         shape: Some([height, width]),
         parameters: to_map("parameters", &parameters)?,
         statistics: to_map("statistics", &statistics)?,
-        ..TOOL.sidecar("image")
+        ..TOOL.sidecar(SidecarKind::Image)
     };
     let sidecar_file = sidecar::sidecar_path(&cli.output);
     sidecar::write(&sidecar_file, &sidecar).with_context(|| format!("writing {}", sidecar_file.display()))?;

@@ -5,7 +5,7 @@ use clap::{Parser, ValueEnum};
 use cli::provenance::{to_map, write_json};
 use cli::{FlagContext, Progress};
 use formats::npy;
-use formats::sidecar::{self, Sidecar};
+use formats::sidecar::{SidecarKind, self, Sidecar};
 use pca_fit::{fit, FitConfig, FitError, FitResult, Mode, Parameters, PcaError, RankRule, Report, Seconds, Statistics};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -166,17 +166,17 @@ fn write_outputs(
     cfg: &FitConfig,
     source: &Sidecar,
     r: &FitResult,
-    errors: &[pca_fit::model::ClusterError],
+    errors: &[models::pca::ClusterError],
     threads: usize,
     seconds: Seconds,
 ) -> Result<()> {
     let m = &r.model;
-    let parameters = Parameters::new(cfg, args.input.clone(), args.labels.clone(), source.kind.clone());
+    let parameters = Parameters::new(cfg, args.input.clone(), args.labels.clone(), source.kind);
     let statistics = Statistics::new(r, &FitError::new(errors), threads, seconds.fit);
     let report = Report::new(TOOL.created_by(), r, errors, parameters.clone(), threads, seconds);
     write_json(&cli::output::beside(&args.output, ".npz", ".report.json"), "the report", &report)?;
 
-    let fresh = TOOL.sidecar("pca-model");
+    let fresh = TOOL.sidecar(SidecarKind::PcaModel);
     let sc = Sidecar {
         kind: fresh.kind,
         shape: Some([m.rows, m.cols]),

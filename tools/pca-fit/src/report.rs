@@ -2,7 +2,7 @@
 //! error (`statistics`), and the full report written beside the model.
 
 use crate::fit::{FitConfig, FitResult};
-use crate::model::ClusterError;
+use models::pca::model::ClusterError;
 use crate::subspace::RankRule;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -20,11 +20,11 @@ pub struct Parameters {
     /// The input matrix and labels as given, and the input sidecar's kind.
     pub input: PathBuf,
     pub labels: Option<PathBuf>,
-    pub input_kind: String,
+    pub input_kind: formats::sidecar::SidecarKind,
 }
 
 impl Parameters {
-    pub fn new(config: &FitConfig, input: PathBuf, labels: Option<PathBuf>, input_kind: String) -> Parameters {
+    pub fn new(config: &FitConfig, input: PathBuf, labels: Option<PathBuf>, input_kind: formats::sidecar::SidecarKind) -> Parameters {
         let (rank, energy) = match config.rank {
             RankRule::Fixed(r) => (Some(r), None),
             RankRule::Energy(e) => (None, Some(e)),

@@ -10,7 +10,7 @@ use cli::{FlagContext, Progress};
 use formats::basis::Basis;
 use formats::npy::MatrixWriter;
 use formats::scene::Scene;
-use formats::sidecar::{self, SceneRef, Sidecar};
+use formats::sidecar::{SidecarKind, self, SceneRef, Sidecar};
 use raytrace_transport::{
     BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
     TransportSpec,
@@ -250,6 +250,6 @@ fn describe(args: &Args, scene: &Scene, plan: &Plan, threads: usize) -> Result<S
         scene: Some(SceneRef { path: absolute(&args.scene), content_hash: scene.content_hash.clone() }),
         shape: Some(plan.shape()),
         parameters: to_map("parameters", &Parameters::new(plan, scene, threads))?,
-        ..TOOL.sidecar("transport")
+        ..TOOL.sidecar(SidecarKind::Transport)
     })
 }

@@ -1,5 +1,5 @@
 //! `relight DTIT.npz`: the file side of relighting a direct-to-indirect transfer model (the
-//! frame logic is `relight::dtit`, the per-frame work `dtit_build`). Everything is read and
+//! frame logic is `relight::dtit`, the per-frame work `models::dtit`). Everything is read and
 //! checked before the first ray; the images are written only after every frame was relit, and
 //! a failed write removes what was written before it.
 
@@ -7,9 +7,10 @@ use crate::{flag_of, Args, TOOL};
 use anyhow::{Context, Result};
 use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, NotApplicable, Progress};
-use dtit_build::{read_lights, DtitModel};
+use formats::lights::read_lights;
+use models::dtit::DtitModel;
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
 use relight::dtit::{check_scene, describe, relight_frames, Component, DtitTimingReport, FramePlan, OutputNames};
 use relight::{DtitImageParameters, RelightError};
 use std::path::Path;
@@ -48,7 +49,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     let recorded = model_sidecar
         .scene
         .as_ref()
-        .ok_or(RelightError::NoSceneRef)
+        .ok_or(models::ModelError::NoSceneRef)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     let scene_path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&scene_path).context("loading the model's scene")?;
@@ -170,7 +171,7 @@ fn base_sidecar(
         albedo_applied: true,
         scene: Some(scene),
         statistics: to_map("statistics", report)?,
-        ..TOOL.sidecar("image")
+        ..TOOL.sidecar(SidecarKind::Image)
     };
     Ok((sidecar, parameters))
 }

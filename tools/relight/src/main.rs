@@ -9,8 +9,8 @@ use cli::{FlagContext, NotApplicable, Progress};
 use formats::envmap::LatLongMap;
 use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
-use pca_fit::PcaModel;
+use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
+use models::pca::PcaModel;
 use relight::gbuffer::GBuffer;
 use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::{
@@ -157,11 +157,19 @@ fn run(args: &Args) -> Result<()> {
 fn flag_of(e: &RelightError) -> Option<&'static str> {
     match e {
         RelightError::PixelSamples(_) => Some("--pixel-samples"),
-        RelightError::Terms(_) => Some("--terms"),
+        RelightError::Model(e) => model_flag_of(e),
         RelightError::Frames => Some("--frames"),
         RelightError::DtitOutputName(_) => Some("-o"),
         RelightError::NoCamera { .. } => Some("--camera"),
         RelightError::ImageSize { .. } => Some("--width/--height"),
+        _ => None,
+    }
+}
+
+/// The flag behind a model's error.
+fn model_flag_of(e: &models::ModelError) -> Option<&'static str> {
+    match e {
+        models::ModelError::Terms(_) => Some("--terms"),
         _ => None,
     }
 }
@@ -268,7 +276,7 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
                 count: args.terms.map(|k| k as usize),
                 rule: args.select.unwrap_or(Select::Magnitude).into(),
             };
-            Model::Wavelet(WaveletTransport::new(layout.clone(), &csr, terms).flagged(flag_of).with_context(fits)?)
+            Model::Wavelet(WaveletTransport::new(layout.clone(), &csr, terms).flagged(model_flag_of).with_context(fits)?)
         }
         ModelKind::PcaModel => {
             let pca = PcaModel::read(&args.model).context("reading the PCA model")?;
@@ -298,7 +306,7 @@ fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result
 
 /// Loads and checks the scene of vertex rows and casts the camera's primary rays.
 fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, SceneRef)> {
-    let recorded = layout.scene.as_ref().ok_or(relight::RelightError::NoSceneRef)?;
+    let recorded = layout.scene.as_ref().ok_or(models::ModelError::NoSceneRef)?;
     let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&path).context("loading the model's scene")?;
     layout.check_scene(&scene).with_context(|| format!("scene {}", path.display()))?;
@@ -351,6 +359,6 @@ fn image_sidecar(
         scene,
         parameters: to_map("parameters", &parameters)?,
         statistics: to_map("statistics", report)?,
-        ..TOOL.sidecar("image")
+        ..TOOL.sidecar(SidecarKind::Image)
     })
 }

@@ -5,7 +5,7 @@ mod common;
 use formats::basis::Basis;
 use formats::npy::DenseMatrix;
 use formats::scene::Scene;
-use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -27,7 +27,7 @@ fn os<P: AsRef<std::ffi::OsStr> + ?Sized>(p: &P) -> &std::ffi::OsStr {
 
 fn transport_sidecar(basis: Basis, rows: RowMeaning, channels: usize, scene: Option<SceneRef>) -> Sidecar {
     Sidecar {
-        kind: "transport".into(),
+        kind: SidecarKind::Transport,
         basis: Some(basis),
         rows: Some(rows),
         channels,
@@ -224,19 +224,11 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     let matrix = formats::npy::read_matrix(&dense).unwrap();
     let dense_sidecar = sidecar::read(&sidecar::sidecar_path(&dense)).unwrap();
 
-    let config = wavelet_encode::EncodeConfig {
-        resolution: 4,
-        rule: wavelet_encode::KeepRule::Threshold(0.0),
-        weights: None,
-        quantizer: None,
-        chunk_rows: 3,
-    };
-    let rows = &mut wavelet_encode::DenseRows { matrix: &matrix, next_row: 0 };
-    let (csr, _) = wavelet_encode::encode_stream(rows, &config, &|_| {}).unwrap();
+    let csr = common::encode_all(&matrix, 4);
     let wavelet = dir.join("wavelet.npz");
     formats::npz::write_csr(&wavelet, &csr).unwrap();
     let wavelet_sidecar =
-        Sidecar { kind: "wavelet-transport".into(), basis: Some(Basis::Haar { resolution: 4 }), ..dense_sidecar.clone() };
+        Sidecar { kind: SidecarKind::WaveletTransport, basis: Some(Basis::Haar { resolution: 4 }), ..dense_sidecar.clone() };
     sidecar::write(&sidecar::sidecar_path(&wavelet), &wavelet_sidecar).unwrap();
 
     let cols = matrix.cols;
@@ -248,8 +240,8 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     bases[max_rank * cols..].fill(0.0);
     let coefficients: Vec<f32> =
         (0..8 * max_rank).map(|i| if labels[i / max_rank] == 0 { (i % 3) as f32 * 0.5 } else { 0.0 }).collect();
-    let model = pca_fit::PcaModel {
-        mode: pca_fit::Mode::Cpca,
+    let model = models::PcaModel {
+        mode: models::pca::Mode::Cpca,
         channels: 1,
         rows: 8,
         cols,
@@ -263,7 +255,7 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     };
     let pca = dir.join("pca.npz");
     model.write(&pca).unwrap();
-    sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: "pca-model".into(), ..dense_sidecar.clone() }).unwrap();
+    sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: SidecarKind::PcaModel, ..dense_sidecar.clone() }).unwrap();
     let pca_dense = write_model(dir, "pca_dense", &model.reconstruct_dense(), &dense_sidecar);
     (dense, wavelet, pca, pca_dense, env)
 }
@@ -338,10 +330,10 @@ fn wrong_kind_wrong_basis_and_misplaced_terms_are_refused() {
     let original = sidecar::read(&wavelet_json).unwrap();
     sidecar::write(&wavelet_json, &Sidecar { basis: Some(Basis::Cube { resolution: 4 }), ..original.clone() }).unwrap();
     assert_failed_without_output(&run(&wavelet, &[]), &out, &["wavelet.npz.json", "haar:R", "cube:4"]);
-    sidecar::write(&wavelet_json, &Sidecar { kind: "lighting".into(), ..original.clone() }).unwrap();
+    sidecar::write(&wavelet_json, &Sidecar { kind: SidecarKind::Lighting, ..original.clone() }).unwrap();
     assert_failed_without_output(&run(&wavelet, &[]), &out, &["wavelet.npz.json", "'lighting'", "wavelet-transport"]);
     // A dense matrix where the sidecar promises a wavelet model.
-    sidecar::write(&sidecar::sidecar_path(&dense), &Sidecar { basis: Some(Basis::Haar { resolution: 4 }), kind: "wavelet-transport".into(), ..original }).unwrap();
+    sidecar::write(&sidecar::sidecar_path(&dense), &Sidecar { basis: Some(Basis::Haar { resolution: 4 }), kind: SidecarKind::WaveletTransport, ..original }).unwrap();
     assert_failed_without_output(&run(&dense, &[]), &out, &["pixels.npy"]);
 }
 
@@ -369,26 +361,42 @@ fn cornell_scene_path() -> PathBuf {
 
 /// A tiny DTIT model of the Cornell box (8×8 pixels, 16 gathers, 2 bounces) with the sidecar
 /// dtit-build writes (kind `dtit`, pixel rows, the scene's path and hash): `dir/dtit.npz(.json)`.
+/// The view samples are the camera's; the gathers sit at the centroids of 16 triangles spread
+/// over the scene; F and K spread a gather's light evenly (their rows are the Haar transform of
+/// a constant row: one scaling coefficient), which is all relight's file side needs.
 fn dtit_fixture(dir: &Path) -> PathBuf {
+    use models::dtit::{trace_view, DtitModel, StoredGathers, SurfaceLocation};
     let scene_path = cornell_scene_path();
     let scene = Scene::load(&scene_path).unwrap();
     let accel = trace::SceneAccel::build(&scene);
-    let options = dtit_build::BuildOptions {
-        camera: 0,
-        width: 8,
-        height: 8,
-        pixel_samples: 1,
-        transfer_samples: 1,
-        gathers: 16,
-        bounces: 2,
-        keep: dtit_build::Keep::Top(16),
-        seed: 0,
+    let view = trace_view(&scene, &accel, &scene.cameras[0], 8, 8, 1, 0).unwrap();
+    let pixel_albedo =
+        view.locations.iter().map(|l| l.map_or([0.0; 3], |l| l.point(&scene, &accel).albedo)).collect();
+    let triangles = scene.triangles.len() as u32;
+    let locations: Vec<SurfaceLocation> =
+        (0..16).map(|g| SurfaceLocation { triangle: g * triangles / 16, b1: 1.0 / 3.0, b2: 1.0 / 3.0 }).collect();
+    let points: Vec<_> = locations.iter().map(|l| l.point(&scene, &accel)).collect();
+    let gathers = StoredGathers {
+        side: 4,
+        positions: points.iter().map(|p| p.position.to_array()).collect(),
+        normals: points.iter().map(|p| p.shading_normal.to_array()).collect(),
+        albedo: points.iter().map(|p| p.albedo).collect(),
+        locations,
+        area: 0.25,
     };
-    let (model, _) = dtit_build::build(&scene, &accel, &options, |_| {}).unwrap();
+    // Each row Σ_g 0.05 b_g: the Haar scaling coefficient of the 4×4 gather square is Σ_g b_g / 4.
+    let spread = |rows: usize| formats::npz::CsrMatrix {
+        rows,
+        cols: 16,
+        indptr: (0..=rows).collect(),
+        indices: vec![0; rows],
+        data: vec![0.2; rows],
+    };
+    let model = DtitModel::new(scene.content_hash.clone(), view, pixel_albedo, gathers, spread(64), Some(spread(16)), 2);
     let path = dir.join("dtit.npz");
     model.save(&path).unwrap();
     let sidecar = Sidecar {
-        kind: "dtit".into(),
+        kind: SidecarKind::Dtit,
         basis: None,
         rows: Some(RowMeaning::Pixels { width: 8, height: 8, camera: 0, pixel_samples: 1 }),
         channels: 1,

@@ -12,12 +12,13 @@ use formats::basis::Basis;
 use formats::cubemap::CubeMap;
 use formats::envmap::LatLongMap;
 use formats::npy::MatrixReader;
-use formats::sidecar::{self, Sidecar};
+use formats::sidecar::{SidecarKind, self, Sidecar};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use wavelet_encode::parameters::{top_energy_fractions, LightingParameters};
-use wavelet_encode::{encode_stream, EncodeConfig, HaarLighting, KeepRule, Parameters, Quantizer, Statistics};
+use models::Lighting;
+use wavelet_encode::{encode_stream, EncodeConfig, KeepRule, Parameters, Quantizer, Statistics};
 
 const TOOL: cli::Tool = cli::tool!("wavelet-encode");
 
@@ -145,30 +146,25 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
         shape: Some([array.shape[0], 3]),
         parameters: to_map("parameters", &LightingParameters { env: absolute(env) })?,
         statistics: to_map("statistics", &top_energy_fractions(&lighting))?,
-        ..TOOL.sidecar("lighting")
+        ..TOOL.sidecar(SidecarKind::Lighting)
     };
     sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
     Ok(())
 }
 
-fn project_env(env: &Path, resolution: usize) -> Result<HaarLighting> {
+fn project_env(env: &Path, resolution: usize) -> Result<Lighting> {
     let map = LatLongMap::read(env).context("cannot read the environment map")?;
-    Ok(HaarLighting::from_cube(&CubeMap::from_latlong(&map, resolution)))
+    Ok(Lighting::haar(&CubeMap::from_latlong(&map, resolution)))
 }
 
 // ---- transport encoding -------------------------------------------------------------------
 
 fn keep_rule(args: &Args) -> Result<KeepRule> {
-    let rule = match (args.keep_top, args.keep_energy, args.threshold) {
-        (Some(n), None, None) => KeepRule::Top(n),
-        (None, Some(f), None) => KeepRule::Energy(f),
-        (None, None, Some(t)) => KeepRule::Threshold(t),
+    let (rule, flag) = match (args.keep_top, args.keep_energy, args.threshold) {
+        (Some(n), None, None) => (KeepRule::Top(n), "--keep-top"),
+        (None, Some(f), None) => (KeepRule::Energy(f), "--keep-energy"),
+        (None, None, Some(t)) => (KeepRule::Threshold(t), "--threshold"),
         _ => bail!("give exactly one of --keep-top N, --keep-energy F, --threshold T"),
-    };
-    let flag = match rule {
-        KeepRule::Top(_) => "--keep-top",
-        KeepRule::Energy(_) => "--keep-energy",
-        KeepRule::Threshold(_) => "--threshold",
     };
     rule.validate().context(flag)?;
     Ok(rule)
@@ -253,7 +249,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     progress.finish();
     let seconds = start.elapsed().as_secs_f64();
 
-    formats::npz::write_csr(&args.output, &csr).context("cannot write the compressed transport")?;
+    formats::schema::wavelet::write_transport(&args.output, &csr).context("cannot write the compressed transport")?;
     let npz_bytes = std::fs::metadata(&args.output).with_context(|| format!("{}", args.output.display()))?.len();
     let mut parameters = Parameters::new(&config, args.weight.name(), input.to_path_buf(), args.common.seed, input_sidecar.is_some());
     if args.weight == Weight::Lighting {
@@ -261,7 +257,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     }
     let statistics = Statistics::new(&stats, &config, [rows, cols], npz_bytes, seconds, threads);
     // The rows, channels and scene are the input's; a bare stream's are unknown.
-    let base = input_sidecar.unwrap_or_else(|| TOOL.sidecar(""));
+    let base = input_sidecar.unwrap_or_else(|| TOOL.sidecar(SidecarKind::Matrix));
     let out = Sidecar {
         basis: Some(Basis::Haar { resolution: config.resolution }),
         rows: base.rows,
@@ -271,7 +267,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         shape: Some([rows, cols]),
         parameters: to_map("parameters", &parameters)?,
         statistics: to_map("statistics", &statistics)?,
-        ..TOOL.sidecar("wavelet-transport")
+        ..TOOL.sidecar(SidecarKind::WaveletTransport)
     };
     sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
     TOOL.info(

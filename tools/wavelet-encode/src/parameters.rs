@@ -2,8 +2,8 @@
 //! cost (`statistics`), and for a projected environment how sparse its lighting is.
 
 use crate::encode::{EncodeConfig, EncodeStatistics};
-use crate::lighting::HaarLighting;
-use crate::select::KeepRule;
+use models::Lighting;
+use formats::sparse::KeepRule;
 use serde::{Serialize, Serializer};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -11,6 +11,7 @@ use std::path::PathBuf;
 /// The sidecar's `parameters` of a `wavelet-transport` matrix (serialised with sorted keys).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Parameters {
+    #[serde(serialize_with = "record_keep_rule")]
     pub keep: KeepRule,
     /// How coefficients were ranked: `magnitude`, `area` or `lighting`.
     pub weight: &'static str,
@@ -69,23 +70,22 @@ pub struct Quantization {
     pub max_abs_error: &'static str,
 }
 
-/// `{"rule": "top", "n": N}`, `{"rule": "energy", "fraction": F}` or `{"rule": "threshold", "t": T}`.
-impl Serialize for KeepRule {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        #[derive(Serialize)]
-        #[serde(tag = "rule", rename_all = "lowercase")]
-        enum Recorded {
-            Top { n: usize },
-            Energy { fraction: f64 },
-            Threshold { t: f64 },
-        }
-        match *self {
-            KeepRule::Top(n) => Recorded::Top { n },
-            KeepRule::Energy(fraction) => Recorded::Energy { fraction },
-            KeepRule::Threshold(t) => Recorded::Threshold { t },
-        }
-        .serialize(serializer)
+/// `{"rule": "top", "n": N}`, `{"rule": "energy", "fraction": F}` or `{"rule": "threshold", "t": T}`
+/// (wavelet sidecars name the rule; DTIT's record `KeepRule`'s own `{"top": N}` form).
+pub fn record_keep_rule<S: Serializer>(keep: &KeepRule, serializer: S) -> Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    #[serde(tag = "rule", rename_all = "lowercase")]
+    enum Recorded {
+        Top { n: usize },
+        Energy { fraction: f64 },
+        Threshold { t: f64 },
     }
+    match *keep {
+        KeepRule::Top(n) => Recorded::Top { n },
+        KeepRule::Energy(fraction) => Recorded::Energy { fraction },
+        KeepRule::Threshold(t) => Recorded::Threshold { t },
+    }
+    .serialize(serializer)
 }
 
 /// The sidecar's `statistics` of a `wavelet-transport` matrix.
@@ -158,12 +158,8 @@ impl Statistics {
 
 /// How much of a lighting's energy its K largest coefficients hold, for K in 10 … 1000
 /// (`energy_fraction_top_K`): how sparse it is in the Haar basis.
-pub fn top_energy_fractions(lighting: &HaarLighting) -> BTreeMap<String, f64> {
-    let mut energies: Vec<f64> = lighting
-        .coeffs
-        .iter()
-        .map(|v| v.iter().map(|&c| (c as f64).powi(2)).sum())
-        .collect();
+pub fn top_energy_fractions(lighting: &Lighting) -> BTreeMap<String, f64> {
+    let mut energies: Vec<f64> = lighting.iter_rgb().map(|v| v.iter().map(|&c| (c as f64).powi(2)).sum()).collect();
     energies.sort_unstable_by(|a, b| b.total_cmp(a));
     let total: f64 = energies.iter().sum();
     [10, 20, 50, 100, 200, 500, 1000]
@@ -185,16 +181,17 @@ mod tests {
 
     #[test]
     fn keep_rules_are_recorded_with_their_rule_name() {
+        let record = |k| record_keep_rule(&k, serde_json::value::Serializer).unwrap();
         assert_eq!(
-            serde_json::to_value(KeepRule::Top(3)).unwrap(),
+            record(KeepRule::Top(3)),
             json!({"rule": "top", "n": 3})
         );
         assert_eq!(
-            serde_json::to_value(KeepRule::Energy(0.9)).unwrap(),
+            record(KeepRule::Energy(0.9)),
             json!({"rule": "energy", "fraction": 0.9})
         );
         assert_eq!(
-            serde_json::to_value(KeepRule::Threshold(0.5)).unwrap(),
+            record(KeepRule::Threshold(0.5)),
             json!({"rule": "threshold", "t": 0.5})
         );
     }
@@ -203,7 +200,7 @@ mod tests {
     fn a_lighting_that_fits_in_ten_terms_holds_all_its_energy_there() {
         let mut coeffs = vec![[0.0f32; 3]; 96];
         coeffs[5] = [1.0, 2.0, 3.0];
-        let fractions = top_energy_fractions(&HaarLighting { resolution: 4, coeffs });
+        let fractions = top_energy_fractions(&Lighting::from_rgb(formats::basis::Basis::Haar { resolution: 4 }, &coeffs));
         assert_eq!(fractions.len(), 7);
         assert!(fractions.values().all(|&f| f == 1.0));
     }

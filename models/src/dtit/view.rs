@@ -6,8 +6,8 @@
 //! (black, the camera's back-face rule). A pixel's value is the mean of its samples (the box
 //! filter of the reference renders).
 
-use crate::error::{DtitError, Result};
-use crate::samples::SurfaceLocation;
+use super::samples::SurfaceLocation;
+use crate::error::{ModelError as DtitError, Result};
 use formats::scene::{Camera, Scene};
 use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::SceneAccel;
