@@ -21,7 +21,7 @@
 
 use crate::error::Result;
 use crate::lighting::Lighting;
-use crate::model::{ModelLayout, TransportModel};
+use crate::layout::{ModelLayout, TransportModel};
 use formats::npy::DenseMatrix;
 use rayon::prelude::*;
 

@@ -13,8 +13,8 @@ pub enum ModelError {
     #[error(transparent)]
     Format(#[from] FormatError),
     /// The sidecar's `kind` names a file that is not a model relight can synthesise.
-    #[error("model kind '{0}' is not supported (supported: {supported})", supported = crate::model::ModelKind::SUPPORTED)]
-    UnsupportedKind(SidecarKind),
+    #[error("model kind '{kind}' is not supported (supported: {supported})")]
+    UnsupportedKind { kind: SidecarKind, supported: &'static str },
     /// A sidecar field that the model needs is absent.
     #[error("the sidecar has no '{0}' field")]
     MissingField(&'static str),

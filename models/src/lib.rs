@@ -31,6 +31,7 @@
 pub mod dense;
 pub mod dtit;
 pub mod error;
+pub mod layout;
 pub mod lighting;
 pub mod model;
 pub mod pca;
@@ -39,6 +40,7 @@ pub mod wavelet;
 pub use dense::DenseTransport;
 pub use error::{ModelError, Result};
 pub use lighting::{Lighting, LightingProjector};
-pub use model::{Model, ModelKind, ModelLayout, TransportModel};
+pub use layout::{ModelKind, ModelLayout, TransportModel};
+pub use model::Model;
 pub use pca::{PcaModel, PcaTransport};
 pub use wavelet::{LightingTerms, TermRule, WaveletTransport};

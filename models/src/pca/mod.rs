@@ -19,7 +19,7 @@ pub use relight::ProjectedLighting;
 
 use crate::error::{ModelError, Result};
 use crate::lighting::Lighting;
-use crate::model::{ModelLayout, TransportModel};
+use crate::layout::{ModelLayout, TransportModel};
 
 /// A PCA / CPCA model with its layout.
 pub struct PcaTransport {

@@ -26,7 +26,7 @@ pub use terms::{select_terms, SparseLighting, TermRanking};
 
 use crate::error::{ModelError, Result};
 use crate::lighting::Lighting;
-use crate::model::{ModelKind, ModelLayout, TransportModel};
+use crate::layout::{ModelKind, ModelLayout, TransportModel};
 use formats::basis::Basis;
 use formats::npz::CsrMatrix;
 

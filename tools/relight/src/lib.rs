@@ -43,7 +43,7 @@ pub use models::{Lighting, Model, ModelError, ModelKind, ModelLayout, TransportM
 /// The model kinds relight drives, from [`models`].
 pub mod model {
     pub use models::dense::DenseTransport;
-    pub use models::model::{Model, ModelKind, ModelLayout, TransportModel};
+    pub use models::{Model, ModelKind, ModelLayout, TransportModel};
     pub use models::pca::PcaTransport;
     pub use models::wavelet::{LightingTerms, TermRule, WaveletTransport};
 }
