@@ -95,17 +95,30 @@ fn mitsuba_one_bounce() -> PathBuf {
 /// mc-render of `scene` at `max_depth` (64×64, 256 spp).
 fn mc_render(scene: &Path, max_depth: u32, out: &Path) {
     let depth = max_depth.to_string();
-    run_ok(cmd("mc-render").arg(scene).arg("--env").arg(env()).args([
-        "--width", RES, "--height", RES, "--spp", MC_SPP, "--max-depth", &depth, "--seed", "1",
-    ]).arg("-o").arg(out));
+    run_ok(
+        cmd("mc-render")
+            .arg(scene)
+            .arg("--env")
+            .arg(env())
+            .args(["--width", RES, "--height", RES, "--spp", MC_SPP, "--max-depth", &depth, "--seed", "1"])
+            .arg("-o")
+            .arg(out),
+    );
 }
 
 /// raytrace-transport (pixel rows, 64×64) → relight into `dir/name.exr`; returns the image and
 /// the transport's sidecar statistics. The transport itself is deleted.
 fn transport_and_relight(dir: &Path, name: &str, scene: &Path, args: &[&str]) -> (PathBuf, serde_json::Value) {
     let t = dir.join(format!("{name}.npy"));
-    run_ok(cmd("raytrace-transport").arg(scene).args(["--rows", "pixels", "--width", RES, "--height", RES])
-        .args(["--seed", "1"]).args(args).arg("-o").arg(&t));
+    run_ok(
+        cmd("raytrace-transport")
+            .arg(scene)
+            .args(["--rows", "pixels", "--width", RES, "--height", RES])
+            .args(["--seed", "1"])
+            .args(args)
+            .arg("-o")
+            .arg(&t),
+    );
     let sidecar = std::fs::read_to_string(dir.join(format!("{name}.npy.json"))).unwrap();
     let stats = serde_json::from_str::<serde_json::Value>(&sidecar).unwrap()["statistics"].clone();
     let img = dir.join(format!("{name}.exr"));
@@ -158,15 +171,25 @@ impl Renders {
 fn lambertian() -> &'static Renders {
     static RENDERS: OnceLock<Renders> = OnceLock::new();
     RENDERS.get_or_init(|| {
-        Renders::make("bounces", &bunny(), &[0, 1, 3], &[
-            "--basis", "sh:8", "--pixel-samples", "2", "--texel-samples", "1", "--bounce-samples", "256",
-        ])
+        Renders::make(
+            "bounces",
+            &bunny(),
+            &[0, 1, 3],
+            &["--basis", "sh:8", "--pixel-samples", "2", "--texel-samples", "1", "--bounce-samples", "256"],
+        )
     })
 }
 
 /// idiff inside the mask: `Ok` when it passes (exit 0) or only warns (1), else `Err` with its
 /// report.
-fn idiff(test: &Path, reference: &Path, fail_abs: f64, fail_rel: f64, fail_percent: f64, hard: f64) -> Result<(), String> {
+fn idiff(
+    test: &Path,
+    reference: &Path,
+    fail_abs: f64,
+    fail_rel: f64,
+    fail_percent: f64,
+    hard: f64,
+) -> Result<(), String> {
     let out = idiff_masked(test, reference, &mask(), fail_abs, fail_rel, fail_percent, hard);
     match out.status.code() {
         Some(0) | Some(1) => Ok(()),
@@ -196,7 +219,9 @@ fn one_and_three_bounces_match_mc_render() {
         let max = bound(&noises, 0.015, 1.2);
         eprintln!(
             "{n} bounces vs mc-render depth {}: rel RMSE {:.4} (allowed {max:.4}), mean ratio {:.4}",
-            n + 2, c.rel_rmse, c.mean_ratio
+            n + 2,
+            c.rel_rmse,
+            c.mean_ratio
         );
         assert!(c.rel_rmse <= max, "{n} bounces: rel RMSE vs mc-render {} > {max}", c.rel_rmse);
         assert!((c.mean_ratio - 1.0).abs() <= 0.01, "{n} bounces: mean ratio vs mc-render {}", c.mean_ratio);
@@ -223,7 +248,10 @@ fn bounce_light_matches_mc_render() {
         eprintln!(
             "{n}-bounce light vs mc-render depth {} − 2: mean ratio {:.4} (allowed ±{light_mean_tolerance:.3}), \
              8×8-block rel RMSE {:.4} (allowed {max_blocks:.4}), per-pixel rel RMSE {:.4}",
-            n + 2, c.mean_ratio, blocks.rel_rmse, c.rel_rmse
+            n + 2,
+            c.mean_ratio,
+            blocks.rel_rmse,
+            c.rel_rmse
         );
         assert!(
             (c.mean_ratio - 1.0).abs() <= light_mean_tolerance,
@@ -286,7 +314,11 @@ fn one_bounce_matches_mitsuba() {
         "1-bounce light: mean ratio vs Mitsuba {} (1 ± {light_mean_tolerance})",
         light.mean_ratio
     );
-    assert!(blocks.rel_rmse <= max_blocks, "1-bounce light: block rel RMSE vs Mitsuba {} > {max_blocks}", blocks.rel_rmse);
+    assert!(
+        blocks.rel_rmse <= max_blocks,
+        "1-bounce light: block rel RMSE vs Mitsuba {} > {max_blocks}",
+        blocks.rel_rmse
+    );
     bounce_idiff(&relit, &mitsuba_one_bounce()).unwrap_or_else(|e| panic!("1 bounce: idiff vs Mitsuba failed: {e}"));
 }
 

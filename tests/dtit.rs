@@ -49,8 +49,12 @@ fn sub(a: &RgbImage, b: &RgbImage) -> RgbImage {
 }
 
 fn mean_of(a: &RgbImage, b: &RgbImage) -> RgbImage {
-    let pixels =
-        a.pixels.iter().zip(&b.pixels).map(|(x, y)| [0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])]).collect();
+    let pixels = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(x, y)| [0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])])
+        .collect();
     RgbImage { width: a.width, height: a.height, pixels }
 }
 
@@ -63,10 +67,28 @@ fn save(dir: &Path, name: &str, image: &RgbImage) -> PathBuf {
 /// mc-render of frame `frame` of `lights`.
 fn mc(dir: &Path, lights: &Path, frame: usize, depth: &str, spp: &str, seed: u64) -> RgbImage {
     let out = dir.join(format!("mc_f{frame}_d{depth}_s{seed}.exr"));
-    run_ok(cmd("mc-render").arg(asset("cornell/cornell_box.gltf")).arg("--lights").arg(lights).args([
-        "--light-frame", &frame.to_string(), "--width", RES, "--height", RES, "--spp", spp, "--max-depth", depth,
-        "--seed", &seed.to_string(),
-    ]).arg("-o").arg(&out));
+    run_ok(
+        cmd("mc-render")
+            .arg(asset("cornell/cornell_box.gltf"))
+            .arg("--lights")
+            .arg(lights)
+            .args([
+                "--light-frame",
+                &frame.to_string(),
+                "--width",
+                RES,
+                "--height",
+                RES,
+                "--spp",
+                spp,
+                "--max-depth",
+                depth,
+                "--seed",
+                &seed.to_string(),
+            ])
+            .arg("-o")
+            .arg(&out),
+    );
     read_rgb(&out).unwrap()
 }
 
@@ -88,10 +110,28 @@ fn dtit_relights_two_new_lights_like_mc_render() {
     let scene = asset("cornell/cornell_box.gltf");
     let mask = asset("refs/cornell_mask.exr");
     let model = dir.join("dtit.npz");
-    run_ok(cmd("dtit-build").arg(&scene).args([
-        "--gathers", "1024", "--width", RES, "--height", RES, "--pixel-samples", "4", "--bounces", "8",
-        "--keep-top", "256", "--seed", "0",
-    ]).arg("-o").arg(&model));
+    run_ok(
+        cmd("dtit-build")
+            .arg(&scene)
+            .args([
+                "--gathers",
+                "1024",
+                "--width",
+                RES,
+                "--height",
+                RES,
+                "--pixel-samples",
+                "4",
+                "--bounces",
+                "8",
+                "--keep-top",
+                "256",
+                "--seed",
+                "0",
+            ])
+            .arg("-o")
+            .arg(&model),
+    );
     let lights = dir.join("lights.json");
     std::fs::write(&lights, LIGHTS).unwrap();
     let relit = dir.join("relit.exr");
@@ -107,7 +147,8 @@ fn dtit_relights_two_new_lights_like_mc_render() {
         let (a, b) = (mc(&dir, &lights, frame, "-1", MC_SPP, 1), mc(&dir, &lights, frame, "-1", MC_SPP, 2));
         let mc_direct = mc(&dir, &lights, frame, "2", "16", 3);
         let ref_full = save(&dir, &format!("ref_f{frame}_full.exr"), &mean_of(&a, &b));
-        let ref_indirect = save(&dir, &format!("ref_f{frame}_indirect.exr"), &sub(&read_rgb(&ref_full).unwrap(), &mc_direct));
+        let ref_indirect =
+            save(&dir, &format!("ref_f{frame}_indirect.exr"), &sub(&read_rgb(&ref_full).unwrap(), &mc_direct));
         let (a_path, b_path) = (save(&dir, "a.exr", &a), save(&dir, "b.exr", &b));
         let noise_full = compare(&a_path, &b_path, Some(&mask)).rel_rmse / 2.0;
         let (ai, bi) = (save(&dir, "ai.exr", &sub(&a, &mc_direct)), save(&dir, "bi.exr", &sub(&b, &mc_direct)));

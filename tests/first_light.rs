@@ -35,9 +35,15 @@ fn mc_reference() -> &'static (PathBuf, f64) {
     REF.get_or_init(|| {
         let dir = scratch("first_light_mc");
         let out = dir.join("mc.exr");
-        run_ok(cmd("mc-render").arg(scene()).arg("--env").arg(env()).args([
-            "--width", RES, "--height", RES, "--spp", "1024", "--max-depth", "2", "--seed", "7",
-        ]).arg("-o").arg(&out));
+        run_ok(
+            cmd("mc-render")
+                .arg(scene())
+                .arg("--env")
+                .arg(env())
+                .args(["--width", RES, "--height", RES, "--spp", "1024", "--max-depth", "2", "--seed", "7"])
+                .arg("-o")
+                .arg(&out),
+        );
         let noise = compare(&out, &mitsuba_direct(), Some(&mask())).rel_rmse;
         (out, noise)
     })

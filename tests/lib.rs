@@ -22,15 +22,9 @@ pub fn asset(rel: &str) -> PathBuf {
 
 /// A built tool. Panics with the fix when it is missing.
 pub fn tool(name: &str) -> PathBuf {
-    let dir = std::env::var_os("RELUME_BIN_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo().join("target/ci"));
+    let dir = std::env::var_os("RELUME_BIN_DIR").map(PathBuf::from).unwrap_or_else(|| repo().join("target/ci"));
     let p = dir.join(name);
-    assert!(
-        p.exists(),
-        "{} not built: run `make test` (or `cargo build --profile ci --bins` first)",
-        p.display()
-    );
+    assert!(p.exists(), "{} not built: run `make test` (or `cargo build --profile ci --bins` first)", p.display());
     p
 }
 
@@ -50,12 +44,7 @@ pub fn run_raw(cmd: &mut Command) -> Output {
 /// Runs a command and panics with its stderr unless it exits 0.
 pub fn run_ok(cmd: &mut Command) -> Output {
     let out = run_raw(cmd);
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{cmd:?} failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     out
 }
 
@@ -162,9 +151,8 @@ pub fn compare_blocks(test: &Path, reference: &Path, mask: &Path, block: usize) 
     let (ref_img, mask_img) = img_compare::match_resolution(&test_img, &read(reference), Some(&mask_img))
         .unwrap_or_else(|e| panic!("{} vs {}: {e}", test.display(), reference.display()));
     let mask_img = mask_img.unwrap();
-    let reduce = |img: &formats::image::RgbImage| {
-        img_compare::downsample_box(&img_compare::apply_mask(img, &mask_img), block)
-    };
+    let reduce =
+        |img: &formats::image::RgbImage| img_compare::downsample_box(&img_compare::apply_mask(img, &mask_img), block);
     // The reduced mask is each block's covered fraction; compare keeps blocks where it is ≥ ½.
     let coverage = img_compare::downsample_box(&mask_img, block);
     let c = img_compare::compare(&reduce(&test_img), &reduce(&ref_img), Some(&coverage))

@@ -107,10 +107,7 @@ fn make_demo(knobs: &[String]) -> Run {
     let start = Instant::now();
     let out = run_ok(&mut c);
     let seconds = start.elapsed().as_secs_f64();
-    let stages = String::from_utf8_lossy(&out.stderr)
-        .lines()
-        .filter_map(stage_label)
-        .collect();
+    let stages = String::from_utf8_lossy(&out.stderr).lines().filter_map(stage_label).collect();
     Run { stages, seconds }
 }
 
@@ -144,10 +141,7 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, SystemTime> {
 /// The files whose modification time differs between two snapshots, that appeared, or that
 /// vanished (make deletes intermediate files it made).
 fn changed(before: &BTreeMap<PathBuf, SystemTime>, after: &BTreeMap<PathBuf, SystemTime>) -> Vec<PathBuf> {
-    let moved = after
-        .iter()
-        .filter(|(p, t)| before.get(*p) != Some(*t))
-        .map(|(p, _)| p.clone());
+    let moved = after.iter().filter(|(p, t)| before.get(*p) != Some(*t)).map(|(p, _)| p.clone());
     let vanished = before.keys().filter(|p| !after.contains_key(*p)).cloned();
     moved.chain(vanished).collect()
 }
@@ -155,17 +149,12 @@ fn changed(before: &BTreeMap<PathBuf, SystemTime>, after: &BTreeMap<PathBuf, Sys
 /// The tools' binaries (the Makefile's `TOOLS`) under `bin_dir`, with their modification times.
 fn tool_binaries(bin_dir: &Path) -> BTreeMap<PathBuf, SystemTime> {
     let makefile = std::fs::read_to_string(repo().join("Makefile")).unwrap();
-    let tools = makefile
-        .lines()
-        .find_map(|l| l.strip_prefix("TOOLS :="))
-        .expect("no `TOOLS :=` line in the Makefile");
+    let tools = makefile.lines().find_map(|l| l.strip_prefix("TOOLS :=")).expect("no `TOOLS :=` line in the Makefile");
     tools
         .split_whitespace()
         .map(|t| {
             let p = bin_dir.join(t);
-            let modified = std::fs::metadata(&p)
-                .and_then(|m| m.modified())
-                .unwrap_or(SystemTime::UNIX_EPOCH);
+            let modified = std::fs::metadata(&p).and_then(|m| m.modified()).unwrap_or(SystemTime::UNIX_EPOCH);
             (p, modified)
         })
         .collect()
@@ -244,43 +233,22 @@ fn second_demo_rebuilds_nothing_and_new_lighting_reruns_only_relight() {
     let tools = tool_binaries(&bin_dir);
     let second = make_demo(&knobs);
     assert_tools_unchanged(&tools, &bin_dir, "second");
-    eprintln!(
-        "second make demo: {:.3} s wall (no-op; includes cargo's up-to-date check)",
-        second.seconds
-    );
+    eprintln!("second make demo: {:.3} s wall (no-op; includes cargo's up-to-date check)", second.seconds);
     assert!(second.stages.is_empty(), "second run reran stages: {:?}", second.stages);
     let after_second = snapshot(&out);
-    assert_eq!(
-        changed(&built, &after_second),
-        Vec::<PathBuf>::new(),
-        "second run rewrote files"
-    );
+    assert_eq!(changed(&built, &after_second), Vec::<PathBuf>::new(), "second run rewrote files");
 
     // 3. Only the lighting changed (its timestamp: make goes by that).
-    std::fs::File::options()
-        .write(true)
-        .open(&env)
-        .unwrap()
-        .set_modified(SystemTime::now())
-        .unwrap();
+    std::fs::File::options().write(true).open(&env).unwrap().set_modified(SystemTime::now()).unwrap();
     let third = make_demo(&knobs);
     assert_tools_unchanged(&tools, &bin_dir, "third");
     eprintln!("after touching ENV: {:.1} s, reran {:?}", third.seconds, third.stages);
     let foreign: Vec<&String> = third.stages.iter().filter(|s| !is_stage(s, LIGHTING_STAGES)).collect();
-    assert!(
-        foreign.is_empty(),
-        "new lighting reran non-lighting stages: {foreign:?}"
-    );
-    assert!(
-        third.stages.iter().any(|s| is_stage(s, &["relight"])),
-        "new lighting reran no relight"
-    );
+    assert!(foreign.is_empty(), "new lighting reran non-lighting stages: {foreign:?}");
+    assert!(third.stages.iter().any(|s| is_stage(s, &["relight"])), "new lighting reran no relight");
     let rewritten = changed(&after_second, &snapshot(&out));
     let precompute: Vec<&PathBuf> = rewritten.iter().filter(|p| is_precompute_file(p)).collect();
-    assert!(
-        precompute.is_empty(),
-        "new lighting rewrote precompute output: {precompute:?}"
-    );
+    assert!(precompute.is_empty(), "new lighting rewrote precompute output: {precompute:?}");
     // Every image made under ENV (its sidecar names the map) must be new: a stale one would be
     // a missing prerequisite.
     let env_quoted = format!("\"{}\"", env.display());
@@ -292,16 +260,8 @@ fn second_demo_rebuilds_nothing_and_new_lighting_reruns_only_relight() {
     // DTIT's relight stages are lit by point lights (the scene's, LIGHTS.json), not by ENV.
     let lighting_stages =
         first.stages.iter().filter(|s| is_stage(s, LIGHTING_STAGES) && !s.starts_with("relight dtit")).count();
-    assert_eq!(
-        lit_by_env.len(),
-        lighting_stages,
-        "one image naming ENV per lighting stage: {lit_by_env:?}"
-    );
+    assert_eq!(lit_by_env.len(), lighting_stages, "one image naming ENV per lighting stage: {lit_by_env:?}");
     for path in lit_by_env {
-        assert!(
-            rewritten.contains(path),
-            "{} not rebuilt under the new lighting",
-            path.display()
-        );
+        assert!(rewritten.contains(path), "{} not rebuilt under the new lighting", path.display());
     }
 }

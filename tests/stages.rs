@@ -54,15 +54,33 @@ fn transport_stage(name: &str, args: &[&str]) {
 
 #[test]
 fn raytrace_transport_sh3_vertices() {
-    transport_stage("transport_sh3_vertices", &["--rows", "vertices", "--basis", "sh:3", "--texel-samples", "1", "--seed", "0"]);
+    transport_stage(
+        "transport_sh3_vertices",
+        &["--rows", "vertices", "--basis", "sh:3", "--texel-samples", "1", "--seed", "0"],
+    );
 }
 
 #[test]
 fn raytrace_transport_cube4_pixels() {
-    transport_stage("transport_cube4_pixels", &[
-        "--rows", "pixels", "--basis", "cube:4", "--width", "16", "--height", "16", "--pixel-samples", "4",
-        "--texel-samples", "1", "--seed", "0",
-    ]);
+    transport_stage(
+        "transport_cube4_pixels",
+        &[
+            "--rows",
+            "pixels",
+            "--basis",
+            "cube:4",
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--pixel-samples",
+            "4",
+            "--texel-samples",
+            "1",
+            "--seed",
+            "0",
+        ],
+    );
 }
 
 /// relight reads the golden transport: its sidecar names the scene by absolute path, which
@@ -92,15 +110,25 @@ fn relight_cube4_pixels() {
 
 #[test]
 fn relight_sh3_vertices() {
-    relight_stage("relight_sh3_vertices", "transport_sh3_vertices.npy", &["--width", "32", "--height", "32", "--pixel-samples", "4"]);
+    relight_stage(
+        "relight_sh3_vertices",
+        "transport_sh3_vertices.npy",
+        &["--width", "32", "--height", "32", "--pixel-samples", "4"],
+    );
 }
 
 #[test]
 fn mc_render_32() {
     let dir = scratch("stage_mc_render_32");
     let out = dir.join("mc.exr");
-    run_ok(cmd("mc-render").arg(asset("bunny/bunny_on_plane.gltf")).arg("--env").arg(asset("envmaps/courtyard.exr")).args([
-        "--width", "32", "--height", "32", "--spp", "16", "--max-depth", "2", "--seed", "3",
-    ]).arg("-o").arg(&out));
+    run_ok(
+        cmd("mc-render")
+            .arg(asset("bunny/bunny_on_plane.gltf"))
+            .arg("--env")
+            .arg(asset("envmaps/courtyard.exr"))
+            .args(["--width", "32", "--height", "32", "--spp", "16", "--max-depth", "2", "--seed", "3"])
+            .arg("-o")
+            .arg(&out),
+    );
     same_image("mc_render_32", &out, &golden("mc_render_32.exr"));
 }

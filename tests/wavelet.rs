@@ -21,10 +21,26 @@ fn relight(model: &PathBuf, out: &PathBuf, extra: &[&str]) {
 fn haar_pipeline_matches_dense_and_reference() {
     let dir = scratch("wavelet_pipeline");
     let t = dir.join("T.npy");
-    run_ok(cmd("raytrace-transport").arg(asset("bunny/bunny_on_plane.gltf")).args([
-        "--rows", "pixels", "--basis", "cube:32", "--width", "64", "--height", "64", "--pixel-samples", "4",
-        "--texel-samples", "1",
-    ]).arg("-o").arg(&t));
+    run_ok(
+        cmd("raytrace-transport")
+            .arg(asset("bunny/bunny_on_plane.gltf"))
+            .args([
+                "--rows",
+                "pixels",
+                "--basis",
+                "cube:32",
+                "--width",
+                "64",
+                "--height",
+                "64",
+                "--pixel-samples",
+                "4",
+                "--texel-samples",
+                "1",
+            ])
+            .arg("-o")
+            .arg(&t),
+    );
     let dense = dir.join("dense.exr");
     relight(&t, &dense, &[]);
 
@@ -35,7 +51,9 @@ fn haar_pipeline_matches_dense_and_reference() {
     relight(&full, &full_img, &[]);
     let c = compare(&full_img, &dense, None);
     assert!(c.rel_rmse <= 1e-5, "lossless Haar vs dense: rel RMSE {}", c.rel_rmse);
-    let idiff = run_raw(std::process::Command::new("idiff").args(["-fail", "1e-4", "-failrelative", "1e-4"]).arg(&full_img).arg(&dense));
+    let idiff = run_raw(
+        std::process::Command::new("idiff").args(["-fail", "1e-4", "-failrelative", "1e-4"]).arg(&full_img).arg(&dense),
+    );
     assert_eq!(idiff.status.code(), Some(0), "idiff lossless:\n{}", String::from_utf8_lossy(&idiff.stdout));
 
     // Compressed.
@@ -53,12 +71,18 @@ fn haar_pipeline_matches_dense_and_reference() {
         let vs_mitsuba = compare(&img, &mitsuba, Some(&mask));
         eprintln!(
             "haar:32 K={k}: rel RMSE vs uncompressed {:.4}, vs Mitsuba {:.4}; model {:.1}× smaller than dense",
-            vs_dense.rel_rmse, vs_mitsuba.rel_rmse, dense_bytes / model_bytes
+            vs_dense.rel_rmse,
+            vs_mitsuba.rel_rmse,
+            dense_bytes / model_bytes
         );
         errors.push((vs_dense.rel_rmse, vs_mitsuba.rel_rmse));
         if k == "1000" {
             let out = idiff_masked(&img, &dense, &mask, 0.02, 0.02, 1.0, 0.3);
-            assert!(matches!(out.status.code(), Some(0) | Some(1)), "idiff K=1000:\n{}", String::from_utf8_lossy(&out.stdout));
+            assert!(
+                matches!(out.status.code(), Some(0) | Some(1)),
+                "idiff K=1000:\n{}",
+                String::from_utf8_lossy(&out.stdout)
+            );
         }
     }
     let (k1000, k100) = (errors[0], errors[1]);

@@ -33,9 +33,7 @@ impl CommonArgs {
 
     /// The worker pool of a run: [`CommonArgs::thread_count`] threads.
     pub fn thread_pool(&self) -> Result<rayon::ThreadPool, CliError> {
-        Ok(rayon::ThreadPoolBuilder::new()
-            .num_threads(self.thread_count())
-            .build()?)
+        Ok(rayon::ThreadPoolBuilder::new().num_threads(self.thread_count()).build()?)
     }
 }
 
@@ -138,14 +136,7 @@ mod tests {
     #[test]
     fn seed_defaults_to_zero() {
         let args = Args::parse_from(["t", "-o", "x"]);
-        assert_eq!(
-            args.common,
-            CommonArgs {
-                seed: 0,
-                threads: 0,
-                quiet: false
-            }
-        );
+        assert_eq!(args.common, CommonArgs { seed: 0, threads: 0, quiet: false });
     }
 
     #[test]

@@ -105,9 +105,7 @@ impl Tool {
 /// Whether a closed downstream pipe caused the error, anywhere in its chain.
 pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|cause| {
-        cause
-            .downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+        cause.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
 }
 
@@ -122,10 +120,7 @@ mod tests {
     #[test]
     fn exit_codes() {
         assert_eq!(TOOL.exit_status(Ok(Status::Success)), 0);
-        assert_eq!(
-            TOOL.exit_status(Ok(Status::OutOfTolerance("relative RMSE 0.2 above 0.1".into()))),
-            1
-        );
+        assert_eq!(TOOL.exit_status(Ok(Status::OutOfTolerance("relative RMSE 0.2 above 0.1".into()))), 1);
         assert_eq!(TOOL.exit_status(Err(anyhow::anyhow!("no such file"))), 2);
         let other_io = Err(io::Error::new(io::ErrorKind::PermissionDenied, "denied")).context("writing x");
         assert_eq!(TOOL.exit_status(other_io), 2);

@@ -56,10 +56,7 @@ mod tests {
     #[test]
     fn the_flag_goes_in_front_of_the_domain_message() {
         let e = Err::<(), _>(LibError::Energy(1.5)).flagged(flag_of).unwrap_err();
-        assert_eq!(
-            format!("{e:#}"),
-            "--keep-energy: energy fraction 1.5: must be in (0, 1]"
-        );
+        assert_eq!(format!("{e:#}"), "--keep-energy: energy fraction 1.5: must be in (0, 1]");
         // The library error stays reachable for callers that match on it.
         assert!(matches!(e.downcast_ref::<LibError>(), Some(LibError::Energy(_))));
         let e = Err::<(), _>(LibError::Truncated).flagged(flag_of).unwrap_err();
@@ -68,14 +65,7 @@ mod tests {
 
     #[test]
     fn not_applicable_names_the_flag_and_the_alternative() {
-        let e = NotApplicable {
-            flag: "--rotate-y",
-            what: "dtit model".into(),
-            why: "move the lights instead",
-        };
-        assert_eq!(
-            e.to_string(),
-            "--rotate-y does not apply to a dtit model (move the lights instead)"
-        );
+        let e = NotApplicable { flag: "--rotate-y", what: "dtit model".into(), why: "move the lights instead" };
+        assert_eq!(e.to_string(), "--rotate-y does not apply to a dtit model (move the lights instead)");
     }
 }

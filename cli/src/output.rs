@@ -20,10 +20,7 @@ pub fn check_dir(path: &Path) -> Result<(), CliError> {
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        return Err(CliError::NoOutputDir {
-            path: path.to_path_buf(),
-            dir: dir.to_path_buf(),
-        });
+        return Err(CliError::NoOutputDir { path: path.to_path_buf(), dir: dir.to_path_buf() });
     }
     Ok(())
 }
@@ -31,10 +28,7 @@ pub fn check_dir(path: &Path) -> Result<(), CliError> {
 /// `out/labels.npy` with `.npy` and `.report.json` → `out/labels.report.json`: a file named
 /// after the main output, its extension `ext` replaced by `suffix`.
 pub fn beside(output: &Path, ext: &str, suffix: &str) -> PathBuf {
-    let name = output
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = output.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let stem = name.strip_suffix(ext).unwrap_or(&name);
     output.with_file_name(format!("{stem}{suffix}"))
 }
@@ -54,10 +48,7 @@ mod tests {
     fn a_missing_output_directory_is_named() {
         assert!(check_dir(Path::new("here.exr")).is_ok());
         let e = check_dir(Path::new("no/such/dir/out.exr")).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "no/such/dir/out.exr: output directory no/such/dir does not exist"
-        );
+        assert_eq!(e.to_string(), "no/such/dir/out.exr: output directory no/such/dir does not exist");
     }
 
     #[test]
@@ -66,13 +57,7 @@ mod tests {
             beside(Path::new("out/labels.npy"), ".npy", ".centroids.npy"),
             Path::new("out/labels.centroids.npy")
         );
-        assert_eq!(
-            beside(Path::new("m.npz"), ".npz", ".report.json"),
-            Path::new("m.report.json")
-        );
-        assert_eq!(
-            beside(Path::new("m"), ".npz", ".report.json"),
-            Path::new("m.report.json")
-        );
+        assert_eq!(beside(Path::new("m.npz"), ".npz", ".report.json"), Path::new("m.report.json"));
+        assert_eq!(beside(Path::new("m"), ".npz", ".report.json"), Path::new("m.report.json"));
     }
 }

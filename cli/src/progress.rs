@@ -26,9 +26,7 @@ enum Display {
 impl Progress {
     /// Shows nothing.
     pub fn hidden() -> Progress {
-        Progress {
-            display: Display::Hidden,
-        }
+        Progress { display: Display::Hidden }
     }
 
     /// Counts `total` `unit`s (`"rows"`, `"pixels"`, ...).
@@ -38,9 +36,7 @@ impl Progress {
             || {
                 let template =
                     format!("{{prefix}} {{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} (eta {{eta}}) {{msg}}");
-                let style = ProgressStyle::with_template(&template)
-                    .expect("valid template")
-                    .progress_chars("=> ");
+                let style = ProgressStyle::with_template(&template).expect("valid template").progress_chars("=> ");
                 ProgressBar::new(total).with_style(style).with_prefix(tool.name)
             },
             || Log::new(tool.name, Some(total), unit),
@@ -143,10 +139,7 @@ impl Log {
             total,
             start,
             position: AtomicU64::new(0),
-            state: Mutex::new(LogState {
-                last_line: start,
-                message: String::new(),
-            }),
+            state: Mutex::new(LogState { last_line: start, message: String::new() }),
         }
     }
 
@@ -207,25 +200,18 @@ mod tests {
             "cluster: 30/300 iterations (10.0%) K=8 inertia 1.5e3, 12 s, eta 108 s"
         );
         let spinner = Log::new("pca-fit", None, "");
-        assert_eq!(
-            spinner.line(Duration::from_secs(40), "cpca fit of 100×96"),
-            "pca-fit: cpca fit of 100×96, 40 s"
-        );
+        assert_eq!(spinner.line(Duration::from_secs(40), "cpca fit of 100×96"), "pca-fit: cpca fit of 100×96, 40 s");
     }
 
     #[test]
     fn updates_from_many_threads_are_counted() {
-        let log = Progress {
-            display: Display::Log(Log::new("t", Some(1000), "rows")),
-        };
+        let log = Progress { display: Display::Log(Log::new("t", Some(1000), "rows")) };
         std::thread::scope(|s| {
             for _ in 0..4 {
                 s.spawn(|| (0..250).for_each(|_| log.inc(1)));
             }
         });
-        let Display::Log(log) = &log.display else {
-            unreachable!()
-        };
+        let Display::Log(log) = &log.display else { unreachable!() };
         assert_eq!(log.position.load(Ordering::Relaxed), 1000);
     }
 }

@@ -23,10 +23,7 @@ pub fn absolute(path: &Path) -> PathBuf {
 pub fn to_map<T: Serialize + ?Sized>(what: &'static str, value: &T) -> Result<Map<String, Value>, CliError> {
     match serde_json::to_value(value).map_err(|source| CliError::Json { what, source })? {
         Value::Object(map) => Ok(map),
-        other => Err(CliError::NotAnObject {
-            what,
-            found: other.to_string(),
-        }),
+        other => Err(CliError::NotAnObject { what, found: other.to_string() }),
     }
 }
 
@@ -52,19 +49,12 @@ mod tests {
 
     #[test]
     fn maps_have_sorted_keys_and_the_values_json_gives() {
-        let p = Parameters {
-            zeta: 3,
-            alpha: None,
-            exposure: 0.1,
-        };
+        let p = Parameters { zeta: 3, alpha: None, exposure: 0.1 };
         let map = to_map("parameters", &p).unwrap();
         assert_eq!(map.keys().collect::<Vec<_>>(), ["alpha", "exposure", "zeta"]);
         // The same bytes as the hand-built `json!` the tools used to write.
         let by_hand = serde_json::json!({ "zeta": 3, "alpha": null, "exposure": 0.1f32 });
-        assert_eq!(
-            serde_json::to_string(&map).unwrap(),
-            serde_json::to_string(&by_hand).unwrap()
-        );
+        assert_eq!(serde_json::to_string(&map).unwrap(), serde_json::to_string(&by_hand).unwrap());
         assert!(matches!(to_map("a number", &3), Err(CliError::NotAnObject { .. })));
     }
 
@@ -73,16 +63,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("relume-cli-provenance-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("report.json");
-        write_json(
-            &path,
-            "report",
-            &Parameters {
-                zeta: 1,
-                alpha: Some(0.5),
-                exposure: 2.0,
-            },
-        )
-        .unwrap();
+        write_json(&path, "report", &Parameters { zeta: 1, alpha: Some(0.5), exposure: 2.0 }).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(text, "{\n  \"alpha\": 0.5,\n  \"exposure\": 2.0,\n  \"zeta\": 1\n}\n");
         std::fs::remove_dir_all(&dir).unwrap();

@@ -32,11 +32,7 @@ mod tests {
     #[test]
     fn both_sides_given_are_kept() {
         assert_eq!(size_for_aspect(Some(2.0), Some(7), Some(5)), (7, 5));
-        assert_eq!(
-            size_for_aspect(None, Some(0), Some(0)),
-            (0, 0),
-            "zero is the tool's to refuse"
-        );
+        assert_eq!(size_for_aspect(None, Some(0), Some(0)), (0, 0), "zero is the tool's to refuse");
     }
 
     #[test]
@@ -44,11 +40,7 @@ mod tests {
         assert_eq!(size_for_aspect(Some(16.0 / 9.0), Some(320), None), (320, 180));
         assert_eq!(size_for_aspect(Some(16.0 / 9.0), None, Some(180)), (320, 180));
         assert_eq!(size_for_aspect(Some(1.5), Some(5), None), (5, 3), "3.33 rounds to 3");
-        assert_eq!(
-            size_for_aspect(Some(1000.0), Some(16), None),
-            (16, 1),
-            "at least one row"
-        );
+        assert_eq!(size_for_aspect(Some(1000.0), Some(16), None), (16, 1), "at least one row");
     }
 
     /// `mc-render --width 16` used to give 16 × 256: the height follows the camera, as it does
@@ -75,12 +67,8 @@ mod tests {
 
     #[test]
     fn camera_rule_reads_its_aspect_ratio() {
-        let camera = Camera {
-            name: "c".into(),
-            to_world: glam::DMat4::IDENTITY,
-            yfov: 0.8,
-            aspect_ratio: Some(4.0 / 3.0),
-        };
+        let camera =
+            Camera { name: "c".into(), to_world: glam::DMat4::IDENTITY, yfov: 0.8, aspect_ratio: Some(4.0 / 3.0) };
         assert_eq!(image_size(&camera, Some(64), None), (64, 48));
         assert_eq!(image_size(&camera, None, None), (256, 192));
     }

@@ -17,9 +17,7 @@ fn child() {
     let Ok(case) = std::env::var(CHILD) else { return };
     let outcome = match case.as_str() {
         "ok" => Ok(Status::Success),
-        "tolerance" => Ok(Status::OutOfTolerance(
-            "relative RMSE 0.2 above --max-rel-rmse 0.1".into(),
-        )),
+        "tolerance" => Ok(Status::OutOfTolerance("relative RMSE 0.2 above --max-rel-rmse 0.1".into())),
         "error" => Err(anyhow::anyhow!("T.npy: truncated: 3 of 8 rows")).context("reading the model"),
         "pipe" => (|| -> anyhow::Result<Status> {
             let mut stdout = std::io::stdout();
@@ -58,10 +56,7 @@ fn success_is_0_and_silent() {
 fn out_of_tolerance_is_1_with_its_reason() {
     let out = run("tolerance");
     assert_eq!(out.status.code(), Some(1));
-    assert_eq!(
-        String::from_utf8_lossy(&out.stderr),
-        "exit-test: relative RMSE 0.2 above --max-rel-rmse 0.1\n"
-    );
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "exit-test: relative RMSE 0.2 above --max-rel-rmse 0.1\n");
 }
 
 #[test]
@@ -86,11 +81,6 @@ fn a_closed_downstream_pipe_is_not_an_error() {
     }
     drop(stdout);
     let out = child.wait_with_output().unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(String::from_utf8_lossy(&out.stderr), "", "no message for a closed pipe");
 }

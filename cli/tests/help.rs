@@ -8,16 +8,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const TOOLS: [&str; 8] = [
-    "raytrace-transport",
-    "relight",
-    "mc-render",
-    "img-compare",
-    "wavelet-encode",
-    "cluster",
-    "pca-fit",
-    "dtit-build",
-];
+const TOOLS: [&str; 8] =
+    ["raytrace-transport", "relight", "mc-render", "img-compare", "wavelet-encode", "cluster", "pca-fit", "dtit-build"];
 
 /// The help lines of the flags that `cli::CommonArgs` gives every tool.
 const COMMON: [&str; 3] = ["--seed <N>", "--threads <N>", "--quiet"];
@@ -26,35 +18,17 @@ fn bin_dir() -> PathBuf {
     match std::env::var_os("RELUME_BIN_DIR") {
         Some(dir) => PathBuf::from(dir),
         // target/<profile>/deps/help-<hash> → target/<profile>
-        None => std::env::current_exe()
-            .unwrap()
-            .parent()
-            .and_then(Path::parent)
-            .unwrap()
-            .to_path_buf(),
+        None => std::env::current_exe().unwrap().parent().and_then(Path::parent).unwrap().to_path_buf(),
     }
 }
 
 fn help(tool: &str) -> String {
     let path = bin_dir().join(tool);
-    assert!(
-        path.exists(),
-        "{} not built: run `cargo build --profile ci --bins` first",
-        path.display()
-    );
+    assert!(path.exists(), "{} not built: run `cargo build --profile ci --bins` first", path.display());
     // A fixed width: clap wraps the help to the terminal (of stdout, stderr or stdin), and reads
     // COLUMNS when there is none.
-    let out = Command::new(&path)
-        .arg("--help")
-        .env("COLUMNS", "100")
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{tool} --help: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = Command::new(&path).arg("--help").env("COLUMNS", "100").stdin(Stdio::null()).output().unwrap();
+    assert!(out.status.success(), "{tool} --help: {}", String::from_utf8_lossy(&out.stderr));
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -73,11 +47,7 @@ fn help_of_every_tool_matches_its_snapshot() {
             drifted.push(format!("{tool}: --help differs from {}:\n{text}", snapshot.display()));
         }
     }
-    assert!(
-        drifted.is_empty(),
-        "{}\n(after a deliberate change: RELUME_BLESS=1)",
-        drifted.join("\n")
-    );
+    assert!(drifted.is_empty(), "{}\n(after a deliberate change: RELUME_BLESS=1)", drifted.join("\n"));
 }
 
 #[test]
@@ -88,13 +58,7 @@ fn every_tool_has_the_common_flags_with_one_meaning() {
         for flag in COMMON.iter().chain(&["--version", "--help"]) {
             assert!(text.contains(flag), "{tool} --help lacks {flag}:\n{text}");
         }
-        assert!(
-            text.contains(threads_help),
-            "{tool}: --threads must mean what it means elsewhere:\n{text}"
-        );
-        assert!(
-            text.contains("[default: 0]"),
-            "{tool}: --seed and --threads default to 0:\n{text}"
-        );
+        assert!(text.contains(threads_help), "{tool}: --threads must mean what it means elsewhere:\n{text}");
+        assert!(text.contains("[default: 0]"), "{tool}: --seed and --threads default to 0:\n{text}");
     }
 }

@@ -102,7 +102,11 @@ fn read(dir: &Path) -> Result {
     expect_eq("py_f64_1d.npy", npy::read_array::<f64>(&f("py_f64_1d.npy"))?, array(&[11], |v| v as f64 * 0.25))?;
     expect_eq("py_i32_3d.npy", npy::read_array::<i32>(&f("py_i32_3d.npy"))?, array(&[2, 3, 4], |v| v as i32))?;
     expect_eq("py_i64_1d.npy", npy::read_array::<i64>(&f("py_i64_1d.npy"))?, array(&[9], |v| v * 1_000_000_007))?;
-    expect_eq("py_u32_2d.npy", npy::read_array::<u32>(&f("py_u32_2d.npy"))?, array(&[3, 3], |v| (v + 125) as u32 * 16_777_259))?;
+    expect_eq(
+        "py_u32_2d.npy",
+        npy::read_array::<u32>(&f("py_u32_2d.npy"))?,
+        array(&[3, 3], |v| (v + 125) as u32 * 16_777_259),
+    )?;
     expect_eq("py_u8_1d.npy", npy::read_array::<u8>(&f("py_u8_1d.npy"))?, array(&[13], |v| (v + 125) as u8))?;
 
     let m = array(&[64, 33], |v| v as f32 * 0.25);
@@ -129,9 +133,15 @@ fn read(dir: &Path) -> Result {
     expect_eq("py_bundle.npz:title (unicode)", bundle.get_bytes_scalar("title")?, "ščť".as_bytes().to_vec())?;
 
     expect_refused("py_csc.npz", npz::read_csr(&f("py_csc.npz")), |e| matches!(e, FormatError::Mismatch { .. }))?;
-    expect_refused("py_fortran.npy", npy::read_matrix(&f("py_fortran.npy")), |e| matches!(e, FormatError::Invalid { .. }))?;
-    expect_refused("py_f64_matrix.npy", npy::read_matrix(&f("py_f64_matrix.npy")), |e| matches!(e, FormatError::Mismatch { .. }))?;
-    expect_refused("py_truncated.npy", npy::read_matrix(&f("py_truncated.npy")), |e| matches!(e, FormatError::Truncated { .. }))?;
+    expect_refused("py_fortran.npy", npy::read_matrix(&f("py_fortran.npy")), |e| {
+        matches!(e, FormatError::Invalid { .. })
+    })?;
+    expect_refused("py_f64_matrix.npy", npy::read_matrix(&f("py_f64_matrix.npy")), |e| {
+        matches!(e, FormatError::Mismatch { .. })
+    })?;
+    expect_refused("py_truncated.npy", npy::read_matrix(&f("py_truncated.npy")), |e| {
+        matches!(e, FormatError::Truncated { .. })
+    })?;
     println!("all relume reads passed");
     Ok(())
 }

@@ -25,7 +25,10 @@ pub struct AtomicFile {
 enum Sink {
     Stdout(BufWriter<std::io::Stdout>),
     /// `file` is `None` only after a commit has taken it.
-    File { file: Option<BufWriter<File>>, temp: PathBuf },
+    File {
+        file: Option<BufWriter<File>>,
+        temp: PathBuf,
+    },
 }
 
 impl AtomicFile {
@@ -38,11 +41,8 @@ impl AtomicFile {
         }
         let temp = temp_path_for(path);
         // `create_new`: never clobber a file that happens to carry the temporary's name.
-        let file = File::options()
-            .write(true)
-            .create_new(true)
-            .open(&temp)
-            .map_err(|e| crate::FormatError::io(path, e))?;
+        let file =
+            File::options().write(true).create_new(true).open(&temp).map_err(|e| crate::FormatError::io(path, e))?;
         Ok(AtomicFile {
             path: path.to_owned(),
             sink: Sink::File { file: Some(BufWriter::with_capacity(BUFFER_BYTES, file)), temp },
@@ -152,10 +152,8 @@ mod tests {
     use super::*;
 
     fn entries(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
+        let mut v: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         v.sort();
         v
     }

@@ -66,12 +66,12 @@ impl FromStr for Basis {
     type Err = crate::FormatError;
     /// Parses `cube:R`, `sh:L` or `haar:R` and validates the parameter.
     fn from_str(s: &str) -> crate::Result<Self> {
-        let (kind, param) = s.split_once(':').ok_or_else(|| {
-            crate::FormatError::Parameter(format!("basis '{s}': expected cube:R, sh:L or haar:R"))
-        })?;
-        let n: usize = param.parse().map_err(|_| {
-            crate::FormatError::Parameter(format!("basis '{s}': '{param}' is not a whole number"))
-        })?;
+        let (kind, param) = s
+            .split_once(':')
+            .ok_or_else(|| crate::FormatError::Parameter(format!("basis '{s}': expected cube:R, sh:L or haar:R")))?;
+        let n: usize = param
+            .parse()
+            .map_err(|_| crate::FormatError::Parameter(format!("basis '{s}': '{param}' is not a whole number")))?;
         let b = match kind {
             "cube" => Basis::Cube { resolution: n },
             "sh" => Basis::Sh { order: n },

@@ -124,11 +124,7 @@ pub fn direction_to_face(dir: DVec3) -> (CubeFace, f64, f64) {
 pub fn direction_to_texel(dir: DVec3, resolution: usize) -> CubeMapTexel {
     let (face, s, t) = direction_to_face(dir);
     let r = resolution as f64;
-    CubeMapTexel {
-        face,
-        row: ((t * r) as usize).min(resolution - 1),
-        col: ((s * r) as usize).min(resolution - 1),
-    }
+    CubeMapTexel { face, row: ((t * r) as usize).min(resolution - 1), col: ((s * r) as usize).min(resolution - 1) }
 }
 
 /// Unit direction through a point of a texel, `(fs, ft)` ∈ \[0,1\]² within the texel
@@ -148,8 +144,7 @@ pub fn texel_solid_angle(texel: CubeMapTexel, resolution: usize) -> f64 {
     let r = resolution as f64;
     let (a0, a1) = (2.0 * texel.col as f64 / r - 1.0, 2.0 * (texel.col + 1) as f64 / r - 1.0);
     let (b0, b1) = (2.0 * texel.row as f64 / r - 1.0, 2.0 * (texel.row + 1) as f64 / r - 1.0);
-    gnomonic_corner(a1, b1) - gnomonic_corner(a0, b1) - gnomonic_corner(a1, b0)
-        + gnomonic_corner(a0, b0)
+    gnomonic_corner(a1, b1) - gnomonic_corner(a0, b1) - gnomonic_corner(a1, b0) + gnomonic_corner(a0, b0)
 }
 
 /// Solid angles of every texel in index order.
@@ -299,8 +294,8 @@ impl LatLongToCube {
         let corner = CubeMapTexel { face: CubeFace::PosX, row: 0, col: 0 };
         let smallest_width = texel_solid_angle(corner, resolution).sqrt();
         let dphi = 2.0 * PI / width as f64;
-        let nodes_per_column = ((NODES_PER_CUBE_TEXEL_WIDTH * dphi / smallest_width).ceil() as usize)
-            .clamp(MIN_NODES, MAX_NODES);
+        let nodes_per_column =
+            ((NODES_PER_CUBE_TEXEL_WIDTH * dphi / smallest_width).ceil() as usize).clamp(MIN_NODES, MAX_NODES);
         let row_cos: Vec<f64> = (0..=height).map(|y| (y as f64 * PI / height as f64).cos()).collect();
         let per_column: Vec<Vec<Vec<Overlap>>> = (0..width)
             .into_par_iter()
@@ -308,8 +303,7 @@ impl LatLongToCube {
                 let (phi0, phi1) = (x as f64 * dphi, (x + 1) as f64 * dphi);
                 // The column split at the meridian planes inside it, each piece with its
                 // share of the nodes.
-                let mut edges: Vec<f64> =
-                    meridians.iter().copied().filter(|&p| p > phi0 && p < phi1).collect();
+                let mut edges: Vec<f64> = meridians.iter().copied().filter(|&p| p > phi0 && p < phi1).collect();
                 edges.extend([phi0, phi1]);
                 edges.sort_unstable_by(f64::total_cmp);
                 let mut texels: Vec<Vec<Overlap>> = vec![Vec::new(); height];
@@ -556,13 +550,14 @@ mod tests {
         let generic = (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
             .prop_filter("non-zero", |(x, y, z)| x * x + y * y + z * z > 1e-6)
             .prop_map(|(x, y, z)| DVec3::new(x, y, z));
-        let special = (0usize..3, prop::sample::select(vec![-1.0, 1.0]), prop::sample::select(vec![-1.0, 1.0]), -1.0f64..1.0)
-            .prop_map(|(axis, s0, s1, f)| {
-                let mut v = [f, f, f];
-                v[axis] = s0;
-                v[(axis + 1) % 3] = s1;
-                DVec3::from_array(v)
-            });
+        let special =
+            (0usize..3, prop::sample::select(vec![-1.0, 1.0]), prop::sample::select(vec![-1.0, 1.0]), -1.0f64..1.0)
+                .prop_map(|(axis, s0, s1, f)| {
+                    let mut v = [f, f, f];
+                    v[axis] = s0;
+                    v[(axis + 1) % 3] = s1;
+                    DVec3::from_array(v)
+                });
         prop_oneof![generic, special]
     }
 
@@ -687,7 +682,11 @@ mod tests {
             for a in 0..n {
                 for b in 0..n {
                     let (fs, ft) = ((a as f64 + 0.5) / n as f64, (b as f64 + 0.5) / n as f64);
-                    let d = face_direction(texel.face, (texel.col as f64 + fs) / r as f64, (texel.row as f64 + ft) / r as f64);
+                    let d = face_direction(
+                        texel.face,
+                        (texel.col as f64 + fs) / r as f64,
+                        (texel.row as f64 + ft) / r as f64,
+                    );
                     let jacobian = d.length().powi(-3);
                     sum += map.radiance_nearest(d)[0] as f64 * jacobian;
                     area += jacobian;

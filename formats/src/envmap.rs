@@ -36,25 +36,16 @@ impl LatLongMap {
         if image.height == 0 || image.width != 2 * image.height {
             return Err(FormatError::invalid(
                 path,
-                format!(
-                    "a lat-long map must be twice as wide as high, found {}×{}",
-                    image.width, image.height
-                ),
+                format!("a lat-long map must be twice as wide as high, found {}×{}", image.width, image.height),
             ));
         }
         for (i, p) in image.pixels.iter().enumerate() {
             let (x, y) = (i % image.width, i / image.width);
             if p.iter().any(|c| !c.is_finite()) {
-                return Err(FormatError::non_finite(
-                    path,
-                    format!("pixel (x={x}, y={y}) is {p:?}"),
-                ));
+                return Err(FormatError::non_finite(path, format!("pixel (x={x}, y={y}) is {p:?}")));
             }
             if p.iter().any(|&c| c < 0.0) {
-                return Err(FormatError::invalid(
-                    path,
-                    format!("negative radiance {p:?} at pixel (x={x}, y={y})"),
-                ));
+                return Err(FormatError::invalid(path, format!("negative radiance {p:?} at pixel (x={x}, y={y})")));
             }
         }
         Ok(LatLongMap { image })
@@ -154,13 +145,7 @@ impl LatLongMap {
                 for x in 0..w {
                     let a = self.image.get((x + roll) % w, y);
                     let b = self.image.get((x + roll + 1) % w, y);
-                    out.set(
-                        x,
-                        y,
-                        std::array::from_fn(|i| {
-                            (a[i] as f64 * (1.0 - frac) + b[i] as f64 * frac) as f32
-                        }),
-                    );
+                    out.set(x, y, std::array::from_fn(|i| (a[i] as f64 * (1.0 - frac) + b[i] as f64 * frac) as f32));
                 }
             }
         }
@@ -206,12 +191,7 @@ mod tests {
     #[test]
     fn design_worked_examples_both_ways() {
         // DESIGN.md: +Y ↔ v=0; −Y ↔ v=1; −Z ↔ u=0, v=½; +X ↔ u=¼; +Z ↔ u=½; −X ↔ u=¾.
-        let cases = [
-            (0.0, 0.5, DVec3::NEG_Z),
-            (0.25, 0.5, DVec3::X),
-            (0.5, 0.5, DVec3::Z),
-            (0.75, 0.5, DVec3::NEG_X),
-        ];
+        let cases = [(0.0, 0.5, DVec3::NEG_Z), (0.25, 0.5, DVec3::X), (0.5, 0.5, DVec3::Z), (0.75, 0.5, DVec3::NEG_X)];
         for (u, v, d) in cases {
             assert!(close(LatLongMap::direction(u, v), d, 1e-12), "({u},{v})");
             let (bu, bv) = LatLongMap::uv(d);

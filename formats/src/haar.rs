@@ -358,7 +358,12 @@ pub enum DetailKind {
 pub enum FaceCoefficient {
     Scaling,
     /// Level `size` (the detail grid is size×size, size = 1, 2, …, R/2), cell (`row`, `col`).
-    Detail { kind: DetailKind, size: usize, row: usize, col: usize },
+    Detail {
+        kind: DetailKind,
+        size: usize,
+        row: usize,
+        col: usize,
+    },
 }
 
 impl FaceCoefficient {
@@ -381,9 +386,7 @@ impl FaceCoefficient {
     pub fn index(&self) -> usize {
         match *self {
             FaceCoefficient::Scaling => 0,
-            FaceCoefficient::Detail { kind, size, row, col } => {
-                kind as usize * size * size + row * size + col
-            }
+            FaceCoefficient::Detail { kind, size, row, col } => kind as usize * size * size + row * size + col,
         }
     }
     /// The texels (of a face of resolution R) on which the basis function is non-zero.
@@ -416,10 +419,7 @@ pub struct HaarCoefficient {
 impl HaarCoefficient {
     pub fn from_index(index: usize, resolution: usize) -> HaarCoefficient {
         let face_len = resolution * resolution;
-        HaarCoefficient {
-            face: CubeFace::ALL[index / face_len],
-            within: FaceCoefficient::from_index(index % face_len),
-        }
+        HaarCoefficient { face: CubeFace::ALL[index / face_len], within: FaceCoefficient::from_index(index % face_len) }
     }
     pub fn index(&self, resolution: usize) -> usize {
         self.face as usize * resolution * resolution + self.within.index()
@@ -474,7 +474,8 @@ mod tests {
 
     #[test]
     fn colour_transforms_are_the_per_channel_transforms() {
-        let values: Vec<[f32; 4]> = (0..16).map(|i| [i as f32, (i * i % 5) as f32, 1.0 - i as f32 * 0.1, 7.0]).collect();
+        let values: Vec<[f32; 4]> =
+            (0..16).map(|i| [i as f32, (i * i % 5) as f32, 1.0 - i as f32 * 0.1, 7.0]).collect();
         let rgb = transform_rgb::<f64, 4>(&values, forward_face);
         for c in 0..3 {
             let plane: Vec<f64> = values.iter().map(|v| v[c] as f64).collect();

@@ -295,7 +295,10 @@ mod tests {
         write_rgb_file(&path, 4, 3, |x, y| if (x, y) == (3, 2) { (f32::INFINITY, 0.0, 0.0) } else { (0.0, 0.0, 0.0) })
             .unwrap();
         let err = read_rgb(&path).unwrap_err();
-        assert!(matches!(err, FormatError::NonFinite { .. }) && err.to_string().contains("(x 3, y 2) channel R"), "{err}");
+        assert!(
+            matches!(err, FormatError::NonFinite { .. }) && err.to_string().contains("(x 3, y 2) channel R"),
+            "{err}"
+        );
         assert!(err.to_string().contains("nan.exr"));
     }
 

@@ -19,8 +19,8 @@
 //!
 //! Unknown fields are errors (a misspelt `"intesity"` must not silently become 1).
 
-use crate::{FormatError, Result};
 use crate::scene::{LightKind, PunctualLight};
+use crate::{FormatError, Result};
 use serde::Deserialize;
 use std::f64::consts::FRAC_PI_4;
 use std::path::Path;
@@ -172,7 +172,10 @@ mod tests {
             (r#"[{"type": "spot", "position": [0,0,0], "direction": [0,-1,0], "outerConeAngle": 2}]"#, "cone"),
             (r#"[{"type": "point", "position": [0,0,0], "intensity": -1}]"#, "intensity"),
             (r#"[{"type": "point", "position": [0,0,0], "color": [1, -1, 0]}]"#, "color"),
-            (r#"[[{"type": "point", "position": [0,0,0]}], [{"type": "point", "position": [0,0]}]]"#, "frame 1 light 0"),
+            (
+                r#"[[{"type": "point", "position": [0,0,0]}], [{"type": "point", "position": [0,0]}]]"#,
+                "frame 1 light 0",
+            ),
             (r#"[{"type": "point", "position": [0,0,0]}, []]"#, "mixes"),
         ] {
             let err = parse(text).unwrap_err().to_string();

@@ -220,13 +220,13 @@ impl NpyHeader {
         }
         // Versions 1.0 and 2.0 are latin-1 (each byte is one code point), 3.0 is UTF-8.
         let text: String = if major == 3 {
-            String::from_utf8(text)
-                .map_err(|_| FormatError::invalid(name, "the .npy 3.0 header is not UTF-8"))?
+            String::from_utf8(text).map_err(|_| FormatError::invalid(name, "the .npy 3.0 header is not UTF-8"))?
         } else {
             text.iter().map(|&b| b as char).collect()
         };
-        let header = parse_header_dict(&text)
-            .map_err(|why| FormatError::invalid(name, format!("unparseable .npy header {:?}: {why}", text.trim_end())))?;
+        let header = parse_header_dict(&text).map_err(|why| {
+            FormatError::invalid(name, format!("unparseable .npy header {:?}: {why}", text.trim_end()))
+        })?;
         Ok((header, 8 + length_bytes + header_len))
     }
 
@@ -244,8 +244,7 @@ impl NpyHeader {
             let unpadded = MAGIC.len() + 2 + length_bytes + dict.len() + 1;
             unpadded.next_multiple_of(ARRAY_ALIGN) - (MAGIC.len() + 2 + length_bytes)
         };
-        let (version, length_bytes) =
-            if padded_len(2) <= u16::MAX as usize { (1u8, 2) } else { (2u8, 4) };
+        let (version, length_bytes) = if padded_len(2) <= u16::MAX as usize { (1u8, 2) } else { (2u8, 4) };
         let header_len = padded_len(length_bytes);
         let mut out = Vec::with_capacity(MAGIC.len() + 2 + length_bytes + header_len);
         out.extend_from_slice(MAGIC);
@@ -332,7 +331,11 @@ impl LiteralParser<'_> {
                     }
                     items.push(self.value()?);
                     if !self.eat(',') {
-                        return if self.eat(close) { Ok(Literal::Seq(items)) } else { Err(format!("expected ',' or '{close}'")) };
+                        return if self.eat(close) {
+                            Ok(Literal::Seq(items))
+                        } else {
+                            Err(format!("expected ',' or '{close}'"))
+                        };
                     }
                 }
             }
@@ -349,7 +352,11 @@ impl LiteralParser<'_> {
                     }
                     entries.push((key, self.value()?));
                     if !self.eat(',') {
-                        return if self.eat('}') { Ok(Literal::Dict(entries)) } else { Err("expected ',' or '}'".into()) };
+                        return if self.eat('}') {
+                            Ok(Literal::Dict(entries))
+                        } else {
+                            Err("expected ',' or '}'".into())
+                        };
                     }
                 }
             }
@@ -435,11 +442,7 @@ fn read_full(reader: &mut dyn Read, buf: &mut [u8]) -> std::io::Result<usize> {
 
 /// Fills `out` from `reader` in bulk chunks; returns the bytes read (less than
 /// `out.len() * SIZE` only if the input ended).
-fn read_elements<T: NpyElement>(
-    reader: &mut dyn Read,
-    out: &mut [T],
-    scratch: &mut Vec<u8>,
-) -> std::io::Result<usize> {
+fn read_elements<T: NpyElement>(reader: &mut dyn Read, out: &mut [T], scratch: &mut Vec<u8>) -> std::io::Result<usize> {
     let per_chunk = (CHUNK_BYTES / T::SIZE).max(1);
     let mut total = 0;
     for chunk in out.chunks_mut(per_chunk) {
@@ -731,7 +734,10 @@ impl MatrixReader {
             ));
         }
         self.rows_read += want;
-        if self.rows_read == self.rows && self.check_end && !at_end(&mut self.reader).map_err(|e| FormatError::io(&self.name, e))? {
+        if self.rows_read == self.rows
+            && self.check_end
+            && !at_end(&mut self.reader).map_err(|e| FormatError::io(&self.name, e))?
+        {
             return Err(FormatError::invalid(
                 &self.name,
                 format!("data continues after the {} rows × {} columns the header declares", self.rows, self.cols),
@@ -755,8 +761,7 @@ pub struct MatrixWriter {
 impl MatrixWriter {
     pub fn create(path: &Path, rows: usize, cols: usize) -> crate::Result<Self> {
         let mut out = AtomicFile::create(path)?;
-        out.write_all(&NpyHeader::for_element::<f32>(&[rows, cols]).encode())
-            .map_err(|e| FormatError::io(path, e))?;
+        out.write_all(&NpyHeader::for_element::<f32>(&[rows, cols]).encode()).map_err(|e| FormatError::io(path, e))?;
         Ok(MatrixWriter { out, rows, cols, rows_written: 0, scratch: Vec::new() })
     }
 
@@ -908,7 +913,10 @@ mod tests {
             assert_eq!(a.data, vec![1.0, 2.0], "{dict}");
         }
         // One-byte types have no byte order.
-        let a = decode_array::<u8>(Path::new("x"), &with_header(1, "{'descr': '<u1', 'fortran_order': False, 'shape': (3,)}", &[1, 2, 3]));
+        let a = decode_array::<u8>(
+            Path::new("x"),
+            &with_header(1, "{'descr': '<u1', 'fortran_order': False, 'shape': (3,)}", &[1, 2, 3]),
+        );
         assert_eq!(a.unwrap().data, vec![1, 2, 3]);
     }
 
@@ -1031,7 +1039,10 @@ mod tests {
         assert!(!path.exists(), "nothing appears before finish");
         w.finish().unwrap();
         assert_eq!(read_matrix(&path).unwrap(), m);
-        assert_eq!(std::fs::read(&path).unwrap(), encode_array(&NpyArray { shape: vec![rows, cols], data: m.data.clone() }));
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            encode_array(&NpyArray { shape: vec![rows, cols], data: m.data.clone() })
+        );
 
         for chunk_rows in [1, 2, 5, 53, 64] {
             let r = MatrixReader::open(&path).unwrap();
@@ -1053,7 +1064,11 @@ mod tests {
         assert_eq!(r.read_rows(&mut buf).unwrap(), 4);
         let e = r.read_rows(&mut buf).unwrap_err();
         assert!(matches!(e, FormatError::Truncated { .. }), "{e}");
-        assert!(e.to_string().contains("expected 10 rows × 4 columns of <f4 (160 bytes of data), found 105 bytes (6 whole rows)"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("expected 10 rows × 4 columns of <f4 (160 bytes of data), found 105 bytes (6 whole rows)"),
+            "{e}"
+        );
 
         // A file is checked at open, before any row.
         let dir = tempfile::tempdir().unwrap();
@@ -1080,7 +1095,11 @@ mod tests {
         let mut w = MatrixWriter::create(&path, 3, 2).unwrap();
         w.write_rows(&[1.0, 2.0, 3.0, 4.0]).unwrap();
         let e = w.finish().unwrap_err();
-        assert!(matches!(e, FormatError::Mismatch { .. }) && e.to_string().contains("2 rows were written, the header declares 3"), "{e}");
+        assert!(
+            matches!(e, FormatError::Mismatch { .. })
+                && e.to_string().contains("2 rows were written, the header declares 3"),
+            "{e}"
+        );
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 
         let mut w = MatrixWriter::create(&path, 1, 2).unwrap();

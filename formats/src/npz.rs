@@ -197,10 +197,9 @@ impl NpzReader {
                 let size = file.size();
                 Ok((err_name, file, size))
             }
-            Err(zip::result::ZipError::FileNotFound) => Err(FormatError::invalid(
-                &self.path,
-                format!("no member '{name}' (members: {})", names.join(", ")),
-            )),
+            Err(zip::result::ZipError::FileNotFound) => {
+                Err(FormatError::invalid(&self.path, format!("no member '{name}' (members: {})", names.join(", "))))
+            }
             Err(e) => Err(FormatError::invalid(err_name, e.to_string())),
         }
     }
@@ -235,12 +234,18 @@ impl NpzReader {
         } else if let Some(n) = width(&["<U", "|U", "U"]) {
             (n * 4, true)
         } else {
-            return Err(FormatError::mismatch(&err_name, format!("dtype: expected |S<n> bytes, found {}", header.descr)));
+            return Err(FormatError::mismatch(
+                &err_name,
+                format!("dtype: expected |S<n> bytes, found {}", header.descr),
+            ));
         };
         let mut value = Vec::new();
         let got = (&mut file).take(bytes as u64).read_to_end(&mut value).map_err(|e| FormatError::io(&err_name, e))?;
         if got < bytes {
-            return Err(FormatError::truncated(&err_name, format!("{} needs {bytes} bytes of data, found {got}", header.descr)));
+            return Err(FormatError::truncated(
+                &err_name,
+                format!("{} needs {bytes} bytes of data, found {got}", header.descr),
+            ));
         }
         let mut value = if unicode {
             // UTF-32LE code points.
@@ -277,7 +282,10 @@ impl NpzReader {
         }
         let shape = self.get_integers(&name("shape"))?;
         let &[rows, cols] = shape.data.as_slice() else {
-            return Err(FormatError::invalid(member("shape"), format!("expected 2 dimensions, found {:?}", shape.data)));
+            return Err(FormatError::invalid(
+                member("shape"),
+                format!("expected 2 dimensions, found {:?}", shape.data),
+            ));
         };
         let (Ok(rows), Ok(cols)) = (usize::try_from(rows), usize::try_from(cols)) else {
             return Err(FormatError::invalid(member("shape"), format!("negative dimension in ({rows}, {cols})")));
@@ -294,7 +302,9 @@ impl NpzReader {
         let indptr = indptr
             .data
             .into_iter()
-            .map(|p| usize::try_from(p).map_err(|_| FormatError::invalid(member("indptr"), format!("negative offset {p}"))))
+            .map(|p| {
+                usize::try_from(p).map_err(|_| FormatError::invalid(member("indptr"), format!("negative offset {p}")))
+            })
             .collect::<crate::Result<Vec<_>>>()?;
         let indices = self.get_integers(&name("indices"))?;
         one_d("indices", &indices.shape)?;
@@ -302,7 +312,8 @@ impl NpzReader {
             .data
             .into_iter()
             .map(|c| {
-                u32::try_from(c).map_err(|_| FormatError::invalid(member("indices"), format!("column index {c} out of range")))
+                u32::try_from(c)
+                    .map_err(|_| FormatError::invalid(member("indices"), format!("column index {c} out of range")))
             })
             .collect::<crate::Result<Vec<_>>>()?;
         let data = self.get_floats(&name("data"))?;

@@ -545,7 +545,12 @@ mod tests {
                 }
             }
             for i in 0..order * order {
-                assert!((got[i][0] - expect[i]).abs() < 1e-13, "texel ({tx},{ty}) Y_{i}: {} vs {}", got[i][0], expect[i]);
+                assert!(
+                    (got[i][0] - expect[i]).abs() < 1e-13,
+                    "texel ({tx},{ty}) Y_{i}: {} vs {}",
+                    got[i][0],
+                    expect[i]
+                );
                 assert!((got[i][1] - 2.0 * expect[i]).abs() < 2e-13);
                 assert_eq!(got[i][2], 0.0);
             }
@@ -578,7 +583,12 @@ mod tests {
         let check = |got: &[[f64; 3]], what: &str, tol: f64| {
             for i in 0..order * order {
                 for c in 0..3 {
-                    assert!((got[i][c] - coeffs[i][c]).abs() < tol, "{what} Y_{i}[{c}]: {} vs {}", got[i][c], coeffs[i][c]);
+                    assert!(
+                        (got[i][c] - coeffs[i][c]).abs() < tol,
+                        "{what} Y_{i}[{c}]: {} vs {}",
+                        got[i][c],
+                        coeffs[i][c]
+                    );
                 }
             }
         };

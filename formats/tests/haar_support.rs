@@ -42,12 +42,8 @@ fn each_level_tiles_the_face() {
     }
     // The finest details near a face's centre cover less than those in its corners
     // (gnomonic projection), so area weighting does differ from unweighted ranking.
-    let centre = FaceCoefficient::Detail {
-        kind: formats::haar::DetailKind::Diagonal,
-        size: r / 2,
-        row: r / 4,
-        col: r / 4,
-    };
+    let centre =
+        FaceCoefficient::Detail { kind: formats::haar::DetailKind::Diagonal, size: r / 2, row: r / 4, col: r / 4 };
     let corner = FaceCoefficient::Detail { kind: formats::haar::DetailKind::Diagonal, size: r / 2, row: 0, col: 0 };
     assert!(sa[centre.index()] > 2.0 * sa[corner.index()]);
 }

@@ -15,7 +15,11 @@ fn test_vector(len: usize, seed: u64) -> Vec<f64> {
     (0..len)
         .map(|i| {
             let u = rng.next_f64() * 2.0 - 1.0;
-            if i % 37 == 5 { 100.0 * u } else { u }
+            if i % 37 == 5 {
+                100.0 * u
+            } else {
+                u
+            }
         })
         .collect()
 }
@@ -41,9 +45,27 @@ fn documented_basis_function(c: FaceCoefficient, r: usize) -> Vec<f64> {
             let left = col - rect.col0 < w / 2;
             let sign = match c {
                 FaceCoefficient::Scaling => 1.0,
-                FaceCoefficient::Detail { kind: DetailKind::AlongColumns, .. } => if left { 1.0 } else { -1.0 },
-                FaceCoefficient::Detail { kind: DetailKind::AlongRows, .. } => if top { 1.0 } else { -1.0 },
-                FaceCoefficient::Detail { kind: DetailKind::Diagonal, .. } => if top == left { 1.0 } else { -1.0 },
+                FaceCoefficient::Detail { kind: DetailKind::AlongColumns, .. } => {
+                    if left {
+                        1.0
+                    } else {
+                        -1.0
+                    }
+                }
+                FaceCoefficient::Detail { kind: DetailKind::AlongRows, .. } => {
+                    if top {
+                        1.0
+                    } else {
+                        -1.0
+                    }
+                }
+                FaceCoefficient::Detail { kind: DetailKind::Diagonal, .. } => {
+                    if top == left {
+                        1.0
+                    } else {
+                        -1.0
+                    }
+                }
             };
             f[row * r + col] = sign / w as f64;
         }
@@ -87,7 +109,11 @@ fn basis_is_orthonormal_for_both_decompositions() {
         let mut unit = vec![0.0f64; n];
         unit[index] = 1.0;
         let mut f = vec![0.0; n];
-        if standard { inverse_face_standard(&unit, &mut f) } else { inverse_face(&unit, &mut f, scratch) }
+        if standard {
+            inverse_face_standard(&unit, &mut f)
+        } else {
+            inverse_face(&unit, &mut f, scratch)
+        }
         f
     };
     for standard in [false, true] {
@@ -102,11 +128,8 @@ fn basis_is_orthonormal_for_both_decompositions() {
     }
 }
 
-fn check_reconstruction<T>(
-    to: fn(f64) -> T,
-    from: fn(T) -> f64,
-    tolerance: f64,
-) where
+fn check_reconstruction<T>(to: fn(f64) -> T, from: fn(T) -> f64, tolerance: f64)
+where
     T: formats::haar::HaarReal,
 {
     for r in RESOLUTIONS {

@@ -83,8 +83,8 @@ fn node_transforms_normals_and_mirroring() {
     // transform (inverse transpose) differ from the position transform.
     assert_eq!(scene.positions.len(), 18);
     assert_eq!(scene.triangles.len(), 6);
-    let local = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
-        .map(|[x, y]| DVec3::new(x, y, 0.0));
+    let local =
+        [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 0.0], [1.0, 1.0], [0.0, 1.0]].map(|[x, y]| DVec3::new(x, y, 0.0));
     for (i, p) in local.iter().enumerate() {
         let want = parent_ts_child_r(*p, t, s, r);
         assert!((scene.positions[i].as_dvec3() - want).length() < 1e-5, "{i}");
@@ -238,19 +238,16 @@ fn degenerate_triangles_and_non_finite_vertices_are_dropped_and_counted() {
 #[test]
 fn missing_normals_are_area_weighted_face_normals() {
     // A flat quad in the XZ plane, counter-clockwise from above: every normal is +Y.
-    let quad = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 0.0)];
+    let quad =
+        vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 0.0)];
     let scene = Scene::from_triangles(PathBuf::from("quad"), quad, vec![], vec![], vec![[0, 1, 2], [0, 2, 3]]).unwrap();
     assert!(scene.normals.iter().all(|n| (*n - Vec3::Y).length() < 1e-7));
     assert!(scene.albedo.iter().all(|a| *a == [0.8, 0.8, 0.8]));
 
     // A hinge: vertex 0–1 shared by a big face in z = 0 (normal +Z, area 2) and a small face in
     // x = 0 (normal +X... area ½): the shared normal is ∝ 2·Z + ½·X.
-    let p = vec![
-        Vec3::new(0.0, 0.0, 0.0),
-        Vec3::new(0.0, 1.0, 0.0),
-        Vec3::new(4.0, 0.0, 0.0),
-        Vec3::new(0.0, 0.0, -1.0),
-    ];
+    let p =
+        vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(4.0, 0.0, 0.0), Vec3::new(0.0, 0.0, -1.0)];
     // (1−0)×(2−0) for [0, 2, 1]: (4,0,0)×(0,1,0) = +Z·4; [0, 1, 3]: (0,1,0)×(0,0,−1) = −X... so
     // use [0, 3, 1]: (0,0,−1)×(0,1,0) = +X·1.
     let scene = Scene::from_triangles(PathBuf::from("hinge"), p, vec![], vec![], vec![[0, 2, 1], [0, 3, 1]]).unwrap();
@@ -262,7 +259,8 @@ fn missing_normals_are_area_weighted_face_normals() {
 #[test]
 fn content_hash_changes_when_a_vertex_moves() {
     let quad = || vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0)];
-    let make = |p: Vec<Vec3>| Scene::from_triangles(PathBuf::from("h"), p, vec![Vec3::Y; 3], vec![], vec![[0, 1, 2]]).unwrap();
+    let make =
+        |p: Vec<Vec3>| Scene::from_triangles(PathBuf::from("h"), p, vec![Vec3::Y; 3], vec![], vec![[0, 1, 2]]).unwrap();
     let a = make(quad());
     assert_eq!(a.content_hash, make(quad()).content_hash);
     let mut moved = quad();
@@ -271,6 +269,8 @@ fn content_hash_changes_when_a_vertex_moves() {
     let mut albedo = make(quad());
     albedo.albedo[0][0] = 0.5;
     // The hash is of what was built: recomputing from a changed albedo differs.
-    let rebuilt = Scene::from_triangles(PathBuf::from("h"), quad(), vec![Vec3::Y; 3], albedo.albedo.clone(), vec![[0, 1, 2]]).unwrap();
+    let rebuilt =
+        Scene::from_triangles(PathBuf::from("h"), quad(), vec![Vec3::Y; 3], albedo.albedo.clone(), vec![[0, 1, 2]])
+            .unwrap();
     assert_ne!(a.content_hash, rebuilt.content_hash);
 }

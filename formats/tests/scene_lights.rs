@@ -77,14 +77,8 @@ fn valid_lights_read_the_same_from_gltf_and_lights_json() {
 #[test]
 fn bad_colour_intensity_range_or_cone_is_refused_by_both_readers_with_one_message() {
     for (light, message) in [
-        (
-            r#"{"type": "point", "intensity": -1}"#,
-            "intensity -1 must be finite and ≥ 0",
-        ),
-        (
-            r#"{"type": "point", "color": [1, -0.5, 0]}"#,
-            "color [1.0, -0.5, 0.0] must be finite and ≥ 0",
-        ),
+        (r#"{"type": "point", "intensity": -1}"#, "intensity -1 must be finite and ≥ 0"),
+        (r#"{"type": "point", "color": [1, -0.5, 0]}"#, "color [1.0, -0.5, 0.0] must be finite and ≥ 0"),
         (r#"{"type": "point", "range": 0}"#, "range 0 must be > 0"),
         (r#"{"type": "point", "range": -2}"#, "range -2 must be > 0"),
         (
@@ -95,25 +89,13 @@ fn bad_colour_intensity_range_or_cone_is_refused_by_both_readers_with_one_messag
             r#"{"type": "spot", "spot": {"innerConeAngle": 0.75, "outerConeAngle": 0.5}}"#,
             "cone angles inner 0.75 outer 0.5",
         ),
-        (
-            r#"{"type": "spot", "spot": {"innerConeAngle": -0.25}}"#,
-            "cone angles inner -0.25",
-        ),
-        (
-            r#"{"type": "spot", "spot": {"outerConeAngle": 2}}"#,
-            "cone angles inner 0 outer 2",
-        ),
+        (r#"{"type": "spot", "spot": {"innerConeAngle": -0.25}}"#, "cone angles inner -0.25"),
+        (r#"{"type": "spot", "spot": {"outerConeAngle": 2}}"#, "cone angles inner 0 outer 2"),
     ] {
         let gltf = load_gltf("invalid.gltf", light).unwrap_err().to_string();
-        assert!(
-            gltf.contains("invalid.gltf: node 1 light 0: ") && gltf.contains(message),
-            "{light}: {gltf}"
-        );
+        assert!(gltf.contains("invalid.gltf: node 1 light 0: ") && gltf.contains(message), "{light}: {gltf}");
         let json = parse_json_light(light).unwrap_err().to_string();
-        assert!(
-            json.starts_with("LIGHTS.json: light 0: ") && json.contains(message),
-            "{light}: {json}"
-        );
+        assert!(json.starts_with("LIGHTS.json: light 0: ") && json.contains(message), "{light}: {json}");
     }
 }
 
@@ -122,28 +104,14 @@ fn infinite_gltf_colour_or_intensity_is_refused() {
     // glTF stores colour and intensity as f32: 1e39 reads as +Inf. (JSON has no NaN, and
     // LIGHTS.json reads f64, and serde_json refuses the whole file for a number out of range.)
     for (light, needle) in [
-        (
-            r#"{"type": "point", "intensity": 1e39}"#,
-            "intensity inf must be finite",
-        ),
-        (
-            r#"{"type": "spot", "color": [1e39, 1, 1], "spot": {}}"#,
-            "color [inf, 1.0, 1.0] must be finite",
-        ),
+        (r#"{"type": "point", "intensity": 1e39}"#, "intensity inf must be finite"),
+        (r#"{"type": "spot", "color": [1e39, 1, 1], "spot": {}}"#, "color [inf, 1.0, 1.0] must be finite"),
     ] {
         let err = load_gltf("infinite.gltf", light).unwrap_err().to_string();
-        assert!(
-            err.contains("node 1 light 0: ") && err.contains(needle),
-            "{light}: {err}"
-        );
+        assert!(err.contains("node 1 light 0: ") && err.contains(needle), "{light}: {err}");
     }
-    let err = parse_json_light(r#"{"type": "point", "intensity": 1e999}"#)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.starts_with("LIGHTS.json: ") && err.contains("out of range"),
-        "{err}"
-    );
+    let err = parse_json_light(r#"{"type": "point", "intensity": 1e999}"#).unwrap_err().to_string();
+    assert!(err.starts_with("LIGHTS.json: ") && err.contains("out of range"), "{err}");
 }
 
 #[test]
@@ -157,8 +125,5 @@ fn a_light_on_a_node_with_an_infinite_translation_is_refused() {
     std::fs::write(&path, text).unwrap();
     let err = Scene::load(&path).unwrap_err().to_string();
     // (The parent transform times the node's makes 0·∞ = NaN of the other components.)
-    assert!(
-        err.contains("node 1 light 0: position [") && err.ends_with("] is not finite"),
-        "{err}"
-    );
+    assert!(err.contains("node 1 light 0: position [") && err.ends_with("] is not finite"), "{err}");
 }

@@ -20,8 +20,8 @@
 //! nothing; `f32_accumulation_matches_f64` below pins the bound at 1e-5.
 
 use crate::error::Result;
-use crate::lighting::Lighting;
 use crate::layout::{ModelLayout, TransportModel};
+use crate::lighting::Lighting;
 use formats::npy::DenseMatrix;
 use rayon::prelude::*;
 

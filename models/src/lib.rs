@@ -39,8 +39,8 @@ pub mod wavelet;
 
 pub use dense::DenseTransport;
 pub use error::{ModelError, Result};
-pub use lighting::{Lighting, LightingProjector};
 pub use layout::{ModelKind, ModelLayout, TransportModel};
+pub use lighting::{Lighting, LightingProjector};
 pub use model::Model;
 pub use pca::{PcaModel, PcaTransport};
 pub use wavelet::{LightingTerms, TermRule, WaveletTransport};

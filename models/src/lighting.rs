@@ -236,7 +236,11 @@ mod tests {
                 assert!((e_cube - e_haar).abs() <= 1e-6 * e_cube, "{degrees}°: energy {e_cube} vs {e_haar}");
                 for (j, t) in back.texels.iter().enumerate() {
                     let expected = texels.channel(c)[j];
-                    assert!((t[c] - expected).abs() <= 1e-5 * expected.abs().max(1.0), "texel {j}: {} vs {expected}", t[c]);
+                    assert!(
+                        (t[c] - expected).abs() <= 1e-5 * expected.abs().max(1.0),
+                        "texel {j}: {} vs {expected}",
+                        t[c]
+                    );
                 }
             }
         }

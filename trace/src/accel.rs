@@ -82,11 +82,8 @@ impl SceneAccel {
     /// Builds the BVH over all triangles of `scene` (in parallel on the current rayon pool).
     pub fn build(scene: &Scene) -> SceneAccel {
         let tris = scene_triangles(scene);
-        let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(
-            &tris,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
+        let bvh =
+            obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
         let triangle_ids = bvh.primitive_indices.clone();
         let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
         SceneAccel {
@@ -113,12 +110,7 @@ impl SceneAccel {
             }
             t
         });
-        found.then(|| Hit {
-            t: hit.t,
-            triangle: self.triangle_ids[hit.primitive_id as usize],
-            b1: best.0,
-            b2: best.1,
-        })
+        found.then(|| Hit { t: hit.t, triangle: self.triangle_ids[hit.primitive_id as usize], b1: best.0, b2: best.1 })
     }
 
     /// `true` if anything is hit with t in (0, t_max) (any-hit, early exit).

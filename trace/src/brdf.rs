@@ -628,7 +628,8 @@ mod tests {
                     for a in 0..sub {
                         for b in 0..sub {
                             let z = (i as f64 + (a as f64 + 0.5) / sub as f64) / n_cos as f64;
-                            let phi = 2.0 * std::f64::consts::PI * (j as f64 + (b as f64 + 0.5) / sub as f64) / n_phi as f64;
+                            let phi =
+                                2.0 * std::f64::consts::PI * (j as f64 + (b as f64 + 0.5) / sub as f64) / n_phi as f64;
                             let s = (1.0 - z * z).sqrt();
                             let wi = Vec3::new((s * phi.cos()) as f32, (s * phi.sin()) as f32, z as f32);
                             mass += brdf.pdf_local(wo, wi) as f64;

@@ -112,8 +112,7 @@ impl Distribution2D {
     /// `weights[y·width + x]`, finite, non-negative, positive sum.
     pub fn new(weights: &[f64], width: usize, height: usize) -> Distribution2D {
         assert_eq!(weights.len(), width * height);
-        let row_weights: Vec<f64> =
-            weights.chunks_exact(width).map(|row| row.iter().sum::<f64>()).collect();
+        let row_weights: Vec<f64> = weights.chunks_exact(width).map(|row| row.iter().sum::<f64>()).collect();
         let columns = weights
             .chunks_exact(width)
             .zip(&row_weights)

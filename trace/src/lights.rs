@@ -164,12 +164,21 @@ mod tests {
     /// A 2×2 square at y = 0 facing +Y (albedo 0.5), and optionally a blocker square at
     /// y = 0.5 facing down.
     fn floor_scene(blocker: bool) -> (Scene, SceneAccel) {
-        let mut positions =
-            vec![Vec3::new(-1.0, 0.0, -1.0), Vec3::new(-1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, -1.0)];
+        let mut positions = vec![
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(-1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+        ];
         let mut triangles = vec![[0, 1, 2], [0, 2, 3]];
         if blocker {
             let y = 0.5;
-            positions.extend([Vec3::new(-0.2, y, -0.2), Vec3::new(0.2, y, -0.2), Vec3::new(0.2, y, 0.2), Vec3::new(-0.2, y, 0.2)]);
+            positions.extend([
+                Vec3::new(-0.2, y, -0.2),
+                Vec3::new(0.2, y, -0.2),
+                Vec3::new(0.2, y, 0.2),
+                Vec3::new(-0.2, y, 0.2),
+            ]);
             triangles.extend([[4, 5, 6], [4, 6, 7]]);
         }
         let albedo = vec![[0.5; 3]; positions.len()];

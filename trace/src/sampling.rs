@@ -92,11 +92,8 @@ fn concentric_disk(u1: f32, u2: f32) -> (f32, f32) {
     if ox == 0.0 && oy == 0.0 {
         return (0.0, 0.0);
     }
-    let (r, theta) = if ox.abs() > oy.abs() {
-        (ox, FRAC_PI_4 * (oy / ox))
-    } else {
-        (oy, FRAC_PI_2 - FRAC_PI_4 * (ox / oy))
-    };
+    let (r, theta) =
+        if ox.abs() > oy.abs() { (ox, FRAC_PI_4 * (oy / ox)) } else { (oy, FRAC_PI_2 - FRAC_PI_4 * (ox / oy)) };
     (r * theta.cos(), r * theta.sin())
 }
 

@@ -251,7 +251,8 @@ fn shadow_answers(map: impl Fn(Vec3) -> Vec3, scale: f32) -> Vec<(bool, bool)> {
             let traced = accel.occluded(sp.ray_origin(dir), dir, dist * (1.0 - 1e-4));
             answers.push((edge_distance > 0.0, traced));
             // Same with the plain scale-relative offset of a point.
-            let plain = accel.occluded(offset_ray_origin(sp.position, sp.geometric_normal, dir), dir, dist * (1.0 - 1e-4));
+            let plain =
+                accel.occluded(offset_ray_origin(sp.position, sp.geometric_normal, dir), dir, dist * (1.0 - 1e-4));
             assert_eq!(plain, traced, "scale {scale}: point {x} {z}");
         }
     }

@@ -61,9 +61,7 @@ fn material(m: &gltf::Material) -> Material {
 /// The node's local transform in f64 (TRS composed as T·R·S, as glTF specifies).
 fn local_matrix(node: &gltf::Node) -> DMat4 {
     match node.transform() {
-        gltf::scene::Transform::Matrix { matrix } => {
-            DMat4::from_cols_array_2d(&matrix.map(|c| c.map(f64::from)))
-        }
+        gltf::scene::Transform::Matrix { matrix } => DMat4::from_cols_array_2d(&matrix.map(|c| c.map(f64::from))),
         gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
             let [x, y, z, w] = rotation.map(f64::from);
             DMat4::from_scale_rotation_translation(
@@ -296,9 +294,10 @@ impl Loader<'_> {
             (Checked::Invalid, _) => return Err(FormatError::invalid(self.path, format!("{what}: invalid type"))),
         };
         let position = world.transform_point3(DVec3::ZERO);
-        let direction = world.transform_vector3(DVec3::NEG_Z).try_normalize().ok_or_else(|| {
-            FormatError::invalid(self.path, format!("{what}: node transform collapses the −Z axis"))
-        })?;
+        let direction = world
+            .transform_vector3(DVec3::NEG_Z)
+            .try_normalize()
+            .ok_or_else(|| FormatError::invalid(self.path, format!("{what}: node transform collapses the −Z axis")))?;
         let light = PunctualLight {
             kind,
             name: json.name.clone(),

@@ -32,11 +32,7 @@ use clean::RawScene;
 impl Scene {
     /// Loads `.gltf`, `.glb` or `.obj` by extension.
     pub fn load(path: &Path) -> crate::Result<Scene> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .unwrap_or_default();
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
         let raw = match ext.as_str() {
             "gltf" | "glb" => gltf_loader::load(path)?,
             "obj" => obj_loader::load(path)?,
@@ -62,16 +58,10 @@ impl Scene {
     ) -> crate::Result<Scene> {
         let n = positions.len();
         if !normals.is_empty() && normals.len() != n {
-            return Err(FormatError::mismatch(
-                &source,
-                format!("{} normals for {n} positions", normals.len()),
-            ));
+            return Err(FormatError::mismatch(&source, format!("{} normals for {n} positions", normals.len())));
         }
         if !albedo.is_empty() && albedo.len() != n {
-            return Err(FormatError::mismatch(
-                &source,
-                format!("{} albedos for {n} positions", albedo.len()),
-            ));
+            return Err(FormatError::mismatch(&source, format!("{} albedos for {n} positions", albedo.len())));
         }
         let raw = RawScene {
             normals: if normals.is_empty() { vec![None; n] } else { normals.into_iter().map(Some).collect() },

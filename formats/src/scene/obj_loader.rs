@@ -12,8 +12,7 @@ use crate::FormatError;
 
 pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
     let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let (models, mtl) =
-        tobj::load_obj(path, &options).map_err(|e| FormatError::invalid(path, format!("OBJ: {e}")))?;
+    let (models, mtl) = tobj::load_obj(path, &options).map_err(|e| FormatError::invalid(path, format!("OBJ: {e}")))?;
     let mut raw = RawScene::default();
     let obj_materials = match mtl {
         Ok(m) => m,
@@ -22,10 +21,8 @@ pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
             Vec::new()
         }
     };
-    raw.materials = obj_materials
-        .iter()
-        .map(|m| Material::lambertian(&m.name, m.diffuse.unwrap_or(DEFAULT_ALBEDO)))
-        .collect();
+    raw.materials =
+        obj_materials.iter().map(|m| Material::lambertian(&m.name, m.diffuse.unwrap_or(DEFAULT_ALBEDO))).collect();
     let mut default_material = None;
     for model in &models {
         let mesh = &model.mesh;
@@ -45,12 +42,18 @@ pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
         let base = raw.positions.len() as u32;
         for (i, p) in mesh.positions.chunks_exact(3).enumerate() {
             raw.positions.push(Vec3::new(p[0], p[1], p[2]));
-            let n = mesh.normals.get(3 * i..3 * i + 3).and_then(|n| usable_normal(DVec3::new(n[0].into(), n[1].into(), n[2].into())));
+            let n = mesh
+                .normals
+                .get(3 * i..3 * i + 3)
+                .and_then(|n| usable_normal(DVec3::new(n[0].into(), n[1].into(), n[2].into())));
             raw.normals.push(n);
             raw.albedo.push(albedo);
         }
         if let Some(&bad) = mesh.indices.iter().find(|&&i| i as usize >= count) {
-            return Err(FormatError::invalid(path, format!("{what}: vertex index {bad} out of range ({count} vertices)")));
+            return Err(FormatError::invalid(
+                path,
+                format!("{what}: vertex index {bad} out of range ({count} vertices)"),
+            ));
         }
         for t in mesh.indices.chunks_exact(3) {
             raw.triangles.push([t[0] + base, t[1] + base, t[2] + base]);

@@ -38,7 +38,11 @@ fn filter_taps(u: f64, size: usize, wrap: WrappingMode) -> (usize, usize, f64) {
             ClampToEdge => i.clamp(0, n - 1),
             MirroredRepeat => {
                 let m = i.rem_euclid(2 * n);
-                if m < n { m } else { 2 * n - 1 - m }
+                if m < n {
+                    m
+                } else {
+                    2 * n - 1 - m
+                }
             }
         };
         i as usize
@@ -88,13 +92,7 @@ pub(super) fn decode_srgb(data: &gltf::image::Data) -> Option<LinearImage> {
     let texels = data
         .pixels
         .chunks_exact(stride)
-        .map(|t| {
-            if channels < 3 {
-                [channel(t, 0); 3]
-            } else {
-                [channel(t, 0), channel(t, 1), channel(t, 2)]
-            }
-        })
+        .map(|t| if channels < 3 { [channel(t, 0); 3] } else { [channel(t, 0), channel(t, 1), channel(t, 2)] })
         .collect();
     Some(LinearImage { width, height, texels })
 }

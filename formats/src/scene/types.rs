@@ -23,13 +23,7 @@ impl Material {
     /// The material of generated scenes and of OBJ faces without `usemtl`: Lambertian, white
     /// factor (the per-vertex albedo carries the colour).
     pub(super) fn lambertian(name: &str, base_color: [f32; 3]) -> Material {
-        Material {
-            name: name.to_string(),
-            base_color,
-            roughness: 1.0,
-            metallic: 0.0,
-            double_sided: false,
-        }
+        Material { name: name.to_string(), base_color, roughness: 1.0, metallic: 0.0, double_sided: false }
     }
 }
 

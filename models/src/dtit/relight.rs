@@ -106,7 +106,10 @@ impl DtitModel {
         let triangles = scene.triangles.len();
         let locations = self.gathers.iter().chain(self.view.locations.iter().flatten());
         if let Some(l) = locations.clone().find(|l| l.triangle as usize >= triangles) {
-            return Err(ModelError::dtit_scene(&scene.source, format!("model sample on triangle {} of {triangles}", l.triangle)));
+            return Err(ModelError::dtit_scene(
+                &scene.source,
+                format!("model sample on triangle {} of {triangles}", l.triangle),
+            ));
         }
         let gather_points = self.gathers.par_iter().map(|l| l.point(scene, accel)).collect();
         let view_points: Vec<Option<SurfacePoint>> =
@@ -152,7 +155,12 @@ impl DtitRelighter<'_> {
         let total_pixels =
             direct_pixels.iter().zip(&indirect_pixels).map(|(d, i)| [d[0] + i[0], d[1] + i[1], d[2] + i[2]]).collect();
         let image = |pixels| RgbImage { width, height, pixels };
-        DtitFrame { direct: image(direct_pixels), indirect: image(indirect_pixels), total: image(total_pixels), timings }
+        DtitFrame {
+            direct: image(direct_pixels),
+            indirect: image(indirect_pixels),
+            total: image(total_pixels),
+            timings,
+        }
     }
 
     /// Chooses how view samples trace their shadow rays (default [`ViewVisibility::Adaptive`]).
@@ -371,4 +379,3 @@ fn same_surface(block: &SurfacePoint, point: &SurfacePoint) -> bool {
     block.shading_normal.dot(point.shading_normal) > 0.99
         && block.shading_normal.dot(offset).abs() <= 0.05 * offset.length()
 }
-

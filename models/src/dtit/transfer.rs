@@ -467,8 +467,11 @@ impl Transfer {
         timings.transform_ms += ms_since(start);
         let start = Instant::now();
         let pixels = self.final_gather.times(&wavelet);
-        let indirect =
-            pixels.iter().zip(&self.pixel_albedo).map(|(v, rho)| [v[0] * rho[0], v[1] * rho[1], v[2] * rho[2]]).collect();
+        let indirect = pixels
+            .iter()
+            .zip(&self.pixel_albedo)
+            .map(|(v, rho)| [v[0] * rho[0], v[1] * rho[1], v[2] * rho[2]])
+            .collect();
         timings.matvec_ms += ms_since(start);
         indirect
     }

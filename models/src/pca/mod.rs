@@ -18,8 +18,8 @@ pub use model::{ClusterError, Mode, PcaModel};
 pub use relight::ProjectedLighting;
 
 use crate::error::{ModelError, Result};
-use crate::lighting::Lighting;
 use crate::layout::{ModelLayout, TransportModel};
+use crate::lighting::Lighting;
 
 /// A PCA / CPCA model with its layout.
 pub struct PcaTransport {

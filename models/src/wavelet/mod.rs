@@ -25,8 +25,8 @@ pub use blocks::ColumnBlocks;
 pub use terms::{select_terms, SparseLighting, TermRanking};
 
 use crate::error::{ModelError, Result};
-use crate::lighting::Lighting;
 use crate::layout::{ModelKind, ModelLayout, TransportModel};
+use crate::lighting::Lighting;
 use formats::basis::Basis;
 use formats::npz::CsrMatrix;
 

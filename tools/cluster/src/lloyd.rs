@@ -67,9 +67,16 @@ pub enum StopRule {
 /// What the run is doing, for progress bars.
 #[derive(Clone, Copy, Debug)]
 pub enum Progress {
-    Seeded { potential: f64 },
+    Seeded {
+        potential: f64,
+    },
     /// `total_squared_shift` = Σ_k ‖Δc_k‖², `max_shift` = max_k ‖Δc_k‖ of the update step.
-    Iteration { iteration: usize, inertia: f64, total_squared_shift: f64, max_shift: f64 },
+    Iteration {
+        iteration: usize,
+        inertia: f64,
+        total_squared_shift: f64,
+        max_shift: f64,
+    },
 }
 
 /// The clustering and how it was reached.
@@ -103,7 +110,11 @@ pub struct KMeansResult {
 
 /// Runs k-means on `points` in the current rayon pool. Deterministic for a given config:
 /// all reductions use a fixed blocking, so the result does not depend on the thread count.
-pub fn kmeans(points: &Points, cfg: &KMeansConfig, progress: &mut dyn FnMut(Progress)) -> Result<KMeansResult, ClusterError> {
+pub fn kmeans(
+    points: &Points,
+    cfg: &KMeansConfig,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<KMeansResult, ClusterError> {
     let (n, cols, k) = (points.rows(), points.cols(), cfg.k);
     if k == 0 {
         return Err(ClusterError::ZeroClusters);
@@ -166,8 +177,11 @@ pub fn kmeans(points: &Points, cfg: &KMeansConfig, progress: &mut dyn FnMut(Prog
         previous = Some(a.labels.clone());
         reseeded += relocate_empty_clusters(&mut a.labels, &a.distances, k);
         let updated = cluster_means(&centred, &a.labels, k);
-        let shifts: Vec<f64> =
-            centroids.chunks_exact(cols).zip(updated.chunks_exact(cols)).map(|(c0, c1)| squared_distance(c0, c1)).collect();
+        let shifts: Vec<f64> = centroids
+            .chunks_exact(cols)
+            .zip(updated.chunks_exact(cols))
+            .map(|(c0, c1)| squared_distance(c0, c1))
+            .collect();
         let total_squared_shift: f64 = shifts.iter().sum();
         let max_shift = shifts.iter().copied().fold(0.0f64, f64::max).sqrt();
         centroids = updated;
@@ -194,10 +208,8 @@ pub fn kmeans(points: &Points, cfg: &KMeansConfig, progress: &mut dyn FnMut(Prog
     for &l in &last.labels {
         sizes[l as usize] += 1;
     }
-    let centroids = centroids
-        .chunks_exact(cols)
-        .flat_map(|c| c.iter().zip(&mean).map(|(&v, &m)| (v as f64 + m) as f32))
-        .collect();
+    let centroids =
+        centroids.chunks_exact(cols).flat_map(|c| c.iter().zip(&mean).map(|(&v, &m)| (v as f64 + m) as f32)).collect();
     Ok(KMeansResult {
         k,
         cols,

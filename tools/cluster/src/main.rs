@@ -4,7 +4,9 @@ use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
 use cli::provenance::{to_map, write_json};
 use cli::{FlagContext, Progress};
-use cluster::{kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Parameters, Points, Report, Seconds, Statistics, StopRule};
+use cluster::{
+    kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Parameters, Points, Report, Seconds, Statistics, StopRule,
+};
 use formats::npy::{self, NpyArray};
 use formats::sidecar::{self, Sidecar, SidecarKind};
 use std::path::Path;
@@ -181,7 +183,10 @@ fn write_outputs(
 
     let centroids_path = cli::output::beside(&args.output, ".npy", ".centroids.npy");
     npy::write_array(&centroids_path, &NpyArray { shape: vec![r.k, r.cols], data: r.centroids.clone() })?;
-    sidecar::write(&sidecar::sidecar_path(&centroids_path), &make_sidecar(SidecarKind::ClusterCentroids, Some([r.k, r.cols]))?)?;
+    sidecar::write(
+        &sidecar::sidecar_path(&centroids_path),
+        &make_sidecar(SidecarKind::ClusterCentroids, Some([r.k, r.cols]))?,
+    )?;
 
     let report = Report::new(TOOL.created_by(), r, parameters.clone(), threads, seconds);
     write_json(&cli::output::beside(&args.output, ".npy", ".report.json"), "the report", &report)?;

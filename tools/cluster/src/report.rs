@@ -24,7 +24,12 @@ pub struct Parameters {
 }
 
 impl Parameters {
-    pub fn new(config: &KMeansConfig, result: &KMeansResult, input: PathBuf, input_kind: formats::sidecar::SidecarKind) -> Parameters {
+    pub fn new(
+        config: &KMeansConfig,
+        result: &KMeansResult,
+        input: PathBuf,
+        input_kind: formats::sidecar::SidecarKind,
+    ) -> Parameters {
         Parameters {
             k: result.k,
             init: config.init,

@@ -16,8 +16,8 @@
 use crate::distance::{dot, refined_distance, squared_distance, squared_norm, BLOCK_ROWS};
 use crate::points::{Points, RowKey};
 use rayon::prelude::*;
-use std::collections::HashSet;
 use rng::Rng;
+use std::collections::HashSet;
 
 /// How the initial centroids are chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -108,7 +108,10 @@ pub fn kmeans_plus_plus(points: &Points, norms: &[f64], k: usize, candidates: us
         // are pruned (a margin covers the rounding of the distances).
         let prune: Vec<f64> = (0..m * chosen.len())
             .into_par_iter()
-            .map(|t| 0.25 * (1.0 - PRUNE_MARGIN) * squared_distance(points.row(picks[t / chosen.len()]), points.row(chosen[t % chosen.len()])))
+            .map(|t| {
+                0.25 * (1.0 - PRUNE_MARGIN)
+                    * squared_distance(points.row(picks[t / chosen.len()]), points.row(chosen[t % chosen.len()]))
+            })
             .collect();
         // min(D(x)², ‖x − c_j‖²) for every row and candidate, row-major `n × m`.
         let mut dist = vec![0.0f64; n * m];
@@ -122,7 +125,11 @@ pub fn kmeans_plus_plus(points: &Points, norms: &[f64], k: usize, candidates: us
                     let d0 = nearest[r];
                     let o = owner[r] as usize;
                     for (j, d) in row.iter_mut().enumerate() {
-                        *d = if prune[j * chosen.len() + o] >= d0 { d0 } else { distance(points, norms, r, picks[j]).min(d0) };
+                        *d = if prune[j * chosen.len() + o] >= d0 {
+                            d0
+                        } else {
+                            distance(points, norms, r, picks[j]).min(d0)
+                        };
                         s[j] += *d;
                     }
                 }

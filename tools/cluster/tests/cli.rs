@@ -114,7 +114,19 @@ fn bad_inputs_exit_2_with_a_message_and_no_output() {
 fn help_documents_every_flag() {
     let out = Command::new(env!("CARGO_BIN_EXE_cluster")).arg("--help").output().unwrap();
     let help = String::from_utf8_lossy(&out.stdout);
-    for flag in ["--k", "--init", "--candidates", "--max-iter", "--tol", "--stop", "--seed", "--threads", "--quiet", "--output", "--version"] {
+    for flag in [
+        "--k",
+        "--init",
+        "--candidates",
+        "--max-iter",
+        "--tol",
+        "--stop",
+        "--seed",
+        "--threads",
+        "--quiet",
+        "--output",
+        "--version",
+    ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
     assert!(help.contains("kmeans++"));

@@ -37,9 +37,7 @@ fn brute_force_inertia(data: &[f32], dim: usize, labels: &[u32], centroids: &[f3
         .iter()
         .enumerate()
         .map(|(i, &l)| {
-            (0..dim)
-                .map(|t| (data[i * dim + t] as f64 - centroids[l as usize * dim + t] as f64).powi(2))
-                .sum::<f64>()
+            (0..dim).map(|t| (data[i * dim + t] as f64 - centroids[l as usize * dim + t] as f64).powi(2)).sum::<f64>()
         })
         .sum()
 }
@@ -89,7 +87,9 @@ fn result_is_a_lloyd_fixed_point_with_non_increasing_inertia() {
         assert!(r.converged);
         // Every row sits at its nearest centroid (brute force) ...
         for i in 0..data.len() / 6 {
-            let d = |j: usize| (0..6).map(|t| (data[i * 6 + t] as f64 - r.centroids[j * 6 + t] as f64).powi(2)).sum::<f64>();
+            let d = |j: usize| {
+                (0..6).map(|t| (data[i * 6 + t] as f64 - r.centroids[j * 6 + t] as f64).powi(2)).sum::<f64>()
+            };
             let own = d(r.labels[i] as usize);
             assert!((0..9).all(|j| own <= d(j) * (1.0 + 1e-5) + 1e-12), "row {i} not at its nearest centroid");
         }
@@ -131,8 +131,9 @@ fn stop_rules_compare_the_shift_with_scikit_learns_and_the_strict_threshold() {
     // Population variance per column, averaged (numpy's np.var(X, axis=0).mean()), and the
     // RMS distance to the mean row, computed here independently of the library.
     let col_mean = |j: usize| (0..n).map(|i| data[i * d + j] as f64).sum::<f64>() / n as f64;
-    let col_var: Vec<f64> =
-        (0..d).map(|j| (0..n).map(|i| (data[i * d + j] as f64 - col_mean(j)).powi(2)).sum::<f64>() / n as f64).collect();
+    let col_var: Vec<f64> = (0..d)
+        .map(|j| (0..n).map(|i| (data[i * d + j] as f64 - col_mean(j)).powi(2)).sum::<f64>() / n as f64)
+        .collect();
     let mean_variance = col_var.iter().sum::<f64>() / d as f64;
     let rms = (col_var.iter().sum::<f64>()).sqrt();
     let tol = 1e-3;
@@ -150,7 +151,8 @@ fn stop_rules_compare_the_shift_with_scikit_learns_and_the_strict_threshold() {
     }
     // The strict rule never stops earlier than scikit-learn's at this tolerance.
     let total = run(&data, d, &KMeansConfig { k: 10, tol, ..KMeansConfig::new(10) }).unwrap();
-    let strict = run(&data, d, &KMeansConfig { k: 10, tol, stop: StopRule::MaxShift, ..KMeansConfig::new(10) }).unwrap();
+    let strict =
+        run(&data, d, &KMeansConfig { k: 10, tol, stop: StopRule::MaxShift, ..KMeansConfig::new(10) }).unwrap();
     assert!(strict.iterations >= total.iterations);
 }
 
@@ -159,13 +161,21 @@ fn stop_rules_compare_the_shift_with_scikit_learns_and_the_strict_threshold() {
 /// (`Rng::for_stream(seed, step)`, first row of cumulative weight above u·potential).
 fn naive_greedy_kmeans_plus_plus(data: &[f32], dim: usize, k: usize, candidates: usize, seed: u64) -> Vec<usize> {
     let n = data.len() / dim;
-    let d2 = |a: usize, b: usize| (0..dim).map(|t| (data[a * dim + t] as f64 - data[b * dim + t] as f64).powi(2)).sum::<f64>();
+    let d2 = |a: usize, b: usize| {
+        (0..dim).map(|t| (data[a * dim + t] as f64 - data[b * dim + t] as f64).powi(2)).sum::<f64>()
+    };
     let first = ((Rng::for_stream(seed, 0).next_f64() * n as f64) as usize).min(n - 1);
     let mut chosen = vec![first];
     let mut nearest: Vec<f64> = (0..n).map(|r| d2(r, first)).collect();
     for step in 1..k {
         let mut rng = Rng::for_stream(seed, step as u64);
-        let prefix: Vec<f64> = nearest.iter().scan(0.0, |a, d| { *a += d; Some(*a) }).collect();
+        let prefix: Vec<f64> = nearest
+            .iter()
+            .scan(0.0, |a, d| {
+                *a += d;
+                Some(*a)
+            })
+            .collect();
         let potential = prefix[n - 1];
         let picks: Vec<usize> = (0..candidates)
             .map(|_| {
@@ -198,7 +208,11 @@ fn pruned_kmeans_plus_plus_draws_the_seeds_of_the_unpruned_definition() {
         let want = naive_greedy_kmeans_plus_plus(&data, 8, k, candidates, seed);
         assert_eq!(rows, want, "K = {k}, {candidates} candidates, seed {seed}");
         let brute: f64 = (0..points.rows())
-            .map(|r| want.iter().map(|&c| (0..8).map(|t| (data[r * 8 + t] as f64 - data[c * 8 + t] as f64).powi(2)).sum::<f64>()).fold(f64::INFINITY, f64::min))
+            .map(|r| {
+                want.iter()
+                    .map(|&c| (0..8).map(|t| (data[r * 8 + t] as f64 - data[c * 8 + t] as f64).powi(2)).sum::<f64>())
+                    .fold(f64::INFINITY, f64::min)
+            })
             .sum();
         assert!((potential - brute).abs() <= 1e-5 * brute, "potential {potential} vs {brute}");
     }

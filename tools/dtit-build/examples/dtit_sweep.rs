@@ -11,10 +11,10 @@
 //!
 //! `dtit_sweep SCENE DTIT.npz OUTDIR K1,K2,... [THREADS] [FRAMES] [REF_DIRECT REF_FULL MASK]`
 
-use formats::sparse::KeepRule;
-use models::dtit::DtitModel;
 use formats::image::{read_rgb, write_exr, write_png};
 use formats::scene::Scene;
+use formats::sparse::KeepRule;
+use models::dtit::DtitModel;
 use std::path::Path;
 use std::time::Instant;
 

@@ -4,10 +4,10 @@
 //!
 //! `cargo run --release -p dtit-build --example relight_frames -- SCENE DTIT.npz PREFIX [FRAMES] [LIGHTS.json] [THREADS]`
 
-use formats::lights::read_lights;
-use models::dtit::DtitModel;
 use formats::image::write_exr;
+use formats::lights::read_lights;
 use formats::scene::Scene;
+use models::dtit::DtitModel;
 use std::path::Path;
 
 fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {

@@ -12,11 +12,11 @@
 //! with SOLVERS a comma list of `reference`, `exact`, `coarse:E:C` (E exact bounces, the
 //! later ones on C × C clusters).
 
+use formats::image::{read_rgb, RgbImage};
+use formats::scene::Scene;
 use formats::sparse::KeepRule;
 use models::dtit::transfer::{haar_rgb, sparse_times};
 use models::dtit::{BounceSolver, DtitModel, FrameTimings};
-use formats::image::{read_rgb, RgbImage};
-use formats::scene::Scene;
 use std::path::Path;
 use std::time::Instant;
 

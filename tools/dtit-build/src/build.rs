@@ -58,7 +58,10 @@ impl BuildOptions {
         gathers::square_side(self.gathers)?;
         validate_keep(self.keep)?;
         if self.bounces == 0 {
-            return Err(DtitError::option("bounces", "0 bounces: give at least 1 (1 = one indirect bounce, the final gather)"));
+            return Err(DtitError::option(
+                "bounces",
+                "0 bounces: give at least 1 (1 = one indirect bounce, the final gather)",
+            ));
         }
         if self.width == 0 || self.height == 0 {
             return Err(DtitError::option(
@@ -76,7 +79,10 @@ impl BuildOptions {
         if self.transfer_samples == 0 || self.transfer_samples > self.pixel_samples {
             return Err(DtitError::option(
                 "transfer_samples",
-                format!("{} transfer samples: must be in 1..={} (the pixel samples)", self.transfer_samples, self.pixel_samples),
+                format!(
+                    "{} transfer samples: must be in 1..={} (the pixel samples)",
+                    self.transfer_samples, self.pixel_samples
+                ),
             ));
         }
         if scene.lights.is_empty() {
@@ -149,8 +155,15 @@ pub fn build(
     stats.rays = accel.rays_cast() - rays_before;
 
     let pixel_albedo = pixel_albedo(scene, accel, &view, options.transfer_samples);
-    let model =
-        DtitModel::new(scene.content_hash.clone(), view, pixel_albedo, gathers.stored(), final_gather, bounce, options.bounces);
+    let model = DtitModel::new(
+        scene.content_hash.clone(),
+        view,
+        pixel_albedo,
+        gathers.stored(),
+        final_gather,
+        bounce,
+        options.bounces,
+    );
     Ok((model, stats))
 }
 

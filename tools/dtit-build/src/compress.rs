@@ -87,7 +87,8 @@ mod tests {
     #[test]
     fn truncating_a_compressed_matrix_equals_compressing_with_fewer() {
         let mut c = RowCompressor::default();
-        let rows: Vec<Vec<f64>> = (0..5).map(|r| (0..64).map(|i| ((i * (r + 3)) % 17) as f64 - 8.0).collect()).collect();
+        let rows: Vec<Vec<f64>> =
+            (0..5).map(|r| (0..64).map(|i| ((i * (r + 3)) % 17) as f64 - 8.0).collect()).collect();
         let build = |keep: KeepRule, c: &mut RowCompressor| {
             let mut b = CsrBuilder::new(64);
             for row in &rows {

@@ -29,9 +29,9 @@
 
 use crate::error::{DtitError, Result};
 use formats::scene::Scene;
+use glam::DVec3;
 use models::dtit::{StoredGathers, SurfaceLocation};
 use trace::sampling::Rng;
-use glam::DVec3;
 use trace::{Hit, SceneAccel, SurfacePoint};
 
 /// Offset mixed into the seed for gather placement, so gather and view streams differ.
@@ -195,7 +195,9 @@ fn kd_order(samples: &mut [u32], keys: &[[f32; 6]]) {
     let axis = (0..6).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])).then(b.cmp(&a))).unwrap_or(0);
     let half = samples.len() / 2;
     // Total order (key, then sample index): the split does not depend on the input order.
-    samples.select_nth_unstable_by(half, |&a, &b| keys[a as usize][axis].total_cmp(&keys[b as usize][axis]).then(a.cmp(&b)));
+    samples.select_nth_unstable_by(half, |&a, &b| {
+        keys[a as usize][axis].total_cmp(&keys[b as usize][axis]).then(a.cmp(&b))
+    });
     let (left, right) = samples.split_at_mut(half);
     kd_order(left, keys);
     kd_order(right, keys);

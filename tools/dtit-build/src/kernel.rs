@@ -129,7 +129,8 @@ pub fn kernel(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, g:
     if is_near(x, pieces, NEAR_FIELD_REACH * gathers.area.sqrt()) {
         let f = patch_form_factor(x, receiver.shading_normal.as_dvec3(), pieces);
         // A receiver on the gather itself (K's diagonal) has nothing in between.
-        let visible = f > 0.0 && direction(receiver, gather).is_none_or(|(_, dir)| !blocked(accel, receiver, gather, dir));
+        let visible =
+            f > 0.0 && direction(receiver, gather).is_none_or(|(_, dir)| !blocked(accel, receiver, gather, dir));
         return if visible { f } else { 0.0 };
     }
     match unshadowed(receiver, gather, gathers.area) {
@@ -278,7 +279,8 @@ mod tests {
         }
         // Wholly below the horizon, or seen from behind: nothing.
         let below = piece([DVec3::new(0.0, 0.0, -1.0), DVec3::new(1.0, 0.0, -1.0), DVec3::new(0.0, 1.0, -1.0)], 1.0);
-        let above_facing_up = piece([DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.0, 1.0, 1.0)], 1.0);
+        let above_facing_up =
+            piece([DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.0, 1.0, 1.0)], 1.0);
         assert_eq!(point_to_triangle(DVec3::ZERO, DVec3::Z, &below), 0.0);
         assert_eq!(point_to_triangle(DVec3::ZERO, DVec3::Z, &above_facing_up), 0.0);
     }

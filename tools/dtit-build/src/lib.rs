@@ -57,6 +57,6 @@ pub mod parameters;
 
 pub use build::{build, BuildOptions, BuildStatistics};
 pub use error::{DtitError, Result};
-pub use parameters::{Parameters, Statistics};
 pub use formats::sparse::KeepRule;
 pub use models::dtit::DtitModel;
+pub use parameters::{Parameters, Statistics};

@@ -9,7 +9,7 @@ use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, Progress};
 use dtit_build::{BuildOptions, DtitError, KeepRule, Parameters, Statistics};
 use formats::scene::Scene;
-use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;

@@ -83,13 +83,7 @@ mod tests {
 
     #[test]
     fn keep_rules_are_recorded_by_name() {
-        assert_eq!(
-            serde_json::to_value(KeepRule::Top(8)).unwrap(),
-            serde_json::json!({"top": 8})
-        );
-        assert_eq!(
-            serde_json::to_value(KeepRule::Energy(0.9)).unwrap(),
-            serde_json::json!({"energy": 0.9})
-        );
+        assert_eq!(serde_json::to_value(KeepRule::Top(8)).unwrap(), serde_json::json!({"top": 8}));
+        assert_eq!(serde_json::to_value(KeepRule::Energy(0.9)).unwrap(), serde_json::json!({"energy": 0.9}));
     }
 }

@@ -59,24 +59,60 @@ fn bad_inputs_exit_2_name_the_problem_and_write_nothing() {
     let cornell = asset("cornell/cornell_box.gltf");
     let cornell = cornell.to_str().unwrap();
     let unlit = asset("bunny/bunny_on_plane.gltf");
-    assert_fails("no-lights", &[unlit.to_str().unwrap(), "--gathers", "16", "--keep-top", "4"], &["bunny_on_plane.gltf", "light"]);
+    assert_fails(
+        "no-lights",
+        &[unlit.to_str().unwrap(), "--gathers", "16", "--keep-top", "4"],
+        &["bunny_on_plane.gltf", "light"],
+    );
     let dir = scratch("no-camera-scene");
     let no_camera = cornell_without_camera(&dir);
-    assert_fails("no-camera", &[no_camera.to_str().unwrap(), "--gathers", "16", "--keep-top", "4"], &["no_camera.gltf", "camera"]);
-    assert_fails("bad-gathers", &[cornell, "--gathers", "1000", "--keep-top", "4"], &["--gathers", "1000 gathers", "power of 4"]);
+    assert_fails(
+        "no-camera",
+        &[no_camera.to_str().unwrap(), "--gathers", "16", "--keep-top", "4"],
+        &["no_camera.gltf", "camera"],
+    );
+    assert_fails(
+        "bad-gathers",
+        &[cornell, "--gathers", "1000", "--keep-top", "4"],
+        &["--gathers", "1000 gathers", "power of 4"],
+    );
     assert_fails("gathers-not-square", &[cornell, "--gathers", "32", "--keep-top", "4"], &["power of 4"]);
     assert_fails("no-keep", &[cornell, "--gathers", "16"], &["--keep-top", "--keep-energy"]);
-    assert_fails("both-keeps", &[cornell, "--gathers", "16", "--keep-top", "4", "--keep-energy", "0.9"], &["--keep-energy"]);
-    assert_fails("zero-keep", &[cornell, "--gathers", "16", "--keep-top", "0"], &["--keep-top", "top 0 coefficients keeps nothing"]);
-    assert_fails("bad-energy", &[cornell, "--gathers", "16", "--keep-energy", "1.5"], &["--keep-energy", "energy fraction 1.5"]);
-    assert_fails("pixel-samples", &[cornell, "--gathers", "16", "--keep-top", "4", "--pixel-samples", "3"], &["--pixel-samples", "3 pixel samples", "square"]);
+    assert_fails(
+        "both-keeps",
+        &[cornell, "--gathers", "16", "--keep-top", "4", "--keep-energy", "0.9"],
+        &["--keep-energy"],
+    );
+    assert_fails(
+        "zero-keep",
+        &[cornell, "--gathers", "16", "--keep-top", "0"],
+        &["--keep-top", "top 0 coefficients keeps nothing"],
+    );
+    assert_fails(
+        "bad-energy",
+        &[cornell, "--gathers", "16", "--keep-energy", "1.5"],
+        &["--keep-energy", "energy fraction 1.5"],
+    );
+    assert_fails(
+        "pixel-samples",
+        &[cornell, "--gathers", "16", "--keep-top", "4", "--pixel-samples", "3"],
+        &["--pixel-samples", "3 pixel samples", "square"],
+    );
     assert_fails(
         "transfer-samples",
         &[cornell, "--gathers", "16", "--keep-top", "4", "--pixel-samples", "4", "--transfer-samples", "5"],
         &["--transfer-samples", "5 transfer samples"],
     );
-    assert_fails("zero-bounces", &[cornell, "--gathers", "16", "--keep-top", "4", "--bounces", "0"], &["--bounces", "0 bounces"]);
-    assert_fails("missing-scene", &["no/such/scene.gltf", "--gathers", "16", "--keep-top", "4"], &["no/such/scene.gltf"]);
+    assert_fails(
+        "zero-bounces",
+        &[cornell, "--gathers", "16", "--keep-top", "4", "--bounces", "0"],
+        &["--bounces", "0 bounces"],
+    );
+    assert_fails(
+        "missing-scene",
+        &["no/such/scene.gltf", "--gathers", "16", "--keep-top", "4"],
+        &["no/such/scene.gltf"],
+    );
     assert_fails("bad-threads", &[cornell, "--gathers", "16", "--keep-top", "4", "--threads", "x"], &["--threads"]);
 }
 

@@ -124,11 +124,19 @@ fn closed_box_rows_sum_to_one_everywhere_including_creases() {
         let stratum: f64 = gathers.patch(g).iter().map(|p| p.weight).sum::<f64>() * 6.0 / scene.triangles.len() as f64;
         assert!((stratum - gathers.area).abs() < 1e-9, "gather {g}'s stratum holds {stratum}, not {}", gathers.area);
         for p in gathers.patch(g) {
-            let t = scene.triangles.iter().position(|t| t.map(|v| scene.positions[v as usize].as_dvec3()) == p.vertices).unwrap();
+            let t = scene
+                .triangles
+                .iter()
+                .position(|t| t.map(|v| scene.positions[v as usize].as_dvec3()) == p.vertices)
+                .unwrap();
             share[t] += p.weight;
         }
     }
-    assert!(share.iter().all(|s| (s - 1.0).abs() < 1e-9), "triangle shares {:?}", share.iter().find(|s| (*s - 1.0).abs() >= 1e-9));
+    assert!(
+        share.iter().all(|s| (s - 1.0).abs() < 1e-9),
+        "triangle shares {:?}",
+        share.iter().find(|s| (*s - 1.0).abs() >= 1e-9)
+    );
 
     let spacing = gathers.area.sqrt() as f32;
     let uniform = receivers(&scene, &accel, 400, 0.0, 1);

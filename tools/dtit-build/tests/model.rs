@@ -5,10 +5,10 @@
 use dtit_build::compress::RowCompressor;
 use dtit_build::kernel::point_to_polygon;
 use dtit_build::{build, BuildOptions, DtitModel, KeepRule};
-use models::dtit::transfer::{haar_rgb, sparse_times};
 use formats::haar::{inverse_face, HaarScratch};
 use formats::scene::{Camera, LightKind, PunctualLight, Scene};
 use glam::{DMat4, DVec3, Vec3};
+use models::dtit::transfer::{haar_rgb, sparse_times};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use trace::SceneAccel;
@@ -50,7 +50,17 @@ fn add_grid(positions: &mut Vec<Vec3>, triangles: &mut Vec<[u32; 3]>, origin: Ve
 }
 
 fn options(width: usize, gathers: usize, bounces: usize, keep: KeepRule) -> BuildOptions {
-    BuildOptions { camera: 0, width, height: width, pixel_samples: 1, transfer_samples: 1, gathers, bounces, keep, seed: 0 }
+    BuildOptions {
+        camera: 0,
+        width,
+        height: width,
+        pixel_samples: 1,
+        transfer_samples: 1,
+        gathers,
+        bounces,
+        keep,
+        seed: 0,
+    }
 }
 
 /// Two patches: a tiny receiver (side 1 mm, at y = 0, facing +Y) and the emitter (side s, at
@@ -137,17 +147,18 @@ fn closed_box(cells: usize, albedo: f32) -> Scene {
     let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
     // (corner, u, v) with u × v pointing into the box.
     for (o, u, v) in [
-        (Vec3::ZERO, z, x),     // floor, +Y
-        (y, x, z),              // ceiling, −Y
-        (Vec3::ZERO, x, y),     // z = 0, +Z
-        (z, y, x),              // z = 1, −Z
-        (Vec3::ZERO, y, z),     // x = 0, +X
-        (x, z, y),              // x = 1, −X
+        (Vec3::ZERO, z, x), // floor, +Y
+        (y, x, z),          // ceiling, −Y
+        (Vec3::ZERO, x, y), // z = 0, +Z
+        (z, y, x),          // z = 1, −Z
+        (Vec3::ZERO, y, z), // x = 0, +X
+        (x, z, y),          // x = 1, −X
     ] {
         add_grid(&mut positions, &mut triangles, o, u, v, cells);
     }
     let albedo = vec![[albedo; 3]; positions.len()];
-    let mut scene = Scene::from_triangles(PathBuf::from("closed-box"), positions, Vec::new(), albedo, triangles).unwrap();
+    let mut scene =
+        Scene::from_triangles(PathBuf::from("closed-box"), positions, Vec::new(), albedo, triangles).unwrap();
     scene.cameras.push(camera_at(DVec3::new(0.5, 0.5, 0.95), DVec3::new(0.5, 0.45, 0.0), DVec3::Y, 1.2));
     scene.lights.push(point_light([0.3, 0.7, 0.4], 1.0));
     scene
@@ -250,7 +261,10 @@ fn gather_order_round_trips_and_makes_smooth_rows_sparse() {
     let floor_area = 0.556 * 0.5592; // the published floor quad, minus the blocks' feet below
     let total = gathers.area * 4096.0;
     let expected = 4096.0 * floor_area / total;
-    assert!((floor as f64) < expected && floor as f64 > 0.7 * expected, "floor gathers {floor}, ≈ {expected} minus the blocks' feet");
+    assert!(
+        (floor as f64) < expected && floor as f64 > 0.7 * expected,
+        "floor gathers {floor}, ≈ {expected} minus the blocks' feet"
+    );
 }
 
 #[test]
@@ -298,8 +312,6 @@ fn same_seed_same_model_at_any_thread_count_and_the_file_round_trips() {
 fn asset(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets").join(rel)
 }
-
-
 
 /// Adaptive view visibility (one shadow ray per 2×2 block where neighbours agree) gives the
 /// exact image on the Cornell box, whose occluders are far larger than two pixels, with

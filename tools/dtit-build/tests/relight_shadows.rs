@@ -6,8 +6,8 @@
 
 use dtit_build::{build, BuildOptions, KeepRule};
 use formats::lights::read_lights;
-use models::dtit::{DtitFrame, DtitModel, DtitRelighter, ShadowAccel, ViewVisibility};
 use formats::scene::{PunctualLight, Scene};
+use models::dtit::{DtitFrame, DtitModel, DtitRelighter, ShadowAccel, ViewVisibility};
 use std::path::{Path, PathBuf};
 use trace::lights::direct_diffuse;
 use trace::SceneAccel;

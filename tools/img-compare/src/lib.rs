@@ -60,8 +60,8 @@ pub fn downsample_mask(mask: &RgbImage, factor: usize) -> RgbImage {
     let mut out = RgbImage::new(w, h);
     for y in 0..h {
         for x in 0..w {
-            let all = (0..factor * factor)
-                .all(|k| mask.get(x * factor + k % factor, y * factor + k / factor)[0] >= 0.5);
+            let all =
+                (0..factor * factor).all(|k| mask.get(x * factor + k % factor, y * factor + k / factor)[0] >= 0.5);
             out.set(x, y, if all { [1.0; 3] } else { [0.0; 3] });
         }
     }
@@ -100,11 +100,7 @@ pub fn match_resolution(
 
 /// Compares `test` with `reference` (same size) over the pixels where `mask` is ≥ ½ (all
 /// pixels without a mask).
-pub fn compare(
-    test: &RgbImage,
-    reference: &RgbImage,
-    mask: Option<&RgbImage>,
-) -> Result<Comparison, CompareError> {
+pub fn compare(test: &RgbImage, reference: &RgbImage, mask: Option<&RgbImage>) -> Result<Comparison, CompareError> {
     if test.width != reference.width || test.height != reference.height {
         return Err(CompareError::Size(test.width, test.height, reference.width, reference.height));
     }
@@ -149,7 +145,8 @@ pub fn difference(minuend: &RgbImage, subtrahend: &RgbImage) -> Result<RgbImage,
     if minuend.width != subtrahend.width || minuend.height != subtrahend.height {
         return Err(CompareError::Size(minuend.width, minuend.height, subtrahend.width, subtrahend.height));
     }
-    let pixels = minuend.pixels.iter().zip(&subtrahend.pixels).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
+    let pixels =
+        minuend.pixels.iter().zip(&subtrahend.pixels).map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]]).collect();
     Ok(RgbImage { width: minuend.width, height: minuend.height, pixels })
 }
 

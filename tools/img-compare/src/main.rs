@@ -79,7 +79,12 @@ fn compare(args: &Args) -> Result<Status> {
     writeln!(
         std::io::stdout(),
         "rel_rmse {:.6} rmse {:.6} mean_ref {:.6} mean_ratio {:.6} max_abs {:.6} pixels {}",
-        c.rel_rmse, c.rmse, c.mean_reference, c.mean_ratio, c.max_abs, c.pixels
+        c.rel_rmse,
+        c.rmse,
+        c.mean_reference,
+        c.mean_ratio,
+        c.max_abs,
+        c.pixels
     )
     .context("writing the figures")?;
     if let Some(j) = &args.json {
@@ -103,7 +108,9 @@ fn compare(args: &Args) -> Result<Status> {
     }
     Ok(match args.max_rel_rmse {
         // NaN is above every tolerance.
-        Some(max) if !(c.rel_rmse <= max) => Status::OutOfTolerance(format!("relative RMSE above --max-rel-rmse {max}")),
+        Some(max) if !(c.rel_rmse <= max) => {
+            Status::OutOfTolerance(format!("relative RMSE above --max-rel-rmse {max}"))
+        }
         _ => Status::Success,
     })
 }

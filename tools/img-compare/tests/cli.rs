@@ -8,9 +8,7 @@ use std::process::{Command, Output};
 const BIN: &str = env!("CARGO_BIN_EXE_img-compare");
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("img-compare-cli")
-        .join(name);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("img-compare-cli").join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -41,10 +39,7 @@ fn exit_codes_follow_the_tolerance() {
     let out = run(&[&test, &reference]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let line = String::from_utf8(out.stdout).unwrap();
-    assert!(
-        line.starts_with("rel_rmse 0.1000") && line.contains("pixels 8"),
-        "{line}"
-    );
+    assert!(line.starts_with("rel_rmse 0.1000") && line.contains("pixels 8"), "{line}");
 
     let out = run(&[&test, &reference, p("--max-rel-rmse"), p("0.2")]);
     assert_eq!(out.status.code(), Some(0));
@@ -63,10 +58,7 @@ fn errors_exit_2_naming_the_file() {
     let out = run(&[&missing, &reference]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.starts_with("img-compare: error: ") && err.contains("missing.exr"),
-        "{err}"
-    );
+    assert!(err.starts_with("img-compare: error: ") && err.contains("missing.exr"), "{err}");
     // A usage error is clap's, also 2.
     assert_eq!(run(&[&reference]).status.code(), Some(2));
 }
@@ -76,21 +68,8 @@ fn takes_the_common_flags_of_every_tool() {
     let dir = scratch("common");
     let (test, reference) = (constant(&dir, "test.exr", 2.0), constant(&dir, "ref.exr", 2.0));
     for threads in ["0", "1", "3"] {
-        let out = run(&[
-            &test,
-            &reference,
-            p("--seed"),
-            p("7"),
-            p("--threads"),
-            p(threads),
-            p("--quiet"),
-        ]);
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "--threads {threads}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = run(&[&test, &reference, p("--seed"), p("7"), p("--threads"), p(threads), p("--quiet")]);
+        assert_eq!(out.status.code(), Some(0), "--threads {threads}: {}", String::from_utf8_lossy(&out.stderr));
         assert!(String::from_utf8(out.stdout).unwrap().starts_with("rel_rmse 0.000000"));
     }
     let help = String::from_utf8(run(&[p("--help")]).stdout).unwrap();

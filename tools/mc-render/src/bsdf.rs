@@ -67,7 +67,9 @@ mod tests {
         let n = Vec3::new(0.3, 0.9, -0.3).normalize();
         let wo = Vec3::new(0.0, 1.0, 0.2).normalize();
         let mut sampler = PixelSampler::new(0, 0, 7);
-        for bsdf in [Bsdf::for_material(&material(1.0, 0.0), [0.5; 3]), Bsdf::for_material(&material(0.4, 0.5), [0.5; 3])] {
+        for bsdf in
+            [Bsdf::for_material(&material(1.0, 0.0), [0.5; 3]), Bsdf::for_material(&material(0.4, 0.5), [0.5; 3])]
+        {
             for _ in 0..2000 {
                 let Some(s) = sample_bsdf(&bsdf, n, wo, &mut sampler) else { continue };
                 assert!(n.dot(s.wi) > 0.0);

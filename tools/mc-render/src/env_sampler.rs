@@ -20,9 +20,9 @@
 //!
 //! The map is sampled as it is given: rotate it first ([`formats::envmap::LatLongMap::rotated_y`]).
 
-use trace::distribution::Distribution2D;
 use formats::envmap::LatLongMap;
 use glam::DVec3;
+use trace::distribution::Distribution2D;
 
 /// Fraction of the map's mean luminance added to every texel's sampling weight.
 const UNIFORM_FLOOR_FRACTION: f64 = 1e-3;
@@ -74,20 +74,14 @@ impl EnvSampler {
             }
         }
 
-        let mean_luminance = lum
-            .chunks_exact(width)
-            .zip(&row_solid_angle)
-            .map(|(row, &dw)| row.iter().sum::<f64>() * dw)
-            .sum::<f64>()
-            / (4.0 * std::f64::consts::PI);
+        let mean_luminance =
+            lum.chunks_exact(width).zip(&row_solid_angle).map(|(row, &dw)| row.iter().sum::<f64>() * dw).sum::<f64>()
+                / (4.0 * std::f64::consts::PI);
         // A black map still gets a valid (uniform) distribution.
         let floor = if mean_luminance > 0.0 { UNIFORM_FLOOR_FRACTION * mean_luminance } else { 1.0 };
 
-        let weights: Vec<f64> = filtered
-            .iter()
-            .enumerate()
-            .map(|(i, &f)| (f + floor) * row_solid_angle[i / width])
-            .collect();
+        let weights: Vec<f64> =
+            filtered.iter().enumerate().map(|(i, &f)| (f + floor) * row_solid_angle[i / width]).collect();
         EnvSampler { width, height, texels: Distribution2D::new(&weights, width, height), row_solid_angle }
     }
 

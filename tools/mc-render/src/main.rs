@@ -8,7 +8,7 @@ use cli::provenance::{absolute, to_map};
 use cli::Progress;
 use formats::envmap::LatLongMap;
 use formats::scene::{PunctualLight, Scene};
-use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use mc_render::{render, Environment, Lighting, MaxDepth, Parameters, RenderSettings, Statistics};
 use std::io::Write;
 use std::path::PathBuf;
@@ -126,8 +126,7 @@ fn run(cli: &Cli) -> Result<()> {
     })?;
     let seconds = started.elapsed().as_secs_f64();
 
-    formats::image::write_exr(&cli.output, &image)
-        .with_context(|| format!("writing {}", cli.output.display()))?;
+    formats::image::write_exr(&cli.output, &image).with_context(|| format!("writing {}", cli.output.display()))?;
     let statistics = Statistics::new(seconds, rays, threads);
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels { width, height, camera: cli.camera, pixel_samples: cli.spp }),
@@ -145,7 +144,8 @@ fn run(cli: &Cli) -> Result<()> {
         formats::image::write_png(png, &image, cli.exposure).with_context(|| format!("writing {}", png.display()))?;
     }
     if cli.sidecar_stats {
-        writeln!(std::io::stdout(), "{}", serde_json::Value::Object(sidecar.statistics)).context("writing the statistics")?;
+        writeln!(std::io::stdout(), "{}", serde_json::Value::Object(sidecar.statistics))
+            .context("writing the statistics")?;
     }
     TOOL.info(
         cli.common.quiet,
@@ -163,7 +163,8 @@ fn run(cli: &Cli) -> Result<()> {
 /// no `--env` is given or `--scene-lights` asks for them, else none.
 fn punctual_lights(cli: &Cli, scene: &Scene) -> Result<Vec<PunctualLight>> {
     if let Some(path) = &cli.lights {
-        let frames = formats::lights::read_lights(path).with_context(|| format!("reading lights {}", path.display()))?;
+        let frames =
+            formats::lights::read_lights(path).with_context(|| format!("reading lights {}", path.display()))?;
         let count = frames.len();
         return frames.into_iter().nth(cli.light_frame).with_context(|| {
             format!("{}: --light-frame {} but the file has {count} frame(s)", path.display(), cli.light_frame)

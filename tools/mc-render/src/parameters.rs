@@ -54,11 +54,6 @@ pub struct Statistics {
 
 impl Statistics {
     pub fn new(seconds: f64, rays: u64, threads: usize) -> Statistics {
-        Statistics {
-            seconds,
-            rays,
-            rays_per_second: rays as f64 / seconds.max(1e-9),
-            threads,
-        }
+        Statistics { seconds, rays, rays_per_second: rays as f64 / seconds.max(1e-9), threads }
     }
 }

@@ -158,10 +158,15 @@ fn sunlit_plane_faces_get_light_only_from_their_side() {
     for (normal, lit) in [(Vec3::X, true), (-Vec3::X, false)] {
         // Plane x = 0 facing `normal`, camera in front of it.
         let q = if normal.x > 0.0 { [[0, 1, 2], [0, 2, 3]] } else { [[0, 2, 1], [0, 3, 2]] };
-        let positions =
-            vec![Vec3::new(0.0, -2.0, -2.0), Vec3::new(0.0, 2.0, -2.0), Vec3::new(0.0, 2.0, 2.0), Vec3::new(0.0, -2.0, 2.0)];
+        let positions = vec![
+            Vec3::new(0.0, -2.0, -2.0),
+            Vec3::new(0.0, 2.0, -2.0),
+            Vec3::new(0.0, 2.0, 2.0),
+            Vec3::new(0.0, -2.0, 2.0),
+        ];
         let mut scene =
-            Scene::from_triangles(PathBuf::from("wall"), positions, vec![normal; 4], vec![[1.0; 3]; 4], q.to_vec()).unwrap();
+            Scene::from_triangles(PathBuf::from("wall"), positions, vec![normal; 4], vec![[1.0; 3]; 4], q.to_vec())
+                .unwrap();
         let eye = normal.as_dvec3() * 1.0;
         scene.cameras.push(Camera {
             name: "front".into(),
@@ -170,8 +175,8 @@ fn sunlit_plane_faces_get_light_only_from_their_side() {
             aspect_ratio: None,
         });
         let accel = SceneAccel::build(&scene);
-        let img = render(&scene, &accel, &env, &RenderSettings { width: 4, height: 4, ..settings(2, 16) }, &|| {})
-            .unwrap();
+        let img =
+            render(&scene, &accel, &env, &RenderSettings { width: 4, height: 4, ..settings(2, 16) }, &|| {}).unwrap();
         let mean: f32 = img.pixels.iter().map(|p| p[1]).sum::<f32>() / 16.0;
         assert_eq!(mean > 0.1, lit, "wall facing {normal}: mean {mean}");
         if !lit {

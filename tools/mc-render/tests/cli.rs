@@ -27,8 +27,24 @@ fn help_renders_every_flag() {
     assert!(out.status.success());
     let help = String::from_utf8(out.stdout).unwrap();
     for flag in [
-        "--env", "--lights", "--light-frame", "--scene-lights", "--rotate-y", "--width", "--height", "--camera", "--spp", "--max-depth", "--seed", "--threads",
-        "--quiet", "--output", "--png", "--exposure", "--sidecar-stats", "--version",
+        "--env",
+        "--lights",
+        "--light-frame",
+        "--scene-lights",
+        "--rotate-y",
+        "--width",
+        "--height",
+        "--camera",
+        "--spp",
+        "--max-depth",
+        "--seed",
+        "--threads",
+        "--quiet",
+        "--output",
+        "--png",
+        "--exposure",
+        "--sidecar-stats",
+        "--version",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }
@@ -57,17 +73,16 @@ fn nan_in_the_environment_is_an_error_naming_the_file() {
     let dir = temp_dir("nan");
     let env = dir.join("nan_env.exr");
     // formats refuses to write NaN, so write the bad file with the exr crate directly.
-    exr::prelude::write_rgb_file(&env, 16, 8, |x, y| if (x, y) == (3, 2) { (f32::NAN, 0.0, 0.0) } else { (1.0f32, 1.0f32, 1.0f32) })
-        .unwrap();
+    exr::prelude::write_rgb_file(&env, 16, 8, |x, y| {
+        if (x, y) == (3, 2) {
+            (f32::NAN, 0.0, 0.0)
+        } else {
+            (1.0f32, 1.0f32, 1.0f32)
+        }
+    })
+    .unwrap();
     let out_exr = dir.join("out.exr");
-    let out = mc_render(&[
-        s(&asset("bunny/bunny_on_plane.gltf")),
-        "--env",
-        s(&env),
-        "--quiet",
-        "-o",
-        s(&out_exr),
-    ]);
+    let out = mc_render(&[s(&asset("bunny/bunny_on_plane.gltf")), "--env", s(&env), "--quiet", "-o", s(&out_exr)]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("nan_env.exr"), "{err}");

@@ -24,8 +24,7 @@ const SKY: f32 = 1.5;
 /// (in the x–y plane) at distance 4, field of view 0.04 rad: ωo varies by < 0.02 rad.
 fn glossy_plane(roughness: f32, metallic: f32, base_color: [f32; 3], theta_o: f64) -> Scene {
     let s = 10.0;
-    let positions =
-        vec![Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)];
+    let positions = vec![Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)];
     let mut scene = Scene::from_triangles(
         PathBuf::from("glossy plane"),
         positions,
@@ -96,8 +95,7 @@ fn mean_and_error(image: &RgbImage) -> (f64, f64) {
 
 fn render_plane(scene: &Scene, spp: usize, depth: u32) -> RgbImage {
     let accel = SceneAccel::build(scene);
-    let settings =
-        RenderSettings { width: 8, height: 8, camera: 0, spp, max_depth: MaxDepth::Limited(depth), seed: 7 };
+    let settings = RenderSettings { width: 8, height: 8, camera: 0, spp, max_depth: MaxDepth::Limited(depth), seed: 7 };
     render(scene, &accel, &uniform_sky(), &settings, &|| {}).unwrap()
 }
 
@@ -131,6 +129,9 @@ fn glossy_dielectric_white_furnace_returns_the_material_albedo() {
         let (mean, error) = mean_and_error(&image);
         let tolerance = 4.0 * error + 2e-3 * expected;
         eprintln!("roughness {roughness} metallic {metallic}: {mean:.5} vs {expected:.5} (±{tolerance:.5})");
-        assert!((mean - expected).abs() <= tolerance, "roughness {roughness} metallic {metallic}: {mean} vs {expected}");
+        assert!(
+            (mean - expected).abs() <= tolerance,
+            "roughness {roughness} metallic {metallic}: {mean} vs {expected}"
+        );
     }
 }

@@ -66,7 +66,14 @@ struct Agreement {
     block_tolerance: f64,
 }
 
-fn agreement(a: &RgbImage, b: &RgbImage, reference: &RgbImage, mask: &[usize], noise_ref: f64, allowance: f64) -> Agreement {
+fn agreement(
+    a: &RgbImage,
+    b: &RgbImage,
+    reference: &RgbImage,
+    mask: &[usize],
+    noise_ref: f64,
+    allowance: f64,
+) -> Agreement {
     let ours = average(a, b);
     let scale = mean(reference, mask);
     let noise_ours = rmse(a, b, mask) / std::f64::consts::SQRT_2 / scale;
@@ -106,7 +113,12 @@ fn check(name: &str, scene: &str, lighting: &Lighting, mask: &str, max_depth: Ma
         r.rel_rmse, r.tolerance, r.block_rel_rmse, r.block_tolerance
     );
     assert!(r.rel_rmse <= r.tolerance, "{name}: rel RMSE {} > {}", r.rel_rmse, r.tolerance);
-    assert!(r.block_rel_rmse <= r.block_tolerance, "{name}: block rel RMSE {} > {}", r.block_rel_rmse, r.block_tolerance);
+    assert!(
+        r.block_rel_rmse <= r.block_tolerance,
+        "{name}: block rel RMSE {} > {}",
+        r.block_rel_rmse,
+        r.block_tolerance
+    );
 }
 
 fn courtyard() -> Lighting {
@@ -135,18 +147,42 @@ fn direct_light_agrees_with_mitsuba() {
 fn one_bounce_agrees_with_mitsuba() {
     let bunny = "bunny/bunny_on_plane.gltf";
     let allowance = ALLOWANCE_BUNNY_ONE_BOUNCE_LDSAMPLER;
-    check("bunny_courtyard_onebounce", bunny, &courtyard(), "refs/bunny_mask.exr", MaxDepth::Limited(3), SPP, allowance);
+    check(
+        "bunny_courtyard_onebounce",
+        bunny,
+        &courtyard(),
+        "refs/bunny_mask.exr",
+        MaxDepth::Limited(3),
+        SPP,
+        allowance,
+    );
 }
 
 #[test]
 fn cornell_point_light_direct_agrees_with_mitsuba() {
     let cornell = "cornell/cornell_box.gltf";
     // Direct light from a point light is noise-free but for the pixel footprint: 4 spp suffice.
-    check("cornell_point_direct", cornell, &cornell_light(), "refs/cornell_mask.exr", MaxDepth::Limited(2), 4, ALLOWANCE_CORNELL);
+    check(
+        "cornell_point_direct",
+        cornell,
+        &cornell_light(),
+        "refs/cornell_mask.exr",
+        MaxDepth::Limited(2),
+        4,
+        ALLOWANCE_CORNELL,
+    );
 }
 
 #[test]
 fn cornell_point_light_global_illumination_agrees_with_mitsuba() {
     let cornell = "cornell/cornell_box.gltf";
-    check("cornell_point_full", cornell, &cornell_light(), "refs/cornell_mask.exr", MaxDepth::Unlimited, 4, ALLOWANCE_CORNELL);
+    check(
+        "cornell_point_full",
+        cornell,
+        &cornell_light(),
+        "refs/cornell_mask.exr",
+        MaxDepth::Unlimited,
+        4,
+        ALLOWANCE_CORNELL,
+    );
 }

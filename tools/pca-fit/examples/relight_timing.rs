@@ -23,7 +23,9 @@ fn main() {
 
 fn run() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let Some(path) = args.first().map(PathBuf::from) else { bail!("usage: relight_timing MODEL.npz [FRAMES] [THREADS]") };
+    let Some(path) = args.first().map(PathBuf::from) else {
+        bail!("usage: relight_timing MODEL.npz [FRAMES] [THREADS]")
+    };
     let frames: usize = args.get(1).map_or(Ok(32), |s| s.parse())?;
     let threads: usize = args.get(2).map_or(Ok(0), |s| s.parse())?;
     let model = PcaModel::read(&path)?;

@@ -11,10 +11,10 @@
 
 use crate::subspace::{fit_subspace, RankRule, Subspace};
 use crate::PcaError;
-use models::pca::{Mode, PcaModel};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use formats::npy::DenseMatrix;
+use models::pca::{Mode, PcaModel};
 use rayon::prelude::*;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -107,7 +107,12 @@ pub fn fit(data: &DenseMatrix, labels: Option<&[i32]>, cfg: &FitConfig) -> Resul
             break;
         }
     }
-    Ok(FitResult { model: assemble(cfg, rows, cols, clusters, labels, &fits), error_history: history, moved, converged })
+    Ok(FitResult {
+        model: assemble(cfg, rows, cols, clusters, labels, &fits),
+        error_history: history,
+        moved,
+        converged,
+    })
 }
 
 /// Members of each cluster, in row order.
@@ -223,7 +228,14 @@ fn reassign(data: &DenseMatrix, labels: &[u32], fits: &[Subspace]) -> (Vec<u32>,
 }
 
 /// The float32 model from the f64 fits. Empty clusters are stored with rank 0 and a zero mean.
-fn assemble(cfg: &FitConfig, rows: usize, cols: usize, clusters: usize, labels: Vec<u32>, fits: &[Subspace]) -> PcaModel {
+fn assemble(
+    cfg: &FitConfig,
+    rows: usize,
+    cols: usize,
+    clusters: usize,
+    labels: Vec<u32>,
+    fits: &[Subspace],
+) -> PcaModel {
     let members = members_by_cluster(&labels, clusters);
     let ranks: Vec<usize> = (0..clusters).map(|k| if members[k].is_empty() { 0 } else { fits[k].rank }).collect();
     let max_rank = ranks.iter().copied().max().unwrap_or(0);
@@ -248,5 +260,17 @@ fn assemble(cfg: &FitConfig, rows: usize, cols: usize, clusters: usize, labels: 
             }
         }
     }
-    PcaModel { mode: cfg.mode, channels: cfg.channels, rows, cols, clusters, max_rank, labels, ranks, means, bases, coefficients }
+    PcaModel {
+        mode: cfg.mode,
+        channels: cfg.channels,
+        rows,
+        cols,
+        clusters,
+        max_rank,
+        labels,
+        ranks,
+        means,
+        bases,
+        coefficients,
+    }
 }

@@ -5,7 +5,7 @@ use clap::{Parser, ValueEnum};
 use cli::provenance::{to_map, write_json};
 use cli::{FlagContext, Progress};
 use formats::npy;
-use formats::sidecar::{SidecarKind, self, Sidecar};
+use formats::sidecar::{self, Sidecar, SidecarKind};
 use pca_fit::{fit, FitConfig, FitError, FitResult, Mode, Parameters, PcaError, RankRule, Report, Seconds, Statistics};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -66,7 +66,10 @@ fn input_sidecar(input: &Path, rows: usize, cols: usize, quiet: bool) -> Result<
     Ok(match sidecar::read_for_matrix(input, rows, cols)? {
         Some(sc) => sc,
         None => {
-            TOOL.warn(quiet, format_args!("{} has no sidecar; assuming 1 channel, basis and scene unknown", input.display()));
+            TOOL.warn(
+                quiet,
+                format_args!("{} has no sidecar; assuming 1 channel, basis and scene unknown", input.display()),
+            );
             Sidecar::bare_matrix(rows, cols)
         }
     })
@@ -94,8 +97,14 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
         let sc = sidecar::read(&side)?;
         if let (Some(a), Some(b)) = (&sc.scene, &source.scene) {
             if a.content_hash != b.content_hash {
-                bail!("{}: labels were computed for scene {} (hash {}), the matrix for {} (hash {})",
-                    path.display(), a.path.display(), a.content_hash, b.path.display(), b.content_hash);
+                bail!(
+                    "{}: labels were computed for scene {} (hash {}), the matrix for {} (hash {})",
+                    path.display(),
+                    a.path.display(),
+                    a.content_hash,
+                    b.path.display(),
+                    b.content_hash
+                );
             }
         }
     }
@@ -129,8 +138,11 @@ fn run(args: &Args) -> Result<()> {
     };
     let pool = args.common.thread_pool()?;
     let threads = pool.current_num_threads();
-    let progress =
-        Progress::spinner(&TOOL, args.common.quiet, format!("{} fit of {}×{}", cfg.mode.name(), matrix.rows, matrix.cols));
+    let progress = Progress::spinner(
+        &TOOL,
+        args.common.quiet,
+        format!("{} fit of {}×{}", cfg.mode.name(), matrix.rows, matrix.cols),
+    );
     let t = Instant::now();
     let result = pool
         .install(|| fit(&matrix, labels.as_deref(), &cfg))

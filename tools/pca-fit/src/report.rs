@@ -2,8 +2,8 @@
 //! error (`statistics`), and the full report written beside the model.
 
 use crate::fit::{FitConfig, FitResult};
-use models::pca::model::ClusterError;
 use crate::subspace::RankRule;
+use models::pca::model::ClusterError;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -24,7 +24,12 @@ pub struct Parameters {
 }
 
 impl Parameters {
-    pub fn new(config: &FitConfig, input: PathBuf, labels: Option<PathBuf>, input_kind: formats::sidecar::SidecarKind) -> Parameters {
+    pub fn new(
+        config: &FitConfig,
+        input: PathBuf,
+        labels: Option<PathBuf>,
+        input_kind: formats::sidecar::SidecarKind,
+    ) -> Parameters {
         let (rank, energy) = match config.rank {
             RankRule::Fixed(r) => (Some(r), None),
             RankRule::Energy(e) => (None, Some(e)),
@@ -55,16 +60,8 @@ impl FitError {
     pub fn new(errors: &[ClusterError]) -> FitError {
         let squared_error: f64 = errors.iter().map(|e| e.squared_error).sum();
         let squared_norm: f64 = errors.iter().map(|e| e.squared_norm).sum();
-        let relative = if squared_norm > 0.0 {
-            squared_error / squared_norm
-        } else {
-            0.0
-        };
-        FitError {
-            squared_error,
-            squared_norm,
-            relative,
-        }
+        let relative = if squared_norm > 0.0 { squared_error / squared_norm } else { 0.0 };
+        FitError { squared_error, squared_norm, relative }
     }
 }
 

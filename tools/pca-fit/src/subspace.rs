@@ -91,7 +91,14 @@ pub fn fit_subspace<T: Copy + Into<f64>>(
         mean.iter_mut().for_each(|m| *m /= n as f64);
     }
     if n == 0 {
-        return Ok(Subspace { mean, basis: vec![], rank: 0, singular_values: vec![], coefficients: vec![], residual: 0.0 });
+        return Ok(Subspace {
+            mean,
+            basis: vec![],
+            rank: 0,
+            singular_values: vec![],
+            coefficients: vec![],
+            residual: 0.0,
+        });
     }
     let a = Mat::<f64>::from_fn(n, cols, |i, j| data[members[i] * cols + j].into() - mean[j]);
     let size = n.min(cols);

@@ -49,8 +49,19 @@ fn cpca_writes_model_sidecar_and_report() {
     let (x, labels) = subspace_union(3, 30, 2, 9, 0.05, &mut Gauss::new(1));
     let (input, lp) = write_input(&dir, &x, &labels);
     let model_path = dir.join("model.npz");
-    let out = pca_fit(&[input.to_str().unwrap(), "--mode", "cpca", "--labels", lp.to_str().unwrap(), "--rank", "2",
-        "--iterate", "4", "-o", model_path.to_str().unwrap()]);
+    let out = pca_fit(&[
+        input.to_str().unwrap(),
+        "--mode",
+        "cpca",
+        "--labels",
+        lp.to_str().unwrap(),
+        "--rank",
+        "2",
+        "--iterate",
+        "4",
+        "-o",
+        model_path.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let model = PcaModel::read(&model_path).unwrap();
     assert_eq!((model.clusters, model.max_rank, model.channels), (3, 2, 3));
@@ -102,7 +113,19 @@ fn bad_inputs_exit_2_with_a_message_and_no_output() {
 fn help_documents_every_flag() {
     let out = Command::new(env!("CARGO_BIN_EXE_pca-fit")).arg("--help").output().unwrap();
     let help = String::from_utf8_lossy(&out.stdout);
-    for flag in ["--mode", "--labels", "--rank", "--energy", "--iterate", "--tol", "--seed", "--threads", "--quiet", "--output", "--version"] {
+    for flag in [
+        "--mode",
+        "--labels",
+        "--rank",
+        "--energy",
+        "--iterate",
+        "--tol",
+        "--seed",
+        "--threads",
+        "--quiet",
+        "--output",
+        "--version",
+    ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
 }

@@ -5,10 +5,10 @@ mod common;
 
 use common::*;
 use faer::{Mat, Par, Side};
-use formats::npy::DenseMatrix;
-use pca_fit::subspace::fit_subspace;
 use formats::basis::Basis;
+use formats::npy::DenseMatrix;
 use models::{Lighting, ModelError};
+use pca_fit::subspace::fit_subspace;
 use pca_fit::{fit, FitConfig, Mode, PcaError, PcaModel, RankRule};
 
 fn config(mode: Mode, rank: usize) -> FitConfig {
@@ -112,12 +112,16 @@ fn static_cpca_is_exact_on_a_union_of_subspaces() {
     let mut g = Gauss::new(5);
     let (x, labels) = subspace_union(3, 40, 2, 10, 0.0, &mut g);
     let r = fit(&x, Some(&labels), &config(Mode::Cpca, 2)).unwrap();
-    let relative = squared_difference(&x, &r.model.reconstruct_dense()) / x.data.iter().map(|&v| (v as f64).powi(2)).sum::<f64>();
+    let relative =
+        squared_difference(&x, &r.model.reconstruct_dense()) / x.data.iter().map(|&v| (v as f64).powi(2)).sum::<f64>();
     assert!(relative < 1e-12, "relative squared error {relative}");
     assert_eq!(r.model.ranks, vec![2, 2, 2]);
     // Global PCA of rank 2 cannot: three planes do not share one.
     let global = fit(&x, None, &config(Mode::Pca, 2)).unwrap().model;
-    assert!(squared_difference(&x, &global.reconstruct_dense()) > 1e3 * squared_difference(&x, &r.model.reconstruct_dense()));
+    assert!(
+        squared_difference(&x, &global.reconstruct_dense())
+            > 1e3 * squared_difference(&x, &r.model.reconstruct_dense())
+    );
 }
 
 #[test]
@@ -127,7 +131,8 @@ fn iterative_cpca_error_never_increases_and_beats_static() {
     // reconstruction error can.
     let (x, truth) = subspace_union_spread(4, 60, 2, 12, 0.01, 0.3, &mut g);
     // Start from a damaged clustering: 40% of the rows relabelled at random.
-    let labels: Vec<i32> = truth.iter().map(|&l| if g.uniform() < 0.4 { (g.uniform() * 4.0) as i32 % 4 } else { l }).collect();
+    let labels: Vec<i32> =
+        truth.iter().map(|&l| if g.uniform() < 0.4 { (g.uniform() * 4.0) as i32 % 4 } else { l }).collect();
     let cfg = FitConfig { iterate: 30, ..config(Mode::Cpca, 2) };
     let r = fit(&x, Some(&labels), &cfg).unwrap();
     assert!(r.error_history.len() >= 2, "{:?}", r.error_history);
@@ -140,7 +145,12 @@ fn iterative_cpca_error_never_increases_and_beats_static() {
     assert!((actual - last).abs() <= 1e-3 * last, "model error {actual} vs fit {last}");
     // It finds the planes: the error is the noise's (0.01² per value, 10 of 12 dimensions per row).
     let from_truth = fit(&x, Some(&truth), &config(Mode::Cpca, 2)).unwrap().error_history[0];
-    assert!(last <= 1.01 * from_truth, "iterative {last} vs true clustering {from_truth}: {:?} {:?}", r.error_history, r.moved);
+    assert!(
+        last <= 1.01 * from_truth,
+        "iterative {last} vs true clustering {from_truth}: {:?} {:?}",
+        r.error_history,
+        r.moved
+    );
     assert!(last < 0.01 * r.error_history[0]);
     // From a random clustering of far-apart planes it needs many passes (and may stop in a
     // local minimum), but never goes up.
@@ -199,14 +209,22 @@ fn deterministic() {
     let (x, labels) = subspace_union(4, 30, 3, 9, 0.1, &mut g);
     let cfg = FitConfig { iterate: 5, ..config(Mode::Cpca, 2) };
     let in_pool = |threads| {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| fit(&x, Some(&labels), &cfg).unwrap())
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| fit(&x, Some(&labels), &cfg).unwrap())
     };
     let one = in_pool(1);
     assert_eq!(one.model, in_pool(1).model);
     assert_eq!(one.model, in_pool(3).model);
     assert_eq!(one.error_history, in_pool(3).error_history);
     let svd = |threads| {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| fit(&x, None, &config(Mode::Svd, 3)).unwrap().model)
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| fit(&x, None, &config(Mode::Svd, 3)).unwrap().model)
     };
     assert_eq!(svd(2), svd(2));
 }
@@ -224,20 +242,36 @@ fn bad_inputs_are_clear_errors() {
     assert!(matches!(fit(&x, Some(&negative), &cpca), Err(PcaError::NegativeLabel { row: 3, .. })));
     assert!(matches!(fit(&x, None, &cpca), Err(PcaError::MissingLabels)));
     assert!(matches!(fit(&x, Some(&labels), &config(Mode::Svd, 1)), Err(PcaError::LabelsNotUsed { .. })));
-    assert!(matches!(fit(&x, None, &FitConfig { iterate: 2, ..config(Mode::Pca, 1) }), Err(PcaError::IterateNeedsClusters)));
-    assert!(matches!(fit(&x, None, &FitConfig { rank: RankRule::Energy(1.5), ..config(Mode::Pca, 1) }), Err(PcaError::BadEnergy(_))));
+    assert!(matches!(
+        fit(&x, None, &FitConfig { iterate: 2, ..config(Mode::Pca, 1) }),
+        Err(PcaError::IterateNeedsClusters)
+    ));
+    assert!(matches!(
+        fit(&x, None, &FitConfig { rank: RankRule::Energy(1.5), ..config(Mode::Pca, 1) }),
+        Err(PcaError::BadEnergy(_))
+    ));
     let mut nan = x.clone();
     nan.row_mut(6)[2] = f32::INFINITY;
     let e = fit(&nan, None, &config(Mode::Pca, 1)).unwrap_err();
     assert!(matches!(e, PcaError::NonFinite { row: 6, col: 2, .. }), "{e}");
-    assert!(matches!(fit(&x, None, &FitConfig { channels: 3, ..config(Mode::Pca, 1) }), Err(PcaError::Channels { .. })));
+    assert!(matches!(
+        fit(&x, None, &FitConfig { channels: 3, ..config(Mode::Pca, 1) }),
+        Err(PcaError::Channels { .. })
+    ));
 }
 
 /// Σ_j T[row, j] L_j[c] on the dense matrix, in f64: the reference for model relighting.
 fn relight_dense(t: &DenseMatrix, channels: usize, lighting: &[[f32; 3]]) -> Vec<[f64; 3]> {
-    let dot = |row: usize, c: usize| -> f64 { t.row(row).iter().zip(lighting).map(|(&a, l)| a as f64 * l[c] as f64).sum() };
+    let dot =
+        |row: usize, c: usize| -> f64 { t.row(row).iter().zip(lighting).map(|(&a, l)| a as f64 * l[c] as f64).sum() };
     (0..t.rows / channels)
-        .map(|o| if channels == 3 { [dot(3 * o, 0), dot(3 * o + 1, 1), dot(3 * o + 2, 2)] } else { [dot(o, 0), dot(o, 1), dot(o, 2)] })
+        .map(|o| {
+            if channels == 3 {
+                [dot(3 * o, 0), dot(3 * o + 1, 1), dot(3 * o + 2, 2)]
+            } else {
+                [dot(o, 0), dot(o, 1), dot(o, 2)]
+            }
+        })
         .collect()
 }
 
@@ -253,7 +287,8 @@ fn relighting_the_model_equals_relighting_its_dense_reconstruction() {
         let want = relight_dense(&model.reconstruct_dense(), channels, &lighting);
         let got = model.relight(&sh5).unwrap();
         let scale = want.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-        let worst = got.iter().flatten().zip(want.iter().flatten()).fold(0.0f64, |m, (&a, &b)| m.max((a as f64 - b).abs()));
+        let worst =
+            got.iter().flatten().zip(want.iter().flatten()).fold(0.0f64, |m, (&a, &b)| m.max((a as f64 - b).abs()));
         assert!(worst <= 1e-5 * scale, "channels {channels}: max difference {worst:e} of {scale:e}");
     }
     let model = fit(&x, Some(&labels), &config(Mode::Cpca, 3)).unwrap().model;

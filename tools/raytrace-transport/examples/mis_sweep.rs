@@ -31,8 +31,15 @@ use trace::SceneAccel;
 fn glossy_plane(roughness: f32) -> Result<Scene> {
     let s = 100.0;
     let p = vec![Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)];
-    let mut scene = Scene::from_triangles(PathBuf::from("glossy-plane"), p, vec![Vec3::Y; 4], vec![[0.7; 3]; 4], vec![[0, 2, 1], [0, 3, 2]])?;
-    scene.materials = vec![Material { name: "glossy".into(), base_color: [1.0; 3], roughness, metallic: 1.0, double_sided: false }];
+    let mut scene = Scene::from_triangles(
+        PathBuf::from("glossy-plane"),
+        p,
+        vec![Vec3::Y; 4],
+        vec![[0.7; 3]; 4],
+        vec![[0, 2, 1], [0, 3, 2]],
+    )?;
+    scene.materials =
+        vec![Material { name: "glossy".into(), base_color: [1.0; 3], roughness, metallic: 1.0, double_sided: false }];
     let reflected = texel_direction(CubeMapTexel { face: CubeFace::PosY, row: 5, col: 10 }, 16, 0.5, 0.5);
     let eye = DVec3::new(-reflected.x, reflected.y, -reflected.z) * 3.0;
     let back = eye.normalize();
@@ -59,7 +66,8 @@ fn lighting(map: &LatLongMap, basis: Basis) -> Vec<f64> {
 
 fn main() -> Result<()> {
     let env_path = std::env::args().nth(1).unwrap_or_else(|| "assets/envmaps/courtyard.exr".into());
-    let map = LatLongMap::read(Path::new(&env_path)).with_context(|| format!("{env_path}: cannot read the environment"))?;
+    let map =
+        LatLongMap::read(Path::new(&env_path)).with_context(|| format!("{env_path}: cannot read the environment"))?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     println!("basis,texel_samples,roughness,alpha,alpha_over_delta,sampling,brdf_samples,heuristic,l1,uniform,env,seconds_per_row");
     let seeds = 8u64;

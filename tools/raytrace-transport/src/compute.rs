@@ -358,8 +358,19 @@ impl<'s> Plan<'s> {
                 Some(normal) => {
                     let origins = RayOrigins::new(normal, |dir| self.accel.vertex_ray_origin(index, dir));
                     let cones = std::mem::take(&mut scratch.cones);
-                    let occluders = self.occluders(self.scene.positions[index], normal, origins.front, &mut counts, cones);
-                    self.point(run, normal, &origins, &occluders, [1.0; 3], &mut rng, &mut bounce_rng, scratch, &mut counts);
+                    let occluders =
+                        self.occluders(self.scene.positions[index], normal, origins.front, &mut counts, cones);
+                    self.point(
+                        run,
+                        normal,
+                        &origins,
+                        &occluders,
+                        [1.0; 3],
+                        &mut rng,
+                        &mut bounce_rng,
+                        scratch,
+                        &mut counts,
+                    );
                     if let Occluders::Cones(cones) = occluders {
                         scratch.cones = cones;
                     }
@@ -436,12 +447,20 @@ impl<'s> Plan<'s> {
                 PrimaryHit::Escaped => {
                     counts.escaped_camera_samples += 1;
                     if run.direct {
-                        self.add_escape(dir_world, inv_samples, columns, &mut scratch.integral, &mut scratch.accumulator);
+                        self.add_escape(
+                            dir_world,
+                            inv_samples,
+                            columns,
+                            &mut scratch.integral,
+                            &mut scratch.accumulator,
+                        );
                     }
                 }
                 // One-sided surface seen from behind: black, and it hides what lies behind it.
                 PrimaryHit::Back(_) => counts.back_faces_passed += 1,
-                PrimaryHit::Front(seen) => self.camera_hit(run, &seen.surface, dir, inv_samples, streams, scratch, counts),
+                PrimaryHit::Front(seen) => {
+                    self.camera_hit(run, &seen.surface, dir, inv_samples, streams, scratch, counts)
+                }
             }
         }
     }
@@ -515,11 +534,28 @@ impl<'s> Plan<'s> {
                     accumulator[c * columns + column] += value[c] * weight;
                 }
             };
-            run.integrator.point_with(&point, hit.normal, hit.origins, hit.occluders, streams.texels, integral, counts, &mut add);
+            run.integrator.point_with(
+                &point,
+                hit.normal,
+                hit.origins,
+                hit.occluders,
+                streams.texels,
+                integral,
+                counts,
+                &mut add,
+            );
             if point.uses_brdf_samples() {
                 counts.mis_hits += 1;
                 let sh_values = &mut integral.sh_values;
-                run.integrator.brdf_samples(&point, hit.origins, hit.occluders, streams.brdf, sh_values, counts, &mut add);
+                run.integrator.brdf_samples(
+                    &point,
+                    hit.origins,
+                    hit.occluders,
+                    streams.brdf,
+                    sh_values,
+                    counts,
+                    &mut add,
+                );
             }
         }
         if let Some(paths) = run.paths {
@@ -638,7 +674,9 @@ fn vertices_can_interreflect(scene: &Scene, accel: &SceneAccel, bounds: Option<&
     // Sequential (this runs before the worker pool exists, and stops at the first vertex that
     // sees another surface, which cluttered scenes find at once).
     (0..scene.positions.len()).any(|v| match unit_normal(scene.normals[v]) {
-        Some(n) => tree.occluders(scene.positions[v], n, accel.vertex_ray_origin(v, n), Vec::new()) != Occluders::Nothing,
+        Some(n) => {
+            tree.occluders(scene.positions[v], n, accel.vertex_ray_origin(v, n), Vec::new()) != Occluders::Nothing
+        }
         None => false,
     })
 }

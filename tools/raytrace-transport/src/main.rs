@@ -10,7 +10,7 @@ use cli::{FlagContext, Progress};
 use formats::basis::Basis;
 use formats::npy::MatrixWriter;
 use formats::scene::Scene;
-use formats::sidecar::{SidecarKind, self, SceneRef, Sidecar};
+use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use raytrace_transport::{
     BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
     TransportSpec,
@@ -155,7 +155,9 @@ fn run(args: &Args) -> Result<()> {
     };
     let mut spec = TransportSpec::direct(rows, basis, args.texel_samples, !args.unshadowed, args.common.seed);
     spec.bounces = match args.bounces {
-        raytrace_transport::Bounces::Auto { .. } => raytrace_transport::Bounces::Auto { tolerance: args.bounce_tolerance },
+        raytrace_transport::Bounces::Auto { .. } => {
+            raytrace_transport::Bounces::Auto { tolerance: args.bounce_tolerance }
+        }
         fixed => fixed,
     };
     spec.bounce_samples = args.bounce_samples;

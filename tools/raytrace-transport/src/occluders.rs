@@ -181,11 +181,25 @@ impl TexelConeTree {
 
     /// Appends the node of texels `rows` × `cols` of `face` and its subtree; returns its index,
     /// axis and half-angle (radians, without the margin).
-    fn build(&mut self, table: &TexelTable, face: usize, rows: (usize, usize), cols: (usize, usize)) -> (u32, DVec3, f64) {
+    fn build(
+        &mut self,
+        table: &TexelTable,
+        face: usize,
+        rows: (usize, usize),
+        cols: (usize, usize),
+    ) -> (u32, DVec3, f64) {
         let r = self.resolution;
         let index = self.nodes.len();
         let range = |(lo, hi): (usize, usize)| (lo as u16, hi as u16);
-        let blank = TexelNode { axis: DVec3::Z, cos: 1.0, sin: 0.0, rows: range(rows), cols: range(cols), children: [0; 4], child_count: 0 };
+        let blank = TexelNode {
+            axis: DVec3::Z,
+            cos: 1.0,
+            sin: 0.0,
+            rows: range(rows),
+            cols: range(cols),
+            children: [0; 4],
+            child_count: 0,
+        };
         self.nodes.push(blank);
         let (axis, half) = if rows.1 - rows.0 == 1 && cols.1 - cols.0 == 1 {
             let (axis, cos, sin) = table.cone((face * r + rows.0) * r + cols.0);
@@ -317,7 +331,13 @@ impl BoundsTree {
             return;
         }
         let extent = hi - lo;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z { 0 } else if extent.y >= extent.z { 1 } else { 2 };
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
         let centroid = |t: u32| -> f64 {
             let [a, b, c] = corners[t as usize];
             (a + b + c)[axis]
@@ -456,8 +476,14 @@ mod tests {
     #[test]
     fn an_object_above_is_found_in_its_direction_only() {
         // A small quad at height 2 over a floor point at the origin.
-        let p = vec![Vec3::new(-0.1, 2.0, -0.1), Vec3::new(0.1, 2.0, -0.1), Vec3::new(0.1, 2.0, 0.1), Vec3::new(-0.1, 2.0, 0.1)];
-        let scene = Scene::from_triangles(PathBuf::from("quad"), p, vec![], vec![], vec![[0, 2, 1], [0, 3, 2]]).unwrap();
+        let p = vec![
+            Vec3::new(-0.1, 2.0, -0.1),
+            Vec3::new(0.1, 2.0, -0.1),
+            Vec3::new(0.1, 2.0, 0.1),
+            Vec3::new(-0.1, 2.0, 0.1),
+        ];
+        let scene =
+            Scene::from_triangles(PathBuf::from("quad"), p, vec![], vec![], vec![[0, 2, 1], [0, 3, 2]]).unwrap();
         let tree = BoundsTree::new(&scene);
         let occ = tree.occluders(Vec3::ZERO, Vec3::Y, Vec3::new(0.0, 1e-6, 0.0), Vec::new());
         // One box, and the bounding cone first.
@@ -474,8 +500,18 @@ mod tests {
     fn a_leaf_around_the_point_bounds_its_triangles_one_by_one() {
         // A floor and a small quad at height 2, four triangles: one leaf, whose box contains
         // the floor point. Only the quad reaches above the point's plane, and only it is kept.
-        let mut p = vec![Vec3::new(-3.0, 0.0, -3.0), Vec3::new(3.0, 0.0, -3.0), Vec3::new(3.0, 0.0, 3.0), Vec3::new(-3.0, 0.0, 3.0)];
-        p.extend([Vec3::new(0.9, 2.0, -0.1), Vec3::new(1.1, 2.0, -0.1), Vec3::new(1.1, 2.0, 0.1), Vec3::new(0.9, 2.0, 0.1)]);
+        let mut p = vec![
+            Vec3::new(-3.0, 0.0, -3.0),
+            Vec3::new(3.0, 0.0, -3.0),
+            Vec3::new(3.0, 0.0, 3.0),
+            Vec3::new(-3.0, 0.0, 3.0),
+        ];
+        p.extend([
+            Vec3::new(0.9, 2.0, -0.1),
+            Vec3::new(1.1, 2.0, -0.1),
+            Vec3::new(1.1, 2.0, 0.1),
+            Vec3::new(0.9, 2.0, 0.1),
+        ]);
         let tris = vec![[0, 2, 1], [0, 3, 2], [4, 6, 5], [4, 7, 6]];
         let scene = Scene::from_triangles(PathBuf::from("floor and quad"), p, vec![], vec![], tris).unwrap();
         let tree = BoundsTree::new(&scene);
@@ -580,4 +616,3 @@ mod tests {
         assert!(!not_so_wide.overlaps(-DVec3::Y, tc, ts));
     }
 }
-

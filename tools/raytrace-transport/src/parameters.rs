@@ -51,12 +51,7 @@ impl Parameters {
             .materials
             .iter()
             .filter(|m| {
-                !PbrBrdf {
-                    base_color: m.base_color,
-                    roughness: m.roughness,
-                    metallic: m.metallic,
-                }
-                .is_lambertian()
+                !PbrBrdf { base_color: m.base_color, roughness: m.roughness, metallic: m.metallic }.is_lambertian()
             })
             .map(|m| m.name.clone())
             .collect();
@@ -104,9 +99,7 @@ impl Serialize for Bounces {
         }
         match *self {
             Bounces::Fixed(n) => Recorded::Fixed(n),
-            Bounces::Auto { tolerance } => Recorded::Auto {
-                auto: Tolerance { tolerance },
-            },
+            Bounces::Auto { tolerance } => Recorded::Auto { auto: Tolerance { tolerance } },
         }
         .serialize(serializer)
     }

@@ -35,7 +35,11 @@ impl PixelSpec {
         pixel_samples: usize,
     ) -> Result<PixelSpec, TransportError> {
         if camera >= scene.cameras.len() {
-            return Err(TransportError::NoCamera { scene: scene.source.clone(), index: camera, count: scene.cameras.len() });
+            return Err(TransportError::NoCamera {
+                scene: scene.source.clone(),
+                index: camera,
+                count: scene.cameras.len(),
+            });
         }
         Ok(PixelSpec { camera, width, height, pixel_samples })
     }

@@ -12,7 +12,14 @@ use trace::SceneAccel;
 
 /// A UV sphere of radius 1 at `centre` (rings × segments quads), normals outward or inward
 /// (winding to match), leaving out the rings above polar angle `hole` from +Y.
-fn sphere(centre: Vec3, rings: usize, segments: usize, inward: bool, hole: f32, albedo: [f32; 3]) -> (Vec<Vec3>, Vec<Vec3>, Vec<[f32; 3]>, Vec<[u32; 3]>) {
+fn sphere(
+    centre: Vec3,
+    rings: usize,
+    segments: usize,
+    inward: bool,
+    hole: f32,
+    albedo: [f32; 3],
+) -> (Vec<Vec3>, Vec<Vec3>, Vec<[f32; 3]>, Vec<[u32; 3]>) {
     let (mut p, mut n, mut t) = (Vec::new(), Vec::new(), Vec::new());
     let first_ring = (hole / std::f32::consts::PI * rings as f32).round() as usize;
     for i in first_ring..=rings {
@@ -148,7 +155,8 @@ fn skipping_saves_every_ray_of_a_convex_object_and_changes_no_row() {
     assert!(plane_stats.transport_rays > 1000);
 
     // Vertices of the ball whose tangent plane has the whole ground below it.
-    let corners = [Vec3::new(-4.0, 0.0, -4.0), Vec3::new(4.0, 0.0, -4.0), Vec3::new(4.0, 0.0, 4.0), Vec3::new(-4.0, 0.0, 4.0)];
+    let corners =
+        [Vec3::new(-4.0, 0.0, -4.0), Vec3::new(4.0, 0.0, -4.0), Vec3::new(4.0, 0.0, 4.0), Vec3::new(-4.0, 0.0, 4.0)];
     let mut compared = 0;
     for v in 0..convex.positions.len() {
         let (x, n) = (convex.positions[v], convex.normals[v]);

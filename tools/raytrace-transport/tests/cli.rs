@@ -50,8 +50,16 @@ fn bad_inputs_exit_2_name_the_problem_and_write_nothing() {
     assert_fails("bad-basis", &[obj, "--rows", "vertices", "--basis", "cube:12"], &["cube:12", "power of two"]);
     assert_fails("haar-basis", &[obj, "--rows", "vertices", "--basis", "haar:8"], &["haar:8"]);
     assert_fails("no-camera", &[obj, "--rows", "pixels", "--basis", "cube:4"], &["bunny.obj", "camera"]);
-    assert_fails("missing-scene", &["no/such/scene.gltf", "--rows", "vertices", "--basis", "cube:4"], &["no/such/scene.gltf"]);
-    assert_fails("zero-samples", &[obj, "--rows", "vertices", "--basis", "sh:3", "--texel-samples", "0"], &["--texel-samples"]);
+    assert_fails(
+        "missing-scene",
+        &["no/such/scene.gltf", "--rows", "vertices", "--basis", "cube:4"],
+        &["no/such/scene.gltf"],
+    );
+    assert_fails(
+        "zero-samples",
+        &[obj, "--rows", "vertices", "--basis", "sh:3", "--texel-samples", "0"],
+        &["--texel-samples"],
+    );
     let gltf = asset("bunny/bunny_on_plane.gltf");
     let gltf = gltf.to_str().unwrap();
     assert_fails("zero-width", &[gltf, "--rows", "pixels", "--basis", "cube:4", "--width", "0"], &["width"]);
@@ -118,8 +126,18 @@ fn writes_a_file_and_its_sidecar() {
     let out = dir.join("T.npy");
     let o = run(&[
         asset("bunny/bunny_on_plane.gltf").to_str().unwrap(),
-        "--rows", "pixels", "--basis", "sh:3", "--width", "8", "--pixel-samples", "1",
-        "--threads", "2", "-o", out.to_str().unwrap(),
+        "--rows",
+        "pixels",
+        "--basis",
+        "sh:3",
+        "--width",
+        "8",
+        "--pixel-samples",
+        "1",
+        "--threads",
+        "2",
+        "-o",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("rays/s"), "summary line: {}", stderr(&o));
@@ -145,8 +163,24 @@ fn help_lists_every_flag() {
     assert!(o.status.success());
     let help = String::from_utf8(o.stdout).unwrap();
     for flag in [
-        "--rows", "--basis", "--width", "--height", "--camera", "--pixel-samples", "--texel-samples",
-        "--unshadowed", "--bounces", "--bounce-tolerance", "--bounce-samples", "--no-skip", "--seed", "--threads", "--quiet", "--sidecar", "--output", "--version",
+        "--rows",
+        "--basis",
+        "--width",
+        "--height",
+        "--camera",
+        "--pixel-samples",
+        "--texel-samples",
+        "--unshadowed",
+        "--bounces",
+        "--bounce-tolerance",
+        "--bounce-samples",
+        "--no-skip",
+        "--seed",
+        "--threads",
+        "--quiet",
+        "--sidecar",
+        "--output",
+        "--version",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }
@@ -158,8 +192,19 @@ fn auto_bounces_report_their_count_and_skips_in_the_sidecar() {
     let out = dir.join("T.npy");
     let o = run(&[
         asset("bunny/bunny_on_plane.gltf").to_str().unwrap(),
-        "--rows", "vertices", "--basis", "cube:4", "--bounces", "auto", "--bounce-tolerance", "0.05",
-        "--bounce-samples", "4", "--quiet", "-o", out.to_str().unwrap(),
+        "--rows",
+        "vertices",
+        "--basis",
+        "cube:4",
+        "--bounces",
+        "auto",
+        "--bounce-tolerance",
+        "0.05",
+        "--bounce-samples",
+        "4",
+        "--quiet",
+        "-o",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let json: serde_json::Value =
@@ -180,9 +225,21 @@ fn auto_bounces_report_their_count_and_skips_in_the_sidecar() {
 fn bad_bounce_flags_exit_2() {
     let obj = asset("bunny/bunny.obj");
     let obj = obj.to_str().unwrap();
-    assert_fails("bad-tolerance", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "auto", "--bounce-tolerance", "2"], &["--bounce-tolerance"]);
-    assert_fails("unshadowed-bounces", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--unshadowed"], &["--unshadowed"]);
-    assert_fails("zero-bounce-samples", &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--bounce-samples", "0"], &["--bounce-samples"]);
+    assert_fails(
+        "bad-tolerance",
+        &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "auto", "--bounce-tolerance", "2"],
+        &["--bounce-tolerance"],
+    );
+    assert_fails(
+        "unshadowed-bounces",
+        &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--unshadowed"],
+        &["--unshadowed"],
+    );
+    assert_fails(
+        "zero-bounce-samples",
+        &[obj, "--rows", "vertices", "--basis", "cube:4", "--bounces", "1", "--bounce-samples", "0"],
+        &["--bounce-samples"],
+    );
 }
 
 #[test]
@@ -194,7 +251,11 @@ fn glossy_flags_are_documented_and_checked() {
     }
     let gltf = asset("bunny/bunny_on_plane.gltf");
     let gltf = gltf.to_str().unwrap();
-    assert_fails("zero-brdf-samples", &[gltf, "--rows", "pixels", "--basis", "cube:4", "--brdf-samples", "0"], &["--brdf-samples"]);
+    assert_fails(
+        "zero-brdf-samples",
+        &[gltf, "--rows", "pixels", "--basis", "cube:4", "--brdf-samples", "0"],
+        &["--brdf-samples"],
+    );
     // A value clap rejects: its usage error, exit 2.
     let o = run(&[gltf, "--rows", "pixels", "--basis", "cube:4", "--mis-heuristic", "max", "-o", "unused.npy"]);
     assert_eq!(o.status.code(), Some(2));
@@ -208,8 +269,17 @@ fn sidecar_names_the_brdfs_and_counts_glossy_work() {
     let out = dir.join("T.npy");
     let o = run(&[
         asset("bunny/bunny_on_plane.gltf").to_str().unwrap(),
-        "--rows", "pixels", "--basis", "cube:4", "--width", "8", "--pixel-samples", "1", "--quiet",
-        "-o", out.to_str().unwrap(),
+        "--rows",
+        "pixels",
+        "--basis",
+        "cube:4",
+        "--width",
+        "8",
+        "--pixel-samples",
+        "1",
+        "--quiet",
+        "-o",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let json: serde_json::Value =

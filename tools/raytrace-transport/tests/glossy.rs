@@ -10,7 +10,9 @@ use formats::cubemap::{direction_to_texel, texel_direction, CubeFace, CubeMapTex
 use formats::npy::DenseMatrix;
 use formats::scene::{Material, Scene};
 use glam::{DVec3, Vec3};
-use raytrace_transport::{compute_matrix, BrdfSampling, Bounces, MisHeuristic, PixelSpec, RowSpec, Statistics, TransportSpec};
+use raytrace_transport::{
+    compute_matrix, Bounces, BrdfSampling, MisHeuristic, PixelSpec, RowSpec, Statistics, TransportSpec,
+};
 use trace::brdf::{GgxLobe, PbrBrdf, ShadingFrame};
 use trace::SceneAccel;
 
@@ -28,7 +30,9 @@ fn with_material(mut scene: Scene, m: Material) -> Scene {
 /// A large plane y = 0 facing +Y with base colour `albedo`.
 fn ground(albedo: [f32; 3]) -> Scene {
     let s = 100.0;
-    SceneBuilder::default().quad(Vec3::new(-s, 0.0, -s), Vec3::new(0.0, 0.0, 2.0 * s), Vec3::new(2.0 * s, 0.0, 0.0), albedo).build()
+    SceneBuilder::default()
+        .quad(Vec3::new(-s, 0.0, -s), Vec3::new(0.0, 0.0, 2.0 * s), Vec3::new(2.0 * s, 0.0, 0.0), albedo)
+        .build()
 }
 
 fn run(scene: &Scene, spec: TransportSpec) -> (DenseMatrix, Statistics) {
@@ -84,7 +88,8 @@ fn the_albedo_quadrature_reproduces_closed_forms() {
 /// A camera at `eye` looking at the origin of the ground, narrow enough that every pixel sees
 /// the ground under (almost) the same ω_o; returns ω_o of the central ray.
 fn camera_at(scene: &mut Scene, eye: DVec3, fov_degrees: f64) -> Vec3 {
-    let camera = camera_looking(eye, -eye, if eye.normalize().y.abs() > 0.99 { DVec3::Z } else { DVec3::Y }, fov_degrees);
+    let camera =
+        camera_looking(eye, -eye, if eye.normalize().y.abs() > 0.99 { DVec3::Z } else { DVec3::Y }, fov_degrees);
     let wo = -camera.ray_direction(0.5, 0.5, 1, 1);
     scene.cameras.push(camera);
     wo.normalize().as_vec3()

@@ -11,7 +11,9 @@ use trace::SceneAccel;
 
 fn upward_plane() -> formats::scene::Scene {
     // u × v = (0,0,2) × (2,0,0) = +Y.
-    SceneBuilder::default().quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(2.0, 0.0, 0.0), GREY).build()
+    SceneBuilder::default()
+        .quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(2.0, 0.0, 0.0), GREY)
+        .build()
 }
 
 #[test]

@@ -56,8 +56,16 @@ fn main() {
             let target = ImageTarget::Vertices { gbuffer: gbuffer.clone(), albedo: scene.albedo.clone() };
             let relighter = Relighter::new(&model, &env, target).unwrap();
             println!("{basis}: projector setup {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
-            let timings: Vec<_> = (0..frames).map(|k| relighter.frame(frame_rotation(10.0, k, frames)).timing).collect();
-            let report = TimingReport::new(&timings, threads, (vertices, basis.len()), vertices, basis.to_string(), model.describe());
+            let timings: Vec<_> =
+                (0..frames).map(|k| relighter.frame(frame_rotation(10.0, k, frames)).timing).collect();
+            let report = TimingReport::new(
+                &timings,
+                threads,
+                (vertices, basis.len()),
+                vertices,
+                basis.to_string(),
+                model.describe(),
+            );
             println!("{}\n  {}", report.model, report.summary());
         }
     });

@@ -18,10 +18,10 @@
 
 use crate::error::{RelightError, Result};
 use crate::timing::median_ms;
-use models::dtit::{DtitFrame, DtitModel, DtitRelighter, FrameTimings};
-use models::ModelError;
 use formats::scene::{PunctualLight, Scene};
 use formats::sidecar::Sidecar;
+use models::dtit::{DtitFrame, DtitModel, DtitRelighter, FrameTimings};
+use models::ModelError;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 

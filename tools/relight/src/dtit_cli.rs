@@ -8,9 +8,9 @@ use anyhow::{Context, Result};
 use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, NotApplicable, Progress};
 use formats::lights::read_lights;
-use models::dtit::DtitModel;
 use formats::scene::Scene;
-use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
+use models::dtit::DtitModel;
 use relight::dtit::{check_scene, describe, relight_frames, Component, DtitTimingReport, FramePlan, OutputNames};
 use relight::{DtitImageParameters, RelightError};
 use std::path::Path;
@@ -148,8 +148,10 @@ fn base_sidecar(
         Some(RowMeaning::Pixels { camera, .. }) => *camera,
         _ => 0,
     };
-    let lights =
-        args.lights.as_deref().map_or_else(|| "scene KHR_lights_punctual".into(), |p| absolute(p).display().to_string());
+    let lights = args
+        .lights
+        .as_deref()
+        .map_or_else(|| "scene KHR_lights_punctual".into(), |p| absolute(p).display().to_string());
     let parameters = DtitImageParameters {
         model: absolute(&args.model),
         model_kind: KIND,
@@ -183,7 +185,11 @@ fn image_sidecar(
     frame: usize,
     component: Component,
 ) -> Result<Sidecar> {
-    let parameters =
-        DtitImageParameters { frame, component: component.name(), light_count: plan.lights(frame).len(), ..parameters.clone() };
+    let parameters = DtitImageParameters {
+        frame,
+        component: component.name(),
+        light_count: plan.lights(frame).len(),
+        ..parameters.clone()
+    };
     Ok(Sidecar { parameters: to_map("parameters", &parameters)?, ..base.clone() })
 }

@@ -31,6 +31,8 @@ pub enum RelightError {
     #[error("0 frames: relight at least one frame")]
     Frames,
     /// DTIT writes several images named after OUT.exr.
-    #[error("{0}: a DTIT model writes OUT.exr, OUT.direct.exr and OUT.indirect.exr (and PNGs): the name must end in .exr")]
+    #[error(
+        "{0}: a DTIT model writes OUT.exr, OUT.direct.exr and OUT.indirect.exr (and PNGs): the name must end in .exr"
+    )]
     DtitOutputName(std::path::PathBuf),
 }

@@ -33,10 +33,16 @@ pub enum PrimarySample {
 /// A sample as a frame reads it.
 #[derive(Clone, Copy, Debug)]
 enum Lookup {
-    Surface { vertices: [u32; 3], weights: [f32; 3] },
+    Surface {
+        vertices: [u32; 3],
+        weights: [f32; 3],
+    },
     /// Lat-long coordinates of the escape direction in the unrotated map: a rotation about +Y
     /// only shifts u, so a frame needs no trigonometry per sample.
-    Background { u: f64, v: f64 },
+    Background {
+        u: f64,
+        v: f64,
+    },
     /// A back face.
     Black,
 }
@@ -98,12 +104,7 @@ impl GBuffer {
 
     /// A G-buffer from given samples (`width · height · samples_per_pixel` of them, pixel by
     /// pixel): for tests and for callers with their own camera rays.
-    pub fn from_samples(
-        width: usize,
-        height: usize,
-        samples_per_pixel: usize,
-        samples: Vec<PrimarySample>,
-    ) -> GBuffer {
+    pub fn from_samples(width: usize, height: usize, samples_per_pixel: usize, samples: Vec<PrimarySample>) -> GBuffer {
         assert_eq!(samples.len(), width * height * samples_per_pixel, "one sample list per pixel");
         let lookups = samples.par_iter().map(|&s| Lookup::from(s)).collect();
         GBuffer { width, height, samples_per_pixel, samples, lookups }
@@ -136,11 +137,8 @@ impl GBuffer {
         let mut image = RgbImage::new(self.width, self.height);
         let scale = 1.0 / self.samples_per_pixel as f32;
         let u_shift = (rotation_deg / 360.0).rem_euclid(1.0);
-        image
-            .pixels
-            .par_iter_mut()
-            .zip(self.lookups.par_chunks_exact(self.samples_per_pixel))
-            .for_each(|(pixel, samples)| {
+        image.pixels.par_iter_mut().zip(self.lookups.par_chunks_exact(self.samples_per_pixel)).for_each(
+            |(pixel, samples)| {
                 let mut sum = [0.0f32; 3];
                 for sample in samples {
                     let value = match *sample {
@@ -162,7 +160,8 @@ impl GBuffer {
                     }
                 }
                 *pixel = sum.map(|s| s * scale);
-            });
+            },
+        );
         image
     }
 }
@@ -178,11 +177,13 @@ mod tests {
     #[test]
     fn back_faces_are_black() {
         let s = 10.0;
-        let positions = vec![Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)];
+        let positions =
+            vec![Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s)];
         // Clockwise seen from above: the front faces −Y.
         let triangles = vec![[0, 2, 1], [0, 3, 2]];
         let mut scene =
-            Scene::from_triangles(PathBuf::from("quad"), positions, vec![-Vec3::Y; 4], vec![[0.5; 3]; 4], triangles).unwrap();
+            Scene::from_triangles(PathBuf::from("quad"), positions, vec![-Vec3::Y; 4], vec![[0.5; 3]; 4], triangles)
+                .unwrap();
         // Above the quad, looking straight down (+Z up in the image).
         let to_world = DMat4::from_cols(
             DVec3::NEG_X.extend(0.0),

@@ -43,9 +43,9 @@ pub use models::{Lighting, Model, ModelError, ModelKind, ModelLayout, TransportM
 /// The model kinds relight drives, from [`models`].
 pub mod model {
     pub use models::dense::DenseTransport;
-    pub use models::{Model, ModelKind, ModelLayout, TransportModel};
     pub use models::pca::PcaTransport;
     pub use models::wavelet::{LightingTerms, TermRule, WaveletTransport};
+    pub use models::{Model, ModelKind, ModelLayout, TransportModel};
 }
 
 pub use error::{RelightError, Result};

@@ -9,7 +9,7 @@ use cli::{FlagContext, NotApplicable, Progress};
 use formats::envmap::LatLongMap;
 use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
-use formats::sidecar::{SidecarKind, self, RowMeaning, SceneRef, Sidecar};
+use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use models::pca::PcaModel;
 use relight::gbuffer::GBuffer;
 use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
@@ -180,18 +180,20 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     }
     let sidecar_path = args.sidecar.clone().unwrap_or_else(|| sidecar::sidecar_path(&args.model));
     let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
-    let kind = ModelKind::from_sidecar(&model_sidecar)
-        .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
+    let kind =
+        ModelKind::from_sidecar(&model_sidecar).with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     if kind == ModelKind::Dtit {
         return dtit_cli::relight(args, threads, &sidecar_path, &model_sidecar);
     }
     if args.lights.is_some() {
-        let not_here = NotApplicable { flag: "--lights", what: format!("{} model", kind.name()), why: "it is lit by --env" };
+        let not_here =
+            NotApplicable { flag: "--lights", what: format!("{} model", kind.name()), why: "it is lit by --env" };
         return Err(not_here).with_context(|| format!("model {}", args.model.display()));
     }
-    let env_path = args.env.as_ref().ok_or_else(|| {
-        anyhow::anyhow!("a {} model is lit by an environment map: give --env ENV", kind.name())
-    })?;
+    let env_path = args
+        .env
+        .as_ref()
+        .ok_or_else(|| anyhow::anyhow!("a {} model is lit by an environment map: give --env ENV", kind.name()))?;
     let layout = ModelLayout::from_sidecar(&model_sidecar)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     let model = load_model(args, kind, &sidecar_path, &layout)?;
@@ -276,7 +278,9 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
                 count: args.terms.map(|k| k as usize),
                 rule: args.select.unwrap_or(Select::Magnitude).into(),
             };
-            Model::Wavelet(WaveletTransport::new(layout.clone(), &csr, terms).flagged(model_flag_of).with_context(fits)?)
+            Model::Wavelet(
+                WaveletTransport::new(layout.clone(), &csr, terms).flagged(model_flag_of).with_context(fits)?,
+            )
         }
         ModelKind::PcaModel => {
             let pca = PcaModel::read(&args.model).context("reading the PCA model")?;
@@ -289,15 +293,13 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
 /// Reads a dense model, checking the header's shape against the sidecar before the data.
 fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result<DenseMatrix> {
     let mut reader = MatrixReader::open(model).context("reading the model")?;
-    layout.check_shape(reader.rows(), reader.cols()).with_context(|| {
-        format!("model {} does not fit its sidecar {}", model.display(), sidecar_path.display())
-    })?;
+    layout
+        .check_shape(reader.rows(), reader.cols())
+        .with_context(|| format!("model {} does not fit its sidecar {}", model.display(), sidecar_path.display()))?;
     let mut matrix = DenseMatrix::zeros(reader.rows(), reader.cols());
     let mut filled = 0;
     while filled < matrix.rows {
-        let read = reader
-            .read_rows(&mut matrix.data[filled * matrix.cols..])
-            .context("reading the model")?;
+        let read = reader.read_rows(&mut matrix.data[filled * matrix.cols..]).context("reading the model")?;
         anyhow::ensure!(read > 0, "{}: truncated: {filled} of {} rows", model.display(), matrix.rows);
         filled += read;
     }
@@ -317,8 +319,8 @@ fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, Scen
         .flagged(flag_of)?;
     let (width, height) = args.size.for_camera(camera);
     let accel = trace::SceneAccel::build(&scene);
-    let gbuffer = GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.common.seed)
-        .flagged(flag_of)?;
+    let gbuffer =
+        GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.common.seed).flagged(flag_of)?;
     let scene_ref = SceneRef { path: absolute(&path), content_hash: scene.content_hash.clone() };
     Ok((ImageTarget::Vertices { gbuffer, albedo: scene.albedo }, scene_ref))
 }

@@ -3,10 +3,10 @@
 
 use crate::error::{RelightError, Result};
 use crate::gbuffer::GBuffer;
-use models::{Lighting, LightingProjector, Model, ModelError, TransportModel};
 use formats::envmap::LatLongMap;
 use formats::image::RgbImage;
 use formats::sidecar::RowMeaning;
+use models::{Lighting, LightingProjector, Model, ModelError, TransportModel};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -72,8 +72,12 @@ impl<'a> Relighter<'a> {
                     return Err(ModelError::VertexCount { model: *count, scene: albedo.len() }.into());
                 }
             }
-            (RowMeaning::Pixels { .. }, _) => return Err(ModelError::UnsupportedRows("pixels without a pixel target").into()),
-            (RowMeaning::Vertices { .. }, _) => return Err(ModelError::UnsupportedRows("vertices without a G-buffer").into()),
+            (RowMeaning::Pixels { .. }, _) => {
+                return Err(ModelError::UnsupportedRows("pixels without a pixel target").into())
+            }
+            (RowMeaning::Vertices { .. }, _) => {
+                return Err(ModelError::UnsupportedRows("vertices without a G-buffer").into())
+            }
             (RowMeaning::GatherSamples { .. }, _) => return Err(ModelError::UnsupportedRows("gather samples").into()),
         }
         let projector = LightingProjector::new(env, layout.basis);
@@ -111,9 +115,7 @@ impl<'a> Relighter<'a> {
         let radiance = self.output_radiance(&lighting);
         let synthesised = Instant::now();
         let image = match &self.target {
-            ImageTarget::Pixels { width, height } => {
-                RgbImage { width: *width, height: *height, pixels: radiance }
-            }
+            ImageTarget::Pixels { width, height } => RgbImage { width: *width, height: *height, pixels: radiance },
             ImageTarget::Vertices { gbuffer, .. } => gbuffer.resolve(&radiance, self.projector.env(), rotation_deg),
         };
         let done = Instant::now();

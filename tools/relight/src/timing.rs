@@ -94,7 +94,14 @@ mod tests {
     fn medians_per_stage() {
         let ms = Duration::from_millis;
         let t = |p, s, i| FrameTiming { projection: ms(p), synthesis: ms(s), image: ms(i) };
-        let report = TimingReport::new(&[t(9, 1, 1), t(1, 5, 1), t(2, 2, 1), t(3, 3, 1)], 2, (6, 4), 6, "sh:2".into(), "dense".into());
+        let report = TimingReport::new(
+            &[t(9, 1, 1), t(1, 5, 1), t(2, 2, 1), t(3, 3, 1)],
+            2,
+            (6, 4),
+            6,
+            "sh:2".into(),
+            "dense".into(),
+        );
         assert_eq!(report.median_ms.projection, 2.5);
         assert_eq!(report.median_ms.synthesis, 2.5);
         assert_eq!(report.median_ms.image, 1.0);

@@ -80,9 +80,22 @@ fn pixel_model_writes_image_sidecar_png_and_timings() {
     let (model, env) = pixel_fixture(&dir);
     let (out, png, timings) = (dir.join("out.exr"), dir.join("out.png"), dir.join("t.json"));
     let result = relight(&[
-        os(&model), os("--env"), os(&env), os("--frames"), os("3"), os("--threads"), os("2"),
-        os("--rotate-y"), os("-45"), os("--quiet"), os("-o"), os(&out), os("--png"), os(&png),
-        os("--timings"), os(&timings),
+        os(&model),
+        os("--env"),
+        os(&env),
+        os("--frames"),
+        os("3"),
+        os("--threads"),
+        os("2"),
+        os("--rotate-y"),
+        os("-45"),
+        os("--quiet"),
+        os("-o"),
+        os(&out),
+        os("--png"),
+        os(&png),
+        os("--timings"),
+        os(&timings),
     ]);
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
     let image = formats::image::read_rgb(&out).unwrap();
@@ -152,8 +165,13 @@ fn non_finite_environment_is_refused() {
     let (model, _) = pixel_fixture(&dir);
     let env = dir.join("nan.exr");
     // formats refuses to write NaN, so write the file with the exr crate directly.
-    exr::prelude::write_rgb_file(&env, 32, 16, |x, y| if (x, y) == (5, 3) { (f32::NAN, 0.0, 0.0) } else { (1.0, 1.0, 1.0) })
-        .unwrap();
+    exr::prelude::write_rgb_file(
+        &env,
+        32,
+        16,
+        |x, y| if (x, y) == (5, 3) { (f32::NAN, 0.0, 0.0) } else { (1.0, 1.0, 1.0) },
+    )
+    .unwrap();
     let out = dir.join("out.exr");
     let result = relight(&[os(&model), os("--env"), os(&env), os("-o"), os(&out)]);
     assert_failed_without_output(&result, &out, &["nan.exr", "environment map"]);
@@ -195,8 +213,18 @@ fn vertex_model_renders_through_the_scene_camera_and_checks_the_scene_hash() {
     let model = vertex_fixture(&dir, &scene, &scene.content_hash, Path::new("/nonexistent/scene.gltf"));
     let out = dir.join("out.exr");
     let args = [
-        os(&model), os("--env"), os(&env), os("--scene"), os(&scene_path), os("--width"), os("24"),
-        os("--pixel-samples"), os("1"), os("--quiet"), os("-o"), os(&out),
+        os(&model),
+        os("--env"),
+        os(&env),
+        os("--scene"),
+        os(&scene_path),
+        os("--width"),
+        os("24"),
+        os("--pixel-samples"),
+        os("1"),
+        os("--quiet"),
+        os("-o"),
+        os(&out),
     ];
     let result = relight(&args);
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
@@ -227,8 +255,11 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     let csr = common::encode_all(&matrix, 4);
     let wavelet = dir.join("wavelet.npz");
     formats::npz::write_csr(&wavelet, &csr).unwrap();
-    let wavelet_sidecar =
-        Sidecar { kind: SidecarKind::WaveletTransport, basis: Some(Basis::Haar { resolution: 4 }), ..dense_sidecar.clone() };
+    let wavelet_sidecar = Sidecar {
+        kind: SidecarKind::WaveletTransport,
+        basis: Some(Basis::Haar { resolution: 4 }),
+        ..dense_sidecar.clone()
+    };
     sidecar::write(&sidecar::sidecar_path(&wavelet), &wavelet_sidecar).unwrap();
 
     let cols = matrix.cols;
@@ -255,7 +286,8 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     };
     let pca = dir.join("pca.npz");
     model.write(&pca).unwrap();
-    sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: SidecarKind::PcaModel, ..dense_sidecar.clone() }).unwrap();
+    sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: SidecarKind::PcaModel, ..dense_sidecar.clone() })
+        .unwrap();
     let pca_dense = write_model(dir, "pca_dense", &model.reconstruct_dense(), &dense_sidecar);
     (dense, wavelet, pca, pca_dense, env)
 }
@@ -286,7 +318,9 @@ fn wavelet_and_pca_models_relight_like_their_dense_matrices() {
     // K = 96 (every cube:4 coefficient) by transport weight is the exact product too.
     let timings = dir.join("t.json");
     let k_all = render(
-        &wavelet, &env, &dir.join("wavelet96.exr"),
+        &wavelet,
+        &env,
+        &dir.join("wavelet96.exr"),
         &["--terms", "96", "--select", "transport", "--frames", "2", "--timings", timings.to_str().unwrap()],
     );
     assert_images_close(&k_all, &expected, 1e-5, "wavelet, K = 96");
@@ -333,7 +367,11 @@ fn wrong_kind_wrong_basis_and_misplaced_terms_are_refused() {
     sidecar::write(&wavelet_json, &Sidecar { kind: SidecarKind::Lighting, ..original.clone() }).unwrap();
     assert_failed_without_output(&run(&wavelet, &[]), &out, &["wavelet.npz.json", "'lighting'", "wavelet-transport"]);
     // A dense matrix where the sidecar promises a wavelet model.
-    sidecar::write(&sidecar::sidecar_path(&dense), &Sidecar { basis: Some(Basis::Haar { resolution: 4 }), kind: SidecarKind::WaveletTransport, ..original }).unwrap();
+    sidecar::write(
+        &sidecar::sidecar_path(&dense),
+        &Sidecar { basis: Some(Basis::Haar { resolution: 4 }), kind: SidecarKind::WaveletTransport, ..original },
+    )
+    .unwrap();
     assert_failed_without_output(&run(&dense, &[]), &out, &["pixels.npy"]);
 }
 
@@ -343,9 +381,27 @@ fn help_renders_every_flag() {
     assert!(result.status.success());
     let help = String::from_utf8_lossy(&result.stdout);
     for flag in [
-        "--env", "--rotate-y", "--exposure", "--frames", "--scene", "--width", "--height", "--pixel-samples",
-        "--seed", "--threads", "--quiet", "--sidecar", "--output", "--png", "--timings", "--version", "--terms",
-        "--select", "--lights", "OUT.direct.exr", "OUT.000.exr",
+        "--env",
+        "--rotate-y",
+        "--exposure",
+        "--frames",
+        "--scene",
+        "--width",
+        "--height",
+        "--pixel-samples",
+        "--seed",
+        "--threads",
+        "--quiet",
+        "--sidecar",
+        "--output",
+        "--png",
+        "--timings",
+        "--version",
+        "--terms",
+        "--select",
+        "--lights",
+        "OUT.direct.exr",
+        "OUT.000.exr",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }
@@ -370,8 +426,7 @@ fn dtit_fixture(dir: &Path) -> PathBuf {
     let scene = Scene::load(&scene_path).unwrap();
     let accel = trace::SceneAccel::build(&scene);
     let view = trace_view(&scene, &accel, &scene.cameras[0], 8, 8, 1, 0).unwrap();
-    let pixel_albedo =
-        view.locations.iter().map(|l| l.map_or([0.0; 3], |l| l.point(&scene, &accel).albedo)).collect();
+    let pixel_albedo = view.locations.iter().map(|l| l.map_or([0.0; 3], |l| l.point(&scene, &accel).albedo)).collect();
     let triangles = scene.triangles.len() as u32;
     let locations: Vec<SurfaceLocation> =
         (0..16).map(|g| SurfaceLocation { triangle: g * triangles / 16, b1: 1.0 / 3.0, b2: 1.0 / 3.0 }).collect();
@@ -392,7 +447,8 @@ fn dtit_fixture(dir: &Path) -> PathBuf {
         indices: vec![0; rows],
         data: vec![0.2; rows],
     };
-    let model = DtitModel::new(scene.content_hash.clone(), view, pixel_albedo, gathers, spread(64), Some(spread(16)), 2);
+    let model =
+        DtitModel::new(scene.content_hash.clone(), view, pixel_albedo, gathers, spread(64), Some(spread(16)), 2);
     let path = dir.join("dtit.npz");
     model.save(&path).unwrap();
     let sidecar = Sidecar {
@@ -432,7 +488,16 @@ fn dtit_model_writes_direct_indirect_total_per_frame_and_timings() {
     let model = dtit_fixture(&dir);
     // The scene's own light, one frame: OUT.exr, OUT.direct.exr, OUT.indirect.exr (+ PNG, sidecar).
     let (out, timings) = (dir.join("own.exr"), dir.join("own.json"));
-    let result = relight(&[os(&model), os("--frames"), os("3"), os("--quiet"), os("-o"), os(&out), os("--timings"), os(&timings)]);
+    let result = relight(&[
+        os(&model),
+        os("--frames"),
+        os("3"),
+        os("--quiet"),
+        os("-o"),
+        os(&out),
+        os("--timings"),
+        os(&timings),
+    ]);
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
     let read = |name: &str| formats::image::read_rgb(&dir.join(name)).unwrap();
     let (total, direct, indirect) = (read("own.exr"), read("own.direct.exr"), read("own.indirect.exr"));
@@ -461,8 +526,16 @@ fn dtit_model_writes_direct_indirect_total_per_frame_and_timings() {
     std::fs::write(&lights, TWO_FRAMES).unwrap();
     let (out, timings) = (seq_dir.join("seq.exr"), seq_dir.join("seq.t.json"));
     let result = relight(&[
-        os(&model), os("--lights"), os(&lights), os("--frames"), os("5"), os("--quiet"), os("-o"), os(&out),
-        os("--timings"), os(&timings),
+        os(&model),
+        os("--lights"),
+        os(&lights),
+        os("--frames"),
+        os("5"),
+        os("--quiet"),
+        os("-o"),
+        os(&out),
+        os("--timings"),
+        os(&timings),
     ]);
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
     let mut expected: Vec<String> = ["000", "001"]

@@ -197,7 +197,9 @@ fn pca_model(outputs: usize, channels: usize, cols: usize) -> models::PcaModel {
 #[test]
 fn pca_model_equals_relighting_its_reconstructed_dense_matrix() {
     let env = sun_env(64);
-    for (basis, channels) in [(Basis::Sh { order: 6 }, 1), (Basis::Cube { resolution: 4 }, 3), (Basis::Sh { order: 3 }, 3)] {
+    for (basis, channels) in
+        [(Basis::Sh { order: 6 }, 1), (Basis::Cube { resolution: 4 }, 3), (Basis::Sh { order: 3 }, 3)]
+    {
         let outputs = 41;
         let model = pca_model(outputs, channels, basis.len());
         let reconstructed = model.reconstruct_dense();
@@ -218,7 +220,12 @@ fn pca_model_equals_relighting_its_reconstructed_dense_matrix() {
             for (o, (f, e)) in found.iter().zip(&expected).enumerate() {
                 for c in 0..3 {
                     let err = (f[c] as f64 - e[c] as f64).abs() / scale;
-                    assert!(err < 1e-5, "{basis}, {channels} ch, {degrees}°, output {o}, channel {c}: {} vs {}", f[c], e[c]);
+                    assert!(
+                        err < 1e-5,
+                        "{basis}, {channels} ch, {degrees}°, output {o}, channel {c}: {} vs {}",
+                        f[c],
+                        e[c]
+                    );
                 }
             }
         }

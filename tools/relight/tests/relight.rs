@@ -323,9 +323,8 @@ fn vertex_rows_rasterise_through_the_camera() {
 #[test]
 fn synthesis_is_independent_of_the_thread_count() {
     let basis = Basis::Cube { resolution: 8 };
-    let rows: Vec<Vec<f32>> = (0..301)
-        .map(|r| (0..basis.len()).map(|j| ((r * 31 + j * 17) % 101) as f32 / 101.0 - 0.3).collect())
-        .collect();
+    let rows: Vec<Vec<f32>> =
+        (0..301).map(|r| (0..basis.len()).map(|j| ((r * 31 + j * 17) % 101) as f32 / 101.0 - 0.3).collect()).collect();
     let model = dense(pixel_layout(basis, 301, 1, 1), rows);
     let env = smooth_env(32);
     let run = |threads| {

@@ -28,13 +28,20 @@ fn main() -> anyhow::Result<()> {
     let t = formats::npy::read_matrix(&args[0])?;
     let r = (t.cols / 6).isqrt();
     let mut scratch = HaarScratch::<f64>::new();
-    let transforms: [(&str, Box<dyn Fn(&[f64], &mut [f64], &mut HaarScratch<f64>)>, Box<dyn Fn(&[f64], &mut [f64], &mut HaarScratch<f64>)>); 2] = [
+    let transforms: [(
+        &str,
+        Box<dyn Fn(&[f64], &mut [f64], &mut HaarScratch<f64>)>,
+        Box<dyn Fn(&[f64], &mut [f64], &mut HaarScratch<f64>)>,
+    ); 2] = [
         ("non-standard", Box::new(|x, y, s| forward_cube(x, y, s)), Box::new(|x, y, s| inverse_cube(x, y, s))),
         ("standard", Box::new(|x, y, _| forward_cube_standard(x, y)), Box::new(|x, y, _| inverse_cube_standard(x, y))),
     ];
     println!("what,input,decomposition,k_or_percent,relative_error");
     let image = |l: &[Vec<f64>]| -> Vec<f64> {
-        (0..t.rows).flat_map(|i| (0..3).map(move |c| (i, c))).map(|(i, c)| t.row(i).iter().zip(&l[c]).map(|(a, b)| *a as f64 * b).sum()).collect()
+        (0..t.rows)
+            .flat_map(|i| (0..3).map(move |c| (i, c)))
+            .map(|(i, c)| t.row(i).iter().zip(&l[c]).map(|(a, b)| *a as f64 * b).sum())
+            .collect()
     };
     for env in &args[1..] {
         let cube = CubeMap::from_latlong(&LatLongMap::read(env)?, r);
@@ -42,17 +49,29 @@ fn main() -> anyhow::Result<()> {
         let exact = image(&channels);
         let norm: f64 = exact.iter().map(|v| v * v).sum::<f64>().sqrt();
         for (name, fwd, inv) in &transforms {
-            let coeffs: Vec<Vec<f64>> = channels.iter().map(|x| { let mut y = vec![0.0; x.len()]; fwd(x, &mut y, &mut scratch); y }).collect();
+            let coeffs: Vec<Vec<f64>> = channels
+                .iter()
+                .map(|x| {
+                    let mut y = vec![0.0; x.len()];
+                    fwd(x, &mut y, &mut scratch);
+                    y
+                })
+                .collect();
             for k in [10, 20, 50, 100, 200, 500, 1000] {
                 // One index set for the three channels, ranked by the RGB norm.
-                let rgb: Vec<f64> = (0..coeffs[0].len()).map(|j| (0..3).map(|c| coeffs[c][j].powi(2)).sum::<f64>().sqrt()).collect();
+                let rgb: Vec<f64> =
+                    (0..coeffs[0].len()).map(|j| (0..3).map(|c| coeffs[c][j].powi(2)).sum::<f64>().sqrt()).collect();
                 let keep = top_k(&rgb, k);
-                let truncated: Vec<Vec<f64>> = coeffs.iter().map(|cc| {
-                    let kept: Vec<f64> = cc.iter().zip(&keep).map(|(v, w)| if *w != 0.0 { *v } else { 0.0 }).collect();
-                    let mut x = vec![0.0; kept.len()];
-                    inv(&kept, &mut x, &mut scratch);
-                    x
-                }).collect();
+                let truncated: Vec<Vec<f64>> = coeffs
+                    .iter()
+                    .map(|cc| {
+                        let kept: Vec<f64> =
+                            cc.iter().zip(&keep).map(|(v, w)| if *w != 0.0 { *v } else { 0.0 }).collect();
+                        let mut x = vec![0.0; kept.len()];
+                        inv(&kept, &mut x, &mut scratch);
+                        x
+                    })
+                    .collect();
                 let approx = image(&truncated);
                 let err: f64 = approx.iter().zip(&exact).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
                 println!("lighting_image,{},{name},{k},{:.5e}", env.display(), err / norm);

@@ -115,20 +115,36 @@ impl EncodeStatistics {
         self.max_quantization_step = self.max_quantization_step.max(row.step as f64);
     }
     pub fn mean_row_kept_fraction(&self) -> f64 {
-        if self.rows == 0 { 1.0 } else { self.sum_row_kept_fraction / self.rows as f64 }
+        if self.rows == 0 {
+            1.0
+        } else {
+            self.sum_row_kept_fraction / self.rows as f64
+        }
     }
     /// Fraction of the matrix's energy kept (before quantisation).
     pub fn kept_energy_fraction(&self) -> f64 {
-        if self.total_energy == 0.0 { 1.0 } else { self.kept_energy / self.total_energy }
+        if self.total_energy == 0.0 {
+            1.0
+        } else {
+            self.kept_energy / self.total_energy
+        }
     }
     /// RMS over rows of each row's relative L2 error: unlike [`Self::relative_error`] it is not
     /// dominated by the brightest rows (pixels that see the environment directly).
     pub fn row_relative_error_rms(&self) -> f64 {
-        if self.rows == 0 { 0.0 } else { (self.sum_row_relative_error / self.rows as f64).sqrt() }
+        if self.rows == 0 {
+            0.0
+        } else {
+            (self.sum_row_relative_error / self.rows as f64).sqrt()
+        }
     }
     /// ‖T − T̂‖_F / ‖T‖_F of the stored matrix.
     pub fn relative_error(&self) -> f64 {
-        if self.total_energy == 0.0 { 0.0 } else { (self.error_energy / self.total_energy).sqrt() }
+        if self.total_energy == 0.0 {
+            0.0
+        } else {
+            (self.error_energy / self.total_energy).sqrt()
+        }
     }
 }
 
@@ -156,7 +172,12 @@ struct EncodedRow {
     stats: RowStatistics,
 }
 
-fn encode_row(texels: &[f32], row: usize, config: &EncodeConfig, ws: &mut Workspace) -> Result<EncodedRow, EncodeError> {
+fn encode_row(
+    texels: &[f32],
+    row: usize,
+    config: &EncodeConfig,
+    ws: &mut Workspace,
+) -> Result<EncodedRow, EncodeError> {
     if let Some((col, &value)) = texels.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(EncodeError::NonFinite { row, col, value });
     }

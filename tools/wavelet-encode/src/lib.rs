@@ -26,8 +26,8 @@ pub mod quantize;
 
 pub use encode::{encode_stream, DenseRows, EncodeConfig, EncodeStatistics, RowSource};
 pub use error::EncodeError;
-pub use parameters::{Parameters, Statistics};
 pub use formats::sparse::KeepRule;
+pub use parameters::{Parameters, Statistics};
 pub use quantize::Quantizer;
 
 use models::Lighting;

@@ -12,12 +12,12 @@ use formats::basis::Basis;
 use formats::cubemap::CubeMap;
 use formats::envmap::LatLongMap;
 use formats::npy::MatrixReader;
-use formats::sidecar::{SidecarKind, self, Sidecar};
+use formats::sidecar::{self, Sidecar, SidecarKind};
+use models::Lighting;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use wavelet_encode::parameters::{top_energy_fractions, LightingParameters};
-use models::Lighting;
 use wavelet_encode::{encode_stream, EncodeConfig, KeepRule, Parameters, Quantizer, Statistics};
 
 const TOOL: cli::Tool = cli::tool!("wavelet-encode");
@@ -182,12 +182,17 @@ fn input_resolution(input: &Path, side: Option<&Sidecar>, rows: usize, cols: usi
         match side.basis {
             Some(Basis::Cube { resolution }) => {
                 if 6 * resolution * resolution != cols {
-                    bail!("{name}: mismatch: basis cube:{resolution} has {} columns, the matrix {cols}", 6 * resolution * resolution);
+                    bail!(
+                        "{name}: mismatch: basis cube:{resolution} has {} columns, the matrix {cols}",
+                        6 * resolution * resolution
+                    );
                 }
                 return Ok(resolution);
             }
             Some(Basis::Haar { .. }) => bail!("{name}: already in the haar basis (kind {})", side.kind),
-            Some(other) => bail!("{name}: basis {other}: wavelet-encode transforms cube:R transport (make it with --basis cube:R)"),
+            Some(other) => {
+                bail!("{name}: basis {other}: wavelet-encode transforms cube:R transport (make it with --basis cube:R)")
+            }
             None => {}
         }
     }
@@ -224,7 +229,11 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         (None, true) => None,
         (None, false) => {
             let p = sidecar::sidecar_path(input);
-            if p.exists() { Some(sidecar::read(&p)?) } else { None }
+            if p.exists() {
+                Some(sidecar::read(&p)?)
+            } else {
+                None
+            }
         }
     };
     if input_sidecar.is_none() {
@@ -251,7 +260,8 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
 
     formats::schema::wavelet::write_transport(&args.output, &csr).context("cannot write the compressed transport")?;
     let npz_bytes = std::fs::metadata(&args.output).with_context(|| format!("{}", args.output.display()))?.len();
-    let mut parameters = Parameters::new(&config, args.weight.name(), input.to_path_buf(), args.common.seed, input_sidecar.is_some());
+    let mut parameters =
+        Parameters::new(&config, args.weight.name(), input.to_path_buf(), args.common.seed, input_sidecar.is_some());
     if args.weight == Weight::Lighting {
         parameters.lighting = Some(args.lighting.clone());
     }

@@ -2,8 +2,8 @@
 //! cost (`statistics`), and for a projected environment how sparse its lighting is.
 
 use crate::encode::{EncodeConfig, EncodeStatistics};
-use models::Lighting;
 use formats::sparse::KeepRule;
+use models::Lighting;
 use serde::{Serialize, Serializer};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -126,11 +126,7 @@ impl Statistics {
         let [rows, cols] = shape;
         let value_bytes = config.quantizer.map_or(4.0, |q| q.bits() as f64 / 8.0);
         let index_bytes = if cols <= 1 << 16 { 2.0 } else { 4.0 };
-        let steps = if config.quantizer.is_some() {
-            4.0 * rows as f64
-        } else {
-            0.0
-        };
+        let steps = if config.quantizer.is_some() { 4.0 * rows as f64 } else { 0.0 };
         let packed = stats.nnz as f64 * (value_bytes + index_bytes) + 4.0 * (rows + 1) as f64 + steps;
         let dense_bytes = (rows * cols * 4) as f64;
         Statistics {
@@ -166,10 +162,7 @@ pub fn top_energy_fractions(lighting: &Lighting) -> BTreeMap<String, f64> {
         .into_iter()
         .map(|k| {
             let kept: f64 = energies.iter().take(k).sum();
-            (
-                format!("energy_fraction_top_{k}"),
-                if total > 0.0 { kept / total } else { 1.0 },
-            )
+            (format!("energy_fraction_top_{k}"), if total > 0.0 { kept / total } else { 1.0 })
         })
         .collect()
 }
@@ -182,25 +175,17 @@ mod tests {
     #[test]
     fn keep_rules_are_recorded_with_their_rule_name() {
         let record = |k| record_keep_rule(&k, serde_json::value::Serializer).unwrap();
-        assert_eq!(
-            record(KeepRule::Top(3)),
-            json!({"rule": "top", "n": 3})
-        );
-        assert_eq!(
-            record(KeepRule::Energy(0.9)),
-            json!({"rule": "energy", "fraction": 0.9})
-        );
-        assert_eq!(
-            record(KeepRule::Threshold(0.5)),
-            json!({"rule": "threshold", "t": 0.5})
-        );
+        assert_eq!(record(KeepRule::Top(3)), json!({"rule": "top", "n": 3}));
+        assert_eq!(record(KeepRule::Energy(0.9)), json!({"rule": "energy", "fraction": 0.9}));
+        assert_eq!(record(KeepRule::Threshold(0.5)), json!({"rule": "threshold", "t": 0.5}));
     }
 
     #[test]
     fn a_lighting_that_fits_in_ten_terms_holds_all_its_energy_there() {
         let mut coeffs = vec![[0.0f32; 3]; 96];
         coeffs[5] = [1.0, 2.0, 3.0];
-        let fractions = top_energy_fractions(&Lighting::from_rgb(formats::basis::Basis::Haar { resolution: 4 }, &coeffs));
+        let fractions =
+            top_energy_fractions(&Lighting::from_rgb(formats::basis::Basis::Haar { resolution: 4 }, &coeffs));
         assert_eq!(fractions.len(), 7);
         assert!(fractions.values().all(|&f| f == 1.0));
     }

@@ -49,7 +49,17 @@ fn encodes_a_file_into_a_csr_archive_with_its_sidecar() {
     let input = write_transport(&dir, Basis::Cube { resolution: r }, &m);
     let out = dir.join("T.npz");
     let status = Command::new(BIN)
-        .args([input.to_str().unwrap(), "--keep-energy", "0.99", "--weight", "area", "--quantize", "10", "--quiet", "-o"])
+        .args([
+            input.to_str().unwrap(),
+            "--keep-energy",
+            "0.99",
+            "--weight",
+            "area",
+            "--quantize",
+            "10",
+            "--quiet",
+            "-o",
+        ])
         .arg(&out)
         .status()
         .unwrap();
@@ -113,7 +123,11 @@ fn refuses_another_basis_non_finite_values_and_bad_parameters() {
     let mut nan = m.clone();
     nan.data[7] = f32::INFINITY;
     let bad = write_transport(&dir, Basis::Cube { resolution: 4 }, &nan);
-    assert_fails_cleanly(&[bad.to_str().unwrap(), "--keep-top", "3"], &out, &["T.npy", "non-finite", "row 0, column 7"]);
+    assert_fails_cleanly(
+        &[bad.to_str().unwrap(), "--keep-top", "3"],
+        &out,
+        &["T.npy", "non-finite", "row 0, column 7"],
+    );
 
     let good = write_transport(&dir, Basis::Cube { resolution: 4 }, &m);
     assert_fails_cleanly(&[good.to_str().unwrap(), "--keep-energy", "1.5"], &out, &["--keep-energy"]);
@@ -136,7 +150,8 @@ fn projects_an_environment_map_to_haar_coefficients() {
     let env = dir.join("env.exr");
     formats::image::write_exr(&env, &image).unwrap();
     let out = dir.join("L.npy");
-    let status = Command::new(BIN).args(["--env", env.to_str().unwrap(), "--basis", "cube:8", "-o"]).arg(&out).status().unwrap();
+    let status =
+        Command::new(BIN).args(["--env", env.to_str().unwrap(), "--basis", "cube:8", "-o"]).arg(&out).status().unwrap();
     assert!(status.success());
     let l: NpyArray<f32> = formats::npy::read_array(&out).unwrap();
     assert_eq!(l.shape, [6 * 64, 3]);
@@ -154,7 +169,20 @@ fn projects_an_environment_map_to_haar_coefficients() {
 fn help_documents_every_flag() {
     let output = Command::new(BIN).arg("--help").output().unwrap();
     let help = String::from_utf8_lossy(&output.stdout);
-    for flag in ["--keep-top", "--keep-energy", "--threshold", "--weight", "--quantize", "--env", "--basis", "--sidecar", "--seed", "--threads", "--quiet", "--version"] {
+    for flag in [
+        "--keep-top",
+        "--keep-energy",
+        "--threshold",
+        "--weight",
+        "--quantize",
+        "--env",
+        "--basis",
+        "--sidecar",
+        "--seed",
+        "--threads",
+        "--quiet",
+        "--version",
+    ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
 }

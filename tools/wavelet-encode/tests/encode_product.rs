@@ -7,12 +7,19 @@ use formats::cubemap::CubeMap;
 use formats::haar::{forward_cube, inverse_cube, HaarScratch};
 use formats::npy::DenseMatrix;
 use formats::npz::CsrMatrix;
-use std::path::Path;
 use models::wavelet::{select_terms, ColumnBlocks, TermRanking};
 use models::Lighting;
+use std::path::Path;
 use wavelet_encode::*;
 
-fn encode(m: &DenseMatrix, r: usize, rule: KeepRule, quantizer: Option<Quantizer>, chunk_rows: usize, threads: usize) -> (CsrMatrix, EncodeStatistics) {
+fn encode(
+    m: &DenseMatrix,
+    r: usize,
+    rule: KeepRule,
+    quantizer: Option<Quantizer>,
+    chunk_rows: usize,
+    threads: usize,
+) -> (CsrMatrix, EncodeStatistics) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let config = EncodeConfig { resolution: r, rule, weights: None, quantizer, chunk_rows };
     pool.install(|| encode_stream(&mut DenseRows { matrix: m, next_row: 0 }, &config, &|_| {})).unwrap()
@@ -64,7 +71,11 @@ fn csr_follows_scipy_layout_rules_and_statistics_match_the_decoded_error() {
         let row_rms = (row_rel / m.rows as f64).sqrt();
         assert!((row_rms - stats.row_relative_error_rms()).abs() <= 1e-4 * row_rms.max(1e-3));
         let rel = (err / total).sqrt();
-        assert!((rel - stats.relative_error()).abs() <= 1e-5 * rel.max(1e-3), "{rule:?} {q:?}: {rel} vs {}", stats.relative_error());
+        assert!(
+            (rel - stats.relative_error()).abs() <= 1e-5 * rel.max(1e-3),
+            "{rule:?} {q:?}: {rel} vs {}",
+            stats.relative_error()
+        );
         assert!(rel > 0.0 && rel < 0.2, "{rule:?}: relative error {rel}");
     }
 }
@@ -101,7 +112,10 @@ fn non_finite_input_and_wrong_columns_are_errors() {
     let err = encode_stream(&mut DenseRows { matrix: &m, next_row: 0 }, &config, &|_| {}).unwrap_err();
     assert!(matches!(err, EncodeError::NonFinite { row: 1, col: 5, .. }), "{err}");
     let config = EncodeConfig { resolution: 8, ..config };
-    assert!(matches!(encode_stream(&mut DenseRows { matrix: &m, next_row: 0 }, &config, &|_| {}), Err(EncodeError::Columns { .. })));
+    assert!(matches!(
+        encode_stream(&mut DenseRows { matrix: &m, next_row: 0 }, &config, &|_| {}),
+        Err(EncodeError::Columns { .. })
+    ));
 }
 
 fn test_cube(r: usize) -> CubeMap {
@@ -125,15 +139,15 @@ fn lighting_projection_round_trips_and_magnitude_selection_is_the_best_k_term() 
     // Each ranking keeps exactly the K best scores of a brute-force ranking.
     let k = 20;
     let area = formats::haar::support_solid_angles(r);
-    for (ranking, weight) in [(TermRanking::Magnitude, vec![1.0; area.len()]), (TermRanking::Area(area.clone()), area.clone())] {
+    for (ranking, weight) in
+        [(TermRanking::Magnitude, vec![1.0; area.len()]), (TermRanking::Area(area.clone()), area.clone())]
+    {
         let sparse = select_terms(&lighting, k, &ranking).unwrap();
         assert_eq!(sparse.len(), k);
         let score = |j: usize| lighting.rgb(j).iter().map(|&c| (c as f64).powi(2)).sum::<f64>().sqrt() * weight[j];
         let smallest_kept = sparse.indices.iter().map(|&j| score(j as usize)).fold(f64::INFINITY, f64::min);
-        let largest_dropped = (0..lighting.len())
-            .filter(|j| !sparse.indices.contains(&(*j as u32)))
-            .map(score)
-            .fold(0.0, f64::max);
+        let largest_dropped =
+            (0..lighting.len()).filter(|j| !sparse.indices.contains(&(*j as u32))).map(score).fold(0.0, f64::max);
         assert!(smallest_kept >= largest_dropped, "{}", ranking.name());
         for (&j, v) in sparse.indices.iter().zip(&sparse.values) {
             assert_eq!(*v, lighting.rgb(j as usize));
@@ -178,7 +192,10 @@ fn sparse_product_equals_the_texel_space_product_with_the_truncated_lighting() {
                     let row = if channels == 3 { dense.row(o * 3 + c) } else { dense.row(o) };
                     let expected: f64 = row.iter().zip(&truncated.texels).map(|(t, l)| *t as f64 * l[c] as f64).sum();
                     let got = out[o][c] as f64;
-                    assert!((got - expected).abs() <= 1e-4 * expected.abs().max(1.0), "channels={channels} K={k} output {o} c{c}: {got} vs {expected}");
+                    assert!(
+                        (got - expected).abs() <= 1e-4 * expected.abs().max(1.0),
+                        "channels={channels} K={k} output {o} c{c}: {got} vs {expected}"
+                    );
                 }
             }
         }
@@ -192,7 +209,11 @@ fn column_norms_and_transport_ranking() {
     let blocks = ColumnBlocks::from_csr(&csr, 3).unwrap();
     let norms = blocks.column_norms();
     for j in 0..csr.cols {
-        let brute: f64 = (0..csr.nnz()).filter(|&e| csr.indices[e] as usize == j).map(|e| (csr.data[e] as f64).powi(2)).sum::<f64>().sqrt();
+        let brute: f64 = (0..csr.nnz())
+            .filter(|&e| csr.indices[e] as usize == j)
+            .map(|e| (csr.data[e] as f64).powi(2))
+            .sum::<f64>()
+            .sqrt();
         assert!((norms[j] - brute).abs() <= 1e-9 * brute.max(1.0));
     }
     // A lighting term whose column is empty is never chosen by transport weighting.

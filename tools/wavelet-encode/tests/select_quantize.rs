@@ -70,7 +70,13 @@ fn threshold_keeps_scores_at_or_above_t_and_zeros_never() {
 
 #[test]
 fn rules_reject_out_of_range_parameters() {
-    for rule in [KeepRule::Top(0), KeepRule::Energy(0.0), KeepRule::Energy(1.5), KeepRule::Energy(f64::NAN), KeepRule::Threshold(-1.0)] {
+    for rule in [
+        KeepRule::Top(0),
+        KeepRule::Energy(0.0),
+        KeepRule::Energy(1.5),
+        KeepRule::Energy(f64::NAN),
+        KeepRule::Threshold(-1.0),
+    ] {
         assert!(rule.validate().is_err(), "{rule:?}");
     }
     assert!(Quantizer::new(5).is_err() && Quantizer::new(17).is_err());

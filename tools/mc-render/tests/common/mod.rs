@@ -23,10 +23,8 @@ pub fn mean(image: &RgbImage, pixels: &[usize]) -> f64 {
 /// RMSE over the listed pixels' RGB values.
 pub fn rmse(a: &RgbImage, b: &RgbImage, pixels: &[usize]) -> f64 {
     assert_eq!((a.width, a.height), (b.width, b.height));
-    let sum: f64 = pixels
-        .iter()
-        .flat_map(|&i| (0..3).map(move |c| (a.pixels[i][c] as f64 - b.pixels[i][c] as f64).powi(2)))
-        .sum();
+    let sum: f64 =
+        pixels.iter().flat_map(|&i| (0..3).map(move |c| (a.pixels[i][c] as f64 - b.pixels[i][c] as f64).powi(2))).sum();
     (sum / (3 * pixels.len()) as f64).sqrt()
 }
 

@@ -57,16 +57,30 @@ pub fn squared_difference(a: &DenseMatrix, b: &DenseMatrix) -> f64 {
 /// `clusters` affine subspaces of dimension `dim` in `cols` dimensions, `per` rows each
 /// (interleaved), plus Gaussian noise of standard deviation `noise`. Returns the matrix and
 /// the true labels.
-pub fn subspace_union(clusters: usize, per: usize, dim: usize, cols: usize, noise: f64, g: &mut Gauss) -> (DenseMatrix, Vec<i32>) {
+pub fn subspace_union(
+    clusters: usize,
+    per: usize,
+    dim: usize,
+    cols: usize,
+    noise: f64,
+    g: &mut Gauss,
+) -> (DenseMatrix, Vec<i32>) {
     subspace_union_spread(clusters, per, dim, cols, noise, 5.0, g)
 }
 
 /// [`subspace_union`] with the cluster means spread by `spread` (standard deviation per
 /// coordinate; the in-plane coordinates have standard deviation 2).
-pub fn subspace_union_spread(clusters: usize, per: usize, dim: usize, cols: usize, noise: f64, spread: f64, g: &mut Gauss) -> (DenseMatrix, Vec<i32>) {
-    let frames: Vec<(Vec<f64>, Mat<f64>)> = (0..clusters)
-        .map(|_| ((0..cols).map(|_| spread * g.next()).collect(), orthonormal(cols, dim, g)))
-        .collect();
+pub fn subspace_union_spread(
+    clusters: usize,
+    per: usize,
+    dim: usize,
+    cols: usize,
+    noise: f64,
+    spread: f64,
+    g: &mut Gauss,
+) -> (DenseMatrix, Vec<i32>) {
+    let frames: Vec<(Vec<f64>, Mat<f64>)> =
+        (0..clusters).map(|_| ((0..cols).map(|_| spread * g.next()).collect(), orthonormal(cols, dim, g))).collect();
     let mut m = DenseMatrix::zeros(clusters * per, cols);
     let mut labels = vec![0; clusters * per];
     for r in 0..clusters * per {

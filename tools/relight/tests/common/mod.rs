@@ -7,8 +7,8 @@ use formats::haar::{forward_cube, HaarScratch};
 use formats::image::RgbImage;
 use formats::npy::DenseMatrix;
 use formats::npz::CsrMatrix;
-use formats::sparse::CsrBuilder;
 use formats::sidecar::{RowMeaning, SceneRef};
+use formats::sparse::CsrBuilder;
 use glam::DVec3;
 use relight::ModelLayout;
 
