@@ -10,7 +10,7 @@
 //! box reduction of the references is exact, so the comparison is as strict as at 256×256.
 
 use relume_e2e::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 const RES: &str = "128";
@@ -75,7 +75,7 @@ fn transport_and_relight(name: &str, rows: &str, basis: &str, res: &str, extra: 
 /// Relative RMSE inside the mask against Mitsuba must be ≤ `max_rel`; against mc-render the
 /// same allowance applies on top of mc-render's own noise, added in quadrature (independent
 /// errors): rel_rmse(prt, mc)² ≤ noise_mc² + max_rel².
-fn check(img: &PathBuf, label: &str, max_rel: f64) {
+fn check(img: &Path, label: &str, max_rel: f64) {
     let mi = compare(img, &mitsuba_direct(), Some(&mask()));
     let (mc_img, noise_mc) = mc_reference();
     let mc = compare(img, mc_img, Some(&mask()));
@@ -94,7 +94,7 @@ fn check(img: &PathBuf, label: &str, max_rel: f64) {
 /// idiff inside the mask: at most 2 % of the pixels off by more than 0.02 absolute and 5 %
 /// relative, none by more than 0.5 (the map's radiance is ~0.7 on average; the references'
 /// noise is ~0.4 %, so only a real error trips this).
-fn check_idiff(img: &PathBuf, label: &str) {
+fn check_idiff(img: &Path, label: &str) {
     let out = idiff_masked(img, &mitsuba_direct(), &mask(), 0.02, 0.05, 2.0, 0.5);
     assert!(
         matches!(out.status.code(), Some(0) | Some(1)),

@@ -24,7 +24,7 @@ fn value(i: usize) -> i64 {
 
 /// The 20 × 15 test CSR matrix: entry (r, c) is stored iff (7r + 3c) mod 5 = 0.
 fn csr_entry(r: usize, c: usize) -> Option<f32> {
-    ((7 * r + 3 * c) % 5 == 0).then_some(r as f32 * 100.0 + c as f32 + 0.5)
+    (7 * r + 3 * c).is_multiple_of(5).then_some(r as f32 * 100.0 + c as f32 + 0.5)
 }
 
 fn csr_example() -> CsrMatrix {

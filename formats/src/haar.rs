@@ -204,7 +204,7 @@ pub fn inverse_face<T: HaarReal>(coeffs: &[T], texels: &mut [T], scratch: &mut H
 /// Runs `per_face` on each of the six faces of a 6R² cube vector.
 fn for_each_face<T>(input: &[T], output: &mut [T], mut per_face: impl FnMut(&[T], &mut [T])) {
     assert_eq!(input.len(), output.len(), "Haar cube: buffer lengths");
-    assert!(input.len() % 6 == 0, "a cube vector has 6R² entries (got {})", input.len());
+    assert!(input.len().is_multiple_of(6), "a cube vector has 6R² entries (got {})", input.len());
     let face_len = input.len() / 6;
     for (src, dst) in input.chunks_exact(face_len).zip(output.chunks_exact_mut(face_len)) {
         per_face(src, dst);

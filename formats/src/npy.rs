@@ -704,7 +704,7 @@ impl MatrixReader {
             self.rows_read = self.rows;
             return Ok(remaining);
         }
-        if buf.is_empty() || buf.len() % self.cols != 0 {
+        if buf.is_empty() || !buf.len().is_multiple_of(self.cols) {
             return Err(FormatError::Parameter(format!(
                 "{}: a row buffer of {} values is not a positive multiple of the {} columns",
                 self.name.display(),
@@ -775,7 +775,7 @@ impl MatrixWriter {
                 Err(FormatError::Parameter(format!("{name}: the matrix has no columns")))
             };
         }
-        if rows.len() % self.cols != 0 {
+        if !rows.len().is_multiple_of(self.cols) {
             return Err(FormatError::Parameter(format!(
                 "{name}: {} values are not whole rows of {} columns",
                 rows.len(),

@@ -448,7 +448,7 @@ mod tests {
         assert_eq!(npz.get_bytes_scalar("format").unwrap(), b"csr");
         assert_eq!(npz.get::<i64>("shape").unwrap(), NpyArray { shape: vec![2], data: vec![4, 3] });
         assert_eq!(npz.header("data").unwrap().descr, "<f4");
-        let file = std::fs::File::open(&path).unwrap();
+        let file = File::open(&path).unwrap();
         let mut zip = zip::ZipArchive::new(file).unwrap();
         assert_eq!(zip.by_name("data.npy").unwrap().compression(), zip::CompressionMethod::Deflated);
     }
@@ -479,7 +479,7 @@ mod tests {
 
     /// Writes an archive the way numpy could: any member dtypes, stored (uncompressed).
     fn write_stored(path: &Path, members: &[(&str, Vec<u8>)]) {
-        let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+        let mut zip = zip::ZipWriter::new(File::create(path).unwrap());
         let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
         for (name, bytes) in members {
             zip.start_file(format!("{name}.npy"), options).unwrap();

@@ -190,6 +190,45 @@ pub fn read_for(data: &Path, explicit: Option<&Path>) -> crate::Result<Sidecar> 
     }
 }
 
+impl Sidecar {
+    /// What a tool can say of a bare matrix that came without a sidecar: its shape, one
+    /// channel, everything else unknown.
+    pub fn bare_matrix(rows: usize, cols: usize) -> Sidecar {
+        Sidecar {
+            kind: SidecarKind::Matrix,
+            basis: None,
+            rows: None,
+            channels: 1,
+            albedo_applied: false,
+            scene: None,
+            shape: Some([rows, cols]),
+            parameters: Default::default(),
+            statistics: Default::default(),
+            command: vec![],
+            created_by: String::new(),
+        }
+    }
+}
+
+/// The sidecar beside a rows × cols matrix `data`, if it has one, checked against the matrix's
+/// shape (a sidecar that disagrees is an error naming it).
+pub fn read_for_matrix(data: &Path, rows: usize, cols: usize) -> crate::Result<Option<Sidecar>> {
+    let path = sidecar_path(data);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let sc = read(&path)?;
+    if let Some(shape) = sc.shape {
+        if shape != [rows, cols] {
+            return Err(crate::FormatError::mismatch(
+                &path,
+                format!("sidecar says shape {shape:?}, the matrix is {rows}×{cols}"),
+            ));
+        }
+    }
+    Ok(Some(sc))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,43 +293,4 @@ mod tests {
         let err = read(&path).unwrap_err().to_string();
         assert!(err.contains("odd.json") && err.contains("'spherical-wavelet-transport'"), "{err}");
     }
-}
-
-impl Sidecar {
-    /// What a tool can say of a bare matrix that came without a sidecar: its shape, one
-    /// channel, everything else unknown.
-    pub fn bare_matrix(rows: usize, cols: usize) -> Sidecar {
-        Sidecar {
-            kind: SidecarKind::Matrix,
-            basis: None,
-            rows: None,
-            channels: 1,
-            albedo_applied: false,
-            scene: None,
-            shape: Some([rows, cols]),
-            parameters: Default::default(),
-            statistics: Default::default(),
-            command: vec![],
-            created_by: String::new(),
-        }
-    }
-}
-
-/// The sidecar beside a rows × cols matrix `data`, if it has one, checked against the matrix's
-/// shape (a sidecar that disagrees is an error naming it).
-pub fn read_for_matrix(data: &Path, rows: usize, cols: usize) -> crate::Result<Option<Sidecar>> {
-    let path = sidecar_path(data);
-    if !path.exists() {
-        return Ok(None);
-    }
-    let sc = read(&path)?;
-    if let Some(shape) = sc.shape {
-        if shape != [rows, cols] {
-            return Err(crate::FormatError::mismatch(
-                &path,
-                format!("sidecar says shape {shape:?}, the matrix is {rows}×{cols}"),
-            ));
-        }
-    }
-    Ok(Some(sc))
 }

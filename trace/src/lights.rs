@@ -98,7 +98,7 @@ pub fn shadowed(accel: &SceneAccel, point: &SurfacePoint, light: &PunctualLight,
 
 /// [`shadowed`] answered by a light buffer built at the light's [`light_target`]: the same ray,
 /// tested against the triangles of its direction cell only.
-pub fn shadowed_in(buffer: &LightBuffer, point: &SurfacePoint, direction: Vec3) -> bool {
+pub fn shadowed_in(buffer: &LightBuffer<'_>, point: &SurfacePoint, direction: Vec3) -> bool {
     buffer.occluded(point.ray_origin(direction))
 }
 
@@ -259,7 +259,7 @@ mod tests {
             let p = floor_point(&scene, &accel, gamma.tan() as f32, 0.0);
             let r2 = 1.0 + gamma.tan().powi(2);
             let want = 0.5 / PI * 2.0 * factor * gamma.cos() / r2;
-            let got = f64::from(direct_diffuse(&accel, &p, &[spot.clone()])[0]);
+            let got = f64::from(direct_diffuse(&accel, &p, std::slice::from_ref(&spot))[0]);
             assert!((got - want).abs() < 1e-5 * want.max(1e-3), "γ={gamma}: {got} vs {want}");
         }
     }
@@ -269,11 +269,11 @@ mod tests {
         let (scene, accel) = floor_scene(true);
         let light = point_light([0.0, 1.0, 0.0], 1.0);
         let under = floor_point_below_blocker(&scene, &accel);
-        assert_eq!(direct_diffuse(&accel, &under, &[light.clone()]), [0.0; 3]);
+        assert_eq!(direct_diffuse(&accel, &under, std::slice::from_ref(&light)), [0.0; 3]);
         let open = floor_point(&scene, &accel, 0.8, 0.8);
         let r2 = 0.64 + 0.64 + 1.0f64;
         let want = 0.5 / PI * (1.0 / r2.sqrt()) / r2;
-        let got = f64::from(direct_diffuse(&accel, &open, &[light.clone()])[0]);
+        let got = f64::from(direct_diffuse(&accel, &open, std::slice::from_ref(&light))[0]);
         assert!((got - want).abs() < 1e-5 * want, "{got} vs {want}");
         // A light between the blocker and the floor is not shadowed by it (segment only).
         let low = point_light([0.0, 0.25, 0.0], 1.0);

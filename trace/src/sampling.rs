@@ -43,7 +43,7 @@ impl Strata {
     pub fn for_count(count: usize) -> Strata {
         assert!(count > 0, "a stratification needs at least one sample");
         let mut nx = (count as f64).sqrt() as usize;
-        while nx > 1 && count % nx != 0 {
+        while nx > 1 && !count.is_multiple_of(nx) {
             nx -= 1;
         }
         let nx = nx.max(1);

@@ -88,7 +88,7 @@ struct Tally {
 
 /// Asserts the buffer and the BVH agree on every segment from `origins` to the light;
 /// returns how many were shadowed and lit.
-fn agree_on_segments(accel: &SceneAccel, buffer: &LightBuffer, origins: &[Vec3], what: &str) -> Tally {
+fn agree_on_segments(accel: &SceneAccel, buffer: &LightBuffer<'_>, origins: &[Vec3], what: &str) -> Tally {
     let light = buffer.light();
     let mut tally = Tally::default();
     for &o in origins {
@@ -106,7 +106,7 @@ fn agree_on_segments(accel: &SceneAccel, buffer: &LightBuffer, origins: &[Vec3],
 /// Asserts `shadowed_in` agrees with `shadowed` at every surface point facing either way.
 fn agree_on_points(
     accel: &SceneAccel,
-    buffer: &LightBuffer,
+    buffer: &LightBuffer<'_>,
     light: &PunctualLight,
     points: &[SurfacePoint],
     what: &str,

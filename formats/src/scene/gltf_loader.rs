@@ -46,7 +46,7 @@ pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
     Ok(loader.raw)
 }
 
-fn material(m: &gltf::Material) -> Material {
+fn material(m: &gltf::Material<'_>) -> Material {
     let pbr = m.pbr_metallic_roughness();
     let [r, g, b, _] = pbr.base_color_factor();
     Material {
@@ -59,7 +59,7 @@ fn material(m: &gltf::Material) -> Material {
 }
 
 /// The node's local transform in f64 (TRS composed as T·R·S, as glTF specifies).
-fn local_matrix(node: &gltf::Node) -> DMat4 {
+fn local_matrix(node: &gltf::Node<'_>) -> DMat4 {
     match node.transform() {
         gltf::scene::Transform::Matrix { matrix } => DMat4::from_cols_array_2d(&matrix.map(|c| c.map(f64::from))),
         gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
@@ -84,7 +84,7 @@ struct Loader<'a> {
 }
 
 impl Loader<'_> {
-    fn visit(&mut self, node: &gltf::Node, parent: DMat4, on_path: &mut [bool]) -> crate::Result<()> {
+    fn visit(&mut self, node: &gltf::Node<'_>, parent: DMat4, on_path: &mut [bool]) -> crate::Result<()> {
         if on_path[node.index()] {
             return Err(FormatError::invalid(self.path, format!("node {} is its own ancestor", node.index())));
         }
@@ -108,14 +108,19 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn describe(node: &gltf::Node) -> String {
+    fn describe(node: &gltf::Node<'_>) -> String {
         match node.name() {
             Some(name) => format!("node {} {name:?}", node.index()),
             None => format!("node {}", node.index()),
         }
     }
 
-    fn primitive(&mut self, node: &gltf::Node, primitive: &gltf::Primitive, world: &DMat4) -> crate::Result<()> {
+    fn primitive(
+        &mut self,
+        node: &gltf::Node<'_>,
+        primitive: &gltf::Primitive<'_>,
+        world: &DMat4,
+    ) -> crate::Result<()> {
         let what = format!("{} primitive {}", Self::describe(node), primitive.index());
         if primitive.mode() != gltf::mesh::Mode::Triangles {
             self.raw.skipped.push(format!("{what}: mode {:?} (only triangle lists are loaded)", primitive.mode()));
@@ -192,7 +197,7 @@ impl Loader<'_> {
             Some(r) => r.into_u32().collect(),
             None => (0..count as u32).collect(),
         };
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             return Err(FormatError::invalid(
                 self.path,
                 format!("{what}: {} indices is not a whole number of triangles", indices.len()),
@@ -232,7 +237,7 @@ impl Loader<'_> {
 
     /// The base-colour texture at `uv`, linear RGB, bilinear with the sampler's wrap modes;
     /// each image is decoded once.
-    fn sample_texture(&mut self, texture: &gltf::Texture, uv: [f32; 2]) -> crate::Result<[f32; 3]> {
+    fn sample_texture(&mut self, texture: &gltf::Texture<'_>, uv: [f32; 2]) -> crate::Result<[f32; 3]> {
         let index = texture.source().index();
         if !self.linear_images.contains_key(&index) {
             let data = self
@@ -248,7 +253,7 @@ impl Loader<'_> {
         Ok(self.linear_images[&index].bilinear(uv, sampler.wrap_s(), sampler.wrap_t()))
     }
 
-    fn camera(&mut self, node: &gltf::Node, camera: &gltf::Camera, world: &DMat4) {
+    fn camera(&mut self, node: &gltf::Node<'_>, camera: &gltf::Camera<'_>, world: &DMat4) {
         let name = camera.name().or(node.name()).unwrap_or("").to_string();
         match camera.projection() {
             gltf::camera::Projection::Perspective(p) => {
@@ -269,7 +274,7 @@ impl Loader<'_> {
 
     /// Reads the light from the JSON directly: `gltf::khr_lights_punctual::Light::kind`
     /// panics on a spot without its `spot` object.
-    fn light(&mut self, node: &gltf::Node, index: usize, world: &DMat4) -> crate::Result<()> {
+    fn light(&mut self, node: &gltf::Node<'_>, index: usize, world: &DMat4) -> crate::Result<()> {
         let json = self
             .document
             .as_json()

@@ -189,7 +189,7 @@ impl DtitRelighter<'_> {
 
     /// Direct radiance ρ/π E leaving every gather (as [`trace::lights::direct_diffuse`]) and
     /// the number of shadow rays cast.
-    fn gather_radiance(&self, lights: &[PunctualLight], shadows: &[LightShadows]) -> (Vec<[f32; 3]>, u64) {
+    fn gather_radiance(&self, lights: &[PunctualLight], shadows: &[LightShadows<'_>]) -> (Vec<[f32; 3]>, u64) {
         let lit: Vec<([f32; 3], u32)> = self
             .gather_points
             .par_iter()
@@ -209,7 +209,7 @@ impl DtitRelighter<'_> {
 
     /// The direct image: per pixel, the mean over its view samples of ρ/π Σ_lights E · V; and
     /// the number of shadow rays cast.
-    fn direct_view(&self, lights: &[PunctualLight], shadows: &[LightShadows]) -> (Vec<[f32; 3]>, u64) {
+    fn direct_view(&self, lights: &[PunctualLight], shadows: &[LightShadows<'_>]) -> (Vec<[f32; 3]>, u64) {
         let view = &self.model.view;
         let (width, height, spp) = (view.width, view.height, view.samples_per_pixel);
         let blocks = BlockGrid::new(view);

@@ -164,7 +164,7 @@ impl CompactMatrix {
             Columns::Narrow(_) => 2,
             Columns::Wide(_) => 4,
         };
-        (column + 2) * self.nnz() + 4 * self.rows + std::mem::size_of::<usize>() * (self.rows + 1)
+        (column + 2) * self.nnz() + 4 * self.rows + size_of::<usize>() * (self.rows + 1)
     }
 
     /// The quantum s_r of row r: each stored value is within s_r/2 of the original.

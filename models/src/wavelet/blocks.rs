@@ -40,7 +40,7 @@ impl ColumnBlocks {
     /// Re-lays a CSR transport whose row `output·channels + c` is channel c of an output
     /// (`channels` 3), or whose single row per output serves all three channels (`channels` 1).
     pub fn from_csr(csr: &CsrMatrix, channels: usize) -> Result<ColumnBlocks> {
-        if !(channels == 1 || channels == 3) || csr.rows % channels != 0 {
+        if !(channels == 1 || channels == 3) || !csr.rows.is_multiple_of(channels) {
             return Err(ModelError::RowChannels { rows: csr.rows, channels });
         }
         let blocks = (0..csr.rows.div_ceil(BLOCK_ROWS))

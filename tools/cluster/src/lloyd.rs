@@ -111,7 +111,7 @@ pub struct KMeansResult {
 /// Runs k-means on `points` in the current rayon pool. Deterministic for a given config:
 /// all reductions use a fixed blocking, so the result does not depend on the thread count.
 pub fn kmeans(
-    points: &Points,
+    points: &Points<'_>,
     cfg: &KMeansConfig,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<KMeansResult, ClusterError> {
@@ -237,7 +237,7 @@ struct Assignment {
 
 /// Nearest centroid of every row: argmin_j ‖c_j‖² − 2 x·c_j from a blocked GEMM, then the
 /// exact f64 distance to the chosen centroid for the inertia.
-fn assign(points: &Points, centroids: &[f32], k: usize) -> Assignment {
+fn assign(points: &Points<'_>, centroids: &[f32], k: usize) -> Assignment {
     let cols = points.cols();
     let centroid_norms: Vec<f64> =
         centroids.chunks_exact(cols).map(|c| c.iter().map(|&v| v as f64 * v as f64).sum()).collect();
@@ -302,7 +302,7 @@ fn relocate_empty_clusters(labels: &mut [u32], distances: &[f64], k: usize) -> u
 }
 
 /// Mean of each cluster's rows, summed in f64 in row order (clusters in parallel).
-fn cluster_means(points: &Points, labels: &[u32], k: usize) -> Vec<f32> {
+fn cluster_means(points: &Points<'_>, labels: &[u32], k: usize) -> Vec<f32> {
     let cols = points.cols();
     let mut starts = vec![0usize; k + 1];
     for &l in labels {

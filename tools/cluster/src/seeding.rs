@@ -43,7 +43,7 @@ fn uniform_index(rng: &mut Rng, n: usize) -> usize {
 /// K rows with pairwise distinct values, uniformly at random (a partial Fisher–Yates shuffle
 /// that skips duplicates of rows already taken). The caller has checked that K distinct rows
 /// exist.
-pub fn random_distinct_rows(points: &Points, k: usize, seed: u64) -> Vec<usize> {
+pub fn random_distinct_rows(points: &Points<'_>, k: usize, seed: u64) -> Vec<usize> {
     let n = points.rows();
     let mut rng = Rng::for_stream(seed, 0);
     let mut order: Vec<usize> = (0..n).collect();
@@ -74,7 +74,13 @@ pub fn random_distinct_rows(points: &Points, k: usize, seed: u64) -> Vec<usize> 
 /// distances ‖c − s‖ per candidate are computed for every seed; x·c only for rows that pass
 /// the test, which as the seeds multiply are fewer and fewer. The result is the unpruned one:
 /// a pruned row's term is D(x)² either way.
-pub fn kmeans_plus_plus(points: &Points, norms: &[f64], k: usize, candidates: usize, seed: u64) -> (Vec<usize>, f64) {
+pub fn kmeans_plus_plus(
+    points: &Points<'_>,
+    norms: &[f64],
+    k: usize,
+    candidates: usize,
+    seed: u64,
+) -> (Vec<usize>, f64) {
     let n = points.rows();
     let first = uniform_index(&mut Rng::for_stream(seed, 0), n);
     let mut chosen = vec![first];
@@ -162,7 +168,7 @@ const PRUNE_MARGIN: f64 = 1e-4;
 
 /// ‖x_r − x_c‖² through the expansion with a float32 dot product, recomputed directly where it
 /// cancels ([`refined_distance`]); exactly 0 for r = c.
-fn distance(points: &Points, norms: &[f64], r: usize, c: usize) -> f64 {
+fn distance(points: &Points<'_>, norms: &[f64], r: usize, c: usize) -> f64 {
     if r == c {
         return 0.0;
     }
@@ -171,6 +177,6 @@ fn distance(points: &Points, norms: &[f64], r: usize, c: usize) -> f64 {
 }
 
 /// ‖x‖² for every row.
-pub fn row_norms(points: &Points) -> Vec<f64> {
+pub fn row_norms(points: &Points<'_>) -> Vec<f64> {
     (0..points.rows()).into_par_iter().map(|i| squared_norm(points.row(i))).collect()
 }

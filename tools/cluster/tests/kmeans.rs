@@ -250,7 +250,7 @@ fn duplicate_and_zero_rows_cluster_exactly() {
     for init in [Init::KMeansPlusPlus, Init::Random] {
         for seed in 0..8 {
             let r = run(&data, 3, &KMeansConfig { init, seed, ..KMeansConfig::new(3) }).unwrap();
-            assert!(same_partition(&r.labels, &pattern.map(|p| p as usize)), "{init:?} seed {seed}");
+            assert!(same_partition(&r.labels, &pattern.map(|p| p)), "{init:?} seed {seed}");
             assert_eq!(r.inertia, 0.0);
             assert!(r.seed_rows.iter().map(|&s| pattern[s]).collect::<std::collections::HashSet<_>>().len() == 3);
         }

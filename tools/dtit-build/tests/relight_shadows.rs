@@ -45,7 +45,7 @@ fn light_sets(scene: &Scene) -> Vec<Vec<PunctualLight>> {
     sets
 }
 
-fn relight(relighter: &mut DtitRelighter, shadows: ShadowAccel, lights: &[PunctualLight]) -> DtitFrame {
+fn relight(relighter: &mut DtitRelighter<'_>, shadows: ShadowAccel, lights: &[PunctualLight]) -> DtitFrame {
     relighter.set_shadow_accel(shadows);
     relighter.relight(lights)
 }

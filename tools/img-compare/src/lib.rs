@@ -70,7 +70,7 @@ pub fn downsample_mask(mask: &RgbImage, factor: usize) -> RgbImage {
 
 fn factor_between(small: &RgbImage, large: &RgbImage) -> Result<usize, CompareError> {
     let err = || CompareError::Size(small.width, small.height, large.width, large.height);
-    if small.width == 0 || small.height == 0 || large.width % small.width != 0 {
+    if small.width == 0 || small.height == 0 || !large.width.is_multiple_of(small.width) {
         return Err(err());
     }
     let f = large.width / small.width;

@@ -108,7 +108,7 @@ fn compare(args: &Args) -> Result<Status> {
     }
     Ok(match args.max_rel_rmse {
         // NaN is above every tolerance.
-        Some(max) if !(c.rel_rmse <= max) => {
+        Some(max) if c.rel_rmse.is_nan() || c.rel_rmse > max => {
             Status::OutOfTolerance(format!("relative RMSE above --max-rel-rmse {max}"))
         }
         _ => Status::Success,

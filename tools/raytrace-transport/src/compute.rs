@@ -90,7 +90,7 @@ pub struct Statistics {
 }
 
 impl Statistics {
-    fn new(counts: &Counts, plan: &Plan, bounces: usize, seconds: f64, threads: usize) -> Statistics {
+    fn new(counts: &Counts, plan: &Plan<'_>, bounces: usize, seconds: f64, threads: usize) -> Statistics {
         let (outputs, rows) = (plan.outputs, plan.outputs * plan.channels);
         let rays = counts.transport_rays + counts.camera_rays + counts.bounce_rays + counts.brdf_rays;
         let per_second = if seconds > 0.0 { rays as f64 / seconds } else { 0.0 };
@@ -347,7 +347,7 @@ impl<'s> Plan<'s> {
     }
 
     /// Fills the `channels` rows of output `index`.
-    fn output(&self, run: &Run, index: usize, out: &mut [f32], scratch: &mut OutputScratch) -> Counts {
+    fn output(&self, run: &Run<'_>, index: usize, out: &mut [f32], scratch: &mut OutputScratch) -> Counts {
         let mut counts = Counts::default();
         let mut rng = Rng::for_stream(self.spec.seed, index as u64);
         let mut bounce_rng = Rng::for_stream(self.spec.seed ^ BOUNCE_STREAM, index as u64);
@@ -393,7 +393,7 @@ impl<'s> Plan<'s> {
     #[allow(clippy::too_many_arguments)]
     fn point(
         &self,
-        run: &Run,
+        run: &Run<'_>,
         normal: Vec3,
         origins: &RayOrigins,
         occluders: &Occluders,
@@ -427,10 +427,10 @@ impl<'s> Plan<'s> {
     #[allow(clippy::too_many_arguments)]
     fn pixel(
         &self,
-        run: &Run,
+        run: &Run<'_>,
         spec: &PixelSpec,
         index: usize,
-        streams: &mut Streams,
+        streams: &mut Streams<'_>,
         scratch: &mut OutputScratch,
         counts: &mut Counts,
     ) {
@@ -470,11 +470,11 @@ impl<'s> Plan<'s> {
     #[allow(clippy::too_many_arguments)]
     fn camera_hit(
         &self,
-        run: &Run,
+        run: &Run<'_>,
         surface: &SurfacePoint,
         dir: Vec3,
         weight: f64,
-        streams: &mut Streams,
+        streams: &mut Streams<'_>,
         scratch: &mut OutputScratch,
         counts: &mut Counts,
     ) {
@@ -510,10 +510,10 @@ impl<'s> Plan<'s> {
     /// `weight` (1 / camera samples: the albedo is inside the BRDF), to `scratch.accumulator`.
     fn glossy_point(
         &self,
-        run: &Run,
-        hit: &GlossyHit,
+        run: &Run<'_>,
+        hit: &GlossyHit<'_>,
         weight: f64,
-        streams: &mut Streams,
+        streams: &mut Streams<'_>,
         scratch: &mut OutputScratch,
         counts: &mut Counts,
     ) {

@@ -243,7 +243,7 @@ fn flag_of(e: &TransportError) -> Option<&'static str> {
 }
 
 /// The sidecar, statistics still empty.
-fn describe(args: &Args, scene: &Scene, plan: &Plan, threads: usize) -> Result<Sidecar> {
+fn describe(args: &Args, scene: &Scene, plan: &Plan<'_>, threads: usize) -> Result<Sidecar> {
     Ok(Sidecar {
         basis: Some(plan.spec().basis),
         rows: Some(plan.row_meaning()),

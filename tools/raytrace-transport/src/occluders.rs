@@ -360,7 +360,8 @@ impl BoundsTree {
         let (x, m, o) = (x.as_dvec3(), m.as_dvec3(), origin.as_dvec3());
         let h = m.dot(o - x);
         let slack = (o - x).length();
-        if !(h > 0.0) {
+        // A NaN height (degenerate input) is treated like a non-positive one.
+        if h.is_nan() || h <= 0.0 {
             return Occluders::Everywhere;
         }
         let limit = 0.5 * h;

@@ -40,7 +40,7 @@ pub struct Parameters {
 
 impl Parameters {
     /// The parameters of `plan` (made for `scene`) run on `threads` threads.
-    pub fn new(plan: &Plan, scene: &Scene, threads: usize) -> Parameters {
+    pub fn new(plan: &Plan<'_>, scene: &Scene, threads: usize) -> Parameters {
         let spec = plan.spec();
         let texel = plan.texel_strata();
         let pixels = match (spec.rows, plan.pixel_strata()) {

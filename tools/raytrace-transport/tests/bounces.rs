@@ -12,14 +12,10 @@ use trace::SceneAccel;
 
 /// A UV sphere of radius 1 at `centre` (rings × segments quads), normals outward or inward
 /// (winding to match), leaving out the rings above polar angle `hole` from +Y.
-fn sphere(
-    centre: Vec3,
-    rings: usize,
-    segments: usize,
-    inward: bool,
-    hole: f32,
-    albedo: [f32; 3],
-) -> (Vec<Vec3>, Vec<Vec3>, Vec<[f32; 3]>, Vec<[u32; 3]>) {
+/// Positions, normals, per-vertex albedo and triangles of one generated mesh.
+type MeshPart = (Vec<Vec3>, Vec<Vec3>, Vec<[f32; 3]>, Vec<[u32; 3]>);
+
+fn sphere(centre: Vec3, rings: usize, segments: usize, inward: bool, hole: f32, albedo: [f32; 3]) -> MeshPart {
     let (mut p, mut n, mut t) = (Vec::new(), Vec::new(), Vec::new());
     let first_ring = (hole / std::f32::consts::PI * rings as f32).round() as usize;
     for i in first_ring..=rings {
@@ -55,7 +51,7 @@ fn sphere(
     (p, n, albedo, t)
 }
 
-fn scene_of(parts: Vec<(Vec<Vec3>, Vec<Vec3>, Vec<[f32; 3]>, Vec<[u32; 3]>)>) -> Scene {
+fn scene_of(parts: Vec<MeshPart>) -> Scene {
     let (mut p, mut n, mut a, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (pp, nn, aa, tt) in parts {
         let base = p.len() as u32;

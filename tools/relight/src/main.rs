@@ -315,7 +315,7 @@ fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, Scen
     let camera = scene
         .cameras
         .get(args.camera)
-        .ok_or(relight::RelightError::NoCamera { index: args.camera, count: scene.cameras.len() })
+        .ok_or(RelightError::NoCamera { index: args.camera, count: scene.cameras.len() })
         .flagged(flag_of)?;
     let (width, height) = args.size.for_camera(camera);
     let accel = trace::SceneAccel::build(&scene);

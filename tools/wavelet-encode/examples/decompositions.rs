@@ -12,6 +12,9 @@ use formats::envmap::LatLongMap;
 use formats::haar::{forward_cube, forward_cube_standard, inverse_cube, inverse_cube_standard, HaarScratch};
 use std::path::PathBuf;
 
+/// A forward or inverse Haar transform of one face.
+type Transform = Box<dyn Fn(&[f64], &mut [f64], &mut HaarScratch<f64>)>;
+
 fn top_k(coeffs: &[f64], k: usize) -> Vec<f64> {
     let mut order: Vec<usize> = (0..coeffs.len()).collect();
     order.sort_by(|&a, &b| coeffs[b].abs().total_cmp(&coeffs[a].abs()).then(a.cmp(&b)));
@@ -28,12 +31,8 @@ fn main() -> anyhow::Result<()> {
     let t = formats::npy::read_matrix(&args[0])?;
     let r = (t.cols / 6).isqrt();
     let mut scratch = HaarScratch::<f64>::new();
-    let transforms: [(
-        &str,
-        Box<dyn Fn(&[f64], &mut [f64], &mut HaarScratch<f64>)>,
-        Box<dyn Fn(&[f64], &mut [f64], &mut HaarScratch<f64>)>,
-    ); 2] = [
-        ("non-standard", Box::new(|x, y, s| forward_cube(x, y, s)), Box::new(|x, y, s| inverse_cube(x, y, s))),
+    let transforms: [(&str, Transform, Transform); 2] = [
+        ("non-standard", Box::new(forward_cube), Box::new(inverse_cube)),
         ("standard", Box::new(|x, y, _| forward_cube_standard(x, y)), Box::new(|x, y, _| inverse_cube_standard(x, y))),
     ];
     println!("what,input,decomposition,k_or_percent,relative_error");

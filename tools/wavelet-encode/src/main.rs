@@ -198,7 +198,7 @@ fn input_resolution(input: &Path, side: Option<&Sidecar>, rows: usize, cols: usi
     }
     let resolution = (cols / 6).isqrt();
     let basis = Basis::Cube { resolution };
-    if cols % 6 != 0 || 6 * resolution * resolution != cols || basis.validate().is_err() {
+    if !cols.is_multiple_of(6) || 6 * resolution * resolution != cols || basis.validate().is_err() {
         bail!("{name}: {cols} columns are not a cube map (6·R², R a power of two ≥ 4)");
     }
     Ok(resolution)
