@@ -23,7 +23,7 @@ use relume_e2e::*;
 use std::path::{Path, PathBuf};
 
 const RES: &str = "64";
-/// Per frame: the two test lights (world metres, DESIGN.md conventions).
+/// Per frame: the two test lights (world metres, the conventions of docs/CONVENTIONS.md).
 const LIGHTS: &str = r#"[
  [{"type": "point", "name": "test-point", "position": [0.17, 0.33, 0.41], "intensity": 0.4}],
  [{"type": "spot", "name": "test-spot", "position": [0.40, 0.50, 0.20], "direction": [-0.15, -0.5, 0.2],

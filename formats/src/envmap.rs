@@ -190,7 +190,7 @@ mod tests {
 
     #[test]
     fn design_worked_examples_both_ways() {
-        // DESIGN.md: +Y ↔ v=0; −Y ↔ v=1; −Z ↔ u=0, v=½; +X ↔ u=¼; +Z ↔ u=½; −X ↔ u=¾.
+        // docs/CONVENTIONS.md (lat-long maps): +Y ↔ v=0; −Y ↔ v=1; −Z ↔ u=0, v=½; +X ↔ u=¼; +Z ↔ u=½; −X ↔ u=¾.
         let cases = [(0.0, 0.5, DVec3::NEG_Z), (0.25, 0.5, DVec3::X), (0.5, 0.5, DVec3::Z), (0.75, 0.5, DVec3::NEG_X)];
         for (u, v, d) in cases {
             assert!(close(LatLongMap::direction(u, v), d, 1e-12), "({u},{v})");

@@ -2,7 +2,7 @@
 //! implementation every stage uses (DTIT's gather and view samples, relight, mc-render's
 //! next-event estimation).
 //!
-//! Conventions (DESIGN.md, "Punctual lights"): `intensity × color` is the radiant intensity I
+//! Conventions (docs/CONVENTIONS.md, "Scenes and lights"): `intensity × color` is the radiant intensity I
 //! (W/sr in the renderer's units, no photometric factor); a diffuse point of albedo ρ at
 //! distance r, lit at incidence θ (against the interpolated shading normal, as the reference
 //! renderer shades), leaves with radiance ρ/π · I · cos θ / r², times the spot factor. A spot

@@ -130,7 +130,7 @@ impl GBuffer {
     }
 
     /// The image: per pixel, the mean over its samples of the interpolated vertex radiance or
-    /// the radiance of `env` rotated by `rotation_deg` about +Y (DESIGN.md: the texel at u then
+    /// the radiance of `env` rotated by `rotation_deg` about +Y (docs/CONVENTIONS.md: the texel at u then
     /// lights from u − α/2π, so the rotated map at u is the unrotated one at u + α/2π; looked
     /// up exactly, without resampling the map).
     pub fn resolve(&self, vertex_radiance: &[[f32; 3]], env: &LatLongMap, rotation_deg: f64) -> RgbImage {
