@@ -9,8 +9,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Workspace packages → their workspace-internal dependencies (normal ones: what ships).
-fn workspace_graph() -> (BTreeMap<String, BTreeSet<String>>, BTreeMap<String, PathBuf>) {
+/// Workspace packages → their workspace-internal dependencies: the normal ones (what ships)
+/// or, with `dev`, also those of tests, examples and benches.
+fn workspace_graph_of(dev: bool) -> (BTreeMap<String, BTreeSet<String>>, BTreeMap<String, PathBuf>) {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let out = Command::new(cargo)
         .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
@@ -31,7 +32,7 @@ fn workspace_graph() -> (BTreeMap<String, BTreeSet<String>>, BTreeMap<String, Pa
             .as_array()
             .unwrap()
             .iter()
-            .filter(|d| d["kind"].is_null()) // normal dependencies, not dev or build
+            .filter(|d| dev || d["kind"].is_null())
             .map(|d| d["name"].as_str().unwrap().to_owned())
             .filter(|d| names.contains(d))
             .collect();
@@ -40,19 +41,24 @@ fn workspace_graph() -> (BTreeMap<String, BTreeSet<String>>, BTreeMap<String, Pa
     (graph, dirs)
 }
 
+fn workspace_graph() -> (BTreeMap<String, BTreeSet<String>>, BTreeMap<String, PathBuf>) {
+    workspace_graph_of(false)
+}
+
 fn is_tool(dirs: &BTreeMap<String, PathBuf>, package: &str) -> bool {
     dirs[package].parent().is_some_and(|p| p.ends_with("tools"))
 }
 
 #[test]
 fn no_tool_crate_depends_on_another_tool_crate() {
-    let (graph, dirs) = workspace_graph();
+    // Not even for a test or an example: what two tools share is a library.
+    let (graph, dirs) = workspace_graph_of(true);
     let tools: Vec<&String> = graph.keys().filter(|p| is_tool(&dirs, p)).collect();
     assert!(tools.len() >= 8, "expected the eight tools under tools/, found {tools:?}");
     let mut bad = Vec::new();
     for (package, deps) in &graph {
         for dep in deps {
-            if is_tool(&dirs, dep) && package != "relume-e2e" {
+            if is_tool(&dirs, dep) {
                 bad.push(format!("{package} → {dep}"));
             }
         }
@@ -70,6 +76,7 @@ fn libraries_depend_only_downwards() {
         ("relume-trace", &["relume-rng", "relume-formats"]),
         ("relume-models", &["relume-rng", "relume-formats", "relume-trace"]),
         ("relume-cli", &["relume-formats"]),
+        ("relume-compare", &["relume-formats"]),
     ];
     for (library, may) in allowed {
         let deps = graph.get(*library).unwrap_or_else(|| panic!("workspace has no package {library}"));

@@ -129,7 +129,7 @@ pub fn exists(p: &Path) -> bool {
 pub fn write_difference(a: &Path, b: &Path, out: &Path) {
     let read = |p: &Path| formats::image::read_rgb(p).unwrap_or_else(|e| panic!("{e}"));
     let (a_img, b_img) = (read(a), read(b));
-    let (b_img, _) = img_compare::match_resolution(&a_img, &b_img, None)
+    let (b_img, _) = compare::match_resolution(&a_img, &b_img, None)
         .unwrap_or_else(|e| panic!("{} − {}: {e}", a.display(), b.display()));
     let mut diff = a_img.clone();
     for (d, q) in diff.pixels.iter_mut().zip(&b_img.pixels) {
@@ -148,14 +148,13 @@ pub fn write_difference(a: &Path, b: &Path, out: &Path) {
 pub fn compare_blocks(test: &Path, reference: &Path, mask: &Path, block: usize) -> Compared {
     let read = |p: &Path| formats::image::read_rgb(p).unwrap_or_else(|e| panic!("{e}"));
     let (test_img, mask_img) = (read(test), read(mask));
-    let (ref_img, mask_img) = img_compare::match_resolution(&test_img, &read(reference), Some(&mask_img))
+    let (ref_img, mask_img) = compare::match_resolution(&test_img, &read(reference), Some(&mask_img))
         .unwrap_or_else(|e| panic!("{} vs {}: {e}", test.display(), reference.display()));
     let mask_img = mask_img.unwrap();
-    let reduce =
-        |img: &formats::image::RgbImage| img_compare::downsample_box(&img_compare::apply_mask(img, &mask_img), block);
+    let reduce = |img: &formats::image::RgbImage| compare::downsample_box(&compare::apply_mask(img, &mask_img), block);
     // The reduced mask is each block's covered fraction; compare keeps blocks where it is ≥ ½.
-    let coverage = img_compare::downsample_box(&mask_img, block);
-    let c = img_compare::compare(&reduce(&test_img), &reduce(&ref_img), Some(&coverage))
+    let coverage = compare::downsample_box(&mask_img, block);
+    let c = compare::compare(&reduce(&test_img), &reduce(&ref_img), Some(&coverage))
         .unwrap_or_else(|e| panic!("{} vs {}: {e}", test.display(), reference.display()));
     Compared { rel_rmse: c.rel_rmse, mean_ratio: c.mean_ratio }
 }

@@ -6,7 +6,7 @@
 //! `keep,nnz,bytes,shadow_rays,shadow_ms,transform_ms,matvec_ms,wall_ms,cpu_ms,total_rel_rmse,
 //! indirect_rel_rmse,direct_rel_rmse` (timings per frame, mean over FRAMES frames; cpu_ms is
 //! process CPU time per frame from /proc/self/stat, which a busy machine does not inflate the
-//! way it does wall time; errors by `img_compare::compare` inside MASK against REF_FULL,
+//! way it does wall time; errors by `compare::compare` inside MASK against REF_FULL,
 //! REF_FULL − REF_DIRECT and REF_DIRECT, or empty without references).
 //!
 //! `dtit_sweep SCENE DTIT.npz OUTDIR K1,K2,... [THREADS] [FRAMES] [REF_DIRECT REF_FULL MASK]`
@@ -72,7 +72,7 @@ fn main() -> Result<(), Error> {
             let errors = match &references {
                 Some((direct, full, indirect, mask)) => {
                     let rel = |test, reference| -> Result<String, Error> {
-                        Ok(format!("{:.5}", img_compare::compare(test, reference, Some(mask))?.rel_rmse))
+                        Ok(format!("{:.5}", compare::compare(test, reference, Some(mask))?.rel_rmse))
                     };
                     format!("{},{},{}", rel(&frame.total, full)?, rel(&frame.indirect, indirect)?, rel(&frame.direct, direct)?)
                 }

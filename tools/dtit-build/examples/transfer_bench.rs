@@ -128,8 +128,8 @@ fn main() -> Result<(), Error> {
                         .zip(&indirect)
                         .map(|(d, i)| [d[0] + i[0], d[1] + i[1], d[2] + i[2]])
                         .collect();
-                    let t = img_compare::compare(&image(total), full, Some(mask))?.rel_rmse;
-                    let i = img_compare::compare(&image(indirect.clone()), indirect_ref, Some(mask))?.rel_rmse;
+                    let t = compare::compare(&image(total), full, Some(mask))?.rel_rmse;
+                    let i = compare::compare(&image(indirect.clone()), indirect_ref, Some(mask))?.rel_rmse;
                     format!("{t:.5},{i:.5}")
                 }
                 None => ",".into(),

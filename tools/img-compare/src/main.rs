@@ -63,18 +63,18 @@ fn run(args: &Args) -> Result<Status> {
 fn compare(args: &Args) -> Result<Status> {
     let mut test = read_rgb(&args.test)?;
     if let Some(minus) = &args.test_minus {
-        test = img_compare::difference(&test, &read_rgb(minus)?)
+        test = compare::difference(&test, &read_rgb(minus)?)
             .with_context(|| format!("{} − {}", args.test.display(), minus.display()))?;
     }
     let mut reference = read_rgb(&args.reference)?;
     if let Some(minus) = &args.minus {
-        reference = img_compare::difference(&reference, &read_rgb(minus)?)
+        reference = compare::difference(&reference, &read_rgb(minus)?)
             .with_context(|| format!("{} − {}", args.reference.display(), minus.display()))?;
     }
     let mask = args.mask.as_deref().map(read_rgb).transpose()?;
-    let (reference, mask) = img_compare::match_resolution(&test, &reference, mask.as_ref())
+    let (reference, mask) = compare::match_resolution(&test, &reference, mask.as_ref())
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
-    let c = img_compare::compare(&test, &reference, mask.as_ref())
+    let c = compare::compare(&test, &reference, mask.as_ref())
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
     writeln!(
         std::io::stdout(),
@@ -91,11 +91,11 @@ fn compare(args: &Args) -> Result<Status> {
         formats::atomic::write_atomic(j, serde_json::to_string_pretty(&c)?.as_bytes())?;
     }
     if let Some(figure) = &args.side_by_side {
-        formats::image::write_png(figure, &img_compare::side_by_side(&test, &reference)?, args.exposure)?;
+        formats::image::write_png(figure, &compare::side_by_side(&test, &reference)?, args.exposure)?;
     }
     if let Some(prefix) = &args.write_masked {
         let (t, r) = match &mask {
-            Some(m) => (img_compare::apply_mask(&test, m), img_compare::apply_mask(&reference, m)),
+            Some(m) => (compare::apply_mask(&test, m), compare::apply_mask(&reference, m)),
             None => (test.clone(), reference.clone()),
         };
         let name = |suffix: &str| {

@@ -1,4 +1,7 @@
-//! # img-compare: how far a render is from its reference
+//! # relume-compare: how far a render is from its reference
+//!
+//! The library behind the `img-compare` tool, the end-to-end tests and the DTIT benches: one
+//! definition of the metric, so that a figure in a test, a bench and a user's shell agree.
 //!
 //! The metric of the reference renders (`assets/README.md`): inside a mask, the relative RMSE
 //! is the RMSE over the mask pixels' RGB values divided by the mean reference value over the
