@@ -82,6 +82,25 @@ impl Tool {
         }
     }
 
+    /// The sidecar of the matrix `input` (`rows × cols`) when it has one; when not, a bare one,
+    /// with a warning that ends in `unknown` (what the tool cannot know without it).
+    pub fn input_sidecar(
+        &self,
+        input: &std::path::Path,
+        rows: usize,
+        cols: usize,
+        quiet: bool,
+        unknown: &str,
+    ) -> anyhow::Result<formats::sidecar::Sidecar> {
+        Ok(match formats::sidecar::read_for_matrix(input, rows, cols)? {
+            Some(sc) => sc,
+            None => {
+                self.warn(quiet, format_args!("{} has no sidecar; {unknown}", input.display()));
+                formats::sidecar::Sidecar::bare_matrix(rows, cols)
+            }
+        })
+    }
+
     /// A sidecar of kind `kind` made by this run: the command line and `created_by` filled in,
     /// everything else empty (one grey channel, no basis, rows, scene or shape), to complete
     /// with struct-update syntax.

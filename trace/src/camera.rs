@@ -54,6 +54,30 @@ impl PixelStrata {
     }
 }
 
+/// Why a view of n × n jittered samples per pixel cannot be traced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SquareViewError {
+    /// The image has no pixels (a width or height of 0).
+    EmptyImage,
+    /// The samples per pixel are not a square number n² ≥ 1.
+    NotSquare,
+}
+
+impl PixelStrata {
+    /// The n × n strata of a `width × height` view with `samples_per_pixel` = n² samples per
+    /// pixel (relight's G-buffer and DTIT's view samples check their arguments alike).
+    pub fn square_view(width: usize, height: usize, samples_per_pixel: usize) -> Result<PixelStrata, SquareViewError> {
+        if width == 0 || height == 0 {
+            return Err(SquareViewError::EmptyImage);
+        }
+        let strata = samples_per_pixel.isqrt();
+        if samples_per_pixel == 0 || strata * strata != samples_per_pixel {
+            return Err(SquareViewError::NotSquare);
+        }
+        Ok(PixelStrata::Square(strata))
+    }
+}
+
 /// What a camera ray meets first.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PrimaryHit {

@@ -9,7 +9,7 @@
 use super::samples::SurfaceLocation;
 use crate::error::{ModelError as DtitError, Result};
 use formats::scene::{Camera, Scene};
-use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
+use trace::camera::{CameraRays, PixelStrata, PrimaryHit, SquareViewError};
 use trace::SceneAccel;
 
 /// The camera's view samples: `width × height` pixels (row-major, row 0 at the top), each with
@@ -45,17 +45,16 @@ pub fn trace_view(
     samples_per_pixel: usize,
     seed: u64,
 ) -> Result<ViewSamples> {
-    if width == 0 || height == 0 {
-        return Err(DtitError::Parameter(format!("image size {width}x{height}: width and height must be at least 1")));
-    }
-    let strata = samples_per_pixel.isqrt();
-    if samples_per_pixel == 0 || strata * strata != samples_per_pixel {
-        return Err(DtitError::Parameter(format!(
-            "{samples_per_pixel} pixel samples: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
-        )));
-    }
+    let strata = PixelStrata::square_view(width, height, samples_per_pixel).map_err(|e| {
+        DtitError::Parameter(match e {
+            SquareViewError::EmptyImage => format!("image size {width}x{height}: width and height must be at least 1"),
+            SquareViewError::NotSquare => format!(
+                "{samples_per_pixel} pixel samples: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
+            ),
+        })
+    })?;
     let rays = CameraRays::new(camera, width, height);
-    let locations = rays.trace_pixels(scene, accel, PixelStrata::Square(strata), seed, |_, hit| match hit {
+    let locations = rays.trace_pixels(scene, accel, strata, seed, |_, hit| match hit {
         PrimaryHit::Front(seen) => Some(SurfaceLocation::from_hit(&seen.hit)),
         // The back of a one-sided surface is black: nothing to light there.
         PrimaryHit::Back(_) | PrimaryHit::Escaped => None,

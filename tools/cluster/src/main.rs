@@ -9,7 +9,6 @@ use cluster::{
 };
 use formats::npy::{self, NpyArray};
 use formats::sidecar::{self, Sidecar, SidecarKind};
-use std::path::Path;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -77,17 +76,6 @@ fn main() -> ExitCode {
     TOOL.main(|| run(&args))
 }
 
-/// The input's sidecar when it has one; a bare one (with a warning) when not.
-fn input_sidecar(input: &Path, rows: usize, cols: usize, quiet: bool) -> Result<Sidecar> {
-    Ok(match sidecar::read_for_matrix(input, rows, cols)? {
-        Some(sc) => sc,
-        None => {
-            TOOL.warn(quiet, format_args!("{} has no sidecar; basis, rows and scene are unknown", input.display()));
-            Sidecar::bare_matrix(rows, cols)
-        }
-    })
-}
-
 /// The flag that set the value a clustering error is about.
 fn flag_of(e: &ClusterError) -> Option<&'static str> {
     match e {
@@ -102,7 +90,13 @@ fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     cli::output::refuse_stdout(&args.output, "labels, centroids and report are files")?;
     let matrix = npy::read_matrix(&args.input)?;
-    let source = input_sidecar(&args.input, matrix.rows, matrix.cols, args.common.quiet)?;
+    let source = TOOL.input_sidecar(
+        &args.input,
+        matrix.rows,
+        matrix.cols,
+        args.common.quiet,
+        "basis, rows and scene are unknown",
+    )?;
     let points = Points::from_matrix(&matrix).with_context(|| args.input.display().to_string())?;
     let read_s = start.elapsed().as_secs_f64();
 

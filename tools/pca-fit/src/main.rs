@@ -61,20 +61,6 @@ fn main() -> ExitCode {
     TOOL.main(|| run(&args))
 }
 
-/// The input's sidecar when it has one; a bare one (with a warning) when not.
-fn input_sidecar(input: &Path, rows: usize, cols: usize, quiet: bool) -> Result<Sidecar> {
-    Ok(match sidecar::read_for_matrix(input, rows, cols)? {
-        Some(sc) => sc,
-        None => {
-            TOOL.warn(
-                quiet,
-                format_args!("{} has no sidecar; assuming 1 channel, basis and scene unknown", input.display()),
-            );
-            Sidecar::bare_matrix(rows, cols)
-        }
-    })
-}
-
 /// The flag that set the value a fit error is about.
 fn flag_of(e: &PcaError) -> Option<&'static str> {
     match e {
@@ -117,7 +103,13 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let matrix = npy::read_matrix(&args.input)?;
-    let source = input_sidecar(&args.input, matrix.rows, matrix.cols, args.common.quiet)?;
+    let source = TOOL.input_sidecar(
+        &args.input,
+        matrix.rows,
+        matrix.cols,
+        args.common.quiet,
+        "assuming 1 channel, basis and scene unknown",
+    )?;
     let labels = args.labels.as_deref().map(|p| read_labels(p, matrix.rows, &source)).transpose()?;
     let read_s = start.elapsed().as_secs_f64();
 

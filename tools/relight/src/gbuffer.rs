@@ -16,7 +16,7 @@ use formats::image::RgbImage;
 use formats::scene::{Camera, Scene};
 use glam::Vec3;
 use rayon::prelude::*;
-use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
+use trace::camera::{CameraRays, PixelStrata, PrimaryHit, SquareViewError};
 use trace::SceneAccel;
 
 /// What one camera sample sees.
@@ -83,15 +83,12 @@ impl GBuffer {
         samples_per_pixel: usize,
         seed: u64,
     ) -> Result<GBuffer> {
-        if width == 0 || height == 0 {
-            return Err(RelightError::ImageSize { width, height, why: "must not be empty".into() });
-        }
-        let strata = samples_per_pixel.isqrt();
-        if samples_per_pixel == 0 || strata * strata != samples_per_pixel {
-            return Err(RelightError::PixelSamples(samples_per_pixel));
-        }
+        let strata = PixelStrata::square_view(width, height, samples_per_pixel).map_err(|e| match e {
+            SquareViewError::EmptyImage => RelightError::ImageSize { width, height, why: "must not be empty".into() },
+            SquareViewError::NotSquare => RelightError::PixelSamples(samples_per_pixel),
+        })?;
         let rays = CameraRays::new(camera, width, height);
-        let samples = rays.trace_pixels(scene, accel, PixelStrata::Square(strata), seed, |direction, hit| match hit {
+        let samples = rays.trace_pixels(scene, accel, strata, seed, |direction, hit| match hit {
             PrimaryHit::Front(seen) => PrimarySample::Surface {
                 vertices: scene.triangles[seen.hit.triangle as usize],
                 weights: [1.0 - seen.hit.b1 - seen.hit.b2, seen.hit.b1, seen.hit.b2],
