@@ -14,7 +14,7 @@
 pub mod model;
 pub mod relight;
 
-pub use model::{ClusterError, Mode, PcaModel};
+pub use model::{ClusterError, Mode, PcaArchive, PcaModel};
 pub use relight::ProjectedLighting;
 
 use crate::error::{ModelError, Result};

@@ -2,35 +2,34 @@
 //! basis rows, and per-row coefficients. Global SVD and PCA are the case K = 1 (SVD with a zero
 //! mean). The file is [`formats::schema::pca`]'s `.npz`.
 
-pub use formats::schema::pca::Mode;
+pub use formats::schema::pca::{Mode, PcaArchive};
 
 use crate::error::Result;
 use formats::npy::DenseMatrix;
-use formats::schema::pca::PcaArchive;
 use rayon::prelude::*;
-use std::borrow::Cow;
 use std::path::Path;
 
 /// Rows per parallel block in reconstructions and error sums (fixed, so sums are reproducible).
 const BLOCK_ROWS: usize = 1024;
 
+/// A PCA model in memory: the members of its archive ([`PcaArchive`], the on-disk schema that
+/// formats owns, with their layout and meaning), owned, and what can be computed from them.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PcaModel {
-    pub mode: Mode,
-    pub channels: usize,
-    pub rows: usize,
-    pub cols: usize,
-    pub clusters: usize,
-    /// R, the width of `coefficients` and the depth of `bases`.
-    pub max_rank: usize,
-    pub labels: Vec<u32>,
-    pub ranks: Vec<usize>,
-    /// `clusters × cols`.
-    pub means: Vec<f32>,
-    /// `clusters × max_rank × cols`.
-    pub bases: Vec<f32>,
-    /// `rows × max_rank`.
-    pub coefficients: Vec<f32>,
+pub struct PcaModel(PcaArchive<'static>);
+
+impl From<PcaArchive<'static>> for PcaModel {
+    fn from(archive: PcaArchive<'static>) -> PcaModel {
+        PcaModel(archive)
+    }
+}
+
+/// The members are the archive's: `model.means`, `model.max_rank` and so on.
+impl std::ops::Deref for PcaModel {
+    type Target = PcaArchive<'static>;
+
+    fn deref(&self) -> &PcaArchive<'static> {
+        &self.0
+    }
 }
 
 /// Squared reconstruction error and squared norm of one cluster's rows.
@@ -139,37 +138,11 @@ impl PcaModel {
 
     /// Writes the model's `.npz` ([`formats::schema::pca`]) atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let archive = PcaArchive {
-            mode: self.mode,
-            channels: self.channels,
-            rows: self.rows,
-            cols: self.cols,
-            clusters: self.clusters,
-            max_rank: self.max_rank,
-            labels: Cow::Borrowed(&self.labels),
-            ranks: Cow::Borrowed(&self.ranks),
-            means: Cow::Borrowed(&self.means),
-            bases: Cow::Borrowed(&self.bases),
-            coefficients: Cow::Borrowed(&self.coefficients),
-        };
-        Ok(archive.write(path)?)
+        Ok(self.0.write(path)?)
     }
 
     /// Reads and validates a model written by [`PcaModel::write`] (or by numpy in that layout).
     pub fn read(path: &Path) -> Result<PcaModel> {
-        let a = PcaArchive::read(path)?;
-        Ok(PcaModel {
-            mode: a.mode,
-            channels: a.channels,
-            rows: a.rows,
-            cols: a.cols,
-            clusters: a.clusters,
-            max_rank: a.max_rank,
-            labels: a.labels.into_owned(),
-            ranks: a.ranks.into_owned(),
-            means: a.means.into_owned(),
-            bases: a.bases.into_owned(),
-            coefficients: a.coefficients.into_owned(),
-        })
+        Ok(PcaModel(PcaArchive::read(path)?))
     }
 }

@@ -14,7 +14,7 @@ use crate::PcaError;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use formats::npy::DenseMatrix;
-use models::pca::{Mode, PcaModel};
+use models::pca::{Mode, PcaArchive, PcaModel};
 use rayon::prelude::*;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -260,17 +260,17 @@ fn assemble(
             }
         }
     }
-    PcaModel {
+    PcaModel::from(PcaArchive {
         mode: cfg.mode,
         channels: cfg.channels,
         rows,
         cols,
         clusters,
         max_rank,
-        labels,
-        ranks,
-        means,
-        bases,
-        coefficients,
-    }
+        labels: labels.into(),
+        ranks: ranks.into(),
+        means: means.into(),
+        bases: bases.into(),
+        coefficients: coefficients.into(),
+    })
 }

@@ -199,7 +199,7 @@ fn duplicate_zero_and_small_clusters() {
     let zero = DenseMatrix::zeros(6, 4);
     for mode in [Mode::Svd, Mode::Pca] {
         let m = fit(&zero, None, &config(mode, 2)).unwrap().model;
-        assert_eq!((m.ranks.clone(), m.reconstruct_dense()), (vec![0], zero.clone()));
+        assert_eq!((m.ranks.to_vec(), m.reconstruct_dense()), (vec![0], zero.clone()));
     }
 }
 

@@ -271,19 +271,19 @@ fn compressed_fixtures(dir: &Path) -> (PathBuf, PathBuf, PathBuf, PathBuf, PathB
     bases[max_rank * cols..].fill(0.0);
     let coefficients: Vec<f32> =
         (0..8 * max_rank).map(|i| if labels[i / max_rank] == 0 { (i % 3) as f32 * 0.5 } else { 0.0 }).collect();
-    let model = models::PcaModel {
+    let model = models::PcaModel::from(models::pca::PcaArchive {
         mode: models::pca::Mode::Cpca,
         channels: 1,
         rows: 8,
         cols,
         clusters,
         max_rank,
-        labels,
-        ranks,
-        means,
-        bases,
-        coefficients,
-    };
+        labels: labels.into(),
+        ranks: ranks.into(),
+        means: means.into(),
+        bases: bases.into(),
+        coefficients: coefficients.into(),
+    });
     let pca = dir.join("pca.npz");
     model.write(&pca).unwrap();
     sidecar::write(&sidecar::sidecar_path(&pca), &Sidecar { kind: SidecarKind::PcaModel, ..dense_sidecar.clone() })

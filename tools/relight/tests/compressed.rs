@@ -179,19 +179,19 @@ fn pca_model(outputs: usize, channels: usize, cols: usize) -> models::PcaModel {
     for (i, &l) in labels.iter().enumerate() {
         coefficients[i * max_rank + ranks[l as usize]..(i + 1) * max_rank].fill(0.0);
     }
-    models::PcaModel {
+    models::PcaModel::from(models::pca::PcaArchive {
         mode: models::pca::Mode::Cpca,
         channels,
         rows,
         cols,
         clusters,
         max_rank,
-        labels,
-        ranks,
-        means,
-        bases,
-        coefficients,
-    }
+        labels: labels.into(),
+        ranks: ranks.into(),
+        means: means.into(),
+        bases: bases.into(),
+        coefficients: coefficients.into(),
+    })
 }
 
 #[test]
