@@ -16,6 +16,15 @@ pub enum CliError {
     /// An output whose directory does not exist: refused before the work, not after it.
     #[error("{path}: output directory {dir} does not exist")]
     NoOutputDir { path: PathBuf, dir: PathBuf },
+    /// An output that is one of the run's inputs (same path, or the same file by device and
+    /// inode): writing it would destroy the input.
+    #[error(
+        "{output}: this output is the input {input} (writing it would destroy the input): choose another output name"
+    )]
+    OutputIsInput { output: PathBuf, input: PathBuf },
+    /// Two outputs of one run that name the same file: the second would replace the first.
+    #[error("{second}: this output is also {first}, another output of the same run: give them different names")]
+    OutputTwice { first: PathBuf, second: PathBuf },
     #[error("starting worker threads: {0}")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),
     /// A parameter struct that does not serialise to a JSON object (a programming error).

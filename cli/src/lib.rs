@@ -44,5 +44,6 @@ pub use args::{CommonArgs, ImageSize, StreamOutput};
 pub use error::CliError;
 pub use exit::{Status, Tool};
 pub use flags::{FlagContext, NotApplicable};
+pub use output::RunFiles;
 pub use progress::Progress;
 pub use size::image_size;

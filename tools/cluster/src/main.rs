@@ -89,6 +89,16 @@ fn flag_of(e: &ClusterError) -> Option<&'static str> {
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     cli::output::refuse_stdout(&args.output, "labels, centroids and report are files")?;
+    let labels_sidecar = sidecar::sidecar_path(&args.output);
+    let centroids = cli::output::beside(&args.output, ".npy", ".centroids.npy");
+    cli::RunFiles::new()
+        .input_with_sidecar(&args.input)
+        .output(&args.output)
+        .output(&labels_sidecar)
+        .output(&centroids)
+        .output(sidecar::sidecar_path(&centroids))
+        .output(cli::output::beside(&args.output, ".npy", ".report.json"))
+        .check()?;
     let matrix = npy::read_matrix(&args.input)?;
     let source = TOOL.input_sidecar(
         &args.input,

@@ -56,6 +56,14 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<Status> {
+    let mut files = cli::RunFiles::new().input(&args.test).input(&args.reference);
+    for input in args.minus.iter().chain(&args.test_minus).chain(&args.mask) {
+        files = files.input(input);
+    }
+    for output in args.json.iter().chain(&args.side_by_side) {
+        files = files.output(output);
+    }
+    files.check()?;
     let pool = args.common.thread_pool()?;
     pool.install(|| compare(args))
 }

@@ -86,6 +86,15 @@ fn run(cli: &Cli) -> Result<()> {
     for out in std::iter::once(&cli.output).chain(cli.png.as_ref()) {
         cli::output::check_dir(out)?;
     }
+    let mut files = ::cli::RunFiles::new().input(&cli.scene);
+    for input in cli.env.iter().chain(&cli.lights) {
+        files = files.input(input);
+    }
+    let mut files = files.output(&cli.output).output(sidecar::sidecar_path(&cli.output));
+    if let Some(png) = &cli.png {
+        files = files.output(png);
+    }
+    files.check()?;
 
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
     let (width, height) = cli.size.for_scene_camera(&scene, cli.camera)?;

@@ -102,6 +102,15 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
 
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
+    let mut files = cli::RunFiles::new().input_with_sidecar(&args.input);
+    if let Some(labels) = &args.labels {
+        files = files.input_with_sidecar(labels);
+    }
+    files
+        .output(&args.output)
+        .output(sidecar::sidecar_path(&args.output))
+        .output(cli::output::beside(&args.output, ".npz", ".report.json"))
+        .check()?;
     let matrix = npy::read_matrix(&args.input)?;
     let source = TOOL.input_sidecar(
         &args.input,

@@ -179,6 +179,17 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         anyhow::bail!("reading the model from stdin (`-`) needs its sidecar: --sidecar FILE");
     }
     let sidecar_path = args.sidecar.clone().unwrap_or_else(|| sidecar::sidecar_path(&args.model));
+    // The DTIT outputs beside OUT.exr (OUT.direct.exr, ...) are checked against these inputs by
+    // name in dtit_cli; here every file the command line names.
+    let mut files = cli::RunFiles::new().input(&args.model).input(&sidecar_path);
+    for input in args.env.iter().chain(&args.lights).chain(&args.scene) {
+        files = files.input(input);
+    }
+    let mut files = files.output(&args.output).output(sidecar::sidecar_path(&args.output));
+    for output in args.png.iter().chain(&args.timings) {
+        files = files.output(output);
+    }
+    files.check()?;
     let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
     let kind =
         ModelKind::from_sidecar(&model_sidecar).with_context(|| format!("model sidecar {}", sidecar_path.display()))?;

@@ -119,6 +119,14 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     cli::output::refuse_stdout(&args.output, "the output is a zip archive (or a small .npy with --env)")?;
+    let mut files = cli::RunFiles::new();
+    for input in args.input.iter().chain(&args.env).chain(&args.lighting) {
+        files = files.input_with_sidecar(input);
+    }
+    if let Some(sidecar) = &args.sidecar {
+        files = files.input(sidecar);
+    }
+    files.output(&args.output).output(sidecar::sidecar_path(&args.output)).check()?;
     let pool = args.common.thread_pool()?;
     let threads = pool.current_num_threads();
     match (&args.env, &args.input) {
