@@ -103,6 +103,36 @@ fn no_tool_writes_over_its_input() {
 }
 
 #[test]
+fn dtit_images_beside_the_output_are_checked_too() {
+    let d = fixtures("overwrite_dtit");
+    for f in ["cornell_box.gltf", "cornell_box.bin", "moving_lights.json"] {
+        std::fs::copy(asset(&format!("cornell/{f}")), d.join(f)).unwrap();
+    }
+    let built = run_raw(cmd("dtit-build").current_dir(&d).args([
+        "cornell_box.gltf",
+        "--gathers",
+        "16",
+        "--keep-top",
+        "4",
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "-o",
+        "m.npz",
+    ]));
+    assert!(built.status.success(), "dtit-build: {}", String::from_utf8_lossy(&built.stderr));
+    // Frame 0's direct image of OUT.exr is OUT.000.direct.exr: here the lights file under that name.
+    std::fs::copy(d.join("moving_lights.json"), d.join("o.000.direct.exr")).unwrap();
+    refused(&d, "relight", &["m.npz", "--lights", "o.000.direct.exr", "-o", "o.exr"], INPUT);
+    // A frame's PNG would replace the model.
+    std::fs::copy(d.join("m.npz"), d.join("f.png")).unwrap();
+    refused(&d, "relight", &["f.png", "-o", "f.exr", "--sidecar", "m.npz.json"], INPUT);
+    // The timings file is one of the images.
+    refused(&d, "relight", &["m.npz", "-o", "t.exr", "--timings", "t.indirect.png"], TWICE);
+}
+
+#[test]
 fn sidecars_and_reports_beside_an_output_are_outputs_too() {
     let d = fixtures("overwrite_beside");
     // pca-fit writes OUT.report.json beside OUT.npz: an input of that name is protected.

@@ -66,6 +66,21 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     };
     let plan = FramePlan::new(sequence, args.frames.map(|n| n as usize)).flagged(flag_of)?;
     let names = OutputNames::new(&args.output, plan.written()).flagged(flag_of)?;
+    // Every image, sidecar and PNG the frames will write, against every file this run reads.
+    let mut files = cli::RunFiles::new().input(&args.model).input(sidecar_path).input(&scene_path);
+    if let Some(lights) = &args.lights {
+        files = files.input(lights);
+    }
+    for k in 0..plan.written() {
+        for component in Component::ALL {
+            let exr = names.path(k, component, "exr");
+            files = files.output(sidecar::sidecar_path(&exr)).output(&exr).output(names.path(k, component, "png"));
+        }
+    }
+    if let Some(timings) = &args.timings {
+        files = files.output(timings);
+    }
+    files.check()?;
 
     let accel = trace::SceneAccel::build(&scene);
     let relighter = model.bind(&scene, &accel).context("binding the model to its scene")?;
