@@ -129,6 +129,10 @@ fn run(args: &Args) -> Result<()> {
             ModeArg::Cpca => Mode::Cpca,
         },
         rank: match (args.rank, args.energy) {
+            // A rank-0 fit is a valid approximation (the mean alone) but never a useful model.
+            (Some(0), _) => {
+                bail!("--rank 0: rank 0 keeps no basis vector (the model would be the mean alone): keep at least 1")
+            }
             (Some(r), _) => RankRule::Fixed(r),
             (None, Some(e)) => RankRule::Energy(e),
             (None, None) => unreachable!("clap requires --rank or --energy"),

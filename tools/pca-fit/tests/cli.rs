@@ -129,3 +129,19 @@ fn help_documents_every_flag() {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
 }
+
+#[test]
+fn rank_zero_is_refused_not_written_as_a_mean_only_model() {
+    let dir = scratch("rank0");
+    let (x, labels) = subspace_union(3, 30, 2, 9, 0.05, &mut Gauss::new(3));
+    let (input, _) = write_input(&dir, &x, &labels);
+    let model_path = dir.join("model.npz");
+    for mode in ["svd", "pca"] {
+        let out =
+            pca_fit(&[input.to_str().unwrap(), "--mode", mode, "--rank", "0", "-o", model_path.to_str().unwrap()]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{mode}: {stderr}");
+        assert!(stderr.contains("--rank") && stderr.contains("rank 0 keeps no basis vector"), "{mode}: {stderr}");
+        assert!(!model_path.exists() && !sidecar::sidecar_path(&model_path).exists(), "{mode}: wrote output");
+    }
+}
