@@ -11,18 +11,10 @@ use crate::error::{DtitError, Result};
 use formats::haar::{forward_face, HaarScratch};
 use formats::sparse::{EnergySearch, KeepRule, Selection, SparseRow};
 
-/// Checks a keep rule for the precompute (in domain terms; the CLI names the flag).
+/// Checks a keep rule for the precompute (the sparse toolkit's own check, in domain terms; the
+/// CLI names the flag).
 pub fn validate_keep(keep: KeepRule) -> Result<()> {
-    keep.validate().map_err(|e| {
-        DtitError::option(
-            "keep",
-            match keep {
-                KeepRule::Top(_) => "keeping the top 0 coefficients keeps nothing: keep at least 1".to_owned(),
-                KeepRule::Energy(f) => format!("energy fraction {f}: must be in (0, 1]"),
-                KeepRule::Threshold(_) => e.to_string(),
-            },
-        )
-    })
+    keep.validate().map_err(|e| DtitError::option("keep", e.to_string()))
 }
 
 /// Per-thread state for compressing rows (no allocation per row).
