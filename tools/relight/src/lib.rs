@@ -4,7 +4,7 @@
 //! outgoing radiance of every output (a scene vertex, or a pixel of a fixed camera). Relighting
 //! is therefore linear: project the environment map into the model's basis once per frame
 //! ([`models::lighting`]), then evaluate every output as a short linear combination of the
-//! lighting coefficients ([`model`]) — precomputed radiance transfer (Sloan, Kautz and Snyder 2002, §4–5;
+//! lighting coefficients ([`models::model`]) — precomputed radiance transfer (Sloan, Kautz and Snyder 2002, §4–5;
 //! Ng, Ramamoorthi and Hanrahan 2003, §3 for the cube-texel basis).
 //!
 //! ```text
@@ -14,8 +14,7 @@
 //!
 //! - [`models`] (the `relume-models` crate): the lighting projections ([`Lighting`], cube
 //!   texel averages, SH or the cube's Haar wavelets) and the model kinds behind one trait
-//!   ([`TransportModel`]), one [`Model`] variant each, chosen by the sidecar's kind; re-exported
-//!   here as [`model`] for the CLI;
+//!   ([`TransportModel`]), one [`Model`] variant each, chosen by the sidecar's kind;
 //! - [`gbuffer`]: for vertex rows, the camera's jittered primary rays cast once; each frame
 //!   interpolates the relit vertex radiance at the hits and looks escaped rays up in the
 //!   rotated map.
@@ -39,14 +38,6 @@ pub mod relighter;
 pub mod timing;
 
 pub use models::{Lighting, Model, ModelError, ModelKind, ModelLayout, TransportModel};
-
-/// The model kinds relight drives, from [`models`].
-pub mod model {
-    pub use models::dense::DenseTransport;
-    pub use models::pca::PcaTransport;
-    pub use models::wavelet::{LightingTerms, TermRule, WaveletTransport};
-    pub use models::{Model, ModelKind, ModelLayout, TransportModel};
-}
 
 pub use error::{RelightError, Result};
 pub use parameters::{DtitImageParameters, ImageParameters};

@@ -11,8 +11,8 @@ use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use models::pca::PcaModel;
+use models::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::gbuffer::GBuffer;
-use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::{
     frame_rotation, ImageParameters, ImageTarget, Model, ModelKind, ModelLayout, RelightError, Relighter, TimingReport,
     TransportModel,

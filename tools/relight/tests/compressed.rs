@@ -9,8 +9,8 @@ use common::*;
 use formats::basis::Basis;
 use formats::envmap::LatLongMap;
 use formats::npy::DenseMatrix;
+use models::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::gbuffer::{GBuffer, PrimarySample};
-use relight::model::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::{ImageTarget, Lighting, Model, ModelError, ModelLayout, Relighter, TransportModel};
 use rng::SplitMix64;
 

@@ -11,8 +11,8 @@ use formats::image::RgbImage;
 use formats::npy::DenseMatrix;
 use formats::scene::{Camera, Scene};
 use glam::{DMat4, DVec3, Vec3};
+use models::DenseTransport;
 use relight::gbuffer::{GBuffer, PrimarySample};
-use relight::model::DenseTransport;
 use relight::{ImageTarget, Model, ModelLayout, Relighter, TransportModel};
 use std::f64::consts::PI;
 
