@@ -15,13 +15,18 @@ use std::time::Instant;
 
 const TOOL: cli::Tool = cli::tool!("cluster");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples (after raytrace-transport's):
+  # k-means++ of the vertex rows into 8 clusters (labels; centroids and report beside)
+  cluster V.npy --k 8 --init kmeans++ -o labels.npy";
+
 /// Cluster the rows of a float32 matrix (a transport matrix) with k-means.
 ///
 /// Writes LABELS.npy (int32, one cluster index per row), LABELS.centroids.npy (float32, K ×
 /// columns) and LABELS.report.json (inertia per iteration, cluster sizes, timings), each data
 /// file with a JSON sidecar that keeps the input's basis, rows, channels and scene.
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version, about, long_about)]
+#[command(name = TOOL.name, version, about, long_about, after_help = EXAMPLES)]
 struct Args {
     /// Input matrix: float32 `.npy`, rows × columns; its sidecar IN.npy.json is used when present.
     input: PathBuf,

@@ -17,6 +17,15 @@ use trace::SceneAccel;
 
 const TOOL: cli::Tool = cli::tool!("dtit-build");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples:
+  # Direct-to-Indirect Transfer of the Cornell box: 256 gathers, 32 pixels wide, 64 terms a row
+  dtit-build assets/cornell/cornell_box.gltf --gathers 256 --width 32 --keep-top 64 -o dtit.npz
+  # relit under the scene's own light (total, .direct and .indirect images), then under a
+  # moving point light and spot: 8 frames, moving.000.exr … moving.007.exr
+  relight dtit.npz -o dtit.exr
+  relight dtit.npz --lights assets/cornell/moving_lights.json --frames 8 -o moving.exr";
+
 /// Precompute a direct-to-indirect transfer model: the matrix that turns direct light at
 /// gather samples on the surfaces into indirect light at the camera's pixels, Haar-compressed
 /// per row, for relighting an interior under moving point and spot lights.
@@ -24,7 +33,7 @@ const TOOL: cli::Tool = cli::tool!("dtit-build");
 /// Writes OUT (a `.npz`: the final-gather matrix in scipy's CSR layout, plus the gather samples,
 /// the view samples and, for --bounces > 1, the gather-to-gather matrix) and OUT.json.
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version, max_term_width = 100)]
+#[command(name = TOOL.name, version, max_term_width = 100, after_help = EXAMPLES)]
 #[command(group(ArgGroup::new("keep").required(true).args(["keep_top", "keep_energy"])))]
 struct Args {
     /// Scene: glTF 2.0 (.gltf, .glb) with a camera and at least one KHR_lights_punctual

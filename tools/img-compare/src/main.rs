@@ -12,11 +12,18 @@ use std::process::ExitCode;
 
 const TOOL: cli::Tool = cli::tool!("img-compare");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples (after relight's and mc-render's):
+  img-compare relit.exr ref.exr
+  # inside the reference's mask; exit 1 above 50 % relative RMSE; a figure beside
+  img-compare relit.exr ref.exr --mask assets/refs/bunny_mask.exr --max-rel-rmse 0.5 \\
+      --side-by-side fig.png";
+
 /// Relative RMSE of a render against a reference inside a mask (RMSE over the mask pixels'
 /// RGB / mean reference value). A reference at an integer multiple of the test's resolution is
 /// box-reduced to it first (exact for box-filtered renders).
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version, about)]
+#[command(name = TOOL.name, version, about, after_help = EXAMPLES)]
 struct Args {
     /// The image under test (EXR or HDR).
     test: PathBuf,

@@ -18,12 +18,18 @@ use trace::SceneAccel;
 
 const TOOL: cli::Tool = cli::tool!("mc-render");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples:
+  # the Monte Carlo reference of raytrace-transport's T.npy view
+  mc-render assets/bunny/bunny_on_plane.gltf --env assets/envmaps/courtyard.exr \\
+      --width 64 --spp 16 -o ref.exr";
+
 /// Path-traces a scene under a lat-long environment map and/or point and spot lights
 /// (next-event estimation, multiple importance sampling against the environment; one-sided
 /// Lambertian or glTF metallic-roughness surfaces) and writes an RGB EXR with a JSON sidecar.
 /// The independent ground truth for relume's precomputed-transfer images.
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version)]
+#[command(name = TOOL.name, version, after_help = EXAMPLES)]
 struct Cli {
     /// Scene: .gltf/.glb (with a camera) or .obj.
     scene: PathBuf,

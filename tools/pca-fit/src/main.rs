@@ -13,13 +13,19 @@ use std::time::Instant;
 
 const TOOL: cli::Tool = cli::tool!("pca-fit");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples (after raytrace-transport's and cluster's):
+  # clustered PCA of the vertex rows, rank 4 per cluster, relit like any model
+  pca-fit V.npy --mode cpca --labels labels.npy --rank 4 -o cpca.npz
+  relight cpca.npz --env assets/envmaps/courtyard.exr --width 64 -o relit_cpca.exr";
+
 /// Compress a float32 matrix (a transport matrix) by truncated SVD, PCA or clustered PCA.
 ///
 /// Writes MODEL.npz (layout: labels, ranks, means, bases, coefficients; see the crate docs),
 /// its sidecar MODEL.npz.json (keeps the input's basis, rows, channels and scene) and
 /// MODEL.report.json (total and per-cluster relative squared error, storage, timings).
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version, about, long_about)]
+#[command(name = TOOL.name, version, about, long_about, after_help = EXAMPLES)]
 struct Args {
     /// Input matrix: float32 `.npy`, rows × columns; its sidecar IN.npy.json is used when present.
     input: PathBuf,

@@ -21,6 +21,18 @@ use trace::SceneAccel;
 
 const TOOL: cli::Tool = cli::tool!("raytrace-transport");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples (from the repository root; later tools' examples read the files these write):
+  # pixel rows of the scene camera, 64 pixels wide, cube:8 texel columns (T.npy + T.npy.json)
+  raytrace-transport assets/bunny/bunny_on_plane.gltf --rows pixels --basis cube:8 --width 64 \\
+      -o T.npy
+  # vertex rows in SH order 4, with one interreflection bounce
+  raytrace-transport assets/bunny/bunny_on_plane.gltf --rows vertices --basis sh:4 --bounces 1 \\
+      -o V.npy
+  # streamed into the next stage, the sidecar beside the pipe
+  raytrace-transport assets/bunny/bunny_on_plane.gltf --rows vertices --basis cube:8 \\
+      -o - --sidecar C.npy.json | wavelet-encode - --sidecar C.npy.json --keep-top 64 -o C.npz";
+
 /// Ray-trace the shadowed transport matrix of a scene: one row per vertex or camera pixel,
 /// one column per lighting basis function (cube-map texel or spherical harmonic).
 ///
@@ -29,7 +41,7 @@ const TOOL: cli::Tool = cli::tool!("raytrace-transport");
 /// in the same basis. Pixel rows of glossy materials are view-dependent,
 /// ∫ L f(ω, ω_o) V max(0, n·ω) dω with ω_o towards the camera; vertex rows stay Lambertian.
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version, max_term_width = 100)]
+#[command(name = TOOL.name, version, max_term_width = 100, after_help = EXAMPLES)]
 struct Args {
     /// Scene: glTF 2.0 (.gltf, .glb) or OBJ (+MTL; no camera).
     scene: PathBuf,

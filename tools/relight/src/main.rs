@@ -24,6 +24,13 @@ mod dtit_cli;
 
 const TOOL: cli::Tool = cli::tool!("relight");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples (after raytrace-transport's):
+  relight T.npy --env assets/envmaps/courtyard.exr -o relit.exr --png relit.png
+  # vertex rows rasterised through the camera, the map turned 90° about +Y, 8 timed frames
+  relight V.npy --env assets/envmaps/sunrise.exr --rotate-y 90 --width 64 \\
+      --frames 8 --timings timings.json -o relit_v.exr";
+
 /// Relight a precomputed transport model under an environment map, or a direct-to-indirect
 /// transfer model under point and spot lights.
 ///
@@ -46,7 +53,7 @@ const TOOL: cli::Tool = cli::tool!("relight");
 /// more than one frame is written, the frame index follows the stem: OUT.000.exr,
 /// OUT.000.direct.exr, OUT.000.indirect.exr, OUT.001.exr, ...
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version)]
+#[command(name = TOOL.name, version, after_help = EXAMPLES)]
 struct Args {
     /// Transport model with its sidecar MODEL.json: a dense float32 `.npy` (kind `transport`,
     /// rows × basis coefficients; `-` reads it from stdin, with --sidecar), a CSR `.npz` from

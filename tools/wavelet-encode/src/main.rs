@@ -22,6 +22,12 @@ use wavelet_encode::{encode_stream, EncodeConfig, KeepRule, Parameters, Quantize
 
 const TOOL: cli::Tool = cli::tool!("wavelet-encode");
 
+/// Shown after --help; tests/examples.rs runs every command in it, so each stays true.
+const EXAMPLES: &str = "Examples (after raytrace-transport's):
+  # Haar wavelets of T.npy's cube:8 rows, the 32 largest terms per row (a scipy CSR .npz)
+  wavelet-encode T.npy --keep-top 32 -o T.npz
+  relight T.npz --env assets/envmaps/courtyard.exr -o relit_wavelet.exr";
+
 /// Compress a cube-map transport matrix into per-face Haar wavelets (Ng et al. 2003): each
 /// row is transformed to the orthonormal non-standard Haar basis `haar:R`, only its
 /// significant coefficients are kept (and optionally quantised), and the result is written
@@ -33,7 +39,7 @@ const TOOL: cli::Tool = cli::tool!("wavelet-encode");
 /// With `--env ENV.exr --basis cube:R` it instead writes the environment's `haar:R`
 /// lighting coefficients, a float32 `.npy` of shape (6R², 3).
 #[derive(Parser, Debug)]
-#[command(name = TOOL.name, version, max_term_width = 100)]
+#[command(name = TOOL.name, version, max_term_width = 100, after_help = EXAMPLES)]
 struct Args {
     /// Input transport: a float32 `.npy` with 6R² columns (basis cube:R), or `-` for stdin.
     #[arg(value_name = "IN.npy|-", required_unless_present = "env")]
