@@ -53,6 +53,12 @@ impl RunFiles {
         self.input(path).input(sidecar)
     }
 
+    /// A scene the run reads, with the buffers, images and material libraries it refers to.
+    pub fn input_scene(self, scene: impl AsRef<Path>) -> RunFiles {
+        let referenced = formats::scene::referenced_files(scene.as_ref());
+        referenced.into_iter().fold(self.input(scene), RunFiles::input)
+    }
+
     /// A file the run writes (`-`, stdout, is skipped).
     pub fn output(mut self, path: impl AsRef<Path>) -> RunFiles {
         if !formats::atomic::is_stdio(path.as_ref()) {

@@ -12,6 +12,7 @@
 
 mod camera;
 mod clean;
+mod files;
 mod gltf_loader;
 mod hash;
 mod light;
@@ -20,6 +21,7 @@ mod texture;
 mod types;
 
 pub use camera::Camera;
+pub use files::referenced_files;
 pub use light::{InvalidLight, LightKind, PunctualLight};
 pub use types::{Material, Scene, SceneWarnings, DEFAULT_ALBEDO};
 

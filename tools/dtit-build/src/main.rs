@@ -94,7 +94,11 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     cli::output::refuse_stdout(&args.output, "the model is a .npz archive, which cannot stream")?;
-    cli::RunFiles::new().input(&args.scene).output(&args.output).output(sidecar::sidecar_path(&args.output)).check()?;
+    cli::RunFiles::new()
+        .input_scene(&args.scene)
+        .output(&args.output)
+        .output(sidecar::sidecar_path(&args.output))
+        .check()?;
     let keep = match (args.keep_top, args.keep_energy) {
         (Some(k), None) => KeepRule::Top(k),
         (None, Some(f)) => KeepRule::Energy(f),

@@ -7,7 +7,7 @@ use clap::Parser;
 use cli::Status;
 use formats::image::{read_rgb, write_exr};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 const TOOL: cli::Tool = cli::tool!("img-compare");
@@ -67,12 +67,22 @@ fn run(args: &Args) -> Result<Status> {
     for input in args.minus.iter().chain(&args.test_minus).chain(&args.mask) {
         files = files.input(input);
     }
-    for output in args.json.iter().chain(&args.side_by_side) {
+    let masked = args.write_masked.as_deref().map(masked_images);
+    for output in args.json.iter().chain(&args.side_by_side).chain(masked.iter().flatten()) {
         files = files.output(output);
     }
     files.check()?;
     let pool = args.common.thread_pool()?;
     pool.install(|| compare(args))
+}
+
+/// `--write-masked PREFIX`: PREFIX.test.exr and PREFIX.ref.exr.
+fn masked_images(prefix: &Path) -> [PathBuf; 2] {
+    [".test.exr", ".ref.exr"].map(|suffix| {
+        let mut s = prefix.as_os_str().to_owned();
+        s.push(suffix);
+        PathBuf::from(s)
+    })
 }
 
 fn compare(args: &Args) -> Result<Status> {
@@ -113,13 +123,9 @@ fn compare(args: &Args) -> Result<Status> {
             Some(m) => (compare::apply_mask(&test, m), compare::apply_mask(&reference, m)),
             None => (test.clone(), reference.clone()),
         };
-        let name = |suffix: &str| {
-            let mut s = prefix.as_os_str().to_owned();
-            s.push(suffix);
-            PathBuf::from(s)
-        };
-        write_exr(&name(".test.exr"), &t)?;
-        write_exr(&name(".ref.exr"), &r)?;
+        let [test_path, ref_path] = masked_images(prefix);
+        write_exr(&test_path, &t)?;
+        write_exr(&ref_path, &r)?;
     }
     Ok(match args.max_rel_rmse {
         // NaN is above every tolerance.

@@ -92,7 +92,7 @@ fn run(cli: &Cli) -> Result<()> {
     for out in std::iter::once(&cli.output).chain(cli.png.as_ref()) {
         cli::output::check_dir(out)?;
     }
-    let mut files = ::cli::RunFiles::new().input(&cli.scene);
+    let mut files = ::cli::RunFiles::new().input_scene(&cli.scene);
     for input in cli.env.iter().chain(&cli.lights) {
         files = files.input(input);
     }

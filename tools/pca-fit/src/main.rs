@@ -108,6 +108,7 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
 
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
+    cli::output::refuse_stdout(&args.output, "the model is a .npz archive")?;
     let mut files = cli::RunFiles::new().input_with_sidecar(&args.input);
     if let Some(labels) = &args.labels {
         files = files.input_with_sidecar(labels);
@@ -140,6 +141,9 @@ fn run(args: &Args) -> Result<()> {
                 bail!("--rank 0: rank 0 keeps no basis vector (the model would be the mean alone): keep at least 1")
             }
             (Some(r), _) => RankRule::Fixed(r),
+            (None, Some(e)) if e == 0.0 => {
+                bail!("--energy 0: no energy to keep means no basis vector (the model would be the mean alone): give a fraction in (0, 1]")
+            }
             (None, Some(e)) => RankRule::Energy(e),
             (None, None) => unreachable!("clap requires --rank or --energy"),
         },

@@ -154,7 +154,7 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<()> {
     let basis: Basis = args.basis.parse().with_context(|| format!("--basis {}", args.basis))?;
     let sidecar_path = args.output.sidecar_path()?;
-    cli::RunFiles::new().input(&args.scene).output(&args.output.output).output(&sidecar_path).check()?;
+    cli::RunFiles::new().input_scene(&args.scene).output(&args.output.output).output(&sidecar_path).check()?;
     let pool = args.common.thread_pool()?;
     let threads = pool.current_num_threads();
 

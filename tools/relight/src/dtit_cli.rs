@@ -67,7 +67,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     let plan = FramePlan::new(sequence, args.frames.map(|n| n as usize)).flagged(flag_of)?;
     let names = OutputNames::new(&args.output, plan.written()).flagged(flag_of)?;
     // Every image, sidecar and PNG the frames will write, against every file this run reads.
-    let mut files = cli::RunFiles::new().input(&args.model).input(sidecar_path).input(&scene_path);
+    let mut files = cli::RunFiles::new().input(&args.model).input(sidecar_path).input_scene(&scene_path);
     if let Some(lights) = &args.lights {
         files = files.input(lights);
     }

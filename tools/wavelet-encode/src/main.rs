@@ -125,6 +125,13 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     cli::output::refuse_stdout(&args.output, "the output is a zip archive (or a small .npy with --env)")?;
+    // Flags that only mean something with another one are refused rather than ignored.
+    if args.basis.is_some() && args.env.is_none() {
+        bail!("--basis is the cube resolution of --env's projection; a transport's basis comes from its sidecar (or its 6R² columns)");
+    }
+    if !args.lighting.is_empty() && args.weight != Weight::Lighting {
+        bail!("--lighting maps rank coefficients only with --weight lighting");
+    }
     let mut files = cli::RunFiles::new();
     for input in args.input.iter().chain(&args.env).chain(&args.lighting) {
         files = files.input_with_sidecar(input);
