@@ -20,6 +20,12 @@ pub struct CommonArgs {
     /// No progress and no summary line (errors and warnings still go to stderr).
     #[arg(long)]
     pub quiet: bool,
+
+    /// Refuse a run that would write or hold more than SIZE bytes (e.g. 512M, 64G, 2T; K =
+    /// 1024; `unlimited`). Runs are also refused when they need more than the output's file
+    /// system has free or than the memory available; each tool says what it will need first.
+    #[arg(long, value_name = "SIZE", default_value = "64G")]
+    pub max_bytes: crate::budget::ByteSize,
 }
 
 impl CommonArgs {
@@ -136,7 +142,7 @@ mod tests {
     #[test]
     fn seed_defaults_to_zero() {
         let args = Args::parse_from(["t", "-o", "x"]);
-        assert_eq!(args.common, CommonArgs { seed: 0, threads: 0, quiet: false });
+        assert_eq!(args.common, CommonArgs { seed: 0, threads: 0, quiet: false, max_bytes: crate::budget::DEFAULT_MAX_BYTES });
     }
 
     #[test]

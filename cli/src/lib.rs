@@ -32,6 +32,7 @@
 //! ```
 
 pub mod args;
+pub mod budget;
 pub mod error;
 pub mod exit;
 pub mod flags;
@@ -40,6 +41,7 @@ pub mod progress;
 pub mod provenance;
 pub mod size;
 
+pub use budget::{ByteSize, Estimate, Factor, SizeError};
 pub use args::{CommonArgs, ImageSize, StreamOutput};
 pub use error::CliError;
 pub use exit::{Status, Tool};
