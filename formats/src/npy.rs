@@ -140,6 +140,16 @@ impl DenseMatrix {
     pub fn zeros(rows: usize, cols: usize) -> Self {
         DenseMatrix { rows, cols, data: vec![0.0; rows * cols] }
     }
+    /// [`DenseMatrix::zeros`] for a shape read from a file or asked for by a user: a product
+    /// that overflows, or an allocation the system refuses, is an error, not an abort.
+    pub fn try_zeros(rows: usize, cols: usize) -> crate::Result<Self> {
+        let too_large = || FormatError::Parameter(format!("a {rows} × {cols} float32 matrix does not fit in memory"));
+        let len = rows.checked_mul(cols).filter(|n| n.checked_mul(f32::SIZE).is_some()).ok_or_else(too_large)?;
+        let mut data = Vec::new();
+        data.try_reserve_exact(len).map_err(|_| too_large())?;
+        data.resize(len, 0.0);
+        Ok(DenseMatrix { rows, cols, data })
+    }
     pub fn row(&self, r: usize) -> &[f32] {
         &self.data[r * self.cols..(r + 1) * self.cols]
     }
@@ -760,6 +770,14 @@ pub struct MatrixWriter {
 
 impl MatrixWriter {
     pub fn create(path: &Path, rows: usize, cols: usize) -> crate::Result<Self> {
+        // A shape whose byte count wraps would write a header numpy cannot load: refused before
+        // the file is created.
+        if (rows as u64).checked_mul(cols as u64).and_then(|n| n.checked_mul(f32::SIZE as u64)).is_none() {
+            return Err(FormatError::Parameter(format!(
+                "{}: a {rows} × {cols} float32 matrix is more than 2^64 bytes",
+                path.display()
+            )));
+        }
         let mut out = AtomicFile::create(path)?;
         out.write_all(&NpyHeader::for_element::<f32>(&[rows, cols]).encode()).map_err(|e| FormatError::io(path, e))?;
         Ok(MatrixWriter { out, rows, cols, rows_written: 0, scratch: Vec::new() })
@@ -815,6 +833,27 @@ impl MatrixWriter {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// `--width 1000000000000000000` used to write a header whose byte count wrapped.
+    #[test]
+    fn shapes_beyond_64_bits_are_refused_before_the_file_exists() {
+        let dir = std::env::temp_dir().join(format!("relume-npy-huge-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("T.npy");
+        let err = MatrixWriter::create(&path, 3_000_000_000_000_000_000, 9).err().unwrap().to_string();
+        assert!(err.contains("3000000000000000000 × 9"), "{err}");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no file, no temp file");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn impossible_matrices_are_errors_not_aborts() {
+        assert_eq!(DenseMatrix::try_zeros(2, 3).unwrap(), DenseMatrix::zeros(2, 3));
+        for (rows, cols) in [(usize::MAX, 2), (1 << 40, 1 << 30)] {
+            let err = DenseMatrix::try_zeros(rows, cols).unwrap_err().to_string();
+            assert!(err.contains(&format!("{rows} × {cols}")), "{err}");
+        }
+    }
 
     /// Distinct, exactly representable values for every element type.
     fn ramp<T: NpyElement + TryFrom<u8>>(n: usize) -> Vec<T>
