@@ -161,7 +161,7 @@ pub fn at_most(flag: &'static str, value: u64, max: u64, why: &'static str) -> R
 /// naming `what` and `flag`, not an abort (`Vec::try_reserve_exact`).
 pub fn try_zeroed<T: Clone + Default>(len: usize, what: &'static str, flag: &'static str) -> Result<Vec<T>, SizeError> {
     let mut v = Vec::new();
-    let bytes = (len as u64).saturating_mul(std::mem::size_of::<T>() as u64);
+    let bytes = (len as u64).saturating_mul(size_of::<T>() as u64);
     v.try_reserve_exact(len).map_err(|_| SizeError::Allocation { what, bytes, flag })?;
     v.resize(len, T::default());
     Ok(v)
@@ -207,7 +207,7 @@ impl Estimate {
     /// The line a tool prints before it starts.
     pub fn statement(&self) -> String {
         format!(
-            "will write {} ({} bytes) and hold about {} ({} bytes)",
+            "will write about {} ({} bytes) and hold about {} ({} bytes)",
             ByteSize(self.write),
             self.write,
             ByteSize(self.hold),
@@ -304,6 +304,16 @@ impl crate::Tool {
         self.info(common.quiet, estimate.statement());
         estimate.check(&Limits::for_output(output, common.max_bytes))
     }
+}
+
+/// The shape in the header of the float32 matrix `path`, for an estimate before the data is
+/// read; `None` for stdin (it cannot be read twice) and for a file the real read will refuse.
+pub fn matrix_shape(path: &Path) -> Option<(u64, u64)> {
+    if formats::atomic::is_stdio(path) {
+        return None;
+    }
+    let reader = formats::npy::MatrixReader::open(path).ok()?;
+    Some((reader.rows() as u64, reader.cols() as u64))
 }
 
 /// The directory an output goes to (`.` for a bare file name).

@@ -25,7 +25,9 @@ const TOOL: cli::Tool = cli::tool!("cluster");
 struct Args {
     /// Input matrix: float32 `.npy`, rows × columns; its sidecar IN.npy.json is used when present.
     input: PathBuf,
-    /// Number of clusters K (at most the number of distinct rows).
+    /// Number of clusters K (at most the number of distinct rows, and at most 1048576). The run
+    /// says how many bytes it will write and hold, and is refused above the free disk, the
+    /// memory available or --max-bytes.
     #[arg(long)]
     k: usize,
     /// Seeding: k-means++ (D²-weighted, greedy) or K distinct random rows.
@@ -34,7 +36,7 @@ struct Args {
     /// k-means++ candidates per step; default 2 + ⌊ln K⌋ (scikit-learn's greedy variant), 1 = classic.
     #[arg(long)]
     candidates: Option<usize>,
-    /// Maximum number of Lloyd iterations.
+    /// Maximum number of Lloyd iterations (at most 1000000).
     #[arg(long, default_value_t = 300)]
     max_iter: usize,
     /// Convergence tolerance, relative to the data scale. With --stop total-shift (the default,
@@ -86,6 +88,29 @@ fn flag_of(e: &ClusterError) -> Option<&'static str> {
     }
 }
 
+/// Upper bounds of the counts (documented in `--help`).
+const MAX_K: u64 = 1 << 20;
+const MAX_ITER: u64 = 1_000_000;
+
+/// What clustering a `rows` × `cols` matrix writes (int32 labels, float32 centroids, the
+/// report) and holds (the matrix, its points with norms, centroids in double precision, the
+/// labels and distances), every product checked.
+fn estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate> {
+    use cli::budget::Factor;
+    let matrix = Factor::product("the input", &[("rows", rows), ("columns", cols), ("bytes", 4)])?.value;
+    let centroids = Factor::product("--k", &[("--k", args.k as u64), ("columns", cols)])?;
+    let labels = rows.saturating_mul(4);
+    let report = (args.k as u64).saturating_mul(256).saturating_add(64 << 10);
+    let flags = format!("--k ({}) or the input {} ({rows} × {cols})", args.k, args.input.display());
+    Ok(cli::Estimate::new(flags)
+        .write(labels)
+        .write(centroids.bytes(4)?)
+        .write(report)
+        .hold(matrix.saturating_mul(2))
+        .hold(centroids.bytes(16)?)
+        .hold(rows.saturating_mul(16)))
+}
+
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     cli::output::refuse_stdout(&args.output, "labels, centroids and report are files")?;
@@ -99,6 +124,11 @@ fn run(args: &Args) -> Result<()> {
         .output(sidecar::sidecar_path(&centroids))
         .output(cli::output::beside(&args.output, ".npy", ".report.json"))
         .check()?;
+    cli::budget::at_most("--k", args.k as u64, MAX_K, "clusters")?;
+    cli::budget::at_most("--max-iter", args.max_iter as u64, MAX_ITER, "Lloyd iterations")?;
+    if let Some((rows, cols)) = cli::budget::matrix_shape(&args.input) {
+        TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, rows, cols)?)?;
+    }
     let matrix = npy::read_matrix(&args.input)?;
     let source = TOOL.input_sidecar(
         &args.input,

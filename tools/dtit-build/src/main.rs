@@ -32,7 +32,9 @@ struct Args {
     scene: PathBuf,
 
     /// Gather samples N, a power of 4 (e.g. 4096, 16384, 65536): area-uniform, stratified,
-    /// laid out on a √N×√N square in k-d/Morton order.
+    /// laid out on a √N×√N square in k-d/Morton order; at most 1048576 (4^10). The run says how
+    /// many bytes it will write and hold, and is refused above the free disk, the memory
+    /// available or --max-bytes.
     #[arg(long)]
     gathers: usize,
 
@@ -45,7 +47,7 @@ struct Args {
     camera: usize,
 
     /// Jittered view samples per pixel (a square number; box filter) for direct light: at
-    /// most one shadow ray per light and frame each.
+    /// most one shadow ray per light and frame each; at most 4096.
     #[arg(long, default_value_t = 4)]
     pixel_samples: usize,
 
@@ -81,6 +83,45 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     TOOL.main(|| run(&args))
+}
+
+/// Upper bounds of the counts (documented in `--help`): 4^10 gathers make rows of 4 MiB of
+/// doubles per thread and a gather-to-gather matrix of up to 2^40 entries; more is beyond
+/// any interior this precompute is meant for.
+const MAX_GATHERS: u64 = 1 << 20;
+const MAX_PIXEL_SAMPLES: u64 = 4096;
+
+/// What the build writes (the final-gather matrix F, pixels × kept coefficients of 4-byte value
+/// and 4-byte index, the K matrix of --bounces > 1, gathers × kept, the gather and view
+/// samples) and holds (those, plus one dense row of doubles per thread), every product checked.
+fn estimate(options: &BuildOptions, threads: usize) -> Result<cli::Estimate> {
+    use cli::budget::{at_most, Factor};
+    at_most("--gathers", options.gathers as u64, MAX_GATHERS, "gather samples")?;
+    at_most("--pixel-samples", options.pixel_samples as u64, MAX_PIXEL_SAMPLES, "view samples per pixel")?;
+    let gathers = options.gathers as u64;
+    let kept = match options.keep {
+        KeepRule::Top(k) => (k as u64).min(gathers),
+        _ => gathers,
+    };
+    let flag = "--width/--height";
+    let pixels = Factor::product(flag, &[("--width", options.width as u64), ("--height", options.height as u64)])?;
+    let f = pixels.times(kept)?.bytes(8)?.saturating_add(pixels.bytes(8)?);
+    let k = if options.bounces > 1 { Factor::product("--gathers", &[("gathers", gathers), ("kept", kept)])?.bytes(8)? } else { 0 };
+    // Position, normal, albedo and patch of a gather; position, normal and weights of a view sample.
+    let samples = (gathers * 64).saturating_add(pixels.times(options.pixel_samples as u64)?.bytes(48)?);
+    let rows = gathers.saturating_mul(16).saturating_mul(threads as u64);
+    let flags = format!(
+        "--width/--height ({} × {}), --gathers ({}) or the keep rule",
+        options.width, options.height, options.gathers
+    );
+    Ok(cli::Estimate::new(flags)
+        .write(f)
+        .write(k)
+        .write(samples)
+        .hold(f)
+        .hold(k)
+        .hold(samples)
+        .hold(rows))
 }
 
 fn run(args: &Args) -> Result<()> {
@@ -122,6 +163,7 @@ fn run(args: &Args) -> Result<()> {
         _ => None,
     };
     options.validate(&scene).flagged(flag_of)?;
+    TOOL.check_budget(&args.common, Some(&args.output), &estimate(&options, threads)?)?;
 
     let start = Instant::now();
     let progress = Progress::new(&TOOL, args.common.quiet, options.total_rows() as u64, "rows");

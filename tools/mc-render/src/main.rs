@@ -50,12 +50,14 @@ struct Cli {
     /// Index of the scene camera to render through.
     #[arg(long, value_name = "N", default_value_t = 0)]
     camera: usize,
-    /// Paths per pixel (stratified over the pixel and the first vertices when a square).
+    /// Paths per pixel (stratified over the pixel and the first vertices when a square); at
+    /// most 1048576. The run says how many bytes it will write and hold, and is refused above
+    /// the free disk, the memory available or --max-bytes.
     #[arg(long, value_name = "N", default_value_t = 64)]
     spp: usize,
     /// Longest path in segments, as Mitsuba's `max_depth`: 1 = environment seen directly,
     /// 2 = direct lighting with shadows, 3 = plus one diffuse interreflection, -1 = unlimited
-    /// (Russian roulette after 5 bounces).
+    /// (Russian roulette after 5 bounces); at most 1024.
     #[arg(long, value_name = "D", default_value_t = 2, allow_negative_numbers = true)]
     max_depth: i64,
     // `--seed` (one random stream per pixel), `--threads`, `--quiet`.
@@ -98,6 +100,7 @@ fn run(cli: &Cli) -> Result<()> {
 
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
     let (width, height) = cli.size.for_scene_camera(&scene, cli.camera)?;
+    TOOL.check_budget(&cli.common, Some(&cli.output), &estimate(cli, width, height)?)?;
     let map = match &cli.env {
         Some(env) => {
             let map = LatLongMap::read(env).with_context(|| format!("reading environment map {}", env.display()))?;
@@ -166,6 +169,28 @@ fn run(cli: &Cli) -> Result<()> {
         ),
     );
     Ok(())
+}
+
+/// Upper bounds of the sample counts (documented in `--help`): far above what converges, low
+/// enough that a typo cannot start a render that never ends.
+const MAX_SPP: u64 = 1 << 20;
+const MAX_DEPTH: u64 = 1024;
+
+/// What the render writes (the EXR, at most 12 bytes a pixel uncompressed, the PNG, 3 bytes a
+/// pixel, the sidecar) and holds (the rows as rendered, the image they are gathered into and
+/// the EXR encoder's copy), every product checked.
+fn estimate(cli: &Cli, width: usize, height: usize) -> Result<cli::Estimate> {
+    use cli::budget::{at_most, Factor};
+    at_most("--spp", cli.spp as u64, MAX_SPP, "paths per pixel")?;
+    if cli.max_depth > 0 {
+        at_most("--max-depth", cli.max_depth as u64, MAX_DEPTH, "path segments; -1 = unlimited with Russian roulette")?;
+    }
+    let flag = "--width/--height";
+    let pixels = Factor::product(flag, &[("--width", width as u64), ("--height", height as u64)])?;
+    let image = pixels.bytes(12)?;
+    let png = if cli.png.is_some() { pixels.bytes(3)? } else { 0 };
+    let flags = format!("--width/--height ({width} × {height})");
+    Ok(cli::Estimate::new(flags).write(image).write(png).write(64 << 10).hold(image.saturating_mul(3)))
 }
 
 /// The punctual lights of the render: `--lights` (one frame of it), else the scene's own when

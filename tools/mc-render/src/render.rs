@@ -37,6 +37,9 @@ pub enum RenderError {
     NoLight { scene: PathBuf },
     #[error("invalid render settings: {0}")]
     Settings(String),
+    /// An image the system cannot allocate (checked before the first ray).
+    #[error("a {width} × {height} image does not fit in memory")]
+    ImageTooLarge { width: usize, height: usize },
 }
 
 /// Renders `scene` under `lighting`; `on_row_done` is called once per finished row (from
@@ -74,6 +77,11 @@ pub fn render(
     let tracer = PathTracer { scene, accel, lighting, max_depth: settings.max_depth };
     let (w, h) = (settings.width, settings.height);
     let rays = CameraRays::new(camera, w, h);
+    // The image's memory is claimed before the first ray, fallibly: a size the system refuses
+    // is an error, not an abort after the render.
+    let too_large = || RenderError::ImageTooLarge { width: w, height: h };
+    let mut pixels = Vec::new();
+    pixels.try_reserve_exact(w.checked_mul(h).ok_or_else(too_large)?).map_err(|_| too_large())?;
 
     let rows: Vec<Vec<[f32; 3]>> = (0..h)
         .into_par_iter()
@@ -100,5 +108,6 @@ pub fn render(
         })
         .collect();
 
-    Ok(RgbImage { width: w, height: h, pixels: rows.into_iter().flatten().collect() })
+    pixels.extend(rows.into_iter().flatten());
+    Ok(RgbImage { width: w, height: h, pixels })
 }

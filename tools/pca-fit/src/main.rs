@@ -29,7 +29,9 @@ struct Args {
     /// Cluster of each row (int32 `.npy` from `cluster`); required by --mode cpca.
     #[arg(long)]
     labels: Option<PathBuf>,
-    /// Components per cluster (fewer where a cluster has fewer rows).
+    /// Components per cluster (fewer where a cluster has fewer rows). The run says how many
+    /// bytes it will write and hold, and is refused above the free disk, the memory available
+    /// or --max-bytes.
     #[arg(long, required_unless_present = "energy", conflicts_with = "energy")]
     rank: Option<usize>,
     /// Per cluster, the smallest rank keeping this fraction of its variance (0..=1).
@@ -100,6 +102,26 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
     Ok(labels.data)
 }
 
+/// What fitting a `rows` × `cols` matrix writes (means, bases and coefficients of rank r ≤
+/// min(rows, cols), float32) and holds (the matrix, and the double-precision copy, factors and
+/// workspace of the SVD: about three more matrices of doubles), every product checked.
+fn estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate> {
+    use cli::budget::Factor;
+    let matrix = Factor::product("the input", &[("rows", rows), ("columns", cols)])?;
+    let rank = args.rank.map_or(cols, |r| r as u64).min(rows).min(cols);
+    let bases = Factor::product("--rank", &[("--rank", rank), ("columns", cols), ("bytes", 4)])?.value;
+    let coefficients = Factor::product("--rank", &[("rows", rows), ("--rank", rank), ("bytes", 4)])?.value;
+    let flags = format!("--rank or the input {} ({rows} × {cols})", args.input.display());
+    Ok(cli::Estimate::new(flags)
+        .write(bases)
+        .write(coefficients)
+        .write(cols.saturating_mul(4).saturating_add(64 << 10))
+        .hold(matrix.bytes(4)?)
+        .hold(matrix.bytes(24)?)
+        .hold(bases)
+        .hold(coefficients))
+}
+
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let mut files = cli::RunFiles::new().input_with_sidecar(&args.input);
@@ -111,6 +133,9 @@ fn run(args: &Args) -> Result<()> {
         .output(sidecar::sidecar_path(&args.output))
         .output(cli::output::beside(&args.output, ".npz", ".report.json"))
         .check()?;
+    if let Some((rows, cols)) = cli::budget::matrix_shape(&args.input) {
+        TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, rows, cols)?)?;
+    }
     let matrix = npy::read_matrix(&args.input)?;
     let source = TOOL.input_sidecar(
         &args.input,

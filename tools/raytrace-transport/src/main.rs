@@ -43,7 +43,9 @@ struct Args {
     rows: Rows,
 
     /// Lighting basis of the columns: `cube:R` (6·R² cube-map texels, R a power of two ≥ 4)
-    /// or `sh:L` (L² real spherical harmonics, bands 0..L−1).
+    /// or `sh:L` (L² real spherical harmonics, bands 0..L−1); R ≤ 1024, L ≤ 64. The run says
+    /// how many bytes it will write and hold, and is refused above the free disk, the memory
+    /// available or --max-bytes.
     #[arg(long)]
     basis: String,
 
@@ -55,12 +57,14 @@ struct Args {
     #[arg(long, default_value_t = 0)]
     camera: usize,
 
-    /// Jittered camera rays per pixel (box filter), stratified on the most nearly square grid.
+    /// Jittered camera rays per pixel (box filter), stratified on the most nearly square grid;
+    /// at most 4096.
     #[arg(long, default_value_t = 4)]
     pixel_samples: usize,
 
     /// Stratified rays per cube texel above a point's horizon (for sh:L: per texel of the
-    /// internal integration cube, resolution max(8, 2L rounded up to a power of two)).
+    /// internal integration cube, resolution max(8, 2L rounded up to a power of two)); at most
+    /// 4096.
     #[arg(long, default_value_t = 1)]
     texel_samples: usize,
 
@@ -81,12 +85,13 @@ struct Args {
     #[arg(long, default_value_t = 0.01, value_name = "T")]
     bounce_tolerance: f64,
 
-    /// Interreflection paths per point (stratified cosine-weighted first directions).
+    /// Interreflection paths per point (stratified cosine-weighted first directions); at most
+    /// 65536.
     #[arg(long, default_value_t = 128, value_name = "S")]
     bounce_samples: usize,
 
     /// Glossy pixel hits: GGX visible-normal samples per hit, combined with the texel samples
-    /// by multiple importance sampling (see --brdf-sampling).
+    /// by multiple importance sampling (see --brdf-sampling); at most 65536.
     #[arg(long, default_value_t = 64, value_name = "N")]
     brdf_samples: usize,
 
@@ -177,6 +182,8 @@ fn run(args: &Args) -> Result<()> {
     };
     // Validate before the (slow) BVH build, so bad requests fail at once.
     spec.validate(&scene).flagged(flag_of)?;
+    let output = (!args.output.is_stdout()).then_some(args.output.output.as_path());
+    TOOL.check_budget(&args.common, output, &estimate(args, &scene, &spec, threads)?)?;
     let accel = pool.install(|| SceneAccel::build(&scene));
     let plan = Plan::new(&scene, &accel, spec).flagged(flag_of)?;
 
@@ -226,6 +233,53 @@ fn run(args: &Args) -> Result<()> {
         ),
     );
     Ok(())
+}
+
+// ---- sizes, before any work ----------------------------------------------------------------
+
+/// The sample counts' upper bounds (documented in `--help`): far above what converges, low
+/// enough that a typo cannot start a run that never ends.
+const MAX_PIXEL_SAMPLES: u64 = 4096;
+const MAX_TEXEL_SAMPLES: u64 = 4096;
+const MAX_BOUNCE_SAMPLES: u64 = 65536;
+const MAX_BRDF_SAMPLES: u64 = 65536;
+
+/// What the run will write (the `.npy` and its sidecar) and hold (the row chunks in flight,
+/// one accumulator row per thread, the texel tables), with every product checked. The channel
+/// count is its upper bound (3 wherever colours can mix; [`Plan::new`] decides exactly, after
+/// the BVH it needs).
+fn estimate(args: &Args, scene: &Scene, spec: &TransportSpec, threads: usize) -> Result<cli::Estimate> {
+    use cli::budget::{at_most, Factor};
+    at_most("--pixel-samples", args.pixel_samples as u64, MAX_PIXEL_SAMPLES, "camera rays per pixel")?;
+    at_most("--texel-samples", args.texel_samples as u64, MAX_TEXEL_SAMPLES, "rays per texel")?;
+    at_most("--bounce-samples", args.bounce_samples as u64, MAX_BOUNCE_SAMPLES, "paths per point")?;
+    at_most("--brdf-samples", args.brdf_samples as u64, MAX_BRDF_SAMPLES, "BRDF samples per glossy hit")?;
+    let cols = spec.basis.len() as u64;
+    let coloured = !scene.albedo_is_grey();
+    let (outputs, channels, flag, flags) = match spec.rows {
+        RowSpec::Pixels(p) => {
+            let pixels =
+                Factor::product("--width/--height", &[("--width", p.width as u64), ("--height", p.height as u64)])?;
+            let flags = format!("--width/--height ({} × {}) or --basis ({})", p.width, p.height, spec.basis);
+            (pixels.value, if coloured { 3 } else { 1 }, "--width/--height", flags)
+        }
+        RowSpec::Vertices => {
+            let bounces = spec.bounces != raytrace_transport::Bounces::Fixed(0);
+            let channels = if coloured && bounces { 3 } else { 1 };
+            (scene.positions.len() as u64, channels, "--basis", format!("--basis ({})", spec.basis))
+        }
+    };
+    let rows = Factor::product(flag, &[("outputs", outputs), ("channels", channels)])?;
+    let data = Factor::product(flag, &[("rows", rows.value), ("columns", cols), ("bytes", 4)])?;
+    // Header (at most a few hundred bytes) and the sidecar (a few KiB).
+    let written = data.value.saturating_add(64 << 10);
+    let row_bytes = channels * cols * 4;
+    let chunk_outputs = ((4u64 << 20) / (channels * cols)).clamp(64, 1024).min(outputs.max(1));
+    let integration = spec.integration_resolution() as u64;
+    // About 64 bytes per integration texel: its frame, solid angle and cone-tree node.
+    let tables = 6 * integration * integration * 64;
+    let held = row_bytes.saturating_mul(chunk_outputs.saturating_add(2 * threads as u64)).saturating_add(tables);
+    Ok(cli::Estimate::new(flags).write(written).hold(held))
 }
 
 /// The flag that set the value a request error is about.

@@ -81,6 +81,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
         files = files.output(timings);
     }
     files.check()?;
+    TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, &plan, width, height)?)?;
 
     let accel = trace::SceneAccel::build(&scene);
     let relighter = model.bind(&scene, &accel).context("binding the model to its scene")?;
@@ -128,6 +129,23 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
         }
     }
     result
+}
+
+/// What relighting the frames writes (per written frame three EXRs of at most 12 bytes a
+/// pixel, their PNGs and sidecars) and holds (the model, about four times its archive once
+/// inflated, and the written frames' images until they are committed together).
+fn estimate(args: &Args, plan: &FramePlan, width: usize, height: usize) -> Result<cli::Estimate> {
+    use cli::budget::Factor;
+    let images = Factor::product(
+        "--frames",
+        &[("frames", plan.written() as u64), ("images", 3), ("--width", width as u64), ("--height", height as u64)],
+    )?;
+    let exr = images.bytes(12)?;
+    let png = images.bytes(3)?;
+    let sidecars = (plan.written() as u64).saturating_mul(3 * (64 << 10));
+    let model = std::fs::metadata(&args.model).map_or(0, |m| m.len()).saturating_mul(4);
+    let flags = format!("--frames ({}) or --lights", plan.written());
+    Ok(cli::Estimate::new(flags).write(exr).write(png).write(sidecars).hold(model).hold(exr))
 }
 
 /// Flags of environment-lit models are errors here, not silently ignored.

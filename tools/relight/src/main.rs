@@ -81,7 +81,7 @@ struct Args {
     /// Relight N frames and report the median ms/frame of each stage. Environment maps: the
     /// lighting rotated by --rotate-y + k·360°/N, the image written is frame 0 [default: 1].
     /// DTIT: frame k is lit by frame k mod L of the L light frames (the sequence repeats), the
-    /// first min(N, L) frames are written [default: L].
+    /// first min(N, L) frames are written [default: L]. At most 1000000.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     frames: Option<u64>,
     /// Scene of vertex rows and of DTIT models (default: the path in the model's sidecar); its
@@ -95,7 +95,9 @@ struct Args {
     // agree with it).
     #[command(flatten)]
     size: cli::ImageSize,
-    /// Jittered primary rays per pixel for vertex rows (a square: 1, 4, 9, ...), box filter.
+    /// Jittered primary rays per pixel for vertex rows (a square: 1, 4, 9, ...), box filter; at
+    /// most 4096. The run says how many bytes it will write and hold, and is refused above the
+    /// free disk, the memory available or --max-bytes.
     #[arg(long, value_name = "S", default_value_t = 4)]
     pixel_samples: usize,
     // `--seed` (of the sub-pixel jitter of vertex rows), `--threads`, `--quiet`.
@@ -190,6 +192,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         files = files.output(output);
     }
     files.check()?;
+    check_bounds(args)?;
     let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
     let kind =
         ModelKind::from_sidecar(&model_sidecar).with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
@@ -207,10 +210,8 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         .ok_or_else(|| anyhow::anyhow!("a {} model is lit by an environment map: give --env ENV", kind.name()))?;
     let layout = ModelLayout::from_sidecar(&model_sidecar)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
-    let model = load_model(args, kind, &sidecar_path, &layout)?;
-    let env = LatLongMap::read(env_path).context("reading the environment map")?;
-
-    let (target, scene_ref) = match layout.rows {
+    // The image size first (vertex rows: from the scene camera), then the budget, then the work.
+    let view = match layout.rows {
         RowMeaning::Pixels { width, height, .. } => {
             if !args.size.fits(width, height) {
                 anyhow::bail!(
@@ -219,10 +220,18 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
                     args.size.height.unwrap_or(height)
                 );
             }
-            (ImageTarget::Pixels { width, height }, layout.scene.clone())
+            View::Pixels { width, height }
         }
-        _ => {
-            let (target, scene_ref) = vertex_target(args, &layout)?;
+        _ => View::Vertices(vertex_view(args, &layout)?),
+    };
+    TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, kind, &layout, &view)?)?;
+    let model = load_model(args, kind, &sidecar_path, &layout)?;
+    let env = LatLongMap::read(env_path).context("reading the environment map")?;
+
+    let (target, scene_ref) = match view {
+        View::Pixels { width, height } => (ImageTarget::Pixels { width, height }, layout.scene.clone()),
+        View::Vertices(view) => {
+            let (target, scene_ref) = vertex_target(args, view)?;
             (target, Some(scene_ref))
         }
     };
@@ -307,7 +316,8 @@ fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result
     layout
         .check_shape(reader.rows(), reader.cols())
         .with_context(|| format!("model {} does not fit its sidecar {}", model.display(), sidecar_path.display()))?;
-    let mut matrix = DenseMatrix::zeros(reader.rows(), reader.cols());
+    let mut matrix = DenseMatrix::try_zeros(reader.rows(), reader.cols())
+        .with_context(|| format!("model {}", model.display()))?;
     let mut filled = 0;
     while filled < matrix.rows {
         let read = reader.read_rows(&mut matrix.data[filled * matrix.cols..]).context("reading the model")?;
@@ -317,8 +327,80 @@ fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result
     Ok(matrix)
 }
 
-/// Loads and checks the scene of vertex rows and casts the camera's primary rays.
-fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, SceneRef)> {
+// ---- sizes, before any work ----------------------------------------------------------------
+
+/// Upper bounds of the counts (documented in `--help`).
+const MAX_PIXEL_SAMPLES: u64 = 4096;
+pub(crate) const MAX_FRAMES: u64 = 1_000_000;
+
+/// The image an environment-lit model is relit into.
+enum View {
+    /// Pixel rows: the model's own image.
+    Pixels { width: usize, height: usize },
+    /// Vertex rows: rasterised through a scene camera.
+    Vertices(VertexView),
+}
+
+/// The scene, its path and the image size of vertex rows, checked against the model.
+struct VertexView {
+    scene: Scene,
+    path: PathBuf,
+    width: usize,
+    height: usize,
+}
+
+/// The counts' bounds, before anything is read.
+fn check_bounds(args: &Args) -> Result<()> {
+    use cli::budget::at_most;
+    at_most("--pixel-samples", args.pixel_samples as u64, MAX_PIXEL_SAMPLES, "primary rays per pixel")?;
+    at_most("--frames", args.frames.unwrap_or(1), MAX_FRAMES, "frames relit in one run")?;
+    Ok(())
+}
+
+/// What relighting writes (the EXR, at most 12 bytes a pixel, the PNG, the sidecars) and holds
+/// (the model as loaded, the G-buffer of vertex rows, the relit outputs and the image),
+/// every product checked.
+fn estimate(args: &Args, kind: ModelKind, layout: &ModelLayout, view: &View) -> Result<cli::Estimate> {
+    use cli::budget::Factor;
+    let (width, height, flags) = match view {
+        View::Pixels { width, height } => (*width, *height, format!("the model {}", args.model.display())),
+        View::Vertices(v) => (
+            v.width,
+            v.height,
+            format!("--width/--height ({} × {}) or --pixel-samples ({})", v.width, v.height, args.pixel_samples),
+        ),
+    };
+    let flag = "--width/--height";
+    let pixels = Factor::product(flag, &[("--width", width as u64), ("--height", height as u64)])?;
+    let image = pixels.bytes(12)?;
+    let png = if args.png.is_some() { pixels.bytes(3)? } else { 0 };
+    let gbuffer = match view {
+        // A primary sample and its lookup: about 64 bytes.
+        View::Vertices(_) => pixels.times(args.pixel_samples as u64)?.bytes(64)?,
+        View::Pixels { .. } => 0,
+    };
+    let model = match kind {
+        ModelKind::DenseTransport => Factor::product(
+            "the model",
+            &[("rows", layout.matrix_rows() as u64), ("columns", layout.basis.len() as u64), ("bytes", 4)],
+        )?
+        .value,
+        // A compressed archive: about four times its size once inflated and indexed.
+        _ => std::fs::metadata(&args.model).map_or(0, |m| m.len()).saturating_mul(4),
+    };
+    let outputs = (layout.outputs() as u64).saturating_mul(12);
+    Ok(cli::Estimate::new(flags)
+        .write(image)
+        .write(png)
+        .write(64 << 10)
+        .hold(model)
+        .hold(gbuffer)
+        .hold(outputs)
+        .hold(image.saturating_mul(2)))
+}
+
+/// Loads and checks the scene of vertex rows and the image size of its camera.
+fn vertex_view(args: &Args, layout: &ModelLayout) -> Result<VertexView> {
     let recorded = layout.scene.as_ref().ok_or(models::ModelError::NoSceneRef)?;
     let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&path).context("loading the model's scene")?;
@@ -329,6 +411,13 @@ fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, Scen
         .ok_or(RelightError::NoCamera { index: args.camera, count: scene.cameras.len() })
         .flagged(flag_of)?;
     let (width, height) = args.size.for_camera(camera);
+    Ok(VertexView { scene, path, width, height })
+}
+
+/// Casts the camera's primary rays of vertex rows.
+fn vertex_target(args: &Args, view: VertexView) -> Result<(ImageTarget, SceneRef)> {
+    let VertexView { scene, path, width, height } = view;
+    let camera = &scene.cameras[args.camera];
     let accel = trace::SceneAccel::build(&scene);
     let gbuffer =
         GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.common.seed).flagged(flag_of)?;

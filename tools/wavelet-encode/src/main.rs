@@ -73,7 +73,9 @@ struct Args {
     #[arg(long, value_name = "BITS")]
     quantize: Option<u32>,
 
-    /// Dense input per chunk, in MiB (the memory bound of the stream).
+    /// Dense input per chunk, in MiB (the memory bound of the stream); at most 4096. The run
+    /// says how many bytes it will write and hold, and is refused above the free disk, the
+    /// memory available or --max-bytes.
     #[arg(long, default_value_t = 32)]
     chunk_mib: usize,
 
@@ -127,6 +129,7 @@ fn run(args: &Args) -> Result<()> {
         files = files.input(sidecar);
     }
     files.output(&args.output).output(sidecar::sidecar_path(&args.output)).check()?;
+    cli::budget::at_most("--chunk-mib", args.chunk_mib as u64, MAX_CHUNK_MIB, "MiB of dense input per chunk")?;
     let pool = args.common.thread_pool()?;
     let threads = pool.current_num_threads();
     match (&args.env, &args.input) {
@@ -144,6 +147,10 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
         Basis::Cube { resolution } => resolution,
         other => bail!("--basis {other}: the lighting is projected from a cube map, give cube:R"),
     };
+    // Coefficients: 6R² × 3 float32; the cube map and its transform in memory.
+    let coefficients = 6 * (resolution as u64).pow(2) * 3 * 4;
+    let estimate = cli::Estimate::new(format!("--basis ({basis})")).write(coefficients + (64 << 10)).hold(coefficients * 4);
+    TOOL.check_budget(&args.common, Some(&args.output), &estimate)?;
     let lighting = project_env(env, resolution)?;
     let array = lighting.to_array();
     formats::npy::write_array(&args.output, &array).context("cannot write the lighting coefficients")?;
@@ -226,6 +233,22 @@ fn ranking_weights(args: &Args, resolution: usize) -> Result<Option<Vec<f32>>> {
     })
 }
 
+/// The largest `--chunk-mib`.
+const MAX_CHUNK_MIB: u64 = 4096;
+
+/// What encoding a `rows` × `cols` transport writes and holds: the CSR matrix (a 4-byte value
+/// and a 4-byte index per kept coefficient, at most --keep-top or every column per row, plus
+/// the row pointers), held until it is written, and two dense chunks in flight.
+fn transport_estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate> {
+    let kept = args.keep_top.map_or(cols, |k| (k as u64).min(cols));
+    let csr = cli::Factor::product("--keep-top", &[("rows", rows), ("kept", kept), ("bytes", 8)])?
+        .value
+        .saturating_add(rows.saturating_mul(8));
+    let chunks = (args.chunk_mib.max(1) as u64) << 21;
+    let flags = format!("the keep rule or --chunk-mib ({}) (the input is {rows} × {cols})", args.chunk_mib);
+    Ok(cli::Estimate::new(flags).write(csr.saturating_add(64 << 10)).hold(csr).hold(chunks))
+}
+
 fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     let rule = keep_rule(args)?;
     let quantizer = args.quantize.map(Quantizer::new).transpose().context("--quantize")?;
@@ -252,6 +275,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     }
     let (rows, cols) = (reader.rows(), reader.cols());
     let resolution = input_resolution(input, input_sidecar.as_ref(), rows, cols)?;
+    TOOL.check_budget(&args.common, Some(&args.output), &transport_estimate(args, rows as u64, cols as u64)?)?;
     let config = EncodeConfig {
         resolution,
         rule,
