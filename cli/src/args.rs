@@ -142,7 +142,10 @@ mod tests {
     #[test]
     fn seed_defaults_to_zero() {
         let args = Args::parse_from(["t", "-o", "x"]);
-        assert_eq!(args.common, CommonArgs { seed: 0, threads: 0, quiet: false, max_bytes: crate::budget::DEFAULT_MAX_BYTES });
+        assert_eq!(
+            args.common,
+            CommonArgs { seed: 0, threads: 0, quiet: false, max_bytes: crate::budget::DEFAULT_MAX_BYTES }
+        );
     }
 
     #[test]

@@ -136,10 +136,10 @@ impl Factor {
 
     /// This count times `n`.
     pub fn times(self, n: u64) -> Result<Factor, SizeError> {
-        self.value.checked_mul(n).map(|value| Factor { value, ..self }).ok_or_else(|| SizeError::Overflow {
-            flag: self.flag,
-            factors: format!("{} × {n}", self.value),
-        })
+        self.value
+            .checked_mul(n)
+            .map(|value| Factor { value, ..self })
+            .ok_or_else(|| SizeError::Overflow { flag: self.flag, factors: format!("{} × {n}", self.value) })
     }
 
     /// The count as a `usize` (it may not fit on a 32-bit target).
@@ -217,13 +217,8 @@ impl Estimate {
 
     /// Refuses the run when it needs more than `limits` allow.
     pub fn check(&self, limits: &Limits) -> Result<(), BudgetError> {
-        let refuse = |kind, needed, limit, place: String| BudgetError {
-            kind,
-            needed,
-            limit,
-            place,
-            flags: self.flags.clone(),
-        };
+        let refuse =
+            |kind, needed, limit, place: String| BudgetError { kind, needed, limit, place, flags: self.flags.clone() };
         if let Some((free, dir)) = &limits.free_disk {
             if self.write > *free {
                 return Err(refuse(Need::Write, self.write, *free, format!("free in {}", dir.display())));
@@ -454,7 +449,10 @@ mod tests {
         assert_eq!((memory.kind, memory.needed, memory.limit), (Need::Hold, 2000, 1000));
         assert!(memory.to_string().contains("of memory available: change --spp (9)"), "{memory}");
         let guard = e.check(&limits(100, 5000, 1024)).unwrap_err();
-        assert!(guard.to_string().ends_with("allowed by --max-bytes: change --spp (9) or raise --max-bytes"), "{guard}");
+        assert!(
+            guard.to_string().ends_with("allowed by --max-bytes: change --spp (9) or raise --max-bytes"),
+            "{guard}"
+        );
     }
 
     #[test]

@@ -41,8 +41,8 @@ pub mod progress;
 pub mod provenance;
 pub mod size;
 
-pub use budget::{ByteSize, Estimate, Factor, SizeError};
 pub use args::{CommonArgs, ImageSize, StreamOutput};
+pub use budget::{ByteSize, Estimate, Factor, SizeError};
 pub use error::CliError;
 pub use exit::{Status, Tool};
 pub use flags::{FlagContext, NotApplicable};

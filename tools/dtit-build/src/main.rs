@@ -58,7 +58,8 @@ struct Args {
     transfer_samples: usize,
 
     /// Indirect bounces carried by the model: 1 = the final gather only; B > 1 adds the
-    /// gather-to-gather matrix for B − 1 further bounces (indirect = F·(I + M)·direct).
+    /// gather-to-gather matrix for B − 1 further bounces (indirect = F·(I + M)·direct); at most
+    /// 64.
     #[arg(long, default_value_t = 1)]
     bounces: usize,
 
@@ -90,6 +91,8 @@ fn main() -> ExitCode {
 /// any interior this precompute is meant for.
 const MAX_GATHERS: u64 = 1 << 20;
 const MAX_PIXEL_SAMPLES: u64 = 4096;
+/// Relighting applies B − 1 bounces per frame: beyond 64 the series has long converged.
+const MAX_BOUNCES: u64 = 64;
 
 /// What the build writes (the final-gather matrix F, pixels × kept coefficients of 4-byte value
 /// and 4-byte index, the K matrix of --bounces > 1, gathers × kept, the gather and view
@@ -98,6 +101,7 @@ fn estimate(options: &BuildOptions, threads: usize) -> Result<cli::Estimate> {
     use cli::budget::{at_most, Factor};
     at_most("--gathers", options.gathers as u64, MAX_GATHERS, "gather samples")?;
     at_most("--pixel-samples", options.pixel_samples as u64, MAX_PIXEL_SAMPLES, "view samples per pixel")?;
+    at_most("--bounces", options.bounces as u64, MAX_BOUNCES, "indirect bounces")?;
     let gathers = options.gathers as u64;
     let kept = match options.keep {
         KeepRule::Top(k) => (k as u64).min(gathers),
@@ -106,7 +110,11 @@ fn estimate(options: &BuildOptions, threads: usize) -> Result<cli::Estimate> {
     let flag = "--width/--height";
     let pixels = Factor::product(flag, &[("--width", options.width as u64), ("--height", options.height as u64)])?;
     let f = pixels.times(kept)?.bytes(8)?.saturating_add(pixels.bytes(8)?);
-    let k = if options.bounces > 1 { Factor::product("--gathers", &[("gathers", gathers), ("kept", kept)])?.bytes(8)? } else { 0 };
+    let k = if options.bounces > 1 {
+        Factor::product("--gathers", &[("gathers", gathers), ("kept", kept)])?.bytes(8)?
+    } else {
+        0
+    };
     // Position, normal, albedo and patch of a gather; position, normal and weights of a view sample.
     let samples = (gathers * 64).saturating_add(pixels.times(options.pixel_samples as u64)?.bytes(48)?);
     let rows = gathers.saturating_mul(16).saturating_mul(threads as u64);
@@ -114,14 +122,7 @@ fn estimate(options: &BuildOptions, threads: usize) -> Result<cli::Estimate> {
         "--width/--height ({} × {}), --gathers ({}) or the keep rule",
         options.width, options.height, options.gathers
     );
-    Ok(cli::Estimate::new(flags)
-        .write(f)
-        .write(k)
-        .write(samples)
-        .hold(f)
-        .hold(k)
-        .hold(samples)
-        .hold(rows))
+    Ok(cli::Estimate::new(flags).write(f).write(k).write(samples).hold(f).hold(k).hold(samples).hold(rows))
 }
 
 fn run(args: &Args) -> Result<()> {

@@ -42,8 +42,8 @@ struct Args {
     #[arg(long, value_enum)]
     rows: Rows,
 
-    /// Lighting basis of the columns: `cube:R` (6·R² cube-map texels, R a power of two ≥ 4)
-    /// or `sh:L` (L² real spherical harmonics, bands 0..L−1); R ≤ 1024, L ≤ 64. The run says
+    /// Lighting basis of the columns: `cube:R` (6·R² cube-map texels, R a power of two, 4 ≤ R
+    /// ≤ 1024) or `sh:L` (L² real spherical harmonics, bands 0..L−1, L ≤ 64). The run says
     /// how many bytes it will write and hold, and is refused above the free disk, the memory
     /// available or --max-bytes.
     #[arg(long)]

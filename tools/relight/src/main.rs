@@ -316,8 +316,8 @@ fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result
     layout
         .check_shape(reader.rows(), reader.cols())
         .with_context(|| format!("model {} does not fit its sidecar {}", model.display(), sidecar_path.display()))?;
-    let mut matrix = DenseMatrix::try_zeros(reader.rows(), reader.cols())
-        .with_context(|| format!("model {}", model.display()))?;
+    let mut matrix =
+        DenseMatrix::try_zeros(reader.rows(), reader.cols()).with_context(|| format!("model {}", model.display()))?;
     let mut filled = 0;
     while filled < matrix.rows {
         let read = reader.read_rows(&mut matrix.data[filled * matrix.cols..]).context("reading the model")?;
@@ -380,11 +380,13 @@ fn estimate(args: &Args, kind: ModelKind, layout: &ModelLayout, view: &View) -> 
         View::Pixels { .. } => 0,
     };
     let model = match kind {
-        ModelKind::DenseTransport => Factor::product(
-            "the model",
-            &[("rows", layout.matrix_rows() as u64), ("columns", layout.basis.len() as u64), ("bytes", 4)],
-        )?
-        .value,
+        ModelKind::DenseTransport => {
+            Factor::product(
+                "the model",
+                &[("rows", layout.matrix_rows() as u64), ("columns", layout.basis.len() as u64), ("bytes", 4)],
+            )?
+            .value
+        }
         // A compressed archive: about four times its size once inflated and indexed.
         _ => std::fs::metadata(&args.model).map_or(0, |m| m.len()).saturating_mul(4),
     };

@@ -149,7 +149,8 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
     };
     // Coefficients: 6R² × 3 float32; the cube map and its transform in memory.
     let coefficients = 6 * (resolution as u64).pow(2) * 3 * 4;
-    let estimate = cli::Estimate::new(format!("--basis ({basis})")).write(coefficients + (64 << 10)).hold(coefficients * 4);
+    let estimate =
+        cli::Estimate::new(format!("--basis ({basis})")).write(coefficients + (64 << 10)).hold(coefficients * 4);
     TOOL.check_budget(&args.common, Some(&args.output), &estimate)?;
     let lighting = project_env(env, resolution)?;
     let array = lighting.to_array();
