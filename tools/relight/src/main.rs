@@ -222,7 +222,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
             }
             View::Pixels { width, height }
         }
-        _ => View::Vertices(vertex_view(args, &layout)?),
+        _ => View::Vertices(Box::new(vertex_view(args, &layout)?)),
     };
     TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, kind, &layout, &view)?)?;
     let model = load_model(args, kind, &sidecar_path, &layout)?;
@@ -231,7 +231,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     let (target, scene_ref) = match view {
         View::Pixels { width, height } => (ImageTarget::Pixels { width, height }, layout.scene.clone()),
         View::Vertices(view) => {
-            let (target, scene_ref) = vertex_target(args, view)?;
+            let (target, scene_ref) = vertex_target(args, *view)?;
             (target, Some(scene_ref))
         }
     };
@@ -338,7 +338,7 @@ enum View {
     /// Pixel rows: the model's own image.
     Pixels { width: usize, height: usize },
     /// Vertex rows: rasterised through a scene camera.
-    Vertices(VertexView),
+    Vertices(Box<VertexView>),
 }
 
 /// The scene, its path and the image size of vertex rows, checked against the model.
