@@ -32,6 +32,7 @@
 //! ```
 
 pub mod args;
+pub mod budget;
 pub mod error;
 pub mod exit;
 pub mod flags;
@@ -41,6 +42,7 @@ pub mod provenance;
 pub mod size;
 
 pub use args::{CommonArgs, ImageSize, StreamOutput};
+pub use budget::{ByteSize, Estimate, Factor, SizeError};
 pub use error::CliError;
 pub use exit::{Status, Tool};
 pub use flags::{FlagContext, NotApplicable};
