@@ -158,3 +158,136 @@ pub fn compare_blocks(test: &Path, reference: &Path, mask: &Path, block: usize) 
         .unwrap_or_else(|e| panic!("{} vs {}: {e}", test.display(), reference.display()));
     Compared { rel_rmse: c.rel_rmse, mean_ratio: c.mean_ratio }
 }
+
+// ---- Refused runs: bounded runs and directory snapshots ------------------------------------
+
+/// One entry of a [`snapshot_tree`]: a directory, a file with its bytes, or anything else.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Entry {
+    Dir,
+    File(Vec<u8>),
+    Other,
+}
+
+/// Every path under `dir` (relative to it, recursively) with what it is, to check that a
+/// refused run created, changed and removed nothing.
+pub fn snapshot_tree(dir: &Path) -> std::collections::BTreeMap<PathBuf, Entry> {
+    fn walk(root: &Path, dir: &Path, into: &mut std::collections::BTreeMap<PathBuf, Entry>) {
+        for e in std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+            let path = e.unwrap().path();
+            let rel = path.strip_prefix(root).unwrap().to_path_buf();
+            let kind = std::fs::symlink_metadata(&path).unwrap().file_type();
+            if kind.is_dir() {
+                into.insert(rel, Entry::Dir);
+                walk(root, &path, into);
+            } else if kind.is_file() {
+                into.insert(rel, Entry::File(std::fs::read(&path).unwrap()));
+            } else {
+                into.insert(rel, Entry::Other);
+            }
+        }
+    }
+    let mut entries = std::collections::BTreeMap::new();
+    walk(dir, dir, &mut entries);
+    entries
+}
+
+/// What differs between two [`snapshot_tree`]s, one line each: `created X` (or `temp file left
+/// X` for an atomic writer's `.NAME.tmp.*`), `changed X`, `removed X`.
+pub fn tree_changes(
+    before: &std::collections::BTreeMap<PathBuf, Entry>,
+    after: &std::collections::BTreeMap<PathBuf, Entry>,
+) -> Vec<String> {
+    let mut changes = Vec::new();
+    for (path, entry) in after {
+        match before.get(path) {
+            None if is_temp_file(path) => changes.push(format!("temp file left: {}", path.display())),
+            None => changes.push(format!("created {}", path.display())),
+            Some(old) if old != entry => changes.push(format!("changed {}", path.display())),
+            Some(_) => {}
+        }
+    }
+    changes.extend(before.keys().filter(|p| !after.contains_key(*p)).map(|p| format!("removed {}", p.display())));
+    changes
+}
+
+/// Whether `path` is a temporary of `formats::atomic` (`.NAME.tmp.<pid>.<n>`).
+pub fn is_temp_file(path: &Path) -> bool {
+    path.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.') && n.contains(".tmp."))
+}
+
+/// How a bounded run ended.
+#[derive(Debug)]
+pub struct Bounded {
+    /// The exit code; `None` when a signal ended it.
+    pub code: Option<i32>,
+    /// The signal that ended it (a kill after the time limit is `Some(9)` with `timed_out`).
+    pub signal: Option<i32>,
+    pub timed_out: bool,
+    pub stdout: Vec<u8>,
+    pub stderr: String,
+}
+
+/// Limits that keep a run that should have been refused from harming the machine: address
+/// space (an impossible allocation fails at once instead of swapping), file size (a
+/// multi-terabyte write stops at the limit, with SIGXFSZ) and wall time (a run that would go on
+/// for hours is killed).
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    pub address_space_bytes: u64,
+    pub file_bytes: u64,
+    pub seconds: f64,
+}
+
+/// Runs `program args…` in `dir` under `limits` (through `sh`'s `ulimit`, as the workspace
+/// forbids the `unsafe` a `pre_exec` would need), stdin empty, stdout and stderr captured in
+/// `log_prefix.stdout` / `.stderr` (outside `dir`, so they are not outputs of the run).
+pub fn run_bounded(program: &Path, args: &[String], dir: &Path, limits: Limits, log_prefix: &Path) -> Bounded {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let log = |ext: &str| {
+        let mut p = log_prefix.as_os_str().to_owned();
+        p.push(ext);
+        PathBuf::from(p)
+    };
+    let (out_path, err_path) = (log(".stdout"), log(".stderr"));
+    // dash counts `ulimit -f` in 512-byte blocks and `-v` in KiB.
+    let script = format!(
+        "ulimit -v {}; ulimit -f {}; exec \"$0\" \"$@\"",
+        limits.address_space_bytes / 1024,
+        limits.file_bytes.div_ceil(512)
+    );
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .arg(program)
+        .args(args)
+        .current_dir(dir)
+        // Few malloc arenas: the address-space limit is for the data, not for per-thread heaps.
+        .env("MALLOC_ARENA_MAX", "2")
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(&out_path).unwrap())
+        .stderr(std::fs::File::create(&err_path).unwrap())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", program.display()));
+    let start = std::time::Instant::now();
+    let mut timed_out = false;
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed().as_secs_f64() > limits.seconds {
+            timed_out = true;
+            let _ = child.kill();
+            break child.wait().unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    Bounded {
+        code: status.code(),
+        signal: status.signal(),
+        timed_out,
+        stdout: std::fs::read(&out_path).unwrap_or_default(),
+        stderr: String::from_utf8_lossy(&std::fs::read(&err_path).unwrap_or_default()).into_owned(),
+    }
+}
