@@ -40,6 +40,8 @@ struct Case {
     expect: Vec<&'static str>,
     /// `Some("class N: what happens today")` while the tools fail this case.
     known_failure: Option<&'static str>,
+    /// A fixture file fed to the tool's stdin (else stdin is empty).
+    stdin: Option<&'static str>,
 }
 
 fn case(name: &'static str, tool: &'static str, args: &[&str], setup: Setup, expect: &[&'static str]) -> Case {
@@ -50,6 +52,7 @@ fn case(name: &'static str, tool: &'static str, args: &[&str], setup: Setup, exp
         setup,
         expect: expect.to_vec(),
         known_failure: None,
+        stdin: None,
     }
 }
 
@@ -57,6 +60,11 @@ impl Case {
     /// Marks a case the tools do not pass yet (see the module docs).
     fn known(mut self, why: &'static str) -> Case {
         self.known_failure = Some(why);
+        self
+    }
+    /// Feeds the case's fixture `name` to stdin.
+    fn stdin(mut self, name: &'static str) -> Case {
+        self.stdin = Some(name);
         self
     }
 }
@@ -86,8 +94,8 @@ fn base() -> &'static Path {
         let golden = repo().join("tests/golden");
         std::fs::copy(golden.join("transport_cube4_pixels.npy"), b.join("T.npy")).unwrap();
         // The golden sidecar names the scene where it was made: point it at the copy here.
-        let mut t: Value = serde_json::from_slice(&std::fs::read(golden.join("transport_cube4_pixels.npy.json")).unwrap())
-            .unwrap();
+        let mut t: Value =
+            serde_json::from_slice(&std::fs::read(golden.join("transport_cube4_pixels.npy.json")).unwrap()).unwrap();
         t["scene"]["path"] = json!(b.join("bunny_on_plane.gltf"));
         std::fs::write(b.join("T.npy.json"), serde_json::to_vec_pretty(&t).unwrap()).unwrap();
         write_image(&b.join("env.exr"), 16, 8, |x, y| [1.0 + x as f32 / 16.0, 0.5 + y as f32 / 8.0, 0.8]);
@@ -100,8 +108,14 @@ fn base() -> &'static Path {
         made("wavelet-encode", &["T.npy", "--keep-top", "8", "-o", "W.npz"]);
         made("pca-fit", &["T.npy", "--mode", "pca", "--rank", "2", "-o", "P.npz"]);
         made("cluster", &["T.npy", "--k", "2", "-o", "L.npy"]);
-        made("dtit-build", &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "8", "--height", "8", "-o", "D.npz"]);
-        made("raytrace-transport", &["bunny_on_plane.gltf", "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "V.npy"]);
+        made(
+            "dtit-build",
+            &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "8", "--height", "8", "-o", "D.npz"],
+        );
+        made(
+            "raytrace-transport",
+            &["bunny_on_plane.gltf", "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "V.npy"],
+        );
         b
     })
 }
@@ -250,12 +264,13 @@ fn nothing(_: &Fixture) {}
 // ---- The runner -----------------------------------------------------------------------------
 
 /// A refusal is immediate; these only stop a run that was not refused.
-const LIMITS: Limits = Limits { address_space_bytes: 4 << 30, file_bytes: 64 << 20, seconds: 10.0 };
+const LIMITS: Limits = Limits { address_space_bytes: 4 << 30, file_bytes: 64 << 20, seconds: 20.0 };
 
 /// What a case did wrong (empty: refused cleanly), with its stderr for the report.
 struct Outcome {
     problems: Vec<String>,
     stderr: String,
+    seconds: f64,
 }
 
 fn run_case(case: &Case) -> Outcome {
@@ -270,7 +285,10 @@ fn run_case(case: &Case) -> Outcome {
     let mut args = vec!["--quiet".to_string()];
     args.extend(case.args.iter().map(|a| a.replace("{dir}", dir_text)));
     let before = snapshot_tree(&dir);
-    let ran = run_bounded(&tool(case.tool), &args, &dir, LIMITS, &logs.join(case.name));
+    let started = std::time::Instant::now();
+    let stdin = case.stdin.map(|name| dir.join(name));
+    let ran = run_bounded(&tool(case.tool), &args, &dir, stdin.as_deref(), LIMITS, &logs.join(case.name));
+    let seconds = started.elapsed().as_secs_f64();
     let after = snapshot_tree(&dir);
     let mut problems = Vec::new();
     match (ran.code, ran.signal) {
@@ -298,7 +316,7 @@ fn run_case(case: &Case) -> Outcome {
         problems.push(format!("wrote {} bytes to stdout", ran.stdout.len()));
     }
     problems.extend(tree_changes(&before, &after));
-    Outcome { problems, stderr: ran.stderr }
+    Outcome { problems, stderr: ran.stderr, seconds }
 }
 
 /// An OS error's text (`… (os error N)`) that stderr holds twice: the chain printed the
@@ -326,15 +344,26 @@ fn run_corpus(cases: &[Case]) -> (Vec<String>, Vec<String>) {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(case) = cases.get(i) else { break };
                 // A broken fixture fails its case, not the whole corpus.
-                let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_case(case)))
-                    .unwrap_or_else(|_| Outcome { problems: vec!["the case itself panicked (see above)".into()], stderr: String::new() });
+                let outcome =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_case(case))).unwrap_or_else(|_| {
+                        Outcome {
+                            problems: vec!["the case itself panicked (see above)".into()],
+                            stderr: String::new(),
+                            seconds: 0.0,
+                        }
+                    });
                 *outcomes[i].lock().unwrap() = Some(outcome);
             });
         }
     });
+    let outcomes: Vec<Outcome> =
+        outcomes.into_iter().map(|o| o.into_inner().unwrap().expect("every case ran")).collect();
+    let mut by_time: Vec<(f64, &str)> = outcomes.iter().zip(cases).map(|(o, c)| (o.seconds, c.name)).collect();
+    by_time.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let slowest: Vec<String> = by_time.iter().take(8).map(|(s, n)| format!("{n} {s:.2} s")).collect();
+    println!("slowest cases: {}", slowest.join(", "));
     let (mut failures, mut known) = (Vec::new(), Vec::new());
     for (case, outcome) in cases.iter().zip(outcomes) {
-        let outcome = outcome.into_inner().unwrap().expect("every case ran");
         let command = format!("{} {}", case.tool, case.args.join(" "));
         let stderr: String = outcome.stderr.trim().chars().take(400).collect();
         match (case.known_failure, outcome.problems.is_empty()) {
@@ -344,10 +373,9 @@ fn run_corpus(cases: &[Case]) -> (Vec<String>, Vec<String>) {
                 case.name,
                 outcome.problems.join("; ")
             )),
-            (Some(why), true) => failures.push(format!(
-                "{}: `{command}` now passes: remove known_failure (\"{why}\")",
-                case.name
-            )),
+            (Some(why), true) => {
+                failures.push(format!("{}: `{command}` now passes: remove known_failure (\"{why}\")", case.name))
+            }
             (Some(why), false) => known.push(format!(
                 "{} [{why}]: `{command}`: {}\n    stderr: {stderr}",
                 case.name,
@@ -401,19 +429,29 @@ fn the_runner_reports_what_is_not_a_clean_refusal() {
     let p = problems(case("selftest_outputs", "cluster", &["T.npy", "--k", "2", "-o", "o.npy"], dense, &["T.npy"]));
     assert!(p.contains("exit 0") && p.contains("created o.npy") && p.contains("created o.centroids.npy"), "{p}");
     // A refusal whose message lacks the expected words.
-    let p = problems(case("selftest_message", "cluster", &["nope.npy", "--k", "2", "-o", "o.npy"], nothing, &["zebra"]));
+    let p =
+        problems(case("selftest_message", "cluster", &["nope.npy", "--k", "2", "-o", "o.npy"], nothing, &["zebra"]));
     assert!(p.contains("message lacks «zebra»") && !p.contains("exit"), "{p}");
     // An existing file overwritten.
-    let p = problems(case("selftest_changed", "img-compare", &["a.exr", "b.exr", "--json", "old.json"], |fx| {
-        images(fx);
-        fx.write("old.json", b"{}");
-    }, &["a.exr"]));
+    let p = problems(case(
+        "selftest_changed",
+        "img-compare",
+        &["a.exr", "b.exr", "--json", "old.json"],
+        |fx| {
+            images(fx);
+            fx.write("old.json", b"{}");
+        },
+        &["a.exr"],
+    ));
     assert!(p.contains("changed old.json"), "{p}");
     // A temporary left behind, and a removed file.
     let before = [(PathBuf::from("T.npy"), Entry::File(vec![1]))].into_iter().collect();
     let after = [(PathBuf::from(".o.npy.tmp.123.0"), Entry::File(vec![]))].into_iter().collect();
     assert_eq!(tree_changes(&before, &after), ["temp file left: .o.npy.tmp.123.0", "removed T.npy"]);
-    assert_eq!(repeated_os_error("x: No such file (os error 2): No such file (os error 2)").as_deref(), Some("No such file (os error 2)"));
+    assert_eq!(
+        repeated_os_error("x: No such file (os error 2): No such file (os error 2)").as_deref(),
+        Some("No such file (os error 2)")
+    );
     assert_eq!(repeated_os_error("x: No such file (os error 2)"), None);
 }
 
@@ -446,7 +484,8 @@ fn raytrace_transport() -> Vec<Case> {
     let scene = "bunny_on_plane.gltf";
     // `--rows pixels` at 4 × 4, one sample: every case is cheap even when it is not refused.
     let px = |extra: &[&'static str]| -> Vec<&'static str> {
-        let mut a = vec!["bunny_on_plane.gltf", "--rows", "pixels", "--basis", "cube:4", "--width", "4", "--height", "4"];
+        let mut a =
+            vec!["bunny_on_plane.gltf", "--rows", "pixels", "--basis", "cube:4", "--width", "4", "--height", "4"];
         a.extend_from_slice(extra);
         a.extend_from_slice(&["-o", "T.npy"]);
         a
@@ -455,36 +494,114 @@ fn raytrace_transport() -> Vec<Case> {
         vec!["bunny_on_plane.gltf", "--rows", "vertices", "--basis", b, "--unshadowed", "-o", "T.npy"]
     };
     vec![
-        case("rt_scene_missing", t, &["nope.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"], nothing, &["nope.gltf", "no such file"]),
-        case("rt_scene_directory", t, &["dir.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"], |fx| fx.mkdir("dir.gltf"), &["dir.gltf", "directory"]),
-        case("rt_scene_empty_gltf", t, &["e.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"], |fx| fx.write("e.gltf", b""), &["e.gltf", "empty"])
-            .known("class 8: says the glTF library's \"failed to fill whole buffer\""),
-        case("rt_scene_garbage_gltf", t, &["g.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"], |fx| fx.write("g.gltf", b"{not json"), &["g.gltf", "line 1"]),
-        case("rt_scene_unknown_extension", t, &["scene.ply", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"], |fx| fx.write("scene.ply", b"ply\n"), &["scene.ply", "ply"]),
-        case("rt_scene_gltf_without_bin", t, &basis("sh:2"), |fx| fx.copy(&["bunny_on_plane.gltf"]), &["bunny_on_plane.bin", "no such file"])
-            .known("class 8: the missing .bin is reported against the .gltf"),
-        case("rt_scene_bin_too_short", t, &basis("sh:2"), |fx| {
-            fx.copy(&["bunny_on_plane.gltf"]);
-            fx.truncated("bunny_on_plane.bin", "bunny_on_plane.bin", 1000);
-        }, &["bunny_on_plane.bin", "1000"])
-            .known("class 8: the short .bin is reported against the .gltf (\"buffer 0: expected 287928 bytes\")"),
-        case("rt_scene_buffer_garbage_json", t, &basis("sh:2"), |fx| {
-            fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]);
-            fx.edit_json("bunny_on_plane.gltf", |g| g["accessors"][0]["bufferView"] = json!(99));
-        }, &["bunny_on_plane.gltf", "accessors[0].bufferView"]),
-        case("rt_scene_nan_vertex", t, &basis("sh:2"), |fx| {
-            fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]);
-            fx.patch("bunny_on_plane.bin", 0, &NAN_F32);
-        }, &["bunny_on_plane", "NaN"])
-            .known("class 7: a NaN vertex position is accepted silently, exit 0"),
-        case("rt_scene_inf_vertex", t, &basis("sh:2"), |fx| {
-            fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]);
-            fx.patch("bunny_on_plane.bin", 4, &INF_F32);
-        }, &["bunny_on_plane", "inf"])
-            .known("class 7: an infinite vertex position is accepted silently, exit 0"),
-        case("rt_obj_garbage", t, &["g.obj", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"], |fx| fx.write("g.obj", b"v 1 2\nf 1 2 3 4 5\nvn x y z\n"), &["g.obj"]),
-        case("rt_obj_empty", t, &["e.obj", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"], |fx| fx.write("e.obj", b""), &["e.obj", "no triangles"]),
-        case("rt_obj_has_no_camera", t, &["bunny.obj", "--rows", "pixels", "--basis", "cube:4", "--width", "4", "-o", "T.npy"], |fx| fx.copy(&["bunny.obj"]), &["bunny.obj", "camera"]),
+        case(
+            "rt_scene_missing",
+            t,
+            &["nope.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
+            nothing,
+            &["nope.gltf", "no such file"],
+        ),
+        case(
+            "rt_scene_directory",
+            t,
+            &["dir.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
+            |fx| fx.mkdir("dir.gltf"),
+            &["dir.gltf", "directory"],
+        ),
+        case(
+            "rt_scene_empty_gltf",
+            t,
+            &["e.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
+            |fx| fx.write("e.gltf", b""),
+            &["e.gltf", "empty"],
+        )
+        .known("class 8: says the glTF library's \"failed to fill whole buffer\""),
+        case(
+            "rt_scene_garbage_gltf",
+            t,
+            &["g.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
+            |fx| fx.write("g.gltf", b"{not json"),
+            &["g.gltf", "line 1"],
+        ),
+        case(
+            "rt_scene_unknown_extension",
+            t,
+            &["scene.ply", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
+            |fx| fx.write("scene.ply", b"ply\n"),
+            &["scene.ply", "ply"],
+        ),
+        case(
+            "rt_scene_gltf_without_bin",
+            t,
+            &basis("sh:2"),
+            |fx| fx.copy(&["bunny_on_plane.gltf"]),
+            &["bunny_on_plane.bin", "no such file"],
+        )
+        .known("class 8: the missing .bin is reported against the .gltf"),
+        case(
+            "rt_scene_bin_too_short",
+            t,
+            &basis("sh:2"),
+            |fx| {
+                fx.copy(&["bunny_on_plane.gltf"]);
+                fx.truncated("bunny_on_plane.bin", "bunny_on_plane.bin", 1000);
+            },
+            &["bunny_on_plane.bin", "1000"],
+        )
+        .known("class 8: the short .bin is reported against the .gltf (\"buffer 0: expected 287928 bytes\")"),
+        case(
+            "rt_scene_buffer_garbage_json",
+            t,
+            &basis("sh:2"),
+            |fx| {
+                fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]);
+                fx.edit_json("bunny_on_plane.gltf", |g| g["accessors"][0]["bufferView"] = json!(99));
+            },
+            &["bunny_on_plane.gltf", "accessors[0].bufferView"],
+        ),
+        case(
+            "rt_scene_nan_vertex",
+            t,
+            &basis("sh:2"),
+            |fx| {
+                fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]);
+                fx.patch("bunny_on_plane.bin", 0, &NAN_F32);
+            },
+            &["bunny_on_plane", "NaN"],
+        )
+        .known("class 7: a NaN vertex position is accepted silently, exit 0"),
+        case(
+            "rt_scene_inf_vertex",
+            t,
+            &basis("sh:2"),
+            |fx| {
+                fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]);
+                fx.patch("bunny_on_plane.bin", 4, &INF_F32);
+            },
+            &["bunny_on_plane", "inf"],
+        )
+        .known("class 7: an infinite vertex position is accepted silently, exit 0"),
+        case(
+            "rt_obj_garbage",
+            t,
+            &["g.obj", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
+            |fx| fx.write("g.obj", b"v 1 2\nf 1 2 3 4 5\nvn x y z\n"),
+            &["g.obj", "parse"],
+        ),
+        case(
+            "rt_obj_empty",
+            t,
+            &["e.obj", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
+            |fx| fx.write("e.obj", b""),
+            &["e.obj", "no triangles"],
+        ),
+        case(
+            "rt_obj_has_no_camera",
+            t,
+            &["bunny.obj", "--rows", "pixels", "--basis", "cube:4", "--width", "4", "-o", "T.npy"],
+            |fx| fx.copy(&["bunny.obj"]),
+            &["bunny.obj", "camera"],
+        ),
         case("rt_basis_cube_not_power_of_two", t, &basis("cube:5"), bunny, &["--basis", "power of two"]),
         case("rt_basis_cube_too_small", t, &basis("cube:2"), bunny, &["--basis", "cube:2"]),
         case("rt_basis_cube_zero", t, &basis("cube:0"), bunny, &["--basis", "cube:0"]),
@@ -498,25 +615,121 @@ fn raytrace_transport() -> Vec<Case> {
         case("rt_basis_cube_huge", t, &basis("cube:65536"), bunny, &["--basis", "cube:65536"])
             .known("class 2: cube:65536 aborts allocating 1 TB (exit 134)"),
         case("rt_rows_missing", t, &[scene, "--basis", "sh:2", "-o", "T.npy"], bunny, &["--rows"]),
-        case("rt_rows_unknown", t, &[scene, "--rows", "edges", "--basis", "sh:2", "-o", "T.npy"], bunny, &["--rows", "edges"]),
-        case("rt_width_zero", t, &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "0", "--height", "4", "-o", "T.npy"], bunny, &["--width"]),
-        case("rt_height_zero", t, &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "4", "--height", "0", "-o", "T.npy"], bunny, &["--height"]),
-        case("rt_width_negative", t, &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "-4", "-o", "T.npy"], bunny, &["--width"])
-            .known("class 8: clap takes -4 for an unexpected argument; the message does not name --width"),
-        case("rt_width_negative_joined", t, &[scene, "--rows", "pixels", "--basis", "cube:4", "--width=-4", "-o", "T.npy"], bunny, &["--width", "-4"]),
-        case("rt_width_float", t, &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "1e18", "-o", "T.npy"], bunny, &["--width", "1e18"]),
-        case("rt_size_huge", t, &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "1000000000", "--height", "1000000000", "-o", "T.npy"], bunny, &["--width"])
-            .known("class 2: a 10^18-pixel image starts writing (killed at the file-size limit, temp left)"),
-        case("rt_size_wraps", t, &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "4294967296", "--height", "4294967296", "-o", "T.npy"], bunny, &["--width"])
-            .known("class 2: 2^64 pixels panic with a multiplication overflow (exit 101)"),
+        case(
+            "rt_rows_unknown",
+            t,
+            &[scene, "--rows", "edges", "--basis", "sh:2", "-o", "T.npy"],
+            bunny,
+            &["--rows", "edges"],
+        ),
+        case(
+            "rt_width_zero",
+            t,
+            &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "0", "--height", "4", "-o", "T.npy"],
+            bunny,
+            &["--width"],
+        ),
+        case(
+            "rt_height_zero",
+            t,
+            &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "4", "--height", "0", "-o", "T.npy"],
+            bunny,
+            &["--height"],
+        ),
+        case(
+            "rt_width_negative",
+            t,
+            &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "-4", "-o", "T.npy"],
+            bunny,
+            &["--width"],
+        )
+        .known("class 8: clap takes -4 for an unexpected argument; the message does not name --width"),
+        case(
+            "rt_width_negative_joined",
+            t,
+            &[scene, "--rows", "pixels", "--basis", "cube:4", "--width=-4", "-o", "T.npy"],
+            bunny,
+            &["--width", "-4"],
+        ),
+        case(
+            "rt_width_float",
+            t,
+            &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "1e18", "-o", "T.npy"],
+            bunny,
+            &["--width", "1e18"],
+        ),
+        case(
+            "rt_size_huge",
+            t,
+            &[
+                scene,
+                "--rows",
+                "pixels",
+                "--basis",
+                "cube:4",
+                "--width",
+                "1000000000",
+                "--height",
+                "1000000000",
+                "-o",
+                "T.npy",
+            ],
+            bunny,
+            &["--width"],
+        )
+        .known("class 2: a 10^18-pixel image starts writing (killed at the file-size limit, temp left)"),
+        case(
+            "rt_size_wraps",
+            t,
+            &[
+                scene,
+                "--rows",
+                "pixels",
+                "--basis",
+                "cube:4",
+                "--width",
+                "4294967296",
+                "--height",
+                "4294967296",
+                "-o",
+                "T.npy",
+            ],
+            bunny,
+            &["--width"],
+        )
+        .known("class 2: 2^64 pixels panic with a multiplication overflow (exit 101)"),
         case("rt_camera_out_of_range", t, &px(&["--camera", "3"]), bunny, &["bunny_on_plane.gltf", "camera 3"]),
         case("rt_pixel_samples_zero", t, &px(&["--pixel-samples", "0"]), bunny, &["--pixel-samples"]),
         case("rt_texel_samples_zero", t, &px(&["--texel-samples", "0"]), bunny, &["--texel-samples"]),
-        case("rt_bounce_samples_zero", t, &px(&["--bounces", "1", "--bounce-samples", "0"]), bunny, &["--bounce-samples"]),
+        case(
+            "rt_bounce_samples_zero",
+            t,
+            &px(&["--bounces", "1", "--bounce-samples", "0"]),
+            bunny,
+            &["--bounce-samples"],
+        ),
         case("rt_brdf_samples_zero", t, &px(&["--brdf-samples", "0"]), bunny, &["--brdf-samples"]),
-        case("rt_bounce_tolerance_zero", t, &px(&["--bounces", "auto", "--bounce-tolerance", "0"]), bunny, &["--bounce-tolerance"]),
-        case("rt_bounce_tolerance_nan", t, &px(&["--bounces", "auto", "--bounce-tolerance", "NaN"]), bunny, &["--bounce-tolerance"]),
-        case("rt_bounce_tolerance_above_one", t, &px(&["--bounces", "auto", "--bounce-tolerance", "2"]), bunny, &["--bounce-tolerance"]),
+        case(
+            "rt_bounce_tolerance_zero",
+            t,
+            &px(&["--bounces", "auto", "--bounce-tolerance", "0"]),
+            bunny,
+            &["--bounce-tolerance"],
+        ),
+        case(
+            "rt_bounce_tolerance_nan",
+            t,
+            &px(&["--bounces", "auto", "--bounce-tolerance", "NaN"]),
+            bunny,
+            &["--bounce-tolerance"],
+        ),
+        case(
+            "rt_bounce_tolerance_above_one",
+            t,
+            &px(&["--bounces", "auto", "--bounce-tolerance", "2"]),
+            bunny,
+            &["--bounce-tolerance"],
+        ),
         case("rt_bounces_negative", t, &px(&["--bounces", "-1"]), bunny, &["--bounces"])
             .known("class 8: clap takes -1 for an unexpected argument; the message does not name --bounces"),
         case("rt_bounces_word", t, &px(&["--bounces", "many"]), bunny, &["--bounces", "many"]),
@@ -525,23 +738,80 @@ fn raytrace_transport() -> Vec<Case> {
         case("rt_seed_negative", t, &px(&["--seed", "-1"]), bunny, &["--seed"])
             .known("class 8: clap takes -1 for an unexpected argument; the message does not name --seed"),
         case("rt_unknown_flag", t, &px(&["--frobnicate"]), bunny, &["--frobnicate"]),
-        case("rt_texel_samples_huge", t, &basis_with("sh:2", &["--texel-samples", "4000000000"]), bunny, &["--texel-samples"])
-            .known("class 2: 4·10^9 texel samples abort allocating 128 GB (exit 134), temp left"),
+        case(
+            "rt_texel_samples_huge",
+            t,
+            &basis_with("sh:2", &["--texel-samples", "4000000000"]),
+            bunny,
+            &["--texel-samples"],
+        )
+        .known("class 2: 4·10^9 texel samples abort allocating 128 GB (exit 134), temp left"),
         case("rt_pixel_samples_huge", t, &px(&["--pixel-samples", "4000000000"]), bunny, &["--pixel-samples"])
             .known("class 2: 4·10^9 pixel samples are not refused: runs until killed, temp left"),
-        case("rt_bounce_samples_huge", t, &px(&["--bounces", "1", "--bounce-samples", "4000000000"]), bunny, &["--bounce-samples"])
-            .known("class 2: 4·10^9 bounce samples are not refused: runs until killed, temp left"),
-        case("rt_stdout_without_sidecar", t, &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "-"], bunny, &["--sidecar"]),
-        case("rt_output_dir_missing", t, &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "nodir/T.npy"], bunny, &["nodir", "does not exist"])
-            .known("class 8: found only when writing, the OS error printed twice"),
-        case("rt_sidecar_dir_missing", t, &[scene, "--rows", "vertices", "--basis", "sh:2", "--sidecar", "nodir/T.json", "-o", "T.npy"], bunny, &["nodir", "does not exist"])
-            .known("class 5: T.npy is written and kept when the sidecar cannot be; the OS error printed twice"),
-        case("rt_output_is_directory", t, &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "out"], |fx| { bunny(fx); fx.mkdir("out"); }, &["out", "directory"])
-            .known("class 8: the OS error printed twice"),
-        case("rt_output_is_scene", t, &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", scene], bunny, &["bunny_on_plane.gltf", "would destroy the input"]),
-        case("rt_output_is_scene_bin", t, &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "bunny_on_plane.bin"], bunny, &["bunny_on_plane.bin", "would destroy the input"])
-            .known("class 1: the glTF's .bin is not counted as an input: it is replaced, exit 0"),
-        case("rt_sidecar_is_output", t, &[scene, "--rows", "vertices", "--basis", "sh:2", "--sidecar", "T.npy", "-o", "T.npy"], bunny, &["another output of the same run"]),
+        case(
+            "rt_bounce_samples_huge",
+            t,
+            &px(&["--bounces", "1", "--bounce-samples", "4000000000"]),
+            bunny,
+            &["--bounce-samples"],
+        )
+        .known("class 2: 4·10^9 bounce samples are not refused: runs until killed, temp left"),
+        case(
+            "rt_stdout_without_sidecar",
+            t,
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "-"],
+            bunny,
+            &["--sidecar"],
+        ),
+        case(
+            "rt_output_dir_missing",
+            t,
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "nodir/T.npy"],
+            bunny,
+            &["nodir", "does not exist"],
+        )
+        .known("class 8: found only when writing, the OS error printed twice"),
+        case(
+            "rt_sidecar_dir_missing",
+            t,
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "--sidecar", "nodir/T.json", "-o", "T.npy"],
+            bunny,
+            &["nodir", "does not exist"],
+        )
+        .known("class 5: T.npy is written and kept when the sidecar cannot be; the OS error printed twice"),
+        case(
+            "rt_output_is_directory",
+            t,
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "out"],
+            |fx| {
+                bunny(fx);
+                fx.mkdir("out");
+            },
+            &["out", "directory"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "rt_output_is_scene",
+            t,
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", scene],
+            bunny,
+            &["bunny_on_plane.gltf", "would destroy the input"],
+        ),
+        case(
+            "rt_output_is_scene_bin",
+            t,
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "bunny_on_plane.bin"],
+            bunny,
+            &["bunny_on_plane.bin", "would destroy the input"],
+        )
+        .known("class 1: the glTF's .bin is not counted as an input: it is replaced, exit 0"),
+        case(
+            "rt_sidecar_is_output",
+            t,
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "--sidecar", "T.npy", "-o", "T.npy"],
+            bunny,
+            &["another output of the same run"],
+        ),
         case("rt_threads_huge", t, &basis_with("sh:2", &["--threads", "1000000"]), bunny, &["--threads"])
             .known("class 2: --threads 1000000 is not refused: spawns threads until killed"),
     ]
@@ -559,7 +829,10 @@ fn basis_with(basis: &'static str, extra: &[&'static str]) -> Vec<&'static str> 
 
 /// A `.npy` header of `T.npy`'s shape with another dtype (`descr`) and a body of `bytes` each.
 fn dense_with_descr(descr: &str, bytes: usize) -> Vec<u8> {
-    npy_raw(&format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': (256, 96), }}"), &vec![0; 256 * 96 * bytes])
+    npy_raw(
+        &format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': (256, 96), }}"),
+        &vec![0; 256 * 96 * bytes],
+    )
 }
 
 /// Sets `key` of the sidecar `T.npy.json` (with `T.npy` and `env.exr`).
@@ -599,86 +872,459 @@ fn relight() -> Vec<Case> {
     let lights = |extra: &'static str| -> Vec<&'static str> { vec!["D.npz", "--lights", extra, "-o", "o.exr"] };
     vec![
         // The model file.
-        case("rl_model_missing", t, &["nope.npy", "--env", "env.exr", "-o", "o.exr"], dense, &["nope.npy", "no such file"])
-            .known("class 8: the OS error printed twice (and the missing model is reported as its missing sidecar)"),
-        case("rl_model_directory", t, &["M.npy", "--env", "env.exr", "-o", "o.exr"], |fx| { dense(fx); fx.mkdir("M.npy"); fx.copy_as("T.npy.json", "M.npy.json"); }, &["M.npy", "directory"])
-            .known("class 8: the OS error printed twice"),
-        case("rl_model_empty", t, &run, |fx| { dense(fx); fx.write("T.npy", b""); }, &["T.npy", "0 bytes"]),
-        case("rl_model_truncated_header", t, &run, |fx| { dense(fx); fx.truncated("T.npy", "T.npy", 90); }, &["T.npy", "truncated"]),
-        case("rl_model_truncated_body", t, &run, |fx| { dense(fx); fx.truncated("T.npy", "T.npy", 5000); }, &["T.npy", "truncated"]),
-        case("rl_model_bad_magic", t, &run, |fx| { dense(fx); fx.patch("T.npy", 0, b"PK\x03\x04"); }, &["T.npy", ".npy"]),
-        case("rl_model_float64", t, &run, |fx| { dense(fx); fx.write("T.npy", dense_with_descr("<f8", 8)); }, &["T.npy", "<f8"]),
-        case("rl_model_int32", t, &run, |fx| { dense(fx); fx.write("T.npy", dense_with_descr("<i4", 4)); }, &["T.npy", "<i4"]),
-        case("rl_model_big_endian", t, &run, |fx| { dense(fx); fx.write("T.npy", dense_with_descr(">f4", 4)); }, &["T.npy", ">f4"]),
-        case("rl_model_fortran_order", t, &run, |fx| {
-            dense(fx);
-            fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': True, 'shape': (256, 96), }", &vec![0; 256 * 96 * 4]));
-        }, &["T.npy", "fortran"]),
-        case("rl_model_one_dimensional", t, &run, |fx| {
-            dense(fx);
-            fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (24576,), }", &vec![0; 256 * 96 * 4]));
-        }, &["T.npy", "shape"]),
-        case("rl_model_three_dimensional", t, &run, |fx| {
-            dense(fx);
-            fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (256, 96, 1), }", &vec![0; 256 * 96 * 4]));
-        }, &["T.npy", "shape"]),
-        case("rl_model_header_garbage", t, &run, |fx| {
-            dense(fx);
-            fx.write("T.npy", npy_raw("{'descr': '<f4', 'shape': (256, 96 }", &vec![0; 256 * 96 * 4]));
-        }, &["T.npy", "header"]),
-        case("rl_model_header_huge_shape", t, &run, |fx| {
-            dense_sidecar(fx, |v| v["shape"] = json!([1_000_000_000_000u64, 96]));
-            fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 96), }", &[0; 64]));
-        }, &["T.npy"]),
-        case("rl_model_columns_not_the_basis", t, &run, |fx| {
-            dense(fx);
-            fx.npy_f32("T.npy", &[256, 48], &vec![0.5; 256 * 48]);
-        }, &["T.npy", "48"]),
-        case("rl_model_nan", t, &run, |fx| { dense(fx); fx.dense_edited("T.npy", |d| d[1000] = f32::NAN); }, &["T.npy", "NaN"])
-            .known("class 8: a NaN model value is reported only as a bad output pixel of o.exr"),
-        case("rl_model_inf", t, &run, |fx| { dense(fx); fx.dense_edited("T.npy", |d| d[7] = f32::INFINITY); }, &["T.npy", "inf"])
-            .known("class 8: an infinite model value is reported only as a bad output pixel of o.exr"),
+        case(
+            "rl_model_missing",
+            t,
+            &["nope.npy", "--env", "env.exr", "-o", "o.exr"],
+            dense,
+            &["nope.npy", "no such file"],
+        )
+        .known("class 8: the OS error printed twice (and the missing model is reported as its missing sidecar)"),
+        case(
+            "rl_model_directory",
+            t,
+            &["M.npy", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.mkdir("M.npy");
+                fx.copy_as("T.npy.json", "M.npy.json");
+            },
+            &["M.npy", "directory"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "rl_model_empty",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy", b"");
+            },
+            &["T.npy", "0 bytes"],
+        ),
+        case(
+            "rl_model_truncated_header",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.truncated("T.npy", "T.npy", 90);
+            },
+            &["T.npy", "truncated"],
+        ),
+        case(
+            "rl_model_truncated_body",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.truncated("T.npy", "T.npy", 5000);
+            },
+            &["T.npy", "truncated"],
+        ),
+        case(
+            "rl_model_bad_magic",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.patch("T.npy", 0, b"PK\x03\x04");
+            },
+            &["T.npy", ".npy"],
+        ),
+        case(
+            "rl_model_float64",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy", dense_with_descr("<f8", 8));
+            },
+            &["T.npy", "<f8"],
+        ),
+        case(
+            "rl_model_int32",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy", dense_with_descr("<i4", 4));
+            },
+            &["T.npy", "<i4"],
+        ),
+        case(
+            "rl_model_big_endian",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy", dense_with_descr(">f4", 4));
+            },
+            &["T.npy", ">f4"],
+        ),
+        case(
+            "rl_model_fortran_order",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write(
+                    "T.npy",
+                    npy_raw("{'descr': '<f4', 'fortran_order': True, 'shape': (256, 96), }", &vec![0; 256 * 96 * 4]),
+                );
+            },
+            &["T.npy", "fortran"],
+        ),
+        case(
+            "rl_model_one_dimensional",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write(
+                    "T.npy",
+                    npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (24576,), }", &vec![0; 256 * 96 * 4]),
+                );
+            },
+            &["T.npy", "shape"],
+        ),
+        case(
+            "rl_model_three_dimensional",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write(
+                    "T.npy",
+                    npy_raw(
+                        "{'descr': '<f4', 'fortran_order': False, 'shape': (256, 96, 1), }",
+                        &vec![0; 256 * 96 * 4],
+                    ),
+                );
+            },
+            &["T.npy", "shape"],
+        ),
+        case(
+            "rl_model_header_garbage",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy", npy_raw("{'descr': '<f4', 'shape': (256, 96 }", &vec![0; 256 * 96 * 4]));
+            },
+            &["T.npy", "header"],
+        ),
+        case(
+            "rl_model_header_huge_shape",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write(
+                    "T.npy",
+                    npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 96), }", &[0; 64]),
+                );
+            },
+            &["T.npy", "1000000000000"],
+        ),
+        case(
+            "rl_model_columns_not_the_basis",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.npy_f32("T.npy", &[256, 48], &vec![0.5; 256 * 48]);
+            },
+            &["T.npy", "48"],
+        ),
+        case(
+            "rl_model_nan",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.dense_edited("T.npy", |d| d[1000] = f32::NAN);
+            },
+            &["T.npy", "NaN"],
+        )
+        .known("class 8: a NaN model value is reported only as a bad output pixel of o.exr"),
+        case(
+            "rl_model_inf",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.dense_edited("T.npy", |d| d[7] = f32::INFINITY);
+            },
+            &["T.npy", "inf"],
+        )
+        .known("class 8: an infinite model value is reported only as a bad output pixel of o.exr"),
         // The model's sidecar.
         case("rl_sidecar_missing", t, &run, |fx| fx.copy(&["T.npy", "env.exr"]), &["T.npy.json", "no such file"])
             .known("class 8: the OS error printed twice"),
-        case("rl_sidecar_empty", t, &run, |fx| { dense(fx); fx.write("T.npy.json", b""); }, &["T.npy.json", "empty"])
-            .known("class 8: an empty sidecar gives serde's \"EOF while parsing a value at line 1 column 0\""),
-        case("rl_sidecar_garbage", t, &run, |fx| { dense(fx); fx.write("T.npy.json", b"{\"kind\": \"transport\", "); }, &["T.npy.json", "line 1"]),
-        case("rl_sidecar_not_an_object", t, &run, |fx| { dense(fx); fx.write("T.npy.json", b"[1, 2, 3]"); }, &["T.npy.json"]),
-        case("rl_sidecar_kind_image", t, &run, |fx| dense_sidecar(fx, |v| v["kind"] = json!("image")), &["T.npy.json", "image"]),
-        case("rl_sidecar_kind_unknown", t, &run, |fx| dense_sidecar(fx, |v| v["kind"] = json!("transprot")), &["T.npy.json", "transprot"]),
-        case("rl_sidecar_kind_missing", t, &run, |fx| dense_sidecar(fx, |v| { v.as_object_mut().unwrap().remove("kind"); }), &["T.npy.json", "kind"]),
-        case("rl_sidecar_basis_other_cube", t, &run, |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "cube", "resolution": 8})), &["T.npy.json", "[256, 384]"]),
-        case("rl_sidecar_basis_sh", t, &run, |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "sh", "order": 3})), &["T.npy.json", "[256, 9]"]),
-        case("rl_sidecar_basis_and_shape_other", t, &run, |fx| dense_sidecar(fx, |v| { v["basis"] = json!({"kind": "cube", "resolution": 8}); v["shape"] = json!([256, 384]); }), &["T.npy", "96"]),
-        case("rl_sidecar_basis_invalid", t, &run, |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "cube", "resolution": 5})), &["T.npy.json", "power of two"]),
-        case("rl_sidecar_basis_missing", t, &run, |fx| dense_sidecar(fx, |v| v["basis"] = Value::Null), &["T.npy.json", "basis"]),
-        case("rl_sidecar_rows_other_image", t, &run, |fx| dense_sidecar(fx, |v| v["rows"]["width"] = json!(8)), &["T.npy", "256"]),
-        case("rl_sidecar_shape_other", t, &run, |fx| dense_sidecar(fx, |v| v["shape"] = json!([128, 96])), &["T.npy", "128"]),
-        case("rl_sidecar_channels_two", t, &run, |fx| dense_sidecar(fx, |v| v["channels"] = json!(2)), &["T.npy.json", "channels"]),
-        case("rl_sidecar_channels_zero", t, &run, |fx| dense_sidecar(fx, |v| v["channels"] = json!(0)), &["T.npy.json", "channels"]),
-        case("rl_sidecar_rows_zero_width", t, &run, |fx| dense_sidecar(fx, |v| v["rows"]["width"] = json!(0)), &["T.npy"]),
-        case("rl_sidecar_rows_gathers", t, &run, |fx| dense_sidecar(fx, |v| v["rows"] = json!({"kind": "gather_samples", "count": 256})), &["T.npy.json", "gather"]),
-        case("rl_sidecar_flag_missing_file", t, &dense_run(&["--sidecar", "nope.json"]), dense, &["nope.json", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case(
+            "rl_sidecar_empty",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy.json", b"");
+            },
+            &["T.npy.json", "empty"],
+        )
+        .known("class 8: an empty sidecar gives serde's \"EOF while parsing a value at line 1 column 0\""),
+        case(
+            "rl_sidecar_garbage",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy.json", b"{\"kind\": \"transport\", ");
+            },
+            &["T.npy.json", "line 1"],
+        ),
+        case(
+            "rl_sidecar_not_an_object",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy.json", b"[1, 2, 3]");
+            },
+            &["T.npy.json", "not a valid relume sidecar"],
+        ),
+        case(
+            "rl_sidecar_kind_image",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["kind"] = json!("image")),
+            &["T.npy.json", "image"],
+        ),
+        case(
+            "rl_sidecar_kind_unknown",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["kind"] = json!("transprot")),
+            &["T.npy.json", "transprot"],
+        ),
+        case(
+            "rl_sidecar_kind_missing",
+            t,
+            &run,
+            |fx| {
+                dense_sidecar(fx, |v| {
+                    v.as_object_mut().unwrap().remove("kind");
+                })
+            },
+            &["T.npy.json", "kind"],
+        ),
+        case(
+            "rl_sidecar_basis_other_cube",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "cube", "resolution": 8})),
+            &["T.npy.json", "[256, 384]"],
+        ),
+        case(
+            "rl_sidecar_basis_sh",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "sh", "order": 3})),
+            &["T.npy.json", "[256, 9]"],
+        ),
+        case(
+            "rl_sidecar_basis_and_shape_other",
+            t,
+            &run,
+            |fx| {
+                dense_sidecar(fx, |v| {
+                    v["basis"] = json!({"kind": "cube", "resolution": 8});
+                    v["shape"] = json!([256, 384]);
+                })
+            },
+            &["T.npy", "96"],
+        ),
+        case(
+            "rl_sidecar_basis_invalid",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "cube", "resolution": 5})),
+            &["T.npy.json", "power of two"],
+        ),
+        case(
+            "rl_sidecar_basis_missing",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["basis"] = Value::Null),
+            &["T.npy.json", "basis"],
+        ),
+        case(
+            "rl_sidecar_rows_other_image",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["rows"]["width"] = json!(8)),
+            &["T.npy", "256"],
+        ),
+        case(
+            "rl_sidecar_shape_other",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["shape"] = json!([128, 96])),
+            &["T.npy", "128"],
+        ),
+        case(
+            "rl_sidecar_channels_two",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["channels"] = json!(2)),
+            &["T.npy.json", "channels"],
+        ),
+        case(
+            "rl_sidecar_channels_zero",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["channels"] = json!(0)),
+            &["T.npy.json", "channels"],
+        ),
+        case(
+            "rl_sidecar_rows_zero_width",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["rows"]["width"] = json!(0)),
+            &["T.npy"],
+        ),
+        case(
+            "rl_sidecar_rows_gathers",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["rows"] = json!({"kind": "gather_samples", "count": 256})),
+            &["T.npy.json", "gather"],
+        ),
+        case(
+            "rl_sidecar_flag_missing_file",
+            t,
+            &dense_run(&["--sidecar", "nope.json"]),
+            dense,
+            &["nope.json", "no such file"],
+        )
+        .known("class 8: the OS error printed twice"),
         // The environment map.
         case("rl_env_missing", t, &["T.npy", "--env", "nope.exr", "-o", "o.exr"], dense, &["nope.exr", "no such file"])
             .known("class 8: the OS error printed twice"),
-        case("rl_env_directory", t, &["T.npy", "--env", "d.exr", "-o", "o.exr"], |fx| { dense(fx); fx.mkdir("d.exr"); }, &["d.exr", "directory"])
-            .known("class 8: the OS error printed twice"),
-        case("rl_env_empty", t, &["T.npy", "--env", "e.exr", "-o", "o.exr"], |fx| { dense(fx); fx.write("e.exr", b""); }, &["e.exr", "empty"])
-            .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
-        case("rl_env_garbage", t, &["T.npy", "--env", "g.exr", "-o", "o.exr"], |fx| { dense(fx); fx.write("g.exr", b"this is not an image at all"); }, &["g.exr", "not an"])
-            .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
-        case("rl_env_truncated", t, &["T.npy", "--env", "cut.exr", "-o", "o.exr"], |fx| { dense(fx); fx.truncated("env.exr", "cut.exr", 200); }, &["cut.exr", "truncated"])
-            .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
-        case("rl_env_square", t, &["T.npy", "--env", "sq.exr", "-o", "o.exr"], |fx| { dense(fx); fx.image("sq.exr", 8, 8, [1.0; 3]); }, &["sq.exr", "twice as wide"]),
-        case("rl_env_tall", t, &["T.npy", "--env", "tall.exr", "-o", "o.exr"], |fx| { dense(fx); fx.image("tall.exr", 4, 8, [1.0; 3]); }, &["tall.exr", "twice as wide"]),
-        case("rl_env_nan", t, &["T.npy", "--env", "nan.exr", "-o", "o.exr"], |fx| { dense(fx); fx.exr_any("nan.exr", 16, 8, [f32::NAN, 1.0, 1.0]); }, &["nan.exr", "NaN"]),
-        case("rl_env_inf", t, &["T.npy", "--env", "inf.exr", "-o", "o.exr"], |fx| { dense(fx); fx.exr_any("inf.exr", 16, 8, [1.0, f32::INFINITY, 1.0]); }, &["inf.exr", "inf"]),
-        case("rl_env_negative", t, &["T.npy", "--env", "neg.exr", "-o", "o.exr"], |fx| { dense(fx); fx.exr_any("neg.exr", 16, 8, [-1.0, 1.0, 1.0]); }, &["neg.exr", "negative"]),
-        case("rl_env_png", t, &["T.npy", "--env", "env.png", "-o", "o.exr"], |fx| { dense(fx); fx.write("env.png", b"\x89PNG\r\n\x1a\n"); }, &["env.png", "unsupported"]),
-        case("rl_env_hdr_garbage", t, &["T.npy", "--env", "env.hdr", "-o", "o.exr"], |fx| { dense(fx); fx.write("env.hdr", b"#?RADIANCE\nnonsense\n"); }, &["env.hdr"]),
+        case(
+            "rl_env_directory",
+            t,
+            &["T.npy", "--env", "d.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.mkdir("d.exr");
+            },
+            &["d.exr", "directory"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "rl_env_empty",
+            t,
+            &["T.npy", "--env", "e.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.write("e.exr", b"");
+            },
+            &["e.exr", "empty"],
+        )
+        .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        case(
+            "rl_env_garbage",
+            t,
+            &["T.npy", "--env", "g.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.write("g.exr", b"this is not an image at all");
+            },
+            &["g.exr", "not an"],
+        )
+        .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
+        case(
+            "rl_env_truncated",
+            t,
+            &["T.npy", "--env", "cut.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.truncated("env.exr", "cut.exr", 200);
+            },
+            &["cut.exr", "truncated"],
+        )
+        .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        case(
+            "rl_env_square",
+            t,
+            &["T.npy", "--env", "sq.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.image("sq.exr", 8, 8, [1.0; 3]);
+            },
+            &["sq.exr", "twice as wide"],
+        ),
+        case(
+            "rl_env_tall",
+            t,
+            &["T.npy", "--env", "tall.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.image("tall.exr", 4, 8, [1.0; 3]);
+            },
+            &["tall.exr", "twice as wide"],
+        ),
+        case(
+            "rl_env_nan",
+            t,
+            &["T.npy", "--env", "nan.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.exr_any("nan.exr", 16, 8, [f32::NAN, 1.0, 1.0]);
+            },
+            &["nan.exr", "NaN"],
+        ),
+        case(
+            "rl_env_inf",
+            t,
+            &["T.npy", "--env", "inf.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.exr_any("inf.exr", 16, 8, [1.0, f32::INFINITY, 1.0]);
+            },
+            &["inf.exr", "inf"],
+        ),
+        case(
+            "rl_env_negative",
+            t,
+            &["T.npy", "--env", "neg.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.exr_any("neg.exr", 16, 8, [-1.0, 1.0, 1.0]);
+            },
+            &["neg.exr", "negative"],
+        ),
+        case(
+            "rl_env_png",
+            t,
+            &["T.npy", "--env", "env.png", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.write("env.png", b"\x89PNG\r\n\x1a\n");
+            },
+            &["env.png", "unsupported"],
+        ),
+        case(
+            "rl_env_hdr_garbage",
+            t,
+            &["T.npy", "--env", "env.hdr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.write("env.hdr", b"#?RADIANCE\nnonsense\n");
+            },
+            &["env.hdr", "header"],
+        ),
         case("rl_env_is_the_model", t, &["T.npy", "--env", "T.npy", "-o", "o.exr"], dense, &["T.npy", "unsupported"]),
         case("rl_env_not_given", t, &["T.npy", "-o", "o.exr"], dense, &["--env"]),
         // Flags.
@@ -693,84 +1339,576 @@ fn relight() -> Vec<Case> {
         case("rl_terms_zero", t, &wavelet_run(&["--terms", "0"]), wavelet, &["--terms", "0"]),
         case("rl_terms_on_dense", t, &dense_run(&["--terms", "4"]), dense, &["--terms", "does not apply"]),
         case("rl_select_without_terms", t, &wavelet_run(&["--select", "area"]), wavelet, &["--terms"]),
-        case("rl_select_unknown", t, &wavelet_run(&["--terms", "4", "--select", "biggest"]), wavelet, &["--select", "biggest"]),
-        case("rl_lights_on_dense", t, &dense_run(&["--lights", "moving_lights.json"]), |fx| { dense(fx); fx.copy(&["moving_lights.json"]); }, &["--lights", "does not apply"]),
+        case(
+            "rl_select_unknown",
+            t,
+            &wavelet_run(&["--terms", "4", "--select", "biggest"]),
+            wavelet,
+            &["--select", "biggest"],
+        ),
+        case(
+            "rl_lights_on_dense",
+            t,
+            &dense_run(&["--lights", "moving_lights.json"]),
+            |fx| {
+                dense(fx);
+                fx.copy(&["moving_lights.json"]);
+            },
+            &["--lights", "does not apply"],
+        ),
         case("rl_width_on_pixel_rows", t, &dense_run(&["--width", "8"]), dense, &["--width", "16"]),
         case("rl_pixel_samples_zero", t, &vertex_run(&["--pixel-samples", "0"]), vertex, &["--pixel-samples"]),
-        case("rl_pixel_samples_not_square", t, &vertex_run(&["--pixel-samples", "3"]), vertex, &["--pixel-samples", "square"]),
+        case(
+            "rl_pixel_samples_not_square",
+            t,
+            &vertex_run(&["--pixel-samples", "3"]),
+            vertex,
+            &["--pixel-samples", "square"],
+        ),
         case("rl_camera_out_of_range", t, &vertex_run(&["--camera", "4"]), vertex, &["--camera", "4"]),
-        case("rl_vertex_width_zero", t, &["V.npy", "--env", "env.exr", "--width", "0", "--height", "4", "-o", "o.exr"], vertex, &["--width"]),
-        case("rl_vertex_size_huge", t, &["V.npy", "--env", "env.exr", "--width", "1000000000", "--height", "1000000000", "--pixel-samples", "1", "-o", "o.exr"], vertex, &["--width"])
-            .known("class 2: a 10^18-pixel image aborts allocating (exit 134)"),
-        case("rl_vertex_other_scene", t, &vertex_run(&["--scene", "cornell_box.gltf"]), |fx| { vertex(fx); fx.copy(&["cornell_box.gltf", "cornell_box.bin"]); }, &["cornell_box.gltf", "hash"]),
-        case("rl_vertex_scene_gone", t, &vertex_run(&[]), |fx| { vertex(fx); fx.edit_json("V.npy.json", |v| v["scene"]["path"] = json!("gone/bunny.gltf")); }, &["gone/bunny.gltf", "no such file"]),
-        case("rl_vertex_scene_unrecorded", t, &vertex_run(&[]), |fx| { vertex(fx); fx.edit_json("V.npy.json", |v| v["scene"] = Value::Null); }, &["scene"]),
-        case("rl_vertex_rows_other_count", t, &vertex_run(&[]), |fx| { vertex(fx); fx.edit_json("V.npy.json", |v| v["rows"]["count"] = json!(5)); }, &["V.npy"]),
+        case(
+            "rl_vertex_width_zero",
+            t,
+            &["V.npy", "--env", "env.exr", "--width", "0", "--height", "4", "-o", "o.exr"],
+            vertex,
+            &["--width"],
+        ),
+        case(
+            "rl_vertex_size_huge",
+            t,
+            &[
+                "V.npy",
+                "--env",
+                "env.exr",
+                "--width",
+                "1000000000",
+                "--height",
+                "1000000000",
+                "--pixel-samples",
+                "1",
+                "-o",
+                "o.exr",
+            ],
+            vertex,
+            &["--width"],
+        )
+        .known("class 2: a 10^18-pixel image aborts allocating (exit 134)"),
+        case(
+            "rl_vertex_other_scene",
+            t,
+            &vertex_run(&["--scene", "cornell_box.gltf"]),
+            |fx| {
+                vertex(fx);
+                fx.copy(&["cornell_box.gltf", "cornell_box.bin"]);
+            },
+            &["cornell_box.gltf", "hash"],
+        ),
+        case(
+            "rl_vertex_scene_gone",
+            t,
+            &vertex_run(&[]),
+            |fx| {
+                vertex(fx);
+                fx.edit_json("V.npy.json", |v| v["scene"]["path"] = json!("gone/bunny.gltf"));
+            },
+            &["gone/bunny.gltf", "no such file"],
+        ),
+        case(
+            "rl_vertex_scene_unrecorded",
+            t,
+            &vertex_run(&[]),
+            |fx| {
+                vertex(fx);
+                fx.edit_json("V.npy.json", |v| v["scene"] = Value::Null);
+            },
+            &["scene"],
+        ),
+        case(
+            "rl_vertex_rows_other_count",
+            t,
+            &vertex_run(&[]),
+            |fx| {
+                vertex(fx);
+                fx.edit_json("V.npy.json", |v| v["rows"]["count"] = json!(5));
+            },
+            &["V.npy"],
+        ),
         // Wavelet models.
-        case("rl_wavelet_not_a_zip", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.write("W.npz", b"not a zip archive at all"); }, &["W.npz", "zip"]),
-        case("rl_wavelet_empty", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.write("W.npz", b""); }, &["W.npz", "zip"]),
-        case("rl_wavelet_truncated", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.truncated("W.npz", "W.npz", 700); }, &["W.npz"]),
-        case("rl_csr_column_out_of_range", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.csr_edited("W.npz", |m| m.indices[3] = 96); }, &["W.npz", "column 96"]),
-        case("rl_csr_indptr_decreasing", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.csr_edited("W.npz", |m| m.indptr.swap(10, 11)); }, &["W.npz", "indptr"]),
-        case("rl_csr_indptr_short", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.csr_edited("W.npz", |m| { m.indptr.pop(); }); }, &["W.npz", "indptr"]),
-        case("rl_csr_data_short", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.csr_edited("W.npz", |m| { m.data.pop(); }); }, &["W.npz", "values"]),
-        case("rl_csr_columns_unsorted", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.csr_edited("W.npz", |m| m.indices.swap(0, 1)); }, &["W.npz", "increasing"]),
-        case("rl_csr_nan", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.csr_edited("W.npz", |m| m.data[5] = f32::NAN); }, &["W.npz", "NaN"]),
-        case("rl_csr_member_missing", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.npz("W.npz", |w| w.add_slice("data", &[2], &[1.0f32, 2.0])); }, &["W.npz", "no member"]),
-        case("rl_csr_rows_not_the_sidecar", t, &wavelet_run(&[]), |fx| {
-            wavelet(fx);
-            fx.csr_edited("W.npz", |m| { m.rows = 128; m.indptr.truncate(129); let nnz = m.indptr[128]; m.indices.truncate(nnz); m.data.truncate(nnz); });
-        }, &["W.npz", "128"]),
-        case("rl_wavelet_sidecar_says_transport", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.edit_json("W.npz.json", |v| v["kind"] = json!("transport")); }, &["W.npz"]),
-        case("rl_wavelet_sidecar_cube_basis", t, &wavelet_run(&[]), |fx| { wavelet(fx); fx.edit_json("W.npz.json", |v| v["basis"] = json!({"kind": "cube", "resolution": 4})); }, &["W.npz.json", "haar"]),
-        case("rl_wavelet_from_stdin", t, &["-", "--sidecar", "W.npz.json", "--env", "env.exr", "-o", "o.exr"], wavelet, &["archive"]),
+        case(
+            "rl_wavelet_not_a_zip",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.write("W.npz", b"not a zip archive at all");
+            },
+            &["W.npz", "zip"],
+        ),
+        case(
+            "rl_wavelet_empty",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.write("W.npz", b"");
+            },
+            &["W.npz", "zip"],
+        ),
+        case(
+            "rl_wavelet_truncated",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.truncated("W.npz", "W.npz", 700);
+            },
+            &["W.npz"],
+        ),
+        case(
+            "rl_csr_column_out_of_range",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.csr_edited("W.npz", |m| m.indices[3] = 96);
+            },
+            &["W.npz", "column 96"],
+        ),
+        case(
+            "rl_csr_indptr_decreasing",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.csr_edited("W.npz", |m| m.indptr.swap(10, 11));
+            },
+            &["W.npz", "indptr"],
+        ),
+        case(
+            "rl_csr_indptr_short",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.csr_edited("W.npz", |m| {
+                    m.indptr.pop();
+                });
+            },
+            &["W.npz", "indptr"],
+        ),
+        case(
+            "rl_csr_data_short",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.csr_edited("W.npz", |m| {
+                    m.data.pop();
+                });
+            },
+            &["W.npz", "values"],
+        ),
+        case(
+            "rl_csr_columns_unsorted",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.csr_edited("W.npz", |m| m.indices.swap(0, 1));
+            },
+            &["W.npz", "increasing"],
+        ),
+        case(
+            "rl_csr_nan",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.csr_edited("W.npz", |m| m.data[5] = f32::NAN);
+            },
+            &["W.npz", "NaN"],
+        ),
+        case(
+            "rl_csr_member_missing",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.npz("W.npz", |w| w.add_slice("data", &[2], &[1.0f32, 2.0]));
+            },
+            &["W.npz", "no member"],
+        ),
+        case(
+            "rl_csr_rows_not_the_sidecar",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.csr_edited("W.npz", |m| {
+                    m.rows = 128;
+                    m.indptr.truncate(129);
+                    let nnz = m.indptr[128];
+                    m.indices.truncate(nnz);
+                    m.data.truncate(nnz);
+                });
+            },
+            &["W.npz", "128"],
+        ),
+        case(
+            "rl_wavelet_sidecar_says_transport",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.edit_json("W.npz.json", |v| v["kind"] = json!("transport"));
+            },
+            &["W.npz"],
+        ),
+        case(
+            "rl_wavelet_sidecar_cube_basis",
+            t,
+            &wavelet_run(&[]),
+            |fx| {
+                wavelet(fx);
+                fx.edit_json("W.npz.json", |v| v["basis"] = json!({"kind": "cube", "resolution": 4}));
+            },
+            &["W.npz.json", "haar"],
+        ),
+        case(
+            "rl_wavelet_from_stdin",
+            t,
+            &["-", "--sidecar", "W.npz.json", "--env", "env.exr", "-o", "o.exr"],
+            wavelet,
+            &["archive"],
+        ),
         // PCA models.
-        case("rl_pca_is_a_wavelet_archive", t, &["P.npz", "--env", "env.exr", "-o", "o.exr"], |fx| { pca(fx); fx.copy_as("W.npz", "P.npz"); }, &["P.npz", "no member 'mode'"]),
-        case("rl_pca_sidecar_says_wavelet", t, &["P.npz", "--env", "env.exr", "-o", "o.exr"], |fx| {
-            pca(fx);
-            fx.edit_json("P.npz.json", |v| { v["kind"] = json!("wavelet-transport"); v["basis"] = json!({"kind": "haar", "resolution": 4}); });
-        }, &["P.npz"]),
-        case("rl_pca_nan_mean", t, &["P.npz", "--env", "env.exr", "-o", "o.exr"], |fx| { pca(fx); pca_edited(fx, |m| m.means.to_mut()[3] = f32::NAN); }, &["P.npz", "finite"]),
-        case("rl_pca_label_out_of_range", t, &["P.npz", "--env", "env.exr", "-o", "o.exr"], |fx| { pca(fx); pca_edited(fx, |m| m.labels.to_mut()[0] = 9); }, &["P.npz", "label"]),
-        case("rl_pca_garbage", t, &["P.npz", "--env", "env.exr", "-o", "o.exr"], |fx| { pca(fx); fx.write("P.npz", b"PK\x03\x04 garbage"); }, &["P.npz"]),
+        case(
+            "rl_pca_is_a_wavelet_archive",
+            t,
+            &["P.npz", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                pca(fx);
+                fx.copy_as("W.npz", "P.npz");
+            },
+            &["P.npz", "no member 'mode'"],
+        ),
+        case(
+            "rl_pca_sidecar_says_wavelet",
+            t,
+            &["P.npz", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                pca(fx);
+                fx.edit_json("P.npz.json", |v| {
+                    v["kind"] = json!("wavelet-transport");
+                    v["basis"] = json!({"kind": "haar", "resolution": 4});
+                });
+            },
+            &["P.npz"],
+        ),
+        case(
+            "rl_pca_nan_mean",
+            t,
+            &["P.npz", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                pca(fx);
+                pca_edited(fx, |m| m.means.to_mut()[3] = f32::NAN);
+            },
+            &["P.npz", "finite"],
+        ),
+        case(
+            "rl_pca_label_out_of_range",
+            t,
+            &["P.npz", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                pca(fx);
+                pca_edited(fx, |m| m.labels.to_mut()[0] = 9);
+            },
+            &["P.npz", "label"],
+        ),
+        case(
+            "rl_pca_garbage",
+            t,
+            &["P.npz", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                pca(fx);
+                fx.write("P.npz", b"PK\x03\x04 garbage");
+            },
+            &["P.npz"],
+        ),
         // DTIT models and LIGHTS.json.
-        case("rl_lights_missing_position", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "point", "intensity": 1}]"#); }, &["L.json", "position"]),
-        case("rl_lights_negative_intensity", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": -2}]"#); }, &["L.json", "intensity"]),
-        case("rl_lights_unknown_type", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "area", "position": [0.3, 0.4, 0.3]}]"#); }, &["L.json", "area"]),
-        case("rl_lights_number_overflow", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "point", "position": [0.3, 1e999, 0.3]}]"#); }, &["L.json", "out of range"]),
-        case("rl_lights_nan_string", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "point", "position": [0.3, "NaN", 0.3]}]"#); }, &["L.json", "light 0"]),
-        case("rl_lights_intensity_1e38", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": 1e38}]"#); }, &["L.json", "intensity"])
-            .known("class 8: intensity 1e38 is reported only as a NaN output pixel of o.exr"),
-        case("rl_lights_misspelt_field", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intesity": 2}]"#); }, &["L.json", "intesity"]),
-        case("rl_lights_empty_list", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", b"[]"); }, &["L.json", "empty"]),
-        case("rl_lights_not_json", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", b"point light at 0 0 0"); }, &["L.json", "JSON"]),
-        case("rl_lights_mixed", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "point", "position": [0, 0, 0]}, []]"#); }, &["L.json", "mixes"]),
-        case("rl_lights_spot_without_direction", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "spot", "position": [0.3, 0.4, 0.3]}]"#); }, &["L.json", "direction"]),
-        case("rl_lights_cone_inverted", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "spot", "position": [0.3, 0.4, 0.3], "direction": [0, -1, 0], "innerConeAngle": 0.7, "outerConeAngle": 0.2}]"#); }, &["L.json", "cone"]),
-        case("rl_lights_zero_direction", t, &lights("L.json"), |fx| { dtit(fx); fx.write("L.json", br#"[{"type": "spot", "position": [0.3, 0.4, 0.3], "direction": [0, 0, 0]}]"#); }, &["L.json", "direction"]),
+        case(
+            "rl_lights_missing_position",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "point", "intensity": 1}]"#);
+            },
+            &["L.json", "position"],
+        ),
+        case(
+            "rl_lights_negative_intensity",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": -2}]"#);
+            },
+            &["L.json", "intensity"],
+        ),
+        case(
+            "rl_lights_unknown_type",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "area", "position": [0.3, 0.4, 0.3]}]"#);
+            },
+            &["L.json", "area"],
+        ),
+        case(
+            "rl_lights_number_overflow",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0.3, 1e999, 0.3]}]"#);
+            },
+            &["L.json", "out of range"],
+        ),
+        case(
+            "rl_lights_nan_string",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0.3, "NaN", 0.3]}]"#);
+            },
+            &["L.json", "light 0"],
+        ),
+        case(
+            "rl_lights_intensity_1e38",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": 1e38}]"#);
+            },
+            &["L.json", "intensity"],
+        )
+        .known("class 8: intensity 1e38 is reported only as a NaN output pixel of o.exr"),
+        case(
+            "rl_lights_misspelt_field",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intesity": 2}]"#);
+            },
+            &["L.json", "intesity"],
+        ),
+        case(
+            "rl_lights_empty_list",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", b"[]");
+            },
+            &["L.json", "empty"],
+        ),
+        case(
+            "rl_lights_not_json",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", b"point light at 0 0 0");
+            },
+            &["L.json", "JSON"],
+        ),
+        case(
+            "rl_lights_mixed",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0, 0, 0]}, []]"#);
+            },
+            &["L.json", "mixes"],
+        ),
+        case(
+            "rl_lights_spot_without_direction",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "spot", "position": [0.3, 0.4, 0.3]}]"#);
+            },
+            &["L.json", "direction"],
+        ),
+        case(
+            "rl_lights_cone_inverted",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "spot", "position": [0.3, 0.4, 0.3], "direction": [0, -1, 0], "innerConeAngle": 0.7, "outerConeAngle": 0.2}]"#);
+            },
+            &["L.json", "cone"],
+        ),
+        case(
+            "rl_lights_zero_direction",
+            t,
+            &lights("L.json"),
+            |fx| {
+                dtit(fx);
+                fx.write("L.json", br#"[{"type": "spot", "position": [0.3, 0.4, 0.3], "direction": [0, 0, 0]}]"#);
+            },
+            &["L.json", "direction"],
+        ),
         case("rl_lights_file_missing", t, &lights("nope.json"), dtit, &["nope.json", "no such file"])
             .known("class 8: the OS error printed twice"),
-        case("rl_dtit_with_env", t, &dtit_run(&["--env", "env.exr"]), |fx| { dtit(fx); fx.copy(&["env.exr"]); }, &["--env", "does not apply"]),
+        case(
+            "rl_dtit_with_env",
+            t,
+            &dtit_run(&["--env", "env.exr"]),
+            |fx| {
+                dtit(fx);
+                fx.copy(&["env.exr"]);
+            },
+            &["--env", "does not apply"],
+        ),
         case("rl_dtit_with_rotate", t, &dtit_run(&["--rotate-y", "30"]), dtit, &["--rotate-y", "does not apply"]),
         case("rl_dtit_with_terms", t, &dtit_run(&["--terms", "3"]), dtit, &["--terms", "does not apply"]),
-        case("rl_dtit_other_scene", t, &dtit_run(&["--scene", "bunny_on_plane.gltf"]), |fx| { dtit(fx); fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]); }, &["bunny_on_plane.gltf", "hash"]),
+        case(
+            "rl_dtit_other_scene",
+            t,
+            &dtit_run(&["--scene", "bunny_on_plane.gltf"]),
+            |fx| {
+                dtit(fx);
+                fx.copy(&["bunny_on_plane.gltf", "bunny_on_plane.bin"]);
+            },
+            &["bunny_on_plane.gltf", "hash"],
+        ),
         case("rl_dtit_output_not_exr", t, &["D.npz", "-o", "o.png"], dtit, &["-o", "o.png"]),
         case("rl_dtit_width", t, &dtit_run(&["--width", "16"]), dtit, &["--width"]),
-        case("rl_dtit_garbage", t, &dtit_run(&[]), |fx| { dtit(fx); fx.write("D.npz", b"garbage"); }, &["D.npz", "zip"]),
-        case("rl_dtit_member_missing", t, &dtit_run(&[]), |fx| { dtit(fx); fx.copy_as("W.npz", "D.npz"); }, &["D.npz"]),
+        case(
+            "rl_dtit_garbage",
+            t,
+            &dtit_run(&[]),
+            |fx| {
+                dtit(fx);
+                fx.write("D.npz", b"garbage");
+            },
+            &["D.npz", "zip"],
+        ),
+        case(
+            "rl_dtit_member_missing",
+            t,
+            &dtit_run(&[]),
+            |fx| {
+                dtit(fx);
+                fx.copy_as("W.npz", "D.npz");
+            },
+            &["D.npz"],
+        ),
         // Outputs.
-        case("rl_output_dir_missing", t, &["T.npy", "--env", "env.exr", "-o", "nodir/o.exr"], dense, &["nodir", "does not exist"])
-            .known("class 8: found only when writing the image (after the work), the OS error printed twice"),
+        case(
+            "rl_output_dir_missing",
+            t,
+            &["T.npy", "--env", "env.exr", "-o", "nodir/o.exr"],
+            dense,
+            &["nodir", "does not exist"],
+        )
+        .known("class 8: found only when writing the image (after the work), the OS error printed twice"),
         case("rl_png_dir_missing", t, &dense_run(&["--png", "nodir/o.png"]), dense, &["nodir", "does not exist"])
-            .known("class 5: o.exr and its sidecar are kept when the PNG cannot be written; the OS error printed twice"),
-        case("rl_timings_dir_missing", t, &dense_run(&["--timings", "nodir/t.json"]), dense, &["nodir", "does not exist"])
-            .known("class 5: o.exr and its sidecar are kept when the timings cannot be written; the OS error printed twice"),
-        case("rl_output_is_directory", t, &["T.npy", "--env", "env.exr", "-o", "out.exr"], |fx| { dense(fx); fx.mkdir("out.exr"); }, &["out.exr", "directory"])
-            .known("class 8: the OS error printed twice (found only when writing, after the work)"),
-        case("rl_output_is_model", t, &["T.npy", "--env", "env.exr", "-o", "T.npy"], dense, &["T.npy", "would destroy the input"]),
-        case("rl_output_sidecar_is_env", t, &["T.npy", "--env", "o.exr.json", "-o", "o.exr"], |fx| { dense(fx); fx.copy_as("env.exr", "o.exr.json"); }, &["o.exr.json", "would destroy the input"]),
+            .known(
+                "class 5: o.exr and its sidecar are kept when the PNG cannot be written; the OS error printed twice",
+            ),
+        case(
+            "rl_timings_dir_missing",
+            t,
+            &dense_run(&["--timings", "nodir/t.json"]),
+            dense,
+            &["nodir", "does not exist"],
+        )
+        .known(
+            "class 5: o.exr and its sidecar are kept when the timings cannot be written; the OS error printed twice",
+        ),
+        case(
+            "rl_output_is_directory",
+            t,
+            &["T.npy", "--env", "env.exr", "-o", "out.exr"],
+            |fx| {
+                dense(fx);
+                fx.mkdir("out.exr");
+            },
+            &["out.exr", "directory"],
+        )
+        .known("class 8: the OS error printed twice (found only when writing, after the work)"),
+        case(
+            "rl_output_is_model",
+            t,
+            &["T.npy", "--env", "env.exr", "-o", "T.npy"],
+            dense,
+            &["T.npy", "would destroy the input"],
+        ),
+        case(
+            "rl_output_sidecar_is_env",
+            t,
+            &["T.npy", "--env", "o.exr.json", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.copy_as("env.exr", "o.exr.json");
+            },
+            &["o.exr.json", "would destroy the input"],
+        ),
         case("rl_stdin_without_sidecar", t, &["-", "--env", "env.exr", "-o", "o.exr"], dense, &["--sidecar"]),
-        case("rl_stdin_empty", t, &["-", "--sidecar", "T.npy.json", "--env", "env.exr", "-o", "o.exr"], dense, &["-", "0 bytes"]),
+        case(
+            "rl_stdin_truncated",
+            t,
+            &["-", "--sidecar", "T.npy.json", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.truncated("T.npy", "cut.npy", 5000);
+            },
+            &["-", "truncated"],
+        )
+        .stdin("cut.npy"),
+        case(
+            "rl_stdin_not_the_sidecars_shape",
+            t,
+            &["-", "--sidecar", "T.npy.json", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.copy(&["V.npy"]);
+            },
+            &["-", "T.npy.json"],
+        )
+        .stdin("V.npy"),
+        case(
+            "rl_stdin_stale_sidecar",
+            t,
+            &["-", "--sidecar", "stale.json", "--env", "env.exr", "-o", "o.exr"],
+            |fx| {
+                dense(fx);
+                fx.copy_as("T.npy.json", "stale.json");
+                fx.edit_json("stale.json", |v| v["parameters"]["seed"] = json!(7));
+            },
+            &["stale.json", "stream"],
+        )
+        .stdin("T.npy")
+        .known("class 3: a sidecar that is not the stream's (same shape, another run) is used silently, exit 0"),
+        case("rl_frames_huge", t, &dense_run(&["--frames", "1000000000000"]), dense, &["--frames"])
+            .known("class 2: --frames 10^12 aborts allocating 48 TB for the timings (exit 134)"),
+        case(
+            "rl_stdin_empty",
+            t,
+            &["-", "--sidecar", "T.npy.json", "--env", "env.exr", "-o", "o.exr"],
+            dense,
+            &["-", "0 bytes"],
+        ),
     ]
 }
 
@@ -806,59 +1944,294 @@ fn mc_render() -> Vec<Case> {
     };
     vec![
         case("mc_scene_missing", t, &scene("nope.gltf"), |fx| fx.copy(&["env.exr"]), &["nope.gltf", "no such file"]),
-        case("mc_scene_directory", t, &scene("d.gltf"), |fx| { fx.copy(&["env.exr"]); fx.mkdir("d.gltf"); }, &["d.gltf", "directory"]),
-        case("mc_scene_garbage", t, &scene("g.glb"), |fx| { fx.copy(&["env.exr"]); fx.write("g.glb", b"glTF\x02\x00\x00\x00garbage"); }, &["g.glb"]),
-        case("mc_scene_empty_obj", t, &scene("e.obj"), |fx| { fx.copy(&["env.exr"]); fx.write("e.obj", b""); }, &["e.obj", "no triangles"]),
-        case("mc_scene_obj_has_no_camera", t, &scene("bunny.obj"), |fx| fx.copy(&["bunny.obj", "env.exr"]), &["bunny.obj", "camera"]),
-        case("mc_scene_without_bin", t, &run(&[]), |fx| fx.copy(&["bunny_on_plane.gltf", "env.exr"]), &["bunny_on_plane.bin", "no such file"])
-            .known("class 8: the missing .bin is reported against the .gltf"),
-        case("mc_scene_nan_vertex", t, &run(&[]), |fx| { bunny(fx); fx.patch("bunny_on_plane.bin", 8, &NAN_F32); }, &["bunny_on_plane", "NaN"])
-            .known("class 7: a NaN vertex position is accepted silently, exit 0"),
-        case("mc_no_light", t, &["bunny_on_plane.gltf", "--width", "4", "--height", "4", "-o", "o.exr"], bunny, &["bunny_on_plane.gltf", "no light"]),
+        case(
+            "mc_scene_directory",
+            t,
+            &scene("d.gltf"),
+            |fx| {
+                fx.copy(&["env.exr"]);
+                fx.mkdir("d.gltf");
+            },
+            &["d.gltf", "directory"],
+        ),
+        case(
+            "mc_scene_garbage",
+            t,
+            &scene("g.glb"),
+            |fx| {
+                fx.copy(&["env.exr"]);
+                fx.write("g.glb", b"glTF\x02\x00\x00\x00garbage");
+            },
+            &["g.glb", "truncated"],
+        )
+        .known("class 8: a bad GLB header gives the glTF library's \"failed to fill whole buffer\""),
+        case(
+            "mc_scene_empty_obj",
+            t,
+            &scene("e.obj"),
+            |fx| {
+                fx.copy(&["env.exr"]);
+                fx.write("e.obj", b"");
+            },
+            &["e.obj", "no triangles"],
+        ),
+        case(
+            "mc_scene_obj_has_no_camera",
+            t,
+            &scene("bunny.obj"),
+            |fx| fx.copy(&["bunny.obj", "env.exr"]),
+            &["bunny.obj", "camera"],
+        ),
+        case(
+            "mc_scene_without_bin",
+            t,
+            &run(&[]),
+            |fx| fx.copy(&["bunny_on_plane.gltf", "env.exr"]),
+            &["bunny_on_plane.bin", "no such file"],
+        )
+        .known("class 8: the missing .bin is reported against the .gltf"),
+        case(
+            "mc_scene_nan_vertex",
+            t,
+            &run(&[]),
+            |fx| {
+                bunny(fx);
+                fx.patch("bunny_on_plane.bin", 8, &NAN_F32);
+            },
+            &["bunny_on_plane", "NaN"],
+        )
+        .known("class 7: a NaN vertex position is accepted silently, exit 0"),
+        case(
+            "mc_no_light",
+            t,
+            &["bunny_on_plane.gltf", "--width", "4", "--height", "4", "-o", "o.exr"],
+            bunny,
+            &["bunny_on_plane.gltf", "no light"],
+        ),
         case("mc_env_missing", t, &env("nope.exr"), bunny, &["nope.exr", "no such file"])
             .known("class 8: the OS error printed twice"),
-        case("mc_env_square", t, &env("sq.exr"), |fx| { bunny(fx); fx.image("sq.exr", 8, 8, [1.0; 3]); }, &["sq.exr", "twice as wide"]),
-        case("mc_env_garbage", t, &env("g.exr"), |fx| { bunny(fx); fx.write("g.exr", b"v/1\x01garbage garbage garbage"); }, &["g.exr", "not an"])
-            .known("class 8: a garbage EXR gives the EXR library's \"not supported: too new file feature flags\""),
-        case("mc_env_empty", t, &env("e.exr"), |fx| { bunny(fx); fx.write("e.exr", b""); }, &["e.exr", "empty"])
-            .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
-        case("mc_env_nan", t, &env("nan.exr"), |fx| { bunny(fx); fx.exr_any("nan.exr", 16, 8, [1.0, f32::NAN, 1.0]); }, &["nan.exr", "NaN"]),
-        case("mc_env_negative", t, &env("neg.exr"), |fx| { bunny(fx); fx.exr_any("neg.exr", 16, 8, [1.0, 1.0, -3.0]); }, &["neg.exr", "negative"]),
-        case("mc_lights_negative_intensity", t, &lit(&["--lights", "L.json"]), |fx| { cornell(fx); fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": -1}]"#); }, &["L.json", "intensity"]),
-        case("mc_lights_unknown_type", t, &lit(&["--lights", "L.json"]), |fx| { cornell(fx); fx.write("L.json", br#"[{"type": "sun", "position": [0.3, 0.4, 0.3]}]"#); }, &["L.json", "sun"]),
-        case("mc_lights_missing_field", t, &lit(&["--lights", "L.json"]), |fx| { cornell(fx); fx.write("L.json", br#"[{"type": "point"}]"#); }, &["L.json", "position"]),
-        case("mc_lights_intensity_1e38", t, &lit(&["--lights", "L.json"]), |fx| { cornell(fx); fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": 1e38}]"#); }, &["L.json", "intensity"])
-            .known("class 8: intensity 1e38 is reported only as an infinite output pixel of o.exr"),
+        case(
+            "mc_env_square",
+            t,
+            &env("sq.exr"),
+            |fx| {
+                bunny(fx);
+                fx.image("sq.exr", 8, 8, [1.0; 3]);
+            },
+            &["sq.exr", "twice as wide"],
+        ),
+        case(
+            "mc_env_garbage",
+            t,
+            &env("g.exr"),
+            |fx| {
+                bunny(fx);
+                fx.write("g.exr", b"v/1\x01garbage garbage garbage");
+            },
+            &["g.exr", "not an"],
+        )
+        .known("class 8: a garbage EXR gives the EXR library's \"not supported: too new file feature flags\""),
+        case(
+            "mc_env_empty",
+            t,
+            &env("e.exr"),
+            |fx| {
+                bunny(fx);
+                fx.write("e.exr", b"");
+            },
+            &["e.exr", "empty"],
+        )
+        .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        case(
+            "mc_env_nan",
+            t,
+            &env("nan.exr"),
+            |fx| {
+                bunny(fx);
+                fx.exr_any("nan.exr", 16, 8, [1.0, f32::NAN, 1.0]);
+            },
+            &["nan.exr", "NaN"],
+        ),
+        case(
+            "mc_env_negative",
+            t,
+            &env("neg.exr"),
+            |fx| {
+                bunny(fx);
+                fx.exr_any("neg.exr", 16, 8, [1.0, 1.0, -3.0]);
+            },
+            &["neg.exr", "negative"],
+        ),
+        case(
+            "mc_lights_negative_intensity",
+            t,
+            &lit(&["--lights", "L.json"]),
+            |fx| {
+                cornell(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": -1}]"#);
+            },
+            &["L.json", "intensity"],
+        ),
+        case(
+            "mc_lights_unknown_type",
+            t,
+            &lit(&["--lights", "L.json"]),
+            |fx| {
+                cornell(fx);
+                fx.write("L.json", br#"[{"type": "sun", "position": [0.3, 0.4, 0.3]}]"#);
+            },
+            &["L.json", "sun"],
+        ),
+        case(
+            "mc_lights_missing_field",
+            t,
+            &lit(&["--lights", "L.json"]),
+            |fx| {
+                cornell(fx);
+                fx.write("L.json", br#"[{"type": "point"}]"#);
+            },
+            &["L.json", "position"],
+        ),
+        case(
+            "mc_lights_intensity_1e38",
+            t,
+            &lit(&["--lights", "L.json"]),
+            |fx| {
+                cornell(fx);
+                fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": 1e38}]"#);
+            },
+            &["L.json", "intensity"],
+        )
+        .known("class 8: intensity 1e38 is reported only as an infinite output pixel of o.exr"),
         case("mc_lights_missing", t, &lit(&["--lights", "nope.json"]), cornell, &["nope.json", "no such file"])
             .known("class 8: the OS error printed twice"),
-        case("mc_light_frame_out_of_range", t, &lit(&["--lights", "moving_lights.json", "--light-frame", "99"]), cornell, &["--light-frame", "99"]),
-        case("mc_light_frame_without_lights", t, &lit(&["--light-frame", "1"]), cornell, &["--light-frame", "--lights"]),
-        case("mc_scene_lights_with_lights", t, &lit(&["--lights", "moving_lights.json", "--scene-lights"]), cornell, &["--scene-lights", "--lights"]),
+        case(
+            "mc_light_frame_out_of_range",
+            t,
+            &lit(&["--lights", "moving_lights.json", "--light-frame", "99"]),
+            cornell,
+            &["--light-frame", "99"],
+        ),
+        case(
+            "mc_light_frame_without_lights",
+            t,
+            &lit(&["--light-frame", "1"]),
+            cornell,
+            &["--light-frame", "--lights"],
+        ),
+        case(
+            "mc_scene_lights_with_lights",
+            t,
+            &lit(&["--lights", "moving_lights.json", "--scene-lights"]),
+            cornell,
+            &["--scene-lights", "--lights"],
+        ),
         case("mc_max_depth_zero", t, &run(&["--max-depth", "0"]), bunny, &["--max-depth", "0"]),
         case("mc_max_depth_below_unlimited", t, &run(&["--max-depth", "-2"]), bunny, &["--max-depth", "-2"]),
         case("mc_max_depth_huge", t, &run(&["--max-depth", "100000000000"]), bunny, &["--max-depth"]),
-        case("mc_spp_zero", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--height", "4", "--spp", "0", "-o", "o.exr"], bunny, &["--spp"])
-            .known("class 8: \"invalid render settings: spp must be at least 1\" does not name --spp"),
-        case("mc_spp_huge", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--height", "4", "--spp", "4000000000000", "-o", "o.exr"], bunny, &["--spp"])
-            .known("class 2: 4·10^12 paths per pixel abort allocating 144 TB (exit 134)"),
-        case("mc_width_zero", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "0", "--height", "4", "-o", "o.exr"], bunny, &["--width"])
-            .known("class 8: \"invalid render settings: image size 0x4\" does not name --width"),
-        case("mc_height_zero", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--height", "0", "-o", "o.exr"], bunny, &["--height"])
-            .known("class 8: \"invalid render settings: image size 4x0\" does not name --height"),
-        case("mc_size_huge", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "1000000000", "--height", "1000000000", "--spp", "1", "-o", "o.exr"], bunny, &["--width"])
-            .known("class 2: a 10^18-pixel image aborts allocating (exit 134)"),
+        case(
+            "mc_spp_zero",
+            t,
+            &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--height", "4", "--spp", "0", "-o", "o.exr"],
+            bunny,
+            &["--spp"],
+        )
+        .known("class 8: \"invalid render settings: spp must be at least 1\" does not name --spp"),
+        case(
+            "mc_spp_huge",
+            t,
+            &[
+                "bunny_on_plane.gltf",
+                "--env",
+                "env.exr",
+                "--width",
+                "4",
+                "--height",
+                "4",
+                "--spp",
+                "4000000000000",
+                "-o",
+                "o.exr",
+            ],
+            bunny,
+            &["--spp"],
+        )
+        .known("class 2: 4·10^12 paths per pixel abort allocating 144 TB (exit 134)"),
+        case(
+            "mc_width_zero",
+            t,
+            &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "0", "--height", "4", "-o", "o.exr"],
+            bunny,
+            &["--width"],
+        )
+        .known("class 8: \"invalid render settings: image size 0x4\" does not name --width"),
+        case(
+            "mc_height_zero",
+            t,
+            &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--height", "0", "-o", "o.exr"],
+            bunny,
+            &["--height"],
+        )
+        .known("class 8: \"invalid render settings: image size 4x0\" does not name --height"),
+        case(
+            "mc_size_huge",
+            t,
+            &[
+                "bunny_on_plane.gltf",
+                "--env",
+                "env.exr",
+                "--width",
+                "1000000000",
+                "--height",
+                "1000000000",
+                "--spp",
+                "1",
+                "-o",
+                "o.exr",
+            ],
+            bunny,
+            &["--width"],
+        )
+        .known("class 2: a 10^18-pixel image aborts allocating (exit 134)"),
         case("mc_camera_out_of_range", t, &run(&["--camera", "2"]), bunny, &["bunny_on_plane.gltf", "camera 2"]),
         case("mc_rotate_nan", t, &run(&["--rotate-y", "NaN"]), bunny, &["--rotate-y", "NaN"])
             .known("class 8: --rotate-y NaN panics in trace/src/distribution.rs (exit 101)"),
         case("mc_exposure_nan", t, &run(&["--exposure", "NaN", "--png", "o.png"]), bunny, &["--exposure", "NaN"])
             .known("class 8: --exposure NaN is accepted, exit 0, PNG written"),
-        case("mc_output_dir_missing", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "-o", "nodir/o.exr"], bunny, &["nodir", "does not exist"]),
+        case(
+            "mc_output_dir_missing",
+            t,
+            &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "-o", "nodir/o.exr"],
+            bunny,
+            &["nodir", "does not exist"],
+        ),
         case("mc_png_dir_missing", t, &run(&["--png", "nodir/o.png"]), bunny, &["nodir", "does not exist"]),
-        case("mc_output_is_scene", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "-o", "bunny_on_plane.gltf"], bunny, &["would destroy the input"]),
-        case("mc_output_is_directory", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--spp", "1", "-o", "out.exr"], |fx| { bunny(fx); fx.mkdir("out.exr"); }, &["out.exr", "directory"])
-            .known("class 8: the OS error printed twice (found only when writing, after the render)"),
+        case(
+            "mc_output_is_scene",
+            t,
+            &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "-o", "bunny_on_plane.gltf"],
+            bunny,
+            &["would destroy the input"],
+        ),
+        case(
+            "mc_output_is_directory",
+            t,
+            &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--spp", "1", "-o", "out.exr"],
+            |fx| {
+                bunny(fx);
+                fx.mkdir("out.exr");
+            },
+            &["out.exr", "directory"],
+        )
+        .known("class 8: the OS error printed twice (found only when writing, after the render)"),
         case("mc_png_is_output", t, &run(&["--png", "o.exr"]), bunny, &["another output of the same run"]),
-        case("mc_spp_word", t, &["bunny_on_plane.gltf", "--env", "env.exr", "--spp", "lots", "-o", "o.exr"], bunny, &["--spp", "lots"]),
+        case(
+            "mc_spp_word",
+            t,
+            &["bunny_on_plane.gltf", "--env", "env.exr", "--spp", "lots", "-o", "o.exr"],
+            bunny,
+            &["--spp", "lots"],
+        ),
     ]
 }
 
@@ -871,17 +2244,80 @@ fn img_compare() -> Vec<Case> {
             .known("class 8: the OS error printed twice"),
         case("ic_reference_missing", t, &["a.exr", "nope.exr"], images, &["nope.exr", "no such file"])
             .known("class 8: the OS error printed twice"),
-        case("ic_test_directory", t, &["d.exr", "b.exr"], |fx| { images(fx); fx.mkdir("d.exr"); }, &["d.exr", "directory"])
-            .known("class 8: the OS error printed twice"),
-        case("ic_test_empty", t, &["e.exr", "b.exr"], |fx| { images(fx); fx.write("e.exr", b""); }, &["e.exr", "empty"])
-            .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
-        case("ic_test_garbage", t, &["g.exr", "b.exr"], |fx| { images(fx); fx.write("g.exr", b"GIF89a not an exr"); }, &["g.exr", "not an"])
-            .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
-        case("ic_test_truncated", t, &["cut.exr", "b.exr"], |fx| { images(fx); fx.truncated("a.exr", "cut.exr", 300); }, &["cut.exr", "truncated"])
-            .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
-        case("ic_test_unsupported_type", t, &["a.tiff", "b.exr"], |fx| { images(fx); fx.write("a.tiff", b"II*\x00"); }, &["a.tiff", "unsupported"]),
-        case("ic_test_png", t, &["a.png", "b.exr"], |fx| { images(fx); fx.write("a.png", b"\x89PNG\r\n\x1a\n"); }, &["a.png", "unsupported"]),
-        case("ic_hdr_garbage", t, &["a.hdr", "b.exr"], |fx| { images(fx); fx.write("a.hdr", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y x +X y\n"); }, &["a.hdr"]),
+        case(
+            "ic_test_directory",
+            t,
+            &["d.exr", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.mkdir("d.exr");
+            },
+            &["d.exr", "directory"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "ic_test_empty",
+            t,
+            &["e.exr", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.write("e.exr", b"");
+            },
+            &["e.exr", "empty"],
+        )
+        .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        case(
+            "ic_test_garbage",
+            t,
+            &["g.exr", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.write("g.exr", b"GIF89a not an exr");
+            },
+            &["g.exr", "not an"],
+        )
+        .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
+        case(
+            "ic_test_truncated",
+            t,
+            &["cut.exr", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.truncated("a.exr", "cut.exr", 300);
+            },
+            &["cut.exr", "truncated"],
+        )
+        .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        case(
+            "ic_test_unsupported_type",
+            t,
+            &["a.tiff", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.write("a.tiff", b"II*\x00");
+            },
+            &["a.tiff", "unsupported"],
+        ),
+        case(
+            "ic_test_png",
+            t,
+            &["a.png", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.write("a.png", b"\x89PNG\r\n\x1a\n");
+            },
+            &["a.png", "unsupported"],
+        ),
+        case(
+            "ic_hdr_garbage",
+            t,
+            &["a.hdr", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.write("a.hdr", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y x +X y\n");
+            },
+            &["a.hdr", "height"],
+        ),
         case("ic_sizes_not_a_multiple", t, &["a.exr", "c.exr"], images, &["a.exr", "c.exr"]),
         case("ic_reference_smaller", t, &["c.exr", "a.exr"], images, &["c.exr", "a.exr"]),
         case("ic_mask_other_size", t, &["a.exr", "b.exr", "--mask", "c.exr"], images, &["c.exr"])
@@ -890,27 +2326,113 @@ fn img_compare() -> Vec<Case> {
             .known("class 8: the OS error printed twice"),
         case("ic_minus_other_size", t, &["a.exr", "b.exr", "--minus", "c.exr"], images, &["b.exr", "c.exr"]),
         case("ic_test_minus_other_size", t, &["a.exr", "b.exr", "--test-minus", "c.exr"], images, &["a.exr", "c.exr"]),
-        case("ic_test_nan", t, &["nan.exr", "b.exr"], |fx| { images(fx); fx.exr_any("nan.exr", 8, 8, [f32::NAN, 0.0, 0.0]); }, &["nan.exr", "NaN"]),
-        case("ic_reference_inf", t, &["a.exr", "inf.exr"], |fx| { images(fx); fx.exr_any("inf.exr", 8, 8, [f32::INFINITY, 0.0, 0.0]); }, &["inf.exr", "inf"]),
-        case("ic_max_rel_rmse_nan", t, &["a.exr", "b.exr", "--max-rel-rmse", "NaN"], images, &["--max-rel-rmse", "NaN"])
-            .known("class 7: --max-rel-rmse NaN is accepted and passes every comparison, exit 0"),
-        case("ic_max_rel_rmse_negative", t, &["a.exr", "b.exr", "--max-rel-rmse=-1"], images, &["--max-rel-rmse", "-1"])
-            .known("class 7: a negative --max-rel-rmse is accepted (exit 1 after the work, figures on stdout)"),
-        case("ic_json_dir_missing", t, &["a.exr", "b.exr", "--json", "nodir/c.json"], images, &["nodir", "does not exist"])
-            .known("class 5: the figures are printed on stdout before --json fails; the OS error printed twice"),
-        case("ic_side_by_side_dir_missing", t, &["a.exr", "b.exr", "--side-by-side", "nodir/s.png"], images, &["nodir", "does not exist"])
-            .known("class 5: the figures are printed on stdout before --side-by-side fails; the OS error printed twice"),
-        case("ic_write_masked_dir_missing", t, &["a.exr", "b.exr", "--write-masked", "nodir/m"], images, &["nodir", "does not exist"])
-            .known("class 5: the figures are printed on stdout before --write-masked fails; the OS error printed twice"),
-        case("ic_json_is_test", t, &["a.exr", "b.exr", "--json", "a.exr"], images, &["a.exr", "would destroy the input"]),
-        case("ic_json_and_figure_same", t, &["a.exr", "b.exr", "--json", "x.png", "--side-by-side", "x.png"], images, &["another output of the same run"]),
-        case("ic_write_masked_over_test", t, &["p.test.exr", "b.exr", "--write-masked", "p"], |fx| { images(fx); fx.copy_as("a.exr", "p.test.exr"); }, &["p.test.exr", "would destroy the input"])
-            .known("class 1: --write-masked outputs are not checked against the inputs: the test image is replaced, exit 0"),
-        case("ic_exposure_nan", t, &["a.exr", "b.exr", "--side-by-side", "s.png", "--exposure", "NaN"], images, &["--exposure", "NaN"])
-            .known("class 8: --exposure NaN is accepted, exit 0, PNG written"),
+        case(
+            "ic_test_nan",
+            t,
+            &["nan.exr", "b.exr"],
+            |fx| {
+                images(fx);
+                fx.exr_any("nan.exr", 8, 8, [f32::NAN, 0.0, 0.0]);
+            },
+            &["nan.exr", "NaN"],
+        ),
+        case(
+            "ic_reference_inf",
+            t,
+            &["a.exr", "inf.exr"],
+            |fx| {
+                images(fx);
+                fx.exr_any("inf.exr", 8, 8, [f32::INFINITY, 0.0, 0.0]);
+            },
+            &["inf.exr", "inf"],
+        ),
+        case(
+            "ic_max_rel_rmse_nan",
+            t,
+            &["a.exr", "b.exr", "--max-rel-rmse", "NaN"],
+            images,
+            &["--max-rel-rmse", "NaN"],
+        )
+        .known("class 7: --max-rel-rmse NaN is accepted and passes every comparison, exit 0"),
+        case(
+            "ic_max_rel_rmse_negative",
+            t,
+            &["a.exr", "b.exr", "--max-rel-rmse=-1"],
+            images,
+            &["--max-rel-rmse", "-1"],
+        )
+        .known("class 7: a negative --max-rel-rmse is accepted (exit 1 after the work, figures on stdout)"),
+        case(
+            "ic_json_dir_missing",
+            t,
+            &["a.exr", "b.exr", "--json", "nodir/c.json"],
+            images,
+            &["nodir", "does not exist"],
+        )
+        .known("class 5: the figures are printed on stdout before --json fails; the OS error printed twice"),
+        case(
+            "ic_side_by_side_dir_missing",
+            t,
+            &["a.exr", "b.exr", "--side-by-side", "nodir/s.png"],
+            images,
+            &["nodir", "does not exist"],
+        )
+        .known("class 5: the figures are printed on stdout before --side-by-side fails; the OS error printed twice"),
+        case(
+            "ic_write_masked_dir_missing",
+            t,
+            &["a.exr", "b.exr", "--write-masked", "nodir/m"],
+            images,
+            &["nodir", "does not exist"],
+        )
+        .known("class 5: the figures are printed on stdout before --write-masked fails; the OS error printed twice"),
+        case(
+            "ic_json_is_test",
+            t,
+            &["a.exr", "b.exr", "--json", "a.exr"],
+            images,
+            &["a.exr", "would destroy the input"],
+        ),
+        case(
+            "ic_json_and_figure_same",
+            t,
+            &["a.exr", "b.exr", "--json", "x.png", "--side-by-side", "x.png"],
+            images,
+            &["another output of the same run"],
+        ),
+        case(
+            "ic_write_masked_over_test",
+            t,
+            &["p.test.exr", "b.exr", "--write-masked", "p"],
+            |fx| {
+                images(fx);
+                fx.copy_as("a.exr", "p.test.exr");
+            },
+            &["p.test.exr", "would destroy the input"],
+        )
+        .known(
+            "class 1: --write-masked outputs are not checked against the inputs: the test image is replaced, exit 0",
+        ),
+        case(
+            "ic_exposure_nan",
+            t,
+            &["a.exr", "b.exr", "--side-by-side", "s.png", "--exposure", "NaN"],
+            images,
+            &["--exposure", "NaN"],
+        )
+        .known("class 8: --exposure NaN is accepted, exit 0, PNG written"),
         case("ic_reference_not_given", t, &["a.exr"], images, &["<REFERENCE>"]),
-        case("ic_json_is_directory", t, &["a.exr", "b.exr", "--json", "out"], |fx| { images(fx); fx.mkdir("out"); }, &["out", "directory"])
-            .known("class 5: the figures are printed on stdout before --json fails; the OS error printed twice"),
+        case(
+            "ic_json_is_directory",
+            t,
+            &["a.exr", "b.exr", "--json", "out"],
+            |fx| {
+                images(fx);
+                fx.mkdir("out");
+            },
+            &["out", "directory"],
+        )
+        .known("class 5: the figures are printed on stdout before --json fails; the OS error printed twice"),
     ]
 }
 
@@ -932,27 +2454,126 @@ fn wavelet_encode() -> Vec<Case> {
         a
     };
     vec![
-        case("we_input_missing", t, &["nope.npy", "--keep-top", "8", "-o", "W.npz"], nothing, &["nope.npy", "no such file"])
-            .known("class 8: the OS error printed twice"),
-        case("we_input_directory", t, &["d.npy", "--keep-top", "8", "-o", "W.npz"], |fx| fx.mkdir("d.npy"), &["d.npy", "directory"])
-            .known("class 8: the OS error printed twice"),
+        case(
+            "we_input_missing",
+            t,
+            &["nope.npy", "--keep-top", "8", "-o", "W.npz"],
+            nothing,
+            &["nope.npy", "no such file"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "we_input_directory",
+            t,
+            &["d.npy", "--keep-top", "8", "-o", "W.npz"],
+            |fx| fx.mkdir("d.npy"),
+            &["d.npy", "directory"],
+        )
+        .known("class 8: the OS error printed twice"),
         case("we_input_empty", t, &top, |fx| fx.write("T.npy", b""), &["T.npy", "0 bytes"]),
-        case("we_input_truncated_header", t, &top, |fx| { dense(fx); fx.truncated("T.npy", "T.npy", 60); }, &["T.npy", "truncated"]),
-        case("we_input_truncated_body", t, &top, |fx| { dense(fx); fx.truncated("T.npy", "T.npy", 50_000); }, &["T.npy", "truncated"]),
+        case(
+            "we_input_truncated_header",
+            t,
+            &top,
+            |fx| {
+                dense(fx);
+                fx.truncated("T.npy", "T.npy", 60);
+            },
+            &["T.npy", "truncated"],
+        ),
+        case(
+            "we_input_truncated_body",
+            t,
+            &top,
+            |fx| {
+                dense(fx);
+                fx.truncated("T.npy", "T.npy", 50_000);
+            },
+            &["T.npy", "truncated"],
+        ),
         case("we_input_float64", t, &top, |fx| fx.write("T.npy", dense_with_descr("<f8", 8)), &["T.npy", "<f8"]),
         case("we_input_one_dimensional", t, &top, |fx| fx.npy_f32("T.npy", &[96], &[1.0; 96]), &["T.npy", "shape"]),
-        case("we_input_nan", t, &top, |fx| { dense(fx); fx.dense_edited("T.npy", |d| d[500] = f32::NAN); }, &["T.npy", "NaN"]),
-        case("we_input_inf", t, &top, |fx| { dense(fx); fx.dense_edited("T.npy", |d| d[501] = f32::NEG_INFINITY); }, &["T.npy", "inf"]),
-        case("we_columns_not_a_cube", t, &["V.npy", "--keep-top", "2", "-o", "W.npz"], |fx| fx.copy(&["V.npy"]), &["V.npy", "columns"]),
+        case(
+            "we_input_nan",
+            t,
+            &top,
+            |fx| {
+                dense(fx);
+                fx.dense_edited("T.npy", |d| d[500] = f32::NAN);
+            },
+            &["T.npy", "NaN"],
+        ),
+        case(
+            "we_input_inf",
+            t,
+            &top,
+            |fx| {
+                dense(fx);
+                fx.dense_edited("T.npy", |d| d[501] = f32::NEG_INFINITY);
+            },
+            &["T.npy", "inf"],
+        ),
+        case(
+            "we_columns_not_a_cube",
+            t,
+            &["V.npy", "--keep-top", "2", "-o", "W.npz"],
+            |fx| fx.copy(&["V.npy"]),
+            &["V.npy", "columns"],
+        ),
         case("we_sidecar_basis_sh", t, &["V.npy", "--keep-top", "2", "-o", "W.npz"], vertex, &["V.npy", "sh:2"]),
-        case("we_sidecar_basis_haar", t, &top, |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "haar", "resolution": 4})), &["T.npy", "haar"]),
-        case("we_sidecar_other_cube", t, &top, |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "cube", "resolution": 8})), &["T.npy", "cube:8"]),
-        case("we_sidecar_shape_other", t, &top, |fx| dense_sidecar(fx, |v| v["shape"] = json!([255, 96])), &["T.npy", "mismatch"]),
-        case("we_sidecar_garbage", t, &top, |fx| { dense(fx); fx.write("T.npy.json", b"{\"kind\""); }, &["T.npy.json"]),
-        case("we_sidecar_kind_unknown", t, &top, |fx| dense_sidecar(fx, |v| v["kind"] = json!("tranpsort")), &["T.npy.json", "tranpsort"]),
-        case("we_sidecar_flag_missing_file", t, &enc(&["--keep-top", "8", "--sidecar", "nope.json"]), dense, &["nope.json", "no such file"])
-            .known("class 8: the OS error printed twice"),
-        case("we_input_is_a_wavelet_model", t, &["W.npz", "--keep-top", "8", "-o", "X.npz"], |fx| fx.copy(&["W.npz", "W.npz.json"]), &["W.npz"]),
+        case(
+            "we_sidecar_basis_haar",
+            t,
+            &top,
+            |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "haar", "resolution": 4})),
+            &["T.npy", "haar"],
+        ),
+        case(
+            "we_sidecar_other_cube",
+            t,
+            &top,
+            |fx| dense_sidecar(fx, |v| v["basis"] = json!({"kind": "cube", "resolution": 8})),
+            &["T.npy", "cube:8"],
+        ),
+        case(
+            "we_sidecar_shape_other",
+            t,
+            &top,
+            |fx| dense_sidecar(fx, |v| v["shape"] = json!([255, 96])),
+            &["T.npy", "mismatch"],
+        ),
+        case(
+            "we_sidecar_garbage",
+            t,
+            &top,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy.json", b"{\"kind\"");
+            },
+            &["T.npy.json", "not a valid relume sidecar"],
+        ),
+        case(
+            "we_sidecar_kind_unknown",
+            t,
+            &top,
+            |fx| dense_sidecar(fx, |v| v["kind"] = json!("tranpsort")),
+            &["T.npy.json", "tranpsort"],
+        ),
+        case(
+            "we_sidecar_flag_missing_file",
+            t,
+            &enc(&["--keep-top", "8", "--sidecar", "nope.json"]),
+            dense,
+            &["nope.json", "no such file"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "we_input_is_a_wavelet_model",
+            t,
+            &["W.npz", "--keep-top", "8", "-o", "X.npz"],
+            |fx| fx.copy(&["W.npz", "W.npz.json"]),
+            &["W.npz"],
+        ),
         case("we_keep_top_zero", t, &enc(&["--keep-top", "0"]), dense, &["--keep-top"]),
         case("we_keep_energy_zero", t, &enc(&["--keep-energy", "0"]), dense, &["--keep-energy"]),
         case("we_keep_energy_above_one", t, &enc(&["--keep-energy", "1.5"]), dense, &["--keep-energy", "1.5"]),
@@ -960,31 +2581,155 @@ fn wavelet_encode() -> Vec<Case> {
         case("we_threshold_negative", t, &enc(&["--threshold=-1"]), dense, &["--threshold", "-1"]),
         case("we_threshold_nan", t, &enc(&["--threshold", "NaN"]), dense, &["--threshold", "NaN"]),
         case("we_no_keep_rule", t, &enc(&[]), dense, &["--keep-top", "--keep-energy", "--threshold"]),
-        case("we_two_keep_rules", t, &enc(&["--keep-top", "8", "--keep-energy", "0.9"]), dense, &["--keep-top", "--keep-energy"]),
+        case(
+            "we_two_keep_rules",
+            t,
+            &enc(&["--keep-top", "8", "--keep-energy", "0.9"]),
+            dense,
+            &["--keep-top", "--keep-energy"],
+        ),
         case("we_quantize_too_few_bits", t, &enc(&["--keep-top", "8", "--quantize", "5"]), dense, &["--quantize", "5"]),
-        case("we_quantize_too_many_bits", t, &enc(&["--keep-top", "8", "--quantize", "17"]), dense, &["--quantize", "17"]),
-        case("we_weight_lighting_without_maps", t, &enc(&["--keep-top", "8", "--weight", "lighting"]), dense, &["--weight lighting", "--lighting"]),
-        case("we_lighting_garbage", t, &enc(&["--keep-top", "8", "--weight", "lighting", "--lighting", "g.exr"]), |fx| { dense(fx); fx.write("g.exr", b"nonsense"); }, &["g.exr"]),
-        case("we_lighting_square", t, &enc(&["--keep-top", "8", "--weight", "lighting", "--lighting", "sq.exr"]), |fx| { dense(fx); fx.image("sq.exr", 8, 8, [1.0; 3]); }, &["sq.exr", "twice as wide"]),
-        case("we_lighting_without_weight", t, &enc(&["--keep-top", "8", "--lighting", "env.exr"]), dense, &["--lighting", "--weight"])
-            .known("class 7: --lighting without --weight lighting is ignored silently, exit 0"),
+        case(
+            "we_quantize_too_many_bits",
+            t,
+            &enc(&["--keep-top", "8", "--quantize", "17"]),
+            dense,
+            &["--quantize", "17"],
+        ),
+        case(
+            "we_weight_lighting_without_maps",
+            t,
+            &enc(&["--keep-top", "8", "--weight", "lighting"]),
+            dense,
+            &["--weight lighting", "--lighting"],
+        ),
+        case(
+            "we_lighting_garbage",
+            t,
+            &enc(&["--keep-top", "8", "--weight", "lighting", "--lighting", "g.exr"]),
+            |fx| {
+                dense(fx);
+                fx.write("g.exr", b"nonsense");
+            },
+            &["g.exr", "not an"],
+        )
+        .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
+        case(
+            "we_lighting_square",
+            t,
+            &enc(&["--keep-top", "8", "--weight", "lighting", "--lighting", "sq.exr"]),
+            |fx| {
+                dense(fx);
+                fx.image("sq.exr", 8, 8, [1.0; 3]);
+            },
+            &["sq.exr", "twice as wide"],
+        ),
+        case(
+            "we_lighting_without_weight",
+            t,
+            &enc(&["--keep-top", "8", "--lighting", "env.exr"]),
+            dense,
+            &["--lighting", "--weight"],
+        )
+        .known("class 7: --lighting without --weight lighting is ignored silently, exit 0"),
         case("we_env_without_basis", t, &env(&[]), |fx| fx.copy(&["env.exr"]), &["--basis"]),
         case("we_env_basis_sh", t, &env(&["--basis", "sh:3"]), |fx| fx.copy(&["env.exr"]), &["--basis", "sh:3"]),
-        case("we_env_basis_not_power_of_two", t, &env(&["--basis", "cube:6"]), |fx| fx.copy(&["env.exr"]), &["--basis", "cube:6"]),
-        case("we_env_basis_huge", t, &env(&["--basis", "cube:65536"]), |fx| fx.copy(&["env.exr"]), &["--basis", "cube:65536"])
-            .known("class 2: cube:65536 is not refused up front: runs until killed"),
-        case("we_env_garbage", t, &["--env", "g.exr", "--basis", "cube:4", "-o", "L.npy"], |fx| fx.write("g.exr", b"\x76\x2f\x31\x01\x02\x00\x00\x00"), &["g.exr"]),
-        case("we_env_missing", t, &["--env", "nope.exr", "--basis", "cube:4", "-o", "L.npy"], nothing, &["nope.exr", "no such file"])
-            .known("class 8: the OS error printed twice"),
-        case("we_env_with_input", t, &["T.npy", "--env", "env.exr", "--basis", "cube:4", "-o", "L.npy"], dense, &["--env"]),
+        case(
+            "we_env_basis_not_power_of_two",
+            t,
+            &env(&["--basis", "cube:6"]),
+            |fx| fx.copy(&["env.exr"]),
+            &["--basis", "cube:6"],
+        ),
+        case(
+            "we_env_basis_huge",
+            t,
+            &env(&["--basis", "cube:65536"]),
+            |fx| fx.copy(&["env.exr"]),
+            &["--basis", "cube:65536"],
+        )
+        .known("class 2: cube:65536 is not refused up front: runs until killed"),
+        case(
+            "we_env_garbage",
+            t,
+            &["--env", "g.exr", "--basis", "cube:4", "-o", "L.npy"],
+            |fx| fx.write("g.exr", b"\x76\x2f\x31\x01\x02\x00\x00\x00"),
+            &["g.exr", "truncated"],
+        )
+        .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        case(
+            "we_env_missing",
+            t,
+            &["--env", "nope.exr", "--basis", "cube:4", "-o", "L.npy"],
+            nothing,
+            &["nope.exr", "no such file"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "we_env_with_input",
+            t,
+            &["T.npy", "--env", "env.exr", "--basis", "cube:4", "-o", "L.npy"],
+            dense,
+            &["--env"],
+        ),
         case("we_basis_without_env", t, &enc(&["--keep-top", "8", "--basis", "cube:4"]), dense, &["--basis", "--env"])
             .known("class 7: --basis without --env is ignored silently, exit 0"),
         case("we_output_stdout", t, &["T.npy", "--keep-top", "8", "-o", "-"], dense, &["-o -", "archive"]),
-        case("we_output_dir_missing", t, &["T.npy", "--keep-top", "8", "-o", "nodir/W.npz"], dense, &["nodir", "does not exist"])
-            .known("class 8: found only when writing (after the encoding), the OS error printed twice"),
-        case("we_output_is_input", t, &["T.npy", "--keep-top", "8", "-o", "T.npy"], dense, &["T.npy", "would destroy the input"]),
-        case("we_output_is_directory", t, &["T.npy", "--keep-top", "8", "-o", "out.npz"], |fx| { dense(fx); fx.mkdir("out.npz"); }, &["out.npz", "directory"])
-            .known("class 8: the OS error printed twice (found only when writing, after the encoding)"),
+        case(
+            "we_output_dir_missing",
+            t,
+            &["T.npy", "--keep-top", "8", "-o", "nodir/W.npz"],
+            dense,
+            &["nodir", "does not exist"],
+        )
+        .known("class 8: found only when writing (after the encoding), the OS error printed twice"),
+        case(
+            "we_output_is_input",
+            t,
+            &["T.npy", "--keep-top", "8", "-o", "T.npy"],
+            dense,
+            &["T.npy", "would destroy the input"],
+        ),
+        case(
+            "we_output_is_directory",
+            t,
+            &["T.npy", "--keep-top", "8", "-o", "out.npz"],
+            |fx| {
+                dense(fx);
+                fx.mkdir("out.npz");
+            },
+            &["out.npz", "directory"],
+        )
+        .known("class 8: the OS error printed twice (found only when writing, after the encoding)"),
+        case(
+            "we_stdin_truncated",
+            t,
+            &["-", "--keep-top", "8", "-o", "W.npz"],
+            |fx| fx.truncated("T.npy", "cut.npy", 20_000),
+            &["-", "truncated"],
+        )
+        .stdin("cut.npy"),
+        case(
+            "we_stdin_nan",
+            t,
+            &["-", "--keep-top", "8", "-o", "W.npz"],
+            |fx| fx.dense_edited("nan.npy", |d| d[3000] = f32::NAN),
+            &["-", "NaN"],
+        )
+        .stdin("nan.npy"),
+        case(
+            "we_stdin_stale_sidecar",
+            t,
+            &["-", "--sidecar", "stale.json", "--keep-top", "8", "-o", "W.npz"],
+            |fx| {
+                dense(fx);
+                fx.copy_as("T.npy.json", "stale.json");
+                fx.edit_json("stale.json", |v| v["parameters"]["seed"] = json!(7));
+            },
+            &["stale.json", "stream"],
+        )
+        .stdin("T.npy")
+        .known("class 3: a sidecar that is not the stream's (same shape, another run) is used silently, exit 0"),
         case("we_stdin_empty", t, &["-", "--keep-top", "8", "-o", "W.npz"], nothing, &["-", "0 bytes"]),
         case("we_chunk_mib_word", t, &enc(&["--keep-top", "8", "--chunk-mib", "big"]), dense, &["--chunk-mib", "big"]),
     ]
@@ -1013,6 +2758,8 @@ fn cluster() -> Vec<Case> {
         case("cl_input_one_dimensional", t, &run, |fx| fx.npy_f32("T.npy", &[10], &[1.0; 10]), &["T.npy", "shape"]),
         case("cl_input_nan", t, &run, |fx| fx.dense_edited("T.npy", |d| d[0] = f32::NAN), &["T.npy", "NaN"]),
         case("cl_input_inf", t, &run, |fx| fx.dense_edited("T.npy", |d| d[99] = f32::INFINITY), &["T.npy", "inf"]),
+        case("cl_input_header_huge_shape", t, &run, |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 96), }", &[0; 64])), &["T.npy", "truncated"]),
+        case("cl_input_header_shape_wraps", t, &run, |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296), }", &[0; 64])), &["T.npy", "shape"]),
         case("cl_input_is_labels", t, &["L.npy", "--k", "2", "-o", "l.npy"], |fx| fx.copy(&["L.npy", "L.npy.json"]), &["L.npy", "<i4"]),
         case("cl_k_zero", t, &["T.npy", "--k", "0", "-o", "l.npy"], dense, &["--k"]),
         case("cl_k_above_rows", t, &["T.npy", "--k", "1000", "-o", "l.npy"], dense, &["--k", "1000"]),
@@ -1025,7 +2772,7 @@ fn cluster() -> Vec<Case> {
         case("cl_tol_nan", t, &k2(&["--tol", "NaN"]), dense, &["--tol", "NaN"]),
         case("cl_init_unknown", t, &k2(&["--init", "kmeans||"]), dense, &["--init", "kmeans||"]),
         case("cl_stop_unknown", t, &k2(&["--stop", "never"]), dense, &["--stop", "never"]),
-        case("cl_sidecar_garbage", t, &run, |fx| { dense(fx); fx.write("T.npy.json", b"not json"); }, &["T.npy.json"]),
+        case("cl_sidecar_garbage", t, &run, |fx| { dense(fx); fx.write("T.npy.json", b"not json"); }, &["T.npy.json", "not a valid relume sidecar"]),
         case("cl_sidecar_other_shape", t, &run, |fx| dense_sidecar(fx, |v| v["shape"] = json!([100, 96])), &["T.npy", "100"]),
         case("cl_sidecar_kind_unknown", t, &run, |fx| dense_sidecar(fx, |v| v["kind"] = json!("nonsense")), &["T.npy.json", "nonsense"]),
         case("cl_output_stdout", t, &["T.npy", "--k", "2", "-o", "-"], dense, &["-o -"]),
@@ -1057,14 +2804,44 @@ fn pca_fit() -> Vec<Case> {
     let run = fit(&["--mode", "pca", "--rank", "2"]);
     let cpca = fit(&["--mode", "cpca", "--labels", "L.npy", "--rank", "2"]);
     vec![
-        case("pf_input_missing", t, &["nope.npy", "--mode", "pca", "--rank", "2", "-o", "m.npz"], nothing, &["nope.npy", "no such file"])
-            .known("class 8: the OS error printed twice"),
-        case("pf_input_directory", t, &["d.npy", "--mode", "pca", "--rank", "2", "-o", "m.npz"], |fx| fx.mkdir("d.npy"), &["d.npy", "directory"])
-            .known("class 8: the OS error printed twice"),
+        case(
+            "pf_input_missing",
+            t,
+            &["nope.npy", "--mode", "pca", "--rank", "2", "-o", "m.npz"],
+            nothing,
+            &["nope.npy", "no such file"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "pf_input_directory",
+            t,
+            &["d.npy", "--mode", "pca", "--rank", "2", "-o", "m.npz"],
+            |fx| fx.mkdir("d.npy"),
+            &["d.npy", "directory"],
+        )
+        .known("class 8: the OS error printed twice"),
         case("pf_input_empty", t, &run, |fx| fx.write("T.npy", b""), &["T.npy", "0 bytes"]),
         case("pf_input_truncated_body", t, &run, |fx| fx.truncated("T.npy", "T.npy", 1000), &["T.npy", "truncated"]),
         case("pf_input_float64", t, &run, |fx| fx.write("T.npy", dense_with_descr("<f8", 8)), &["T.npy", "<f8"]),
-        case("pf_input_three_dimensional", t, &run, |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2, 2), }", &[0; 32])), &["T.npy", "shape"]),
+        case(
+            "pf_input_three_dimensional",
+            t,
+            &run,
+            |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2, 2), }", &[0; 32])),
+            &["T.npy", "shape"],
+        ),
+        case(
+            "pf_input_header_huge_shape",
+            t,
+            &run,
+            |fx| {
+                fx.write(
+                    "T.npy",
+                    npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (96, 1000000000000), }", &[0; 64]),
+                )
+            },
+            &["T.npy", "truncated"],
+        ),
         case("pf_input_nan", t, &run, |fx| fx.dense_edited("T.npy", |d| d[10] = f32::NAN), &["T.npy", "NaN"]),
         case("pf_input_inf", t, &run, |fx| fx.dense_edited("T.npy", |d| d[11] = f32::INFINITY), &["T.npy", "inf"]),
         case("pf_rank_zero", t, &fit(&["--mode", "pca", "--rank", "0"]), dense, &["--rank 0"]),
@@ -1073,31 +2850,153 @@ fn pca_fit() -> Vec<Case> {
         case("pf_energy_above_one", t, &fit(&["--mode", "pca", "--energy", "1.5"]), dense, &["--energy", "1.5"]),
         case("pf_energy_nan", t, &fit(&["--mode", "pca", "--energy", "NaN"]), dense, &["--energy", "NaN"]),
         case("pf_energy_negative", t, &fit(&["--mode", "pca", "--energy=-0.5"]), dense, &["--energy", "-0.5"]),
-        case("pf_rank_and_energy", t, &fit(&["--mode", "pca", "--rank", "2", "--energy", "0.9"]), dense, &["--rank", "--energy"]),
+        case(
+            "pf_rank_and_energy",
+            t,
+            &fit(&["--mode", "pca", "--rank", "2", "--energy", "0.9"]),
+            dense,
+            &["--rank", "--energy"],
+        ),
         case("pf_neither_rank_nor_energy", t, &fit(&["--mode", "pca"]), dense, &["--rank"]),
         case("pf_mode_unknown", t, &fit(&["--mode", "ica", "--rank", "2"]), dense, &["--mode", "ica"]),
         case("pf_cpca_without_labels", t, &fit(&["--mode", "cpca", "--rank", "2"]), dense, &["--labels"]),
-        case("pf_labels_not_used", t, &fit(&["--mode", "pca", "--labels", "L.npy", "--rank", "2"]), labelled, &["--labels"]),
-        case("pf_labels_wrong_length", t, &cpca, |fx| { labelled(fx); fx.write("L.npy", formats::npy::encode_slice(&[100], &[0i32; 100])); fx.write("L.npy.json", b""); std::fs::remove_file(fx.path("L.npy.json")).unwrap(); }, &["L.npy", "100"]),
-        case("pf_labels_negative", t, &cpca, |fx| { labelled(fx); let mut l = vec![0i32; 256]; l[7] = -1; labels_file(fx, &[256], &l); }, &["L.npy", "-1"])
-            .known("class 8: a negative label is blamed on the matrix T.npy, not on L.npy"),
-        case("pf_labels_two_dimensional", t, &cpca, |fx| { labelled(fx); labels_file(fx, &[128, 2], &[0; 256]); }, &["L.npy", "1-D"]),
-        case("pf_labels_float", t, &cpca, |fx| { labelled(fx); fx.npy_f32("L.npy", &[256], &[0.0; 256]); }, &["L.npy", "<f4"]),
-        case("pf_labels_missing", t, &fit(&["--mode", "cpca", "--labels", "nope.npy", "--rank", "2"]), dense, &["nope.npy", "no such file"])
-            .known("class 8: the OS error printed twice"),
-        case("pf_labels_other_scene", t, &cpca, |fx| { labelled(fx); fx.edit_json("L.npy.json", |v| v["scene"]["content_hash"] = json!("0000000000000000")); }, &["L.npy", "scene"]),
-        case("pf_labels_sidecar_garbage", t, &cpca, |fx| { labelled(fx); fx.write("L.npy.json", b"]"); }, &["L.npy.json"]),
-        case("pf_labels_are_the_matrix", t, &fit(&["--mode", "cpca", "--labels", "T.npy", "--rank", "2"]), dense, &["T.npy", "<f4"]),
-        case("pf_iterate_without_clusters", t, &fit(&["--mode", "pca", "--rank", "2", "--iterate", "3"]), dense, &["--iterate"]),
-        case("pf_tol_nan", t, &fit(&["--mode", "cpca", "--labels", "L.npy", "--rank", "2", "--iterate", "2", "--tol", "NaN"]), labelled, &["--tol", "NaN"]),
-        case("pf_output_stdout", t, &["T.npy", "--mode", "pca", "--rank", "2", "-o", "-"], dense, &["-o -"])
-            .known("class 7: -o - is accepted: the model goes to stdout and `-.json`, `-.report.json` are created, exit 0"),
-        case("pf_output_dir_missing", t, &["T.npy", "--mode", "pca", "--rank", "2", "-o", "nodir/m.npz"], dense, &["nodir", "does not exist"])
-            .known("class 8: found only when writing the report (after the fit), the OS error printed twice"),
-        case("pf_output_is_input", t, &["T.npy", "--mode", "pca", "--rank", "2", "-o", "T.npy"], dense, &["T.npy", "would destroy the input"]),
-        case("pf_output_is_labels", t, &["T.npy", "--mode", "cpca", "--labels", "L.npy", "--rank", "2", "-o", "L.npy"], labelled, &["L.npy", "would destroy the input"]),
-        case("pf_output_is_directory", t, &["T.npy", "--mode", "pca", "--rank", "2", "-o", "out.npz"], |fx| { dense(fx); fx.mkdir("out.npz"); }, &["out.npz", "directory"])
-            .known("class 5: the sidecar and report are kept when the model cannot be written; the OS error printed twice"),
+        case(
+            "pf_labels_not_used",
+            t,
+            &fit(&["--mode", "pca", "--labels", "L.npy", "--rank", "2"]),
+            labelled,
+            &["--labels"],
+        ),
+        case(
+            "pf_labels_wrong_length",
+            t,
+            &cpca,
+            |fx| {
+                labelled(fx);
+                fx.write("L.npy", formats::npy::encode_slice(&[100], &[0i32; 100]));
+                fx.write("L.npy.json", b"");
+                std::fs::remove_file(fx.path("L.npy.json")).unwrap();
+            },
+            &["L.npy", "100"],
+        ),
+        case(
+            "pf_labels_negative",
+            t,
+            &cpca,
+            |fx| {
+                labelled(fx);
+                let mut l = vec![0i32; 256];
+                l[7] = -1;
+                labels_file(fx, &[256], &l);
+            },
+            &["L.npy", "-1"],
+        )
+        .known("class 8: a negative label is blamed on the matrix T.npy, not on L.npy"),
+        case(
+            "pf_labels_two_dimensional",
+            t,
+            &cpca,
+            |fx| {
+                labelled(fx);
+                labels_file(fx, &[128, 2], &[0; 256]);
+            },
+            &["L.npy", "1-D"],
+        ),
+        case(
+            "pf_labels_float",
+            t,
+            &cpca,
+            |fx| {
+                labelled(fx);
+                fx.npy_f32("L.npy", &[256], &[0.0; 256]);
+            },
+            &["L.npy", "<f4"],
+        ),
+        case(
+            "pf_labels_missing",
+            t,
+            &fit(&["--mode", "cpca", "--labels", "nope.npy", "--rank", "2"]),
+            dense,
+            &["nope.npy", "no such file"],
+        )
+        .known("class 8: the OS error printed twice"),
+        case(
+            "pf_labels_other_scene",
+            t,
+            &cpca,
+            |fx| {
+                labelled(fx);
+                fx.edit_json("L.npy.json", |v| v["scene"]["content_hash"] = json!("0000000000000000"));
+            },
+            &["L.npy", "scene"],
+        ),
+        case(
+            "pf_labels_sidecar_garbage",
+            t,
+            &cpca,
+            |fx| {
+                labelled(fx);
+                fx.write("L.npy.json", b"]");
+            },
+            &["L.npy.json", "not a valid relume sidecar"],
+        ),
+        case(
+            "pf_labels_are_the_matrix",
+            t,
+            &fit(&["--mode", "cpca", "--labels", "T.npy", "--rank", "2"]),
+            dense,
+            &["T.npy", "<f4"],
+        ),
+        case(
+            "pf_iterate_without_clusters",
+            t,
+            &fit(&["--mode", "pca", "--rank", "2", "--iterate", "3"]),
+            dense,
+            &["--iterate"],
+        ),
+        case(
+            "pf_tol_nan",
+            t,
+            &fit(&["--mode", "cpca", "--labels", "L.npy", "--rank", "2", "--iterate", "2", "--tol", "NaN"]),
+            labelled,
+            &["--tol", "NaN"],
+        ),
+        case("pf_output_stdout", t, &["T.npy", "--mode", "pca", "--rank", "2", "-o", "-"], dense, &["-o -"]).known(
+            "class 7: -o - is accepted: the model goes to stdout and `-.json`, `-.report.json` are created, exit 0",
+        ),
+        case(
+            "pf_output_dir_missing",
+            t,
+            &["T.npy", "--mode", "pca", "--rank", "2", "-o", "nodir/m.npz"],
+            dense,
+            &["nodir", "does not exist"],
+        )
+        .known("class 8: found only when writing the report (after the fit), the OS error printed twice"),
+        case(
+            "pf_output_is_input",
+            t,
+            &["T.npy", "--mode", "pca", "--rank", "2", "-o", "T.npy"],
+            dense,
+            &["T.npy", "would destroy the input"],
+        ),
+        case(
+            "pf_output_is_labels",
+            t,
+            &["T.npy", "--mode", "cpca", "--labels", "L.npy", "--rank", "2", "-o", "L.npy"],
+            labelled,
+            &["L.npy", "would destroy the input"],
+        ),
+        case(
+            "pf_output_is_directory",
+            t,
+            &["T.npy", "--mode", "pca", "--rank", "2", "-o", "out.npz"],
+            |fx| {
+                dense(fx);
+                fx.mkdir("out.npz");
+            },
+            &["out.npz", "directory"],
+        )
+        .known("class 5: the sidecar and report are kept when the model cannot be written; the OS error printed twice"),
     ]
 }
 
@@ -1123,44 +3022,167 @@ fn dtit_build() -> Vec<Case> {
     vec![
         case("db_scene_missing", t, &scene("nope.gltf"), nothing, &["nope.gltf", "no such file"]),
         case("db_scene_directory", t, &scene("d.gltf"), |fx| fx.mkdir("d.gltf"), &["d.gltf", "directory"]),
-        case("db_scene_garbage", t, &scene("g.gltf"), |fx| fx.write("g.gltf", b"\x00\x01\x02"), &["g.gltf"]),
+        case("db_scene_garbage", t, &scene("g.gltf"), |fx| fx.write("g.gltf", b"\x00\x01\x02"), &["g.gltf", "JSON"])
+            .known("class 8: a binary file named .gltf gives the glTF library's \"failed to fill whole buffer\""),
         case("db_scene_obj", t, &scene("bunny.obj"), |fx| fx.copy(&["bunny.obj"]), &["bunny.obj", "camera"]),
         case("db_scene_without_lights", t, &scene("bunny_on_plane.gltf"), bunny, &["bunny_on_plane.gltf", "light"]),
-        case("db_scene_without_bin", t, &g16(&[]), |fx| fx.copy(&["cornell_box.gltf"]), &["cornell_box.bin", "no such file"])
-            .known("class 8: the missing .bin is reported against the .gltf"),
-        case("db_scene_nan_vertex", t, &g16(&[]), |fx| { cornell(fx); fx.patch("cornell_box.bin", 12, &NAN_F32); }, &["cornell_box", "NaN"])
-            .known("class 7: a NaN vertex position is accepted silently, exit 0"),
-        case("db_scene_bad_light", t, &g16(&[]), |fx| {
-            cornell(fx);
-            fx.edit_json("cornell_box.gltf", |g| g["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"] = json!(-5.0));
-        }, &["cornell_box.gltf", "intensity"]),
+        case(
+            "db_scene_without_bin",
+            t,
+            &g16(&[]),
+            |fx| fx.copy(&["cornell_box.gltf"]),
+            &["cornell_box.bin", "no such file"],
+        )
+        .known("class 8: the missing .bin is reported against the .gltf"),
+        case(
+            "db_scene_nan_vertex",
+            t,
+            &g16(&[]),
+            |fx| {
+                cornell(fx);
+                fx.patch("cornell_box.bin", 12, &NAN_F32);
+            },
+            &["cornell_box", "NaN"],
+        )
+        .known("class 7: a NaN vertex position is accepted silently, exit 0"),
+        case(
+            "db_scene_bad_light",
+            t,
+            &g16(&[]),
+            |fx| {
+                cornell(fx);
+                fx.edit_json("cornell_box.gltf", |g| {
+                    g["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"] = json!(-5.0)
+                });
+            },
+            &["cornell_box.gltf", "intensity"],
+        ),
         case("db_gathers_zero", t, &build(&["--gathers", "0", "--keep-top", "4"]), cornell, &["--gathers", "0"]),
-        case("db_gathers_not_power_of_four", t, &build(&["--gathers", "8", "--keep-top", "4"]), cornell, &["--gathers", "8"]),
+        case(
+            "db_gathers_not_power_of_four",
+            t,
+            &build(&["--gathers", "8", "--keep-top", "4"]),
+            cornell,
+            &["--gathers", "8"],
+        ),
         case("db_gathers_odd", t, &build(&["--gathers", "17", "--keep-top", "4"]), cornell, &["--gathers", "17"]),
         case("db_gathers_huge", t, &build(&["--gathers", "4294967296", "--keep-top", "4"]), cornell, &["--gathers"])
             .known("class 2: 2^32 gathers abort allocating 51 GB (exit 134)"),
         case("db_gathers_missing", t, &build(&["--keep-top", "4"]), cornell, &["--gathers"]),
         case("db_keep_top_zero", t, &build(&["--gathers", "16", "--keep-top", "0"]), cornell, &["--keep-top"]),
         case("db_keep_energy_zero", t, &build(&["--gathers", "16", "--keep-energy", "0"]), cornell, &["--keep-energy"]),
-        case("db_keep_energy_above_one", t, &build(&["--gathers", "16", "--keep-energy", "1.5"]), cornell, &["--keep-energy", "1.5"]),
-        case("db_keep_energy_nan", t, &build(&["--gathers", "16", "--keep-energy", "NaN"]), cornell, &["--keep-energy", "NaN"]),
-        case("db_keep_both", t, &build(&["--gathers", "16", "--keep-top", "4", "--keep-energy", "0.9"]), cornell, &["--keep-top", "--keep-energy"]),
+        case(
+            "db_keep_energy_above_one",
+            t,
+            &build(&["--gathers", "16", "--keep-energy", "1.5"]),
+            cornell,
+            &["--keep-energy", "1.5"],
+        ),
+        case(
+            "db_keep_energy_nan",
+            t,
+            &build(&["--gathers", "16", "--keep-energy", "NaN"]),
+            cornell,
+            &["--keep-energy", "NaN"],
+        ),
+        case(
+            "db_keep_both",
+            t,
+            &build(&["--gathers", "16", "--keep-top", "4", "--keep-energy", "0.9"]),
+            cornell,
+            &["--keep-top", "--keep-energy"],
+        ),
         case("db_keep_neither", t, &build(&["--gathers", "16"]), cornell, &["--keep-top", "--keep-energy"]),
         case("db_bounces_zero", t, &g16(&["--bounces", "0"]), cornell, &["--bounces"]),
         case("db_pixel_samples_zero", t, &g16(&["--pixel-samples", "0"]), cornell, &["--pixel-samples"]),
-        case("db_pixel_samples_not_square", t, &g16(&["--pixel-samples", "3"]), cornell, &["--pixel-samples", "square"]),
+        case(
+            "db_pixel_samples_not_square",
+            t,
+            &g16(&["--pixel-samples", "3"]),
+            cornell,
+            &["--pixel-samples", "square"],
+        ),
         case("db_transfer_samples_zero", t, &g16(&["--transfer-samples", "0"]), cornell, &["--transfer-samples"]),
-        case("db_transfer_samples_above_pixel_samples", t, &g16(&["--transfer-samples", "9"]), cornell, &["--transfer-samples", "1..=4"]),
-        case("db_width_zero", t, &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "0", "--height", "4", "-o", "D.npz"], cornell, &["--width"]),
-        case("db_size_huge", t, &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "1000000000", "--height", "1000000000", "-o", "D.npz"], cornell, &["--width"])
-            .known("class 2: a 10^18-pixel view aborts allocating (exit 134)"),
+        case(
+            "db_transfer_samples_above_pixel_samples",
+            t,
+            &g16(&["--transfer-samples", "9"]),
+            cornell,
+            &["--transfer-samples", "1..=4"],
+        ),
+        case(
+            "db_width_zero",
+            t,
+            &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "0", "--height", "4", "-o", "D.npz"],
+            cornell,
+            &["--width"],
+        ),
+        case(
+            "db_size_huge",
+            t,
+            &[
+                "cornell_box.gltf",
+                "--gathers",
+                "16",
+                "--keep-top",
+                "4",
+                "--width",
+                "1000000000",
+                "--height",
+                "1000000000",
+                "-o",
+                "D.npz",
+            ],
+            cornell,
+            &["--width"],
+        )
+        .known("class 2: a 10^18-pixel view aborts allocating (exit 134)"),
         case("db_camera_out_of_range", t, &g16(&["--camera", "2"]), cornell, &["cornell_box.gltf", "camera 2"]),
-        case("db_output_stdout", t, &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "-o", "-"], cornell, &["-o -", "archive"]),
-        case("db_output_dir_missing", t, &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "4", "-o", "nodir/D.npz"], cornell, &["nodir", "does not exist"])
-            .known("class 8: found only when writing (after the precompute), the OS error printed twice"),
-        case("db_output_is_scene", t, &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "-o", "cornell_box.gltf"], cornell, &["would destroy the input"]),
-        case("db_output_is_directory", t, &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "4", "--height", "4", "-o", "out.npz"], |fx| { cornell(fx); fx.mkdir("out.npz"); }, &["out.npz", "directory"])
-            .known("class 8: the OS error printed twice (found only when writing, after the precompute)"),
+        case(
+            "db_output_stdout",
+            t,
+            &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "-o", "-"],
+            cornell,
+            &["-o -", "archive"],
+        ),
+        case(
+            "db_output_dir_missing",
+            t,
+            &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "4", "-o", "nodir/D.npz"],
+            cornell,
+            &["nodir", "does not exist"],
+        )
+        .known("class 8: found only when writing (after the precompute), the OS error printed twice"),
+        case(
+            "db_output_is_scene",
+            t,
+            &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "-o", "cornell_box.gltf"],
+            cornell,
+            &["would destroy the input"],
+        ),
+        case(
+            "db_output_is_directory",
+            t,
+            &[
+                "cornell_box.gltf",
+                "--gathers",
+                "16",
+                "--keep-top",
+                "4",
+                "--width",
+                "4",
+                "--height",
+                "4",
+                "-o",
+                "out.npz",
+            ],
+            |fx| {
+                cornell(fx);
+                fx.mkdir("out.npz");
+            },
+            &["out.npz", "directory"],
+        )
+        .known("class 8: the OS error printed twice (found only when writing, after the precompute)"),
         case("db_gathers_word", t, &build(&["--gathers", "many", "--keep-top", "4"]), cornell, &["--gathers", "many"]),
     ]
 }

@@ -240,9 +240,17 @@ pub struct Limits {
 }
 
 /// Runs `program args…` in `dir` under `limits` (through `sh`'s `ulimit`, as the workspace
-/// forbids the `unsafe` a `pre_exec` would need), stdin empty, stdout and stderr captured in
-/// `log_prefix.stdout` / `.stderr` (outside `dir`, so they are not outputs of the run).
-pub fn run_bounded(program: &Path, args: &[String], dir: &Path, limits: Limits, log_prefix: &Path) -> Bounded {
+/// forbids the `unsafe` a `pre_exec` would need), stdin the file `stdin` or empty, stdout and
+/// stderr captured in `log_prefix.stdout` / `.stderr` (outside `dir`, so they are not outputs
+/// of the run).
+pub fn run_bounded(
+    program: &Path,
+    args: &[String],
+    dir: &Path,
+    stdin: Option<&Path>,
+    limits: Limits,
+    log_prefix: &Path,
+) -> Bounded {
     use std::os::unix::process::ExitStatusExt;
     use std::process::Stdio;
     let log = |ext: &str| {
@@ -265,7 +273,7 @@ pub fn run_bounded(program: &Path, args: &[String], dir: &Path, limits: Limits, 
         .current_dir(dir)
         // Few malloc arenas: the address-space limit is for the data, not for per-thread heaps.
         .env("MALLOC_ARENA_MAX", "2")
-        .stdin(Stdio::null())
+        .stdin(stdin.map_or_else(Stdio::null, |p| Stdio::from(std::fs::File::open(p).unwrap())))
         .stdout(std::fs::File::create(&out_path).unwrap())
         .stderr(std::fs::File::create(&err_path).unwrap())
         .spawn()
