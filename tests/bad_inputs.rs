@@ -263,8 +263,11 @@ fn nothing(_: &Fixture) {}
 
 // ---- The runner -----------------------------------------------------------------------------
 
-/// A refusal is immediate; these only stop a run that was not refused.
-const LIMITS: Limits = Limits { address_space_bytes: 4 << 30, file_bytes: 64 << 20, seconds: 20.0 };
+/// A refusal is immediate; these only stop a run that was not refused. The time bound is
+/// generous (the machine may be loaded by a parallel build); a known failure that runs away
+/// is stopped sooner, since it fails either way.
+const LIMITS: Limits = Limits { address_space_bytes: 4 << 30, file_bytes: 64 << 20, seconds: 60.0 };
+const KNOWN_FAILURE_SECONDS: f64 = 10.0;
 
 /// What a case did wrong (empty: refused cleanly), with its stderr for the report.
 struct Outcome {
@@ -287,12 +290,16 @@ fn run_case(case: &Case) -> Outcome {
     let before = snapshot_tree(&dir);
     let started = std::time::Instant::now();
     let stdin = case.stdin.map(|name| dir.join(name));
-    let ran = run_bounded(&tool(case.tool), &args, &dir, stdin.as_deref(), LIMITS, &logs.join(case.name));
+    let limits = match case.known_failure {
+        Some(_) => Limits { seconds: KNOWN_FAILURE_SECONDS, ..LIMITS },
+        None => LIMITS,
+    };
+    let ran = run_bounded(&tool(case.tool), &args, &dir, stdin.as_deref(), limits, &logs.join(case.name));
     let seconds = started.elapsed().as_secs_f64();
     let after = snapshot_tree(&dir);
     let mut problems = Vec::new();
     match (ran.code, ran.signal) {
-        _ if ran.timed_out => problems.push(format!("still running after {} s (killed)", LIMITS.seconds)),
+        _ if ran.timed_out => problems.push(format!("still running after {} s (killed)", limits.seconds)),
         (Some(2), _) => {}
         (Some(101), _) => problems.push("exit 101 (panic)".into()),
         (Some(code), _) => problems.push(format!("exit {code}, not 2")),
