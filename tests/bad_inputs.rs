@@ -15,6 +15,13 @@
 //! right expectation and says why in `known_failure` ("class N: what happens today", the
 //! classes of issue 11); the runner prints those and fails, telling to remove the mark, as soon
 //! as such a case passes.
+//!
+//! Of the classes of issue 11 the table holds 1 (outputs that are inputs), 2 (impossible sizes,
+//! bounded here by [`Limits`]: an abort, a kill at the file-size limit or a hang fails the
+//! case), 3 (a stream read with a sidecar that is not its own), 5 (outputs left by a failed
+//! run), 7 (degenerate input accepted) and 8 (messages); every case also checks class 4's
+//! "no temp file left". Interrupted runs (4), far-from-origin geometry (6), the README's
+//! examples (9) and fuzzing (10) are not bad inputs and have tests of their own.
 
 use relume_e2e::*;
 use serde_json::{json, Value};
@@ -773,7 +780,7 @@ fn raytrace_transport() -> Vec<Case> {
         case(
             "rt_output_dir_missing",
             t,
-            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "nodir/T.npy"],
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "nodir/T.npy"],
             bunny,
             &["nodir", "does not exist"],
         )
@@ -781,7 +788,18 @@ fn raytrace_transport() -> Vec<Case> {
         case(
             "rt_sidecar_dir_missing",
             t,
-            &[scene, "--rows", "vertices", "--basis", "sh:2", "--sidecar", "nodir/T.json", "-o", "T.npy"],
+            &[
+                scene,
+                "--rows",
+                "vertices",
+                "--basis",
+                "sh:2",
+                "--unshadowed",
+                "--sidecar",
+                "nodir/T.json",
+                "-o",
+                "T.npy",
+            ],
             bunny,
             &["nodir", "does not exist"],
         )
@@ -789,7 +807,7 @@ fn raytrace_transport() -> Vec<Case> {
         case(
             "rt_output_is_directory",
             t,
-            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "out"],
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "out"],
             |fx| {
                 bunny(fx);
                 fx.mkdir("out");
@@ -807,7 +825,7 @@ fn raytrace_transport() -> Vec<Case> {
         case(
             "rt_output_is_scene_bin",
             t,
-            &[scene, "--rows", "vertices", "--basis", "sh:2", "-o", "bunny_on_plane.bin"],
+            &[scene, "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "bunny_on_plane.bin"],
             bunny,
             &["bunny_on_plane.bin", "would destroy the input"],
         )
@@ -1632,6 +1650,28 @@ fn relight() -> Vec<Case> {
             },
             &["P.npz", "label"],
         ),
+        case(
+            "rl_labels_as_model",
+            t,
+            &["L.npy", "--env", "env.exr", "-o", "o.exr"],
+            |fx| fx.copy(&["L.npy", "L.npy.json", "env.exr"]),
+            &["L.npy.json", "cluster-labels"],
+        ),
+        case(
+            "rl_centroids_as_model",
+            t,
+            &["L.centroids.npy", "--env", "env.exr", "-o", "o.exr"],
+            |fx| fx.copy(&["L.centroids.npy", "L.centroids.npy.json", "env.exr"]),
+            &["L.centroids.npy.json", "cluster-centroids"],
+        ),
+        case(
+            "rl_output_dir_missing_absolute",
+            t,
+            &["T.npy", "--env", "env.exr", "-o", "{dir}/nodir/o.exr"],
+            dense,
+            &["nodir", "does not exist"],
+        )
+        .known("class 8: found only when writing the image (after the work), the OS error printed twice"),
         case(
             "rl_pca_garbage",
             t,
@@ -2691,6 +2731,13 @@ fn wavelet_encode() -> Vec<Case> {
         )
         .known("class 8: found only when writing (after the encoding), the OS error printed twice"),
         case(
+            "we_output_is_input_sidecar",
+            t,
+            &["T.npy", "--keep-top", "8", "--sidecar", "T.npy.json", "-o", "T.npy"],
+            dense,
+            &["would destroy the input"],
+        ),
+        case(
             "we_output_is_input",
             t,
             &["T.npy", "--keep-top", "8", "-o", "T.npy"],
@@ -2767,6 +2814,8 @@ fn cluster() -> Vec<Case> {
         case("cl_input_inf", t, &run, |fx| fx.dense_edited("T.npy", |d| d[99] = f32::INFINITY), &["T.npy", "inf"]),
         case("cl_input_header_huge_shape", t, &run, |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 96), }", &[0; 64])), &["T.npy", "truncated"]),
         case("cl_input_header_shape_wraps", t, &run, |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296), }", &[0; 64])), &["T.npy", "shape"]),
+        case("cl_input_is_npz", t, &["W.npz", "--k", "2", "-o", "l.npy"], wavelet, &["W.npz", ".npy"]),
+        case("cl_output_is_input_by_absolute_path", t, &["T.npy", "--k", "2", "-o", "{dir}/T.npy"], dense, &["T.npy", "would destroy the input"]),
         case("cl_input_is_labels", t, &["L.npy", "--k", "2", "-o", "l.npy"], |fx| fx.copy(&["L.npy", "L.npy.json"]), &["L.npy", "<i4"]),
         case("cl_k_zero", t, &["T.npy", "--k", "0", "-o", "l.npy"], dense, &["--k"]),
         case("cl_k_above_rows", t, &["T.npy", "--k", "1000", "-o", "l.npy"], dense, &["--k", "1000"]),
@@ -2979,6 +3028,13 @@ fn pca_fit() -> Vec<Case> {
             &["nodir", "does not exist"],
         )
         .known("class 8: found only when writing the report (after the fit), the OS error printed twice"),
+        case(
+            "pf_input_is_a_model",
+            t,
+            &["P.npz", "--mode", "pca", "--rank", "2", "-o", "m.npz"],
+            pca,
+            &["P.npz", ".npy"],
+        ),
         case(
             "pf_output_is_input",
             t,
