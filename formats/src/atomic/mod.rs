@@ -1,11 +1,28 @@
 //! Atomic output: write to a temporary file in the destination's directory, then rename.
 //! A crash or an error never leaves a half-written file that `make` would take as up to date.
-//! `-` means stdout (not atomic, by nature).
+//! `-` means stdout, which cannot be atomic: its reader sees the bytes as they are written, so a
+//! run that fails or is interrupted leaves it a truncated stream (which the `.npy` readers
+//! refuse: the header declares the rows), never a complete-looking one.
 //!
 //! The temporary file lives beside the destination (`.NAME.tmp.<pid>.<n>`), so the final
 //! `rename(2)` stays within one file system and is atomic. Commit is flush → `fsync` →
 //! rename → `fsync` of the directory (so the rename itself survives a power cut); dropping an
 //! uncommitted file removes the temporary.
+//!
+//! What else keeps temporaries from outliving their run:
+//! - [`all_or_nothing`] ([`group`]): a run's outputs are renamed together at its end, or none is;
+//! - [`abandon_live_temps`] ([`registry`]): every live temporary is registered, so a SIGINT or
+//!   SIGTERM handler (installed by `cli::Tool::main`) removes them all before exiting;
+//! - [`remove_stale_temps`] ([`stale`]): the first file a process creates in a directory first
+//!   removes the temporaries there of processes that no longer exist (after `kill -9`).
+
+pub mod group;
+pub mod registry;
+pub mod stale;
+
+pub use group::all_or_nothing;
+pub use registry::{abandon_live_temps, Abandoned};
+pub use stale::{remove_stale_temps, temp_owner};
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -39,10 +56,10 @@ impl AtomicFile {
             let out = BufWriter::with_capacity(BUFFER_BYTES, std::io::stdout());
             return Ok(AtomicFile { path: path.to_owned(), sink: Sink::Stdout(out) });
         }
+        stale::sweep_once(parent_dir(path));
         let temp = temp_path_for(path);
         // `create_new`: never clobber a file that happens to carry the temporary's name.
-        let file =
-            File::options().write(true).create_new(true).open(&temp).map_err(|e| crate::FormatError::io(path, e))?;
+        let file = registry::create(&temp).map_err(|e| crate::FormatError::io(path, e))?;
         Ok(AtomicFile {
             path: path.to_owned(),
             sink: Sink::File { file: Some(BufWriter::with_capacity(BUFFER_BYTES, file)), temp },
@@ -54,7 +71,8 @@ impl AtomicFile {
         &self.path
     }
 
-    /// Flushes, fsyncs and renames into place.
+    /// Flushes, fsyncs and renames into place; inside [`all_or_nothing`], stages the file for
+    /// the group to rename at its end.
     pub fn commit(mut self) -> crate::Result<()> {
         let io = |e| crate::FormatError::io(&self.path, e);
         match &mut self.sink {
@@ -64,25 +82,26 @@ impl AtomicFile {
                 let file = writer.into_inner().map_err(|e| io(e.into_error()))?;
                 file.sync_all().map_err(io)?;
                 drop(file);
-                std::fs::rename(&*temp, &self.path).map_err(io)?;
-                // The temporary is gone now: nothing for Drop to remove.
-                temp.clear();
-                sync_parent_dir(&self.path);
+                // From here the temporary is the group's, or renamed: nothing for Drop to remove.
+                let staged = group::Staged { temp: std::mem::take(temp), path: self.path.clone() };
+                let Some(staged) = group::stage(staged) else { return Ok(()) };
+                registry::rename_all(&[(staged.temp, staged.path)]).map_err(|(_, e)| io(e))?;
+                sync_dir(parent_dir(&self.path));
                 Ok(())
             }
         }
     }
 }
 
-/// Makes a rename durable. Best effort: some file systems refuse to fsync a directory, and
-/// the data itself is already safe.
-fn sync_parent_dir(path: &Path) {
+/// Makes a rename in `dir` durable. Best effort: some file systems refuse to fsync a
+/// directory, and the data itself is already safe.
+fn sync_dir(dir: &Path) {
     #[cfg(unix)]
-    if let Ok(dir) = File::open(parent_dir(path)) {
+    if let Ok(dir) = File::open(dir) {
         let _ = dir.sync_all();
     }
     #[cfg(not(unix))]
-    let _ = path;
+    let _ = dir;
 }
 
 impl Drop for AtomicFile {
@@ -91,7 +110,7 @@ impl Drop for AtomicFile {
             if !temp.as_os_str().is_empty() {
                 // Close before removing (required on Windows); errors are moot, the file goes.
                 drop(file.take());
-                let _ = std::fs::remove_file(&*temp);
+                registry::remove(temp);
             }
         }
     }
@@ -123,6 +142,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> crate::Result<()> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes).map_err(|e| crate::FormatError::io(path, e))?;
     f.commit()
+}
+
+/// The length of `path` as this thread wrote it: its staged temporary while an
+/// [`all_or_nothing`] group still holds it, else the file itself.
+pub fn written_len(path: &Path) -> crate::Result<u64> {
+    let file = group::staged_temp(path).unwrap_or_else(|| path.to_owned());
+    std::fs::metadata(&file).map(|m| m.len()).map_err(|e| crate::FormatError::io(path, e))
 }
 
 /// `true` for the stream path `-`.
@@ -205,6 +231,122 @@ mod tests {
         assert_eq!(a.parent(), Some(Path::new("dir")));
         assert!(a.file_name().unwrap().to_string_lossy().starts_with(".x.npy.tmp."));
         assert_eq!(temp_path_for(Path::new("x.npy")).parent(), Some(Path::new(".")));
+    }
+
+    #[test]
+    fn a_group_renames_nothing_before_it_succeeds_then_everything() {
+        let dir = tempfile::tempdir().unwrap();
+        let [a, b] = [dir.path().join("T.npy"), dir.path().join("T.npy.json")];
+        all_or_nothing(|| -> crate::Result<()> {
+            write_atomic(&a, b"data")?;
+            let mut f = AtomicFile::create(&b)?;
+            f.write_all(b"{}").unwrap();
+            f.commit()?;
+            // Both written whole and staged: on disk as temporaries only, still registered.
+            assert!(!a.exists() && !b.exists());
+            assert_eq!(written_len(&a)?, 4);
+            let temps = entries(dir.path());
+            assert_eq!(temps.len(), 2, "{temps:?}");
+            assert!(temps.iter().all(|t| registry::is_live(&dir.path().join(t))), "{temps:?}");
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(entries(dir.path()), vec!["T.npy".to_string(), "T.npy.json".to_string()]);
+        assert_eq!(std::fs::read(&a).unwrap(), b"data");
+        assert_eq!(written_len(&a).unwrap(), 4);
+    }
+
+    #[test]
+    fn a_failed_group_leaves_nothing_and_keeps_the_old_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let [a, b] = [dir.path().join("image.exr"), dir.path().join("image.exr.json")];
+        std::fs::write(&a, b"old image").unwrap();
+        let err = all_or_nothing(|| -> crate::Result<()> {
+            write_atomic(&a, b"new image")?;
+            write_atomic(&b, b"{}")?;
+            // The third output cannot be written (no such directory): the run fails.
+            write_atomic(&dir.path().join("missing/image.png"), b"png")
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("image.png"), "{err}");
+        assert_eq!(entries(dir.path()), vec!["image.exr".to_string()]);
+        assert_eq!(std::fs::read(&a).unwrap(), b"old image");
+    }
+
+    #[test]
+    fn a_panicking_group_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("labels.npy");
+        let panicked = std::panic::catch_unwind(|| {
+            let _ = all_or_nothing(|| -> crate::Result<()> {
+                write_atomic(&a, b"labels")?;
+                panic!("a bug after the first output");
+            });
+        });
+        assert!(panicked.is_err());
+        assert!(entries(dir.path()).is_empty());
+        // The thread is out of the group: a later commit renames at once.
+        write_atomic(&a, b"labels").unwrap();
+        assert!(a.exists());
+    }
+
+    #[test]
+    fn a_destination_that_is_a_directory_fails_the_group_before_any_rename() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("centroids.npy");
+        let blocked = dir.path().join("labels.npy");
+        std::fs::create_dir(&blocked).unwrap();
+        let err = all_or_nothing(|| -> crate::Result<()> {
+            write_atomic(&a, b"centroids")?;
+            write_atomic(&blocked, b"labels")
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("labels.npy") && err.to_string().contains("directory"), "{err}");
+        assert_eq!(entries(dir.path()), vec!["labels.npy".to_string()]);
+        assert!(blocked.is_dir());
+    }
+
+    #[test]
+    fn a_nested_group_joins_the_outer_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let [a, b] = [dir.path().join("a"), dir.path().join("b")];
+        let outer = all_or_nothing(|| -> crate::Result<()> {
+            all_or_nothing(|| write_atomic(&a, b"a"))?;
+            assert!(!a.exists(), "the inner group must not commit on its own");
+            write_atomic(&dir.path().join("no/dir/b"), b"b")?;
+            write_atomic(&b, b"b")
+        });
+        assert!(outer.is_err());
+        assert!(entries(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn a_stream_on_stdout_is_not_held_back() {
+        // Flushed where it is committed: nothing is staged for it.
+        all_or_nothing(|| -> crate::Result<()> {
+            AtomicFile::create(Path::new("-"))?.commit()?;
+            assert!(group::staged_temp(Path::new("-")).is_none());
+            Ok(())
+        })
+        .unwrap();
+    }
+
+    #[test]
+    fn creating_a_file_removes_stale_temporaries_of_dead_processes_there() {
+        if !Path::new("/proc/self").exists() {
+            return; // no /proc: the sweep does nothing, as documented
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let stale = dir.path().join(format!(".T.npy.tmp.{dead}.0"));
+        let ours = dir.path().join(format!(".T.npy.tmp.{}.999999", std::process::id()));
+        std::fs::write(&stale, b"left by kill -9").unwrap();
+        std::fs::write(&ours, b"live").unwrap();
+        write_atomic(&dir.path().join("other.json"), b"{}").unwrap();
+        assert!(!stale.exists());
+        assert!(ours.exists());
     }
 
     #[test]
