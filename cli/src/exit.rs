@@ -1,8 +1,13 @@
 //! One `main` for every tool: relume's exit-code table (as ripgrep's and OpenImageIO `idiff`'s):
-//! 0 ok, 1 the run finished but a result is out of tolerance, 2 usage or runtime error. A closed
-//! downstream pipe (`tool -o - | head`) ends the run quietly with 0: the reader wanted no more.
-//! Errors are printed once, on stderr, with their whole `anyhow` chain. (Usage errors are
-//! clap's: it prints them and exits with 2 itself.)
+//! 0 ok, 1 the run finished but a result is out of tolerance, 2 usage or runtime error, and
+//! 130 / 143 for a run ended by SIGINT / SIGTERM ([`crate::signals`]). Errors are printed once,
+//! on stderr, with their whole `anyhow` chain. (Usage errors are clap's: it prints them and
+//! exits with 2 itself.)
+//!
+//! A closed downstream pipe is an error (2, with one plain line): relume streams are whole
+//! matrices, so a reader that goes away mid-stream (`raytrace-transport -o - | relight -` where
+//! relight fails or is killed) means the pipeline did not produce its result, and a producer
+//! that exited 0 would hide that from `make` and from `set -o pipefail` scripts.
 
 use std::fmt::Display;
 use std::process::ExitCode;
@@ -47,8 +52,16 @@ impl Tool {
         format!("{} {}", self.name, self.version)
     }
 
-    /// Runs the tool and maps the outcome to its exit code, printing an error once.
+    /// Runs the tool and maps the outcome to its exit code, printing an error once. SIGINT and
+    /// SIGTERM during the run remove its temporary files ([`crate::signals`]).
     pub fn main<S: Into<Status>>(&self, run: impl FnOnce() -> anyhow::Result<S>) -> ExitCode {
+        if let Err(e) = crate::signals::remove_temps_on_signal(self.name) {
+            // The run itself is unaffected; only an interrupt would leave its temporaries.
+            self.warn(
+                false,
+                format_args!("cannot handle SIGINT/SIGTERM ({e}); an interrupted run leaves temporary files"),
+            );
+        }
         ExitCode::from(self.exit_status(run().map(Into::into)))
     }
 
@@ -60,7 +73,13 @@ impl Tool {
                 eprintln!("{}: {why}", self.name);
                 1
             }
-            Err(e) if is_broken_pipe(&e) => 0,
+            Err(e) if is_broken_pipe(&e) => {
+                eprintln!(
+                    "{}: error: the reader of the output stream went away before its end (broken pipe)",
+                    self.name
+                );
+                2
+            }
             Err(e) => {
                 eprintln!("{}: error: {e:#}", self.name);
                 2
@@ -121,7 +140,8 @@ impl Tool {
     }
 }
 
-/// Whether a closed downstream pipe caused the error, anywhere in its chain.
+/// Whether a closed downstream pipe caused the error, anywhere in its chain (reported as one
+/// plain line: the OS's "Broken pipe (os error 32)" behind a chain of contexts says less).
 pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|cause| {
         cause.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
@@ -146,13 +166,17 @@ mod tests {
     }
 
     #[test]
-    fn a_broken_pipe_anywhere_in_the_chain_is_success() {
+    fn a_broken_pipe_anywhere_in_the_chain_is_an_error() {
         let pipe = || io::Error::new(io::ErrorKind::BrokenPipe, "closed");
         let direct: anyhow::Result<Status> = Err(pipe().into());
-        assert_eq!(TOOL.exit_status(direct), 0);
+        assert!(is_broken_pipe(direct.as_ref().unwrap_err()));
+        assert_eq!(TOOL.exit_status(direct), 2);
         // Through a library error that keeps its source, and a context on top.
         let wrapped = Err(formats::FormatError::io("-", pipe())).context("writing the matrix");
-        assert_eq!(TOOL.exit_status(wrapped), 0);
+        assert!(is_broken_pipe(wrapped.as_ref().unwrap_err()));
+        assert_eq!(TOOL.exit_status(wrapped), 2);
+        let other = anyhow::Error::from(io::Error::new(io::ErrorKind::PermissionDenied, "denied"));
+        assert!(!is_broken_pipe(&other));
     }
 
     #[test]

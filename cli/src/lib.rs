@@ -5,7 +5,8 @@
 //! spirit of ripgrep's `grep-cli` (`crates/cli`): the common flags (`--seed`, `--threads` where
 //! 0 means all cores, `--quiet`, and `-o`/`--sidecar` for tools that stream), the image size
 //! taken from the camera, the `main` wrapper with relume's exit codes (0 ok, 1 ran but out of
-//! tolerance, 2 usage or runtime error; a closed downstream pipe is not an error), one progress
+//! tolerance, 2 usage or runtime error, a closed downstream pipe included; 130 / 143 after
+//! SIGINT / SIGTERM, which remove the run's temporary files first), one progress
 //! style (a bar on a terminal, a periodic line in a log), provenance sidecars built from
 //! `#[derive(Serialize)]` parameter structs, and the flag names that the CLI adds to library
 //! errors, which speak domain terms only.
@@ -38,6 +39,7 @@ pub mod flags;
 pub mod output;
 pub mod progress;
 pub mod provenance;
+pub mod signals;
 pub mod size;
 
 pub use args::{CommonArgs, ImageSize, StreamOutput};
