@@ -162,7 +162,7 @@ fn run(args: &Args) -> Result<()> {
 }
 
 /// Centroids, report and sidecars first, the labels last: a `make` target on LABELS.npy is
-/// up to date only when everything beside it exists.
+/// up to date only when everything beside it exists. All appear together or none does.
 fn write_outputs(
     args: &Args,
     config: &KMeansConfig,
@@ -185,18 +185,20 @@ fn write_outputs(
         })
     };
 
-    let centroids_path = cli::output::beside(&args.output, ".npy", ".centroids.npy");
-    npy::write_array(&centroids_path, &NpyArray { shape: vec![r.k, r.cols], data: r.centroids.clone() })?;
-    sidecar::write(
-        &sidecar::sidecar_path(&centroids_path),
-        &make_sidecar(SidecarKind::ClusterCentroids, Some([r.k, r.cols]))?,
-    )?;
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        let centroids_path = cli::output::beside(&args.output, ".npy", ".centroids.npy");
+        npy::write_array(&centroids_path, &NpyArray { shape: vec![r.k, r.cols], data: r.centroids.clone() })?;
+        sidecar::write(
+            &sidecar::sidecar_path(&centroids_path),
+            &make_sidecar(SidecarKind::ClusterCentroids, Some([r.k, r.cols]))?,
+        )?;
 
-    let report = Report::new(TOOL.created_by(), r, parameters.clone(), threads, seconds);
-    write_json(&cli::output::beside(&args.output, ".npy", ".report.json"), "the report", &report)?;
+        let report = Report::new(TOOL.created_by(), r, parameters.clone(), threads, seconds);
+        write_json(&cli::output::beside(&args.output, ".npy", ".report.json"), "the report", &report)?;
 
-    sidecar::write(&sidecar::sidecar_path(&args.output), &make_sidecar(SidecarKind::ClusterLabels, None)?)?;
-    let labels: Vec<i32> = r.labels.iter().map(|&l| l as i32).collect();
-    npy::write_array(&args.output, &NpyArray { shape: vec![labels.len()], data: labels })?;
-    Ok(())
+        sidecar::write(&sidecar::sidecar_path(&args.output), &make_sidecar(SidecarKind::ClusterLabels, None)?)?;
+        let labels: Vec<i32> = r.labels.iter().map(|&l| l as i32).collect();
+        npy::write_array(&args.output, &NpyArray { shape: vec![labels.len()], data: labels })?;
+        Ok(())
+    })
 }

@@ -132,7 +132,6 @@ fn run(args: &Args) -> Result<()> {
     progress.finish();
     let seconds = start.elapsed().as_secs_f64();
 
-    model.save(&args.output).context("cannot write the model")?;
     let pixels = width * height;
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels { width, height, camera: options.camera, pixel_samples: options.pixel_samples }),
@@ -142,9 +141,11 @@ fn run(args: &Args) -> Result<()> {
         statistics: to_map("statistics", &Statistics::new(&stats, &options, seconds, threads))?,
         ..TOOL.sidecar(SidecarKind::Dtit)
     };
-    sidecar::write(&sidecar::sidecar_path(&args.output), &sidecar).inspect_err(|_| {
-        // No model without its sidecar.
-        let _ = std::fs::remove_file(&args.output);
+    // No model without its sidecar: both appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        model.save(&args.output).context("cannot write the model")?;
+        sidecar::write(&sidecar::sidecar_path(&args.output), &sidecar)?;
+        Ok(())
     })?;
     TOOL.info(
         args.common.quiet,

@@ -95,25 +95,29 @@ fn compare(args: &Args) -> Result<Status> {
         c.pixels
     )
     .context("writing the figures")?;
-    if let Some(j) = &args.json {
-        formats::atomic::write_atomic(j, serde_json::to_string_pretty(&c)?.as_bytes())?;
-    }
-    if let Some(figure) = &args.side_by_side {
-        formats::image::write_png(figure, &compare::side_by_side(&test, &reference)?, args.exposure)?;
-    }
-    if let Some(prefix) = &args.write_masked {
-        let (t, r) = match &mask {
-            Some(m) => (compare::apply_mask(&test, m), compare::apply_mask(&reference, m)),
-            None => (test.clone(), reference.clone()),
-        };
-        let name = |suffix: &str| {
-            let mut s = prefix.as_os_str().to_owned();
-            s.push(suffix);
-            PathBuf::from(s)
-        };
-        write_exr(&name(".test.exr"), &t)?;
-        write_exr(&name(".ref.exr"), &r)?;
-    }
+    // The JSON figures, the side-by-side PNG and the masked images appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        if let Some(j) = &args.json {
+            formats::atomic::write_atomic(j, serde_json::to_string_pretty(&c)?.as_bytes())?;
+        }
+        if let Some(figure) = &args.side_by_side {
+            formats::image::write_png(figure, &compare::side_by_side(&test, &reference)?, args.exposure)?;
+        }
+        if let Some(prefix) = &args.write_masked {
+            let (t, r) = match &mask {
+                Some(m) => (compare::apply_mask(&test, m), compare::apply_mask(&reference, m)),
+                None => (test.clone(), reference.clone()),
+            };
+            let name = |suffix: &str| {
+                let mut s = prefix.as_os_str().to_owned();
+                s.push(suffix);
+                PathBuf::from(s)
+            };
+            write_exr(&name(".test.exr"), &t)?;
+            write_exr(&name(".ref.exr"), &r)?;
+        }
+        Ok(())
+    })?;
     Ok(match args.max_rel_rmse {
         // NaN is above every tolerance.
         Some(max) if c.rel_rmse.is_nan() || c.rel_rmse > max => {

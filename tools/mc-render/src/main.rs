@@ -135,7 +135,6 @@ fn run(cli: &Cli) -> Result<()> {
     })?;
     let seconds = started.elapsed().as_secs_f64();
 
-    formats::image::write_exr(&cli.output, &image).with_context(|| format!("writing {}", cli.output.display()))?;
     let statistics = Statistics::new(seconds, rays, threads);
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels { width, height, camera: cli.camera, pixel_samples: cli.spp }),
@@ -147,11 +146,17 @@ fn run(cli: &Cli) -> Result<()> {
         statistics: to_map("statistics", &statistics)?,
         ..TOOL.sidecar(SidecarKind::Image)
     };
-    let sidecar_file = sidecar::sidecar_path(&cli.output);
-    sidecar::write(&sidecar_file, &sidecar).with_context(|| format!("writing {}", sidecar_file.display()))?;
-    if let Some(png) = &cli.png {
-        formats::image::write_png(png, &image, cli.exposure).with_context(|| format!("writing {}", png.display()))?;
-    }
+    // The image, its sidecar and the PNG appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        formats::image::write_exr(&cli.output, &image).with_context(|| format!("writing {}", cli.output.display()))?;
+        let sidecar_file = sidecar::sidecar_path(&cli.output);
+        sidecar::write(&sidecar_file, &sidecar).with_context(|| format!("writing {}", sidecar_file.display()))?;
+        if let Some(png) = &cli.png {
+            formats::image::write_png(png, &image, cli.exposure)
+                .with_context(|| format!("writing {}", png.display()))?;
+        }
+        Ok(())
+    })?;
     if cli.sidecar_stats {
         writeln!(std::io::stdout(), "{}", serde_json::Value::Object(sidecar.statistics))
             .context("writing the statistics")?;

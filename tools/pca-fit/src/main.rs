@@ -177,7 +177,7 @@ fn run(args: &Args) -> Result<()> {
 }
 
 /// The report and sidecar first, the model last: a `make` target on MODEL.npz is up to date
-/// only when everything beside it exists.
+/// only when everything beside it exists. All appear together or none does.
 fn write_outputs(
     args: &Args,
     cfg: &FitConfig,
@@ -191,8 +191,6 @@ fn write_outputs(
     let parameters = Parameters::new(cfg, args.input.clone(), args.labels.clone(), source.kind);
     let statistics = Statistics::new(r, &FitError::new(errors), threads, seconds.fit);
     let report = Report::new(TOOL.created_by(), r, errors, parameters.clone(), threads, seconds);
-    write_json(&cli::output::beside(&args.output, ".npz", ".report.json"), "the report", &report)?;
-
     let fresh = TOOL.sidecar(SidecarKind::PcaModel);
     let sc = Sidecar {
         kind: fresh.kind,
@@ -203,7 +201,10 @@ fn write_outputs(
         created_by: fresh.created_by,
         ..source.clone()
     };
-    sidecar::write(&sidecar::sidecar_path(&args.output), &sc)?;
-    m.write(&args.output)?;
-    Ok(())
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        write_json(&cli::output::beside(&args.output, ".npz", ".report.json"), "the report", &report)?;
+        sidecar::write(&sidecar::sidecar_path(&args.output), &sc)?;
+        m.write(&args.output)?;
+        Ok(())
+    })
 }

@@ -193,11 +193,15 @@ fn run(args: &Args) -> Result<()> {
     };
     let progress = Progress::new(&TOOL, args.common.quiet, plan.outputs() as u64, unit);
     let stats = plan.compute(&pool, |chunk| writer.write_rows(chunk), |done| progress.set_position(done as u64))?;
-    writer.finish()?;
     progress.finish();
 
-    record.statistics = to_map("statistics", &stats)?;
-    sidecar::write(&sidecar_path, &record)?;
+    // The matrix and its sidecar appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        writer.finish()?;
+        record.statistics = to_map("statistics", &stats)?;
+        sidecar::write(&sidecar_path, &record)?;
+        Ok(())
+    })?;
     TOOL.info(
         args.common.quiet,
         format_args!(

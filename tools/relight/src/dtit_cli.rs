@@ -97,37 +97,25 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
 
     let scene_ref = SceneRef { path: absolute(&scene_path), content_hash: scene.content_hash.clone() };
     let base = base_sidecar(args, &model, &model_sidecar.rows, &plan, scene_ref, &report)?;
-    let mut written = Vec::new();
-    let result = (|| -> Result<()> {
+    // Every frame's images, sidecars and PNGs and the timings appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
         for (k, frame) in relit.frames.iter().enumerate() {
             for component in Component::ALL {
                 let image = component.image(frame);
                 let exr = names.path(k, component, "exr");
-                written.push(exr.clone());
                 formats::image::write_exr(&exr, image).context("writing the image")?;
                 let side = image_sidecar(&base, &plan, k, component)?;
-                let side_path = sidecar::sidecar_path(&exr);
-                written.push(side_path.clone());
-                sidecar::write(&side_path, &side).context("writing the image's sidecar")?;
+                sidecar::write(&sidecar::sidecar_path(&exr), &side).context("writing the image's sidecar")?;
                 let png = names.path(k, component, "png");
-                written.push(png.clone());
                 formats::image::write_png(&png, image, args.exposure).context("writing the PNG")?;
             }
         }
         if let Some(path) = &args.timings {
-            written.push(path.clone());
             let json = serde_json::to_vec_pretty(&report).context("encoding the timings")?;
             formats::atomic::write_atomic(path, &json).context("writing the timings")?;
         }
         Ok(())
-    })();
-    if result.is_err() {
-        // No partial output: each file is written atomically, the set is removed as a whole.
-        for path in &written {
-            let _ = std::fs::remove_file(path);
-        }
-    }
-    result
+    })
 }
 
 /// Flags of environment-lit models are errors here, not silently ignored.

@@ -253,17 +253,20 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     );
     TOOL.info(args.common.quiet, report.summary());
 
-    formats::image::write_exr(&args.output, &image).context("writing the image")?;
-    let out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
-    sidecar::write(&sidecar::sidecar_path(&args.output), &out_sidecar).context("writing the image's sidecar")?;
-    if let Some(png) = &args.png {
-        formats::image::write_png(png, &image, args.exposure).context("writing the PNG")?;
-    }
-    if let Some(path) = &args.timings {
-        let json = serde_json::to_vec_pretty(&report).context("encoding the timings")?;
-        formats::atomic::write_atomic(path, &json).context("writing the timings")?;
-    }
-    Ok(())
+    // The image, its sidecar, the PNG and the timings appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        formats::image::write_exr(&args.output, &image).context("writing the image")?;
+        let out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
+        sidecar::write(&sidecar::sidecar_path(&args.output), &out_sidecar).context("writing the image's sidecar")?;
+        if let Some(png) = &args.png {
+            formats::image::write_png(png, &image, args.exposure).context("writing the PNG")?;
+        }
+        if let Some(path) = &args.timings {
+            let json = serde_json::to_vec_pretty(&report).context("encoding the timings")?;
+            formats::atomic::write_atomic(path, &json).context("writing the timings")?;
+        }
+        Ok(())
+    })
 }
 
 /// Reads the model file of `kind`, checked against its sidecar's layout.

@@ -146,8 +146,6 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
     };
     let lighting = project_env(env, resolution)?;
     let array = lighting.to_array();
-    formats::npy::write_array(&args.output, &array).context("cannot write the lighting coefficients")?;
-
     let out = Sidecar {
         basis: Some(Basis::Haar { resolution }),
         channels: 3,
@@ -156,8 +154,12 @@ fn encode_env(args: &Args, env: &Path) -> Result<()> {
         statistics: to_map("statistics", &top_energy_fractions(&lighting))?,
         ..TOOL.sidecar(SidecarKind::Lighting)
     };
-    sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
-    Ok(())
+    // The coefficients and their sidecar appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        formats::npy::write_array(&args.output, &array).context("cannot write the lighting coefficients")?;
+        sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
+        Ok(())
+    })
 }
 
 fn project_env(env: &Path, resolution: usize) -> Result<Lighting> {
@@ -266,28 +268,39 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     progress.finish();
     let seconds = start.elapsed().as_secs_f64();
 
-    formats::schema::wavelet::write_transport(&args.output, &csr).context("cannot write the compressed transport")?;
-    let npz_bytes = std::fs::metadata(&args.output).with_context(|| format!("{}", args.output.display()))?.len();
-    let mut parameters =
-        Parameters::new(&config, args.weight.name(), input.to_path_buf(), args.common.seed, input_sidecar.is_some());
-    if args.weight == Weight::Lighting {
-        parameters.lighting = Some(args.lighting.clone());
-    }
-    let statistics = Statistics::new(&stats, &config, [rows, cols], npz_bytes, seconds, threads);
-    // The rows, channels and scene are the input's; a bare stream's are unknown.
-    let base = input_sidecar.unwrap_or_else(|| TOOL.sidecar(SidecarKind::Matrix));
-    let out = Sidecar {
-        basis: Some(Basis::Haar { resolution: config.resolution }),
-        rows: base.rows,
-        channels: base.channels,
-        albedo_applied: base.albedo_applied,
-        scene: base.scene,
-        shape: Some([rows, cols]),
-        parameters: to_map("parameters", &parameters)?,
-        statistics: to_map("statistics", &statistics)?,
-        ..TOOL.sidecar(SidecarKind::WaveletTransport)
-    };
-    sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
+    // The transport and its sidecar appear together or not at all; the sidecar records the
+    // archive's size, read from its (staged) file.
+    let npz_bytes = formats::atomic::all_or_nothing(|| -> Result<u64> {
+        formats::schema::wavelet::write_transport(&args.output, &csr)
+            .context("cannot write the compressed transport")?;
+        let npz_bytes = formats::atomic::written_len(&args.output)?;
+        let mut parameters = Parameters::new(
+            &config,
+            args.weight.name(),
+            input.to_path_buf(),
+            args.common.seed,
+            input_sidecar.is_some(),
+        );
+        if args.weight == Weight::Lighting {
+            parameters.lighting = Some(args.lighting.clone());
+        }
+        let statistics = Statistics::new(&stats, &config, [rows, cols], npz_bytes, seconds, threads);
+        // The rows, channels and scene are the input's; a bare stream's are unknown.
+        let base = input_sidecar.unwrap_or_else(|| TOOL.sidecar(SidecarKind::Matrix));
+        let out = Sidecar {
+            basis: Some(Basis::Haar { resolution: config.resolution }),
+            rows: base.rows,
+            channels: base.channels,
+            albedo_applied: base.albedo_applied,
+            scene: base.scene,
+            shape: Some([rows, cols]),
+            parameters: to_map("parameters", &parameters)?,
+            statistics: to_map("statistics", &statistics)?,
+            ..TOOL.sidecar(SidecarKind::WaveletTransport)
+        };
+        sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
+        Ok(npz_bytes)
+    })?;
     TOOL.info(
         args.common.quiet,
         format_args!(
