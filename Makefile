@@ -100,5 +100,13 @@ bench-bounces: tools
 bench-dtit: tools
 	bench/dtit/run.sh
 
+# Besides the outputs, the hidden temporaries `.NAME.tmp.<pid>.<n>` that a run killed by
+# `kill -9` leaves wherever the tools write (formats::atomic; a tool's next run in that directory
+# removes those of dead processes too): exactly that pattern, regular files only, under
+# bench/results and $(OUT) (out/ goes whole).
+TEMP_PATTERN := .*/\.[^/]+\.tmp\.[0-9]+\.[0-9]+
 clean:
 	rm -rf out bench/results/tmp
+	for d in bench/results $(OUT); do \
+	  if [ -d "$$d" ]; then find "$$d" -regextype posix-extended -type f -regex '$(TEMP_PATTERN)' -delete; fi; \
+	done
