@@ -12,6 +12,7 @@
 
 use signal_hook::consts::{SIGINT, SIGTERM};
 use signal_hook::iterator::Signals;
+use std::io::Write;
 use std::sync::OnceLock;
 
 /// The signals that end a run cleanly.
@@ -34,7 +35,8 @@ fn install(tool: &'static str) -> std::io::Result<()> {
                 1 => "; removed 1 unfinished file".to_string(),
                 n => format!("; removed {n} unfinished files"),
             };
-            eprintln!("{tool}: interrupted by {}{removed}", name(signal));
+            // Not `eprintln!`: it panics when stderr is gone, and this thread must reach the exit.
+            let _ = writeln!(std::io::stderr(), "{tool}: interrupted by {}{removed}", name(signal));
             // `abandoned` keeps the registry locked until the process is gone.
             std::process::exit(128 + signal);
         }
