@@ -125,8 +125,10 @@ mod tests {
         for name in stale.iter().chain(&kept) {
             std::fs::write(dir.path().join(name), b"x").unwrap();
         }
-        // A directory with a stale-looking name is not a temporary.
+        // A directory, or a symbolic link, with a stale-looking name is not a temporary.
         std::fs::create_dir(dir.path().join(format!(".d.tmp.{dead}.1"))).unwrap();
+        #[cfg(unix)]
+        std::os::unix::fs::symlink("T.npy", dir.path().join(format!(".link.tmp.{dead}.2"))).unwrap();
         let mut removed: Vec<String> = remove_stale_temps(dir.path())
             .iter()
             .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
@@ -139,6 +141,8 @@ mod tests {
             assert!(dir.path().join(name).exists(), "{name} was removed");
         }
         assert!(dir.path().join(format!(".d.tmp.{dead}.1")).is_dir());
+        #[cfg(unix)]
+        assert!(dir.path().join(format!(".link.tmp.{dead}.2")).symlink_metadata().is_ok());
     }
 
     #[test]
