@@ -101,6 +101,26 @@ fn compare(args: &Args) -> Result<Status> {
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
     let c = compare::compare(&test, &reference, mask.as_ref())
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
+    // The JSON figures, the side-by-side PNG and the masked images appear together or not at all.
+    formats::atomic::all_or_nothing(|| -> Result<()> {
+        if let Some(j) = &args.json {
+            formats::atomic::write_atomic(j, serde_json::to_string_pretty(&c)?.as_bytes())?;
+        }
+        if let Some(figure) = &args.side_by_side {
+            formats::image::write_png(figure, &compare::side_by_side(&test, &reference)?, args.exposure)?;
+        }
+        if let Some(prefix) = &args.write_masked {
+            let (t, r) = match &mask {
+                Some(m) => (compare::apply_mask(&test, m), compare::apply_mask(&reference, m)),
+                None => (test.clone(), reference.clone()),
+            };
+            let [test_path, ref_path] = masked_images(prefix);
+            write_exr(&test_path, &t)?;
+            write_exr(&ref_path, &r)?;
+        }
+        Ok(())
+    })?;
+    // The figures line comes last: a run whose files failed prints nothing (stdout is data).
     writeln!(
         std::io::stdout(),
         "rel_rmse {:.6} rmse {:.6} mean_ref {:.6} mean_ratio {:.6} max_abs {:.6} pixels {}",
@@ -112,21 +132,6 @@ fn compare(args: &Args) -> Result<Status> {
         c.pixels
     )
     .context("writing the figures")?;
-    if let Some(j) = &args.json {
-        formats::atomic::write_atomic(j, serde_json::to_string_pretty(&c)?.as_bytes())?;
-    }
-    if let Some(figure) = &args.side_by_side {
-        formats::image::write_png(figure, &compare::side_by_side(&test, &reference)?, args.exposure)?;
-    }
-    if let Some(prefix) = &args.write_masked {
-        let (t, r) = match &mask {
-            Some(m) => (compare::apply_mask(&test, m), compare::apply_mask(&reference, m)),
-            None => (test.clone(), reference.clone()),
-        };
-        let [test_path, ref_path] = masked_images(prefix);
-        write_exr(&test_path, &t)?;
-        write_exr(&ref_path, &r)?;
-    }
     Ok(match args.max_rel_rmse {
         // NaN is above every tolerance.
         Some(max) if c.rel_rmse.is_nan() || c.rel_rmse > max => {
