@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use formats::scene::Scene;
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::bvh2::Bvh2;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::rt_triangle::RtTriangle;
@@ -42,8 +42,9 @@ pub struct Hit {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfacePoint {
     pub position: Vec3,
-    /// Per-component bound on the floating-point error of `position` (barycentric
-    /// interpolation: γ₇ Σ|bᵢ pᵢ|, pbrt-v4 §6.8.5); [`SurfacePoint::ray_origin`] offsets by it.
+    /// Per-component bound on the floating-point error of `position` (see [`interpolate`]),
+    /// plus the rounding margin of a ray test against the point's own triangle;
+    /// [`SurfacePoint::ray_origin`] offsets by it.
     pub position_error: Vec3,
     /// Unit geometric (face) normal, on the side of the front face (counter-clockwise winding).
     pub geometric_normal: Vec3,
@@ -70,11 +71,11 @@ pub struct SceneAccel {
     triangles: Vec<RtTriangle>,
     /// `Scene::triangles` index of each entry of `triangles`.
     triangle_ids: Vec<u32>,
-    /// Positions and normals of the scene, for vertex ray origins.
-    positions: Vec<Vec3>,
+    /// Per vertex: the ray origins on the side of its normal and on the opposite side
+    /// ([`vertex_origins`]).
+    vertex_origins: Vec<[Vec3; 2]>,
+    /// Per vertex: its normal, which decides the side of a direction.
     normals: Vec<Vec3>,
-    /// Per vertex: the length of its offset along its normal ([`vertex_offset`]).
-    vertex_offsets: Vec<f32>,
     rays: RayCounter,
 }
 
@@ -90,9 +91,8 @@ impl SceneAccel {
             bvh,
             triangles,
             triangle_ids,
-            positions: scene.positions.clone(),
+            vertex_origins: all_vertex_origins(scene),
             normals: scene.normals.clone(),
-            vertex_offsets: vertex_offsets(scene),
             rays: RayCounter::default(),
         }
     }
@@ -128,9 +128,10 @@ impl SceneAccel {
         let [a0, a1, a2] = tri.map(|v| scene.albedo[v as usize]);
         let weights = [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2];
         let [w0, w1, w2] = weights;
-        let position = w0 * p0 + w1 * p1 + w2 * p2;
-        let position_error = gamma(7) * ((w0 * p0).abs() + (w1 * p1).abs() + (w2 * p2).abs());
-        let geometric_normal = (p1 - p0).cross(p2 - p0).normalize();
+        let (e1, e2) = (p1 - p0, p2 - p0);
+        let position = interpolate(p0, e1, e2, hit.b1, hit.b2);
+        let position_error = interpolation_error(position, e1, e2, hit.b1, hit.b2);
+        let geometric_normal = e1.cross(e2).normalize();
         let shading = w0 * n0 + w1 * n1 + w2 * n2;
         let shading_normal = shading.try_normalize().unwrap_or(geometric_normal);
         let albedo = [0, 1, 2].map(|k| w0 * a0[k] + w1 * a1[k] + w2 * a2[k]);
@@ -145,10 +146,10 @@ impl SceneAccel {
         }
     }
 
-    /// Origin for rays leaving mesh vertex `v` in direction `dir`: the vertex pushed along its
-    /// normal (to the side `dir` points to) by the precomputed bound of [`vertex_offset`].
+    /// Origin for rays leaving mesh vertex `v` in direction `dir`: the vertex moved along its
+    /// normal, to the side `dir` points to, by the least offset [`vertex_origins`] verifies.
     pub fn vertex_ray_origin(&self, v: usize, dir: Vec3) -> Vec3 {
-        push_along(self.positions[v], self.normals[v] * self.vertex_offsets[v], dir)
+        self.vertex_origins[v][usize::from(self.normals[v].dot(dir) < 0.0)]
     }
 
     /// Number of rays cast so far by this accel (all threads), for rays/s statistics.
@@ -240,19 +241,153 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
     offset_by_error(p, gamma(7) * p.abs(), ng, dir)
 }
 
-/// Origin for rays leaving mesh vertex `v` of `scene` in direction `dir`: like
-/// [`offset_ray_origin`] but along the vertex normal and with the bound of [`vertex_offset`],
-/// which also covers the vertex's adjacent triangles.
+/// Origin for rays leaving mesh vertex `v` of `scene` in direction `dir`: the origin of
+/// [`SceneAccel::vertex_ray_origin`].
 ///
 /// This scans every triangle for the vertex's neighbours (O(triangles)); loops over vertices
-/// use [`SceneAccel::vertex_ray_origin`], which has the bounds precomputed.
+/// use [`SceneAccel::vertex_ray_origin`], which has the origins precomputed.
 pub fn vertex_ray_origin(scene: &Scene, v: usize, dir: Vec3) -> Vec3 {
-    let p = scene.positions[v];
-    let mut edges = EdgeRange::default();
-    for tri in scene.triangles.iter().filter(|t| t.contains(&(v as u32))) {
-        edges.add_triangle(tri.map(|i| scene.positions[i as usize]));
+    let adjacent: Vec<[Vec3; 3]> = scene
+        .triangles
+        .iter()
+        .filter(|t| t.contains(&(v as u32)))
+        .map(|t| t.map(|i| scene.positions[i as usize]))
+        .collect();
+    let n = scene.normals[v];
+    let side = if n.dot(dir) < 0.0 { -n } else { n };
+    vertex_origin(scene.positions[v], side, &adjacent)
+}
+
+/// A point p interpolated on the triangle (p₀, p₀ + e₁, p₀ + e₂) at barycentrics (b₁, b₂), as
+/// p₀ + (b₁e₁ + b₂e₂): the products and their sum have the size of the triangle, and only the
+/// last addition has the magnitude of p₀. (pbrt-v4 §6.8.5 sums b₀p₀ + b₁p₁ + b₂p₂, whose error
+/// γ₇ Σ|bᵢpᵢ| grows with the distance from the origin: about 6 ulps of the coordinates, where
+/// this form keeps one half ulp plus an error relative to the triangle.)
+#[inline]
+fn interpolate(p0: Vec3, e1: Vec3, e2: Vec3, b1: f32, b2: f32) -> Vec3 {
+    p0 + (b1 * e1 + b2 * e2)
+}
+
+/// Per-component bound on the error of [`interpolate`] against the exact point of the same
+/// barycentrics on the exact triangle, plus the margin a ray test against that triangle needs.
+///
+/// - The edges eᵢ = pᵢ − p₀ are rounded once each (relative ε of the edge, exact where
+///   Sterbenz' lemma applies), the products bᵢeᵢ and their sum add γ₂, so the local sum is off by
+///   at most γ₃(|b₁e₁| + |b₂e₂|); the final addition adds ε|p| (pbrt-v4 §6.8.1, γₙ = nε/(1 − nε)).
+/// - A ray from the offset origin tests the same triangle with Möller–Trumbore, whose plane
+///   distance ng·(v₀ − o) is rounded by about γ₆ |v₀ − o| (all its terms have the size of the
+///   triangle, again by the exactness of the differences): γ₈ times the triangle's longest edge
+///   keeps the origin out of that band, at any translation.
+fn interpolation_error(p: Vec3, e1: Vec3, e2: Vec3, b1: f32, b2: f32) -> Vec3 {
+    let longest = e1.length().max(e2.length()).max((e2 - e1).length());
+    gamma(1) * p.abs() + gamma(3) * ((b1 * e1).abs() + (b2 * e2).abs()) + Vec3::splat(gamma(8) * longest)
+}
+
+/// Per vertex: [`vertex_origin`] on the side of the vertex normal and on the other side.
+fn all_vertex_origins(scene: &Scene) -> Vec<[Vec3; 2]> {
+    let mut adjacent: Vec<Vec<u32>> = vec![Vec::new(); scene.positions.len()];
+    for (t, tri) in scene.triangles.iter().enumerate() {
+        for &v in tri {
+            adjacent[v as usize].push(t as u32);
+        }
     }
-    push_along(p, scene.normals[v] * vertex_offset(p, &edges), dir)
+    let mut corners = Vec::new();
+    scene
+        .positions
+        .iter()
+        .zip(&scene.normals)
+        .zip(&adjacent)
+        .map(|((&p, &n), tris)| {
+            corners.clear();
+            corners.extend(tris.iter().map(|&t| scene.triangles[t as usize].map(|i| scene.positions[i as usize])));
+            [vertex_origin(p, n, &corners), vertex_origin(p, -n, &corners)]
+        })
+        .collect()
+}
+
+/// The first of the offsets δ₀·2ᵏ along the unit `side` whose rounded origin o = f32(p + δ·side)
+/// passes the check below, for rays leaving the vertex p (a corner of each of the `adjacent`
+/// triangles) into the hemisphere of `side`.
+///
+/// Why a checked offset rather than a formula: the vertex lies *on* its adjacent triangles, so
+/// an origin at p hits them at t ≈ 0 with either sign. The vertex itself is exact (an f32 of the
+/// scene), and every term of the Möller–Trumbore test against an adjacent triangle has the size
+/// of that triangle (the differences v₀ − o and the edges are rounded relative to their own size,
+/// not to |p|), so the offset needed depends on the mesh, not on where it stands. But the origin
+/// must be an f32: far from the world origin one ulp of p can exceed any such offset, and the
+/// rounded origin then moves by whole ulps, not along `side`. So each candidate is rounded and
+/// checked exactly (in f64, on the f32 values the ray test sees), and the offset doubles until:
+/// o lies on the `side` of p, and on the same side of every adjacent triangle's plane as
+/// `side` points to, by at least γ₈·(longest adjacent edge + |o − p|)/sin α of that triangle
+/// (α its smallest-sine corner: the bound on the rounding of its plane distance relative to its
+/// unit normal). Near the world origin the first candidates pass; at 1e5 the origin ends a few
+/// ulps off, not the γ₈|p| (≈ 6 ulps) of a bound on p's magnitude, which lit contact vertices.
+///
+/// δ₀ = 10⁻⁴ · (shortest adjacent edge) + γ₈ · (longest adjacent edge): the relative term keeps
+/// a margin where an adjacent face is almost parallel to the ray, far below any feature of the
+/// mesh (it cannot leak light through thin parts or contacts), and scales with the mesh.
+fn vertex_origin(p: Vec3, side: Vec3, adjacent: &[[Vec3; 3]]) -> Vec3 {
+    let mut edges = EdgeRange::default();
+    for &tri in adjacent {
+        edges.add_triangle(tri);
+    }
+    let (pd, sd) = (p.as_dvec3(), side.as_dvec3());
+    let mut delta = if edges.shortest.is_finite() {
+        1e-4 * f64::from(edges.shortest) + f64::from(gamma(8)) * f64::from(edges.longest)
+    } else {
+        0.0
+    };
+    // A vertex of no triangle (or of zero-length edges): one ulp of p is the least offset.
+    if delta <= 0.0 || !delta.is_finite() {
+        delta = f64::from(p.abs().max_element().max(f32::MIN_POSITIVE)) * f64::from(f32::EPSILON);
+    }
+    let mut origin = p;
+    for _ in 0..MAX_DOUBLINGS {
+        origin = (pd + delta * sd).as_vec3();
+        if origin_clears(pd, sd, origin.as_dvec3(), adjacent, f64::from(edges.longest)) {
+            return origin;
+        }
+        delta *= 2.0;
+    }
+    // Only a degenerate neighbourhood gets here (a NaN normal, say): the last candidate.
+    origin
+}
+
+/// Doublings tried by [`vertex_origin`]: from 10⁻⁴ of an edge to far beyond any f32 ulp.
+const MAX_DOUBLINGS: usize = 64;
+
+/// The check of [`vertex_origin`] for the candidate origin `o` (all f32 values, in f64).
+fn origin_clears(p: DVec3, side: DVec3, o: DVec3, adjacent: &[[Vec3; 3]], longest: f64) -> bool {
+    let moved = o - p;
+    if side.dot(moved) <= 0.0 {
+        return false;
+    }
+    let reach = longest + moved.length();
+    let g = f64::from(gamma(8));
+    adjacent.iter().all(|tri| {
+        let [a, b, c] = tri.map(Vec3::as_dvec3);
+        let (e1, e2) = (b - a, c - a);
+        let ng = e1.cross(e2);
+        let area2 = ng.length();
+        if area2 == 0.0 || !area2.is_finite() {
+            return true; // a degenerate triangle is never hit (Möller–Trumbore's det is 0)
+        }
+        let unit = ng / area2;
+        // 1/sin of the smallest-sine corner: the condition of the computed normal.
+        let longest_product = (e1.length() * e2.length())
+            .max(e1.length() * (c - b).length())
+            .max(e2.length() * (c - b).length());
+        let margin = g * reach * longest_product / area2;
+        let facing = unit.dot(side);
+        let height = unit.dot(moved);
+        if facing > 0.0 {
+            height >= margin
+        } else if facing < 0.0 {
+            height <= -margin
+        } else {
+            height.abs() >= margin
+        }
+    })
 }
 
 /// Shortest and longest edge of the triangles around a vertex.
@@ -276,35 +411,6 @@ impl EdgeRange {
             self.longest = self.longest.max(len);
         }
     }
-}
-
-/// How far a vertex ray origin moves along the vertex normal n:
-///
-///   δ = 10⁻⁴ · (shortest adjacent edge) + γ₈ · (max |pᵢ| + longest adjacent edge).
-///
-/// Why both terms: the vertex lies *on* its adjacent triangles, so an origin at p itself hits
-/// them at t ≈ 0 with either sign. The ulp term (γ₈, pbrt-v4 §6.8) bounds the rounding of the
-/// Möller–Trumbore plane distance ng·(v₀ − o), whose inputs have the magnitude of p and whose
-/// terms the size of the triangle's edges; it alone suffices for flat neighbourhoods at any
-/// translation. The relative term keeps a margin where an adjacent face is almost parallel to
-/// the ray or tilted against n (the origin's height over that face's plane is δ·(n·ng), which
-/// the ulp term alone can make smaller than the rounding); 10⁻⁴ of an edge stays far below any
-/// feature of the mesh, so it cannot leak light through thin parts or contacts. It scales with
-/// the mesh, so the offset is the same relative to the geometry at any scene scale.
-fn vertex_offset(p: Vec3, edges: &EdgeRange) -> f32 {
-    let relative = if edges.shortest.is_finite() { 1e-4 * edges.shortest } else { 0.0 };
-    relative + gamma(8) * (p.abs().max_element() + edges.longest)
-}
-
-fn vertex_offsets(scene: &Scene) -> Vec<f32> {
-    let mut edges = vec![EdgeRange::default(); scene.positions.len()];
-    for tri in &scene.triangles {
-        let corners = tri.map(|i| scene.positions[i as usize]);
-        for &v in tri {
-            edges[v as usize].add_triangle(corners);
-        }
-    }
-    scene.positions.iter().zip(&edges).map(|(&p, e)| vertex_offset(p, e)).collect()
 }
 
 // ---------------------------------------------------------------------------------------------
