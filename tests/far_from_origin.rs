@@ -1,7 +1,45 @@
 //! Geometry far from the origin or at another scale gives the same rows and images
 //! (issue 11, class 6).
 //!
-//! MEASURED_PLACEHOLDER
+//! Each pipeline runs on a scene and on the same scene translated by +1e5 on every axis, or
+//! scaled by 1e-3 or 1e3 (point-light intensities × s²), and the outputs are compared (Σ|a − b|
+//! / Σ|b| "mean", Σa / Σb "energy", max |a − b| / max |b| "max"). For the translation the
+//! reference holds the f32 geometry of the translated scene less the translation (positions,
+//! camera and lights rounded to its grid, see [`scene_pair`]), so any difference comes from the
+//! ray arithmetic, not from the input. Vertex and pixel rows (raytrace-transport cube:4 and
+//! sh:3), bounce rows (--bounces 2), DTIT (dtit-build gathers, relit by two lights) and
+//! mc-render (the bunny under an environment, the Cornell box under its point light).
+//!
+//! Measured (`cargo test --profile ci -p relume-e2e --test far_from_origin -- --nocapture`),
+//! at 1e5 translation, before → after the fix (hit points interpolated as p₀ + b₁e₁ + b₂e₂ with
+//! an error bound free of |p|, vertex origins the least offset checked against the adjacent
+//! triangles instead of γ₈|p| ≈ 6 ulps):
+//!
+//! | pipeline | mean | energy | max |
+//! |---|---|---|---|
+//! | vertex cube:4, white light | 0.0504 → 0.0149 | 1.0436 → 1.0132 | 0.975 → 0.958 |
+//! | vertex sh:3, white light | 0.0486 → 0.0147 | 1.0436 → 1.0133 | 0.997 → 0.994 |
+//! | pixels cube:4, white light | 0.0076 → 0.0029 | 1.0057 → 1.0018 | 0.232 → 0.038 |
+//! | bounces sh:3, all values | 0.105 → 0.045 | 1.0039 → 1.0037 | 1.23 → 1.14 |
+//! | bounces sh:3, white light | 0.0486 → 0.0214 | 1.0339 → 1.0161 | 0.909 → 0.941 |
+//! | DTIT direct, frames 0, 1 | 0.028, 0.053 → 0.009, 0.023 | 0.987, 1.022 → 1.000, 1.009 | 0.05, 0.10 → 0.04, 0.11 |
+//! | DTIT indirect, frames 0, 1 | 0.048, 0.066 → 0.038, 0.050 | 0.981, 1.014 → 0.984, 0.992 | — |
+//! | mc-render bunny, environment | 0.036 → 0.017 | 0.991 → 0.999 | 0.25 → 0.25 |
+//! | mc-render Cornell, point light | 0.136 → 0.074 | 1.010 → 1.010 | 0.10 → 0.07 |
+//!
+//! Scaled by 1e-3 or 1e3, every row and mc-render image is bit-identical before and after; the
+//! DTIT indirect images differed by up to 9.6e-3 (mean 2.8e-3) before and 2.5e-4 (1e-5) after.
+//!
+//! The bounds are the measured values after the fix with a margin of about 1.5 (all runs are
+//! seeded, so the figures reproduce exactly); each translated bound fails the old code.
+//!
+//! What remains at 1e5 is the f32 grid itself (2⁻⁷ ≈ 0.0078 there): a hit point is known to
+//! half a grid step only (pixel rows, bounces, DTIT, mc-render), and a contact vertex of the
+//! bunny one grid step above the floor has no f32 ray origin between itself and the floor, so
+//! a few such vertices (66 of 6064 differ by more than 10 % of the brightest row) still see
+//! under the floor: the worst single vertex row is not bounded here. Removing that needs rays
+//! that start at the vertex itself and skip the triangles through it (see the report of issue
+//! 11, class 6), not a smaller offset.
 
 use formats::image::read_rgb;
 use formats::npy::read_matrix;
@@ -186,16 +224,17 @@ impl Diff {
         }
     }
 
-    /// Within the bounds (mean relative, max relative); the energy must be within the mean
-    /// bound of 1.
-    fn within(&self, mean: f64, max: f64) -> bool {
-        self.mean_rel <= mean && self.max_rel <= max && (self.ratio - 1.0).abs() <= mean
+    /// Within `bounds`; the energy ratio must be within the mean bound of 1.
+    fn within(&self, bounds: Bounds) -> bool {
+        self.mean_rel <= bounds.mean
+            && bounds.max.is_none_or(|max| self.max_rel <= max)
+            && (self.ratio - 1.0).abs() <= bounds.mean
     }
 }
 
 impl std::fmt::Display for Diff {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "mean rel {:.5}, energy ratio {:.5}, max rel {:.5}", self.mean_rel, self.ratio, self.max_rel)
+        write!(f, "mean rel {:.2e}, energy ratio {:.6}, max rel {:.2e}", self.mean_rel, self.ratio, self.max_rel)
     }
 }
 
@@ -221,15 +260,37 @@ fn image(path: &Path) -> Vec<f64> {
     read_rgb(path).unwrap().pixels.iter().flatten().map(|&v| f64::from(v)).collect()
 }
 
+/// Allowed differences: the mean relative one (and the energy ratio's distance from 1), and the
+/// largest single one where it is bounded at all (see the module docs for where it is not).
+#[derive(Clone, Copy, Debug)]
+struct Bounds {
+    mean: f64,
+    max: Option<f64>,
+}
+
+/// Scaling leaves every f32 relation of the geometry as it is, up to the rounding of s·p, so
+/// the rows agree to the last bits (measured: identical) and the images within the DTIT
+/// compression's reaction to that rounding (measured ≤ 2.5e-4 max, 1e-5 mean; 9.6e-3 max and
+/// 2.8e-3 mean before the fix, from the old γ₇Σ|bᵢpᵢ| offsets).
+const SCALED: Bounds = Bounds { mean: 1e-4, max: Some(2e-3) };
+
+/// `translated` for a translation, [`SCALED`] for a scale.
+fn bounds(how: Move, translated: Bounds) -> Bounds {
+    match how {
+        Move::Translate(_) => translated,
+        Move::Scale(_) => SCALED,
+    }
+}
+
 /// Collects failures so that every move and pipeline is measured before the test fails.
 #[derive(Default)]
 struct Report(Vec<String>);
 
 impl Report {
-    fn check(&mut self, what: &str, diff: Diff, mean: f64, max: f64) {
+    fn check(&mut self, what: &str, diff: Diff, bounds: Bounds) {
         eprintln!("{what}: {diff}");
-        if !diff.within(mean, max) {
-            self.0.push(format!("{what}: {diff} (allowed mean {mean}, max {max})"));
+        if !diff.within(bounds) {
+            self.0.push(format!("{what}: {diff} (allowed {bounds:?})"));
         }
     }
 
@@ -259,7 +320,7 @@ fn transport_run(dir: &Path, scene: &Path, name: &str, args: &[&str]) -> PathBuf
 
 /// Runs `args` on both scenes of every move and checks the matrices (all values, and the
 /// rows' white-light responses) against the bounds `(mean, max)` of `values` and `white`.
-fn transport_case(test: &str, args: &[&str], sh: bool, values: (f64, f64), white: (f64, f64)) {
+fn transport_case(test: &str, args: &[&str], sh: bool, values: Bounds, white: Bounds) {
     let dir = scratch(&format!("far_from_origin/{test}"));
     let mut report = Report::default();
     for how in MOVES {
@@ -267,20 +328,22 @@ fn transport_case(test: &str, args: &[&str], sh: bool, values: (f64, f64), white
         let a = transport_run(&dir, &pair.moved, &format!("{}.moved", tag(how)), args);
         let b = transport_run(&dir, &pair.reference, &format!("{}.reference", tag(how)), args);
         let ((va, wa), (vb, wb)) = (transport(&a, sh), transport(&b, sh));
-        report.check(&format!("{test} {}: values", how.name()), Diff::of(&va, &vb), values.0, values.1);
-        report.check(&format!("{test} {}: white light", how.name()), Diff::of(&wa, &wb), white.0, white.1);
+        report.check(&format!("{test} {}: values", how.name()), Diff::of(&va, &vb), bounds(how, values));
+        report.check(&format!("{test} {}: white light", how.name()), Diff::of(&wa, &wb), bounds(how, white));
     }
     report.finish();
 }
 
 #[test]
 fn vertex_rows_cube_far_from_origin() {
-    transport_case("vertex_cube", &["--rows", "vertices", "--basis", "cube:4"], false, (1.0, 1.0), (1.0, 1.0));
+    let bounds = Bounds { mean: 0.025, max: None };
+    transport_case("vertex_cube", &["--rows", "vertices", "--basis", "cube:4"], false, bounds, bounds);
 }
 
 #[test]
 fn vertex_rows_sh_far_from_origin() {
-    transport_case("vertex_sh", &["--rows", "vertices", "--basis", "sh:3"], true, (1.0, 1.0), (1.0, 1.0));
+    let bounds = Bounds { mean: 0.025, max: None };
+    transport_case("vertex_sh", &["--rows", "vertices", "--basis", "sh:3"], true, bounds, bounds);
 }
 
 #[test]
@@ -289,8 +352,8 @@ fn pixel_rows_far_from_origin() {
         "pixels",
         &["--rows", "pixels", "--basis", "cube:4", "--width", "24", "--height", "24"],
         false,
-        (1.0, 1.0),
-        (1.0, 1.0),
+        Bounds { mean: 0.005, max: Some(0.03) },
+        Bounds { mean: 0.005, max: Some(0.06) },
     );
 }
 
@@ -300,8 +363,8 @@ fn bounce_rows_far_from_origin() {
         "bounces",
         &["--rows", "vertices", "--basis", "sh:3", "--bounces", "2", "--bounce-samples", "16"],
         true,
-        (1.0, 1.0),
-        (1.0, 1.0),
+        Bounds { mean: 0.065, max: None },
+        Bounds { mean: 0.03, max: None },
     );
 }
 
@@ -349,7 +412,11 @@ fn dtit_gathers_far_from_origin() {
             for part in ["direct", "indirect"] {
                 let file = |p: &Path| PathBuf::from(format!("{}.{frame:03}.{part}.exr", p.display()));
                 let d = Diff::of(&image(&file(&a)), &image(&file(&b)));
-                report.check(&format!("dtit {} frame {frame} {part}", how.name()), d, 1.0, 1.0);
+                let translated = match part {
+                    "direct" => Bounds { mean: 0.035, max: Some(0.15) },
+                    _ => Bounds { mean: 0.06, max: None },
+                };
+                report.check(&format!("dtit {} frame {frame} {part}", how.name()), d, bounds(how, translated));
             }
         }
     }
@@ -379,14 +446,15 @@ fn mc_render_far_from_origin() {
     for how in MOVES {
         // The bunny under the environment (shadow rays to infinity, one bounce), the Cornell
         // box under its own point light (shadow rays ending at the light, two bounces).
-        for (scene, what, args) in [
-            (bunny(), "bunny_env", vec!["--env", env, "--max-depth", "3"]),
-            (cornell(), "cornell_light", vec!["--max-depth", "4"]),
+        for (scene, what, args, translated) in [
+            (bunny(), "bunny_env", vec!["--env", env, "--max-depth", "3"], 0.025),
+            (cornell(), "cornell_light", vec!["--max-depth", "4"], 0.10),
         ] {
             let pair = scene_pair(&dir, &scene, how);
             let a = mc_run(&dir, &pair.moved, &format!("{what}.{}.moved", tag(how)), &args);
             let b = mc_run(&dir, &pair.reference, &format!("{what}.{}.reference", tag(how)), &args);
-            report.check(&format!("mc-render {what} {}", how.name()), Diff::of(&a, &b), 1.0, 1.0);
+            let translated = Bounds { mean: translated, max: None };
+            report.check(&format!("mc-render {what} {}", how.name()), Diff::of(&a, &b), bounds(how, translated));
         }
     }
     report.finish();
