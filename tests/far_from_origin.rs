@@ -134,7 +134,9 @@ fn scene_pair(dir: &Path, src: &Path, how: Move) -> ScenePair {
             .as_array()
             .unwrap()
             .iter()
-            .flat_map(|m| m["primitives"].as_array().unwrap().iter().map(|p| p["attributes"]["POSITION"].as_u64().unwrap()))
+            .flat_map(|m| {
+                m["primitives"].as_array().unwrap().iter().map(|p| p["attributes"]["POSITION"].as_u64().unwrap())
+            })
             .collect();
         for a in accessors {
             let accessor = &gltf["accessors"][a as usize];

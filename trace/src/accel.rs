@@ -12,8 +12,11 @@
 //! Ray origins on a surface are offset along the geometric normal by a bound on the
 //! floating-point error of the point (pbrt-v4, `OffsetRayOrigin`, §6.8.6), so shadow rays
 //! neither self-intersect nor leak at any scene scale (translated by 1e5, scaled by 1e-3).
-//! Rays leaving a mesh vertex use [`SceneAccel::vertex_ray_origin`], whose bound also covers
-//! the triangles around the vertex.
+//! Hit points are interpolated relative to a corner, so that bound grows with the triangle,
+//! not with the distance from the world origin. Rays leaving a mesh vertex use
+//! [`SceneAccel::vertex_ray_origin`]: the least offset along the normal that, once rounded to
+//! f32, is checked to clear every triangle around the vertex (`tests/far_from_origin.rs`
+//! measures both end to end).
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
@@ -374,9 +377,8 @@ fn origin_clears(p: DVec3, side: DVec3, o: DVec3, adjacent: &[[Vec3; 3]], longes
         }
         let unit = ng / area2;
         // 1/sin of the smallest-sine corner: the condition of the computed normal.
-        let longest_product = (e1.length() * e2.length())
-            .max(e1.length() * (c - b).length())
-            .max(e2.length() * (c - b).length());
+        let longest_product =
+            (e1.length() * e2.length()).max(e1.length() * (c - b).length()).max(e2.length() * (c - b).length());
         let margin = g * reach * longest_product / area2;
         let facing = unit.dot(side);
         let height = unit.dot(moved);

@@ -81,10 +81,11 @@
 //! ## Ray origins
 //!
 //! Vertex rays leave from `SceneAccel::vertex_ray_origin` (the vertex pushed along its normal
-//! by a bound that covers its adjacent triangles), hit-point rays from
-//! `SurfacePoint::ray_origin` (pbrt-v4 §6.8.6): both scale with the coordinates, so rows do not
-//! change when the scene is translated far from the origin or scaled down. A point's two
-//! origins (front and back side) are computed once per point, not per ray.
+//! by the least offset checked to clear its adjacent triangles), hit-point rays from
+//! `SurfacePoint::ray_origin` (pbrt-v4 §6.8.6): both follow the mesh's size, not its distance
+//! from the world origin, so rows are the same scaled and change translated far away only by
+//! what the f32 grid there cannot hold (`tests/far_from_origin.rs` has the figures). A point's
+//! two origins (front and back side) are computed once per point, not per ray.
 //!
 //! ## One-sided surfaces
 //!
