@@ -14,6 +14,7 @@
 //! - real orthonormal spherical harmonics, index l² + l + m ([`sh`]);
 //! - dense matrices are C-order float32 `.npy`, sparse ones scipy CSR `.npz` ([`npy`], [`npz`]);
 //! - every output has a JSON sidecar and is written atomically ([`sidecar`], [`atomic`]).
+//! - a `.npy` streamed through a pipe and its sidecar file carry one random id ([`stream`]).
 
 pub mod atomic;
 pub mod basis;
@@ -31,5 +32,6 @@ pub mod schema;
 pub mod sh;
 pub mod sidecar;
 pub mod sparse;
+pub mod stream;
 
 pub use error::{FormatError, Result};

@@ -17,6 +17,7 @@
 //! compile to vectorised byte moves), so streaming costs no per-element syscall.
 
 use crate::atomic::{is_stdio, AtomicFile};
+use crate::stream::{StreamId, HEADER_MARK};
 use crate::FormatError;
 use std::fs::File;
 use std::io::{BufReader, Read, Write};
@@ -159,12 +160,15 @@ pub struct NpyHeader {
     pub descr: String,
     pub fortran_order: bool,
     pub shape: Vec<usize>,
+    /// The id of a streamed output ([`crate::stream`]), carried in a comment after the dict:
+    /// `{...} # relume-stream <id>`. `None` for files (their headers are numpy's own bytes).
+    pub stream_id: Option<StreamId>,
 }
 
 impl NpyHeader {
     /// A C-order header for elements of type `T`.
     pub fn for_element<T: NpyElement>(shape: &[usize]) -> Self {
-        NpyHeader { descr: T::DESCR.to_string(), fortran_order: false, shape: shape.to_vec() }
+        NpyHeader { descr: T::DESCR.to_string(), fortran_order: false, shape: shape.to_vec(), stream_id: None }
     }
 
     /// Number of elements (1 for a 0-d array), `None` on overflow.
@@ -178,6 +182,15 @@ impl NpyHeader {
         let io = |e| FormatError::io(name, e);
         let mut preamble = [0u8; 8];
         let got = read_full(reader, &mut preamble).map_err(io)?;
+        if got == 0 {
+            // A pipe whose writer failed before its first byte (or an empty file).
+            let hint = if is_stdio(name) {
+                ": nothing arrived on stdin (did the command writing to the pipe fail?)"
+            } else {
+                ""
+            };
+            return Err(FormatError::truncated(name, format!("empty, no .npy header (0 bytes){hint}")));
+        }
         if got < preamble.len() && !preamble[..got].iter().zip(MAGIC).any(|(a, b)| a != b) {
             return Err(FormatError::truncated(
                 name,
@@ -238,7 +251,11 @@ impl NpyHeader {
             dims => format!("({})", dims.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
         };
         let order = if self.fortran_order { "True" } else { "False" };
-        let dict = format!("{{'descr': '{}', 'fortran_order': {order}, 'shape': {shape}, }}", self.descr);
+        let mut dict = format!("{{'descr': '{}', 'fortran_order': {order}, 'shape': {shape}, }}", self.descr);
+        if let Some(id) = self.stream_id {
+            // A Python comment: `ast.literal_eval`, numpy's header parser, skips it.
+            dict.push_str(&format!(" # {HEADER_MARK} {id}"));
+        }
         // Preamble (magic, version, length) + dict + padding + '\n' is a multiple of 64.
         let padded_len = |length_bytes: usize| {
             let unpadded = MAGIC.len() + 2 + length_bytes + dict.len() + 1;
@@ -387,10 +404,18 @@ impl LiteralParser<'_> {
     }
 }
 
-/// Parses the header dict; requires exactly the keys `descr`, `fortran_order`, `shape`.
+/// Parses the header dict; requires exactly the keys `descr`, `fortran_order`, `shape`. A
+/// Python comment may follow the dict on its line (numpy's parser skips it); ours carries a
+/// stream id.
 fn parse_header_dict(text: &str) -> Result<NpyHeader, String> {
     let mut parser = LiteralParser { rest: text.chars().peekable() };
     let Literal::Dict(entries) = parser.value()? else { return Err("not a dict".into()) };
+    while parser.rest.next_if(|c| *c == ' ' || *c == '\t').is_some() {}
+    let mut stream_id = None;
+    if parser.rest.next_if_eq(&'#').is_some() {
+        let comment: String = std::iter::from_fn(|| parser.rest.next_if(|c| *c != '\n')).collect();
+        stream_id = stream_id_of_comment(&comment)?;
+    }
     parser.skip_space();
     if parser.rest.peek().is_some() {
         return Err("text after the dict".into());
@@ -417,8 +442,21 @@ fn parse_header_dict(text: &str) -> Result<NpyHeader, String> {
         }
     }
     match (descr, fortran_order, shape) {
-        (Some(descr), Some(fortran_order), Some(shape)) => Ok(NpyHeader { descr, fortran_order, shape }),
+        (Some(descr), Some(fortran_order), Some(shape)) => Ok(NpyHeader { descr, fortran_order, shape, stream_id }),
         _ => Err("missing one of the keys 'descr', 'fortran_order', 'shape'".into()),
+    }
+}
+
+/// The stream id of a header comment ` relume-stream <id>` (the text after `#`); other
+/// comments carry none.
+fn stream_id_of_comment(comment: &str) -> Result<Option<StreamId>, String> {
+    let mut words = comment.split_whitespace();
+    if words.next() != Some(HEADER_MARK) {
+        return Ok(None);
+    }
+    match (words.next(), words.next()) {
+        (Some(id), None) => id.parse().map(Some),
+        _ => Err(format!("the comment '#{}' is not '# {HEADER_MARK} <32 hex digits>'", comment.trim_end())),
     }
 }
 
@@ -623,12 +661,7 @@ pub fn decode_array<T: NpyElement>(name: &Path, mut bytes: &[u8]) -> crate::Resu
 
 /// Reads a whole 2-D float32 matrix.
 pub fn read_matrix(path: &Path) -> crate::Result<DenseMatrix> {
-    let mut reader = MatrixReader::open(path)?;
-    let mut m = DenseMatrix::zeros(reader.rows(), reader.cols());
-    if !m.data.is_empty() {
-        reader.read_rows(&mut m.data)?;
-    }
-    Ok(m)
+    MatrixReader::open(path)?.into_matrix()
 }
 
 /// Writes a whole 2-D float32 matrix atomically.
@@ -652,6 +685,8 @@ pub struct MatrixReader {
     rows_read: usize,
     /// The stream's data length is unknown (stdin), so its end is checked after the last row.
     check_end: bool,
+    /// The id in the header of a streamed output ([`crate::stream`]).
+    stream_id: Option<StreamId>,
     scratch: Vec<u8>,
 }
 
@@ -681,7 +716,31 @@ impl MatrixReader {
         if let Some(total) = total_len {
             check_known_length(&name, &header, data_bytes, total.saturating_sub(header_len as u64), f32::SIZE)?;
         }
-        Ok(MatrixReader { name, reader, rows, cols, rows_read: 0, check_end: total_len.is_none(), scratch: Vec::new() })
+        Ok(MatrixReader {
+            name,
+            reader,
+            rows,
+            cols,
+            rows_read: 0,
+            check_end: total_len.is_none(),
+            stream_id: header.stream_id,
+            scratch: Vec::new(),
+        })
+    }
+
+    /// The stream id of the header, if the matrix was streamed by a relume tool (`-o -`); the
+    /// sidecar the reader takes must carry the same ([`crate::stream::check_belongs`]).
+    pub fn stream_id(&self) -> Option<StreamId> {
+        self.stream_id
+    }
+
+    /// Reads the remaining rows into one matrix (the whole matrix on a fresh reader).
+    pub fn into_matrix(mut self) -> crate::Result<DenseMatrix> {
+        let mut m = DenseMatrix::zeros(self.rows - self.rows_read, self.cols);
+        if !m.data.is_empty() {
+            self.read_rows(&mut m.data)?;
+        }
+        Ok(m)
     }
 
     pub fn rows(&self) -> usize {
@@ -760,8 +819,15 @@ pub struct MatrixWriter {
 
 impl MatrixWriter {
     pub fn create(path: &Path, rows: usize, cols: usize) -> crate::Result<Self> {
+        Self::create_with_id(path, rows, cols, None)
+    }
+
+    /// Like [`MatrixWriter::create`], the header carrying `stream_id` (for `-`: the id its
+    /// producer wrote into the sidecar, see [`crate::stream`]).
+    pub fn create_with_id(path: &Path, rows: usize, cols: usize, stream_id: Option<StreamId>) -> crate::Result<Self> {
         let mut out = AtomicFile::create(path)?;
-        out.write_all(&NpyHeader::for_element::<f32>(&[rows, cols]).encode()).map_err(|e| FormatError::io(path, e))?;
+        let header = NpyHeader { stream_id, ..NpyHeader::for_element::<f32>(&[rows, cols]) };
+        out.write_all(&header.encode()).map_err(|e| FormatError::io(path, e))?;
         Ok(MatrixWriter { out, rows, cols, rows_written: 0, scratch: Vec::new() })
     }
 
@@ -975,6 +1041,77 @@ mod tests {
             let e = error_of::<f32>(&with_header(1, dict, &[0; 8]));
             assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("unparseable"), "{dict}: {e}");
         }
+    }
+
+    #[test]
+    fn a_stream_id_rides_in_a_header_comment_and_round_trips() {
+        let id = StreamId::from_u128(0x0123_4567_89ab_cdef_fedc_ba98_7654_3210);
+        let plain = NpyHeader::for_element::<f32>(&[2, 3]);
+        let streamed = NpyHeader { stream_id: Some(id), ..plain.clone() };
+        let bytes = streamed.encode();
+        let text = String::from_utf8_lossy(&bytes[10..]).into_owned();
+        assert!(
+            text.starts_with(
+                "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), } # relume-stream 0123456789abcdeffedcba9876543210 "
+            ),
+            "{text:?}"
+        );
+        assert_eq!(bytes.len() % ARRAY_ALIGN, 0);
+        assert!(bytes.ends_with(b" \n"));
+        let (read, len) = NpyHeader::read_from(Path::new("-"), &mut &bytes[..]).unwrap();
+        assert_eq!((read, len), (streamed, bytes.len()));
+        // Without an id the header is numpy's, byte for byte (header_is_byte_identical_to_numpy_save).
+        assert_eq!(NpyHeader::read_from(Path::new("x"), &mut &plain.encode()[..]).unwrap().0.stream_id, None);
+
+        // Through the row streams, on a pipe.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.npy");
+        let mut w = MatrixWriter::create_with_id(&path, 2, 3, Some(id)).unwrap();
+        w.write_rows(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).unwrap();
+        w.finish().unwrap();
+        let r = MatrixReader::from_reader("-", trickle(std::fs::read(&path).unwrap(), 7)).unwrap();
+        assert_eq!(r.stream_id(), Some(id));
+        assert_eq!(r.into_matrix().unwrap().data, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        assert_eq!(read_array::<f32>(&path).unwrap().data, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        assert_eq!(MatrixReader::open(&path).unwrap().stream_id(), Some(id));
+    }
+
+    #[test]
+    fn header_comments_of_other_writers_are_skipped_and_a_bad_stream_mark_is_refused() {
+        let data = 7.5f32.to_le_bytes();
+        for (dict, id) in [
+            ("{'descr': '<f4', 'fortran_order': False, 'shape': (1,), } # written by hand \n", None),
+            ("{'descr': '<f4', 'fortran_order': False, 'shape': (1,), }#\n", None),
+            (
+                "{'descr': '<f4', 'fortran_order': False, 'shape': (1,), }\t#  relume-stream 000000000000000000000000000000ff\n",
+                Some(StreamId::from_u128(0xff)),
+            ),
+        ] {
+            let bytes = with_header(1, dict, &data);
+            let (header, _) = NpyHeader::read_from(Path::new("x"), &mut &bytes[..]).unwrap();
+            assert_eq!(header.stream_id, id, "{dict}");
+            assert_eq!(decode_array::<f32>(Path::new("x"), &bytes).unwrap().data, vec![7.5], "{dict}");
+        }
+        for dict in [
+            "{'descr': '<f4', 'fortran_order': False, 'shape': (1,), } # relume-stream\n",
+            "{'descr': '<f4', 'fortran_order': False, 'shape': (1,), } # relume-stream 12ab\n",
+            "{'descr': '<f4', 'fortran_order': False, 'shape': (1,), } # relume-stream 000000000000000000000000000000ff x\n",
+            "{'descr': '<f4', 'fortran_order': False, 'shape': (1,), } # c\n{}",
+        ] {
+            let e = error_of::<f32>(&with_header(1, dict, &data));
+            assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("unparseable"), "{dict}: {e}");
+        }
+    }
+
+    #[test]
+    fn an_empty_stream_says_so() {
+        let e = MatrixReader::from_reader("-", trickle(Vec::new(), 8)).err().unwrap().to_string();
+        assert_eq!(
+            e,
+            "-: truncated: empty, no .npy header (0 bytes): nothing arrived on stdin (did the command writing to the \
+             pipe fail?)"
+        );
+        assert!(error_of::<f32>(&[]).to_string().ends_with("empty, no .npy header (0 bytes)"));
     }
 
     #[test]

@@ -130,7 +130,8 @@ impl NpzWriter {
 
     /// A 0-d fixed-width bytes array (`|S<n>`), as scipy stores `format`.
     pub fn add_bytes_scalar(&mut self, name: &str, value: &[u8]) {
-        let header = NpyHeader { descr: format!("|S{}", value.len()), fortran_order: false, shape: vec![] };
+        let header =
+            NpyHeader { descr: format!("|S{}", value.len()), fortran_order: false, shape: vec![], stream_id: None };
         let mut bytes = header.encode();
         bytes.extend_from_slice(value);
         self.add_member(name, &bytes);
@@ -489,7 +490,7 @@ mod tests {
     }
 
     fn bytes_scalar(descr: &str, value: &[u8]) -> Vec<u8> {
-        let mut b = NpyHeader { descr: descr.into(), fortran_order: false, shape: vec![] }.encode();
+        let mut b = NpyHeader { descr: descr.into(), fortran_order: false, shape: vec![], stream_id: None }.encode();
         b.extend_from_slice(value);
         b
     }

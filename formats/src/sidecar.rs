@@ -1,8 +1,13 @@
 //! JSON sidecars: every output `F` has `F.json` saying what it is, so that stages can refuse
 //! inputs that do not fit (another basis, another scene) with a clear error. With `-o -` a
-//! stage writes its sidecar to `--sidecar FILE` before the first byte of data.
+//! stage writes its sidecar to `--sidecar FILE` before the first byte of data, with the field
+//! `stream_id` that the stream's header carries too ([`crate::stream`]): the reader of `-`
+//! takes the sidecar only if the ids agree ([`read_paired`]). `stream_id` is not a field of
+//! [`Sidecar`]: it belongs to one stream, so a tool that copies its input's sidecar into its
+//! own outputs (struct-update syntax) cannot carry it over to a file.
 
 use crate::basis::Basis;
+use crate::stream::StreamId;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -169,7 +174,33 @@ pub fn sidecar_path(data: &Path) -> PathBuf {
 
 /// Writes a sidecar atomically to `path` (itself the `.json` path).
 pub fn write(path: &Path, sidecar: &Sidecar) -> crate::Result<()> {
-    let mut bytes = serde_json::to_vec_pretty(sidecar)
+    write_json(path, sidecar)
+}
+
+/// The sidecar of a streamed output: the sidecar's fields, then `stream_id`.
+#[derive(Serialize)]
+struct Streamed<'a> {
+    #[serde(flatten)]
+    sidecar: &'a Sidecar,
+    stream_id: StreamId,
+}
+
+/// The field a streamed output's sidecar adds ([`Sidecar`] ignores it when read).
+#[derive(Deserialize)]
+struct StreamIdField {
+    #[serde(default)]
+    stream_id: Option<StreamId>,
+}
+
+/// Writes the sidecar of the stream `stream_id` atomically to `path`: [`write`]'s JSON plus
+/// the field `stream_id`. Written before the stream's first byte, and again (same id) with the
+/// final statistics.
+pub fn write_streamed(path: &Path, sidecar: &Sidecar, stream_id: StreamId) -> crate::Result<()> {
+    write_json(path, &Streamed { sidecar, stream_id })
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> crate::Result<()> {
+    let mut bytes = serde_json::to_vec_pretty(value)
         .map_err(|e| crate::FormatError::invalid(path, format!("cannot encode sidecar: {e}")))?;
     bytes.push(b'\n');
     crate::atomic::write_atomic(path, &bytes)
@@ -177,9 +208,32 @@ pub fn write(path: &Path, sidecar: &Sidecar) -> crate::Result<()> {
 
 /// Reads a sidecar; errors name the file.
 pub fn read(path: &Path) -> crate::Result<Sidecar> {
+    Ok(read_with_stream_id(path)?.0)
+}
+
+/// Reads a sidecar and the stream id it carries (`None`: the sidecar of a file).
+pub fn read_with_stream_id(path: &Path) -> crate::Result<(Sidecar, Option<StreamId>)> {
     let bytes = std::fs::read(path).map_err(|e| crate::FormatError::io(path, e))?;
-    serde_json::from_slice(&bytes)
-        .map_err(|e| crate::FormatError::invalid(path, format!("not a valid relume sidecar: {e}")))
+    let invalid = |e: serde_json::Error| crate::FormatError::invalid(path, format!("not a valid relume sidecar: {e}"));
+    let sidecar = serde_json::from_slice(&bytes).map_err(invalid)?;
+    let StreamIdField { stream_id } = serde_json::from_slice(&bytes).map_err(invalid)?;
+    Ok((sidecar, stream_id))
+}
+
+/// Reads the sidecar `path` of the rows × cols matrix `data` (`-` for stdin) whose header
+/// carried `data_id`: refused when it belongs to another stream
+/// ([`crate::stream::check_belongs`]) or records another shape.
+pub fn read_paired(
+    path: &Path,
+    data: &Path,
+    data_id: Option<StreamId>,
+    rows: usize,
+    cols: usize,
+) -> crate::Result<Sidecar> {
+    let (sidecar, sidecar_id) = read_with_stream_id(path)?;
+    crate::stream::check_belongs(path, sidecar_id, data, data_id)?;
+    check_shape(path, &sidecar, rows, cols)?;
+    Ok(sidecar)
 }
 
 /// Reads the sidecar beside `data` (`F.json`), or `explicit` when given (for streams).
@@ -218,15 +272,19 @@ pub fn read_for_matrix(data: &Path, rows: usize, cols: usize) -> crate::Result<O
         return Ok(None);
     }
     let sc = read(&path)?;
-    if let Some(shape) = sc.shape {
-        if shape != [rows, cols] {
-            return Err(crate::FormatError::mismatch(
-                &path,
-                format!("sidecar says shape {shape:?}, the matrix is {rows}×{cols}"),
-            ));
-        }
-    }
+    check_shape(&path, &sc, rows, cols)?;
     Ok(Some(sc))
+}
+
+/// A sidecar that records a shape must record `rows × cols`.
+fn check_shape(path: &Path, sc: &Sidecar, rows: usize, cols: usize) -> crate::Result<()> {
+    match sc.shape {
+        Some(shape) if shape != [rows, cols] => Err(crate::FormatError::mismatch(
+            path,
+            format!("sidecar says shape {shape:?}, the matrix is {rows}×{cols}"),
+        )),
+        _ => Ok(()),
+    }
 }
 
 #[cfg(test)]
@@ -263,6 +321,42 @@ mod tests {
         let explicit = dir.path().join("other.json");
         write(&explicit, &example()).unwrap();
         assert_eq!(read_for(Path::new("-"), Some(&explicit)).unwrap(), example());
+    }
+
+    #[test]
+    fn a_streamed_sidecar_adds_only_its_stream_id_and_is_checked_against_the_stream() {
+        let dir = tempfile::tempdir().unwrap();
+        let (file, streamed) = (dir.path().join("file.json"), dir.path().join("streamed.json"));
+        let id = StreamId::from_u128(0xfeed);
+        write(&file, &example()).unwrap();
+        write_streamed(&streamed, &example(), id).unwrap();
+        let (file_text, streamed_text) =
+            (std::fs::read_to_string(&file).unwrap(), std::fs::read_to_string(&streamed).unwrap());
+        // The same JSON, one field more before the closing brace.
+        let expected =
+            format!("{},\n  \"stream_id\": \"{id}\"\n}}\n", file_text.trim_end().strip_suffix("\n}").unwrap());
+        assert_eq!(streamed_text, expected);
+        assert!(!file_text.contains("stream_id"), "file outputs are unchanged");
+        assert_eq!(read(&streamed).unwrap(), example(), "every reader still takes it");
+        assert_eq!(read_with_stream_id(&streamed).unwrap(), (example(), Some(id)));
+        assert_eq!(read_with_stream_id(&file).unwrap(), (example(), None));
+
+        let stdin = Path::new("-");
+        assert_eq!(read_paired(&streamed, stdin, Some(id), 36, 384).unwrap(), example());
+        let other = read_paired(&streamed, stdin, Some(StreamId::from_u128(1)), 36, 384).unwrap_err().to_string();
+        assert!(other.contains("streamed.json: mismatch: from another run (stream id"), "{other}");
+        let stale = read_paired(&file, stdin, Some(id), 36, 384).unwrap_err().to_string();
+        assert!(stale.contains("file.json") && stale.contains("carries no stream id"), "{stale}");
+        assert!(read_paired(&file, stdin, None, 36, 384).unwrap_err().to_string().contains("instead of `-`"));
+        assert_eq!(read_paired(&file, Path::new("T.npy"), None, 36, 384).unwrap(), example());
+        let shape = read_paired(&streamed, stdin, Some(id), 36, 385).unwrap_err().to_string();
+        assert!(shape.contains("sidecar says shape [36, 384], the matrix is 36×385"), "{shape}");
+
+        let mut json: serde_json::Value = serde_json::from_str(&streamed_text).unwrap();
+        json["stream_id"] = "not-an-id".into();
+        std::fs::write(&streamed, serde_json::to_vec(&json).unwrap()).unwrap();
+        let e = read_with_stream_id(&streamed).unwrap_err().to_string();
+        assert!(e.contains("streamed.json") && e.contains("'not-an-id' is not 32 hex digits"), "{e}");
     }
 
     #[test]
