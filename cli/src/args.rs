@@ -42,7 +42,7 @@ impl CommonArgs {
 #[derive(clap::Args, Clone, Debug, PartialEq, Eq)]
 pub struct StreamOutput {
     /// Where to write the JSON sidecar (default: OUT.json; required with `-o -`, and then
-    /// written before the first byte of data).
+    /// written before the first byte of data, with an id that the stream's header carries too).
     #[arg(long, value_name = "FILE")]
     pub sidecar: Option<PathBuf>,
 

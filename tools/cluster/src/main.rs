@@ -7,7 +7,8 @@ use cli::{FlagContext, Progress};
 use cluster::{
     kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Parameters, Points, Report, Seconds, Statistics, StopRule,
 };
-use formats::npy::{self, NpyArray};
+use formats::atomic::is_stdio;
+use formats::npy::{self, DenseMatrix, MatrixReader, NpyArray};
 use formats::sidecar::{self, Sidecar, SidecarKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,8 +24,13 @@ const TOOL: cli::Tool = cli::tool!("cluster");
 #[derive(Parser, Debug)]
 #[command(name = TOOL.name, version, about, long_about)]
 struct Args {
-    /// Input matrix: float32 `.npy`, rows × columns; its sidecar IN.npy.json is used when present.
+    /// Input matrix: float32 `.npy`, rows × columns, or `-` for stdin; its sidecar IN.npy.json
+    /// is used when present.
     input: PathBuf,
+    /// The input's sidecar, when it is not IN.npy.json (for `-`: the file the producer's
+    /// --sidecar wrote, read after the stream's header and refused unless it is that stream's).
+    #[arg(long, value_name = "FILE")]
+    sidecar: Option<PathBuf>,
     /// Number of clusters K (at most the number of distinct rows).
     #[arg(long)]
     k: usize,
@@ -86,27 +92,47 @@ fn flag_of(e: &ClusterError) -> Option<&'static str> {
     }
 }
 
+/// The input matrix and its sidecar. The header comes first: for `-` reading it waits for the
+/// producer, which writes its sidecar before the first byte, and `--sidecar` must then carry the
+/// stream's id (formats::stream), so a stale one of an earlier run is refused.
+fn read_input(args: &Args, unknown: &str) -> Result<(DenseMatrix, Sidecar)> {
+    let reader = MatrixReader::open(&args.input)?;
+    let (rows, cols) = (reader.rows(), reader.cols());
+    let explicit = args
+        .sidecar
+        .as_deref()
+        .map(|p| sidecar::read_paired(p, &args.input, reader.stream_id(), rows, cols))
+        .transpose()?;
+    let matrix = reader.into_matrix()?;
+    let source = match explicit {
+        Some(source) => source,
+        // stdin has no file beside it.
+        None if is_stdio(&args.input) => {
+            TOOL.warn(args.common.quiet, format_args!("-: no --sidecar FILE; {unknown}"));
+            Sidecar::bare_matrix(rows, cols)
+        }
+        None => TOOL.input_sidecar(&args.input, rows, cols, args.common.quiet, unknown)?,
+    };
+    Ok((matrix, source))
+}
+
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     cli::output::refuse_stdout(&args.output, "labels, centroids and report are files")?;
     let labels_sidecar = sidecar::sidecar_path(&args.output);
     let centroids = cli::output::beside(&args.output, ".npy", ".centroids.npy");
-    cli::RunFiles::new()
-        .input_with_sidecar(&args.input)
+    let mut files = cli::RunFiles::new().input_with_sidecar(&args.input);
+    if let Some(sidecar) = &args.sidecar {
+        files = files.input(sidecar);
+    }
+    files
         .output(&args.output)
         .output(&labels_sidecar)
         .output(&centroids)
         .output(sidecar::sidecar_path(&centroids))
         .output(cli::output::beside(&args.output, ".npy", ".report.json"))
         .check()?;
-    let matrix = npy::read_matrix(&args.input)?;
-    let source = TOOL.input_sidecar(
-        &args.input,
-        matrix.rows,
-        matrix.cols,
-        args.common.quiet,
-        "basis, rows and scene are unknown",
-    )?;
+    let (matrix, source) = read_input(args, "basis, rows and scene are unknown")?;
     let points = Points::from_matrix(&matrix).with_context(|| args.input.display().to_string())?;
     let read_s = start.elapsed().as_secs_f64();
 

@@ -86,6 +86,7 @@ fn run(cli: &Cli) -> Result<()> {
     for out in std::iter::once(&cli.output).chain(cli.png.as_ref()) {
         cli::output::check_dir(out)?;
     }
+    ::cli::output::refuse_stdout(&cli.output, "the image is written with its sidecar OUT.exr.json")?;
     let mut files = ::cli::RunFiles::new().input(&cli.scene);
     for input in cli.env.iter().chain(&cli.lights) {
         files = files.input(input);

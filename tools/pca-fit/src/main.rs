@@ -4,7 +4,8 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
 use cli::provenance::{to_map, write_json};
 use cli::{FlagContext, Progress};
-use formats::npy;
+use formats::atomic::is_stdio;
+use formats::npy::{self, DenseMatrix, MatrixReader};
 use formats::sidecar::{self, Sidecar, SidecarKind};
 use pca_fit::{fit, FitConfig, FitError, FitResult, Mode, Parameters, PcaError, RankRule, Report, Seconds, Statistics};
 use std::path::{Path, PathBuf};
@@ -21,8 +22,13 @@ const TOOL: cli::Tool = cli::tool!("pca-fit");
 #[derive(Parser, Debug)]
 #[command(name = TOOL.name, version, about, long_about)]
 struct Args {
-    /// Input matrix: float32 `.npy`, rows × columns; its sidecar IN.npy.json is used when present.
+    /// Input matrix: float32 `.npy`, rows × columns, or `-` for stdin; its sidecar IN.npy.json
+    /// is used when present.
     input: PathBuf,
+    /// The input's sidecar, when it is not IN.npy.json (for `-`: the file the producer's
+    /// --sidecar wrote, read after the stream's header and refused unless it is that stream's).
+    #[arg(long, value_name = "FILE")]
+    sidecar: Option<PathBuf>,
     /// svd: global truncated SVD (no centring); pca: global, mean-centred; cpca: per cluster.
     #[arg(long, value_enum)]
     mode: ModeArg,
@@ -79,7 +85,8 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
         bail!("{}: labels must be 1-D int32, found shape {:?}", path.display(), labels.shape);
     }
     let side = sidecar::sidecar_path(path);
-    if side.exists() {
+    // Labels on stdin have no sidecar beside them (`-.json` is not theirs).
+    if !is_stdio(path) && side.exists() {
         let sc = sidecar::read(&side)?;
         if let (Some(a), Some(b)) = (&sc.scene, &source.scene) {
             if a.content_hash != b.content_hash {
@@ -100,10 +107,40 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
     Ok(labels.data)
 }
 
+/// The input matrix and its sidecar. The header comes first: for `-` reading it waits for the
+/// producer, which writes its sidecar before the first byte, and `--sidecar` must then carry the
+/// stream's id (formats::stream), so a stale one of an earlier run is refused.
+fn read_input(args: &Args, unknown: &str) -> Result<(DenseMatrix, Sidecar)> {
+    let reader = MatrixReader::open(&args.input)?;
+    let (rows, cols) = (reader.rows(), reader.cols());
+    let explicit = args
+        .sidecar
+        .as_deref()
+        .map(|p| sidecar::read_paired(p, &args.input, reader.stream_id(), rows, cols))
+        .transpose()?;
+    let matrix = reader.into_matrix()?;
+    let source = match explicit {
+        Some(source) => source,
+        // stdin has no file beside it.
+        None if is_stdio(&args.input) => {
+            TOOL.warn(args.common.quiet, format_args!("-: no --sidecar FILE; {unknown}"));
+            Sidecar::bare_matrix(rows, cols)
+        }
+        None => TOOL.input_sidecar(&args.input, rows, cols, args.common.quiet, unknown)?,
+    };
+    Ok((matrix, source))
+}
+
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let mut files = cli::RunFiles::new().input_with_sidecar(&args.input);
+    if let Some(sidecar) = &args.sidecar {
+        files = files.input(sidecar);
+    }
     if let Some(labels) = &args.labels {
+        if is_stdio(labels) && is_stdio(&args.input) {
+            bail!("--labels -: the matrix is read from stdin already; give the labels' file name");
+        }
         files = files.input_with_sidecar(labels);
     }
     files
@@ -111,14 +148,7 @@ fn run(args: &Args) -> Result<()> {
         .output(sidecar::sidecar_path(&args.output))
         .output(cli::output::beside(&args.output, ".npz", ".report.json"))
         .check()?;
-    let matrix = npy::read_matrix(&args.input)?;
-    let source = TOOL.input_sidecar(
-        &args.input,
-        matrix.rows,
-        matrix.cols,
-        args.common.quiet,
-        "assuming 1 channel, basis and scene unknown",
-    )?;
+    let (matrix, source) = read_input(args, "assuming 1 channel, basis and scene unknown")?;
     let labels = args.labels.as_deref().map(|p| read_labels(p, matrix.rows, &source)).transpose()?;
     let read_s = start.elapsed().as_secs_f64();
 

@@ -11,6 +11,7 @@ use formats::basis::Basis;
 use formats::npy::MatrixWriter;
 use formats::scene::Scene;
 use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
+use formats::stream::StreamId;
 use raytrace_transport::{
     BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
     TransportSpec,
@@ -181,12 +182,19 @@ fn run(args: &Args) -> Result<()> {
     let plan = Plan::new(&scene, &accel, spec).flagged(flag_of)?;
 
     let mut record = describe(args, &scene, &plan, threads)?;
-    if args.output.is_stdout() {
-        // The stream's reader takes the sidecar after the header: it must exist first.
-        sidecar::write(&sidecar_path, &record)?;
+    // A stream and its sidecar carry one fresh id (formats::stream). The reader of `-` reads
+    // the header first and the sidecar after it, so the sidecar is written (atomically)
+    // before the first byte, and the reader refuses a stale one of an earlier run.
+    let stream_id = args.output.is_stdout().then(StreamId::fresh);
+    let write_sidecar = |record: &Sidecar| match stream_id {
+        Some(id) => sidecar::write_streamed(&sidecar_path, record, id),
+        None => sidecar::write(&sidecar_path, record),
+    };
+    if stream_id.is_some() {
+        write_sidecar(&record)?;
     }
     let [n_rows, n_cols] = plan.shape();
-    let mut writer = MatrixWriter::create(&args.output.output, n_rows, n_cols)?;
+    let mut writer = MatrixWriter::create_with_id(&args.output.output, n_rows, n_cols, stream_id)?;
     let unit = match args.rows {
         Rows::Vertices => "vertices",
         Rows::Pixels => "pixels",
@@ -197,7 +205,7 @@ fn run(args: &Args) -> Result<()> {
     progress.finish();
 
     record.statistics = to_map("statistics", &stats)?;
-    sidecar::write(&sidecar_path, &record)?;
+    write_sidecar(&record)?;
     TOOL.info(
         args.common.quiet,
         format_args!(

@@ -10,6 +10,7 @@ use formats::envmap::LatLongMap;
 use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
+use formats::stream::StreamId;
 use models::pca::PcaModel;
 use models::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::gbuffer::GBuffer;
@@ -101,7 +102,9 @@ struct Args {
     // `--seed` (of the sub-pixel jitter of vertex rows), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
-    /// The model's sidecar, when it is not MODEL.json (required when MODEL is `-`).
+    /// The model's sidecar, when it is not MODEL.json (required when MODEL is `-`: the file the
+    /// producer's --sidecar wrote, read after the stream's header and refused unless it is that
+    /// stream's).
     #[arg(long, value_name = "FILE")]
     sidecar: Option<PathBuf>,
     /// Output image (linear RGB EXR, with a sidecar OUT.exr.json).
@@ -175,6 +178,7 @@ fn model_flag_of(e: &models::ModelError) -> Option<&'static str> {
 }
 
 fn relight(args: &Args, threads: usize) -> Result<()> {
+    cli::output::refuse_stdout(&args.output, "the image is written with its sidecar OUT.exr.json")?;
     if formats::atomic::is_stdio(&args.model) && args.sidecar.is_none() {
         anyhow::bail!("reading the model from stdin (`-`) needs its sidecar: --sidecar FILE");
     }
@@ -190,7 +194,21 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         files = files.output(output);
     }
     files.check()?;
-    let model_sidecar = sidecar::read(&sidecar_path).context("reading the model's sidecar")?;
+    // `-`: the stream's header first. Reading it waits for the producer, which writes its
+    // sidecar before the first byte; the sidecar must carry the stream's id (formats::stream),
+    // so that a stale one of an earlier run is refused.
+    let stream = if formats::atomic::is_stdio(&args.model) {
+        let what = "reading the model from stdin (only a dense .npy transport can stream)";
+        Some(MatrixReader::open(&args.model).context(what)?)
+    } else {
+        None
+    };
+    let (model_sidecar, sidecar_id) =
+        sidecar::read_with_stream_id(&sidecar_path).context("reading the model's sidecar")?;
+    if let Some(reader) = &stream {
+        formats::stream::check_belongs(&sidecar_path, sidecar_id, reader.name(), reader.stream_id())
+            .context("reading the model's sidecar")?;
+    }
     let kind =
         ModelKind::from_sidecar(&model_sidecar).with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     if kind == ModelKind::Dtit {
@@ -207,7 +225,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         .ok_or_else(|| anyhow::anyhow!("a {} model is lit by an environment map: give --env ENV", kind.name()))?;
     let layout = ModelLayout::from_sidecar(&model_sidecar)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
-    let model = load_model(args, kind, &sidecar_path, &layout)?;
+    let model = load_model(args, kind, ModelFiles { sidecar: &sidecar_path, sidecar_id, stream }, &layout)?;
     let env = LatLongMap::read(env_path).context("reading the environment map")?;
 
     let (target, scene_ref) = match layout.rows {
@@ -266,8 +284,17 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     Ok(())
 }
 
+/// The model's sidecar, the stream id it carries, and the model's stream when it is `-`
+/// (already opened: its header was read before the sidecar).
+struct ModelFiles<'a> {
+    sidecar: &'a Path,
+    sidecar_id: Option<StreamId>,
+    stream: Option<MatrixReader>,
+}
+
 /// Reads the model file of `kind`, checked against its sidecar's layout.
-fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelLayout) -> Result<Model> {
+fn load_model(args: &Args, kind: ModelKind, files: ModelFiles<'_>, layout: &ModelLayout) -> Result<Model> {
+    let sidecar_path = files.sidecar;
     if kind != ModelKind::WaveletTransport && (args.terms.is_some() || args.select.is_some()) {
         let flag = if args.terms.is_some() { "--terms" } else { "--select" };
         let why = "--terms and --select choose the Haar lighting terms of wavelet-transport models";
@@ -280,7 +307,17 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
     let fits = || format!("model {} does not fit its sidecar {}", args.model.display(), sidecar_path.display());
     Ok(match kind {
         ModelKind::DenseTransport => {
-            let matrix = read_dense(&args.model, sidecar_path, layout)?;
+            let reader = match files.stream {
+                Some(reader) => reader,
+                None => {
+                    let reader = MatrixReader::open(&args.model).context("reading the model")?;
+                    // A file saved from a stream (`-o - > T.npy`) carries its id too.
+                    formats::stream::check_belongs(sidecar_path, files.sidecar_id, &args.model, reader.stream_id())
+                        .context("reading the model's sidecar")?;
+                    reader
+                }
+            };
+            let matrix = read_dense(reader, sidecar_path, layout)?;
             Model::Dense(DenseTransport::new(layout.clone(), matrix)?)
         }
         ModelKind::WaveletTransport => {
@@ -302,8 +339,8 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
 }
 
 /// Reads a dense model, checking the header's shape against the sidecar before the data.
-fn read_dense(model: &Path, sidecar_path: &Path, layout: &ModelLayout) -> Result<DenseMatrix> {
-    let mut reader = MatrixReader::open(model).context("reading the model")?;
+fn read_dense(mut reader: MatrixReader, sidecar_path: &Path, layout: &ModelLayout) -> Result<DenseMatrix> {
+    let model = reader.name().to_path_buf();
     layout
         .check_shape(reader.rows(), reader.cols())
         .with_context(|| format!("model {} does not fit its sidecar {}", model.display(), sidecar_path.display()))?;

@@ -40,8 +40,9 @@ struct Args {
     input: Option<PathBuf>,
 
     /// The input's sidecar (default IN.npy.json; for `-`, the file the producer's --sidecar
-    /// wrote, read after the stream's header). Without one, R is taken from the columns and
-    /// the output's sidecar records the rows and channels as unknown.
+    /// wrote, read after the stream's header and refused unless it is that stream's). Without
+    /// one, R is taken from the columns and the output's sidecar records the rows and channels
+    /// as unknown.
     #[arg(long, value_name = "FILE")]
     sidecar: Option<PathBuf>,
 
@@ -230,27 +231,32 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     let rule = keep_rule(args)?;
     let quantizer = args.quantize.map(Quantizer::new).transpose().context("--quantize")?;
     let start = Instant::now();
-    // Open the stream first: a producer writes its sidecar before the first byte of data.
+    // Open the stream first: a producer writes its sidecar before the first byte of data, and
+    // the sidecar must carry the id of the stream's header (formats::stream): a stale one of an
+    // earlier run is refused.
     let mut reader = MatrixReader::open(input).context("cannot read the transport")?;
+    let (rows, cols) = (reader.rows(), reader.cols());
+    let paired = |p: &Path| sidecar::read_paired(p, input, reader.stream_id(), rows, cols);
     let input_sidecar = match (&args.sidecar, is_stdio(input)) {
-        (Some(p), _) => Some(sidecar::read(p)?),
+        (Some(p), _) => Some(paired(p)?),
         (None, true) => None,
         (None, false) => {
             let p = sidecar::sidecar_path(input);
             if p.exists() {
-                Some(sidecar::read(&p)?)
+                Some(paired(&p)?)
             } else {
                 None
             }
         }
     };
     if input_sidecar.is_none() {
+        let hint =
+            if reader.stream_id().is_some() { " (its producer wrote one: give it with --sidecar FILE)" } else { "" };
         TOOL.warn(
             args.common.quiet,
-            format_args!("{}: no sidecar; R from the columns, rows and channels unknown", input.display()),
+            format_args!("{}: no sidecar{hint}; R from the columns, rows and channels unknown", input.display()),
         );
     }
-    let (rows, cols) = (reader.rows(), reader.cols());
     let resolution = input_resolution(input, input_sidecar.as_ref(), rows, cols)?;
     let config = EncodeConfig {
         resolution,
