@@ -626,8 +626,7 @@ fn raytrace_transport() -> Vec<Case> {
         case("rt_basis_unknown", t, &basis("fourier:3"), bunny, &["--basis", "fourier"]),
         case("rt_basis_trailing_garbage", t, &basis("cube:4x"), bunny, &["--basis", "cube:4x"]),
         case("rt_basis_sh_huge", t, &basis("sh:100000"), bunny, &["--basis", "sh:100000"]),
-        case("rt_basis_cube_huge", t, &basis("cube:65536"), bunny, &["--basis", "cube:65536"])
-            .known("class 2: cube:65536 aborts allocating 1 TB (exit 134)"),
+        case("rt_basis_cube_huge", t, &basis("cube:65536"), bunny, &["--basis", "cube:65536"]),
         case("rt_rows_missing", t, &[scene, "--basis", "sh:2", "-o", "T.npy"], bunny, &["--rows"]),
         case(
             "rt_rows_unknown",
@@ -690,8 +689,7 @@ fn raytrace_transport() -> Vec<Case> {
             ],
             bunny,
             &["--width"],
-        )
-        .known("class 2: a 10^18-pixel image starts writing (killed at the file-size limit, temp left)"),
+        ),
         case(
             "rt_size_wraps",
             t,
@@ -710,8 +708,7 @@ fn raytrace_transport() -> Vec<Case> {
             ],
             bunny,
             &["--width"],
-        )
-        .known("class 2: 2^64 pixels panic with a multiplication overflow (exit 101)"),
+        ),
         case("rt_camera_out_of_range", t, &px(&["--camera", "3"]), bunny, &["bunny_on_plane.gltf", "camera 3"]),
         case("rt_pixel_samples_zero", t, &px(&["--pixel-samples", "0"]), bunny, &["--pixel-samples"]),
         case("rt_texel_samples_zero", t, &px(&["--texel-samples", "0"]), bunny, &["--texel-samples"]),
@@ -758,18 +755,15 @@ fn raytrace_transport() -> Vec<Case> {
             &basis_with("sh:2", &["--texel-samples", "4000000000"]),
             bunny,
             &["--texel-samples"],
-        )
-        .known("class 2: 4·10^9 texel samples abort allocating 128 GB (exit 134), temp left"),
-        case("rt_pixel_samples_huge", t, &px(&["--pixel-samples", "4000000000"]), bunny, &["--pixel-samples"])
-            .known("class 2: 4·10^9 pixel samples are not refused: runs until killed, temp left"),
+        ),
+        case("rt_pixel_samples_huge", t, &px(&["--pixel-samples", "4000000000"]), bunny, &["--pixel-samples"]),
         case(
             "rt_bounce_samples_huge",
             t,
             &px(&["--bounces", "1", "--bounce-samples", "4000000000"]),
             bunny,
             &["--bounce-samples"],
-        )
-        .known("class 2: 4·10^9 bounce samples are not refused: runs until killed, temp left"),
+        ),
         case(
             "rt_stdout_without_sidecar",
             t,
@@ -813,8 +807,7 @@ fn raytrace_transport() -> Vec<Case> {
                 fx.mkdir("out");
             },
             &["out", "directory"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "rt_output_is_scene",
             t,
@@ -828,8 +821,7 @@ fn raytrace_transport() -> Vec<Case> {
             &[scene, "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "bunny_on_plane.bin"],
             bunny,
             &["bunny_on_plane.bin", "would destroy the input"],
-        )
-        .known("class 1: the glTF's .bin is not counted as an input: it is replaced, exit 0"),
+        ),
         case(
             "rt_sidecar_is_output",
             t,
@@ -1416,8 +1408,7 @@ fn relight() -> Vec<Case> {
             ],
             vertex,
             &["--width"],
-        )
-        .known("class 2: a 10^18-pixel image aborts allocating (exit 134)"),
+        ),
         case(
             "rl_vertex_other_scene",
             t,
@@ -1604,7 +1595,7 @@ fn relight() -> Vec<Case> {
             t,
             &["-", "--sidecar", "W.npz.json", "--env", "env.exr", "-o", "o.exr"],
             wavelet,
-            &["archive"],
+            &["only a dense .npy transport can stream"],
         ),
         // PCA models.
         case(
@@ -1892,8 +1883,7 @@ fn relight() -> Vec<Case> {
                 fx.mkdir("out.exr");
             },
             &["out.exr", "directory"],
-        )
-        .known("class 8: the OS error printed twice (found only when writing, after the work)"),
+        ),
         case(
             "rl_output_is_model",
             t,
@@ -1920,7 +1910,9 @@ fn relight() -> Vec<Case> {
                 dense(fx);
                 fx.truncated("T.npy", "cut.npy", 5000);
             },
-            &["-", "truncated"],
+            // A file piped in carries no stream id: refused before its length matters (a
+            // truncated stream of a relume producer is tests/crash_safety.rs's).
+            &["T.npy.json", "no relume stream id"],
         )
         .stdin("cut.npy"),
         case(
@@ -1945,10 +1937,8 @@ fn relight() -> Vec<Case> {
             },
             &["stale.json", "stream"],
         )
-        .stdin("T.npy")
-        .known("class 3: a sidecar that is not the stream's (same shape, another run) is used silently, exit 0"),
-        case("rl_frames_huge", t, &dense_run(&["--frames", "1000000000000"]), dense, &["--frames"])
-            .known("class 2: --frames 10^12 aborts allocating 48 TB for the timings (exit 134)"),
+        .stdin("T.npy"),
+        case("rl_frames_huge", t, &dense_run(&["--frames", "1000000000000"]), dense, &["--frames"]),
         case(
             "rl_stdin_empty",
             t,
@@ -2202,8 +2192,7 @@ fn mc_render() -> Vec<Case> {
             ],
             bunny,
             &["--spp"],
-        )
-        .known("class 2: 4·10^12 paths per pixel abort allocating 144 TB (exit 134)"),
+        ),
         case(
             "mc_width_zero",
             t,
@@ -2238,8 +2227,7 @@ fn mc_render() -> Vec<Case> {
             ],
             bunny,
             &["--width"],
-        )
-        .known("class 2: a 10^18-pixel image aborts allocating (exit 134)"),
+        ),
         case("mc_camera_out_of_range", t, &run(&["--camera", "2"]), bunny, &["bunny_on_plane.gltf", "camera 2"]),
         case("mc_rotate_nan", t, &run(&["--rotate-y", "NaN"]), bunny, &["--rotate-y", "NaN"])
             .known("class 8: --rotate-y NaN panics in trace/src/distribution.rs (exit 101)"),
@@ -2269,8 +2257,7 @@ fn mc_render() -> Vec<Case> {
                 fx.mkdir("out.exr");
             },
             &["out.exr", "directory"],
-        )
-        .known("class 8: the OS error printed twice (found only when writing, after the render)"),
+        ),
         case("mc_png_is_output", t, &run(&["--png", "o.exr"]), bunny, &["another output of the same run"]),
         case(
             "mc_spp_word",
@@ -2456,9 +2443,6 @@ fn img_compare() -> Vec<Case> {
                 fx.copy_as("a.exr", "p.test.exr");
             },
             &["p.test.exr", "would destroy the input"],
-        )
-        .known(
-            "class 1: --write-masked outputs are not checked against the inputs: the test image is replaced, exit 0",
         ),
         case(
             "ic_exposure_nan",
@@ -2478,8 +2462,7 @@ fn img_compare() -> Vec<Case> {
                 fx.mkdir("out");
             },
             &["out", "directory"],
-        )
-        .known("class 5: the figures are printed on stdout before --json fails; the OS error printed twice"),
+        ),
     ]
 }
 
@@ -2677,8 +2660,7 @@ fn wavelet_encode() -> Vec<Case> {
             &enc(&["--keep-top", "8", "--lighting", "env.exr"]),
             dense,
             &["--lighting", "--weight"],
-        )
-        .known("class 7: --lighting without --weight lighting is ignored silently, exit 0"),
+        ),
         case("we_env_without_basis", t, &env(&[]), |fx| fx.copy(&["env.exr"]), &["--basis"]),
         case("we_env_basis_sh", t, &env(&["--basis", "sh:3"]), |fx| fx.copy(&["env.exr"]), &["--basis", "sh:3"]),
         case(
@@ -2694,8 +2676,7 @@ fn wavelet_encode() -> Vec<Case> {
             &env(&["--basis", "cube:65536"]),
             |fx| fx.copy(&["env.exr"]),
             &["--basis", "cube:65536"],
-        )
-        .known("class 2: cube:65536 is not refused up front: runs until killed"),
+        ),
         case(
             "we_env_garbage",
             t,
@@ -2719,8 +2700,7 @@ fn wavelet_encode() -> Vec<Case> {
             dense,
             &["--env"],
         ),
-        case("we_basis_without_env", t, &enc(&["--keep-top", "8", "--basis", "cube:4"]), dense, &["--basis", "--env"])
-            .known("class 7: --basis without --env is ignored silently, exit 0"),
+        case("we_basis_without_env", t, &enc(&["--keep-top", "8", "--basis", "cube:4"]), dense, &["--basis", "--env"]),
         case("we_output_stdout", t, &["T.npy", "--keep-top", "8", "-o", "-"], dense, &["-o -", "archive"]),
         case(
             "we_output_dir_missing",
@@ -2753,8 +2733,7 @@ fn wavelet_encode() -> Vec<Case> {
                 fx.mkdir("out.npz");
             },
             &["out.npz", "directory"],
-        )
-        .known("class 8: the OS error printed twice (found only when writing, after the encoding)"),
+        ),
         case(
             "we_stdin_truncated",
             t,
@@ -2782,8 +2761,7 @@ fn wavelet_encode() -> Vec<Case> {
             },
             &["stale.json", "stream"],
         )
-        .stdin("T.npy")
-        .known("class 3: a sidecar that is not the stream's (same shape, another run) is used silently, exit 0"),
+        .stdin("T.npy"),
         case("we_stdin_empty", t, &["-", "--keep-top", "8", "-o", "W.npz"], nothing, &["-", "0 bytes"]),
         case("we_chunk_mib_word", t, &enc(&["--keep-top", "8", "--chunk-mib", "big"]), dense, &["--chunk-mib", "big"]),
     ]
@@ -2803,8 +2781,14 @@ fn cluster() -> Vec<Case> {
     vec![
         case("cl_input_missing", t, &["nope.npy", "--k", "2", "-o", "l.npy"], nothing, &["nope.npy", "no such file"])
             .known("class 8: the OS error printed twice"),
-        case("cl_input_directory", t, &["d.npy", "--k", "2", "-o", "l.npy"], |fx| fx.mkdir("d.npy"), &["d.npy", "directory"])
-            .known("class 8: the OS error printed twice"),
+        case(
+            "cl_input_directory",
+            t,
+            &["d.npy", "--k", "2", "-o", "l.npy"],
+            |fx| fx.mkdir("d.npy"),
+            &["d.npy", "directory"],
+        )
+        .known("class 8: the OS error printed twice"),
         case("cl_input_empty", t, &run, |fx| fx.write("T.npy", b""), &["T.npy", "0 bytes"]),
         case("cl_input_truncated_header", t, &run, |fx| fx.truncated("T.npy", "T.npy", 100), &["T.npy", "truncated"]),
         case("cl_input_truncated_body", t, &run, |fx| fx.truncated("T.npy", "T.npy", 98_000), &["T.npy", "truncated"]),
@@ -2812,33 +2796,122 @@ fn cluster() -> Vec<Case> {
         case("cl_input_one_dimensional", t, &run, |fx| fx.npy_f32("T.npy", &[10], &[1.0; 10]), &["T.npy", "shape"]),
         case("cl_input_nan", t, &run, |fx| fx.dense_edited("T.npy", |d| d[0] = f32::NAN), &["T.npy", "NaN"]),
         case("cl_input_inf", t, &run, |fx| fx.dense_edited("T.npy", |d| d[99] = f32::INFINITY), &["T.npy", "inf"]),
-        case("cl_input_header_huge_shape", t, &run, |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 96), }", &[0; 64])), &["T.npy", "truncated"]),
-        case("cl_input_header_shape_wraps", t, &run, |fx| fx.write("T.npy", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296), }", &[0; 64])), &["T.npy", "shape"]),
+        case(
+            "cl_input_header_huge_shape",
+            t,
+            &run,
+            |fx| {
+                fx.write(
+                    "T.npy",
+                    npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 96), }", &[0; 64]),
+                )
+            },
+            &["T.npy", "truncated"],
+        ),
+        case(
+            "cl_input_header_shape_wraps",
+            t,
+            &run,
+            |fx| {
+                fx.write(
+                    "T.npy",
+                    npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296), }", &[0; 64]),
+                )
+            },
+            &["T.npy", "shape"],
+        ),
         case("cl_input_is_npz", t, &["W.npz", "--k", "2", "-o", "l.npy"], wavelet, &["W.npz", ".npy"]),
-        case("cl_output_is_input_by_absolute_path", t, &["T.npy", "--k", "2", "-o", "{dir}/T.npy"], dense, &["T.npy", "would destroy the input"]),
-        case("cl_input_is_labels", t, &["L.npy", "--k", "2", "-o", "l.npy"], |fx| fx.copy(&["L.npy", "L.npy.json"]), &["L.npy", "<i4"]),
+        case(
+            "cl_output_is_input_by_absolute_path",
+            t,
+            &["T.npy", "--k", "2", "-o", "{dir}/T.npy"],
+            dense,
+            &["T.npy", "would destroy the input"],
+        ),
+        case(
+            "cl_input_is_labels",
+            t,
+            &["L.npy", "--k", "2", "-o", "l.npy"],
+            |fx| fx.copy(&["L.npy", "L.npy.json"]),
+            &["L.npy", "<i4"],
+        ),
         case("cl_k_zero", t, &["T.npy", "--k", "0", "-o", "l.npy"], dense, &["--k"]),
         case("cl_k_above_rows", t, &["T.npy", "--k", "1000", "-o", "l.npy"], dense, &["--k", "1000"]),
         case("cl_k_huge", t, &["T.npy", "--k", "18446744073709551615", "-o", "l.npy"], dense, &["--k"]),
         case("cl_k_negative", t, &["T.npy", "--k=-2", "-o", "l.npy"], dense, &["--k", "-2"]),
         case("cl_k_missing", t, &["T.npy", "-o", "l.npy"], dense, &["--k"]),
-        case("cl_too_few_distinct_rows", t, &run, |fx| fx.npy_f32("T.npy", &[20, 4], &[0.25; 80]), &["--k", "distinct"]),
+        case(
+            "cl_too_few_distinct_rows",
+            t,
+            &run,
+            |fx| fx.npy_f32("T.npy", &[20, 4], &[0.25; 80]),
+            &["--k", "distinct"],
+        ),
         case("cl_candidates_zero", t, &k2(&["--candidates", "0"]), dense, &["--candidates"]),
         case("cl_tol_negative", t, &k2(&["--tol=-1"]), dense, &["--tol"]),
         case("cl_tol_nan", t, &k2(&["--tol", "NaN"]), dense, &["--tol", "NaN"]),
         case("cl_init_unknown", t, &k2(&["--init", "kmeans||"]), dense, &["--init", "kmeans||"]),
         case("cl_stop_unknown", t, &k2(&["--stop", "never"]), dense, &["--stop", "never"]),
-        case("cl_sidecar_garbage", t, &run, |fx| { dense(fx); fx.write("T.npy.json", b"not json"); }, &["T.npy.json", "not a valid relume sidecar"]),
-        case("cl_sidecar_other_shape", t, &run, |fx| dense_sidecar(fx, |v| v["shape"] = json!([100, 96])), &["T.npy", "100"]),
-        case("cl_sidecar_kind_unknown", t, &run, |fx| dense_sidecar(fx, |v| v["kind"] = json!("nonsense")), &["T.npy.json", "nonsense"]),
+        case(
+            "cl_sidecar_garbage",
+            t,
+            &run,
+            |fx| {
+                dense(fx);
+                fx.write("T.npy.json", b"not json");
+            },
+            &["T.npy.json", "not a valid relume sidecar"],
+        ),
+        case(
+            "cl_sidecar_other_shape",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["shape"] = json!([100, 96])),
+            &["T.npy", "100"],
+        ),
+        case(
+            "cl_sidecar_kind_unknown",
+            t,
+            &run,
+            |fx| dense_sidecar(fx, |v| v["kind"] = json!("nonsense")),
+            &["T.npy.json", "nonsense"],
+        ),
         case("cl_output_stdout", t, &["T.npy", "--k", "2", "-o", "-"], dense, &["-o -"]),
-        case("cl_output_dir_missing", t, &["T.npy", "--k", "2", "-o", "nodir/l.npy"], dense, &["nodir", "does not exist"])
-            .known("class 8: found only when writing the centroids (after the clustering), the OS error printed twice"),
-        case("cl_output_is_input", t, &["T.npy", "--k", "2", "-o", "T.npy"], dense, &["T.npy", "would destroy the input"]),
-        case("cl_output_is_directory", t, &["T.npy", "--k", "2", "-o", "out.npy"], |fx| { dense(fx); fx.mkdir("out.npy"); }, &["out.npy", "directory"])
-            .known("class 5: centroids, sidecars and report are kept when the labels cannot be written; the OS error printed twice"),
-        case("cl_centroids_dir_is_file", t, &["T.npy", "--k", "2", "-o", "l.npy"], |fx| { dense(fx); fx.mkdir("l.centroids.npy"); }, &["l.centroids.npy", "directory"])
-            .known("class 8: the OS error printed twice (found only when writing, after the clustering)"),
+        case(
+            "cl_output_dir_missing",
+            t,
+            &["T.npy", "--k", "2", "-o", "nodir/l.npy"],
+            dense,
+            &["nodir", "does not exist"],
+        )
+        .known("class 8: found only when writing the centroids (after the clustering), the OS error printed twice"),
+        case(
+            "cl_output_is_input",
+            t,
+            &["T.npy", "--k", "2", "-o", "T.npy"],
+            dense,
+            &["T.npy", "would destroy the input"],
+        ),
+        case(
+            "cl_output_is_directory",
+            t,
+            &["T.npy", "--k", "2", "-o", "out.npy"],
+            |fx| {
+                dense(fx);
+                fx.mkdir("out.npy");
+            },
+            &["out.npy", "directory"],
+        ),
+        case(
+            "cl_centroids_dir_is_file",
+            t,
+            &["T.npy", "--k", "2", "-o", "l.npy"],
+            |fx| {
+                dense(fx);
+                fx.mkdir("l.centroids.npy");
+            },
+            &["l.centroids.npy", "directory"],
+        ),
     ]
 }
 
@@ -2901,8 +2974,7 @@ fn pca_fit() -> Vec<Case> {
         case("pf_input_nan", t, &run, |fx| fx.dense_edited("T.npy", |d| d[10] = f32::NAN), &["T.npy", "NaN"]),
         case("pf_input_inf", t, &run, |fx| fx.dense_edited("T.npy", |d| d[11] = f32::INFINITY), &["T.npy", "inf"]),
         case("pf_rank_zero", t, &fit(&["--mode", "pca", "--rank", "0"]), dense, &["--rank 0"]),
-        case("pf_energy_zero", t, &fit(&["--mode", "pca", "--energy", "0"]), dense, &["--energy", "0"])
-            .known("class 7: --energy 0 writes a mean-only (rank 0) model, exit 0"),
+        case("pf_energy_zero", t, &fit(&["--mode", "pca", "--energy", "0"]), dense, &["--energy", "0"]),
         case("pf_energy_above_one", t, &fit(&["--mode", "pca", "--energy", "1.5"]), dense, &["--energy", "1.5"]),
         case("pf_energy_nan", t, &fit(&["--mode", "pca", "--energy", "NaN"]), dense, &["--energy", "NaN"]),
         case("pf_energy_negative", t, &fit(&["--mode", "pca", "--energy=-0.5"]), dense, &["--energy", "-0.5"]),
@@ -3017,9 +3089,7 @@ fn pca_fit() -> Vec<Case> {
             labelled,
             &["--tol", "NaN"],
         ),
-        case("pf_output_stdout", t, &["T.npy", "--mode", "pca", "--rank", "2", "-o", "-"], dense, &["-o -"]).known(
-            "class 7: -o - is accepted: the model goes to stdout and `-.json`, `-.report.json` are created, exit 0",
-        ),
+        case("pf_output_stdout", t, &["T.npy", "--mode", "pca", "--rank", "2", "-o", "-"], dense, &["-o -"]),
         case(
             "pf_output_dir_missing",
             t,
@@ -3058,8 +3128,7 @@ fn pca_fit() -> Vec<Case> {
                 fx.mkdir("out.npz");
             },
             &["out.npz", "directory"],
-        )
-        .known("class 5: the sidecar and report are kept when the model cannot be written; the OS error printed twice"),
+        ),
     ]
 }
 
@@ -3129,8 +3198,7 @@ fn dtit_build() -> Vec<Case> {
             &["--gathers", "8"],
         ),
         case("db_gathers_odd", t, &build(&["--gathers", "17", "--keep-top", "4"]), cornell, &["--gathers", "17"]),
-        case("db_gathers_huge", t, &build(&["--gathers", "4294967296", "--keep-top", "4"]), cornell, &["--gathers"])
-            .known("class 2: 2^32 gathers abort allocating 51 GB (exit 134)"),
+        case("db_gathers_huge", t, &build(&["--gathers", "4294967296", "--keep-top", "4"]), cornell, &["--gathers"]),
         case("db_gathers_missing", t, &build(&["--keep-top", "4"]), cornell, &["--gathers"]),
         case("db_keep_top_zero", t, &build(&["--gathers", "16", "--keep-top", "0"]), cornell, &["--keep-top"]),
         case("db_keep_energy_zero", t, &build(&["--gathers", "16", "--keep-energy", "0"]), cornell, &["--keep-energy"]),
@@ -3198,8 +3266,7 @@ fn dtit_build() -> Vec<Case> {
             ],
             cornell,
             &["--width"],
-        )
-        .known("class 2: a 10^18-pixel view aborts allocating (exit 134)"),
+        ),
         case("db_camera_out_of_range", t, &g16(&["--camera", "2"]), cornell, &["cornell_box.gltf", "camera 2"]),
         case(
             "db_output_stdout",
@@ -3244,8 +3311,7 @@ fn dtit_build() -> Vec<Case> {
                 fx.mkdir("out.npz");
             },
             &["out.npz", "directory"],
-        )
-        .known("class 8: the OS error printed twice (found only when writing, after the precompute)"),
+        ),
         case("db_gathers_word", t, &build(&["--gathers", "many", "--keep-top", "4"]), cornell, &["--gathers", "many"]),
     ]
 }
