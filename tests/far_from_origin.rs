@@ -11,17 +11,18 @@
 //! mc-render (the bunny under an environment, the Cornell box under its point light).
 //!
 //! Measured (`cargo test --profile ci -p relume-e2e --test far_from_origin -- --nocapture`),
-//! at 1e5 translation, before → after the fix (hit points interpolated as p₀ + b₁e₁ + b₂e₂ with
-//! an error bound free of |p|, vertex origins the least offset checked against the adjacent
-//! triangles instead of γ₈|p| ≈ 6 ulps):
+//! at 1e5 translation: before any fix → hit points interpolated as p₀ + b₁e₁ + b₂e₂ with an
+//! error bound free of |p| and vertex origins the least offset checked against the adjacent
+//! triangles → vertex rays starting at the vertex itself, skipping the triangles with a corner
+//! there (`SceneAccel::occluded_from_vertex`):
 //!
 //! | pipeline | mean | energy | max |
 //! |---|---|---|---|
-//! | vertex cube:4, white light | 0.0504 → 0.0149 | 1.0436 → 1.0132 | 0.975 → 0.958 |
-//! | vertex sh:3, white light | 0.0486 → 0.0147 | 1.0436 → 1.0133 | 0.997 → 0.994 |
-//! | pixels cube:4, white light | 0.0076 → 0.0029 | 1.0057 → 1.0018 | 0.232 → 0.038 |
-//! | bounces sh:3, all values | 0.105 → 0.045 | 1.0039 → 1.0037 | 1.23 → 1.14 |
-//! | bounces sh:3, white light | 0.0486 → 0.0214 | 1.0339 → 1.0161 | 0.909 → 0.941 |
+//! | vertex cube:4, white light | 0.0504 → 0.0149 → 0 | 1.0436 → 1.0132 → 1 | 0.975 → 0.958 → 0 |
+//! | vertex sh:3, white light | 0.0486 → 0.0147 → 0 | 1.0436 → 1.0133 → 1 | 0.997 → 0.994 → 0 |
+//! | pixels cube:4, white light | 0.0076 → 0.0029 → 0.0029 | 1.0057 → 1.0018 → 1.0018 | 0.232 → 0.038 → 0.038 |
+//! | bounces sh:3, all values | 0.105 → 0.045 → 0.020 | 1.0039 → 1.0037 → 1.0011 | 1.23 → 1.14 → 0.83 |
+//! | bounces sh:3, white light | 0.0486 → 0.0214 → 0.0093 | 1.0339 → 1.0161 → 1.0057 | 0.909 → 0.941 → 0.715 |
 //! | DTIT direct, frames 0, 1 | 0.028, 0.053 → 0.009, 0.023 | 0.987, 1.022 → 1.000, 1.009 | 0.05, 0.10 → 0.04, 0.11 |
 //! | DTIT indirect, frames 0, 1 | 0.048, 0.066 → 0.038, 0.050 | 0.981, 1.014 → 0.984, 0.992 | — |
 //! | mc-render bunny, environment | 0.036 → 0.017 | 0.991 → 0.999 | 0.25 → 0.25 |
@@ -30,16 +31,14 @@
 //! Scaled by 1e-3 or 1e3, every row and mc-render image is bit-identical before and after; the
 //! DTIT indirect images differed by up to 9.6e-3 (mean 2.8e-3) before and 2.5e-4 (1e-5) after.
 //!
-//! The bounds are the measured values after the fix with a margin of about 1.5 (all runs are
-//! seeded, so the figures reproduce exactly); each translated bound fails the old code.
+//! The bounds are the measured values with a margin of about 1.5 (all runs are seeded, so the
+//! figures reproduce exactly); each translated bound fails the old code.
 //!
-//! What remains at 1e5 is the f32 grid itself (2⁻⁷ ≈ 0.0078 there): a hit point is known to
-//! half a grid step only (pixel rows, bounces, DTIT, mc-render), and a contact vertex of the
-//! bunny one grid step above the floor has no f32 ray origin between itself and the floor, so
-//! a few such vertices (66 of 6064 differ by more than 10 % of the brightest row) still see
-//! under the floor: the worst single vertex row is not bounded here. Removing that needs rays
-//! that start at the vertex itself and skip the triangles through it (see the report of issue
-//! 11, class 6), not a smaller offset.
+//! Vertex rows are now bit-identical at 1e5: a vertex is known exactly, and the ray arithmetic
+//! against nearby triangles (differences of nearby f32 values) is exact too. What remains
+//! elsewhere is the f32 grid itself (2⁻⁷ ≈ 0.0078 at 1e5): a hit point is known to half a grid
+//! step only (pixel rows, bounce paths after their first segment, DTIT gathers, mc-render), so
+//! their single worst pixel or row is not bounded here, only their means.
 
 use formats::image::read_rgb;
 use formats::npy::read_matrix;
@@ -338,13 +337,14 @@ fn transport_case(test: &str, args: &[&str], sh: bool, values: Bounds, white: Bo
 
 #[test]
 fn vertex_rows_cube_far_from_origin() {
-    let bounds = Bounds { mean: 0.025, max: None };
+    // Measured: bit-identical (vertex rays start at the vertex itself).
+    let bounds = Bounds { mean: 1e-6, max: Some(1e-5) };
     transport_case("vertex_cube", &["--rows", "vertices", "--basis", "cube:4"], false, bounds, bounds);
 }
 
 #[test]
 fn vertex_rows_sh_far_from_origin() {
-    let bounds = Bounds { mean: 0.025, max: None };
+    let bounds = Bounds { mean: 1e-6, max: Some(1e-5) };
     transport_case("vertex_sh", &["--rows", "vertices", "--basis", "sh:3"], true, bounds, bounds);
 }
 
@@ -365,8 +365,9 @@ fn bounce_rows_far_from_origin() {
         "bounces",
         &["--rows", "vertices", "--basis", "sh:3", "--bounces", "2", "--bounce-samples", "16"],
         true,
-        Bounds { mean: 0.065, max: None },
+        // The bounce paths' later vertices are hit points, known to half an f32 grid step.
         Bounds { mean: 0.03, max: None },
+        Bounds { mean: 0.015, max: None },
     );
 }
 

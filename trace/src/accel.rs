@@ -79,6 +79,12 @@ pub struct SceneAccel {
     vertex_origins: Vec<[Vec3; 2]>,
     /// Per vertex: its normal, which decides the side of a direction.
     normals: Vec<Vec3>,
+    /// Per vertex: its position, where its rays start ([`SceneAccel::occluded_from_vertex`]).
+    positions: Vec<Vec3>,
+    /// The corners (vertex indices) of `triangles`, for telling a vertex's own triangles.
+    corners: Vec<[u32; 3]>,
+    /// Per vertex: how far a corner may be from it and still be it ([`corner_tolerances`]).
+    corner_tolerance: Vec<f32>,
     rays: RayCounter,
 }
 
@@ -89,6 +95,7 @@ impl SceneAccel {
         let bvh =
             obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
         let triangle_ids = bvh.primitive_indices.clone();
+        let corners = triangle_ids.iter().map(|&t| scene.triangles[t as usize]).collect();
         let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
         SceneAccel {
             bvh,
@@ -96,6 +103,9 @@ impl SceneAccel {
             triangle_ids,
             vertex_origins: all_vertex_origins(scene),
             normals: scene.normals.clone(),
+            positions: scene.positions.clone(),
+            corners,
+            corner_tolerance: corner_tolerances(scene),
             rays: RayCounter::default(),
         }
     }
@@ -121,6 +131,52 @@ impl SceneAccel {
         self.rays.add_one();
         let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
         !self.bvh.ray_traverse_miss(ray, |ray, id| intersect_triangle(&self.triangles[id], ray).0)
+    }
+
+    /// Closest hit with t in (0, t_max) of a ray that starts exactly at mesh vertex `v` and
+    /// ignores the triangles with a corner at the vertex (within [`CORNER_ULPS`]).
+    ///
+    /// A ray from a point of a triangle's plane meets that plane only there (t = 0), so the
+    /// triangles around the vertex can never occlude it: ignoring them is exact, and no offset
+    /// is needed. An offset origin cannot be exact far from the world origin: at 10⁵ the f32 grid
+    /// is 2⁻⁷, a contact vertex one grid step above the floor has no representable origin
+    /// between itself and the floor, and a pushed origin passes the floor and lights the vertex
+    /// fully. The corner test (not a list of the vertex's triangles) also covers the triangles
+    /// of other vertices at the same place: seams of split meshes, whose duplicated positions
+    /// may differ in the last bits.
+    pub fn intersect_from_vertex(&self, v: usize, dir: Vec3, t_max: f32) -> Option<Hit> {
+        self.rays.add_one();
+        let corner = CornerTest { point: self.positions[v].into(), tolerance: self.corner_tolerance[v] };
+        let ray = Ray::new(self.positions[v].into(), dir.into(), 0.0, t_max);
+        let own = |id: usize| self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]));
+        let mut hit = RayHit::none();
+        let mut best = (0.0, 0.0);
+        let found = self.bvh.ray_traverse(ray, &mut hit, |ray, id| {
+            let (t, u, v) = intersect_triangle(&self.triangles[id], ray);
+            if t < ray.tmax && !own(id) {
+                best = (u, v);
+                return t;
+            }
+            f32::INFINITY
+        });
+        found.then(|| Hit { t: hit.t, triangle: self.triangle_ids[hit.primitive_id as usize], b1: best.0, b2: best.1 })
+    }
+
+    /// Any-hit of a ray from mesh vertex `v`, ignoring the triangles around it (see
+    /// [`SceneAccel::intersect_from_vertex`]).
+    pub fn occluded_from_vertex(&self, v: usize, dir: Vec3, t_max: f32) -> bool {
+        self.rays.add_one();
+        let corner = CornerTest { point: self.positions[v].into(), tolerance: self.corner_tolerance[v] };
+        let ray = Ray::new(self.positions[v].into(), dir.into(), 0.0, t_max);
+        let own = |id: usize| self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]));
+        !self.bvh.ray_traverse_miss(ray, |ray, id| {
+            let t = intersect_triangle(&self.triangles[id], ray).0;
+            if t < ray.tmax && own(id) {
+                f32::INFINITY
+            } else {
+                t
+            }
+        })
     }
 
     /// Interpolated attributes at a hit.
@@ -195,6 +251,60 @@ fn intersect_triangle(tri: &RtTriangle, ray: &Ray) -> (f32, f32, f32) {
         }
     }
     (f32::INFINITY, 0.0, 0.0)
+}
+
+/// How far (per component) a triangle's corner may be from a vertex and still count as the
+/// vertex, making the triangle one of the vertex's own: seams and poles of generated or split
+/// meshes round their duplicated positions apart by a few ulps of the object's coordinates
+/// (sin π ≠ 0 in f32), while a distinct neighbour is a fraction of an edge away. So the
+/// tolerance is [`CORNER_ULPS`] ulps of the vertex's largest coordinate, but never more than
+/// 10⁻³ of its shortest edge: far from the world origin (10⁵, where an ulp is 2⁻⁷) only exact
+/// duplicates count, as the rounding there puts duplicates on the same grid point.
+fn corner_tolerances(scene: &Scene) -> Vec<f32> {
+    let mut shortest = vec![f32::INFINITY; scene.positions.len()];
+    for tri in &scene.triangles {
+        let [a, b, c] = tri.map(|i| scene.positions[i as usize]);
+        for (v, len) in tri.iter().zip([
+            (b - a).length().min((c - a).length()),
+            (b - a).length().min((c - b).length()),
+            (c - a).length().min((c - b).length()),
+        ]) {
+            if len > 0.0 {
+                shortest[*v as usize] = shortest[*v as usize].min(len);
+            }
+        }
+    }
+    scene
+        .positions
+        .iter()
+        .zip(shortest)
+        .map(|(p, edge)| {
+            let ulps = CORNER_ULPS * f32::EPSILON * p.abs().max_element();
+            if edge.is_finite() {
+                ulps.min(1e-3 * edge)
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// Ulps of a vertex's largest coordinate within which a corner is the vertex ([`corner_tolerances`]).
+pub const CORNER_ULPS: f32 = 4.0;
+
+/// Whether a triangle's corner is a given vertex (see [`SceneAccel::intersect_from_vertex`]).
+struct CornerTest {
+    point: Vec3A,
+    tolerance: f32,
+}
+
+impl CornerTest {
+    /// Whether `corner` is the point (tested only for hits: its cost is per hit, not per
+    /// triangle test).
+    #[inline]
+    fn is(&self, corner: Vec3) -> bool {
+        (Vec3A::from(corner) - self.point).abs().max_element() <= self.tolerance
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

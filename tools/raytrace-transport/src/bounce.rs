@@ -138,16 +138,15 @@ impl PathTracer<'_> {
             counts.bounce_energy[0] += start.energy_scale * mean(start.throughput);
             return;
         }
-        let origin = origins.for_direction(dir);
-        self.walk(origin, dir, start.throughput, rng, start.scale, start.energy_scale, acc, sh_values, counts);
+        self.walk(origins, dir, start.throughput, rng, start.scale, start.energy_scale, acc, sh_values, counts);
     }
 
-    /// Follows one path from `origin` along `dir` (the point's first direction), starting
+    /// Follows one path from the point of `origins` along `dir` (its first direction), starting
     /// with `throughput` (1 after a cosine-sampled diffuse direction).
     #[allow(clippy::too_many_arguments)]
     fn walk(
         &self,
-        mut origin: Vec3,
+        origins: &RayOrigins,
         mut dir: Vec3,
         mut throughput: [f64; 3],
         rng: &mut Rng,
@@ -157,9 +156,14 @@ impl PathTracer<'_> {
         sh_values: &mut [f64],
         counts: &mut Counts,
     ) {
+        let mut origin = None;
         for bounce in 0..=self.max_bounces {
             counts.bounce_rays += 1;
-            let Some(hit) = self.accel.intersect(origin, dir, f32::INFINITY) else {
+            let hit = match origin {
+                None => origins.intersect(self.accel, dir, f32::INFINITY),
+                Some(o) => self.accel.intersect(o, dir, f32::INFINITY),
+            };
+            let Some(hit) = hit else {
                 counts.bounce_energy[bounce] += energy_scale * mean(throughput);
                 if bounce > 0 {
                     self.add_escape(dir, throughput, scale, acc, sh_values);
@@ -204,7 +208,7 @@ impl PathTracer<'_> {
                     dir = sample.wi;
                 }
             }
-            origin = surface.ray_origin(dir);
+            origin = Some(surface.ray_origin(dir));
         }
     }
 

@@ -173,11 +173,8 @@ impl<'s> Plan<'s> {
         let (outputs, channels, pixel_strata) = match spec.rows {
             RowSpec::Vertices => {
                 let bounces = spec.bounces != Bounces::Fixed(0);
-                let channels = if bounces && coloured == 3 && vertices_can_interreflect(scene, accel, bounds.as_ref()) {
-                    3
-                } else {
-                    1
-                };
+                let channels =
+                    if bounces && coloured == 3 && vertices_can_interreflect(scene, bounds.as_ref()) { 3 } else { 1 };
                 (scene.positions.len(), channels, None)
             }
             RowSpec::Pixels(p) => (p.width * p.height, coloured, Some(Strata::for_count(p.pixel_samples))),
@@ -356,7 +353,7 @@ impl<'s> Plan<'s> {
         match self.spec.rows {
             RowSpec::Vertices => match unit_normal(self.scene.normals[index]) {
                 Some(normal) => {
-                    let origins = RayOrigins::new(normal, |dir| self.accel.vertex_ray_origin(index, dir));
+                    let origins = RayOrigins::at_vertex(index, self.scene.positions[index], normal);
                     let cones = std::mem::take(&mut scratch.cones);
                     let occluders =
                         self.occluders(self.scene.positions[index], normal, origins.front, &mut counts, cones);
@@ -667,16 +664,14 @@ impl OutputScratch {
 
 /// Whether any vertex has geometry above its tangent plane, i.e. whether any bounce light can
 /// reach a vertex at all (without a bounds tree, assume it can).
-fn vertices_can_interreflect(scene: &Scene, accel: &SceneAccel, bounds: Option<&BoundsTree>) -> bool {
+fn vertices_can_interreflect(scene: &Scene, bounds: Option<&BoundsTree>) -> bool {
     let Some(tree) = bounds else {
         return true;
     };
     // Sequential (this runs before the worker pool exists, and stops at the first vertex that
     // sees another surface, which cluttered scenes find at once).
     (0..scene.positions.len()).any(|v| match unit_normal(scene.normals[v]) {
-        Some(n) => {
-            tree.occluders(scene.positions[v], n, accel.vertex_ray_origin(v, n), Vec::new()) != Occluders::Nothing
-        }
+        Some(n) => tree.occluders(scene.positions[v], n, scene.positions[v], Vec::new()) != Occluders::Nothing,
         None => false,
     })
 }

@@ -225,7 +225,7 @@ impl Integrator<'_> {
                     counts.brdf_rays_skipped += 1;
                 } else {
                     counts.brdf_rays += 1;
-                    if self.accel.occluded(origins.for_direction(dir), dir, f32::INFINITY) {
+                    if origins.occluded(self.accel, dir, f32::INFINITY) {
                         continue;
                     }
                 }

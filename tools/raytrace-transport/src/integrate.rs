@@ -25,7 +25,7 @@ use crate::texels::{DirectionBatch, TexelTable};
 use glam::Vec3;
 use std::f64::consts::FRAC_1_PI;
 use trace::sampling::{Rng, Strata};
-use trace::SceneAccel;
+use trace::{Hit, SceneAccel};
 
 /// How a point's samples become matrix columns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -160,9 +160,10 @@ impl std::ops::Add for Counts {
     }
 }
 
-/// Where the rays of a point leave from: the surface point pushed off to either side of its
-/// (geometric) normal by a robust offset (pbrt-v4 §6.8.6). Both origins are computed once
-/// per point, not per ray: the offset depends on the direction only through its side.
+/// Where the rays of a point leave from: a hit point pushed off to either side of its
+/// (geometric) normal by a robust offset (pbrt-v4 §6.8.6), both origins computed once per point
+/// (the offset depends on the direction only through its side); or a mesh vertex itself, whose
+/// rays skip the triangles around it instead of moving off it.
 #[derive(Clone, Copy, Debug)]
 pub struct RayOrigins {
     pub normal: Vec3,
@@ -170,20 +171,47 @@ pub struct RayOrigins {
     pub front: Vec3,
     /// Origin for directions with normal·ω < 0.
     pub back: Vec3,
+    /// Rays from a mesh vertex start exactly at it (`front` = `back` = the vertex) and skip the
+    /// triangles around it (`SceneAccel::occluded_from_vertex`): exact at any translation.
+    pub vertex: Option<usize>,
 }
 
 impl RayOrigins {
     /// The origins `origin(normal)` and `origin(−normal)` of a point-and-direction offset
     /// function such as `SurfacePoint::ray_origin`.
     pub fn new(normal: Vec3, origin: impl Fn(Vec3) -> Vec3) -> RayOrigins {
-        RayOrigins { normal, front: origin(normal), back: origin(-normal) }
+        RayOrigins { normal, front: origin(normal), back: origin(-normal), vertex: None }
     }
+
+    /// Rays leaving mesh vertex `v` at `position`, its unit normal `normal`.
+    pub fn at_vertex(v: usize, position: Vec3, normal: Vec3) -> RayOrigins {
+        RayOrigins { normal, front: position, back: position, vertex: Some(v) }
+    }
+
     #[inline]
     pub fn for_direction(&self, dir: Vec3) -> Vec3 {
         if self.normal.dot(dir) >= 0.0 {
             self.front
         } else {
             self.back
+        }
+    }
+
+    /// Whether the ray leaving along `dir` hits anything closer than `t_max`.
+    #[inline]
+    pub fn occluded(&self, accel: &SceneAccel, dir: Vec3, t_max: f32) -> bool {
+        match self.vertex {
+            Some(v) => accel.occluded_from_vertex(v, dir, t_max),
+            None => accel.occluded(self.for_direction(dir), dir, t_max),
+        }
+    }
+
+    /// The closest hit of the ray leaving along `dir`.
+    #[inline]
+    pub fn intersect(&self, accel: &SceneAccel, dir: Vec3, t_max: f32) -> Option<Hit> {
+        match self.vertex {
+            Some(v) => accel.intersect_from_vertex(v, dir, t_max),
+            None => accel.intersect(self.for_direction(dir), dir, t_max),
         }
     }
 }
@@ -381,7 +409,7 @@ impl Integrator<'_> {
                             counts.samples_unoccludable += 1;
                         } else if self.shadowed {
                             counts.transport_rays += 1;
-                            if self.accel.occluded(origins.for_direction(dir), dir, f32::INFINITY) {
+                            if origins.occluded(self.accel, dir, f32::INFINITY) {
                                 continue;
                             }
                         }

@@ -360,8 +360,11 @@ impl BoundsTree {
         let (x, m, o) = (x.as_dvec3(), m.as_dvec3(), origin.as_dvec3());
         let h = m.dot(o - x);
         let slack = (o - x).length();
-        // A NaN height (degenerate input) is treated like a non-positive one.
-        if h.is_nan() || h <= 0.0 {
+        // A NaN height (degenerate input) is treated like a non-positive one. An origin at the
+        // point itself (a mesh vertex, whose rays skip the triangles around it) has h = 0: its
+        // front rays reach only points with m·(p − x) > 0, so triangles entirely at or below the
+        // plane still cannot be hit.
+        if h.is_nan() || h < 0.0 || (h == 0.0 && o != x) {
             return Occluders::Everywhere;
         }
         let limit = 0.5 * h;
