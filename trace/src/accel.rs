@@ -13,10 +13,12 @@
 //! floating-point error of the point (pbrt-v4, `OffsetRayOrigin`, §6.8.6), so shadow rays
 //! neither self-intersect nor leak at any scene scale (translated by 1e5, scaled by 1e-3).
 //! Hit points are interpolated relative to a corner, so that bound grows with the triangle,
-//! not with the distance from the world origin. Rays leaving a mesh vertex use
-//! [`SceneAccel::vertex_ray_origin`]: the least offset along the normal that, once rounded to
-//! f32, is checked to clear every triangle around the vertex (`tests/far_from_origin.rs`
-//! measures both end to end).
+//! not with the distance from the world origin. Rays leaving a mesh vertex start at the vertex
+//! itself and ignore the triangles with a corner there ([`SceneAccel::occluded_from_vertex`]),
+//! which is exact at any translation (`tests/far_from_origin.rs` measures both end to end);
+//! [`SceneAccel::vertex_ray_origin`], the least offset along the normal that clears those
+//! triangles once rounded to f32, remains for ray sets that need an ordinary origin (the
+//! benchmarks against other tracers).
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;

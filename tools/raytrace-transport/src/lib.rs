@@ -80,12 +80,13 @@
 //!
 //! ## Ray origins
 //!
-//! Vertex rays leave from `SceneAccel::vertex_ray_origin` (the vertex pushed along its normal
-//! by the least offset checked to clear its adjacent triangles), hit-point rays from
-//! `SurfacePoint::ray_origin` (pbrt-v4 §6.8.6): both follow the mesh's size, not its distance
-//! from the world origin, so rows are the same scaled and change translated far away only by
-//! what the f32 grid there cannot hold (`tests/far_from_origin.rs` has the figures). A point's
-//! two origins (front and back side) are computed once per point, not per ray.
+//! Vertex rays leave from the vertex itself and ignore the triangles with a corner there
+//! (`SceneAccel::occluded_from_vertex`: exact, so vertex rows are bit-identical translated by
+//! 1e5); hit-point rays from `SurfacePoint::ray_origin` (pbrt-v4 §6.8.6), whose offset follows
+//! the triangle's size, not its distance from the world origin, so rows are the same scaled and
+//! change translated far away only by what the f32 grid there cannot hold
+//! (`tests/far_from_origin.rs` has the figures). A hit point's two origins (front and back
+//! side) are computed once per point, not per ray.
 //!
 //! ## One-sided surfaces
 //!
