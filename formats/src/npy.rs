@@ -113,8 +113,9 @@ fn describe_descr(descr: &str) -> String {
         _ => return descr.to_string(),
     };
     let Ok(bytes) = chars.as_str().parse::<usize>() else { return descr.to_string() };
+    let Some(bits) = bytes.checked_mul(8) else { return descr.to_string() };
     let endian = if order == Some('>') && bytes > 1 { ", big-endian" } else { "" };
-    format!("{descr} ({kind}{}{endian})", bytes * 8)
+    format!("{descr} ({kind}{bits}{endian})")
 }
 
 // ---------------------------------------------------------------------------------------------

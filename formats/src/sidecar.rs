@@ -178,8 +178,37 @@ pub fn write(path: &Path, sidecar: &Sidecar) -> crate::Result<()> {
 /// Reads a sidecar; errors name the file.
 pub fn read(path: &Path) -> crate::Result<Sidecar> {
     let bytes = std::fs::read(path).map_err(|e| crate::FormatError::io(path, e))?;
-    serde_json::from_slice(&bytes)
-        .map_err(|e| crate::FormatError::invalid(path, format!("not a valid relume sidecar: {e}")))
+    let sidecar: Sidecar = serde_json::from_slice(&bytes)
+        .map_err(|e| crate::FormatError::invalid(path, format!("not a valid relume sidecar: {e}")))?;
+    check_sizes(&sidecar)
+        .map_err(|what| crate::FormatError::invalid(path, format!("not a valid relume sidecar: {what}")))?;
+    Ok(sidecar)
+}
+
+/// Refuses sizes whose products overflow: every stage computes the basis length, the output
+/// count and outputs × channels from a sidecar before comparing it with its input.
+fn check_sizes(sidecar: &Sidecar) -> Result<(), String> {
+    if let Some(basis) = sidecar.basis {
+        let count = match basis {
+            Basis::Cube { resolution } | Basis::Haar { resolution } => {
+                resolution.checked_mul(resolution).and_then(|n| n.checked_mul(6))
+            }
+            Basis::Sh { order } => order.checked_mul(order),
+        };
+        if count.is_none() {
+            return Err(format!("basis {basis} has more coefficients than this machine can count"));
+        }
+    }
+    if let Some(rows) = &sidecar.rows {
+        let outputs = match *rows {
+            RowMeaning::Vertices { count } | RowMeaning::GatherSamples { count } => Some(count),
+            RowMeaning::Pixels { width, height, .. } => width.checked_mul(height),
+        };
+        if outputs.and_then(|n| n.checked_mul(sidecar.channels.max(1))).is_none() {
+            return Err(format!("{rows:?} × {} channels is more rows than this machine can count", sidecar.channels));
+        }
+    }
+    Ok(())
 }
 
 /// Reads the sidecar beside `data` (`F.json`), or `explicit` when given (for streams).

@@ -10,6 +10,7 @@
 //! lights are skipped and listed in [`SceneWarnings::skipped`](super::types::SceneWarnings::skipped).
 
 use glam::{DMat3, DMat4, DQuat, DVec3};
+use gltf::accessor::{DataType, Dimensions};
 use gltf::json::extensions::scene::khr_lights_punctual as json_lights;
 use gltf::json::validation::Checked;
 use std::collections::HashMap;
@@ -17,14 +18,15 @@ use std::path::Path;
 
 use super::camera::Camera;
 use super::clean::{usable_normal, RawScene};
+use super::gltf_accessors;
+use super::gltf_import::{import, Imported};
 use super::light::{LightKind, PunctualLight};
 use super::texture::{decode_srgb, LinearImage};
 use super::types::Material;
 use crate::FormatError;
 
 pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
-    let (document, buffers, images) =
-        gltf::import(path).map_err(|e| FormatError::invalid(path, format!("glTF: {e}")))?;
+    let Imported { document, buffers, images } = import(path)?;
     let mut loader = Loader {
         path,
         document: &document,
@@ -126,10 +128,11 @@ impl Loader<'_> {
             self.raw.skipped.push(format!("{what}: mode {:?} (only triangle lists are loaded)", primitive.mode()));
             return Ok(());
         }
+        self.check_accessors(primitive, &what)?;
         let reader = primitive.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
         let positions: Vec<[f32; 3]> = reader
             .read_positions()
-            .ok_or_else(|| FormatError::invalid(self.path, format!("{what}: no POSITION")))?
+            .ok_or_else(|| FormatError::invalid(self.path, format!("{what}: no POSITION attribute")))?
             .collect();
         let count = positions.len();
         let path = self.path;
@@ -216,6 +219,40 @@ impl Loader<'_> {
             let tri = if mirrored { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] };
             self.raw.triangles.push(tri.map(|v| v + base));
             self.raw.triangle_material.push(material_index);
+        }
+        Ok(())
+    }
+
+    /// Checks every accessor the primitive's reader will read (types, and bounds within
+    /// the loaded buffers) so that a short buffer is reported as such, not as a missing
+    /// attribute.
+    fn check_accessors(&self, primitive: &gltf::Primitive<'_>, what: &str) -> crate::Result<()> {
+        use gltf::mesh::Semantic;
+        use DataType::{F32, U16, U32, U8};
+        use Dimensions::{Scalar, Vec2, Vec3, Vec4};
+        let texcoord_set = primitive.material().pbr_metallic_roughness().base_color_texture().map(|t| t.tex_coord());
+        let buffer_name = |b: usize| match self.document.buffers().nth(b).map(|b| b.source()) {
+            Some(gltf::buffer::Source::Uri(uri)) if !uri.starts_with("data:") => uri.to_string(),
+            Some(gltf::buffer::Source::Uri(_)) => "a data URI".to_string(),
+            _ => "the .glb binary chunk".to_string(),
+        };
+        let mut accessors: Vec<(String, gltf::Accessor<'_>, &[(DataType, Dimensions)])> = Vec::new();
+        for (semantic, accessor) in primitive.attributes() {
+            let allowed: &[(DataType, Dimensions)] = match semantic {
+                Semantic::Positions | Semantic::Normals => &[(F32, Vec3)],
+                Semantic::Colors(0) => &[(U8, Vec3), (U16, Vec3), (F32, Vec3), (U8, Vec4), (U16, Vec4), (F32, Vec4)],
+                Semantic::TexCoords(set) if Some(set) == texcoord_set => &[(U8, Vec2), (U16, Vec2), (F32, Vec2)],
+                // Not read.
+                _ => continue,
+            };
+            accessors.push((semantic.to_string(), accessor, allowed));
+        }
+        if let Some(indices) = primitive.indices() {
+            accessors.push(("indices".to_string(), indices, &[(U8, Scalar), (U16, Scalar), (U32, Scalar)]));
+        }
+        for (role, accessor, allowed) in accessors {
+            gltf_accessors::check(&accessor, &role, allowed, self.buffers, &buffer_name)
+                .map_err(|e| FormatError::invalid(self.path, format!("{what}: {e}")))?;
         }
         Ok(())
     }

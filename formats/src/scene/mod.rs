@@ -12,6 +12,8 @@
 
 mod camera;
 mod clean;
+mod gltf_accessors;
+mod gltf_import;
 mod gltf_loader;
 mod hash;
 mod light;

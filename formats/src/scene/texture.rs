@@ -47,7 +47,16 @@ fn filter_taps(u: f64, size: usize, wrap: WrappingMode) -> (usize, usize, f64) {
         };
         i as usize
     };
-    let i0 = if x0.is_finite() { x0 as i64 } else { 0 };
+    // Reduced in f64 first, so that a huge or infinite coordinate cannot overflow `i0 + 1`:
+    // clamping to [−1, n] or taking the index modulo 2n (a period of both repeat modes)
+    // leaves every tap where `fold` puts it.
+    let i0 = if !x0.is_finite() {
+        0
+    } else if wrap == ClampToEdge {
+        x0.clamp(-1.0, size as f64) as i64
+    } else {
+        x0.rem_euclid(2.0 * size as f64) as i64
+    };
     (fold(i0), fold(i0 + 1), if frac.is_finite() { frac } else { 0.0 })
 }
 
