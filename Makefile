@@ -3,6 +3,7 @@
 #                against a Monte Carlo reference; images in out/demo/*.png
 #   make test    the whole test suite (unit, per-stage and end-to-end with idiff)
 #   make bench   figures for the issues' benchmarks, CSV under bench/results/
+#   make fuzz    every file reader fed mutated inputs (FUZZ_ITERATIONS, FUZZ_SECONDS per reader)
 #
 # Stages are ordinary files: make reruns only what changed (the tools themselves are
 # rebuilt by cargo, which knows when nothing did).
@@ -99,6 +100,21 @@ bench-bounces: tools
 	bench/bounces/run.sh && bench/bounces/glossy.sh
 bench-dtit: tools
 	bench/dtit/run.sh
+
+# Fuzzing (relume-fuzz, stable Rust): every reader fed mutated files for FUZZ_ITERATIONS
+# iterations each (or FUZZ_SECONDS of wall time each), printing executions, accepted inputs
+# and crashes per reader; crashing inputs are saved under fuzz/corpus/<reader>/, which
+# `cargo test -p relume-fuzz` replays. `make test` runs a short deterministic pass.
+FUZZ_ITERATIONS ?= 200000
+FUZZ_SECONDS ?=
+FUZZ_SEED ?= 0
+FUZZ_READERS ?=
+.PHONY: fuzz
+fuzz:
+	cargo build --quiet --profile ci -p relume-fuzz
+	RELUME_FUZZ_ITERATIONS=$(FUZZ_ITERATIONS) RELUME_FUZZ_SECONDS=$(FUZZ_SECONDS) \
+	  RELUME_FUZZ_SEED=$(FUZZ_SEED) RELUME_FUZZ_READERS=$(FUZZ_READERS) \
+	  target/ci/relume-fuzz --corpus fuzz/corpus
 
 clean:
 	rm -rf out bench/results/tmp

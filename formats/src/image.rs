@@ -50,9 +50,42 @@ fn check_finite(path: &Path, image: &RgbImage) -> crate::Result<()> {
 
 fn exr_error(path: &Path, e: exr::error::Error) -> FormatError {
     match e {
+        exr::error::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            FormatError::truncated(path, "the OpenEXR file ends before its last pixel block")
+        }
         exr::error::Error::Io(io) => FormatError::io(path, io),
-        other => FormatError::invalid(path, format!("EXR: {other}")),
+        other => FormatError::invalid(path, format!("damaged OpenEXR file ({other})")),
     }
+}
+
+/// The first bytes of every OpenEXR file (OpenEXR file layout, "Magic Number").
+const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+/// Radiance files start with `#?` and a program name (`#?RADIANCE`, `#?RGBE`).
+const RADIANCE_MAGIC: &[u8] = b"#?";
+
+/// Checks, before a decoder is given the file, that it is not empty and starts with
+/// `magic`, so that an empty file or another format gets a plain message rather than the
+/// decoder's first failure.
+fn check_signature(path: &Path, magic: &[u8], format: &str) -> crate::Result<()> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| FormatError::io(path, e))?;
+    let mut start = Vec::with_capacity(8);
+    file.take(8).read_to_end(&mut start).map_err(|e| FormatError::io(path, e))?;
+    if start.is_empty() {
+        return Err(FormatError::invalid(path, format!("empty file (expected {format})")));
+    }
+    if !start.starts_with(magic) {
+        let text = if start.iter().all(|b| b.is_ascii_graphic() || *b == b' ') {
+            format!(" {:?}", String::from_utf8_lossy(&start))
+        } else {
+            String::new()
+        };
+        return Err(FormatError::invalid(
+            path,
+            format!("not {format} (it starts with {start:02x?}{text}, not the signature {magic:02x?})"),
+        ));
+    }
+    Ok(())
 }
 
 type ExrLayer = exr::image::Layer<exr::image::AnyChannels<exr::image::FlatSamples>>;
@@ -60,6 +93,7 @@ type ExrLayer = exr::image::Layer<exr::image::AnyChannels<exr::image::FlatSample
 /// The first valid layer of an EXR with all its channels, as flat samples.
 fn read_exr_layer(path: &Path) -> crate::Result<ExrLayer> {
     use exr::prelude::{ReadChannels, ReadLayers};
+    check_signature(path, &EXR_MAGIC, "an OpenEXR file")?;
     let image = exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level()
@@ -114,6 +148,7 @@ fn read_exr_rgb(path: &Path) -> crate::Result<RgbImage> {
 }
 
 fn read_hdr(path: &Path) -> crate::Result<RgbImage> {
+    check_signature(path, RADIANCE_MAGIC, "a Radiance HDR file")?;
     let decoded = ::image::ImageReader::open(path)
         .map_err(|e| FormatError::io(path, e))?
         .with_guessed_format()
@@ -121,7 +156,7 @@ fn read_hdr(path: &Path) -> crate::Result<RgbImage> {
         .decode()
         .map_err(|e| match e {
             ::image::ImageError::IoError(io) => FormatError::io(path, io),
-            other => FormatError::invalid(path, format!("Radiance HDR: {other}")),
+            other => FormatError::invalid(path, format!("damaged Radiance HDR file ({other})")),
         })?
         .into_rgb32f();
     let (width, height) = (decoded.width() as usize, decoded.height() as usize);
@@ -218,6 +253,42 @@ pub fn srgb_encode(linear: f32) -> f32 {
 mod tests {
     use super::*;
     use exr::prelude::*;
+
+    /// Issue 11 class 8: an empty file, another format, a cut or damaged EXR each get a
+    /// message naming the file and the problem, not the decoder's first failure.
+    #[test]
+    fn empty_garbage_and_damaged_images_say_so() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("env.exr");
+        let message = |bytes: &[u8]| {
+            std::fs::write(&path, bytes).unwrap();
+            read_rgb(&path).unwrap_err().to_string()
+        };
+        let name = path.display().to_string();
+        assert_eq!(message(b""), format!("{name}: empty file (expected an OpenEXR file)"));
+        let e = message(b"<html>not found</html>");
+        assert!(e.starts_with(&format!("{name}: not an OpenEXR file (it starts with [3c, 68")), "{e}");
+        assert!(e.contains("\"<html>no\"") && e.contains("[76, 2f, 31, 01]"), "{e}");
+        write_exr(&path, &gradient(8, 4)).unwrap();
+        let good = std::fs::read(&path).unwrap();
+        let e = message(&good[..good.len() - 20]);
+        assert!(
+            e.starts_with(&format!("{name}: ")) && (e.contains("ends before") || e.contains("damaged OpenEXR")),
+            "{e}"
+        );
+        let mut damaged = good.clone();
+        damaged[8..40].fill(0xff);
+        let e = message(&damaged);
+        assert!(e.starts_with(&format!("{name}: damaged OpenEXR file (")), "{e}");
+
+        let hdr = dir.path().join("env.hdr");
+        std::fs::write(&hdr, b"").unwrap();
+        let e = read_rgb(&hdr).unwrap_err().to_string();
+        assert_eq!(e, format!("{}: empty file (expected a Radiance HDR file)", hdr.display()));
+        std::fs::write(&hdr, good).unwrap();
+        let e = read_rgb(&hdr).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{}: not a Radiance HDR file (it starts with [76, 2f", hdr.display())), "{e}");
+    }
 
     /// A small image whose every pixel differs, with values needing full f32 precision.
     fn gradient(w: usize, h: usize) -> RgbImage {

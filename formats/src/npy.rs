@@ -297,7 +297,13 @@ enum Literal {
 
 struct LiteralParser<'a> {
     rest: std::iter::Peekable<std::str::Chars<'a>>,
+    /// Open brackets around the current value: a header of nested brackets (the length field
+    /// allows 4 GB of them) must be refused, not overflow the stack.
+    depth: usize,
 }
+
+/// Nesting that no `.npy` header needs (the dict holds a tuple of integers).
+const MAX_LITERAL_DEPTH: usize = 16;
 
 impl LiteralParser<'_> {
     fn skip_space(&mut self) {
@@ -308,6 +314,16 @@ impl LiteralParser<'_> {
         self.rest.next_if_eq(&c).is_some()
     }
     fn value(&mut self) -> Result<Literal, String> {
+        self.depth += 1;
+        let value = if self.depth > MAX_LITERAL_DEPTH {
+            Err(format!("nested deeper than {MAX_LITERAL_DEPTH} levels"))
+        } else {
+            self.value_at_depth()
+        };
+        self.depth -= 1;
+        value
+    }
+    fn value_at_depth(&mut self) -> Result<Literal, String> {
         self.skip_space();
         match self.rest.peek().copied() {
             Some(q @ ('\'' | '"')) => {
@@ -390,7 +406,7 @@ impl LiteralParser<'_> {
 
 /// Parses the header dict; requires exactly the keys `descr`, `fortran_order`, `shape`.
 fn parse_header_dict(text: &str) -> Result<NpyHeader, String> {
-    let mut parser = LiteralParser { rest: text.chars().peekable() };
+    let mut parser = LiteralParser { rest: text.chars().peekable(), depth: 0 };
     let Literal::Dict(entries) = parser.value()? else { return Err("not a dict".into()) };
     parser.skip_space();
     if parser.rest.peek().is_some() {
@@ -624,12 +640,53 @@ pub fn decode_array<T: NpyElement>(name: &Path, mut bytes: &[u8]) -> crate::Resu
 
 /// Reads a whole 2-D float32 matrix.
 pub fn read_matrix(path: &Path) -> crate::Result<DenseMatrix> {
-    let mut reader = MatrixReader::open(path)?;
-    let mut m = DenseMatrix::zeros(reader.rows(), reader.cols());
-    if !m.data.is_empty() {
-        reader.read_rows(&mut m.data)?;
+    read_whole_matrix(MatrixReader::open(path)?)
+}
+
+/// The rest of a matrix stream. A file's length was checked against its header, so its matrix
+/// is allocated at once; a stream's header is all there is to go by, so its matrix grows as
+/// rows arrive (a 128-byte header claiming 10¹⁸ rows must fail at the end of its data, not
+/// abort on allocation).
+fn read_whole_matrix(mut reader: MatrixReader) -> crate::Result<DenseMatrix> {
+    let (rows, cols) = (reader.rows(), reader.cols());
+    if !reader.check_end {
+        let mut m = DenseMatrix::zeros(rows, cols);
+        if !m.data.is_empty() {
+            reader.read_rows(&mut m.data)?;
+        }
+        return Ok(m);
     }
-    Ok(m)
+    // Rows × columns fits in memory's address range (`data_bytes` checked it), but the data
+    // may never come: grow in chunks, whatever the row width.
+    let count = rows * cols;
+    let step = (CHUNK_BYTES / f32::SIZE) * 16;
+    let mut data: Vec<f32> = Vec::new();
+    while data.len() < count {
+        let start = data.len();
+        let n = (count - start).min(step);
+        data.resize(start + n, 0.0);
+        let got = read_elements(&mut reader.reader, &mut data[start..], &mut reader.scratch)
+            .map_err(|e| FormatError::io(&reader.name, e))?;
+        if got < n * f32::SIZE {
+            let found = (start * f32::SIZE + got) as u64;
+            return Err(FormatError::truncated(
+                &reader.name,
+                format!(
+                    "expected {rows} rows × {cols} columns of <f4 ({} bytes of data), found {found} bytes ({} whole rows)",
+                    count as u64 * f32::SIZE as u64,
+                    found / (cols * f32::SIZE) as u64
+                ),
+            ));
+        }
+    }
+    reader.rows_read = rows;
+    if !at_end(&mut reader.reader).map_err(|e| FormatError::io(&reader.name, e))? {
+        return Err(FormatError::invalid(
+            &reader.name,
+            format!("data continues after the {rows} rows × {cols} columns the header declares"),
+        ));
+    }
+    Ok(DenseMatrix { rows, cols, data })
 }
 
 /// Writes a whole 2-D float32 matrix atomically.
@@ -1121,6 +1178,41 @@ mod tests {
             write_matrix(&path, &DenseMatrix::zeros(rows, cols)).unwrap();
             assert_eq!(read_matrix(&path).unwrap(), DenseMatrix::zeros(rows, cols));
         }
+    }
+
+    /// Found by fuzzing the header grammar: nesting is bounded, so a header of brackets is an
+    /// error, not a stack overflow.
+    #[test]
+    fn deeply_nested_header_is_refused() {
+        let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {}", "(".repeat(200_000));
+        let e = error_of::<f32>(&with_header(2, &dict, &[]));
+        assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("nested deeper"), "{e}");
+        let e = error_of::<f32>(&with_header(
+            1,
+            "{'descr': '<f9999999999999999999', 'fortran_order': False, 'shape': (1,)}",
+            &[0; 4],
+        ));
+        assert!(e.to_string().contains("<f9999999999999999999"), "{e}");
+    }
+
+    /// A stream whose header claims 10¹⁸ values of data it does not have: read whole, it fails
+    /// as truncated at the end of its bytes instead of aborting on allocation.
+    #[test]
+    fn a_stream_claiming_an_impossible_shape_is_truncated_not_allocated() {
+        for shape in [[1_000_000_000usize, 1_000_000_000], [1, 1 << 60], [1 << 60, 1]] {
+            let mut bytes = NpyHeader::for_element::<f32>(&shape).encode();
+            bytes.extend_from_slice(&[0; 64]);
+            let r = MatrixReader::from_reader("-", trickle(bytes, 7)).unwrap();
+            let e = read_whole_matrix(r).unwrap_err();
+            assert!(matches!(e, FormatError::Truncated { .. }) && e.to_string().contains("found 64 bytes"), "{e}");
+        }
+        let m = NpyArray { shape: vec![3, 5], data: ramp::<f32>(15) };
+        let r = MatrixReader::from_reader("-", trickle(encode_array(&m), 3)).unwrap();
+        assert_eq!(read_whole_matrix(r).unwrap().data, m.data);
+        let mut longer = encode_array(&m);
+        longer.push(1);
+        let r = MatrixReader::from_reader("-", trickle(longer, 3)).unwrap();
+        assert!(read_whole_matrix(r).unwrap_err().to_string().contains("data continues"));
     }
 
     proptest! {

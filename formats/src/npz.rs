@@ -195,6 +195,23 @@ impl NpzReader {
         match self.archive.by_name(&format!("{name}.npy")) {
             Ok(file) => {
                 let size = file.size();
+                // The uncompressed size is only what the archive claims, and readers allocate
+                // by it: bound it by what the stored bytes can expand to (deflate's largest
+                // ratio is 1032:1, RFC 1951 §3.2.5's longest match per shortest code).
+                let compressed = file.compressed_size();
+                let limit = match file.compression() {
+                    zip::CompressionMethod::Stored => compressed,
+                    _ => compressed.saturating_mul(1032).saturating_add(1024),
+                };
+                if size > limit {
+                    return Err(FormatError::invalid(
+                        err_name,
+                        format!(
+                            "the archive says this member is {size} bytes, but its {compressed} stored \
+                             bytes cannot hold more than {limit}"
+                        ),
+                    ));
+                }
                 Ok((err_name, file, size))
             }
             Err(zip::result::ZipError::FileNotFound) => {
@@ -231,8 +248,8 @@ impl NpzReader {
         };
         let (bytes, unicode) = if let Some(n) = width(&["|S", "S"]) {
             (n, false)
-        } else if let Some(n) = width(&["<U", "|U", "U"]) {
-            (n * 4, true)
+        } else if let Some(n) = width(&["<U", "|U", "U"]).and_then(|n| n.checked_mul(4)) {
+            (n, true)
         } else {
             return Err(FormatError::mismatch(
                 &err_name,
@@ -557,6 +574,28 @@ mod tests {
         assert!(err.to_string().contains("a.npz:x") && err.to_string().contains("<f8"), "{err}");
         let err = r.get::<f32>("y").unwrap_err();
         assert!(err.to_string().contains("no member 'y'"), "{err}");
+    }
+
+    /// An archive whose central directory claims a 4 GiB member (with an `.npy` header to
+    /// match) is refused before anything is allocated by that claim.
+    #[test]
+    fn a_member_larger_than_its_stored_bytes_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("big.npz");
+        let claimed: u32 = 0xFFFF_FFF0;
+        let header = NpyHeader { descr: "<f4".into(), fortran_order: false, shape: vec![(claimed as usize - 128) / 4] };
+        let mut member = header.encode();
+        assert_eq!(member.len(), 128);
+        member.extend_from_slice(&[0; 16]);
+        write_stored(&path, &[("data", member)]);
+        let mut bytes = std::fs::read(&path).unwrap();
+        let cd = bytes.windows(4).position(|w| w == b"PK\x01\x02").unwrap();
+        bytes[cd + 24..cd + 28].copy_from_slice(&claimed.to_le_bytes());
+        let local = bytes.windows(4).position(|w| w == b"PK\x03\x04").unwrap();
+        bytes[local + 22..local + 26].copy_from_slice(&claimed.to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+        let err = NpzReader::open(&path).unwrap().get::<f32>("data").unwrap_err().to_string();
+        assert!(err.contains("big.npz:data") && err.contains("cannot hold more than 144"), "{err}");
     }
 
     proptest::proptest! {

@@ -242,6 +242,117 @@ fn import_image(
 #[cfg(test)]
 mod tests {
     use super::percent_decode;
+    use crate::scene::Scene;
+
+    /// A textured triangle: 3 positions, 3 UVs (60 bytes of `scene.bin`) and `tex.png`.
+    fn quad(byte_length: usize) -> String {
+        format!(
+            r#"{{"asset": {{"version": "2.0"}}, "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
+  "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "material": 0}}]}}],
+  "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}}],
+  "textures": [{{"source": 0}}], "images": [{{"uri": "tex.png"}}],
+  "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+                {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}],
+  "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+  "buffers": [{{"byteLength": {byte_length}, "uri": "scene.bin"}}]}}"#
+        )
+    }
+
+    fn bin() -> Vec<u8> {
+        let v = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0f32];
+        v.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    fn png() -> Vec<u8> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.png");
+        let mut image = crate::image::RgbImage::new(2, 2);
+        image.pixels = vec![[0.5; 3]; 4];
+        crate::image::write_png(&path, &image, 0.0).unwrap();
+        std::fs::read(path).unwrap()
+    }
+
+    /// Writes the glTF (and the files given) into a fresh directory and loads it.
+    fn load(gltf: &str, files: &[(&str, Vec<u8>)]) -> (tempfile::TempDir, crate::Result<Scene>) {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("scene.gltf"), gltf).unwrap();
+        for (name, bytes) in files {
+            std::fs::write(dir.path().join(name), bytes).unwrap();
+        }
+        let scene = Scene::load(&dir.path().join("scene.gltf"));
+        (dir, scene)
+    }
+
+    fn message(gltf: &str, files: &[(&str, Vec<u8>)]) -> (String, String) {
+        let (dir, scene) = load(gltf, files);
+        let e = scene.err().expect("must fail").to_string();
+        (dir.path().display().to_string(), e)
+    }
+
+    #[test]
+    fn the_quad_loads() {
+        let (_dir, scene) = load(&quad(60), &[("scene.bin", bin()), ("tex.png", png())]);
+        assert_eq!(scene.unwrap().positions.len(), 3);
+    }
+
+    /// Issue 11 class 8: the missing `.bin` is named, with the glTF that refers to it.
+    #[test]
+    fn a_missing_bin_is_named_with_the_gltf_that_refers_to_it() {
+        let (dir, e) = message(&quad(60), &[("tex.png", png())]);
+        assert!(e.starts_with(&format!("{dir}/scene.bin: cannot be read (No such file or directory")), "{e}");
+        assert!(e.ends_with(&format!("{dir}/scene.gltf refers to it as buffer 0")), "{e}");
+    }
+
+    #[test]
+    fn a_bin_shorter_than_its_byte_length_says_both_sizes() {
+        let (dir, e) = message(&quad(60), &[("scene.bin", bin()[..20].to_vec()), ("tex.png", png())]);
+        assert_eq!(e, format!("{dir}/scene.bin: truncated: is buffer 0 of {dir}/scene.gltf, whose byteLength is 60 but is only 20 bytes"));
+    }
+
+    /// Issue 11 class 8: a buffer too short for an accessor said "no POSITION".
+    #[test]
+    fn a_buffer_too_short_for_an_accessor_says_how_many_bytes_it_needs() {
+        let gltf = quad(60).replace(r#"{"buffer": 0, "byteLength": 36}"#, r#"{"buffer": 0, "byteLength": 20}"#);
+        let (dir, e) = message(&gltf, &[("scene.bin", bin()), ("tex.png", png())]);
+        assert_eq!(
+            e,
+            format!(
+                "{dir}/scene.gltf: node 0 primitive 0: POSITION (accessor 0) needs 36 bytes of buffer view 0 \
+                 (3 elements of 12 bytes from byte 0), but the view is 20 bytes"
+            )
+        );
+        let (dir, e) = message(&quad(20), &[("scene.bin", bin()[..20].to_vec()), ("tex.png", png())]);
+        assert_eq!(
+            e,
+            format!(
+                "{dir}/scene.gltf: node 0 primitive 0: POSITION (accessor 0) needs 36 bytes of buffer 0 \
+                 (scene.bin), but the buffer is 20 bytes"
+            )
+        );
+        // A NORMAL accessor too short was silently dropped before; now it is an error too.
+        let gltf = quad(60).replace(r#""TEXCOORD_0": 1"#, r#""TEXCOORD_0": 1, "NORMAL": 2"#).replace(
+            r#"{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}"#,
+            r#"{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}, {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"}"#,
+        );
+        let (_dir, e) = message(&gltf, &[("scene.bin", bin()), ("tex.png", png())]);
+        assert!(e.contains("NORMAL (accessor 2) needs 36 bytes of buffer view 1"), "{e}");
+    }
+
+    /// Issue 11 class 8, for the PNG textures a glTF refers to.
+    #[test]
+    fn empty_garbage_and_damaged_textures_name_the_image_file() {
+        let (dir, e) = message(&quad(60), &[("scene.bin", bin()), ("tex.png", Vec::new())]);
+        assert_eq!(e, format!("{dir}/tex.png: empty file; it is image 0 of {dir}/scene.gltf"));
+        let (dir, e) = message(&quad(60), &[("scene.bin", bin()), ("tex.png", b"GIF89a....".to_vec())]);
+        assert!(e.starts_with(&format!("{dir}/tex.png: not a PNG file (it starts with [47, 49, 46")), "{e}");
+        let mut cut = png();
+        cut.truncate(40);
+        let (dir, e) = message(&quad(60), &[("scene.bin", bin()), ("tex.png", cut)]);
+        assert!(e.starts_with(&format!("{dir}/tex.png: damaged PNG image (")), "{e}");
+        assert!(e.ends_with(&format!("; it is image 0 of {dir}/scene.gltf")), "{e}");
+        let (dir, e) = message(&quad(60), &[("scene.bin", bin())]);
+        assert!(e.starts_with(&format!("{dir}/tex.png: cannot be read (")) && e.contains("as image 0"), "{e}");
+    }
 
     #[test]
     fn percent_decoding_matches_gltf_and_refuses_what_gltf_would_unwrap() {

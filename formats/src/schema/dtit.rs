@@ -130,7 +130,11 @@ impl DtitArchive<'_> {
             height: height.max(0) as usize,
             samples_per_pixel: spp.max(0) as usize,
         };
-        let (pixels, samples) = (view.pixels(), view.samples());
+        // Checked here: every later use multiplies them unchecked.
+        let sizes = view.width.checked_mul(view.height).and_then(|p| Some((p, p.checked_mul(view.samples_per_pixel)?)));
+        let Some((pixels, samples)) = sizes.filter(|&(_, s)| s.checked_mul(3).is_some()) else {
+            return Err(bad(format!("view_shape {shape:?} has more samples than this machine can count")));
+        };
         let view_triangle: NpyArray<i32> = get_shaped(&mut npz, path, "view_triangle", &[samples])?;
         let view_barycentric = pairs(get_shaped(&mut npz, path, "view_barycentric", &[samples, 2])?);
         let pixel_albedo = triples(get_shaped(&mut npz, path, "pixel_albedo", &[pixels, 3])?);
