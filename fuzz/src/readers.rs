@@ -18,13 +18,16 @@ pub enum Mutation {
     NpzMembers,
 }
 
+/// Files written beside a reader's input: (name, bytes).
+pub type Companions = Vec<(&'static str, Vec<u8>)>;
+
 /// One reader under test.
 pub struct Reader {
     pub name: &'static str,
     /// The name the input file gets (its extension chooses the parser).
     pub file_name: &'static str,
     /// Files written once beside the input.
-    pub companions: fn(&Path) -> Vec<(&'static str, Vec<u8>)>,
+    pub companions: fn(&Path) -> Companions,
     /// Small valid files of the format; `scratch` is an empty directory for the writers.
     pub seeds: fn(&Path) -> Vec<Vec<u8>>,
     pub mutation: Mutation,
@@ -32,7 +35,7 @@ pub struct Reader {
     pub run: fn(&Path, &[u8]) -> bool,
 }
 
-fn no_companions(_: &Path) -> Vec<(&'static str, Vec<u8>)> {
+fn no_companions(_: &Path) -> Companions {
     Vec::new()
 }
 

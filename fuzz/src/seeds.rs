@@ -261,7 +261,7 @@ pub fn glb(scratch: &Path) -> Vec<Vec<u8>> {
     bin.truncate(144);
     let image_offset = bin.len();
     bin.extend_from_slice(&texture);
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let json = gltf_json(&format!(r#"{{"byteLength": {}}}"#, bin.len()), r#"{"bufferView": 4, "mimeType": "image/png"}"#)
@@ -273,7 +273,7 @@ pub fn glb(scratch: &Path) -> Vec<Vec<u8>> {
             ),
         );
     let mut json = json.into_bytes();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();

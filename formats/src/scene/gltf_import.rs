@@ -79,7 +79,7 @@ pub(super) fn import(path: &Path) -> crate::Result<Imported> {
             let size = if file.is_some() { format!(" but is only {} bytes", data.len()) } else { String::new() };
             return Err(FormatError::truncated(name, format!("{says} {}{size}", buffer.length())));
         }
-        while data.len() % 4 != 0 {
+        while !data.len().is_multiple_of(4) {
             data.push(0);
         }
         buffers.push(gltf::buffer::Data(data));
@@ -285,7 +285,8 @@ mod tests {
 
     fn message(gltf: &str, files: &[(&str, Vec<u8>)]) -> (String, String) {
         let (dir, scene) = load(gltf, files);
-        let e = scene.err().expect("must fail").to_string();
+        let Err(e) = scene else { panic!("must fail") };
+        let e = e.to_string();
         (dir.path().display().to_string(), e)
     }
 

@@ -75,6 +75,9 @@ fn local_matrix(node: &gltf::Node<'_>) -> DMat4 {
     }
 }
 
+/// An accessor's component type and shape.
+type ElementType = (DataType, Dimensions);
+
 struct Loader<'a> {
     path: &'a Path,
     document: &'a gltf::Document,
@@ -236,9 +239,9 @@ impl Loader<'_> {
             Some(gltf::buffer::Source::Uri(_)) => "a data URI".to_string(),
             _ => "the .glb binary chunk".to_string(),
         };
-        let mut accessors: Vec<(String, gltf::Accessor<'_>, &[(DataType, Dimensions)])> = Vec::new();
+        let mut accessors: Vec<(String, gltf::Accessor<'_>, &[ElementType])> = Vec::new();
         for (semantic, accessor) in primitive.attributes() {
-            let allowed: &[(DataType, Dimensions)] = match semantic {
+            let allowed: &[ElementType] = match semantic {
                 Semantic::Positions | Semantic::Normals => &[(F32, Vec3)],
                 Semantic::Colors(0) => &[(U8, Vec3), (U16, Vec3), (F32, Vec3), (U8, Vec4), (U16, Vec4), (F32, Vec4)],
                 Semantic::TexCoords(set) if Some(set) == texcoord_set => &[(U8, Vec2), (U16, Vec2), (F32, Vec2)],
