@@ -88,12 +88,42 @@ fn check_signature(path: &Path, magic: &[u8], format: &str) -> crate::Result<()>
     Ok(())
 }
 
+/// The most an EXR's pixel data can expand: deflate's 1032:1 (RFC 1951) for ZIP, less for
+/// RLE, PIZ and B44; PXR24 deflates 3 bytes per 4, so twice deflate's ratio bounds them all.
+const EXR_MAX_EXPANSION: u128 = 2048;
+
+/// `exr` allocates every channel of the largest level at the size the header says before it
+/// reads a block: refuse a header that claims more pixel data than the file's bytes can
+/// decompress to (a 2 KB file claiming 4 GB of pixels), before that allocation.
+fn check_exr_size(path: &Path) -> crate::Result<()> {
+    let file_len = std::fs::metadata(path).map_err(|e| FormatError::io(path, e))?.len();
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_error(path, e))?;
+    for header in meta.headers.iter() {
+        let exr::math::Vec2(width, height) = header.layer_size;
+        let sample_bytes: u128 = header.channels.list.iter().map(|c| c.sample_type.bytes_per_sample() as u128).sum();
+        let bytes = width as u128 * height as u128 * sample_bytes;
+        let limit = file_len as u128 * EXR_MAX_EXPANSION + (1 << 20);
+        if bytes > limit {
+            return Err(FormatError::invalid(
+                path,
+                format!(
+                    "damaged OpenEXR file: its header claims {width}×{height} pixels of {} channels ({bytes} bytes), \
+                     more than its {file_len} bytes can hold",
+                    header.channels.list.len()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 type ExrLayer = exr::image::Layer<exr::image::AnyChannels<exr::image::FlatSamples>>;
 
 /// The first valid layer of an EXR with all its channels, as flat samples.
 fn read_exr_layer(path: &Path) -> crate::Result<ExrLayer> {
     use exr::prelude::{ReadChannels, ReadLayers};
     check_signature(path, &EXR_MAGIC, "an OpenEXR file")?;
+    check_exr_size(path)?;
     let image = exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level()

@@ -26,6 +26,17 @@ pub(super) fn import(path: &Path) -> crate::Result<Imported> {
     if bytes.is_empty() {
         return Err(FormatError::invalid(path, "empty file (expected a glTF 2.0 JSON document or a .glb)"));
     }
+    // A .glb whose header length is shorter than the header itself makes `gltf` subtract
+    // past zero (glTF 2.0 §4.4.2: the length is that of the whole file).
+    if let Some(length) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
+        let length = u32::from_le_bytes(length.try_into().expect("4 bytes"));
+        if length < 12 {
+            return Err(FormatError::invalid(
+                path,
+                format!("glTF: the .glb header says the file is {length} bytes, less than the 12-byte header"),
+            ));
+        }
+    }
     let gltf_error = |e: gltf::Error| FormatError::invalid(path, format!("glTF: {e}"));
     // `gltf`'s validation indexes the accessors by a POSITION attribute unchecked: check that
     // on the unvalidated document first, then parse again with validation.
