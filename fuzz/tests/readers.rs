@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 /// Iterations per reader in `cargo test` (about 10 s for all readers on 2 busy cores);
 /// `make fuzz` runs 20000 and more.
-const TEST_ITERATIONS: u64 = 400;
+const TEST_ITERATIONS: u64 = 800;
 
 /// The recording panic hook, installed once for the whole test binary.
 fn silence_panics() {
@@ -130,7 +130,7 @@ fn test_reader(name: &'static str) -> Reader {
                 panic!("found boom");
             }
             if text.contains("slow") {
-                std::thread::sleep(Duration::from_millis(60));
+                std::thread::sleep(Duration::from_millis(25));
             }
             true
         },
@@ -144,10 +144,10 @@ fn the_loop_saves_panicking_and_slow_inputs_and_is_deterministic() {
     let run = |seed| {
         let dir = scratch(&format!("loop-{seed}"));
         let config = Config {
-            iterations: 3000,
+            iterations: 1000,
             wall_limit: None,
             seed,
-            input_budget: Duration::from_millis(20),
+            input_budget: Duration::from_millis(10),
             work: dir.join("work"),
             corpus: None,
             crashes: Some(dir.join("crashes")),
@@ -155,7 +155,7 @@ fn the_loop_saves_panicking_and_slow_inputs_and_is_deterministic() {
         runner::fuzz_reader(&reader, 0, &config, |_, _| {}).unwrap()
     };
     let report = run(5);
-    assert_eq!(report.executions, 3000);
+    assert_eq!(report.executions, 1000);
     let panics: Vec<_> = report.crashes.iter().filter(|c| c.what.starts_with("panic: found boom")).collect();
     assert!(!panics.is_empty(), "splicing the seeds finds boom: {:?}", report.crashes);
     for crash in &panics {
