@@ -114,8 +114,9 @@ fn describe_descr(descr: &str) -> String {
         _ => return descr.to_string(),
     };
     let Ok(bytes) = chars.as_str().parse::<usize>() else { return descr.to_string() };
+    let Some(bits) = bytes.checked_mul(8) else { return descr.to_string() };
     let endian = if order == Some('>') && bytes > 1 { ", big-endian" } else { "" };
-    format!("{descr} ({kind}{}{endian})", bytes * 8)
+    format!("{descr} ({kind}{bits}{endian})")
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -323,7 +324,13 @@ enum Literal {
 
 struct LiteralParser<'a> {
     rest: std::iter::Peekable<std::str::Chars<'a>>,
+    /// Open brackets around the current value: a header of nested brackets (the length field
+    /// allows 4 GB of them) must be refused, not overflow the stack.
+    depth: usize,
 }
+
+/// Nesting that no `.npy` header needs (the dict holds a tuple of integers).
+const MAX_LITERAL_DEPTH: usize = 16;
 
 impl LiteralParser<'_> {
     fn skip_space(&mut self) {
@@ -334,6 +341,16 @@ impl LiteralParser<'_> {
         self.rest.next_if_eq(&c).is_some()
     }
     fn value(&mut self) -> Result<Literal, String> {
+        self.depth += 1;
+        let value = if self.depth > MAX_LITERAL_DEPTH {
+            Err(format!("nested deeper than {MAX_LITERAL_DEPTH} levels"))
+        } else {
+            self.value_at_depth()
+        };
+        self.depth -= 1;
+        value
+    }
+    fn value_at_depth(&mut self) -> Result<Literal, String> {
         self.skip_space();
         match self.rest.peek().copied() {
             Some(q @ ('\'' | '"')) => {
@@ -418,7 +435,7 @@ impl LiteralParser<'_> {
 /// Python comment may follow the dict on its line (numpy's parser skips it); ours carries a
 /// stream id.
 fn parse_header_dict(text: &str) -> Result<NpyHeader, String> {
-    let mut parser = LiteralParser { rest: text.chars().peekable() };
+    let mut parser = LiteralParser { rest: text.chars().peekable(), depth: 0 };
     let Literal::Dict(entries) = parser.value()? else { return Err("not a dict".into()) };
     while parser.rest.next_if(|c| *c == ' ' || *c == '\t').is_some() {}
     let mut stream_id = None;
@@ -674,6 +691,52 @@ pub fn read_matrix(path: &Path) -> crate::Result<DenseMatrix> {
     MatrixReader::open(path)?.into_matrix()
 }
 
+/// The rest of a matrix stream. A file's length was checked against its header, so its matrix
+/// is allocated at once; a stream's header is all there is to go by, so its matrix grows as
+/// rows arrive (a 128-byte header claiming 10¹⁸ rows must fail at the end of its data, not
+/// abort on allocation).
+fn read_whole_matrix(mut reader: MatrixReader) -> crate::Result<DenseMatrix> {
+    let (rows, cols) = (reader.rows(), reader.cols());
+    if !reader.check_end {
+        let mut m = DenseMatrix::zeros(rows, cols);
+        if !m.data.is_empty() {
+            reader.read_rows(&mut m.data)?;
+        }
+        return Ok(m);
+    }
+    // Rows × columns fits in memory's address range (`data_bytes` checked it), but the data
+    // may never come: grow in chunks, whatever the row width.
+    let count = rows * cols;
+    let step = (CHUNK_BYTES / f32::SIZE) * 16;
+    let mut data: Vec<f32> = Vec::new();
+    while data.len() < count {
+        let start = data.len();
+        let n = (count - start).min(step);
+        data.resize(start + n, 0.0);
+        let got = read_elements(&mut reader.reader, &mut data[start..], &mut reader.scratch)
+            .map_err(|e| FormatError::io(&reader.name, e))?;
+        if got < n * f32::SIZE {
+            let found = (start * f32::SIZE + got) as u64;
+            return Err(FormatError::truncated(
+                &reader.name,
+                format!(
+                    "expected {rows} rows × {cols} columns of <f4 ({} bytes of data), found {found} bytes ({} whole rows)",
+                    count as u64 * f32::SIZE as u64,
+                    found / (cols * f32::SIZE) as u64
+                ),
+            ));
+        }
+    }
+    reader.rows_read = rows;
+    if !at_end(&mut reader.reader).map_err(|e| FormatError::io(&reader.name, e))? {
+        return Err(FormatError::invalid(
+            &reader.name,
+            format!("data continues after the {rows} rows × {cols} columns the header declares"),
+        ));
+    }
+    Ok(DenseMatrix { rows, cols, data })
+}
+
 /// Writes a whole 2-D float32 matrix atomically.
 pub fn write_matrix(path: &Path, m: &DenseMatrix) -> crate::Result<()> {
     check_shape(path, &[m.rows, m.cols], m.data.len())?;
@@ -746,6 +809,9 @@ impl MatrixReader {
 
     /// Reads the remaining rows into one matrix (the whole matrix on a fresh reader).
     pub fn into_matrix(mut self) -> crate::Result<DenseMatrix> {
+        if self.rows_read == 0 {
+            return read_whole_matrix(self);
+        }
         let mut m = DenseMatrix::zeros(self.rows - self.rows_read, self.cols);
         if !m.data.is_empty() {
             self.read_rows(&mut m.data)?;
@@ -1296,6 +1362,41 @@ mod tests {
             write_matrix(&path, &DenseMatrix::zeros(rows, cols)).unwrap();
             assert_eq!(read_matrix(&path).unwrap(), DenseMatrix::zeros(rows, cols));
         }
+    }
+
+    /// Found by fuzzing the header grammar: nesting is bounded, so a header of brackets is an
+    /// error, not a stack overflow.
+    #[test]
+    fn deeply_nested_header_is_refused() {
+        let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {}", "(".repeat(200_000));
+        let e = error_of::<f32>(&with_header(2, &dict, &[]));
+        assert!(matches!(e, FormatError::Invalid { .. }) && e.to_string().contains("nested deeper"), "{e}");
+        let e = error_of::<f32>(&with_header(
+            1,
+            "{'descr': '<f9999999999999999999', 'fortran_order': False, 'shape': (1,)}",
+            &[0; 4],
+        ));
+        assert!(e.to_string().contains("<f9999999999999999999"), "{e}");
+    }
+
+    /// A stream whose header claims 10¹⁸ values of data it does not have: read whole, it fails
+    /// as truncated at the end of its bytes instead of aborting on allocation.
+    #[test]
+    fn a_stream_claiming_an_impossible_shape_is_truncated_not_allocated() {
+        for shape in [[1_000_000_000usize, 1_000_000_000], [1, 1 << 60], [1 << 60, 1]] {
+            let mut bytes = NpyHeader::for_element::<f32>(&shape).encode();
+            bytes.extend_from_slice(&[0; 64]);
+            let r = MatrixReader::from_reader("-", trickle(bytes, 7)).unwrap();
+            let e = read_whole_matrix(r).unwrap_err();
+            assert!(matches!(e, FormatError::Truncated { .. }) && e.to_string().contains("found 64 bytes"), "{e}");
+        }
+        let m = NpyArray { shape: vec![3, 5], data: ramp::<f32>(15) };
+        let r = MatrixReader::from_reader("-", trickle(encode_array(&m), 3)).unwrap();
+        assert_eq!(read_whole_matrix(r).unwrap().data, m.data);
+        let mut longer = encode_array(&m);
+        longer.push(1);
+        let r = MatrixReader::from_reader("-", trickle(longer, 3)).unwrap();
+        assert!(read_whole_matrix(r).unwrap_err().to_string().contains("data continues"));
     }
 
     proptest! {

@@ -13,6 +13,8 @@
 mod camera;
 mod clean;
 mod files;
+mod gltf_accessors;
+mod gltf_import;
 mod gltf_loader;
 mod hash;
 mod light;
