@@ -584,7 +584,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("big.npz");
         let claimed: u32 = 0xFFFF_FFF0;
-        let header = NpyHeader { descr: "<f4".into(), fortran_order: false, shape: vec![(claimed as usize - 128) / 4] };
+        let header = NpyHeader {
+            descr: "<f4".into(),
+            fortran_order: false,
+            shape: vec![(claimed as usize - 128) / 4],
+            stream_id: None,
+        };
         let mut member = header.encode();
         assert_eq!(member.len(), 128);
         member.extend_from_slice(&[0; 16]);

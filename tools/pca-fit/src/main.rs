@@ -196,7 +196,7 @@ fn run(args: &Args) -> Result<()> {
                 bail!("--rank 0: rank 0 keeps no basis vector (the model would be the mean alone): keep at least 1")
             }
             (Some(r), _) => RankRule::Fixed(r),
-            (None, Some(e)) if e == 0.0 => {
+            (None, Some(0.0)) => {
                 bail!("--energy 0: no energy to keep means no basis vector (the model would be the mean alone): give a fraction in (0, 1]")
             }
             (None, Some(e)) => RankRule::Energy(e),
