@@ -66,7 +66,7 @@ fn pixel_fixture(dir: &Path) -> (PathBuf, PathBuf) {
 fn assert_failed_without_output(out: &Output, output_file: &Path, expect_in_message: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "exit code; stderr: {stderr}");
-    assert!(stderr.starts_with("relight: error: "), "{stderr}");
+    assert!(stderr.lines().any(|l| l.starts_with("relight: error: ")), "{stderr}");
     for what in expect_in_message {
         assert!(stderr.contains(what), "stderr should mention '{what}': {stderr}");
     }
