@@ -30,7 +30,8 @@ pub enum CliError {
     /// A parameter struct that does not serialise to a JSON object (a programming error).
     #[error("{what} serialised to {found}, not a JSON object")]
     NotAnObject { what: &'static str, found: String },
-    #[error("encoding {what} as JSON: {source}")]
+    /// The serde error is the source, printed once by the error chain (as `FormatError::Io`).
+    #[error("encoding {what} as JSON")]
     Json {
         what: &'static str,
         #[source]

@@ -39,6 +39,7 @@ pub mod output;
 pub mod progress;
 pub mod provenance;
 pub mod size;
+pub mod values;
 
 pub use args::{CommonArgs, ImageSize, StreamOutput};
 pub use error::CliError;

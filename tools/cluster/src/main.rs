@@ -43,7 +43,7 @@ struct Args {
     /// (1/d)·Σ_j Var(x_j), population variance). With --stop max-shift: stop when
     /// max_k ‖Δc_k‖ ≤ TOL × σ, σ² = mean squared distance of the rows to their mean. Lloyd also
     /// stops when no label changes, and after --max-iter.
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, value_parser = cli::values::finite_f64)]
     tol: f64,
     /// Stop rule for --tol: total-shift (scikit-learn's) or max-shift (the largest single
     /// shift; stricter whenever TOL × K × columns ≤ 1).

@@ -66,7 +66,7 @@ struct Args {
 
     /// Keep the fewest largest Haar coefficients of every row that hold this fraction (0, 1]
     /// of its energy (sum of squares).
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", value_parser = cli::values::finite_f64)]
     keep_energy: Option<f64>,
 
     // `--seed` (of the gather placement and sub-pixel jitter), `--threads`, `--quiet`.

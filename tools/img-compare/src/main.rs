@@ -34,7 +34,7 @@ struct Args {
     #[arg(long)]
     mask: Option<PathBuf>,
     /// Exit with status 1 if the relative RMSE exceeds this.
-    #[arg(long)]
+    #[arg(long, value_parser = cli::values::finite_f64)]
     max_rel_rmse: Option<f64>,
     /// Write the figures as JSON here.
     #[arg(long)]
@@ -44,7 +44,7 @@ struct Args {
     #[arg(long, value_name = "PNG")]
     side_by_side: Option<PathBuf>,
     /// Exposure of the --side-by-side figure, in stops (2 is ×4).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f32)]
     exposure: f32,
     /// Write PREFIX.test.exr and PREFIX.ref.exr: both at the test's resolution, zero outside
     /// the mask, for `idiff`.

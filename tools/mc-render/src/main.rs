@@ -43,7 +43,7 @@ struct Cli {
     #[arg(long, conflicts_with = "lights")]
     scene_lights: bool,
     /// Rotate the lighting by this many degrees about +Y (right-handed: +X goes to −Z at 90).
-    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f64)]
     rotate_y: f64,
     #[command(flatten)]
     size: cli::ImageSize,
@@ -68,7 +68,7 @@ struct Cli {
     #[arg(long, value_name = "OUT.png")]
     png: Option<PathBuf>,
     /// Exposure of the PNG in stops (pixel values × 2^EV).
-    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f32)]
     exposure: f32,
     /// Also print the sidecar's statistics (seconds, rays, rays/s) as JSON on stdout.
     #[arg(long)]

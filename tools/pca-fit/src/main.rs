@@ -33,13 +33,13 @@ struct Args {
     #[arg(long, required_unless_present = "energy", conflicts_with = "energy")]
     rank: Option<usize>,
     /// Per cluster, the smallest rank keeping this fraction of its variance (0..=1).
-    #[arg(long)]
+    #[arg(long, value_parser = cli::values::finite_f64)]
     energy: Option<f64>,
     /// Iterative CPCA: at most N passes of reassigning rows by reconstruction error and refitting.
     #[arg(long, default_value_t = 0)]
     iterate: usize,
     /// Stop iterating when a pass improves the total squared error by at most this fraction.
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, value_parser = cli::values::finite_f64)]
     tol: f64,
     // `--seed` (pca-fit draws no random numbers), `--threads`, `--quiet`.
     #[command(flatten)]

@@ -78,7 +78,7 @@ struct Args {
     bounces: raytrace_transport::Bounces,
 
     /// With `--bounces auto`: the fraction of the energy below which one more bounce stops.
-    #[arg(long, default_value_t = 0.01, value_name = "T")]
+    #[arg(long, default_value_t = 0.01, value_name = "T", value_parser = cli::values::finite_f64)]
     bounce_tolerance: f64,
 
     /// Interreflection paths per point (stratified cosine-weighted first directions).

@@ -64,10 +64,10 @@ struct Args {
     lights: Option<PathBuf>,
     /// Rotate the lighting by DEG about +Y (right-handed: +X → −Z at 90°; the texel at u then
     /// lights from u − DEG/360).
-    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f64)]
     rotate_y: f64,
     /// Exposure of the PNG(s) in stops (the EXR stays linear).
-    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f32)]
     exposure: f32,
     /// Wavelet models: relight each frame with its K highest-ranked Haar lighting terms
     /// [default: every non-zero term, the exact product].

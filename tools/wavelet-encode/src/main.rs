@@ -51,11 +51,11 @@ struct Args {
 
     /// Keep, per row, the fewest highest-ranked coefficients holding fraction F ∈ (0, 1] of
     /// the row's energy.
-    #[arg(long, value_name = "F", group = "keep")]
+    #[arg(long, value_name = "F", group = "keep", value_parser = cli::values::finite_f64)]
     keep_energy: Option<f64>,
 
     /// Keep every coefficient whose ranking score |c|·w is at least T.
-    #[arg(long, value_name = "T", group = "keep")]
+    #[arg(long, value_name = "T", group = "keep", value_parser = cli::values::finite_f64)]
     threshold: Option<f64>,
 
     /// How a row's coefficients are ranked: `magnitude` (|c|), `area` (|c| × the support's
