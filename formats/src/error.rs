@@ -62,8 +62,14 @@ mod tests {
     use std::error::Error;
 
     /// The message of `e` and of every cause below it, as an error chain prints them.
-    fn chain(e: &dyn Error) -> Vec<String> {
-        std::iter::successors(Some(e), |e| e.source()).map(|e| e.to_string()).collect()
+    fn chain(e: &(dyn Error + 'static)) -> Vec<String> {
+        let mut parts = vec![e.to_string()];
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            parts.push(c.to_string());
+            cause = c.source();
+        }
+        parts
     }
 
     #[test]

@@ -12,7 +12,7 @@
 //! | `position` | required | world position `[x, y, z]` |
 //! | `direction` | spots: required | world direction the spot points to (normalised here) |
 //! | `color` | default `[1, 1, 1]` | linear RGB, ≥ 0 |
-//! | `intensity` | default 1 | ≥ 0; `intensity × color` is the radiant intensity |
+//! | `intensity` | default 1 | ≥ 0; `intensity × color` is the radiant intensity, at most [`MAX_RADIANT_INTENSITY`](crate::scene::MAX_RADIANT_INTENSITY) per channel |
 //! | `innerConeAngle`, `outerConeAngle` | defaults 0, π/4 | spot cone, radians, 0 ≤ inner < outer ≤ π/2; also accepted nested as glTF does: `"spot": {"innerConeAngle": …, "outerConeAngle": …}` |
 //! | `name` | optional | |
 //! | `range` | optional | > 0; no light beyond it (see `trace::lights`) |
@@ -172,6 +172,15 @@ mod tests {
             (r#"[{"type": "spot", "position": [0,0,0], "direction": [0,-1,0], "outerConeAngle": 2}]"#, "cone"),
             (r#"[{"type": "point", "position": [0,0,0], "intensity": -1}]"#, "intensity"),
             (r#"[{"type": "point", "position": [0,0,0], "color": [1, -1, 0]}]"#, "color"),
+            // Finite, but its radiance would overflow an f32 image.
+            (
+                r#"[{"type": "point", "position": [0,0,0], "intensity": 1e38}]"#,
+                "light 0: intensity 1e38 × color [1.0, 1.0, 1.0] = 1e38 exceeds",
+            ),
+            (
+                r#"[{"type": "point", "position": [0,0,0], "intensity": 1e29, "color": [1, 20, 1]}]"#,
+                "exceeds the largest radiant intensity",
+            ),
             (
                 r#"[[{"type": "point", "position": [0,0,0]}], [{"type": "point", "position": [0,0]}]]"#,
                 "frame 1 light 0",

@@ -50,6 +50,13 @@ impl PunctualLight {
     }
 }
 
+/// The largest radiant intensity (`intensity × color`, per channel) a light may have: f32's
+/// largest value (≈ 3.4·10³⁸, the images' and kernels' precision) over 10⁸. The radiance a light
+/// gives, ρ/π · I · cos θ / r², then stays an f32 for every point farther than 10⁻⁴ (scene
+/// units) from it, summed over up to 10⁴ lights; a sun of 3·10²⁵ W/sr placed 1.5·10¹¹ m away
+/// is far inside. A larger I only ever showed up as an infinite output pixel.
+pub const MAX_RADIANT_INTENSITY: f64 = 1e30;
+
 /// Why a punctual light is refused, whichever file it came from.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum InvalidLight {
@@ -59,6 +66,12 @@ pub enum InvalidLight {
     Color([f64; 3]),
     #[error("intensity {0} must be finite and ≥ 0")]
     Intensity(f64),
+    /// `intensity × color` beyond [`MAX_RADIANT_INTENSITY`] in some channel.
+    #[error(
+        "intensity {intensity:e} × color {color:?} = {product:e} exceeds the largest radiant intensity \
+         {max:e} (its radiance would overflow the 32-bit images): lower the intensity or the color"
+    )]
+    TooBright { intensity: f64, color: [f64; 3], product: f64, max: f64 },
     #[error("range {0} must be > 0")]
     Range(f64),
     #[error("cone angles inner {inner} outer {outer} (need 0 ≤ inner < outer ≤ π/2, radians)")]
@@ -68,7 +81,8 @@ pub enum InvalidLight {
 impl PunctualLight {
     /// Checks what every stage relies on, in this order: a finite position, a finite
     /// non-negative colour and intensity (a NaN or negative light would give a NaN or negative
-    /// image), a positive range if any, and for spots 0 ≤ inner < outer ≤ π/2 (the
+    /// image), their product at most [`MAX_RADIANT_INTENSITY`] (so no image overflows), a
+    /// positive range if any, and for spots 0 ≤ inner < outer ≤ π/2 (the
     /// KHR_lights_punctual limits; a point light's cone angles are not used). The direction is
     /// the reader's to derive (normalised, or an error when it has no length).
     pub fn validate(&self) -> Result<(), InvalidLight> {
@@ -81,6 +95,12 @@ impl PunctualLight {
         }
         if !(self.intensity.is_finite() && self.intensity >= 0.0) {
             return Err(InvalidLight::Intensity(self.intensity));
+        }
+        // Both factors are finite f64 here, so the product cannot overflow in f64.
+        let product = self.color.iter().fold(0.0_f64, |m, &c| m.max(c * self.intensity));
+        if product > MAX_RADIANT_INTENSITY {
+            let (intensity, color, max) = (self.intensity, self.color, MAX_RADIANT_INTENSITY);
+            return Err(InvalidLight::TooBright { intensity, color, product, max });
         }
         if let Some(range) = self.range.filter(|r| r.is_nan() || *r <= 0.0) {
             return Err(InvalidLight::Range(range));
@@ -113,6 +133,8 @@ mod tests {
         assert_eq!(PunctualLight::point([0.0; 3], [0.0; 3], 0.0).validate(), Ok(()));
         let edge = PunctualLight { inner_cone_angle: 0.0, outer_cone_angle: FRAC_PI_2, ..spot() };
         assert_eq!(edge.validate(), Ok(()));
+        let brightest = PunctualLight { intensity: MAX_RADIANT_INTENSITY / 2.0, color: [2.0, 0.0, 1.0], ..spot() };
+        assert_eq!(brightest.validate(), Ok(()), "exactly at the limit");
         // A point light's cone angles are not used, so they are not checked.
         let point = PunctualLight { inner_cone_angle: 3.0, outer_cone_angle: -1.0, ..spot() };
         assert_eq!(PunctualLight { kind: LightKind::Point, ..point }.validate(), Ok(()));
@@ -141,6 +163,11 @@ mod tests {
             let err = with(&|l| (l.inner_cone_angle, l.outer_cone_angle) = (inner, outer));
             assert!(matches!(err, InvalidLight::ConeAngles { .. }), "{inner} {outer}");
         }
+        // Too bright: by intensity alone, or by a colour above 1 times a large intensity.
+        assert!(matches!(with(&|l| l.intensity = 1e38), InvalidLight::TooBright { .. }));
+        let bright = with(&|l| (l.intensity, l.color) = (2e29, [1.0, 6.0, 0.0]));
+        assert!(matches!(bright, InvalidLight::TooBright { product, .. } if product == 1.2e30), "{bright}");
+        assert!(bright.to_string().contains("exceeds the largest radiant intensity 1e30"), "{bright}");
         assert_eq!(
             with(&|l| l.intensity = -1.0).to_string(),
             "intensity -1 must be finite and ≥ 0",

@@ -20,7 +20,7 @@ mod texture;
 mod types;
 
 pub use camera::Camera;
-pub use light::{InvalidLight, LightKind, PunctualLight};
+pub use light::{InvalidLight, LightKind, PunctualLight, MAX_RADIANT_INTENSITY};
 pub use types::{Material, Scene, SceneWarnings, DEFAULT_ALBEDO};
 
 use glam::Vec3;
