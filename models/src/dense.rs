@@ -19,7 +19,7 @@
 //! the image comparisons resolve, so f64 accumulation (half the lanes per register) would buy
 //! nothing; `f32_accumulation_matches_f64` below pins the bound at 1e-5.
 
-use crate::error::Result;
+use crate::error::{ModelError, Result};
 use crate::layout::{ModelLayout, TransportModel};
 use crate::lighting::Lighting;
 use formats::npy::DenseMatrix;
@@ -37,9 +37,14 @@ pub struct DenseTransport {
 
 impl DenseTransport {
     /// Checks the matrix's shape against the layout (rows = outputs × channels, columns =
-    /// basis coefficients).
+    /// basis coefficients) and that every value is finite (a NaN would otherwise surface only
+    /// as a bad output pixel, far from its cause; the first one is named).
     pub fn new(layout: ModelLayout, matrix: DenseMatrix) -> Result<DenseTransport> {
         layout.check_shape(matrix.rows, matrix.cols)?;
+        if let Some(i) = matrix.data.iter().position(|v| !v.is_finite()) {
+            let (row, col) = (i / matrix.cols, i % matrix.cols);
+            return Err(ModelError::NonFinite { row, col, value: matrix.data[i] });
+        }
         Ok(DenseTransport { layout, matrix })
     }
 
@@ -228,6 +233,18 @@ mod tests {
         for order in [1, 3, 5, 10] {
             check(37, 3, Basis::Sh { order }, true, 1e-6);
             check(37, 1, Basis::Sh { order }, true, 1e-6);
+        }
+    }
+
+    #[test]
+    fn rejects_a_non_finite_value_naming_its_row_and_column() {
+        let basis = Basis::Sh { order: 3 }; // 9 columns
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let mut m = DenseMatrix::zeros(10, 9);
+            m.data[3 * 9 + 7] = bad;
+            let err = DenseTransport::new(layout(10, 1, basis), m).err().unwrap();
+            assert!(matches!(err, ModelError::NonFinite { row: 3, col: 7, .. }), "{err}");
+            assert!(err.to_string().starts_with("row 3, column 7 is "), "{err}");
         }
     }
 

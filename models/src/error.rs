@@ -79,6 +79,9 @@ pub enum ModelError {
     /// A DTIT model that does not fit the scene it is bound to.
     #[error("{path}: {what}")]
     DtitScene { path: PathBuf, what: String },
+    /// A NaN or infinite model value (the caller names the file).
+    #[error("row {row}, column {col} is {value}: a model must hold finite values")]
+    NonFinite { row: usize, col: usize, value: f32 },
     /// A parameter out of range (an image size, a sample count).
     #[error("{0}")]
     Parameter(String),

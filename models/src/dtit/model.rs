@@ -14,6 +14,7 @@ use crate::error::Result;
 use formats::npz::CsrMatrix;
 use formats::schema::dtit::{DtitArchive, ViewShape};
 use formats::sparse::{truncate_rows, EnergySearch, KeepRule};
+use formats::FormatError;
 use std::borrow::Cow;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -185,6 +186,15 @@ impl DtitModel {
     /// ([`formats::schema::dtit::DtitArchive::read`]).
     pub fn load(path: &Path) -> Result<DtitModel> {
         let a = DtitArchive::read(path)?;
+        // The archive reader checks weights, albedo and area; the gathers' geometry too must be
+        // finite (a NaN position would silently leave its gather dark), and the first bad one
+        // is named.
+        for (member, values) in [("gather_position", &a.gather_position), ("gather_normal", &a.gather_normal)] {
+            if let Some(i) = values.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
+                let what = format!("`{member}` of gather {i} is {:?}: a model must hold finite values", values[i]);
+                return Err(FormatError::non_finite(path, what).into());
+            }
+        }
         let gather_side = a.gather_side();
         let locations = a
             .view_triangle
@@ -220,5 +230,50 @@ impl DtitModel {
             bounce_solver: BounceSolver::default(),
             transfer: TransferCache::default(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// F: 2 pixels × 4 gathers (a 2×2 square), one bounce; valid but for `edit`.
+    fn archive_with(edit: impl FnOnce(&mut DtitArchive<'static>)) -> DtitArchive<'static> {
+        let f = CsrMatrix { rows: 2, cols: 4, indptr: vec![0, 1, 2], indices: vec![0, 3], data: vec![0.25, 0.5] };
+        let mut a = DtitArchive {
+            final_gather: Cow::Owned(f),
+            bounce: None,
+            bounces: 1,
+            scene_hash: "abc".into(),
+            view: ViewShape { width: 2, height: 1, samples_per_pixel: 1 },
+            view_triangle: vec![0, -1].into(),
+            view_barycentric: vec![[0.1, 0.2], [0.0, 0.0]].into(),
+            pixel_albedo: vec![[0.5; 3], [0.25; 3]].into(),
+            gather_triangle: vec![0, 1, 2, 3].into(),
+            gather_barycentric: vec![[0.2, 0.2]; 4].into(),
+            gather_position: vec![[1.0, 2.0, 3.0]; 4].into(),
+            gather_normal: vec![[0.0, 1.0, 0.0]; 4].into(),
+            gather_albedo: vec![[0.7; 3]; 4].into(),
+            gather_area: 0.125,
+        };
+        edit(&mut a);
+        a
+    }
+
+    #[test]
+    fn non_finite_gather_geometry_is_refused_naming_the_member_and_gather() {
+        let path = std::env::temp_dir().join(format!("relume-dtit-nan-{}.npz", std::process::id()));
+        archive_with(|_| {}).write(&path).unwrap();
+        assert!(DtitModel::load(&path).is_ok());
+        let cases: [(fn(&mut DtitArchive<'static>), &str); 2] = [
+            (|a| a.gather_position.to_mut()[2][1] = f32::NAN, "`gather_position` of gather 2"),
+            (|a| a.gather_normal.to_mut()[3][0] = f32::INFINITY, "`gather_normal` of gather 3"),
+        ];
+        for (edit, needle) in cases {
+            archive_with(edit).write(&path).unwrap();
+            let err = DtitModel::load(&path).unwrap_err().to_string();
+            assert!(err.contains(&*path.to_string_lossy()) && err.contains(needle), "{err}");
+        }
+        std::fs::remove_file(&path).unwrap();
     }
 }

@@ -8,8 +8,13 @@ pub enum PcaError {
     NonFinite { row: usize, col: usize, value: f32 },
     #[error("labels have {labels} entries but the matrix has {rows} rows")]
     LabelsLength { labels: usize, rows: usize },
-    #[error("label {value} at row {row} is negative")]
+    #[error("label {value} at row {row} is negative (cluster labels are 0, 1, …, K − 1)")]
     NegativeLabel { row: usize, value: i64 },
+    #[error(
+        "label {value} at row {row} is not below the row count {rows} (cluster labels are 0, 1, …, K − 1, \
+         with at most one cluster per row)"
+    )]
+    LabelTooLarge { row: usize, value: i64, rows: usize },
     #[error("clustered PCA needs labels (a clustering of the rows, e.g. from `cluster`)")]
     MissingLabels,
     #[error("labels apply to clustered PCA only; {mode} is one global subspace")]

@@ -41,6 +41,21 @@ pub struct FitResult {
     pub converged: bool,
 }
 
+/// Checks a clustering of `rows` matrix rows: one label per row, each in 0 … rows − 1 (labels
+/// number the clusters 0, 1, …, K − 1, and there are at most as many clusters as rows: a larger
+/// label would only make empty clusters, and memory for each). The CLI calls it right after
+/// reading the labels, so that the error names the labels file.
+pub fn check_labels(labels: &[i32], rows: usize) -> Result<(), PcaError> {
+    if labels.len() != rows {
+        return Err(PcaError::LabelsLength { labels: labels.len(), rows });
+    }
+    match labels.iter().enumerate().find(|(_, &v)| v < 0 || v as usize >= rows) {
+        Some((row, &v)) if v < 0 => Err(PcaError::NegativeLabel { row, value: i64::from(v) }),
+        Some((row, &v)) => Err(PcaError::LabelTooLarge { row, value: i64::from(v), rows }),
+        None => Ok(()),
+    }
+}
+
 /// Fits `data`; `labels` (one per row, cluster count = max + 1) only for [`Mode::Cpca`].
 pub fn fit(data: &DenseMatrix, labels: Option<&[i32]>, cfg: &FitConfig) -> Result<FitResult, PcaError> {
     let (rows, cols) = (data.rows, data.cols);
@@ -67,12 +82,7 @@ pub fn fit(data: &DenseMatrix, labels: Option<&[i32]>, cfg: &FitConfig) -> Resul
     let mut labels: Vec<u32> = match (cfg.mode, labels) {
         (Mode::Cpca, None) => return Err(PcaError::MissingLabels),
         (Mode::Cpca, Some(l)) => {
-            if l.len() != rows {
-                return Err(PcaError::LabelsLength { labels: l.len(), rows });
-            }
-            if let Some((row, &v)) = l.iter().enumerate().find(|(_, &v)| v < 0) {
-                return Err(PcaError::NegativeLabel { row, value: v as i64 });
-            }
+            check_labels(l, rows)?;
             l.iter().map(|&v| v as u32).collect()
         }
         (mode, Some(_)) => return Err(PcaError::LabelsNotUsed { mode: mode.name() }),

@@ -33,7 +33,7 @@ pub mod report;
 pub mod subspace;
 
 pub use error::PcaError;
-pub use fit::{fit, FitConfig, FitResult};
+pub use fit::{check_labels, fit, FitConfig, FitResult};
 pub use models::pca::{Mode, PcaModel};
 pub use report::{FitError, Parameters, Report, Seconds, Statistics};
 pub use subspace::RankRule;

@@ -97,6 +97,8 @@ fn read_labels(path: &Path, rows: usize, source: &Sidecar) -> Result<Vec<i32>> {
     if labels.data.len() != rows {
         bail!("{}: {} labels, but the matrix has {rows} rows", path.display(), labels.data.len());
     }
+    // The values are the labels file's fault, not the matrix's: name it.
+    pca_fit::check_labels(&labels.data, rows).with_context(|| format!("--labels {}", path.display()))?;
     Ok(labels.data)
 }
 

@@ -240,6 +240,15 @@ fn bad_inputs_are_clear_errors() {
     let mut negative = labels.clone();
     negative[3] = -1;
     assert!(matches!(fit(&x, Some(&negative), &cpca), Err(PcaError::NegativeLabel { row: 3, .. })));
+    // A label past the row count would only add empty clusters (and memory for each).
+    let mut huge = labels.clone();
+    huge[7] = i32::MAX;
+    let e = fit(&x, Some(&huge), &cpca).unwrap_err();
+    assert!(matches!(e, PcaError::LabelTooLarge { row: 7, rows: 10, .. }), "{e}");
+    huge[7] = 9; // rows − 1: the largest label that can be valid
+    assert!(pca_fit::check_labels(&huge, 10).is_ok());
+    huge[7] = 10;
+    assert!(matches!(pca_fit::check_labels(&huge, 10), Err(PcaError::LabelTooLarge { value: 10, .. })));
     assert!(matches!(fit(&x, None, &cpca), Err(PcaError::MissingLabels)));
     assert!(matches!(fit(&x, Some(&labels), &config(Mode::Svd, 1)), Err(PcaError::LabelsNotUsed { .. })));
     assert!(matches!(

@@ -281,7 +281,10 @@ fn load_model(args: &Args, kind: ModelKind, sidecar_path: &Path, layout: &ModelL
     Ok(match kind {
         ModelKind::DenseTransport => {
             let matrix = read_dense(&args.model, sidecar_path, layout)?;
-            Model::Dense(DenseTransport::new(layout.clone(), matrix)?)
+            Model::Dense(
+                DenseTransport::new(layout.clone(), matrix)
+                    .with_context(|| format!("model {}", args.model.display()))?,
+            )
         }
         ModelKind::WaveletTransport => {
             let csr = formats::npz::read_csr(&args.model).context("reading the wavelet model")?;
