@@ -38,6 +38,7 @@ pub mod flags;
 pub mod output;
 pub mod progress;
 pub mod provenance;
+pub mod scene_warnings;
 pub mod size;
 pub mod values;
 
@@ -47,4 +48,5 @@ pub use exit::{Status, Tool};
 pub use flags::{FlagContext, NotApplicable};
 pub use output::RunFiles;
 pub use progress::Progress;
+pub use scene_warnings::warn_scene;
 pub use size::image_size;

@@ -3,6 +3,7 @@
 //! stage writes its sidecar to `--sidecar FILE` before the first byte of data.
 
 use crate::basis::Basis;
+use crate::scene::SceneRepairs;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -130,6 +131,16 @@ pub struct SceneRef {
     /// Path as given on the command line, and made absolute.
     pub path: PathBuf,
     pub content_hash: String,
+    /// What loading the scene repaired (`crate::scene` module docs); absent when nothing was.
+    #[serde(default, skip_serializing_if = "SceneRepairs::is_empty")]
+    pub repairs: SceneRepairs,
+}
+
+impl SceneRef {
+    /// The reference to `scene`, loaded from `path` (absolute), with its repair counts.
+    pub fn new(path: PathBuf, scene: &crate::scene::Scene) -> SceneRef {
+        SceneRef { path, content_hash: scene.content_hash.clone(), repairs: scene.warnings.repairs }
+    }
 }
 
 /// The sidecar of a transport-like matrix (dense or compressed).
@@ -242,7 +253,11 @@ mod tests {
             rows: Some(RowMeaning::Pixels { width: 4, height: 3, camera: 0, pixel_samples: 1 }),
             channels: 3,
             albedo_applied: true,
-            scene: Some(SceneRef { path: "/scenes/a.gltf".into(), content_hash: "abc123".into() }),
+            scene: Some(SceneRef {
+                path: "/scenes/a.gltf".into(),
+                content_hash: "abc123".into(),
+                repairs: SceneRepairs::default(),
+            }),
             shape: Some([36, 384]),
             parameters,
             statistics: serde_json::Map::new(),
@@ -263,6 +278,17 @@ mod tests {
         let explicit = dir.path().join("other.json");
         write(&explicit, &example()).unwrap();
         assert_eq!(read_for(Path::new("-"), Some(&explicit)).unwrap(), example());
+    }
+
+    #[test]
+    fn scene_repairs_are_recorded_only_when_there_were_some() {
+        let clean = serde_json::to_string(&example()).unwrap();
+        assert!(!clean.contains("repairs"), "a clean scene's sidecar is unchanged: {clean}");
+        let mut repaired = example();
+        repaired.scene.as_mut().unwrap().repairs.degenerate_triangles = 2;
+        let text = serde_json::to_string(&repaired).unwrap();
+        assert!(text.contains(r#""repairs":{"degenerate_triangles":2,"normals_recomputed":0"#), "{text}");
+        assert_eq!(serde_json::from_str::<Sidecar>(&text).unwrap(), repaired);
     }
 
     #[test]

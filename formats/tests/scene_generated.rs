@@ -1,7 +1,7 @@
 //! Generated glTF files (base64 data URIs, written to a temporary directory) and raw triangle
 //! sets: transforms, mirroring, normals, textures, cleaning and the content hash.
 
-use formats::scene::Scene;
+use formats::scene::{Scene, SceneRepairs};
 use glam::{DQuat, DVec3, Vec3};
 use std::path::PathBuf;
 
@@ -209,30 +209,70 @@ fn lines_are_skipped_out_of_range_indices_are_errors() {
 }
 
 #[test]
-fn degenerate_triangles_and_non_finite_vertices_are_dropped_and_counted() {
+fn degenerate_triangles_are_dropped_and_counted_and_their_lone_vertices_get_zero_normals() {
     let p = vec![
         Vec3::new(0.0, 0.0, 0.0),
         Vec3::new(1.0, 0.0, 0.0),
         Vec3::new(0.0, 0.0, -1.0),
         Vec3::new(2.0, 0.0, 0.0), // collinear with 0 and 1
-        Vec3::new(f32::NAN, 0.0, 0.0),
-        Vec3::new(0.0, f32::INFINITY, 0.0),
+        Vec3::new(5.0, 5.0, 5.0), // in no triangle at all
     ];
-    let tris = vec![[0, 1, 2], [0, 1, 3], [0, 0, 2], [0, 4, 2], [5, 1, 2]];
+    let tris = vec![[0, 1, 2], [0, 1, 3], [0, 0, 2]];
     let scene = Scene::from_triangles(PathBuf::from("gen"), p, vec![], vec![], tris).unwrap();
     assert_eq!(scene.triangles, vec![[0, 1, 2]]);
-    assert_eq!(scene.warnings.degenerate_triangles, 2);
-    assert_eq!(scene.warnings.non_finite_vertices, 2);
-    // Rows are kept, with finite stand-ins.
-    assert_eq!(scene.positions.len(), 6);
-    assert!(scene.positions.iter().chain(&scene.normals).all(|v| v.is_finite()));
-    assert_eq!(scene.referenced_vertices(), vec![true, true, true, false, false, false]);
+    let repairs = scene.warnings.repairs;
+    assert_eq!(repairs, SceneRepairs { degenerate_triangles: 2, normals_recomputed: 0, vertices_without_triangles: 2 });
+    // Rows are kept; a vertex without a triangle has a zero normal (so a zero row), not +Y.
+    assert_eq!(scene.positions.len(), 5);
+    assert_eq!(scene.referenced_vertices(), vec![true, true, true, false, false]);
+    assert_eq!(&scene.normals[3..], &[Vec3::ZERO, Vec3::ZERO]);
+    assert!(scene.normals[..3].iter().all(|n| (n.length() - 1.0).abs() < 1e-6));
     assert!(scene.extent() > 0.0 && (scene.extent() - 2f32.sqrt()).abs() < 1e-6);
+    let lines = scene.warnings.messages();
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert!(lines[0].starts_with("2 degenerate triangle(s)") && lines[1].contains("rows are zero"), "{lines:?}");
 
     let err = Scene::from_triangles(PathBuf::from("gen.bin"), vec![Vec3::ZERO; 3], vec![], vec![], vec![[0, 1, 3]]);
     assert!(err.unwrap_err().to_string().contains("gen.bin"));
     let err = Scene::from_triangles(PathBuf::from("flat"), vec![Vec3::ZERO; 3], vec![], vec![], vec![[0, 1, 2]]);
     assert!(err.unwrap_err().to_string().contains("no triangles"));
+}
+
+#[test]
+fn non_finite_positions_normals_and_albedo_are_refused_naming_the_first_vertex() {
+    let quad = || vec![Vec3::ZERO, Vec3::X, Vec3::NEG_Z, Vec3::new(1.0, 0.0, -1.0)];
+    let tris = || vec![[0, 1, 2], [1, 3, 2]];
+    let load = |p: Vec<Vec3>, n: Vec<Vec3>, a: Vec<[f32; 3]>| {
+        Scene::from_triangles(PathBuf::from("bad.gltf"), p, n, a, tris()).unwrap_err().to_string()
+    };
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut p = quad();
+        p[2].y = bad;
+        p[3].x = bad;
+        let err = load(p, vec![], vec![]);
+        assert!(
+            err.starts_with("bad.gltf: non-finite value: 2 of 4 vertices have a NaN or infinite position"),
+            "{err}"
+        );
+        assert!(err.contains("the first is vertex 2"), "{err}");
+        let mut n = vec![Vec3::Y; 4];
+        n[1].z = bad;
+        let err = load(quad(), n, vec![]);
+        assert!(err.contains("1 of 4 vertices have a NaN or infinite normal (the first is vertex 1"), "{err}");
+        let mut a = vec![[0.5; 3]; 4];
+        a[3][1] = bad;
+        let err = load(quad(), vec![], a);
+        assert!(err.contains("albedo (the first is vertex 3"), "{err}");
+    }
+    let mut a = vec![[0.5; 3]; 4];
+    a[0][0] = -0.1;
+    assert!(load(quad(), vec![], a).contains("negative albedo (the first is vertex 0"));
+    // A zero normal is repaired (recomputed from the faces) and counted.
+    let mut n = vec![Vec3::Y; 4];
+    n[0] = Vec3::ZERO;
+    let scene = Scene::from_triangles(PathBuf::from("zero.gltf"), quad(), n, vec![], tris()).unwrap();
+    assert_eq!(scene.warnings.repairs.normals_recomputed, 1);
+    assert!((scene.normals[0] - Vec3::Y).length() < 1e-6, "{:?}", scene.normals[0]);
 }
 
 #[test]

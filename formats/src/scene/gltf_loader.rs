@@ -16,7 +16,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::camera::Camera;
-use super::clean::{usable_normal, RawScene};
+use super::clean::{GivenNormal, RawScene};
 use super::light::{LightKind, PunctualLight};
 use super::texture::{decode_srgb, LinearImage};
 use super::types::Material;
@@ -173,6 +173,12 @@ impl Loader<'_> {
         };
         if let Some(t) = &texcoords {
             check_len("TEXCOORD", t.len())?;
+            if let Some(i) = t.iter().position(|uv| !uv.iter().all(|x| x.is_finite())) {
+                return Err(FormatError::non_finite(
+                    self.path,
+                    format!("{what}: TEXCOORD of vertex {i} is {:?}: texture coordinates must be finite", t[i]),
+                ));
+            }
         }
 
         let normal_matrix = DMat3::from_mat4(*world).inverse().transpose();
@@ -180,7 +186,7 @@ impl Loader<'_> {
         for (i, p) in positions.iter().enumerate() {
             let p = world.transform_point3(DVec3::from(p.map(f64::from)));
             self.raw.positions.push(p.as_vec3());
-            let n = normals.as_ref().and_then(|n| usable_normal(normal_matrix * DVec3::from(n[i].map(f64::from))));
+            let n = normals.as_ref().map_or(GivenNormal::Absent, |n| GivenNormal::from_file(n[i], &normal_matrix));
             self.raw.normals.push(n);
             let mut albedo = factor;
             if let Some(c) = &colors {

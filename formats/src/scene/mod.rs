@@ -5,10 +5,23 @@
 //! Each loader (`gltf_loader`, `obj_loader`) flattens its file into a raw triangle set; `clean`
 //! turns that into a [`Scene`] (`types`) and `hash` digests it. Vertices are never merged across
 //! primitives: the vertex rows are the flattened vertex lists in file order (node order, then
-//! primitive order). Degenerate triangles (zero or NaN area, repeated index) are dropped and
-//! counted; a NaN/Inf vertex drops the triangles that use it (counted in `warnings`; its row
-//! stays, moved to the origin with normal +Y so that no NaN reaches a stage). An index past the
-//! vertex list is an error naming the file; so is a scene left with no triangles.
+//! primitive order).
+//!
+//! Degenerate input is either refused or repaired and counted, never passed on silently:
+//!
+//! | input | what happens |
+//! |---|---|
+//! | NaN/Inf position (in the file or made by a node transform) | refused: the file, how many vertices, the first index and value |
+//! | NaN/Inf normal, texture coordinate or vertex colour; NaN/Inf/negative albedo; NaN/Inf material factor | refused, naming the first vertex (or primitive, or material) |
+//! | index past the vertex list, material index out of range | refused |
+//! | triangle of zero area or with a repeated index | dropped, counted ([`SceneRepairs::degenerate_triangles`]) |
+//! | zero-length file normal (or one a node transform collapses) | replaced by the area-weighted face normal, counted ([`SceneRepairs::normals_recomputed`]) |
+//! | vertex no kept triangle uses | row kept, with a zero normal: every vertex row of it is zero (black), counted ([`SceneRepairs::vertices_without_triangles`]) |
+//! | no triangle left | refused |
+//!
+//! Repairs are reported by the tools that load the scene as warnings on stderr, and their counts
+//! travel in every sidecar that names the scene (`SceneRef::repairs`). A NaN position has no
+//! such repair: moved anywhere, its vertex would be lit as a point floating there.
 
 mod camera;
 mod clean;
@@ -21,13 +34,13 @@ mod types;
 
 pub use camera::Camera;
 pub use light::{InvalidLight, LightKind, PunctualLight, MAX_RADIANT_INTENSITY};
-pub use types::{Material, Scene, SceneWarnings, DEFAULT_ALBEDO};
+pub use types::{Material, Scene, SceneRepairs, SceneWarnings, DEFAULT_ALBEDO};
 
-use glam::Vec3;
+use glam::{DMat3, Vec3};
 use std::path::{Path, PathBuf};
 
 use crate::FormatError;
-use clean::RawScene;
+use clean::{GivenNormal, RawScene};
 
 impl Scene {
     /// Loads `.gltf`, `.glb` or `.obj` by extension.
@@ -46,8 +59,8 @@ impl Scene {
         raw.finish(path.to_path_buf())
     }
 
-    /// Builds a scene from raw arrays (tests, generated scenes): drops degenerate triangles,
-    /// computes missing normals (`normals` empty) and the content hash. `albedo` empty means
+    /// Builds a scene from raw arrays (tests, generated scenes), cleaned as a file is (the
+    /// table above): computes missing normals (`normals` empty) and the content hash. `albedo` empty means
     /// [`DEFAULT_ALBEDO`] everywhere. All triangles get one Lambertian material.
     pub fn from_triangles(
         source: PathBuf,
@@ -64,7 +77,18 @@ impl Scene {
             return Err(FormatError::mismatch(&source, format!("{} albedos for {n} positions", albedo.len())));
         }
         let raw = RawScene {
-            normals: if normals.is_empty() { vec![None; n] } else { normals.into_iter().map(Some).collect() },
+            normals: if normals.is_empty() {
+                vec![GivenNormal::Absent; n]
+            } else {
+                // Taken as given (not renormalised), but checked as a file's normals are.
+                normals
+                    .into_iter()
+                    .map(|v| match GivenNormal::from_file(v.to_array(), &DMat3::IDENTITY) {
+                        GivenNormal::Unit(_) => GivenNormal::Unit(v),
+                        other => other,
+                    })
+                    .collect()
+            },
             albedo: if albedo.is_empty() { vec![DEFAULT_ALBEDO; n] } else { albedo },
             positions,
             triangle_material: vec![0; triangles.len()],

@@ -3,10 +3,10 @@
 //! order the faces first use them (one vertex per distinct position/normal pair), so OBJ vertex
 //! rows follow that order. No camera, no lights.
 
-use glam::{DVec3, Vec3};
+use glam::{DMat3, Vec3};
 use std::path::Path;
 
-use super::clean::{usable_normal, RawScene};
+use super::clean::{GivenNormal, RawScene};
 use super::types::{Material, DEFAULT_ALBEDO};
 use crate::FormatError;
 
@@ -45,7 +45,7 @@ pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
             let n = mesh
                 .normals
                 .get(3 * i..3 * i + 3)
-                .and_then(|n| usable_normal(DVec3::new(n[0].into(), n[1].into(), n[2].into())));
+                .map_or(GivenNormal::Absent, |n| GivenNormal::from_file([n[0], n[1], n[2]], &DMat3::IDENTITY));
             raw.normals.push(n);
             raw.albedo.push(albedo);
         }

@@ -27,15 +27,71 @@ impl Material {
     }
 }
 
-/// What loading had to drop.
+/// What loading repaired, counted. Tools print [`SceneRepairs::messages`] as warnings and record
+/// the counts in every sidecar that names the scene (`formats::sidecar::SceneRef`), omitted
+/// there when nothing was repaired.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SceneRepairs {
+    /// Triangles of zero area (or with a repeated vertex index) dropped: they cover no surface,
+    /// so they change no image, but a vertex may be left without a triangle.
+    pub degenerate_triangles: usize,
+    /// File normals of no direction (zero, or collapsed by a node transform) replaced by the
+    /// area-weighted face normal, on vertices that triangles use.
+    pub normals_recomputed: usize,
+    /// Vertices that no (kept) triangle uses: each keeps its row, but with a zero normal, so
+    /// that its transport row is zero (black) rather than lit as a point floating in space.
+    pub vertices_without_triangles: usize,
+}
+
+impl SceneRepairs {
+    /// `true` when loading repaired nothing.
+    pub fn is_empty(&self) -> bool {
+        *self == SceneRepairs::default()
+    }
+
+    /// One plain-words line per kind of repair made.
+    pub fn messages(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        if self.degenerate_triangles > 0 {
+            lines.push(format!(
+                "{} degenerate triangle(s) (zero area, or a repeated vertex) dropped",
+                self.degenerate_triangles
+            ));
+        }
+        if self.normals_recomputed > 0 {
+            lines.push(format!(
+                "{} zero-length normal(s) replaced by the area-weighted face normal",
+                self.normals_recomputed
+            ));
+        }
+        if self.vertices_without_triangles > 0 {
+            lines.push(format!(
+                "{} vertex/vertices belong to no triangle: their vertex rows are zero (black)",
+                self.vertices_without_triangles
+            ));
+        }
+        lines
+    }
+}
+
+/// What loading repaired or left out.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SceneWarnings {
-    pub degenerate_triangles: usize,
-    pub non_finite_vertices: usize,
+    pub repairs: SceneRepairs,
     /// One line per element that was not loaded (a non-triangle primitive, an orthographic
     /// camera, a directional light, an OBJ's missing MTL file), saying what and why.
     #[serde(default)]
     pub skipped: Vec<String>,
+}
+
+impl SceneWarnings {
+    /// Every repair and every skipped element, one plain-words line each, for a tool to print
+    /// as warnings (the caller adds the file name).
+    pub fn messages(&self) -> Vec<String> {
+        let mut lines = self.repairs.messages();
+        lines.extend(self.skipped.iter().map(|s| format!("not loaded: {s}")));
+        lines
+    }
 }
 
 /// The flattened scene: one world-space triangle set with per-vertex attributes.
@@ -43,7 +99,8 @@ pub struct SceneWarnings {
 pub struct Scene {
     pub source: PathBuf,
     pub positions: Vec<Vec3>,
-    /// Unit smooth shading normals.
+    /// Unit smooth shading normals; zero for a vertex that no triangle uses (see
+    /// [`SceneRepairs::vertices_without_triangles`]).
     pub normals: Vec<Vec3>,
     /// Linear RGB albedo (base colour) per vertex.
     pub albedo: Vec<[f32; 3]>,
@@ -81,7 +138,7 @@ impl Scene {
     }
 
     /// Per vertex: `true` when at least one triangle uses it (a vertex whose triangles were all
-    /// dropped keeps its row but has no surface around it).
+    /// dropped keeps its row but has no surface around it, and a zero normal).
     pub fn referenced_vertices(&self) -> Vec<bool> {
         let mut used = vec![false; self.positions.len()];
         for &v in self.triangles.iter().flatten() {

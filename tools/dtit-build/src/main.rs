@@ -94,6 +94,7 @@ fn run(args: &Args) -> Result<()> {
     let pool = args.common.thread_pool()?;
     let threads = pool.current_num_threads();
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
+    cli::warn_scene(&TOOL, args.common.quiet, &scene);
     let (width, height) = args.size.for_scene_camera(&scene, args.camera)?;
     let options = BuildOptions {
         camera: args.camera,
@@ -136,7 +137,7 @@ fn run(args: &Args) -> Result<()> {
     let pixels = width * height;
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels { width, height, camera: options.camera, pixel_samples: options.pixel_samples }),
-        scene: Some(SceneRef { path: absolute(&args.scene), content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef::new(absolute(&args.scene), &scene)),
         shape: Some([pixels, options.gathers]),
         parameters: to_map("parameters", &Parameters::new(&options, &model))?,
         statistics: to_map("statistics", &Statistics::new(&stats, &options, seconds, threads))?,

@@ -97,6 +97,7 @@ fn run(cli: &Cli) -> Result<()> {
     files.check()?;
 
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
+    cli::warn_scene(&TOOL, cli.common.quiet, &scene);
     let (width, height) = cli.size.for_scene_camera(&scene, cli.camera)?;
     let map = match &cli.env {
         Some(env) => {
@@ -141,7 +142,7 @@ fn run(cli: &Cli) -> Result<()> {
         rows: Some(RowMeaning::Pixels { width, height, camera: cli.camera, pixel_samples: cli.spp }),
         channels: 3,
         albedo_applied: true,
-        scene: Some(SceneRef { path: absolute(&cli.scene), content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef::new(absolute(&cli.scene), &scene)),
         shape: Some([height, width]),
         parameters: to_map("parameters", &parameters)?,
         statistics: to_map("statistics", &statistics)?,

@@ -147,6 +147,7 @@ fn run(args: &Args) -> Result<()> {
     let threads = pool.current_num_threads();
 
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
+    cli::warn_scene(&TOOL, args.common.quiet, &scene);
     let rows = match args.rows {
         Rows::Vertices => RowSpec::Vertices,
         Rows::Pixels => {
@@ -250,7 +251,7 @@ fn describe(args: &Args, scene: &Scene, plan: &Plan<'_>, threads: usize) -> Resu
         rows: Some(plan.row_meaning()),
         channels: plan.channels(),
         albedo_applied: plan.albedo_applied(),
-        scene: Some(SceneRef { path: absolute(&args.scene), content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef::new(absolute(&args.scene), scene)),
         shape: Some(plan.shape()),
         parameters: to_map("parameters", &Parameters::new(plan, scene, threads))?,
         ..TOOL.sidecar(SidecarKind::Transport)

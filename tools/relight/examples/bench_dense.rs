@@ -49,7 +49,7 @@ fn main() {
                 rows: RowMeaning::Vertices { count: vertices },
                 channels: 1,
                 albedo_applied: false,
-                scene: Some(SceneRef { path: scene.source.clone(), content_hash: scene.content_hash.clone() }),
+                scene: Some(SceneRef::new(scene.source.clone(), &scene)),
             };
             let model = Model::Dense(DenseTransport::new(layout, m).unwrap());
             let t = Instant::now();

@@ -53,6 +53,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     let scene_path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&scene_path).context("loading the model's scene")?;
+    cli::warn_scene(&TOOL, args.common.quiet, &scene);
     check_scene(model_sidecar, &model, &scene)
         .with_context(|| format!("scene {} for model {}", scene_path.display(), args.model.display()))?;
 
@@ -95,7 +96,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     let report = DtitTimingReport::new(&relit.timings, threads, &model);
     TOOL.info(args.common.quiet, report.summary());
 
-    let scene_ref = SceneRef { path: absolute(&scene_path), content_hash: scene.content_hash.clone() };
+    let scene_ref = SceneRef::new(absolute(&scene_path), &scene);
     let base = base_sidecar(args, &model, &model_sidecar.rows, &plan, scene_ref, &report)?;
     let mut written = Vec::new();
     let result = (|| -> Result<()> {

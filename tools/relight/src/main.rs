@@ -325,6 +325,7 @@ fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, Scen
     let recorded = layout.scene.as_ref().ok_or(models::ModelError::NoSceneRef)?;
     let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&path).context("loading the model's scene")?;
+    cli::warn_scene(&TOOL, args.common.quiet, &scene);
     layout.check_scene(&scene).with_context(|| format!("scene {}", path.display()))?;
     let camera = scene
         .cameras
@@ -335,7 +336,7 @@ fn vertex_target(args: &Args, layout: &ModelLayout) -> Result<(ImageTarget, Scen
     let accel = trace::SceneAccel::build(&scene);
     let gbuffer =
         GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.common.seed).flagged(flag_of)?;
-    let scene_ref = SceneRef { path: absolute(&path), content_hash: scene.content_hash.clone() };
+    let scene_ref = SceneRef::new(absolute(&path), &scene);
     Ok((ImageTarget::Vertices { gbuffer, albedo: scene.albedo }, scene_ref))
 }
 

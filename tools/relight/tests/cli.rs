@@ -195,7 +195,8 @@ fn vertex_fixture(dir: &Path, scene: &Scene, content_hash: &str, scene_path: &Pa
             m.row_mut(v)[i] = (formats::sh::clamped_cosine_convolution(l) * yi) as f32;
         }
     }
-    let scene_ref = SceneRef { path: scene_path.to_path_buf(), content_hash: content_hash.into() };
+    let scene_ref =
+        SceneRef { path: scene_path.to_path_buf(), content_hash: content_hash.into(), repairs: Default::default() };
     let mut sc = transport_sidecar(basis, RowMeaning::Vertices { count: scene.positions.len() }, 1, Some(scene_ref));
     sc.albedo_applied = false;
     write_model(dir, "vertices", &m, &sc)
@@ -457,7 +458,7 @@ fn dtit_fixture(dir: &Path) -> PathBuf {
         rows: Some(RowMeaning::Pixels { width: 8, height: 8, camera: 0, pixel_samples: 1 }),
         channels: 1,
         albedo_applied: false,
-        scene: Some(SceneRef { path: scene_path, content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef::new(scene_path, &scene)),
         shape: Some([64, 16]),
         parameters: Default::default(),
         statistics: Default::default(),

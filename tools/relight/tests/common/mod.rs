@@ -61,7 +61,11 @@ pub fn vertex_layout(basis: Basis, count: usize, channels: usize, albedo_applied
         rows: RowMeaning::Vertices { count },
         channels,
         albedo_applied,
-        scene: Some(SceneRef { path: "synthetic".into(), content_hash: "synthetic".into() }),
+        scene: Some(SceneRef {
+            path: "synthetic".into(),
+            content_hash: "synthetic".into(),
+            repairs: Default::default(),
+        }),
     }
 }
 
