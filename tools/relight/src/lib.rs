@@ -33,6 +33,7 @@
 pub mod dtit;
 pub mod error;
 pub mod gbuffer;
+pub mod negative;
 pub mod parameters;
 pub mod relighter;
 pub mod timing;

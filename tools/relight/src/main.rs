@@ -13,6 +13,7 @@ use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use models::pca::PcaModel;
 use models::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::gbuffer::GBuffer;
+use relight::negative::NegativeRadiance;
 use relight::{
     frame_rotation, ImageParameters, ImageTarget, Model, ModelKind, ModelLayout, RelightError, Relighter, TimingReport,
     TransportModel,
@@ -251,10 +252,15 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         layout.basis.to_string(),
         model.describe(),
     );
-    TOOL.info(args.common.quiet, report.summary());
+    let negative = NegativeRadiance::of(&image);
+    match negative.summary() {
+        Some(clause) => TOOL.info(args.common.quiet, format_args!("{}; {clause}", report.summary())),
+        None => TOOL.info(args.common.quiet, report.summary()),
+    }
 
     formats::image::write_exr(&args.output, &image).context("writing the image")?;
-    let out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
+    let mut out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
+    out_sidecar.statistics.insert("negative_radiance".into(), serde_json::to_value(negative)?);
     sidecar::write(&sidecar::sidecar_path(&args.output), &out_sidecar).context("writing the image's sidecar")?;
     if let Some(png) = &args.png {
         formats::image::write_png(png, &image, args.exposure).context("writing the PNG")?;
