@@ -175,7 +175,7 @@ mod tests {
             // Finite, but its radiance would overflow an f32 image.
             (
                 r#"[{"type": "point", "position": [0,0,0], "intensity": 1e38}]"#,
-                "light 0: intensity 1e38 × color [1.0, 1.0, 1.0] = 1e38 exceeds",
+                "light 0: intensity 1.000e38 × color [1.0, 1.0, 1.0] = 1.000e38 exceeds",
             ),
             (
                 r#"[{"type": "point", "position": [0,0,0], "intensity": 1e29, "color": [1, 20, 1]}]"#,

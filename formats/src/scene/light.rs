@@ -68,7 +68,7 @@ pub enum InvalidLight {
     Intensity(f64),
     /// `intensity × color` beyond [`MAX_RADIANT_INTENSITY`] in some channel.
     #[error(
-        "intensity {intensity:e} × color {color:?} = {product:e} exceeds the largest radiant intensity \
+        "intensity {intensity:.3e} × color {color:?} = {product:.3e} exceeds the largest radiant intensity \
          {max:e} (its radiance would overflow the 32-bit images): lower the intensity or the color"
     )]
     TooBright { intensity: f64, color: [f64; 3], product: f64, max: f64 },
