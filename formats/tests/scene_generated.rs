@@ -157,10 +157,10 @@ fn base_colour_texture_is_decoded_to_linear_before_bilinear_filtering() {
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
     // Triangle vertices sample u = 0.25 (texel 0 centre), 0.75 (texel 1 centre), 0.5 (midway).
     let positions = f32_bytes(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
-    let uvs = f32_bytes(&[0.25, 0.5, 0.75, 0.5, 0.5, 0.5]);
-    let bin = [positions.clone(), uvs].concat();
-    let json = format!(
-        r#"{{"asset": {{"version": "2.0"}}, "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
+    let make = |uvs: &[f32]| {
+        let bin = [positions.clone(), f32_bytes(uvs)].concat();
+        format!(
+            r#"{{"asset": {{"version": "2.0"}}, "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
   "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "material": 0}}]}}],
   "materials": [{{"pbrMetallicRoughness": {{"baseColorFactor": [0.5, 1, 1, 1], "baseColorTexture": {{"index": 0}}}}}}],
   "textures": [{{"source": 0, "sampler": 0}}],
@@ -170,9 +170,11 @@ fn base_colour_texture_is_decoded_to_linear_before_bilinear_filtering() {
                 {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}],
   "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
   "buffers": [{{"byteLength": 60, "uri": "data:application/octet-stream;base64,{bin}"}}]}}"#,
-        png = base64(&png),
-        bin = base64(&bin)
-    );
+            png = base64(&png),
+            bin = base64(&bin)
+        )
+    };
+    let json = make(&[0.25, 0.5, 0.75, 0.5, 0.5, 0.5]);
     let scene = load_gltf("texture.gltf", &json).unwrap();
     let srgb = |c: f32| if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) };
     let half = srgb(128.0 / 255.0);
@@ -183,6 +185,9 @@ fn base_colour_texture_is_decoded_to_linear_before_bilinear_filtering() {
     assert!(close(scene.albedo[2], [0.25, half, 0.5]), "{:?}", scene.albedo[2]);
     // The default material is glTF's (roughness and metallic factors 1).
     assert_eq!((scene.materials[0].roughness, scene.materials[0].metallic), (1.0, 1.0));
+    // A NaN texture coordinate is refused naming the primitive's vertex, not sampled.
+    let err = load_gltf("nan_uv.gltf", &make(&[0.25, 0.5, 0.75, 0.5, f32::NAN, 0.5])).unwrap_err().to_string();
+    assert!(err.contains("nan_uv.gltf") && err.contains("TEXCOORD of vertex 2 is [NaN, 0.5]"), "{err}");
 }
 
 #[test]

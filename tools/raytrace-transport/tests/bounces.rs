@@ -143,7 +143,11 @@ fn skipping_saves_every_ray_of_a_convex_object_and_changes_no_row() {
     let (with_plane, plane_stats) = run(&cluttered, bounced);
     assert_eq!(alone_stats.transport_rays, 0);
     assert_eq!(alone_stats.bounce_rays, 0);
-    assert_eq!(alone_stats.points_without_occluders as usize, convex.positions.len());
+    // Every vertex a triangle uses (the poles' extra seam copies are in degenerate triangles
+    // only: they get a zero normal and a zero row, counted as degenerate normals).
+    let used = convex.referenced_vertices().iter().filter(|u| **u).count();
+    assert_eq!(alone_stats.points_without_occluders as usize, used);
+    assert_eq!(alone_stats.degenerate_normals as usize, convex.positions.len() - used);
     // Skip rule (c)/(d): a coloured convex object cannot colour its own light: one channel.
     assert_eq!(alone_stats.channels, 1);
     assert_eq!(plane_stats.channels, 3);
