@@ -68,7 +68,7 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 
 const TRANSPORT: [&str; 8] = ["--rows", "vertices", "--basis", "sh:2", "--texel-samples", "1", "-o", "T.npy"];
 
-fn transport_args<'a>(scene: &'a str) -> Vec<&'a str> {
+fn transport_args(scene: &str) -> Vec<&str> {
     let mut args = vec![scene];
     args.extend(TRANSPORT);
     args

@@ -265,7 +265,8 @@ mod tests {
         let path = std::env::temp_dir().join(format!("relume-dtit-nan-{}.npz", std::process::id()));
         archive_with(|_| {}).write(&path).unwrap();
         assert!(DtitModel::load(&path).is_ok());
-        let cases: [(fn(&mut DtitArchive<'static>), &str); 2] = [
+        type Edit = fn(&mut DtitArchive<'static>);
+        let cases: [(Edit, &str); 2] = [
             (|a| a.gather_position.to_mut()[2][1] = f32::NAN, "`gather_position` of gather 2"),
             (|a| a.gather_normal.to_mut()[3][0] = f32::INFINITY, "`gather_normal` of gather 3"),
         ];
