@@ -40,8 +40,10 @@ pub mod flags;
 pub mod output;
 pub mod progress;
 pub mod provenance;
+pub mod scene_warnings;
 pub mod signals;
 pub mod size;
+pub mod values;
 
 pub use args::{CommonArgs, ImageSize, StreamOutput};
 pub use budget::{ByteSize, Estimate, Factor, SizeError};
@@ -50,4 +52,5 @@ pub use exit::{Status, Tool};
 pub use flags::{FlagContext, NotApplicable};
 pub use output::RunFiles;
 pub use progress::Progress;
+pub use scene_warnings::warn_scene;
 pub use size::image_size;

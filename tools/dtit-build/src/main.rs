@@ -78,7 +78,7 @@ struct Args {
 
     /// Keep the fewest largest Haar coefficients of every row that hold this fraction (0, 1]
     /// of its energy (sum of squares).
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", value_parser = cli::values::finite_f64)]
     keep_energy: Option<f64>,
 
     // `--seed` (of the gather placement and sub-pixel jitter), `--threads`, `--quiet`.
@@ -149,6 +149,7 @@ fn run(args: &Args) -> Result<()> {
     let pool = args.common.thread_pool()?;
     let threads = pool.current_num_threads();
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
+    cli::warn_scene(&TOOL, args.common.quiet, &scene);
     let (width, height) = args.size.for_scene_camera(&scene, args.camera)?;
     let options = BuildOptions {
         camera: args.camera,
@@ -191,7 +192,7 @@ fn run(args: &Args) -> Result<()> {
     let pixels = width * height;
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels { width, height, camera: options.camera, pixel_samples: options.pixel_samples }),
-        scene: Some(SceneRef { path: absolute(&args.scene), content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef::new(absolute(&args.scene), &scene)),
         shape: Some([pixels, options.gathers]),
         parameters: to_map("parameters", &Parameters::new(&options, &model))?,
         statistics: to_map("statistics", &Statistics::new(&stats, &options, seconds, threads))?,

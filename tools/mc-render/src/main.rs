@@ -49,7 +49,7 @@ struct Cli {
     #[arg(long, conflicts_with = "lights")]
     scene_lights: bool,
     /// Rotate the lighting by this many degrees about +Y (right-handed: +X goes to −Z at 90).
-    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f64)]
     rotate_y: f64,
     #[command(flatten)]
     size: cli::ImageSize,
@@ -76,7 +76,7 @@ struct Cli {
     #[arg(long, value_name = "OUT.png")]
     png: Option<PathBuf>,
     /// Exposure of the PNG in stops (pixel values × 2^EV).
-    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f32)]
     exposure: f32,
     /// Also print the sidecar's statistics (seconds, rays, rays/s) as JSON on stdout.
     #[arg(long)]
@@ -106,6 +106,7 @@ fn run(cli: &Cli) -> Result<()> {
     files.check()?;
 
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
+    cli::warn_scene(&TOOL, cli.common.quiet, &scene);
     let (width, height) = cli.size.for_scene_camera(&scene, cli.camera)?;
     TOOL.check_budget(&cli.common, Some(&cli.output), &estimate(cli, width, height)?)?;
     let map = match &cli.env {
@@ -150,7 +151,7 @@ fn run(cli: &Cli) -> Result<()> {
         rows: Some(RowMeaning::Pixels { width, height, camera: cli.camera, pixel_samples: cli.spp }),
         channels: 3,
         albedo_applied: true,
-        scene: Some(SceneRef { path: absolute(&cli.scene), content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef::new(absolute(&cli.scene), &scene)),
         shape: Some([height, width]),
         parameters: to_map("parameters", &parameters)?,
         statistics: to_map("statistics", &statistics)?,

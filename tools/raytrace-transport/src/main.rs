@@ -95,7 +95,7 @@ struct Args {
     bounces: raytrace_transport::Bounces,
 
     /// With `--bounces auto`: the fraction of the energy below which one more bounce stops.
-    #[arg(long, default_value_t = 0.01, value_name = "T")]
+    #[arg(long, default_value_t = 0.01, value_name = "T", value_parser = cli::values::finite_f64)]
     bounce_tolerance: f64,
 
     /// Interreflection paths per point (stratified cosine-weighted first directions); at most
@@ -165,6 +165,7 @@ fn run(args: &Args) -> Result<()> {
     let threads = pool.current_num_threads();
 
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
+    cli::warn_scene(&TOOL, args.common.quiet, &scene);
     let rows = match args.rows {
         Rows::Vertices => RowSpec::Vertices,
         Rows::Pixels => {
@@ -328,7 +329,7 @@ fn describe(args: &Args, scene: &Scene, plan: &Plan<'_>, threads: usize) -> Resu
         rows: Some(plan.row_meaning()),
         channels: plan.channels(),
         albedo_applied: plan.albedo_applied(),
-        scene: Some(SceneRef { path: absolute(&args.scene), content_hash: scene.content_hash.clone() }),
+        scene: Some(SceneRef::new(absolute(&args.scene), scene)),
         shape: Some(plan.shape()),
         parameters: to_map("parameters", &Parameters::new(plan, scene, threads))?,
         ..TOOL.sidecar(SidecarKind::Transport)

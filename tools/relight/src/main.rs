@@ -14,6 +14,7 @@ use formats::stream::StreamId;
 use models::pca::PcaModel;
 use models::{DenseTransport, LightingTerms, PcaTransport, TermRule, WaveletTransport};
 use relight::gbuffer::GBuffer;
+use relight::negative::NegativeRadiance;
 use relight::{
     frame_rotation, ImageParameters, ImageTarget, Model, ModelKind, ModelLayout, RelightError, Relighter, TimingReport,
     TransportModel,
@@ -72,10 +73,10 @@ struct Args {
     lights: Option<PathBuf>,
     /// Rotate the lighting by DEG about +Y (right-handed: +X → −Z at 90°; the texel at u then
     /// lights from u − DEG/360).
-    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f64)]
     rotate_y: f64,
     /// Exposure of the PNG(s) in stops (the EXR stays linear).
-    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_negative_numbers = true, value_parser = cli::values::finite_f32)]
     exposure: f32,
     /// Wavelet models: relight each frame with its K highest-ranked Haar lighting terms
     /// [default: every non-zero term, the exact product].
@@ -285,12 +286,17 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         layout.basis.to_string(),
         model.describe(),
     );
-    TOOL.info(args.common.quiet, report.summary());
+    let negative = NegativeRadiance::of(&image);
+    match negative.summary() {
+        Some(clause) => TOOL.info(args.common.quiet, format_args!("{}; {clause}", report.summary())),
+        None => TOOL.info(args.common.quiet, report.summary()),
+    }
 
     // The image, its sidecar, the PNG and the timings appear together or not at all.
     formats::atomic::all_or_nothing(|| -> Result<()> {
         formats::image::write_exr(&args.output, &image).context("writing the image")?;
-        let out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
+        let mut out_sidecar = image_sidecar(args, &layout, model.kind(), &image, scene_ref, &report)?;
+        out_sidecar.statistics.insert("negative_radiance".into(), serde_json::to_value(negative)?);
         sidecar::write(&sidecar::sidecar_path(&args.output), &out_sidecar).context("writing the image's sidecar")?;
         if let Some(png) = &args.png {
             formats::image::write_png(png, &image, args.exposure).context("writing the PNG")?;
@@ -337,7 +343,10 @@ fn load_model(args: &Args, kind: ModelKind, files: ModelFiles<'_>, layout: &Mode
                 }
             };
             let matrix = read_dense(reader, sidecar_path, layout)?;
-            Model::Dense(DenseTransport::new(layout.clone(), matrix)?)
+            Model::Dense(
+                DenseTransport::new(layout.clone(), matrix)
+                    .with_context(|| format!("model {}", args.model.display()))?,
+            )
         }
         ModelKind::WaveletTransport => {
             let csr = formats::npz::read_csr(&args.model).context("reading the wavelet model")?;
@@ -453,6 +462,7 @@ fn vertex_view(args: &Args, layout: &ModelLayout) -> Result<VertexView> {
     let recorded = layout.scene.as_ref().ok_or(models::ModelError::NoSceneRef)?;
     let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&path).context("loading the model's scene")?;
+    cli::warn_scene(&TOOL, args.common.quiet, &scene);
     layout.check_scene(&scene).with_context(|| format!("scene {}", path.display()))?;
     let camera = scene
         .cameras
@@ -470,7 +480,7 @@ fn vertex_target(args: &Args, view: VertexView) -> Result<(ImageTarget, SceneRef
     let accel = trace::SceneAccel::build(&scene);
     let gbuffer =
         GBuffer::build(&scene, &accel, camera, width, height, args.pixel_samples, args.common.seed).flagged(flag_of)?;
-    let scene_ref = SceneRef { path: absolute(&path), content_hash: scene.content_hash.clone() };
+    let scene_ref = SceneRef::new(absolute(&path), &scene);
     Ok((ImageTarget::Vertices { gbuffer, albedo: scene.albedo }, scene_ref))
 }
 
