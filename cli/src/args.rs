@@ -5,6 +5,10 @@ use crate::error::CliError;
 use formats::scene::{Camera, Scene};
 use std::path::PathBuf;
 
+/// The most worker threads `--threads` accepts: far more than any machine relume runs on has
+/// cores, and few enough that a mistyped count is refused instead of spawning a million threads.
+pub const MAX_THREADS: u64 = 4096;
+
 /// `--seed`, `--threads`, `--quiet`: on every tool, with one meaning each.
 #[derive(clap::Args, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CommonArgs {
@@ -13,8 +17,8 @@ pub struct CommonArgs {
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub seed: u64,
 
-    /// Worker threads; 0 = all cores. Results do not depend on it.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    /// Worker threads; 0 = all cores. Results do not depend on it. At most 4096.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=MAX_THREADS))]
     pub threads: usize,
 
     /// No progress and no summary line (errors and warnings still go to stderr).

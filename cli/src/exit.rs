@@ -57,10 +57,7 @@ impl Tool {
     pub fn main<S: Into<Status>>(&self, run: impl FnOnce() -> anyhow::Result<S>) -> ExitCode {
         if let Err(e) = crate::signals::remove_temps_on_signal(self.name) {
             // The run itself is unaffected; only an interrupt would leave its temporaries.
-            self.warn(
-                false,
-                format_args!("cannot handle SIGINT/SIGTERM ({e}); an interrupted run leaves temporary files"),
-            );
+            self.warn(format_args!("cannot handle SIGINT/SIGTERM ({e}); an interrupted run leaves temporary files"));
         }
         ExitCode::from(self.exit_status(run().map(Into::into)))
     }
@@ -94,11 +91,10 @@ impl Tool {
         }
     }
 
-    /// `<tool>: warning: <message>` on stderr unless `quiet`.
-    pub fn warn(&self, quiet: bool, message: impl Display) {
-        if !quiet {
-            eprintln!("{}: warning: {message}", self.name);
-        }
+    /// `<tool>: warning: <message>` on stderr, even under `--quiet` (which silences progress and
+    /// summaries, not what a user must know about the run).
+    pub fn warn(&self, message: impl Display) {
+        eprintln!("{}: warning: {message}", self.name);
     }
 
     /// The sidecar of the matrix `input` (`rows × cols`) when it has one; when not, a bare one,
@@ -108,13 +104,12 @@ impl Tool {
         input: &std::path::Path,
         rows: usize,
         cols: usize,
-        quiet: bool,
         unknown: &str,
     ) -> anyhow::Result<formats::sidecar::Sidecar> {
         Ok(match formats::sidecar::read_for_matrix(input, rows, cols)? {
             Some(sc) => sc,
             None => {
-                self.warn(quiet, format_args!("{} has no sidecar; {unknown}", input.display()));
+                self.warn(format_args!("{} has no sidecar; {unknown}", input.display()));
                 formats::sidecar::Sidecar::bare_matrix(rows, cols)
             }
         })

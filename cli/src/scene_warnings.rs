@@ -7,8 +7,8 @@ use crate::Tool;
 use formats::scene::Scene;
 
 /// Prints `scene`'s repairs and skipped elements as warnings (none for a clean scene).
-pub fn warn_scene(tool: &Tool, quiet: bool, scene: &Scene) {
+pub fn warn_scene(tool: &Tool, scene: &Scene) {
     for line in scene.warnings.messages() {
-        tool.warn(quiet, format_args!("{}: {line}", scene.source.display()));
+        tool.warn(format_args!("{}: {line}", scene.source.display()));
     }
 }

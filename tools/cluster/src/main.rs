@@ -138,10 +138,10 @@ fn read_input(args: &Args, unknown: &str) -> Result<(DenseMatrix, Sidecar)> {
         Some(source) => source,
         // stdin has no file beside it.
         None if is_stdio(&args.input) => {
-            TOOL.warn(args.common.quiet, format_args!("-: no --sidecar FILE; {unknown}"));
+            TOOL.warn(format_args!("-: no --sidecar FILE; {unknown}"));
             Sidecar::bare_matrix(rows, cols)
         }
-        None => TOOL.input_sidecar(&args.input, rows, cols, args.common.quiet, unknown)?,
+        None => TOOL.input_sidecar(&args.input, rows, cols, unknown)?,
     };
     Ok((matrix, source))
 }

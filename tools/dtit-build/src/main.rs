@@ -149,7 +149,7 @@ fn run(args: &Args) -> Result<()> {
     let pool = args.common.thread_pool()?;
     let threads = pool.current_num_threads();
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
-    cli::warn_scene(&TOOL, args.common.quiet, &scene);
+    cli::warn_scene(&TOOL, &scene);
     let (width, height) = args.size.for_scene_camera(&scene, args.camera)?;
     let options = BuildOptions {
         camera: args.camera,

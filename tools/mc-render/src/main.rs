@@ -106,7 +106,7 @@ fn run(cli: &Cli) -> Result<()> {
     files.check()?;
 
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
-    cli::warn_scene(&TOOL, cli.common.quiet, &scene);
+    cli::warn_scene(&TOOL, &scene);
     let (width, height) = cli.size.for_scene_camera(&scene, cli.camera)?;
     TOOL.check_budget(&cli.common, Some(&cli.output), &estimate(cli, width, height)?)?;
     let map = match &cli.env {

@@ -165,7 +165,7 @@ fn run(args: &Args) -> Result<()> {
     let threads = pool.current_num_threads();
 
     let scene = Scene::load(&args.scene).context("cannot load the scene")?;
-    cli::warn_scene(&TOOL, args.common.quiet, &scene);
+    cli::warn_scene(&TOOL, &scene);
     let rows = match args.rows {
         Rows::Vertices => RowSpec::Vertices,
         Rows::Pixels => {

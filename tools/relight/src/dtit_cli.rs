@@ -53,7 +53,7 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     let scene_path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&scene_path).context("loading the model's scene")?;
-    cli::warn_scene(&TOOL, args.common.quiet, &scene);
+    cli::warn_scene(&TOOL, &scene);
     check_scene(model_sidecar, &model, &scene)
         .with_context(|| format!("scene {} for model {}", scene_path.display(), args.model.display()))?;
 

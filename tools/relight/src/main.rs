@@ -462,7 +462,7 @@ fn vertex_view(args: &Args, layout: &ModelLayout) -> Result<VertexView> {
     let recorded = layout.scene.as_ref().ok_or(models::ModelError::NoSceneRef)?;
     let path = args.scene.clone().unwrap_or_else(|| recorded.path.clone());
     let scene = Scene::load(&path).context("loading the model's scene")?;
-    cli::warn_scene(&TOOL, args.common.quiet, &scene);
+    cli::warn_scene(&TOOL, &scene);
     layout.check_scene(&scene).with_context(|| format!("scene {}", path.display()))?;
     let camera = scene
         .cameras

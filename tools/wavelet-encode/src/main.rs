@@ -291,10 +291,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     if input_sidecar.is_none() {
         let hint =
             if reader.stream_id().is_some() { " (its producer wrote one: give it with --sidecar FILE)" } else { "" };
-        TOOL.warn(
-            args.common.quiet,
-            format_args!("{}: no sidecar{hint}; R from the columns, rows and channels unknown", input.display()),
-        );
+        TOOL.warn(format_args!("{}: no sidecar{hint}; R from the columns, rows and channels unknown", input.display()));
     }
     let resolution = input_resolution(input, input_sidecar.as_ref(), rows, cols)?;
     TOOL.check_budget(&args.common, Some(&args.output), &transport_estimate(args, rows as u64, cols as u64)?)?;
