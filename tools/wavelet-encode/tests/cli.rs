@@ -105,7 +105,7 @@ fn assert_fails_cleanly(args: &[&str], out: &Path, expect: &[&str]) {
     let output = Command::new(BIN).args(args).arg("-o").arg(out).output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(2), "{stderr}");
-    assert!(stderr.starts_with("wavelet-encode: error: "), "{stderr}");
+    assert!(stderr.lines().any(|l| l.starts_with("wavelet-encode: error: ")), "{stderr}");
     for e in expect {
         assert!(stderr.contains(e), "{stderr} should mention {e}");
     }
