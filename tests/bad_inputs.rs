@@ -64,7 +64,9 @@ fn case(name: &'static str, tool: &'static str, args: &[&str], setup: Setup, exp
 }
 
 impl Case {
-    /// Marks a case the tools do not pass yet (see the module docs).
+    /// Marks a case the tools do not pass yet (see the module docs). Every case passes today;
+    /// a new case for a bug not yet fixed is marked with it, and the runner fails once it passes.
+    #[allow(dead_code)]
     fn known(mut self, why: &'static str) -> Case {
         self.known_failure = Some(why);
         self
@@ -528,8 +530,7 @@ fn raytrace_transport() -> Vec<Case> {
             &["e.gltf", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
             |fx| fx.write("e.gltf", b""),
             &["e.gltf", "empty"],
-        )
-        .known("class 8: says the glTF library's \"failed to fill whole buffer\""),
+        ),
         case(
             "rt_scene_garbage_gltf",
             t,
@@ -550,8 +551,7 @@ fn raytrace_transport() -> Vec<Case> {
             &basis("sh:2"),
             |fx| fx.copy(&["bunny_on_plane.gltf"]),
             &["bunny_on_plane.bin", "no such file"],
-        )
-        .known("class 8: the missing .bin is reported against the .gltf"),
+        ),
         case(
             "rt_scene_bin_too_short",
             t,
@@ -561,8 +561,7 @@ fn raytrace_transport() -> Vec<Case> {
                 fx.truncated("bunny_on_plane.bin", "bunny_on_plane.bin", 1000);
             },
             &["bunny_on_plane.bin", "1000"],
-        )
-        .known("class 8: the short .bin is reported against the .gltf (\"buffer 0: expected 287928 bytes\")"),
+        ),
         case(
             "rt_scene_buffer_garbage_json",
             t,
@@ -582,8 +581,7 @@ fn raytrace_transport() -> Vec<Case> {
                 fx.patch("bunny_on_plane.bin", 0, &NAN_F32);
             },
             &["bunny_on_plane", "NaN"],
-        )
-        .known("class 7: a NaN vertex position is accepted silently, exit 0"),
+        ),
         case(
             "rt_scene_inf_vertex",
             t,
@@ -593,14 +591,13 @@ fn raytrace_transport() -> Vec<Case> {
                 fx.patch("bunny_on_plane.bin", 4, &INF_F32);
             },
             &["bunny_on_plane", "inf"],
-        )
-        .known("class 7: an infinite vertex position is accepted silently, exit 0"),
+        ),
         case(
             "rt_obj_garbage",
             t,
             &["g.obj", "--rows", "vertices", "--basis", "sh:2", "-o", "T.npy"],
             |fx| fx.write("g.obj", b"v 1 2\nf 1 2 3 4 5\nvn x y z\n"),
-            &["g.obj", "parse"],
+            &["g.obj", "line 2", "out of range"],
         ),
         case(
             "rt_obj_empty",
@@ -655,8 +652,7 @@ fn raytrace_transport() -> Vec<Case> {
             &[scene, "--rows", "pixels", "--basis", "cube:4", "--width", "-4", "-o", "T.npy"],
             bunny,
             &["--width"],
-        )
-        .known("class 8: clap takes -4 for an unexpected argument; the message does not name --width"),
+        ),
         case(
             "rt_width_negative_joined",
             t,
@@ -741,13 +737,11 @@ fn raytrace_transport() -> Vec<Case> {
             bunny,
             &["--bounce-tolerance"],
         ),
-        case("rt_bounces_negative", t, &px(&["--bounces", "-1"]), bunny, &["--bounces"])
-            .known("class 8: clap takes -1 for an unexpected argument; the message does not name --bounces"),
+        case("rt_bounces_negative", t, &px(&["--bounces", "-1"]), bunny, &["--bounces"]),
         case("rt_bounces_word", t, &px(&["--bounces", "many"]), bunny, &["--bounces", "many"]),
         case("rt_unshadowed_bounces", t, &px(&["--unshadowed", "--bounces", "1"]), bunny, &["--unshadowed"]),
         case("rt_brdf_sampling_unknown", t, &px(&["--brdf-sampling", "always"]), bunny, &["--brdf-sampling", "always"]),
-        case("rt_seed_negative", t, &px(&["--seed", "-1"]), bunny, &["--seed"])
-            .known("class 8: clap takes -1 for an unexpected argument; the message does not name --seed"),
+        case("rt_seed_negative", t, &px(&["--seed", "-1"]), bunny, &["--seed"]),
         case("rt_unknown_flag", t, &px(&["--frobnicate"]), bunny, &["--frobnicate"]),
         case(
             "rt_texel_samples_huge",
@@ -777,8 +771,7 @@ fn raytrace_transport() -> Vec<Case> {
             &[scene, "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "nodir/T.npy"],
             bunny,
             &["nodir", "does not exist"],
-        )
-        .known("class 8: found only when writing, the OS error printed twice"),
+        ),
         case(
             "rt_sidecar_dir_missing",
             t,
@@ -796,8 +789,7 @@ fn raytrace_transport() -> Vec<Case> {
             ],
             bunny,
             &["nodir", "does not exist"],
-        )
-        .known("class 5: T.npy is written and kept when the sidecar cannot be; the OS error printed twice"),
+        ),
         case(
             "rt_output_is_directory",
             t,
@@ -829,8 +821,7 @@ fn raytrace_transport() -> Vec<Case> {
             bunny,
             &["another output of the same run"],
         ),
-        case("rt_threads_huge", t, &basis_with("sh:2", &["--threads", "1000000"]), bunny, &["--threads"])
-            .known("class 2: --threads 1000000 is not refused: spawns threads until killed"),
+        case("rt_threads_huge", t, &basis_with("sh:2", &["--threads", "1000000"]), bunny, &["--threads"]),
     ]
 }
 
@@ -895,8 +886,7 @@ fn relight() -> Vec<Case> {
             &["nope.npy", "--env", "env.exr", "-o", "o.exr"],
             dense,
             &["nope.npy", "no such file"],
-        )
-        .known("class 8: the OS error printed twice (and the missing model is reported as its missing sidecar)"),
+        ),
         case(
             "rl_model_directory",
             t,
@@ -907,8 +897,7 @@ fn relight() -> Vec<Case> {
                 fx.copy_as("T.npy.json", "M.npy.json");
             },
             &["M.npy", "directory"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "rl_model_empty",
             t,
@@ -1063,8 +1052,7 @@ fn relight() -> Vec<Case> {
                 fx.dense_edited("T.npy", |d| d[1000] = f32::NAN);
             },
             &["T.npy", "NaN"],
-        )
-        .known("class 8: a NaN model value is reported only as a bad output pixel of o.exr"),
+        ),
         case(
             "rl_model_inf",
             t,
@@ -1074,11 +1062,9 @@ fn relight() -> Vec<Case> {
                 fx.dense_edited("T.npy", |d| d[7] = f32::INFINITY);
             },
             &["T.npy", "inf"],
-        )
-        .known("class 8: an infinite model value is reported only as a bad output pixel of o.exr"),
+        ),
         // The model's sidecar.
-        case("rl_sidecar_missing", t, &run, |fx| fx.copy(&["T.npy", "env.exr"]), &["T.npy.json", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case("rl_sidecar_missing", t, &run, |fx| fx.copy(&["T.npy", "env.exr"]), &["T.npy.json", "no such file"]),
         case(
             "rl_sidecar_empty",
             t,
@@ -1088,8 +1074,7 @@ fn relight() -> Vec<Case> {
                 fx.write("T.npy.json", b"");
             },
             &["T.npy.json", "empty"],
-        )
-        .known("class 8: an empty sidecar gives serde's \"EOF while parsing a value at line 1 column 0\""),
+        ),
         case(
             "rl_sidecar_garbage",
             t,
@@ -1223,11 +1208,9 @@ fn relight() -> Vec<Case> {
             &dense_run(&["--sidecar", "nope.json"]),
             dense,
             &["nope.json", "no such file"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         // The environment map.
-        case("rl_env_missing", t, &["T.npy", "--env", "nope.exr", "-o", "o.exr"], dense, &["nope.exr", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case("rl_env_missing", t, &["T.npy", "--env", "nope.exr", "-o", "o.exr"], dense, &["nope.exr", "no such file"]),
         case(
             "rl_env_directory",
             t,
@@ -1237,8 +1220,7 @@ fn relight() -> Vec<Case> {
                 fx.mkdir("d.exr");
             },
             &["d.exr", "directory"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "rl_env_empty",
             t,
@@ -1248,8 +1230,7 @@ fn relight() -> Vec<Case> {
                 fx.write("e.exr", b"");
             },
             &["e.exr", "empty"],
-        )
-        .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        ),
         case(
             "rl_env_garbage",
             t,
@@ -1259,8 +1240,7 @@ fn relight() -> Vec<Case> {
                 fx.write("g.exr", b"this is not an image at all");
             },
             &["g.exr", "not an"],
-        )
-        .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
+        ),
         case(
             "rl_env_truncated",
             t,
@@ -1270,8 +1250,7 @@ fn relight() -> Vec<Case> {
                 fx.truncated("env.exr", "cut.exr", 200);
             },
             &["cut.exr", "truncated"],
-        )
-        .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        ),
         case(
             "rl_env_square",
             t,
@@ -1345,12 +1324,9 @@ fn relight() -> Vec<Case> {
         case("rl_env_is_the_model", t, &["T.npy", "--env", "T.npy", "-o", "o.exr"], dense, &["T.npy", "unsupported"]),
         case("rl_env_not_given", t, &["T.npy", "-o", "o.exr"], dense, &["--env"]),
         // Flags.
-        case("rl_rotate_nan", t, &dense_run(&["--rotate-y", "NaN"]), dense, &["--rotate-y", "NaN"])
-            .known("class 8: --rotate-y NaN is reported only as a bad output pixel of o.exr"),
-        case("rl_rotate_inf", t, &dense_run(&["--rotate-y", "inf"]), dense, &["--rotate-y", "inf"])
-            .known("class 8: --rotate-y inf is reported only as a NaN output pixel of o.exr"),
-        case("rl_exposure_nan", t, &dense_run(&["--exposure", "NaN", "--png", "o.png"]), dense, &["--exposure", "NaN"])
-            .known("class 8: --exposure NaN is accepted, exit 0, PNG written"),
+        case("rl_rotate_nan", t, &dense_run(&["--rotate-y", "NaN"]), dense, &["--rotate-y", "NaN"]),
+        case("rl_rotate_inf", t, &dense_run(&["--rotate-y", "inf"]), dense, &["--rotate-y", "inf"]),
+        case("rl_exposure_nan", t, &dense_run(&["--exposure", "NaN", "--png", "o.png"]), dense, &["--exposure", "NaN"]),
         case("rl_frames_zero", t, &dense_run(&["--frames", "0"]), dense, &["--frames", "0"]),
         case("rl_frames_word", t, &dense_run(&["--frames", "ten"]), dense, &["--frames", "ten"]),
         case("rl_terms_zero", t, &wavelet_run(&["--terms", "0"]), wavelet, &["--terms", "0"]),
@@ -1661,8 +1637,7 @@ fn relight() -> Vec<Case> {
             &["T.npy", "--env", "env.exr", "-o", "{dir}/nodir/o.exr"],
             dense,
             &["nodir", "does not exist"],
-        )
-        .known("class 8: found only when writing the image (after the work), the OS error printed twice"),
+        ),
         case(
             "rl_pca_garbage",
             t,
@@ -1733,8 +1708,7 @@ fn relight() -> Vec<Case> {
                 fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": 1e38}]"#);
             },
             &["L.json", "intensity"],
-        )
-        .known("class 8: intensity 1e38 is reported only as a NaN output pixel of o.exr"),
+        ),
         case(
             "rl_lights_misspelt_field",
             t,
@@ -1805,8 +1779,7 @@ fn relight() -> Vec<Case> {
             },
             &["L.json", "direction"],
         ),
-        case("rl_lights_file_missing", t, &lights("nope.json"), dtit, &["nope.json", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case("rl_lights_file_missing", t, &lights("nope.json"), dtit, &["nope.json", "no such file"]),
         case(
             "rl_dtit_with_env",
             t,
@@ -1858,21 +1831,14 @@ fn relight() -> Vec<Case> {
             &["T.npy", "--env", "env.exr", "-o", "nodir/o.exr"],
             dense,
             &["nodir", "does not exist"],
-        )
-        .known("class 8: found only when writing the image (after the work), the OS error printed twice"),
-        case("rl_png_dir_missing", t, &dense_run(&["--png", "nodir/o.png"]), dense, &["nodir", "does not exist"])
-            .known(
-                "class 5: o.exr and its sidecar are kept when the PNG cannot be written; the OS error printed twice",
-            ),
+        ),
+        case("rl_png_dir_missing", t, &dense_run(&["--png", "nodir/o.png"]), dense, &["nodir", "does not exist"]),
         case(
             "rl_timings_dir_missing",
             t,
             &dense_run(&["--timings", "nodir/t.json"]),
             dense,
             &["nodir", "does not exist"],
-        )
-        .known(
-            "class 5: o.exr and its sidecar are kept when the timings cannot be written; the OS error printed twice",
         ),
         case(
             "rl_output_is_directory",
@@ -2000,8 +1966,7 @@ fn mc_render() -> Vec<Case> {
                 fx.write("g.glb", b"glTF\x02\x00\x00\x00garbage");
             },
             &["g.glb", "truncated"],
-        )
-        .known("class 8: a bad GLB header gives the glTF library's \"failed to fill whole buffer\""),
+        ),
         case(
             "mc_scene_empty_obj",
             t,
@@ -2025,8 +1990,7 @@ fn mc_render() -> Vec<Case> {
             &run(&[]),
             |fx| fx.copy(&["bunny_on_plane.gltf", "env.exr"]),
             &["bunny_on_plane.bin", "no such file"],
-        )
-        .known("class 8: the missing .bin is reported against the .gltf"),
+        ),
         case(
             "mc_scene_nan_vertex",
             t,
@@ -2036,8 +2000,7 @@ fn mc_render() -> Vec<Case> {
                 fx.patch("bunny_on_plane.bin", 8, &NAN_F32);
             },
             &["bunny_on_plane", "NaN"],
-        )
-        .known("class 7: a NaN vertex position is accepted silently, exit 0"),
+        ),
         case(
             "mc_no_light",
             t,
@@ -2045,8 +2008,7 @@ fn mc_render() -> Vec<Case> {
             bunny,
             &["bunny_on_plane.gltf", "no light"],
         ),
-        case("mc_env_missing", t, &env("nope.exr"), bunny, &["nope.exr", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case("mc_env_missing", t, &env("nope.exr"), bunny, &["nope.exr", "no such file"]),
         case(
             "mc_env_square",
             t,
@@ -2065,9 +2027,9 @@ fn mc_render() -> Vec<Case> {
                 bunny(fx);
                 fx.write("g.exr", b"v/1\x01garbage garbage garbage");
             },
-            &["g.exr", "not an"],
-        )
-        .known("class 8: a garbage EXR gives the EXR library's \"not supported: too new file feature flags\""),
+            // The OpenEXR signature, then garbage: a damaged file, not another format.
+            &["g.exr", "damaged"],
+        ),
         case(
             "mc_env_empty",
             t,
@@ -2077,8 +2039,7 @@ fn mc_render() -> Vec<Case> {
                 fx.write("e.exr", b"");
             },
             &["e.exr", "empty"],
-        )
-        .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        ),
         case(
             "mc_env_nan",
             t,
@@ -2138,10 +2099,8 @@ fn mc_render() -> Vec<Case> {
                 fx.write("L.json", br#"[{"type": "point", "position": [0.3, 0.4, 0.3], "intensity": 1e38}]"#);
             },
             &["L.json", "intensity"],
-        )
-        .known("class 8: intensity 1e38 is reported only as an infinite output pixel of o.exr"),
-        case("mc_lights_missing", t, &lit(&["--lights", "nope.json"]), cornell, &["nope.json", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        ),
+        case("mc_lights_missing", t, &lit(&["--lights", "nope.json"]), cornell, &["nope.json", "no such file"]),
         case(
             "mc_light_frame_out_of_range",
             t,
@@ -2172,8 +2131,7 @@ fn mc_render() -> Vec<Case> {
             &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--height", "4", "--spp", "0", "-o", "o.exr"],
             bunny,
             &["--spp"],
-        )
-        .known("class 8: \"invalid render settings: spp must be at least 1\" does not name --spp"),
+        ),
         case(
             "mc_spp_huge",
             t,
@@ -2199,16 +2157,14 @@ fn mc_render() -> Vec<Case> {
             &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "0", "--height", "4", "-o", "o.exr"],
             bunny,
             &["--width"],
-        )
-        .known("class 8: \"invalid render settings: image size 0x4\" does not name --width"),
+        ),
         case(
             "mc_height_zero",
             t,
             &["bunny_on_plane.gltf", "--env", "env.exr", "--width", "4", "--height", "0", "-o", "o.exr"],
             bunny,
             &["--height"],
-        )
-        .known("class 8: \"invalid render settings: image size 4x0\" does not name --height"),
+        ),
         case(
             "mc_size_huge",
             t,
@@ -2229,10 +2185,8 @@ fn mc_render() -> Vec<Case> {
             &["--width"],
         ),
         case("mc_camera_out_of_range", t, &run(&["--camera", "2"]), bunny, &["bunny_on_plane.gltf", "camera 2"]),
-        case("mc_rotate_nan", t, &run(&["--rotate-y", "NaN"]), bunny, &["--rotate-y", "NaN"])
-            .known("class 8: --rotate-y NaN panics in trace/src/distribution.rs (exit 101)"),
-        case("mc_exposure_nan", t, &run(&["--exposure", "NaN", "--png", "o.png"]), bunny, &["--exposure", "NaN"])
-            .known("class 8: --exposure NaN is accepted, exit 0, PNG written"),
+        case("mc_rotate_nan", t, &run(&["--rotate-y", "NaN"]), bunny, &["--rotate-y", "NaN"]),
+        case("mc_exposure_nan", t, &run(&["--exposure", "NaN", "--png", "o.png"]), bunny, &["--exposure", "NaN"]),
         case(
             "mc_output_dir_missing",
             t,
@@ -2274,10 +2228,8 @@ fn mc_render() -> Vec<Case> {
 fn img_compare() -> Vec<Case> {
     let t = "img-compare";
     vec![
-        case("ic_test_missing", t, &["nope.exr", "b.exr"], images, &["nope.exr", "no such file"])
-            .known("class 8: the OS error printed twice"),
-        case("ic_reference_missing", t, &["a.exr", "nope.exr"], images, &["nope.exr", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case("ic_test_missing", t, &["nope.exr", "b.exr"], images, &["nope.exr", "no such file"]),
+        case("ic_reference_missing", t, &["a.exr", "nope.exr"], images, &["nope.exr", "no such file"]),
         case(
             "ic_test_directory",
             t,
@@ -2287,8 +2239,7 @@ fn img_compare() -> Vec<Case> {
                 fx.mkdir("d.exr");
             },
             &["d.exr", "directory"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "ic_test_empty",
             t,
@@ -2298,8 +2249,7 @@ fn img_compare() -> Vec<Case> {
                 fx.write("e.exr", b"");
             },
             &["e.exr", "empty"],
-        )
-        .known("class 8: an empty EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        ),
         case(
             "ic_test_garbage",
             t,
@@ -2309,8 +2259,7 @@ fn img_compare() -> Vec<Case> {
                 fx.write("g.exr", b"GIF89a not an exr");
             },
             &["g.exr", "not an"],
-        )
-        .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
+        ),
         case(
             "ic_test_truncated",
             t,
@@ -2320,8 +2269,7 @@ fn img_compare() -> Vec<Case> {
                 fx.truncated("a.exr", "cut.exr", 300);
             },
             &["cut.exr", "truncated"],
-        )
-        .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        ),
         case(
             "ic_test_unsupported_type",
             t,
@@ -2354,10 +2302,8 @@ fn img_compare() -> Vec<Case> {
         ),
         case("ic_sizes_not_a_multiple", t, &["a.exr", "c.exr"], images, &["a.exr", "c.exr"]),
         case("ic_reference_smaller", t, &["c.exr", "a.exr"], images, &["c.exr", "a.exr"]),
-        case("ic_mask_other_size", t, &["a.exr", "b.exr", "--mask", "c.exr"], images, &["c.exr"])
-            .known("class 8: a mask of another size is blamed on the test and reference images"),
-        case("ic_mask_missing", t, &["a.exr", "b.exr", "--mask", "nope.exr"], images, &["nope.exr", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case("ic_mask_other_size", t, &["a.exr", "b.exr", "--mask", "c.exr"], images, &["c.exr"]),
+        case("ic_mask_missing", t, &["a.exr", "b.exr", "--mask", "nope.exr"], images, &["nope.exr", "no such file"]),
         case("ic_minus_other_size", t, &["a.exr", "b.exr", "--minus", "c.exr"], images, &["b.exr", "c.exr"]),
         case("ic_test_minus_other_size", t, &["a.exr", "b.exr", "--test-minus", "c.exr"], images, &["a.exr", "c.exr"]),
         case(
@@ -2386,40 +2332,35 @@ fn img_compare() -> Vec<Case> {
             &["a.exr", "b.exr", "--max-rel-rmse", "NaN"],
             images,
             &["--max-rel-rmse", "NaN"],
-        )
-        .known("class 7: --max-rel-rmse NaN is accepted and passes every comparison, exit 0"),
+        ),
         case(
             "ic_max_rel_rmse_negative",
             t,
             &["a.exr", "b.exr", "--max-rel-rmse=-1"],
             images,
             &["--max-rel-rmse", "-1"],
-        )
-        .known("class 7: a negative --max-rel-rmse is accepted (exit 1 after the work, figures on stdout)"),
+        ),
         case(
             "ic_json_dir_missing",
             t,
             &["a.exr", "b.exr", "--json", "nodir/c.json"],
             images,
             &["nodir", "does not exist"],
-        )
-        .known("class 5: the figures are printed on stdout before --json fails; the OS error printed twice"),
+        ),
         case(
             "ic_side_by_side_dir_missing",
             t,
             &["a.exr", "b.exr", "--side-by-side", "nodir/s.png"],
             images,
             &["nodir", "does not exist"],
-        )
-        .known("class 5: the figures are printed on stdout before --side-by-side fails; the OS error printed twice"),
+        ),
         case(
             "ic_write_masked_dir_missing",
             t,
             &["a.exr", "b.exr", "--write-masked", "nodir/m"],
             images,
             &["nodir", "does not exist"],
-        )
-        .known("class 5: the figures are printed on stdout before --write-masked fails; the OS error printed twice"),
+        ),
         case(
             "ic_json_is_test",
             t,
@@ -2450,8 +2391,7 @@ fn img_compare() -> Vec<Case> {
             &["a.exr", "b.exr", "--side-by-side", "s.png", "--exposure", "NaN"],
             images,
             &["--exposure", "NaN"],
-        )
-        .known("class 8: --exposure NaN is accepted, exit 0, PNG written"),
+        ),
         case("ic_reference_not_given", t, &["a.exr"], images, &["<REFERENCE>"]),
         case(
             "ic_json_is_directory",
@@ -2490,16 +2430,14 @@ fn wavelet_encode() -> Vec<Case> {
             &["nope.npy", "--keep-top", "8", "-o", "W.npz"],
             nothing,
             &["nope.npy", "no such file"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "we_input_directory",
             t,
             &["d.npy", "--keep-top", "8", "-o", "W.npz"],
             |fx| fx.mkdir("d.npy"),
             &["d.npy", "directory"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case("we_input_empty", t, &top, |fx| fx.write("T.npy", b""), &["T.npy", "0 bytes"]),
         case(
             "we_input_truncated_header",
@@ -2595,8 +2533,7 @@ fn wavelet_encode() -> Vec<Case> {
             &enc(&["--keep-top", "8", "--sidecar", "nope.json"]),
             dense,
             &["nope.json", "no such file"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "we_input_is_a_wavelet_model",
             t,
@@ -2642,8 +2579,7 @@ fn wavelet_encode() -> Vec<Case> {
                 fx.write("g.exr", b"nonsense");
             },
             &["g.exr", "not an"],
-        )
-        .known("class 8: a garbage EXR gives the EXR library's \"invalid: file identifier missing\""),
+        ),
         case(
             "we_lighting_square",
             t,
@@ -2683,16 +2619,14 @@ fn wavelet_encode() -> Vec<Case> {
             &["--env", "g.exr", "--basis", "cube:4", "-o", "L.npy"],
             |fx| fx.write("g.exr", b"\x76\x2f\x31\x01\x02\x00\x00\x00"),
             &["g.exr", "truncated"],
-        )
-        .known("class 8: a truncated EXR gives the EXR library's \"invalid: reference to missing bytes\""),
+        ),
         case(
             "we_env_missing",
             t,
             &["--env", "nope.exr", "--basis", "cube:4", "-o", "L.npy"],
             nothing,
             &["nope.exr", "no such file"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "we_env_with_input",
             t,
@@ -2708,8 +2642,7 @@ fn wavelet_encode() -> Vec<Case> {
             &["T.npy", "--keep-top", "8", "-o", "nodir/W.npz"],
             dense,
             &["nodir", "does not exist"],
-        )
-        .known("class 8: found only when writing (after the encoding), the OS error printed twice"),
+        ),
         case(
             "we_output_is_input_sidecar",
             t,
@@ -2779,16 +2712,14 @@ fn cluster() -> Vec<Case> {
     };
     let run = k2(&[]);
     vec![
-        case("cl_input_missing", t, &["nope.npy", "--k", "2", "-o", "l.npy"], nothing, &["nope.npy", "no such file"])
-            .known("class 8: the OS error printed twice"),
+        case("cl_input_missing", t, &["nope.npy", "--k", "2", "-o", "l.npy"], nothing, &["nope.npy", "no such file"]),
         case(
             "cl_input_directory",
             t,
             &["d.npy", "--k", "2", "-o", "l.npy"],
             |fx| fx.mkdir("d.npy"),
             &["d.npy", "directory"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case("cl_input_empty", t, &run, |fx| fx.write("T.npy", b""), &["T.npy", "0 bytes"]),
         case("cl_input_truncated_header", t, &run, |fx| fx.truncated("T.npy", "T.npy", 100), &["T.npy", "truncated"]),
         case("cl_input_truncated_body", t, &run, |fx| fx.truncated("T.npy", "T.npy", 98_000), &["T.npy", "truncated"]),
@@ -2883,8 +2814,7 @@ fn cluster() -> Vec<Case> {
             &["T.npy", "--k", "2", "-o", "nodir/l.npy"],
             dense,
             &["nodir", "does not exist"],
-        )
-        .known("class 8: found only when writing the centroids (after the clustering), the OS error printed twice"),
+        ),
         case(
             "cl_output_is_input",
             t,
@@ -2939,16 +2869,14 @@ fn pca_fit() -> Vec<Case> {
             &["nope.npy", "--mode", "pca", "--rank", "2", "-o", "m.npz"],
             nothing,
             &["nope.npy", "no such file"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "pf_input_directory",
             t,
             &["d.npy", "--mode", "pca", "--rank", "2", "-o", "m.npz"],
             |fx| fx.mkdir("d.npy"),
             &["d.npy", "directory"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case("pf_input_empty", t, &run, |fx| fx.write("T.npy", b""), &["T.npy", "0 bytes"]),
         case("pf_input_truncated_body", t, &run, |fx| fx.truncated("T.npy", "T.npy", 1000), &["T.npy", "truncated"]),
         case("pf_input_float64", t, &run, |fx| fx.write("T.npy", dense_with_descr("<f8", 8)), &["T.npy", "<f8"]),
@@ -3018,8 +2946,7 @@ fn pca_fit() -> Vec<Case> {
                 labels_file(fx, &[256], &l);
             },
             &["L.npy", "-1"],
-        )
-        .known("class 8: a negative label is blamed on the matrix T.npy, not on L.npy"),
+        ),
         case(
             "pf_labels_two_dimensional",
             t,
@@ -3046,8 +2973,7 @@ fn pca_fit() -> Vec<Case> {
             &fit(&["--mode", "cpca", "--labels", "nope.npy", "--rank", "2"]),
             dense,
             &["nope.npy", "no such file"],
-        )
-        .known("class 8: the OS error printed twice"),
+        ),
         case(
             "pf_labels_other_scene",
             t,
@@ -3096,8 +3022,7 @@ fn pca_fit() -> Vec<Case> {
             &["T.npy", "--mode", "pca", "--rank", "2", "-o", "nodir/m.npz"],
             dense,
             &["nodir", "does not exist"],
-        )
-        .known("class 8: found only when writing the report (after the fit), the OS error printed twice"),
+        ),
         case(
             "pf_input_is_a_model",
             t,
@@ -3154,8 +3079,7 @@ fn dtit_build() -> Vec<Case> {
     vec![
         case("db_scene_missing", t, &scene("nope.gltf"), nothing, &["nope.gltf", "no such file"]),
         case("db_scene_directory", t, &scene("d.gltf"), |fx| fx.mkdir("d.gltf"), &["d.gltf", "directory"]),
-        case("db_scene_garbage", t, &scene("g.gltf"), |fx| fx.write("g.gltf", b"\x00\x01\x02"), &["g.gltf", "JSON"])
-            .known("class 8: a binary file named .gltf gives the glTF library's \"failed to fill whole buffer\""),
+        case("db_scene_garbage", t, &scene("g.gltf"), |fx| fx.write("g.gltf", b"\x00\x01\x02"), &["g.gltf", "JSON"]),
         case("db_scene_obj", t, &scene("bunny.obj"), |fx| fx.copy(&["bunny.obj"]), &["bunny.obj", "camera"]),
         case("db_scene_without_lights", t, &scene("bunny_on_plane.gltf"), bunny, &["bunny_on_plane.gltf", "light"]),
         case(
@@ -3164,8 +3088,7 @@ fn dtit_build() -> Vec<Case> {
             &g16(&[]),
             |fx| fx.copy(&["cornell_box.gltf"]),
             &["cornell_box.bin", "no such file"],
-        )
-        .known("class 8: the missing .bin is reported against the .gltf"),
+        ),
         case(
             "db_scene_nan_vertex",
             t,
@@ -3175,8 +3098,7 @@ fn dtit_build() -> Vec<Case> {
                 fx.patch("cornell_box.bin", 12, &NAN_F32);
             },
             &["cornell_box", "NaN"],
-        )
-        .known("class 7: a NaN vertex position is accepted silently, exit 0"),
+        ),
         case(
             "db_scene_bad_light",
             t,
@@ -3281,8 +3203,7 @@ fn dtit_build() -> Vec<Case> {
             &["cornell_box.gltf", "--gathers", "16", "--keep-top", "4", "--width", "4", "-o", "nodir/D.npz"],
             cornell,
             &["nodir", "does not exist"],
-        )
-        .known("class 8: found only when writing (after the precompute), the OS error printed twice"),
+        ),
         case(
             "db_output_is_scene",
             t,

@@ -14,11 +14,14 @@ pub const MAX_THREADS: u64 = 4096;
 pub struct CommonArgs {
     /// Seed of the random streams (tools that draw none accept it for uniformity); the same
     /// seed gives the same bytes at any thread count.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    // A negative number after a space is this flag's (bad) value, not an unknown flag, so the
+    // refusal names the flag.
+    #[arg(long, value_name = "N", default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
 
     /// Worker threads; 0 = all cores. Results do not depend on it. At most 4096.
-    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=MAX_THREADS))]
+    #[arg(long, value_name = "N", default_value_t = 0, allow_negative_numbers = true,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=MAX_THREADS))]
     pub threads: usize,
 
     /// No progress and no summary line (errors and warnings still go to stderr).
@@ -82,12 +85,12 @@ impl StreamOutput {
 #[derive(clap::Args, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ImageSize {
     /// Image width in pixels [default: 256, or from --height and the camera's aspect ratio].
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub width: Option<usize>,
 
     /// Image height in pixels [default: from the width and the camera's aspect ratio; square
     /// when the camera gives none].
-    #[arg(long, value_name = "H")]
+    #[arg(long, value_name = "H", allow_negative_numbers = true, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub height: Option<usize>,
 }
 

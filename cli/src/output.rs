@@ -67,8 +67,12 @@ impl RunFiles {
         self
     }
 
-    /// Refuses an output that is an input, or that another output also names.
+    /// Refuses an output that is an input, that another output also names, or whose directory
+    /// does not exist (found before the work, not when the first file is written after it).
     pub fn check(&self) -> Result<(), CliError> {
+        for output in &self.outputs {
+            check_dir(output)?;
+        }
         let inputs: Vec<(FileIdentity, &PathBuf)> =
             self.inputs.iter().filter_map(|p| FileIdentity::of(p).map(|id| (id, p))).collect();
         let mut outputs: Vec<(FileIdentity, &PathBuf)> = Vec::new();

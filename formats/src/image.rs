@@ -54,6 +54,10 @@ fn exr_error(path: &Path, e: exr::error::Error) -> FormatError {
             FormatError::truncated(path, "the OpenEXR file ends before its last pixel block")
         }
         exr::error::Error::Io(io) => FormatError::io(path, io),
+        // The exr crate's word for a block or table that points past the end of the file.
+        exr::error::Error::Invalid(why) if why.contains("missing bytes") => {
+            FormatError::truncated(path, format!("the OpenEXR file ends before the data its header promises ({why})"))
+        }
         other => FormatError::invalid(path, format!("damaged OpenEXR file ({other})")),
     }
 }

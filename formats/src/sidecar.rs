@@ -225,6 +225,9 @@ pub fn read(path: &Path) -> crate::Result<Sidecar> {
 /// Reads a sidecar and the stream id it carries (`None`: the sidecar of a file).
 pub fn read_with_stream_id(path: &Path) -> crate::Result<(Sidecar, Option<StreamId>)> {
     let bytes = std::fs::read(path).map_err(|e| crate::FormatError::io(path, e))?;
+    if bytes.iter().all(u8::is_ascii_whitespace) {
+        return Err(crate::FormatError::invalid(path, "empty file (expected a relume JSON sidecar)"));
+    }
     let invalid = |e: serde_json::Error| crate::FormatError::invalid(path, format!("not a valid relume sidecar: {e}"));
     let sidecar: Sidecar = serde_json::from_slice(&bytes).map_err(invalid)?;
     check_sizes(&sidecar)

@@ -36,8 +36,18 @@ pub(super) fn import(path: &Path) -> crate::Result<Imported> {
                 format!("glTF: the .glb header says the file is {length} bytes, less than the 12-byte header"),
             ));
         }
+        if length as usize > bytes.len() {
+            return Err(FormatError::truncated(
+                path,
+                format!("the .glb header says the file is {length} bytes, but it is {} bytes", bytes.len()),
+            ));
+        }
     }
-    let gltf_error = |e: gltf::Error| FormatError::invalid(path, format!("glTF: {e}"));
+    let gltf_error = |e: gltf::Error| match e {
+        gltf::Error::Deserialize(json) => FormatError::invalid(path, format!("glTF: not valid glTF JSON ({json})")),
+        gltf::Error::Io(io) => FormatError::io(path, io),
+        e => FormatError::invalid(path, format!("glTF: {e}")),
+    };
     // `gltf`'s validation indexes the accessors by a POSITION attribute unchecked: check that
     // on the unvalidated document first, then parse again with validation.
     let unvalidated = gltf::Gltf::from_slice_without_validation(&bytes).map_err(gltf_error)?;

@@ -130,16 +130,16 @@ fn check_obj(text: &[u8]) -> Result<(), String> {
             _ => continue,
         }
         for vertex in rest {
-            let kinds = ["vertex", "texture coordinate", "normal"];
+            let kinds = [("vertex", "vertices"), ("texture coordinate", "texture coordinates"), ("normal", "normals")];
             for (k, part) in vertex.split('/').enumerate().take(3) {
                 let Ok(index) = part.parse::<i64>() else { continue };
                 let limit = if index < 0 { so_far[k] } else { counts[k] };
                 if index == 0 || index.unsigned_abs() > limit {
-                    let kind = kinds[k];
+                    let (kind, plural) = kinds[k];
                     let has = if index < 0 {
-                        format!("{limit} {kind}s precede it")
+                        format!("{limit} {plural} precede it")
                     } else {
-                        format!("the file has {limit} {kind}s")
+                        format!("the file has {limit} {plural}")
                     };
                     return Err(format!("line {}: {kind} index {index} is out of range ({has})", n + 1));
                 }

@@ -63,6 +63,9 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<Status> {
+    if let Some(max) = args.max_rel_rmse.filter(|m| *m < 0.0) {
+        anyhow::bail!("--max-rel-rmse {max}: a relative RMSE is never negative, so every comparison would fail");
+    }
     let mut files = cli::RunFiles::new().input(&args.test).input(&args.reference);
     for input in args.minus.iter().chain(&args.test_minus).chain(&args.mask) {
         files = files.input(input);
@@ -97,8 +100,11 @@ fn compare(args: &Args) -> Result<Status> {
             .with_context(|| format!("{} − {}", args.reference.display(), minus.display()))?;
     }
     let mask = args.mask.as_deref().map(read_rgb).transpose()?;
-    let (reference, mask) = compare::match_resolution(&test, &reference, mask.as_ref())
-        .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
+    let (reference, mask) =
+        compare::match_resolution(&test, &reference, mask.as_ref()).with_context(|| match &args.mask {
+            Some(m) => format!("{} vs {} (mask {})", args.test.display(), args.reference.display(), m.display()),
+            None => format!("{} vs {}", args.test.display(), args.reference.display()),
+        })?;
     let c = compare::compare(&test, &reference, mask.as_ref())
         .with_context(|| format!("{} vs {}", args.test.display(), args.reference.display()))?;
     // The JSON figures, the side-by-side PNG and the masked images appear together or not at all.

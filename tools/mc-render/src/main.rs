@@ -59,7 +59,7 @@ struct Cli {
     /// Paths per pixel (stratified over the pixel and the first vertices when a square); at
     /// most 1048576. The run says how many bytes it will write and hold, and is refused above
     /// the free disk, the memory available or --max-bytes.
-    #[arg(long, value_name = "N", default_value_t = 64)]
+    #[arg(long, value_name = "N", default_value_t = 64, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     spp: usize,
     /// Longest path in segments, as Mitsuba's `max_depth`: 1 = environment seen directly,
     /// 2 = direct lighting with shadows, 3 = plus one diffuse interreflection, -1 = unlimited

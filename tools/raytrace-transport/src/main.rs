@@ -91,7 +91,7 @@ struct Args {
     /// is in the sidecar statistics). Paths continue by BRDF sampling at glossy surfaces and
     /// cosine sampling at Lambertian ones. Coloured bounce surfaces make vertex rows 3-channel
     /// (row vertex·3 + c); vertex rows still exclude the vertex's own albedo.
-    #[arg(long, default_value = "0", value_name = "N|auto")]
+    #[arg(long, default_value = "0", value_name = "N|auto", allow_negative_numbers = true)]
     bounces: raytrace_transport::Bounces,
 
     /// With `--bounces auto`: the fraction of the energy below which one more bounce stops.
