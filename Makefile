@@ -71,7 +71,7 @@ demo: $(DEMO_OUTPUTS)
 # The end-to-end tests run the binaries of that profile and OpenImageIO's idiff.
 test: check-tools
 	cargo build --profile ci --bins
-	RELUME_BIN_DIR=$(CURDIR)/target/ci cargo test --profile ci --workspace
+	RELUME_BIN_DIR=$(CURDIR)/target/ci cargo test --profile ci --workspace --no-fail-fast
 
 check-tools:
 	@command -v idiff >/dev/null || { \

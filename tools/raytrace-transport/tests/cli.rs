@@ -35,7 +35,8 @@ fn assert_fails(name: &str, args: &[&str], message: &[&str]) {
     let o = run(&all);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-    assert!(err.starts_with("raytrace-transport: error: "), "{name}: {err}");
+    // Ours, or clap's for a value its parser refuses (`error: invalid value '0' for '--width …'`).
+    assert!(err.starts_with("raytrace-transport: error: ") || err.starts_with("error: "), "{name}: {err}");
     for m in message {
         assert!(err.contains(m), "{name}: {err:?} should mention {m:?}");
     }
@@ -62,7 +63,7 @@ fn bad_inputs_exit_2_name_the_problem_and_write_nothing() {
     );
     let gltf = asset("bunny/bunny_on_plane.gltf");
     let gltf = gltf.to_str().unwrap();
-    assert_fails("zero-width", &[gltf, "--rows", "pixels", "--basis", "cube:4", "--width", "0"], &["width"]);
+    assert_fails("zero-width", &[gltf, "--rows", "pixels", "--basis", "cube:4", "--width", "0"], &["--width"]);
 }
 
 #[test]
