@@ -150,7 +150,10 @@ impl SceneAccel {
         self.rays.add_one();
         let corner = CornerTest { point: self.positions[v].into(), tolerance: self.corner_tolerance[v] };
         let ray = Ray::new(self.positions[v].into(), dir.into(), 0.0, t_max);
-        let own = |id: usize| self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]));
+        let own = |id: usize| {
+            corner.may_be_corner_of(&self.triangles[id])
+                && self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]))
+        };
         let mut hit = RayHit::none();
         let mut best = (0.0, 0.0);
         let found = self.bvh.ray_traverse(ray, &mut hit, |ray, id| {
@@ -170,7 +173,10 @@ impl SceneAccel {
         self.rays.add_one();
         let corner = CornerTest { point: self.positions[v].into(), tolerance: self.corner_tolerance[v] };
         let ray = Ray::new(self.positions[v].into(), dir.into(), 0.0, t_max);
-        let own = |id: usize| self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]));
+        let own = |id: usize| {
+            corner.may_be_corner_of(&self.triangles[id])
+                && self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]))
+        };
         !self.bvh.ray_traverse_miss(ray, |ray, id| {
             let t = intersect_triangle(&self.triangles[id], ray).0;
             if t < ray.tmax && own(id) {
@@ -301,6 +307,17 @@ struct CornerTest {
 }
 
 impl CornerTest {
+    /// A filter before [`CornerTest::is`] on the triangle data the hit test has just read: the
+    /// corners rebuilt from obvhs' edge layout (v₁ = v₀ − e₁, v₂ = v₀ + e₂, each within an ulp of
+    /// the triangle's largest coordinate, hence the margin). A real occluder fails it at once, so
+    /// only the vertex's own triangles pay for the exact test's loads of indices and positions.
+    #[inline]
+    fn may_be_corner_of(&self, tri: &RtTriangle) -> bool {
+        let magnitude = tri.v0.abs().max_element() + tri.e1.abs().max_element() + tri.e2.abs().max_element();
+        let margin = self.tolerance + 2.0 * f32::EPSILON * magnitude;
+        [tri.v0, tri.v0 - tri.e1, tri.v0 + tri.e2].iter().any(|c| (*c - self.point).abs().max_element() <= margin)
+    }
+
     /// Whether `corner` is the point (tested only for hits: its cost is per hit, not per
     /// triangle test).
     #[inline]
