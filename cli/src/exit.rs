@@ -115,6 +115,34 @@ impl Tool {
         })
     }
 
+    /// A matrix input (`-` for stdin) and its sidecar: `sidecar` when given, else the one beside
+    /// the file (or a bare one, with a warning ending in `unknown`). The header comes first: for
+    /// `-` reading it waits for the producer, which writes its sidecar before the first byte, and
+    /// `sidecar` must then carry the stream's id (formats::stream), so a stale one of an earlier
+    /// run is refused.
+    pub fn read_matrix_input(
+        &self,
+        input: &std::path::Path,
+        sidecar: Option<&std::path::Path>,
+        unknown: &str,
+    ) -> anyhow::Result<(formats::npy::DenseMatrix, formats::sidecar::Sidecar)> {
+        let reader = formats::npy::MatrixReader::open(input)?;
+        let (rows, cols) = (reader.rows(), reader.cols());
+        let explicit =
+            sidecar.map(|p| formats::sidecar::read_paired(p, input, reader.stream_id(), rows, cols)).transpose()?;
+        let matrix = reader.into_matrix()?;
+        let source = match explicit {
+            Some(source) => source,
+            // stdin has no file beside it.
+            None if formats::atomic::is_stdio(input) => {
+                self.warn(format_args!("-: no --sidecar FILE; {unknown}"));
+                formats::sidecar::Sidecar::bare_matrix(rows, cols)
+            }
+            None => self.input_sidecar(input, rows, cols, unknown)?,
+        };
+        Ok((matrix, source))
+    }
+
     /// A sidecar of kind `kind` made by this run: the command line and `created_by` filled in,
     /// everything else empty (one grey channel, no basis, rows, scene or shape), to complete
     /// with struct-update syntax.

@@ -7,8 +7,7 @@ use cli::{FlagContext, Progress};
 use cluster::{
     kmeans, ClusterError, Init, KMeansConfig, KMeansResult, Parameters, Points, Report, Seconds, Statistics, StopRule,
 };
-use formats::atomic::is_stdio;
-use formats::npy::{self, DenseMatrix, MatrixReader, NpyArray};
+use formats::npy::{self, NpyArray};
 use formats::sidecar::{self, Sidecar, SidecarKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -122,30 +121,6 @@ fn estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate> {
         .hold(rows.saturating_mul(16)))
 }
 
-/// The input matrix and its sidecar. The header comes first: for `-` reading it waits for the
-/// producer, which writes its sidecar before the first byte, and `--sidecar` must then carry the
-/// stream's id (formats::stream), so a stale one of an earlier run is refused.
-fn read_input(args: &Args, unknown: &str) -> Result<(DenseMatrix, Sidecar)> {
-    let reader = MatrixReader::open(&args.input)?;
-    let (rows, cols) = (reader.rows(), reader.cols());
-    let explicit = args
-        .sidecar
-        .as_deref()
-        .map(|p| sidecar::read_paired(p, &args.input, reader.stream_id(), rows, cols))
-        .transpose()?;
-    let matrix = reader.into_matrix()?;
-    let source = match explicit {
-        Some(source) => source,
-        // stdin has no file beside it.
-        None if is_stdio(&args.input) => {
-            TOOL.warn(format_args!("-: no --sidecar FILE; {unknown}"));
-            Sidecar::bare_matrix(rows, cols)
-        }
-        None => TOOL.input_sidecar(&args.input, rows, cols, unknown)?,
-    };
-    Ok((matrix, source))
-}
-
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     cli::output::refuse_stdout(&args.output, "labels, centroids and report are files")?;
@@ -167,7 +142,8 @@ fn run(args: &Args) -> Result<()> {
     if let Some((rows, cols)) = cli::budget::matrix_shape(&args.input) {
         TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, rows, cols)?)?;
     }
-    let (matrix, source) = read_input(args, "basis, rows and scene are unknown")?;
+    let (matrix, source) =
+        TOOL.read_matrix_input(&args.input, args.sidecar.as_deref(), "basis, rows and scene are unknown")?;
     let points = Points::from_matrix(&matrix).with_context(|| args.input.display().to_string())?;
     let read_s = start.elapsed().as_secs_f64();
 

@@ -5,7 +5,7 @@ use clap::{Parser, ValueEnum};
 use cli::provenance::{to_map, write_json};
 use cli::{FlagContext, Progress};
 use formats::atomic::is_stdio;
-use formats::npy::{self, DenseMatrix, MatrixReader};
+use formats::npy;
 use formats::sidecar::{self, Sidecar, SidecarKind};
 use pca_fit::{fit, FitConfig, FitError, FitResult, Mode, Parameters, PcaError, RankRule, Report, Seconds, Statistics};
 use std::path::{Path, PathBuf};
@@ -137,30 +137,6 @@ fn estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate> {
         .hold(coefficients))
 }
 
-/// The input matrix and its sidecar. The header comes first: for `-` reading it waits for the
-/// producer, which writes its sidecar before the first byte, and `--sidecar` must then carry the
-/// stream's id (formats::stream), so a stale one of an earlier run is refused.
-fn read_input(args: &Args, unknown: &str) -> Result<(DenseMatrix, Sidecar)> {
-    let reader = MatrixReader::open(&args.input)?;
-    let (rows, cols) = (reader.rows(), reader.cols());
-    let explicit = args
-        .sidecar
-        .as_deref()
-        .map(|p| sidecar::read_paired(p, &args.input, reader.stream_id(), rows, cols))
-        .transpose()?;
-    let matrix = reader.into_matrix()?;
-    let source = match explicit {
-        Some(source) => source,
-        // stdin has no file beside it.
-        None if is_stdio(&args.input) => {
-            TOOL.warn(format_args!("-: no --sidecar FILE; {unknown}"));
-            Sidecar::bare_matrix(rows, cols)
-        }
-        None => TOOL.input_sidecar(&args.input, rows, cols, unknown)?,
-    };
-    Ok((matrix, source))
-}
-
 fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     cli::output::refuse_stdout(&args.output, "the model is a .npz archive")?;
@@ -182,7 +158,8 @@ fn run(args: &Args) -> Result<()> {
     if let Some((rows, cols)) = cli::budget::matrix_shape(&args.input) {
         TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, rows, cols)?)?;
     }
-    let (matrix, source) = read_input(args, "assuming 1 channel, basis and scene unknown")?;
+    let (matrix, source) =
+        TOOL.read_matrix_input(&args.input, args.sidecar.as_deref(), "assuming 1 channel, basis and scene unknown")?;
     let labels = args.labels.as_deref().map(|p| read_labels(p, matrix.rows, &source)).transpose()?;
     let read_s = start.elapsed().as_secs_f64();
 
