@@ -37,6 +37,9 @@ pub enum CliError {
         #[source]
         source: serde_json::Error,
     },
+    /// `--shard` or `--row-range` that names rows the output does not have.
+    #[error("{flag}: {why}")]
+    Selection { flag: &'static str, why: String },
     #[error(transparent)]
     Format(#[from] formats::FormatError),
 }

@@ -157,6 +157,7 @@ impl Tool {
             shape: None,
             parameters: Default::default(),
             statistics: Default::default(),
+            shard: None,
             command: crate::provenance::command_line(),
             created_by: self.created_by(),
         }

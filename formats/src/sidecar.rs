@@ -170,6 +170,10 @@ pub struct Sidecar {
     /// Tool-specific statistics (rays traced, rays skipped, seconds, ...).
     #[serde(default)]
     pub statistics: serde_json::Map<String, serde_json::Value>,
+    /// The rows this file holds when it is one shard of a run (`crate::shard`); absent in a
+    /// whole output.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<crate::shard::ShardInfo>,
     /// The command line that made the file.
     pub command: Vec<String>,
     /// `<tool> <version>`.
@@ -300,6 +304,7 @@ impl Sidecar {
             shape: Some([rows, cols]),
             parameters: Default::default(),
             statistics: Default::default(),
+            shard: None,
             command: vec![],
             created_by: String::new(),
         }
@@ -350,6 +355,7 @@ mod tests {
             shape: Some([36, 384]),
             parameters,
             statistics: serde_json::Map::new(),
+            shard: None,
             command: vec!["raytrace-transport".into(), "a.gltf".into()],
             created_by: "raytrace-transport 0.1.0".into(),
         }

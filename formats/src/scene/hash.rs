@@ -6,38 +6,10 @@
 
 use super::types::Scene;
 
-struct Fnv1a64(u64);
-
-impl Fnv1a64 {
-    const OFFSET_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
-    const PRIME: u64 = 0x0000_0100_0000_01b3;
-
-    fn bytes(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(Self::PRIME);
-        }
-    }
-    fn u64(&mut self, x: u64) {
-        self.bytes(&x.to_le_bytes());
-    }
-    fn f32s(&mut self, xs: &[f32]) {
-        for x in xs {
-            self.bytes(&x.to_bits().to_le_bytes());
-        }
-    }
-    fn f64(&mut self, x: f64) {
-        self.u64(x.to_bits());
-    }
-    /// A length-prefixed section, so that moving data between sections changes the digest.
-    fn section(&mut self, tag: &str, len: usize) {
-        self.bytes(tag.as_bytes());
-        self.u64(len as u64);
-    }
-}
+use crate::hash::Fnv1a64;
 
 pub(super) fn content_hash(scene: &Scene) -> String {
-    let mut h = Fnv1a64(Fnv1a64::OFFSET_BASIS);
+    let mut h = Fnv1a64::new();
     h.section("positions", scene.positions.len());
     scene.positions.iter().for_each(|p| h.f32s(&p.to_array()));
     h.section("normals", scene.normals.len());
@@ -63,5 +35,5 @@ pub(super) fn content_hash(scene: &Scene) -> String {
         h.f64(c.yfov);
         h.f64(c.aspect_ratio.unwrap_or(f64::NAN));
     }
-    format!("{:016x}", h.0)
+    h.hex()
 }

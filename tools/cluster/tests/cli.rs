@@ -27,6 +27,7 @@ fn write_input(dir: &Path, m: &DenseMatrix) -> PathBuf {
         shape: Some([m.rows, m.cols]),
         parameters: Default::default(),
         statistics: Default::default(),
+        shard: None,
         command: vec!["test".into()],
         created_by: "test".into(),
     };

@@ -30,6 +30,7 @@ fn write_input(dir: &Path, m: &DenseMatrix, labels: &[i32]) -> (PathBuf, PathBuf
         shape: Some([m.rows, m.cols]),
         parameters: Default::default(),
         statistics: Default::default(),
+        shard: None,
         command: vec!["test".into()],
         created_by: "test".into(),
     };

@@ -36,6 +36,7 @@ fn transport_sidecar(basis: Basis, rows: RowMeaning, channels: usize, scene: Opt
         shape: None,
         parameters: Default::default(),
         statistics: Default::default(),
+        shard: None,
         command: vec!["tests/cli.rs".into()],
         created_by: "relight tests".into(),
     }
@@ -462,6 +463,7 @@ fn dtit_fixture(dir: &Path) -> PathBuf {
         shape: Some([64, 16]),
         parameters: Default::default(),
         statistics: Default::default(),
+        shard: None,
         command: vec!["tests/cli.rs".into()],
         created_by: "relight tests".into(),
     };

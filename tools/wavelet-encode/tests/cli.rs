@@ -29,6 +29,7 @@ fn transport_sidecar(basis: Basis, m: &DenseMatrix) -> Sidecar {
         shape: Some([m.rows, m.cols]),
         parameters: Default::default(),
         statistics: Default::default(),
+        shard: None,
         command: vec!["test".into()],
         created_by: "test".into(),
     }
