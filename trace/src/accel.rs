@@ -21,12 +21,14 @@
 //! benchmarks against other tracers).
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::OnceLock;
 use std::time::Duration;
 
+use crate::bvh4::{Bvh4, TraversalRay};
+use crate::light_buffer::{LightBuffer, Occluders};
 use formats::scene::Scene;
 use glam::{DVec3, Vec3, Vec3A};
-use obvhs::bvh2::Bvh2;
-use obvhs::ray::{Ray, RayHit};
+use obvhs::ray::Ray;
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
@@ -71,7 +73,7 @@ impl SurfacePoint {
 
 /// The acceleration structure over a scene's triangles.
 pub struct SceneAccel {
-    bvh: Bvh2,
+    bvh: Bvh4,
     /// Triangles in `bvh.primitive_indices` order (a leaf's triangles are contiguous).
     triangles: Vec<RtTriangle>,
     /// `Scene::triangles` index of each entry of `triangles`.
@@ -87,6 +89,9 @@ pub struct SceneAccel {
     corners: Vec<[u32; 3]>,
     /// Per vertex: how far a corner may be from it and still be it ([`corner_tolerances`]).
     corner_tolerance: Vec<f32>,
+    /// The triangles as light buffers take them, prepared on the first shared-origin query
+    /// that uses one ([`SceneAccel::shared_origin`]).
+    occluders: OnceLock<Occluders>,
     rays: RayCounter,
 }
 
@@ -100,7 +105,7 @@ impl SceneAccel {
         let corners = triangle_ids.iter().map(|&t| scene.triangles[t as usize]).collect();
         let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
         SceneAccel {
-            bvh,
+            bvh: Bvh4::from_bvh2(&bvh),
             triangles,
             triangle_ids,
             vertex_origins: all_vertex_origins(scene),
@@ -108,31 +113,48 @@ impl SceneAccel {
             positions: scene.positions.clone(),
             corners,
             corner_tolerance: corner_tolerances(scene),
+            occluders: OnceLock::new(),
             rays: RayCounter::default(),
         }
     }
 
     /// Closest hit with t in (0, t_max).
     pub fn intersect(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
-        self.rays.add_one();
-        let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
-        let mut hit = RayHit::none();
-        let mut best = (0.0, 0.0);
-        let found = self.bvh.ray_traverse(ray, &mut hit, |ray, id| {
-            let (t, u, v) = intersect_triangle(&self.triangles[id], ray);
-            if t < ray.tmax {
-                best = (u, v);
-            }
-            t
-        });
-        found.then(|| Hit { t: hit.t, triangle: self.triangle_ids[hit.primitive_id as usize], b1: best.0, b2: best.1 })
+        self.closest(origin, dir, t_max, |_| false)
     }
 
     /// `true` if anything is hit with t in (0, t_max) (any-hit, early exit).
     pub fn occluded(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
+        self.any(origin, dir, t_max, |_| false)
+    }
+
+    /// The closest hit in (0, t_max) among the triangles that `skip` does not exclude (`skip`
+    /// is asked only for triangles the ray hits). Every query shares this one walk.
+    #[inline(always)]
+    fn closest(&self, origin: Vec3, dir: Vec3, t_max: f32, skip: impl Fn(usize) -> bool) -> Option<Hit> {
+        self.rays.add_one();
+        let mut ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
+        let walk = TraversalRay::new(origin.to_array(), dir.to_array(), 0.0, t_max);
+        let mut best = (u32::MAX, 0.0, 0.0);
+        let t = self.bvh.closest_hit(&walk, |id, closest| {
+            ray.tmax = closest;
+            let (t, u, v) = intersect_triangle(&self.triangles[id], &ray);
+            if t < closest && !skip(id) {
+                best = (id as u32, u, v);
+                return t;
+            }
+            f32::INFINITY
+        })?;
+        Some(Hit { t, triangle: self.triangle_ids[best.0 as usize], b1: best.1, b2: best.2 })
+    }
+
+    /// Any hit in (0, t_max) among the triangles that `skip` does not exclude.
+    #[inline(always)]
+    fn any(&self, origin: Vec3, dir: Vec3, t_max: f32, skip: impl Fn(usize) -> bool) -> bool {
         self.rays.add_one();
         let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
-        !self.bvh.ray_traverse_miss(ray, |ray, id| intersect_triangle(&self.triangles[id], ray).0)
+        let walk = TraversalRay::new(origin.to_array(), dir.to_array(), 0.0, t_max);
+        self.bvh.any_hit(&walk, |id| intersect_triangle(&self.triangles[id], &ray).0 < t_max && !skip(id))
     }
 
     /// Closest hit with t in (0, t_max) of a ray that starts exactly at mesh vertex `v` and
@@ -147,44 +169,21 @@ impl SceneAccel {
     /// of other vertices at the same place: seams of split meshes, whose duplicated positions
     /// may differ in the last bits.
     pub fn intersect_from_vertex(&self, v: usize, dir: Vec3, t_max: f32) -> Option<Hit> {
-        self.rays.add_one();
-        let corner = CornerTest { point: self.positions[v].into(), tolerance: self.corner_tolerance[v] };
-        let ray = Ray::new(self.positions[v].into(), dir.into(), 0.0, t_max);
-        let own = |id: usize| {
-            corner.may_be_corner_of(&self.triangles[id])
-                && self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]))
-        };
-        let mut hit = RayHit::none();
-        let mut best = (0.0, 0.0);
-        let found = self.bvh.ray_traverse(ray, &mut hit, |ray, id| {
-            let (t, u, v) = intersect_triangle(&self.triangles[id], ray);
-            if t < ray.tmax && !own(id) {
-                best = (u, v);
-                return t;
-            }
-            f32::INFINITY
-        });
-        found.then(|| Hit { t: hit.t, triangle: self.triangle_ids[hit.primitive_id as usize], b1: best.0, b2: best.1 })
+        self.closest(self.positions[v], dir, t_max, |id| self.is_own(v, id))
     }
 
     /// Any-hit of a ray from mesh vertex `v`, ignoring the triangles around it (see
     /// [`SceneAccel::intersect_from_vertex`]).
     pub fn occluded_from_vertex(&self, v: usize, dir: Vec3, t_max: f32) -> bool {
-        self.rays.add_one();
+        self.any(self.positions[v], dir, t_max, |id| self.is_own(v, id))
+    }
+
+    /// Whether triangle `id` (tree order) has a corner at vertex `v` ([`CornerTest`]).
+    #[inline(always)]
+    fn is_own(&self, v: usize, id: usize) -> bool {
         let corner = CornerTest { point: self.positions[v].into(), tolerance: self.corner_tolerance[v] };
-        let ray = Ray::new(self.positions[v].into(), dir.into(), 0.0, t_max);
-        let own = |id: usize| {
-            corner.may_be_corner_of(&self.triangles[id])
-                && self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]))
-        };
-        !self.bvh.ray_traverse_miss(ray, |ray, id| {
-            let t = intersect_triangle(&self.triangles[id], ray).0;
-            if t < ray.tmax && own(id) {
-                f32::INFINITY
-            } else {
-                t
-            }
-        })
+        corner.may_be_corner_of(&self.triangles[id])
+            && self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]))
     }
 
     /// Interpolated attributes at a hit.
@@ -219,9 +218,75 @@ impl SceneAccel {
         self.vertex_origins[v][usize::from(self.normals[v].dot(dir) < 0.0)]
     }
 
+    /// Occlusion queries of about `rays` rays that all start at `origin` (a receiver and every
+    /// gather, a point and every texel of its row). Where the scene is small next to the rays,
+    /// its triangles are cast once onto a direction cube around the origin (a light buffer,
+    /// Haines & Greenberg 1986, centred on the receiver: hemicube-style, Cohen & Greenberg 1985)
+    /// and each ray tests only the triangles of its cell; otherwise every ray walks the BVH.
+    /// Either way a ray's answer is [`SceneAccel::occluded`]'s (the same triangle test, on a
+    /// conservative candidate list; `tests/shared_origin.rs` compares them ray by ray).
+    pub fn shared_origin(&self, origin: Vec3, rays: usize) -> SharedOrigin<'_> {
+        let triangles = self.triangles.len();
+        if triangles == 0 || triangles.saturating_mul(BUFFER_RAYS_PER_TRIANGLE) > rays {
+            return SharedOrigin { accel: self, origin, buffer: None };
+        }
+        let occluders =
+            self.occluders.get_or_init(|| Occluders::from_corners(&self.scene_order_triangles(), &self.positions));
+        // About BUFFER_RAYS_PER_CELL rays per cell of the 6 R² cells.
+        let resolution = ((rays / (6 * BUFFER_RAYS_PER_CELL)) as f64).sqrt().clamp(2.0, 64.0) as usize;
+        SharedOrigin { accel: self, origin, buffer: Some(LightBuffer::build(occluders, origin, resolution)) }
+    }
+
+    /// The triangles' corners in `Scene::triangles` order, from the tree's copy.
+    fn scene_order_triangles(&self) -> Vec<[Vec3; 3]> {
+        let mut corners = vec![[Vec3::ZERO; 3]; self.triangles.len()];
+        for (k, &id) in self.triangle_ids.iter().enumerate() {
+            corners[id as usize] = self.corners[k].map(|v| self.positions[v as usize]);
+        }
+        corners
+    }
+
     /// Number of rays cast so far by this accel (all threads), for rays/s statistics.
     pub fn rays_cast(&self) -> u64 {
         self.rays.total()
+    }
+}
+
+/// Shared-origin queries use a light buffer only when the row has at least this many rays
+/// per scene triangle (its build rasterises every triangle; a BVH walk costs a few dozen box
+/// tests per ray).
+const BUFFER_RAYS_PER_TRIANGLE: usize = 64;
+/// Rays per light-buffer cell a shared-origin buffer is sized for.
+const BUFFER_RAYS_PER_CELL: usize = 4;
+
+/// Rays from one origin ([`SceneAccel::shared_origin`]).
+pub struct SharedOrigin<'a> {
+    accel: &'a SceneAccel,
+    origin: Vec3,
+    buffer: Option<LightBuffer<'a>>,
+}
+
+impl SharedOrigin<'_> {
+    /// The origin every ray starts at.
+    pub fn origin(&self) -> Vec3 {
+        self.origin
+    }
+
+    /// [`SceneAccel::occluded`]`(origin, dir, t_max)`.
+    #[inline]
+    pub fn occluded(&self, dir: Vec3, t_max: f32) -> bool {
+        match &self.buffer {
+            Some(buffer) => {
+                self.accel.rays.add_one();
+                buffer.occluded_from_centre(dir, t_max)
+            }
+            None => self.accel.occluded(self.origin, dir, t_max),
+        }
+    }
+
+    /// Whether the rays go through a light buffer (for statistics and tests).
+    pub fn uses_buffer(&self) -> bool {
+        self.buffer.is_some()
     }
 }
 
@@ -243,7 +308,7 @@ pub fn scene_triangles(scene: &Scene) -> Vec<Triangle> {
 /// barycentric weights (u, v) of v1 and v2. A miss is t = ∞; hits need t in (tmin, tmax) and
 /// u, v, 1 − u − v not negative.
 #[inline(always)]
-fn intersect_triangle(tri: &RtTriangle, ray: &Ray) -> (f32, f32, f32) {
+pub(crate) fn intersect_triangle(tri: &RtTriangle, ray: &Ray) -> (f32, f32, f32) {
     let c = tri.v0 - ray.origin;
     let r = ray.direction.cross(c);
     let inv_det = 1.0 / tri.ng.dot(ray.direction);

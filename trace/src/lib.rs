@@ -10,6 +10,7 @@
 
 pub mod accel;
 pub mod brdf;
+mod bvh4;
 pub mod camera;
 pub mod distribution;
 pub mod light_buffer;

@@ -73,11 +73,17 @@ pub struct Occluders {
 impl Occluders {
     pub fn new(scene: &Scene) -> Occluders {
         let corners: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.map(|v| scene.positions[v as usize])).collect();
+        Occluders::from_corners(&corners, &scene.positions)
+    }
+
+    /// The occluders of triangles given by their corners (in `Scene::triangles` order), the
+    /// scene's vertices `positions` bounding the coordinates.
+    pub(crate) fn from_corners(corners: &[[Vec3; 3]], positions: &[Vec3]) -> Occluders {
         let triangles = corners
             .iter()
             .map(|&[v0, v1, v2]| RtTriangle::from(&Triangle { v0: v0.into(), v1: v1.into(), v2: v2.into() }))
             .collect();
-        let extent = scene.positions.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element()));
+        let extent = positions.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element()));
         Occluders {
             triangles,
             corners: corners.iter().map(|c| c.map(Vec3::as_dvec3)).collect(),
@@ -195,6 +201,28 @@ impl<'a> LightBuffer<'a> {
                 break;
             }
             if self.occluders.triangles[c.triangle as usize].intersect(&ray) < f32::INFINITY {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// `true` when the ray from the buffer's centre along `dir` is blocked for t in
+    /// (0, t_max): the answer of [`crate::SceneAccel::occluded`]`(centre, dir, t_max)`, for rays
+    /// that share their origin (every gather from one receiver; [`crate::accel::SharedOrigin`]).
+    /// The ray starts at the centre exactly, so its direction has no rounding to cover: the
+    /// rasterisation's slack for the f32 triangle test is the whole margin.
+    #[inline]
+    pub fn occluded_from_centre(&self, dir: Vec3, t_max: f32) -> bool {
+        let reach = dir.length() * t_max * (1.0 + REACH_SLACK);
+        let cell = self.cell_of(dir);
+        let ray = Ray::new(Vec3A::from(self.light), Vec3A::from(dir), 0.0, t_max);
+        let list = &self.candidates[self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize];
+        for c in list {
+            if c.near > reach {
+                break;
+            }
+            if crate::accel::intersect_triangle(&self.occluders.triangles[c.triangle as usize], &ray).0 < t_max {
                 return true;
             }
         }

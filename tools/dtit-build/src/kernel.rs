@@ -114,15 +114,27 @@ fn direction(receiver: &SurfacePoint, gather: &SurfacePoint) -> Option<(f64, Vec
 /// triangle and would hit it at t ≈ 1.
 const SHADOW_EPSILON: f32 = 1e-4;
 
-/// `true` when the segment between the two surface points is blocked.
-pub fn blocked(accel: &SceneAccel, receiver: &SurfacePoint, gather: &SurfacePoint, dir: Vec3) -> bool {
+/// `true` when the segment between the two surface points is blocked. Every segment of a row
+/// that leaves the receiver's front side starts at one origin, and goes through the row's
+/// shared-origin queries ([`trace::accel::SharedOrigin`]: the same answers as the BVH's).
+fn blocked(rays: &RowRays<'_>, receiver: &SurfacePoint, gather: &SurfacePoint, dir: Vec3) -> bool {
     let origin = receiver.ray_origin(dir);
     let target = gather.ray_origin(-dir);
-    accel.occluded(origin, target - origin, 1.0 - SHADOW_EPSILON)
+    if origin == rays.shared.origin() {
+        rays.shared.occluded(target - origin, 1.0 - SHADOW_EPSILON)
+    } else {
+        rays.accel.occluded(origin, target - origin, 1.0 - SHADOW_EPSILON)
+    }
+}
+
+/// The visibility queries of one receiver's row.
+struct RowRays<'a> {
+    accel: &'a SceneAccel,
+    shared: trace::accel::SharedOrigin<'a>,
 }
 
 /// The shadowed kernel from gather g to `receiver` (see the module docs).
-pub fn kernel(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, g: usize) -> f64 {
+fn kernel(rays: &RowRays<'_>, receiver: &SurfacePoint, gathers: &Gathers, g: usize) -> f64 {
     let gather = &gathers.points[g];
     let pieces = gathers.patch(g);
     let x = receiver.position.as_dvec3();
@@ -130,11 +142,11 @@ pub fn kernel(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, g:
         let f = patch_form_factor(x, receiver.shading_normal.as_dvec3(), pieces);
         // A receiver on the gather itself (K's diagonal) has nothing in between.
         let visible =
-            f > 0.0 && direction(receiver, gather).is_none_or(|(_, dir)| !blocked(accel, receiver, gather, dir));
+            f > 0.0 && direction(receiver, gather).is_none_or(|(_, dir)| !blocked(rays, receiver, gather, dir));
         return if visible { f } else { 0.0 };
     }
     match unshadowed(receiver, gather, gathers.area) {
-        Some((f, dir)) if !blocked(accel, receiver, gather, dir) => f,
+        Some((f, dir)) if !blocked(rays, receiver, gather, dir) => f,
         _ => 0.0,
     }
 }
@@ -142,8 +154,10 @@ pub fn kernel(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, g:
 /// Adds `weight ×` the shadowed kernel from every gather to `receiver` into `row` (one entry
 /// per gather, in gather order).
 pub fn accumulate_row(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, weight: f64, row: &mut [f64]) {
+    let front = receiver.ray_origin(receiver.geometric_normal);
+    let rays = RowRays { accel, shared: accel.shared_origin(front, row.len()) };
     for (g, value) in row.iter_mut().enumerate() {
-        let f = kernel(accel, receiver, gathers, g);
+        let f = kernel(&rays, receiver, gathers, g);
         if f > 0.0 {
             *value += weight * f;
         }
