@@ -1,13 +1,13 @@
 //! BVH over the scene's triangles (obvhs) and the ray queries on it.
 //!
-//! The tree is an obvhs BVH2 built by PLOC with reinsertion and leaf collapse
-//! (`BvhBuildParams::medium_build`, parallel on the rayon pool). obvhs' CWBVH traces
-//! incoherent occlusion rays on the bunny scene no faster (within noise, see
-//! `examples/occlusion_rays.rs`) and its node test clamps t to ≥ 10⁻⁴ in absolute units
-//! (`cwbvh::node::EPSILON`), which drops every hit closer than that: wrong for scenes in
-//! millimetres-of-a-metre or contact shadows. The BVH2 box test has no such epsilon.
-//! Triangles are stored in the tree's primitive order so a leaf reads them contiguously;
-//! `triangle_ids` maps them back to `Scene::triangles`.
+//! The tree is an obvhs BVH2 built by PLOC with reinsertion and leaf collapse ([`BUILD_PARAMS`],
+//! parallel on the rayon pool), collapsed into a 4-wide tree ([`crate::bvh4`]) that every query
+//! walks: on the same rays it traces 1.5–2× the BVH2's rate (`examples/bench_rays.rs`, the
+//! `obvhs-bvh2` rows). obvhs' CWBVH is no faster on the bunny's incoherent rays and its node
+//! test clamps t to ≥ 10⁻⁴ in absolute units (`cwbvh::node::EPSILON`), which drops every hit
+//! closer than that: wrong for scenes in millimetres-of-a-metre or contact shadows; the wide
+//! tree's box test has no such epsilon. Triangles are stored in the tree's primitive order so
+//! a leaf reads them contiguously; `triangle_ids` maps them back to `Scene::triangles`.
 //!
 //! Ray origins on a surface are offset along the geometric normal by a bound on the
 //! floating-point error of the point (pbrt-v4, `OffsetRayOrigin`, §6.8.6), so shadow rays
@@ -99,8 +99,7 @@ impl SceneAccel {
     /// Builds the BVH over all triangles of `scene` (in parallel on the current rayon pool).
     pub fn build(scene: &Scene) -> SceneAccel {
         let tris = scene_triangles(scene);
-        let bvh =
-            obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BUILD_PARAMS, &mut Duration::default());
         let triangle_ids = bvh.primitive_indices.clone();
         let corners = triangle_ids.iter().map(|&t| scene.triangles[t as usize]).collect();
         let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
@@ -251,6 +250,13 @@ impl SceneAccel {
         self.rays.total()
     }
 }
+
+/// obvhs' medium build with PLOC's full search distance at every level: its default keeps
+/// distance 1 for the top three levels (`search_depth_threshold: 3`), which on the tessellated
+/// Cornell box builds a tree whose DTIT segments trace at 1.7 M rays/CPU-s against 6.1 M with
+/// the full search (`bench_rays --set gathers`), at no measurable cost in build time; the
+/// bunny's rays are unchanged (11 M).
+const BUILD_PARAMS: BvhBuildParams = BvhBuildParams { search_depth_threshold: 0, ..BvhBuildParams::medium_build() };
 
 /// Shared-origin queries use a light buffer only when the row has at least this many rays
 /// per scene triangle (its build rasterises every triangle; a BVH walk costs a few dozen box
