@@ -81,6 +81,9 @@ struct Args {
     no_dump: bool,
 }
 
+/// Counts the occluded rays of one row.
+type RowTracer<'a> = dyn Fn(&[(Vec3, Vec3, f32)]) -> usize + Sync + 'a;
+
 /// Rays grouped by origin: `rows[r]` is the range of `rays` leaving one point.
 struct RaySet {
     rays: Vec<(Vec3, Vec3, f32)>,
@@ -127,14 +130,14 @@ fn run(args: &Args) -> Result<(), String> {
     println!("set,tracer,threads,clock,rays,rows,seconds,rays_per_s,rows_per_s,occluded");
     for &threads in &args.threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
-        let rows_of = |count: &(dyn Fn(&[(Vec3, Vec3, f32)]) -> usize + Sync)| -> usize {
+        let rows_of = |count: &RowTracer<'_>| -> usize {
             if threads == 1 {
                 set.rows.iter().map(|r| count(&set.rays[r.clone()])).sum()
             } else {
                 pool.install(|| set.rows.par_iter().map(|r| count(&set.rays[r.clone()])).sum())
             }
         };
-        let tracers: [(&str, &(dyn Fn(&[(Vec3, Vec3, f32)]) -> usize + Sync)); 3] = [
+        let tracers: [(&str, &RowTracer<'_>); 3] = [
             ("relume-bvh4", &|row| row.iter().filter(|&&(o, d, t)| accel.occluded(o, d, t)).count()),
             ("relume-shared", &|row| {
                 // Rows whose rays all leave one point.
