@@ -49,4 +49,4 @@ pub use env_sampler::EnvSampler;
 pub use integrator::MaxDepth;
 pub use lighting::{Environment, Lighting};
 pub use parameters::{Parameters, Statistics};
-pub use render::{render, RenderError, RenderSettings};
+pub use render::{render, render_scanlines, RenderError, RenderSettings};

@@ -8,10 +8,12 @@ use cli::provenance::{absolute, to_map};
 use cli::Progress;
 use formats::envmap::LatLongMap;
 use formats::scene::{PunctualLight, Scene};
+use formats::shard::ShardInfo;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
-use mc_render::{render, Environment, Lighting, MaxDepth, Parameters, RenderSettings, Statistics};
+use mc_render::{render_scanlines, Environment, Lighting, MaxDepth, Parameters, RenderSettings, Statistics};
 use std::io::Write;
-use std::path::PathBuf;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use trace::SceneAccel;
@@ -69,10 +71,15 @@ struct Cli {
     // `--seed` (one random stream per pixel), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
+    // `--shard I/K`, `--row-range A..B`: rows are scanlines; the EXR holds only those (width ×
+    // their count) and its sidecar says which (see `shard_info`).
+    #[command(flatten)]
+    shard: cli::ShardArgs,
     /// Output EXR (RGB float32); its sidecar goes to OUT.exr.json.
     #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
     output: PathBuf,
-    /// Also write an 8-bit sRGB PNG.
+    /// Also write an 8-bit sRGB PNG (of a shard's scanlines only, with --shard or --row-range:
+    /// each pixel's bytes are those of the whole render's PNG).
     #[arg(long, value_name = "OUT.png")]
     png: Option<PathBuf>,
     /// Exposure of the PNG in stops (pixel values × 2^EV).
@@ -108,7 +115,15 @@ fn run(cli: &Cli) -> Result<()> {
     let scene = Scene::load(&cli.scene).with_context(|| format!("loading scene {}", cli.scene.display()))?;
     cli::warn_scene(&TOOL, &scene);
     let (width, height) = cli.size.for_scene_camera(&scene, cli.camera)?;
-    TOOL.check_budget(&cli.common, Some(&cli.output), &estimate(cli, width, height)?)?;
+    let scanlines = cli.shard.rows(height, "scanlines")?;
+    if scanlines.is_empty() {
+        // An EXR cannot be 0 pixels high: a shard of more shards than scanlines is refused.
+        bail!(
+            "--shard {}: the image has {height} scanlines, so this shard holds none (give at most {height} shards)",
+            cli.shard.selection().map_or(String::new(), |s| s.to_string())
+        );
+    }
+    TOOL.check_budget(&cli.common, Some(&cli.output), &estimate(cli, width, scanlines.len())?)?;
     let map = match &cli.env {
         Some(env) => {
             let map = LatLongMap::read(env).with_context(|| format!("reading environment map {}", env.display()))?;
@@ -138,9 +153,9 @@ fn run(cli: &Cli) -> Result<()> {
     let (image, rays) = pool.install(|| -> Result<_> {
         let accel = SceneAccel::build(&scene);
         let lighting = Lighting { environment: map.map(Environment::new), punctual };
-        let progress = Progress::new(&TOOL, cli.common.quiet, height as u64, "rows");
+        let progress = Progress::new(&TOOL, cli.common.quiet, scanlines.len() as u64, "rows");
         let rays_before = accel.rays_cast();
-        let image = render(&scene, &accel, &lighting, &settings, &|| progress.inc(1))?;
+        let image = render_scanlines(&scene, &accel, &lighting, &settings, scanlines.clone(), &|| progress.inc(1))?;
         progress.finish();
         Ok((image, accel.rays_cast() - rays_before))
     })?;
@@ -161,6 +176,7 @@ fn run(cli: &Cli) -> Result<()> {
     formats::atomic::all_or_nothing(|| -> Result<()> {
         formats::image::write_exr(&cli.output, &image).with_context(|| format!("writing {}", cli.output.display()))?;
         let sidecar_file = sidecar::sidecar_path(&cli.output);
+        let sidecar = Sidecar { shard: shard_info(cli, &sidecar, &scanlines, height, &cli.output)?, ..sidecar.clone() };
         sidecar::write(&sidecar_file, &sidecar).with_context(|| format!("writing {}", sidecar_file.display()))?;
         if let Some(png) = &cli.png {
             formats::image::write_png(png, &image, cli.exposure)
@@ -184,6 +200,22 @@ fn run(cli: &Cli) -> Result<()> {
     Ok(())
 }
 
+/// What a shard's sidecar adds (nothing without `--shard`/`--row-range`, so a whole render's
+/// sidecar is unchanged): the job (the whole render's sidecar, the selection kept out of its
+/// parameters), scanlines `rows` of `height`, and the digest of the EXR just written.
+fn shard_info(cli: &Cli, whole: &Sidecar, rows: &Range<usize>, height: usize, exr: &Path) -> Result<Option<ShardInfo>> {
+    let Some(selection) = cli.shard.selection() else { return Ok(None) };
+    Ok(Some(ShardInfo {
+        job: formats::shard::job_digest(whole),
+        selection: selection.to_string(),
+        start: rows.start,
+        end: rows.end,
+        total: height,
+        unit: "scanlines".into(),
+        content_hash: formats::hash::file_digest(exr).with_context(|| format!("reading {} back", exr.display()))?,
+    }))
+}
+
 /// Upper bounds of the sample counts (documented in `--help`): far above what converges, low
 /// enough that a typo cannot start a render that never ends.
 const MAX_SPP: u64 = 1 << 20;
@@ -191,7 +223,7 @@ const MAX_DEPTH: u64 = 1024;
 
 /// What the render writes (the EXR, at most 12 bytes a pixel uncompressed, the PNG, 3 bytes a
 /// pixel, the sidecar) and holds (the rows as rendered, the image they are gathered into and
-/// the EXR encoder's copy), every product checked.
+/// the EXR encoder's copy), every product checked; `height`: the scanlines rendered.
 fn estimate(cli: &Cli, width: usize, height: usize) -> Result<cli::Estimate> {
     use cli::budget::{at_most, Factor};
     at_most("--spp", cli.spp as u64, MAX_SPP, "paths per pixel")?;

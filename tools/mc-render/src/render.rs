@@ -3,6 +3,11 @@
 //! stratified when `spp` is a square; see [`crate::pixel_sampler`]), averaged in f64. Rows are rendered in parallel on the current
 //! rayon pool; each pixel draws from its own random stream, so the image depends on the seed
 //! only, not on the number of threads.
+//!
+//! A shard of the image ([`render_scanlines`]) is a contiguous run of scanlines: pixel (i, j)
+//! keeps its stream of the whole image, `PixelSampler::new(seed, j·width + i)`, so the
+//! scanlines of a shard hold exactly the values of the same scanlines of the whole render, at
+//! any shard count and thread count.
 
 use crate::integrator::{MaxDepth, PathTracer};
 use crate::lighting::Lighting;
@@ -10,6 +15,7 @@ use crate::pixel_sampler::PixelSampler;
 use formats::image::RgbImage;
 use formats::scene::Scene;
 use rayon::prelude::*;
+use std::ops::Range;
 use std::path::PathBuf;
 use trace::camera::CameraRays;
 use trace::SceneAccel;
@@ -37,6 +43,11 @@ pub enum RenderError {
     NoLight { scene: PathBuf },
     #[error("invalid render settings: {0}")]
     Settings(String),
+    /// Scanlines outside the image, or none.
+    #[error(
+        "scanlines {start}..{end} of an image {height} high: the range must be non-empty and end at most at {height}"
+    )]
+    Scanlines { start: usize, end: usize, height: usize },
     /// An image the system cannot allocate (checked before the first ray).
     #[error("a {width} × {height} image does not fit in memory")]
     ImageTooLarge { width: usize, height: usize },
@@ -51,6 +62,20 @@ pub fn render(
     settings: &RenderSettings,
     on_row_done: &(dyn Fn() + Sync),
 ) -> Result<RgbImage, RenderError> {
+    render_scanlines(scene, accel, lighting, settings, 0..settings.height, on_row_done)
+}
+
+/// Renders only scanlines `rows` (row 0 at the top) of the image `settings` describe: an
+/// image `settings.width` × `rows.len()` whose row r is scanline `rows.start + r` of
+/// [`render`]'s image, bit for bit.
+pub fn render_scanlines(
+    scene: &Scene,
+    accel: &SceneAccel,
+    lighting: &Lighting,
+    settings: &RenderSettings,
+    rows: Range<usize>,
+    on_row_done: &(dyn Fn() + Sync),
+) -> Result<RgbImage, RenderError> {
     if settings.width == 0 || settings.height == 0 {
         return Err(RenderError::Settings(format!(
             "image size {}x{} must be positive",
@@ -59,6 +84,9 @@ pub fn render(
     }
     if settings.spp == 0 {
         return Err(RenderError::Settings("spp must be at least 1".into()));
+    }
+    if rows.is_empty() || rows.end > settings.height {
+        return Err(RenderError::Scanlines { start: rows.start, end: rows.end, height: settings.height });
     }
     let camera = match scene.cameras.get(settings.camera) {
         Some(c) => c,
@@ -77,13 +105,14 @@ pub fn render(
     let tracer = PathTracer { scene, accel, lighting, max_depth: settings.max_depth };
     let (w, h) = (settings.width, settings.height);
     let rays = CameraRays::new(camera, w, h);
+    let lines = rows.len();
     // The image's memory is claimed before the first ray, fallibly: a size the system refuses
     // is an error, not an abort after the render.
-    let too_large = || RenderError::ImageTooLarge { width: w, height: h };
+    let too_large = || RenderError::ImageTooLarge { width: w, height: lines };
     let mut pixels = Vec::new();
-    pixels.try_reserve_exact(w.checked_mul(h).ok_or_else(too_large)?).map_err(|_| too_large())?;
+    pixels.try_reserve_exact(w.checked_mul(lines).ok_or_else(too_large)?).map_err(|_| too_large())?;
 
-    let rows: Vec<Vec<[f32; 3]>> = (0..h)
+    let rows: Vec<Vec<[f32; 3]>> = rows
         .into_par_iter()
         .map(|j| {
             let mut sampler = PixelSampler::new(settings.seed, (j * w) as u64, settings.spp);
@@ -109,5 +138,5 @@ pub fn render(
         .collect();
 
     pixels.extend(rows.into_iter().flatten());
-    Ok(RgbImage { width: w, height: h, pixels })
+    Ok(RgbImage { width: w, height: lines, pixels })
 }
