@@ -24,11 +24,14 @@ use crate::compress::{validate_keep, RowCompressor};
 use crate::error::{DtitError, Result};
 use crate::gathers::{self, Gathers};
 use crate::kernel::accumulate_row;
+use crate::shard::{DtitShard, JobRows};
 use formats::npz::CsrMatrix;
 use formats::scene::{Camera, Scene};
+use formats::schema::dtit::ViewShape;
 use formats::sparse::{CsrBuilder, KeepRule, SparseRow};
 use models::dtit::{trace_view, DtitModel, ViewSamples};
 use rayon::prelude::*;
+use std::ops::Range;
 use std::time::Instant;
 use trace::SceneAccel;
 
@@ -125,9 +128,31 @@ pub fn build(
     scene: &Scene,
     accel: &SceneAccel,
     options: &BuildOptions,
-    mut progress: impl FnMut(usize),
+    progress: impl FnMut(usize),
 ) -> Result<(DtitModel, BuildStatistics)> {
+    let (whole, stats) = build_rows(scene, accel, options, 0..options.total_rows(), progress)?;
+    Ok((whole.into_model().expect("all the rows"), stats))
+}
+
+/// Computes rows `rows` of the job ([`crate::shard`]: F's pixel rows, then K's gather rows):
+/// one shard. `progress` is called with the number of this shard's rows done so far. The
+/// gathers and the view samples are placed and traced whole (deterministic per seed, and a
+/// small part of the work); only the shard's pixels' samples and albedo are kept.
+pub fn build_rows(
+    scene: &Scene,
+    accel: &SceneAccel,
+    options: &BuildOptions,
+    rows: Range<usize>,
+    mut progress: impl FnMut(usize),
+) -> Result<(DtitShard, BuildStatistics)> {
     let camera = options.validate(scene)?;
+    let job = JobRows::of(options);
+    if rows.start > rows.end || rows.end > job.total() {
+        return Err(DtitError::option(
+            "rows",
+            format!("rows {}..{} of a job of {} rows (pixels, then gathers)", rows.start, rows.end, job.total()),
+        ));
+    }
     let rays_before = accel.rays_cast();
     let mut stats = BuildStatistics::default();
 
@@ -138,39 +163,58 @@ pub fn build(
     stats.view_samples = view.locations.len();
     stats.view_samples_hit = view.locations.iter().flatten().count();
 
+    let (pixel_rows, gather_rows) = job.split(&rows);
     let start = Instant::now();
-    let final_gather =
-        final_gather_matrix(scene, accel, &view, options.transfer_samples, &gathers, options.keep, &mut progress);
+    let final_gather = final_gather_matrix(
+        scene,
+        accel,
+        &view,
+        pixel_rows.clone(),
+        options.transfer_samples,
+        &gathers,
+        options.keep,
+        &mut progress,
+    );
     stats.final_gather_seconds = start.elapsed().as_secs_f64();
     stats.final_gather_nnz = final_gather.nnz();
 
     let bounce = (options.bounces > 1).then(|| {
         let start = Instant::now();
-        let pixels = view.pixels();
-        let k = bounce_matrix(accel, &gathers, options.keep, &mut |rows| progress(pixels + rows));
+        let done = pixel_rows.len();
+        let k = bounce_matrix(accel, &gathers, gather_rows, options.keep, &mut |rows| progress(done + rows));
         stats.bounce_seconds = start.elapsed().as_secs_f64();
         stats.bounce_nnz = k.nnz();
         k
     });
     stats.rays = accel.rays_cast() - rays_before;
 
-    let pixel_albedo = pixel_albedo(scene, accel, &view, options.transfer_samples);
-    let model = DtitModel::new(
-        scene.content_hash.clone(),
-        view,
+    let pixel_albedo = pixel_albedo(scene, accel, &view, pixel_rows.clone(), options.transfer_samples);
+    let spp = view.samples_per_pixel;
+    let shard = DtitShard {
+        rows,
+        total_rows: job.total(),
+        scene_hash: scene.content_hash.clone(),
+        view: ViewShape { width: view.width, height: view.height, samples_per_pixel: spp },
+        view_locations: view.locations[pixel_rows.start * spp..pixel_rows.end * spp].to_vec(),
         pixel_albedo,
-        gathers.stored(),
+        gathers: gathers.stored(),
         final_gather,
         bounce,
-        options.bounces,
-    );
-    Ok((model, stats))
+        bounces: options.bounces,
+    };
+    Ok((shard, stats))
 }
 
 /// Mean albedo of each pixel's first `transfer_samples` samples that hit something (zero where
 /// none does): the albedo its transfer row is multiplied by.
-fn pixel_albedo(scene: &Scene, accel: &SceneAccel, view: &ViewSamples, transfer_samples: usize) -> Vec<[f32; 3]> {
-    (0..view.pixels())
+fn pixel_albedo(
+    scene: &Scene,
+    accel: &SceneAccel,
+    view: &ViewSamples,
+    pixels: Range<usize>,
+    transfer_samples: usize,
+) -> Vec<[f32; 3]> {
+    pixels
         .into_par_iter()
         .map(|p| {
             let mut sum = [0.0f64; 3];
@@ -191,18 +235,21 @@ fn pixel_albedo(scene: &Scene, accel: &SceneAccel, view: &ViewSamples, transfer_
         .collect()
 }
 
-/// F: one row per pixel, the mean over its first T samples of the kernel from every gather.
+/// F: one row per pixel of `pixels`, the mean over its first T samples of the kernel from
+/// every gather.
+#[allow(clippy::too_many_arguments)]
 fn final_gather_matrix(
     scene: &Scene,
     accel: &SceneAccel,
     view: &ViewSamples,
+    pixels: Range<usize>,
     transfer_samples: usize,
     gathers: &Gathers,
     keep: KeepRule,
     progress: &mut dyn FnMut(usize),
 ) -> CsrMatrix {
     let weight = 1.0 / transfer_samples as f64;
-    compressed_rows(view.pixels(), gathers.len(), keep, progress, |p, row| {
+    compressed_rows(pixels, gathers.len(), keep, progress, |p, row| {
         for location in view.pixel(p)[..transfer_samples].iter().flatten() {
             let receiver = location.point(scene, accel);
             accumulate_row(accel, &receiver, gathers, weight, row);
@@ -210,10 +257,16 @@ fn final_gather_matrix(
     })
 }
 
-/// K: one row per gather, the kernel from every gather (its own stratum too, which lights it
-/// only where the stratum spans a crease).
-fn bounce_matrix(accel: &SceneAccel, gathers: &Gathers, keep: KeepRule, progress: &mut dyn FnMut(usize)) -> CsrMatrix {
-    compressed_rows(gathers.len(), gathers.len(), keep, progress, |g, row| {
+/// K: one row per gather of `rows`, the kernel from every gather (its own stratum too, which
+/// lights it only where the stratum spans a crease).
+fn bounce_matrix(
+    accel: &SceneAccel,
+    gathers: &Gathers,
+    rows: Range<usize>,
+    keep: KeepRule,
+    progress: &mut dyn FnMut(usize),
+) -> CsrMatrix {
+    compressed_rows(rows, gathers.len(), keep, progress, |g, row| {
         accumulate_row(accel, &gathers.points[g], gathers, 1.0, row);
     })
 }
@@ -230,18 +283,19 @@ fn cap_row_sum(row: &mut [f64]) {
     }
 }
 
-/// Computes `rows` dense rows with `fill` (which adds into a zeroed row), compresses each and
-/// appends them in order, batch by batch.
+/// Computes dense rows `rows` with `fill` (which adds into a zeroed row, given the row's
+/// index), compresses each and appends them in order, batch by batch; `progress` gets the
+/// count done.
 fn compressed_rows(
-    rows: usize,
+    rows: Range<usize>,
     cols: usize,
     keep: KeepRule,
     progress: &mut dyn FnMut(usize),
     fill: impl Fn(usize, &mut [f64]) + Sync,
 ) -> CsrMatrix {
     let mut builder = CsrBuilder::new(cols);
-    for first in (0..rows).step_by(BATCH_ROWS) {
-        let last = (first + BATCH_ROWS).min(rows);
+    for first in rows.clone().step_by(BATCH_ROWS) {
+        let last = (first + BATCH_ROWS).min(rows.end);
         let batch: Vec<SparseRow> = (first..last)
             .into_par_iter()
             .with_max_len(1)
@@ -258,7 +312,7 @@ fn compressed_rows(
         for row in batch {
             builder.push(row);
         }
-        progress(last);
+        progress(last - rows.start);
     }
     builder.finish()
 }

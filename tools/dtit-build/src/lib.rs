@@ -18,7 +18,9 @@
 //! - [`compress`]: per-row Haar transform and top-K / energy selection
 //!   ([`formats::sparse`]) into CSR;
 //! - [`build`]: the precompute (F, and K for multiple bounces), parallel and streamed, into a
-//!   [`DtitModel`].
+//!   [`DtitModel`], or only some of its rows ([`build_rows`]);
+//! - [`shard`]: a shard's rows and file, and [`shard::merge`], which joins the shards of one
+//!   job into the whole run's model, byte for byte.
 //!
 //! What the precompute writes is read by [`models::dtit`]: the model and its `.npz`
 //! ([`formats::schema::dtit`]), the view samples ([`models::dtit::view`]), the per-frame
@@ -54,8 +56,9 @@ pub mod error;
 pub mod gathers;
 pub mod kernel;
 pub mod parameters;
+pub mod shard;
 
-pub use build::{build, BuildOptions, BuildStatistics};
+pub use build::{build, build_rows, BuildOptions, BuildStatistics};
 pub use error::{DtitError, Result};
 pub use formats::sparse::KeepRule;
 pub use models::dtit::DtitModel;

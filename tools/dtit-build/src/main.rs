@@ -7,8 +7,11 @@ use anyhow::{bail, Context, Result};
 use clap::{ArgGroup, Parser};
 use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, Progress};
+use dtit_build::shard::DtitShard;
+use dtit_build::DtitModel;
 use dtit_build::{BuildOptions, DtitError, KeepRule, Parameters, Statistics};
 use formats::scene::Scene;
+use formats::shard::{Selection, ShardInfo};
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -85,9 +88,21 @@ struct Args {
     #[command(flatten)]
     common: cli::CommonArgs,
 
+    // `--shard I/K`, `--row-range A..B`: the rows are F's pixel rows, then K's gather rows
+    // (bounces > 1); a shard writes the rows' part of the model (dtit_build::shard), which
+    // shard-merge joins.
+    #[command(flatten)]
+    shard: cli::ShardArgs,
+
     /// Output model (.npz); its sidecar goes to OUT.json.
     #[arg(short = 'o', long = "output", value_name = "DTIT.npz")]
     output: PathBuf,
+}
+
+/// What a run writes: the model, or one shard of it.
+enum Output {
+    Model(DtitModel),
+    Shard(DtitShard, Selection),
 }
 
 fn main() -> ExitCode {
@@ -178,29 +193,53 @@ fn run(args: &Args) -> Result<()> {
         _ => None,
     };
     options.validate(&scene).flagged(flag_of)?;
+    let rows = args.shard.rows(options.total_rows(), "rows (pixels, then gathers when --bounces > 1)")?;
     TOOL.check_budget(&args.common, Some(&args.output), &estimate(&options, threads)?)?;
 
     let start = Instant::now();
-    let progress = Progress::new(&TOOL, args.common.quiet, options.total_rows() as u64, "rows");
-    let (model, stats) = pool.install(|| {
+    let progress = Progress::new(&TOOL, args.common.quiet, rows.len() as u64, "rows");
+    let (part, stats) = pool.install(|| {
         let accel = SceneAccel::build(&scene);
-        dtit_build::build(&scene, &accel, &options, |rows| progress.set_position(rows as u64))
+        dtit_build::build_rows(&scene, &accel, &options, rows.clone(), |rows| progress.set_position(rows as u64))
     })?;
     progress.finish();
     let seconds = start.elapsed().as_secs_f64();
 
     let pixels = width * height;
+    // The whole run's sidecar, in a shard too (its ShardInfo says which rows it holds).
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels { width, height, camera: options.camera, pixel_samples: options.pixel_samples }),
         scene: Some(SceneRef::new(absolute(&args.scene), &scene)),
         shape: Some([pixels, options.gathers]),
-        parameters: to_map("parameters", &Parameters::new(&options, &model))?,
+        parameters: to_map("parameters", &Parameters::new(&options, &part.gathers))?,
         statistics: to_map("statistics", &Statistics::new(&stats, &options, seconds, threads))?,
         ..TOOL.sidecar(SidecarKind::Dtit)
     };
-    // No model without its sidecar: both appear together or not at all.
+    let output = match args.shard.selection() {
+        None => Output::Model(part.into_model().expect("a run without --shard or --row-range computes every row")),
+        Some(selection) => Output::Shard(part, selection),
+    };
+    // No model (or shard) without its sidecar: both appear together or not at all.
     formats::atomic::all_or_nothing(|| -> Result<()> {
-        model.save(&args.output).context("cannot write the model")?;
+        let sidecar = match &output {
+            Output::Model(model) => {
+                model.save(&args.output).context("cannot write the model")?;
+                sidecar.clone()
+            }
+            Output::Shard(part, selection) => {
+                part.save(&args.output).context("cannot write the shard")?;
+                let shard = ShardInfo {
+                    job: formats::shard::job_digest(&sidecar),
+                    selection: selection.to_string(),
+                    start: rows.start,
+                    end: rows.end,
+                    total: options.total_rows(),
+                    unit: dtit_build::shard::UNIT.into(),
+                    content_hash: formats::hash::file_digest(&args.output)?,
+                };
+                Sidecar { shard: Some(shard), ..sidecar.clone() }
+            }
+        };
         sidecar::write(&sidecar::sidecar_path(&args.output), &sidecar)?;
         Ok(())
     })?;

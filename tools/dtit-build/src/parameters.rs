@@ -3,7 +3,7 @@
 
 use crate::build::{BuildOptions, BuildStatistics};
 use formats::sparse::KeepRule;
-use models::dtit::DtitModel;
+use models::dtit::StoredGathers;
 use serde::Serialize;
 
 /// The sidecar's `parameters` of a DTIT model (serialised with sorted keys).
@@ -24,12 +24,14 @@ pub struct Parameters {
 }
 
 impl Parameters {
-    pub fn new(options: &BuildOptions, model: &DtitModel) -> Parameters {
+    /// The parameters of a build by `options` whose gathers are `gathers` (the same in every
+    /// shard of the build).
+    pub fn new(options: &BuildOptions, gathers: &StoredGathers) -> Parameters {
         Parameters {
             gathers: options.gathers,
-            gather_square_side: model.gather_side,
+            gather_square_side: gathers.side,
             gather_order: "k-d tree over (position, normal·extent/4), Morton layout on the square",
-            gather_area: model.gather_area,
+            gather_area: gathers.area,
             bounces: options.bounces,
             keep: options.keep,
             column_basis: "orthonormal non-standard Haar over the gather square (formats::haar)",
