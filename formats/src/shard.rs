@@ -130,7 +130,9 @@ pub struct ShardInfo {
 /// The digest of everything that must agree between the shards of one job: the kind, basis,
 /// row meaning (the whole job's), channels, albedo, scene contents, the column count and the
 /// tool's parameters. Not the statistics, command line, timing or the shard's own range: a
-/// tool keeps the selection out of `parameters`.
+/// tool keeps the selection out of `parameters`. Nor the parameters in
+/// [`PER_PROCESS_PARAMETERS`], which say how or from which file one process ran, not what it
+/// computed (shards of one job may run at different thread counts on different nodes).
 pub fn job_digest(sidecar: &Sidecar) -> String {
     #[derive(Serialize)]
     struct Job<'a> {
@@ -143,6 +145,12 @@ pub fn job_digest(sidecar: &Sidecar) -> String {
         columns: Option<usize>,
         parameters: &'a serde_json::Map<String, serde_json::Value>,
     }
+    let parameters: serde_json::Map<String, serde_json::Value> = sidecar
+        .parameters
+        .iter()
+        .filter(|(key, _)| !PER_PROCESS_PARAMETERS.contains(&key.as_str()))
+        .map(|(key, value)| (key.clone(), value.clone()))
+        .collect();
     let job = Job {
         kind: &sidecar.kind,
         basis: &sidecar.basis,
@@ -151,12 +159,17 @@ pub fn job_digest(sidecar: &Sidecar) -> String {
         albedo_applied: sidecar.albedo_applied,
         scene: sidecar.scene.as_ref().map(|s| s.content_hash.as_str()),
         columns: sidecar.shape.map(|s| s[1]),
-        parameters: &sidecar.parameters,
+        parameters: &parameters,
     };
     let mut h = Fnv1a64::new();
     h.bytes(&serde_json::to_vec(&job).expect("a sidecar always encodes"));
     h.hex()
 }
+
+/// Parameters that [`job_digest`] leaves out: `threads` (results do not depend on it) and
+/// `input`, the input file as given (a stage that encodes shard by shard reads a differently
+/// named file in every shard; it records the input's own job digest instead, which is in).
+pub const PER_PROCESS_PARAMETERS: [&str; 2] = ["threads", "input"];
 
 #[cfg(test)]
 mod tests {
@@ -202,6 +215,9 @@ mod tests {
         b.command = vec!["x".into(), "--shard".into(), "1/2".into()];
         b.shape = Some([2, 3]);
         assert_eq!(job_digest(&a), job_digest(&b));
+        b.parameters.insert("threads".into(), 7.into());
+        b.parameters.insert("input".into(), "T.shard3.npy".into());
+        assert_eq!(job_digest(&a), job_digest(&b), "threads and the input's file name are per process");
         b.parameters.insert("seed".into(), 2.into());
         assert_ne!(job_digest(&a), job_digest(&b));
     }

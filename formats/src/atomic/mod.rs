@@ -151,6 +151,17 @@ pub fn written_len(path: &Path) -> crate::Result<u64> {
     std::fs::metadata(&file).map(|m| m.len()).map_err(|e| crate::FormatError::io(path, e))
 }
 
+/// The digest ([`crate::hash::file_digest`]) of `path` as this thread wrote it: its staged
+/// temporary while an [`all_or_nothing`] group still holds it, else the file itself (a shard's
+/// sidecar records its data's digest before both are renamed into place).
+pub fn written_digest(path: &Path) -> crate::Result<String> {
+    let file = group::staged_temp(path).unwrap_or_else(|| path.to_owned());
+    crate::hash::file_digest(&file).map_err(|e| match e {
+        crate::FormatError::Io { source, .. } => crate::FormatError::io(path, source),
+        other => other,
+    })
+}
+
 /// `true` for the stream path `-`.
 pub fn is_stdio(path: &Path) -> bool {
     path.as_os_str() == "-"

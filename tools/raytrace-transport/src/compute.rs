@@ -90,8 +90,16 @@ pub struct Statistics {
 }
 
 impl Statistics {
-    fn new(counts: &Counts, plan: &Plan<'_>, bounces: usize, seconds: f64, threads: usize) -> Statistics {
-        let (outputs, rows) = (plan.outputs, plan.outputs * plan.channels);
+    /// The statistics of `outputs` outputs of `plan`.
+    fn new(
+        counts: &Counts,
+        plan: &Plan<'_>,
+        outputs: usize,
+        bounces: usize,
+        seconds: f64,
+        threads: usize,
+    ) -> Statistics {
+        let rows = outputs * plan.channels;
         let rays = counts.transport_rays + counts.camera_rays + counts.bounce_rays + counts.brdf_rays;
         let per_second = if seconds > 0.0 { rays as f64 / seconds } else { 0.0 };
         Statistics {
@@ -255,9 +263,29 @@ impl<'s> Plan<'s> {
     pub fn compute<E>(
         &self,
         pool: &ThreadPool,
+        sink: impl FnMut(&[f32]) -> Result<(), E>,
+        progress: impl FnMut(usize),
+    ) -> Result<Statistics, E> {
+        self.compute_outputs(pool, 0..self.outputs, sink, progress)
+    }
+
+    /// [`Plan::compute`] for outputs `range` only (a shard, `formats::shard`): their rows, in
+    /// order, are the bytes the whole run writes for them. Output o's values depend on o alone
+    /// (its own random streams, `Rng::for_stream(seed, o)`); what depends on the set of outputs
+    /// is kept global: the `--bounces auto` pilot still runs over every [`PILOT_STRIDE`]-th
+    /// output of the whole job (so every shard chooses the same bounce count), and the channel
+    /// count and skip structures come from the whole scene ([`Plan::new`]). Chunks start at
+    /// `range.start`; chunking does not change a row. `progress` counts outputs of the range.
+    ///
+    /// Panics if `range` reaches past [`Plan::outputs`] (callers resolve it against it).
+    pub fn compute_outputs<E>(
+        &self,
+        pool: &ThreadPool,
+        range: std::ops::Range<usize>,
         mut sink: impl FnMut(&[f32]) -> Result<(), E>,
         mut progress: impl FnMut(usize),
     ) -> Result<Statistics, E> {
+        assert!(range.start <= range.end && range.end <= self.outputs, "outputs {range:?} of {}", self.outputs);
         let start = Instant::now();
         let (bounces, pilot) = match self.spec.bounces {
             Bounces::Fixed(n) => (n, None),
@@ -268,19 +296,19 @@ impl<'s> Plan<'s> {
             }
         };
         let row_entries = self.channels * self.spec.basis.len();
-        let chunk_outputs = self.chunk_outputs().min(self.outputs.max(1));
+        let chunk_outputs = self.chunk_outputs().min(range.len().max(1));
         let mut buffer = vec![0.0f32; chunk_outputs * row_entries];
         let mut totals = Counts::default();
-        for first in (0..self.outputs).step_by(chunk_outputs) {
-            let count = chunk_outputs.min(self.outputs - first);
+        for first in range.clone().step_by(chunk_outputs) {
+            let count = chunk_outputs.min(range.end - first);
             let chunk = &mut buffer[..count * row_entries];
             let outputs: Vec<usize> = (first..first + count).collect();
             totals = totals + self.pass(pool, bounces, &outputs, chunk);
             sink(chunk)?;
-            progress(first + count);
+            progress(first + count - range.start);
         }
         let seconds = start.elapsed().as_secs_f64();
-        let mut stats = Statistics::new(&totals, self, bounces, seconds, pool.current_num_threads());
+        let mut stats = Statistics::new(&totals, self, range.len(), bounces, seconds, pool.current_num_threads());
         if let Some((outputs, counts)) = pilot {
             stats.pilot_outputs = outputs;
             stats.pilot_rays = counts.camera_rays + counts.transport_rays + counts.bounce_rays + counts.brdf_rays;

@@ -3,13 +3,14 @@
 //! (`raytrace_transport`); this binary parses flags, loads the scene, connects the rows to a
 //! streaming `.npy` writer; the exit codes are `cli`'s (0 ok, 2 usage or runtime error).
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
 use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, Progress};
 use formats::basis::Basis;
 use formats::npy::MatrixWriter;
 use formats::scene::Scene;
+use formats::shard::{job_digest, ShardInfo};
 use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use formats::stream::StreamId;
 use raytrace_transport::{
@@ -32,7 +33,12 @@ const EXAMPLES: &str = "Examples (from the repository root; later tools' example
       -o V.npy
   # streamed into the next stage, the sidecar beside the pipe
   raytrace-transport assets/bunny/bunny_on_plane.gltf --rows vertices --basis cube:8 \\
-      -o - --sidecar C.npy.json | wavelet-encode - --sidecar C.npy.json --keep-top 64 -o C.npz";
+      -o - --sidecar C.npy.json | wavelet-encode - --sidecar C.npy.json --keep-top 64 -o C.npz
+  # T.npy's pixel rows in two shards (any machines, any order; shard-merge joins them)
+  raytrace-transport assets/bunny/bunny_on_plane.gltf --rows pixels --basis cube:8 --width 64 \\
+      --shard 0/2 -o T.0.npy
+  raytrace-transport assets/bunny/bunny_on_plane.gltf --rows pixels --basis cube:8 --width 64 \\
+      --shard 1/2 -o T.1.npy";
 
 /// Ray-trace the shadowed transport matrix of a scene: one row per vertex or camera pixel,
 /// one column per lighting basis function (cube-map texel or spherical harmonic).
@@ -124,6 +130,11 @@ struct Args {
     #[arg(long)]
     no_skip: bool,
 
+    // `--shard I/K`, `--row-range A..B`: outputs (vertices or pixels, not matrix rows) of the
+    // whole job; the shard's file and sidecar are for `shard-merge`, so not `-o -`.
+    #[command(flatten)]
+    shard: cli::ShardArgs,
+
     // `--seed` (one random stream per row), `--threads`, `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
@@ -159,6 +170,14 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     let basis: Basis = args.basis.parse().with_context(|| format!("--basis {}", args.basis))?;
+    if args.shard.selection().is_some() && args.output.is_stdout() {
+        // A shard's sidecar records the digest of its data, known only once the last byte is
+        // written, and shard-merge reads SHARD.json beside the file: a shard is a file.
+        bail!(
+            "{}: a shard is written to a file (shard-merge checks it against the digest its sidecar records), not to `-o -`",
+            if args.shard.shard.is_some() { "--shard" } else { "--row-range" }
+        );
+    }
     let sidecar_path = args.output.sidecar_path()?;
     cli::RunFiles::new().input_scene(&args.scene).output(&args.output.output).output(&sidecar_path).check()?;
     let pool = args.common.thread_pool()?;
@@ -196,8 +215,18 @@ fn run(args: &Args) -> Result<()> {
     };
     // Validate before the (slow) BVH build, so bad requests fail at once.
     spec.validate(&scene).flagged(flag_of)?;
+    let unit = match args.rows {
+        Rows::Vertices => "vertices",
+        Rows::Pixels => "pixels",
+    };
+    let total_outputs = match spec.rows {
+        RowSpec::Vertices => scene.positions.len(),
+        // Saturating: an impossible size is refused by the estimate just below, naming the flags.
+        RowSpec::Pixels(p) => p.width.saturating_mul(p.height),
+    };
+    let range = args.shard.rows(total_outputs, unit)?;
     let output = (!args.output.is_stdout()).then_some(args.output.output.as_path());
-    TOOL.check_budget(&args.common, output, &estimate(args, &scene, &spec, threads)?)?;
+    TOOL.check_budget(&args.common, output, &estimate(args, &scene, &spec, threads, range.len())?)?;
     let accel = pool.install(|| SceneAccel::build(&scene));
     let plan = Plan::new(&scene, &accel, spec).flagged(flag_of)?;
 
@@ -213,23 +242,48 @@ fn run(args: &Args) -> Result<()> {
     if stream_id.is_some() {
         write_sidecar(&record)?;
     }
-    let [n_rows, n_cols] = plan.shape();
+    let n_cols = plan.shape()[1];
+    let n_rows = range.len() * plan.channels();
+    // A shard's sidecar is the whole job's (its `rows` say the full job) with its own shape
+    // and the shard's range; the job digest is taken before the shape changes (it reads only
+    // the columns) and ignores the per-process parameters (formats::shard::job_digest).
+    let shard = args.shard.selection().map(|selection| ShardInfo {
+        job: job_digest(&record),
+        selection: selection.to_string(),
+        start: range.start,
+        end: range.end,
+        total: total_outputs,
+        unit: unit.to_string(),
+        content_hash: String::new(),
+    });
+    record.shape = Some([n_rows, n_cols]);
     let mut writer = MatrixWriter::create_with_id(&args.output.output, n_rows, n_cols, stream_id)?;
-    let unit = match args.rows {
-        Rows::Vertices => "vertices",
-        Rows::Pixels => "pixels",
-    };
-    let progress = Progress::new(&TOOL, args.common.quiet, plan.outputs() as u64, unit);
-    let stats = plan.compute(&pool, |chunk| writer.write_rows(chunk), |done| progress.set_position(done as u64))?;
+    let progress = Progress::new(&TOOL, args.common.quiet, range.len() as u64, unit);
+    let stats = plan.compute_outputs(
+        &pool,
+        range.clone(),
+        |chunk| writer.write_rows(chunk),
+        |done| progress.set_position(done as u64),
+    )?;
     progress.finish();
 
     // The matrix and its sidecar appear together or not at all.
     formats::atomic::all_or_nothing(|| -> Result<()> {
         writer.finish()?;
         record.statistics = to_map("statistics", &stats)?;
+        if let Some(mut shard) = shard {
+            shard.content_hash = formats::atomic::written_digest(&args.output.output)?;
+            record.shard = Some(shard);
+        }
         write_sidecar(&record)?;
         Ok(())
     })?;
+    if let Some(selection) = args.shard.selection() {
+        TOOL.info(
+            args.common.quiet,
+            format_args!("shard {selection}: {unit} {}..{} of {total_outputs}", range.start, range.end),
+        );
+    }
     TOOL.info(
         args.common.quiet,
         format_args!(
@@ -270,10 +324,17 @@ const MAX_BOUNCE_SAMPLES: u64 = 65536;
 const MAX_BRDF_SAMPLES: u64 = 65536;
 
 /// What the run will write (the `.npy` and its sidecar) and hold (the row chunks in flight,
-/// one accumulator row per thread, the texel tables), with every product checked. The channel
+/// one accumulator row per thread, the texel tables), with every product checked; `selected`
+/// is the number of outputs this run computes (a shard's, else all of them). The channel
 /// count is its upper bound (3 wherever colours can mix; [`Plan::new`] decides exactly, after
 /// the BVH it needs).
-fn estimate(args: &Args, scene: &Scene, spec: &TransportSpec, threads: usize) -> Result<cli::Estimate> {
+fn estimate(
+    args: &Args,
+    scene: &Scene,
+    spec: &TransportSpec,
+    threads: usize,
+    selected: usize,
+) -> Result<cli::Estimate> {
     use cli::budget::{at_most, Factor};
     at_most("--pixel-samples", args.pixel_samples as u64, MAX_PIXEL_SAMPLES, "camera rays per pixel")?;
     at_most("--texel-samples", args.texel_samples as u64, MAX_TEXEL_SAMPLES, "rays per texel")?;
@@ -283,15 +344,14 @@ fn estimate(args: &Args, scene: &Scene, spec: &TransportSpec, threads: usize) ->
     let coloured = !scene.albedo_is_grey();
     let (outputs, channels, flag, flags) = match spec.rows {
         RowSpec::Pixels(p) => {
-            let pixels =
-                Factor::product("--width/--height", &[("--width", p.width as u64), ("--height", p.height as u64)])?;
+            Factor::product("--width/--height", &[("--width", p.width as u64), ("--height", p.height as u64)])?;
             let flags = format!("--width/--height ({} × {}) or --basis ({})", p.width, p.height, spec.basis);
-            (pixels.value, if coloured { 3 } else { 1 }, "--width/--height", flags)
+            (selected as u64, if coloured { 3 } else { 1 }, "--width/--height", flags)
         }
         RowSpec::Vertices => {
             let bounces = spec.bounces != raytrace_transport::Bounces::Fixed(0);
             let channels = if coloured && bounces { 3 } else { 1 };
-            (scene.positions.len() as u64, channels, "--basis", format!("--basis ({})", spec.basis))
+            (selected as u64, channels, "--basis", format!("--basis ({})", spec.basis))
         }
     };
     let rows = Factor::product(flag, &[("outputs", outputs), ("channels", channels)])?;
