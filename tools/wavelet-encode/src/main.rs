@@ -12,6 +12,7 @@ use formats::basis::Basis;
 use formats::cubemap::CubeMap;
 use formats::envmap::LatLongMap;
 use formats::npy::MatrixReader;
+use formats::shard::{job_digest, ShardInfo};
 use formats::sidecar::{self, Sidecar, SidecarKind};
 use models::Lighting;
 use std::path::{Path, PathBuf};
@@ -26,6 +27,8 @@ const TOOL: cli::Tool = cli::tool!("wavelet-encode");
 const EXAMPLES: &str = "Examples (after raytrace-transport's):
   # Haar wavelets of T.npy's cube:8 rows, the 32 largest terms per row (a scipy CSR .npz)
   wavelet-encode T.npy --keep-top 32 -o T.npz
+  # one shard of raytrace-transport --shard (a CSR shard of its rows, for shard-merge)
+  wavelet-encode T.0.npy --keep-top 32 -o T.0.npz
   relight T.npz --env assets/envmaps/courtyard.exr -o relit_wavelet.exr";
 
 /// Compress a cube-map transport matrix into per-face Haar wavelets (Ng et al. 2003): each
@@ -325,10 +328,15 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         if args.weight == Weight::Lighting {
             parameters.lighting = Some(args.lighting.clone());
         }
+        // A transport shard encodes into a CSR shard of the same rows (shard-merge concatenates
+        // them, so the dense matrix never exists anywhere): the input's job digest goes into the
+        // parameters, which the encoding's own job digest covers.
+        let input_shard = input_sidecar.as_ref().and_then(|s| s.shard.clone());
+        parameters.input_job = input_shard.as_ref().map(|s| s.job.clone());
         let statistics = Statistics::new(&stats, &config, [rows, cols], npz_bytes, seconds, threads);
         // The rows, channels and scene are the input's; a bare stream's are unknown.
         let base = input_sidecar.unwrap_or_else(|| TOOL.sidecar(SidecarKind::Matrix));
-        let out = Sidecar {
+        let mut out = Sidecar {
             basis: Some(Basis::Haar { resolution: config.resolution }),
             rows: base.rows,
             channels: base.channels,
@@ -339,6 +347,13 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
             statistics: to_map("statistics", &statistics)?,
             ..TOOL.sidecar(SidecarKind::WaveletTransport)
         };
+        if let Some(input_shard) = input_shard {
+            out.shard = Some(ShardInfo {
+                job: job_digest(&out),
+                content_hash: formats::atomic::written_digest(&args.output)?,
+                ..input_shard
+            });
+        }
         sidecar::write(&sidecar::sidecar_path(&args.output), &out)?;
         Ok(npz_bytes)
     })?;

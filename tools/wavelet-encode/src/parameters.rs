@@ -26,6 +26,11 @@ pub struct Parameters {
     /// What the input did not say (no sidecar): `rows`, `channels`, `albedo_applied`, `scene`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unknown: Option<[&'static str; 4]>,
+    /// The job digest of the transport shard encoded (`formats::shard`): what ties the
+    /// encoded shards of one transport together, since `input` (each shard's file name) is
+    /// left out of the job digest. Absent for a whole input.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_job: Option<String>,
 }
 
 impl Parameters {
@@ -51,6 +56,7 @@ impl Parameters {
             input,
             seed,
             unknown: (!input_known).then_some(["rows", "channels", "albedo_applied", "scene"]),
+            input_job: None,
         }
     }
 }
