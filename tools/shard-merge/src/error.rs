@@ -10,7 +10,7 @@ pub enum MergeError {
     NoShards,
     #[error("{}: not a shard (its sidecar {} has no `shard` field): a whole output needs no merge", data.display(), sidecar.display())]
     NotAShard { data: PathBuf, sidecar: PathBuf },
-    #[error("{}: a {kind} shard, but {} is a {first_kind} shard: shards of one job have one kind", file.display(), first.display())]
+    #[error("{}: a shard of kind {kind}, but {} is of kind {first_kind}: the shards of one job have one kind", file.display(), first.display())]
     WrongKind { file: PathBuf, kind: String, first: PathBuf, first_kind: String },
     #[error("{}: from another job (job digest {job}, {what}) than {} (job digest {first_job}): every shard must come from the same scene, basis, parameters and seed", file.display(), first.display())]
     OtherJob { file: PathBuf, job: String, first: PathBuf, first_job: String, what: String },

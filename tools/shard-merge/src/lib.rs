@@ -17,3 +17,6 @@ pub mod write;
 pub use error::MergeError;
 pub use set::{ShardFile, ShardSet};
 pub use write::{merge, Provenance, Summary};
+
+#[cfg(test)]
+mod tests;
