@@ -56,10 +56,7 @@ impl Fnv1a64 {
 
 /// The digest of a file's bytes ([`Fnv1a64::hex`]); errors name the file.
 pub fn file_digest(path: &Path) -> crate::Result<String> {
-    // Inside an `all_or_nothing` group the file is still its staged temporary: a shard's
-    // sidecar is written in the same group as its data, with the data's digest.
-    let mut file =
-        std::fs::File::open(crate::atomic::written_file(path)).map_err(|e| crate::FormatError::io(path, e))?;
+    let mut file = std::fs::File::open(path).map_err(|e| crate::FormatError::io(path, e))?;
     let mut h = Fnv1a64::new();
     let mut buf = vec![0u8; 1 << 20];
     loop {
@@ -86,24 +83,5 @@ mod tests {
         assert_eq!(digest(""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(digest("a"), 0xaf63_dc4c_8601_ec8c);
         assert_eq!(digest("foobar"), 0x8594_4171_f739_67e8);
-    }
-
-    /// A shard's sidecar records its data's digest in the same all-or-nothing group that
-    /// writes the data, before the rename: the digest must read the staged bytes.
-    #[test]
-    fn a_file_staged_in_a_group_is_digested_as_written() {
-        let dir = std::env::temp_dir().join(format!("relume-digest-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("data.bin");
-        let mut expected = Fnv1a64::new();
-        expected.bytes(b"staged bytes");
-        let inside = crate::atomic::all_or_nothing(|| -> crate::Result<String> {
-            crate::atomic::write_atomic(&path, b"staged bytes")?;
-            file_digest(&path)
-        })
-        .unwrap();
-        assert_eq!(inside, expected.hex());
-        assert_eq!(file_digest(&path).unwrap(), expected.hex());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

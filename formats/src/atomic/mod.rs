@@ -147,13 +147,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> crate::Result<()> {
 /// The length of `path` as this thread wrote it: its staged temporary while an
 /// [`all_or_nothing`] group still holds it, else the file itself.
 pub fn written_len(path: &Path) -> crate::Result<u64> {
-    std::fs::metadata(written_file(path)).map(|m| m.len()).map_err(|e| crate::FormatError::io(path, e))
-}
-
-/// Where the bytes of `path` as this thread wrote it lie: its staged temporary while an
-/// [`all_or_nothing`] group still holds it, else `path` itself.
-pub(crate) fn written_file(path: &Path) -> PathBuf {
-    group::staged_temp(path).unwrap_or_else(|| path.to_owned())
+    let file = group::staged_temp(path).unwrap_or_else(|| path.to_owned());
+    std::fs::metadata(&file).map(|m| m.len()).map_err(|e| crate::FormatError::io(path, e))
 }
 
 /// The digest ([`crate::hash::file_digest`]) of `path` as this thread wrote it: its staged

@@ -12,6 +12,8 @@
 //! - [`view`]: the camera's view samples ([`ViewSamples`]);
 //! - [`transfer`]: the per-frame transfer from the model's matrices (compact matrices, the
 //!   coarse bounce solver);
+//! - [`shard`]: a shard of the precompute's rows and its file, and [`shard::merge`], which
+//!   joins the shards of one job into the whole run's model;
 //! - [`relight`]: [`DtitModel::bind`] → [`DtitRelighter::relight`] → [`DtitFrame`] (direct,
 //!   indirect, total, [`FrameTimings`]).
 //!
@@ -34,6 +36,7 @@
 pub mod model;
 pub mod relight;
 pub mod samples;
+pub mod shard;
 pub mod timings;
 pub mod transfer;
 pub mod view;

@@ -24,7 +24,7 @@ use crate::compress::{validate_keep, RowCompressor};
 use crate::error::{DtitError, Result};
 use crate::gathers::{self, Gathers};
 use crate::kernel::accumulate_row;
-use crate::shard::{DtitShard, JobRows};
+use crate::shard::{job_rows, DtitShard};
 use formats::npz::CsrMatrix;
 use formats::scene::{Camera, Scene};
 use formats::schema::dtit::ViewShape;
@@ -100,7 +100,7 @@ impl BuildOptions {
 
     /// Rows the precompute computes (pixels, plus gathers when bounces > 1): the progress total.
     pub fn total_rows(&self) -> usize {
-        self.width * self.height + if self.bounces > 1 { self.gathers } else { 0 }
+        job_rows(self).total()
     }
 }
 
@@ -146,7 +146,7 @@ pub fn build_rows(
     mut progress: impl FnMut(usize),
 ) -> Result<(DtitShard, BuildStatistics)> {
     let camera = options.validate(scene)?;
-    let job = JobRows::of(options);
+    let job = job_rows(options);
     if rows.start > rows.end || rows.end > job.total() {
         return Err(DtitError::option(
             "rows",

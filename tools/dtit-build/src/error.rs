@@ -22,9 +22,6 @@ pub enum DtitError {
     /// A [`crate::BuildOptions`] field out of range; `option` is the field's name.
     #[error("{what}")]
     BadOption { option: &'static str, what: String },
-    /// A shard that does not fit the shards before it in a merge ([`crate::shard::merge`]).
-    #[error("{}: {what}", path.display())]
-    Shard { path: PathBuf, what: String },
     /// A file that cannot be read or written, or that is not what it should be.
     #[error(transparent)]
     Format(#[from] formats::FormatError),

@@ -235,7 +235,7 @@ fn run(args: &Args) -> Result<()> {
                     end: rows.end,
                     total: options.total_rows(),
                     unit: dtit_build::shard::UNIT.into(),
-                    content_hash: formats::hash::file_digest(&args.output)?,
+                    content_hash: formats::atomic::written_digest(&args.output)?,
                 };
                 Sidecar { shard: Some(shard), ..sidecar.clone() }
             }

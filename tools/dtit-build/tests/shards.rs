@@ -133,7 +133,7 @@ fn bad_shard_sets_are_refused_naming_the_shard_and_write_nothing() {
         (vec![p(0), p(1), p(2)], name(p(2)), "rows 60..80 are missing"),
         (vec![p(0), other[1].as_path(), p(2), p(3)], name(&other[1]), "not the same job"),
         (vec![p(0), p(1), &truncated, p(3)], name(&truncated), ""),
-        (vec![], String::new(), "no shard"),
+        (vec![], String::new(), "no DTIT shard"),
     ];
     for (set, blamed, why) in cases {
         let out = dir.join("merged.npz");

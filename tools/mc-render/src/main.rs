@@ -212,7 +212,8 @@ fn shard_info(cli: &Cli, whole: &Sidecar, rows: &Range<usize>, height: usize, ex
         end: rows.end,
         total: height,
         unit: "scanlines".into(),
-        content_hash: formats::hash::file_digest(exr).with_context(|| format!("reading {} back", exr.display()))?,
+        content_hash: formats::atomic::written_digest(exr)
+            .with_context(|| format!("reading {} back", exr.display()))?,
     }))
 }
 

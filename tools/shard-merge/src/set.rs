@@ -164,10 +164,7 @@ fn check_digest(s: &ShardFile) -> Result<(), MergeError> {
         Some(promised) if len < promised => {
             format!("truncated: {len} bytes, its header promises {promised}")
         }
-        _ => format!(
-            "its bytes ({len}) have digest {found}, not the {} its sidecar recorded",
-            s.info.content_hash
-        ),
+        _ => format!("its bytes ({len}) have digest {found}, not the {} its sidecar recorded", s.info.content_hash),
     };
     Err(MergeError::Damaged { file: s.data.clone(), why })
 }
