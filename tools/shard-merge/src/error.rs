@@ -33,9 +33,9 @@ pub enum MergeError {
     Shape { file: PathBuf, what: String },
     #[error("{}: {kind} files have no shards (shard-merge joins transport, wavelet-transport, image and dtit shards)", file.display())]
     Unsupported { file: PathBuf, kind: String },
-    /// Wired at integration to `dtit_build::shard::merge` (another crate's work).
-    #[error("dtit shards: not supported by this build")]
-    DtitUnsupported,
+    /// What `models::dtit::shard::merge` refuses in a DTIT shard (it names the file).
+    #[error(transparent)]
+    Dtit(#[from] models::ModelError),
     #[error("-o -: {kind} shards merge into {what}, which cannot be streamed; give -o FILE")]
     NotStreamable { kind: String, what: &'static str },
 }

@@ -172,15 +172,16 @@ fn a_file_without_shard_info_is_refused() {
 }
 
 #[test]
-fn dtit_shards_wait_for_their_merge_and_csr_or_images_do_not_stream() {
+fn dtit_shards_go_to_the_model_merge_and_csr_or_images_do_not_stream() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let a = dense_shard(d, "a.npy", 0, 10, 0);
     let mut set = ShardSet::read(&[a]).unwrap();
     set.kind = SidecarKind::Dtit;
     let out = d.join("out.npz");
+    // A file that is not a DTIT shard is refused by the DTIT merge, naming it.
     let e = merge(&set, &out, &sidecar::sidecar_path(&out), &provenance(), &|_| {}).unwrap_err().to_string();
-    assert_eq!(e, "dtit shards: not supported by this build");
+    assert!(e.contains("a.npy") && e.contains("not a valid .npz"), "{e}");
     set.kind = SidecarKind::WaveletTransport;
     let e = merge(&set, Path::new("-"), &d.join("s.json"), &provenance(), &|_| {}).unwrap_err().to_string();
     assert!(e.contains("-o -") && e.contains("cannot be streamed"), "{e}");

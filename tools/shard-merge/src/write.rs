@@ -5,7 +5,8 @@
 //!   `indptr` (shifted by the values before each), `indices` and `data` concatenated;
 //! - `image`: the shards' scanlines stacked into the whole EXR (RGB float32, the compression
 //!   `formats::image::write_exr` gives every relume image);
-//! - `dtit`: not here yet (see [`MergeError::DtitUnsupported`]).
+//! - `dtit`: the model `dtit-build` writes, joined by [`models::dtit::shard::merge`] (the
+//!   shards' layout is the model's: F's pixel rows, then K's gather rows).
 //!
 //! Outputs are atomic: the data and its sidecar appear together or not at all
 //! ([`formats::atomic::all_or_nothing`]); with `-o -` the sidecar is written before the first
@@ -60,9 +61,10 @@ pub fn merge(
             refuse_stream(set, out, "an EXR image")?;
             merge_image(set, out, sidecar_path, provenance, progress)
         }
-        // Integration: `dtit_build::shard::merge(&shards, out)` (dtit-build's own layout of
-        // gather-sample shards) is wired here once that crate offers it.
-        SidecarKind::Dtit => Err(MergeError::DtitUnsupported),
+        SidecarKind::Dtit => {
+            refuse_stream(set, out, "a DTIT model .npz (a zip archive)")?;
+            merge_dtit(set, out, sidecar_path, provenance, progress)
+        }
         other => Err(MergeError::Unsupported { file: set.shards[0].data.clone(), kind: other.to_string() }),
     }
 }
@@ -239,5 +241,31 @@ fn merge_image(
         sidecar::write(sidecar_path, &record)?;
         Ok(())
     })?;
+    Ok(Summary { shards: set.shards.len(), outputs: set.total, shape })
+}
+
+/// DTIT shards, checked and in row order, joined by the model's merge (which checks that they
+/// agree on the gathers and view and that their rows tile the job); the sidecar's shape is the
+/// model's, pixels × gathers, which every shard's sidecar records.
+fn merge_dtit(
+    set: &ShardSet,
+    out: &Path,
+    sidecar_path: &Path,
+    provenance: &Provenance,
+    progress: &dyn Fn(usize),
+) -> Result<Summary, MergeError> {
+    let first = &set.shards[0];
+    let shape = first
+        .sidecar
+        .shape
+        .ok_or_else(|| shape_error(first, "a dtit shard's sidecar must record the model's shape (pixels × gathers)"))?;
+    let shards: Vec<&Path> = set.shards.iter().map(|s| s.data.as_path()).collect();
+    let record = merged_sidecar(set, shape, provenance.command.clone(), provenance.created_by.clone());
+    all_or_nothing(|| -> Result<(), MergeError> {
+        models::dtit::shard::merge(&shards, out)?;
+        sidecar::write(sidecar_path, &record)?;
+        Ok(())
+    })?;
+    progress(set.total);
     Ok(Summary { shards: set.shards.len(), outputs: set.total, shape })
 }
