@@ -99,7 +99,8 @@ struct Args {
     output: PathBuf,
 }
 
-/// What a run writes: the model, or one shard of it.
+/// What a run writes: the model, or one shard of it (one value per run: no need to box).
+#[allow(clippy::large_enum_variant)]
 enum Output {
     Model(DtitModel),
     Shard(DtitShard, Selection),
