@@ -9,6 +9,10 @@
 //! recorded), and writes the merged output with the whole run's sidecar ([`write`],
 //! [`record`]). Shards may be given in any order.
 
+// A merge error is made at most once per run and names two files and ranges: its size is
+// irrelevant next to the clarity of one flat enum.
+#![allow(clippy::result_large_err)]
+
 pub mod error;
 pub mod record;
 pub mod set;
