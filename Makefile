@@ -85,13 +85,16 @@ check-tools:
 # Each benchmark runs its peer side by side in the same run and writes raw CSV under
 # bench/results/ (Python scripts there may pip-install numpy/scipy/scikit-learn/PyWavelets/
 # embreex; nothing else in relume needs Python).
-BENCHES := bench-first-light bench-embree bench-wavelet bench-cpca bench-bounces bench-dtit
+BENCHES := bench-first-light bench-embree bench-rays bench-wavelet bench-cpca bench-bounces bench-dtit
 .PHONY: bench $(BENCHES)
 bench: $(BENCHES)
 bench-first-light: tools
 	bench/first-light.sh
 bench-embree:
 	bench/embree/run.sh
+# relume's traversals and Embree on the same ray sets, 1 and 2 threads (bench/rays/run.sh).
+bench-rays: tools
+	bench/rays/run.sh
 bench-wavelet: tools
 	bench/wavelet/k_sweep.sh
 bench-cpca: tools

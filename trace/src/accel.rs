@@ -132,7 +132,7 @@ impl SceneAccel {
     #[inline(always)]
     fn closest(&self, origin: Vec3, dir: Vec3, t_max: f32, skip: impl Fn(usize) -> bool) -> Option<Hit> {
         self.rays.add_one();
-        let mut ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
+        let mut ray = triangle_ray(origin, dir, t_max);
         let walk = TraversalRay::new(origin.to_array(), dir.to_array(), 0.0, t_max);
         let mut best = (u32::MAX, 0.0, 0.0);
         let t = self.bvh.closest_hit(&walk, |id, closest| {
@@ -151,7 +151,7 @@ impl SceneAccel {
     #[inline(always)]
     fn any(&self, origin: Vec3, dir: Vec3, t_max: f32, skip: impl Fn(usize) -> bool) -> bool {
         self.rays.add_one();
-        let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
+        let ray = triangle_ray(origin, dir, t_max);
         let walk = TraversalRay::new(origin.to_array(), dir.to_array(), 0.0, t_max);
         self.bvh.any_hit(&walk, |id| intersect_triangle(&self.triangles[id], &ray).0 < t_max && !skip(id))
     }
@@ -307,6 +307,14 @@ pub fn scene_triangles(scene: &Scene) -> Vec<Triangle> {
             Triangle { v0, v1, v2 }
         })
         .collect()
+}
+
+/// The ray as [`intersect_triangle`] reads it (origin, direction, t range): the reciprocal
+/// direction that `Ray::new` computes is the traversal's business ([`TraversalRay`]), so it is
+/// not computed twice.
+#[inline(always)]
+fn triangle_ray(origin: Vec3, dir: Vec3, t_max: f32) -> Ray {
+    Ray { origin: origin.into(), direction: dir.into(), inv_direction: Vec3A::ZERO, tmin: 0.0, tmax: t_max }
 }
 
 /// Möller–Trumbore in the layout of obvhs' `RtTriangle` (e1 = v0 − v1, e2 = v2 − v0,

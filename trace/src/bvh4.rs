@@ -39,7 +39,9 @@ const EMPTY: Node4 = Node4 {
 /// that covers the rounding of the slab distances (Ize 2013, §3).
 const FAR_SCALE: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5 / (1.0 - 3.0 * f32::EPSILON * 0.5));
 
-/// Entries of the stack on the call stack; deeper trees use a heap stack.
+/// Entries of the traversal stack kept on the call stack: a small one for most trees (zeroing it
+/// is part of every ray's cost), a larger one for deep trees; deeper still use a heap stack.
+const SMALL_STACK: usize = 64;
 const INLINE_STACK: usize = 192;
 
 /// A ray as the traversal needs it: origin, reciprocal direction and its signs, and the
@@ -130,7 +132,9 @@ impl Bvh4 {
         if self.nodes.is_empty() {
             return false;
         }
-        if self.stack_needed <= INLINE_STACK {
+        if self.stack_needed <= SMALL_STACK {
+            self.any_hit_with(&mut [0u32; SMALL_STACK], ray, hit)
+        } else if self.stack_needed <= INLINE_STACK {
             self.any_hit_with(&mut [0u32; INLINE_STACK], ray, hit)
         } else {
             self.any_hit_with(&mut vec![0u32; self.stack_needed], ray, hit)
@@ -171,7 +175,9 @@ impl Bvh4 {
         if self.nodes.is_empty() {
             return None;
         }
-        if self.stack_needed <= INLINE_STACK {
+        if self.stack_needed <= SMALL_STACK {
+            self.closest_hit_with(&mut [(0u32, 0f32); SMALL_STACK], ray, test)
+        } else if self.stack_needed <= INLINE_STACK {
             self.closest_hit_with(&mut [(0u32, 0f32); INLINE_STACK], ray, test)
         } else {
             self.closest_hit_with(&mut vec![(0u32, 0f32); self.stack_needed], ray, test)
