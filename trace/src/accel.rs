@@ -73,10 +73,11 @@ impl SurfacePoint {
 
 /// The acceleration structure over a scene's triangles.
 pub struct SceneAccel {
+    /// The wide tree, holding the triangles in its leaves' blocks ([`Bvh4::slots`]).
     bvh: Bvh4,
-    /// Triangles in `bvh.primitive_indices` order (a leaf's triangles are contiguous).
-    triangles: Vec<RtTriangle>,
-    /// `Scene::triangles` index of each entry of `triangles`.
+    /// Number of scene triangles.
+    triangle_count: usize,
+    /// `Scene::triangles` index of each triangle slot of `bvh` (`u32::MAX`: padding).
     triangle_ids: Vec<u32>,
     /// Per vertex: the ray origins on the side of its normal and on the opposite side
     /// ([`vertex_origins`]).
@@ -85,7 +86,7 @@ pub struct SceneAccel {
     normals: Vec<Vec3>,
     /// Per vertex: its position, where its rays start ([`SceneAccel::occluded_from_vertex`]).
     positions: Vec<Vec3>,
-    /// The corners (vertex indices) of `triangles`, for telling a vertex's own triangles.
+    /// The corners (vertex indices) of each triangle slot, for telling a vertex's own triangles.
     corners: Vec<[u32; 3]>,
     /// Per vertex: how far a corner may be from it and still be it ([`corner_tolerances`]).
     corner_tolerance: Vec<f32>,
@@ -100,12 +101,16 @@ impl SceneAccel {
     pub fn build(scene: &Scene) -> SceneAccel {
         let tris = scene_triangles(scene);
         let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BUILD_PARAMS, &mut Duration::default());
-        let triangle_ids = bvh.primitive_indices.clone();
-        let corners = triangle_ids.iter().map(|&t| scene.triangles[t as usize]).collect();
-        let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+        let ordered: Vec<RtTriangle> =
+            bvh.primitive_indices.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+        let wide = Bvh4::from_bvh2(&bvh, &ordered);
+        let triangle_ids: Vec<u32> =
+            wide.slots().map(|p| p.map_or(u32::MAX, |p| bvh.primitive_indices[p as usize])).collect();
+        let corners =
+            triangle_ids.iter().map(|&t| scene.triangles.get(t as usize).copied().unwrap_or([0; 3])).collect();
         SceneAccel {
-            bvh: Bvh4::from_bvh2(&bvh),
-            triangles,
+            bvh: wide,
+            triangle_count: scene.triangles.len(),
             triangle_ids,
             vertex_origins: all_vertex_origins(scene),
             normals: scene.normals.clone(),
@@ -132,28 +137,17 @@ impl SceneAccel {
     #[inline(always)]
     fn closest(&self, origin: Vec3, dir: Vec3, t_max: f32, skip: impl Fn(usize) -> bool) -> Option<Hit> {
         self.rays.add_one();
-        let mut ray = triangle_ray(origin, dir, t_max);
         let walk = TraversalRay::new(origin.to_array(), dir.to_array(), 0.0, t_max);
-        let mut best = (u32::MAX, 0.0, 0.0);
-        let t = self.bvh.closest_hit(&walk, |id, closest| {
-            ray.tmax = closest;
-            let (t, u, v) = intersect_triangle(&self.triangles[id], &ray);
-            if t < closest && !skip(id) {
-                best = (id as u32, u, v);
-                return t;
-            }
-            f32::INFINITY
-        })?;
-        Some(Hit { t, triangle: self.triangle_ids[best.0 as usize], b1: best.1, b2: best.2 })
+        let (t, slot, b1, b2) = self.bvh.closest_hit(&walk, skip)?;
+        Some(Hit { t, triangle: self.triangle_ids[slot], b1, b2 })
     }
 
     /// Any hit in (0, t_max) among the triangles that `skip` does not exclude.
     #[inline(always)]
     fn any(&self, origin: Vec3, dir: Vec3, t_max: f32, skip: impl Fn(usize) -> bool) -> bool {
         self.rays.add_one();
-        let ray = triangle_ray(origin, dir, t_max);
         let walk = TraversalRay::new(origin.to_array(), dir.to_array(), 0.0, t_max);
-        self.bvh.any_hit(&walk, |id| intersect_triangle(&self.triangles[id], &ray).0 < t_max && !skip(id))
+        self.bvh.any_hit(&walk, skip)
     }
 
     /// Closest hit with t in (0, t_max) of a ray that starts exactly at mesh vertex `v` and
@@ -181,7 +175,7 @@ impl SceneAccel {
     #[inline(always)]
     fn is_own(&self, v: usize, id: usize) -> bool {
         let corner = CornerTest { point: self.positions[v].into(), tolerance: self.corner_tolerance[v] };
-        corner.may_be_corner_of(&self.triangles[id])
+        corner.may_be_corner_of(&self.bvh.triangle(id))
             && self.corners[id].iter().any(|&w| corner.is(self.positions[w as usize]))
     }
 
@@ -225,7 +219,7 @@ impl SceneAccel {
     /// Either way a ray's answer is [`SceneAccel::occluded`]'s (the same triangle test, on a
     /// conservative candidate list; `tests/shared_origin.rs` compares them ray by ray).
     pub fn shared_origin(&self, origin: Vec3, rays: usize) -> SharedOrigin<'_> {
-        let triangles = self.triangles.len();
+        let triangles = self.triangle_count;
         if triangles == 0 || triangles.saturating_mul(BUFFER_RAYS_PER_TRIANGLE) > rays {
             return SharedOrigin { accel: self, origin, buffer: None };
         }
@@ -238,9 +232,11 @@ impl SceneAccel {
 
     /// The triangles' corners in `Scene::triangles` order, from the tree's copy.
     fn scene_order_triangles(&self) -> Vec<[Vec3; 3]> {
-        let mut corners = vec![[Vec3::ZERO; 3]; self.triangles.len()];
+        let mut corners = vec![[Vec3::ZERO; 3]; self.triangle_count];
         for (k, &id) in self.triangle_ids.iter().enumerate() {
-            corners[id as usize] = self.corners[k].map(|v| self.positions[v as usize]);
+            if let Some(c) = corners.get_mut(id as usize) {
+                *c = self.corners[k].map(|v| self.positions[v as usize]);
+            }
         }
         corners
     }
@@ -309,15 +305,8 @@ pub fn scene_triangles(scene: &Scene) -> Vec<Triangle> {
         .collect()
 }
 
-/// The ray as [`intersect_triangle`] reads it (origin, direction, t range): the reciprocal
-/// direction that `Ray::new` computes is the traversal's business ([`TraversalRay`]), so it is
-/// not computed twice.
-#[inline(always)]
-fn triangle_ray(origin: Vec3, dir: Vec3, t_max: f32) -> Ray {
-    Ray { origin: origin.into(), direction: dir.into(), inv_direction: Vec3A::ZERO, tmin: 0.0, tmax: t_max }
-}
-
-/// Möller–Trumbore in the layout of obvhs' `RtTriangle` (e1 = v0 − v1, e2 = v2 − v0,
+/// Möller–Trumbore in the layout of obvhs' `RtTriangle` (the scalar form of the wide tree's
+/// 4-lane test, `bvh4::intersect4`, for the light buffers and as its reference) (e1 = v0 − v1, e2 = v2 − v0,
 /// ng = e1 × e2, after madmann91's "An introduction to BVHs"), returning t and the
 /// barycentric weights (u, v) of v1 and v2. A miss is t = ∞; hits need t in (tmin, tmax) and
 /// u, v, 1 − u − v not negative.

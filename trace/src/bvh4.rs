@@ -14,6 +14,7 @@
 //! which triangles it hits, never on the traversal.
 
 use obvhs::bvh2::Bvh2;
+use obvhs::rt_triangle::RtTriangle;
 
 /// Lanes of a wide node.
 const WIDTH: usize = 4;
@@ -49,6 +50,7 @@ const INLINE_STACK: usize = 192;
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct TraversalRay {
     origin: [f32; 3],
+    dir: [f32; 3],
     inv_dir: [f32; 3],
     /// Per axis, 1 if the direction is negative: which of `[lo, hi]` is the near plane.
     negative: [usize; 3],
@@ -62,31 +64,55 @@ impl TraversalRay {
     #[inline(always)]
     pub(crate) fn new(origin: [f32; 3], dir: [f32; 3], tmin: f32, tmax: f32) -> TraversalRay {
         let inv_dir = dir.map(obvhs::ray::safe_inverse);
-        TraversalRay { origin, inv_dir, negative: inv_dir.map(|d| usize::from(d < 0.0)), tmin, tmax }
+        TraversalRay { origin, dir, inv_dir, negative: inv_dir.map(|d| usize::from(d < 0.0)), tmin, tmax }
     }
 }
 
-/// The wide tree. Triangle indices are those of the BVH2's primitive order.
+/// Four triangles in obvhs' `RtTriangle` layout (v₀, e₁ = v₀ − v₁, e₂ = v₂ − v₀, n = e₁ × e₂),
+/// lane by lane, for one 4-wide Möller–Trumbore test ([`intersect4`]). Unused lanes are NaN and
+/// never hit.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+struct Tri4 {
+    v0: [[f32; WIDTH]; 3],
+    e1: [[f32; WIDTH]; 3],
+    e2: [[f32; WIDTH]; 3],
+    ng: [[f32; WIDTH]; 3],
+}
+
+const NAN_TRI4: Tri4 = Tri4 {
+    v0: [[f32::NAN; WIDTH]; 3],
+    e1: [[f32::NAN; WIDTH]; 3],
+    e2: [[f32::NAN; WIDTH]; 3],
+    ng: [[f32::NAN; WIDTH]; 3],
+};
+
+/// The wide tree. A leaf lane points at blocks of four triangles; triangle *slot* `4·b + l` is
+/// lane l of block b, and [`Bvh4::slots`] says which BVH2 primitive each slot holds.
 pub(crate) struct Bvh4 {
     nodes: Vec<Node4>,
+    blocks: Vec<Tri4>,
+    /// Per slot, the BVH2 primitive index (`u32::MAX` for padding).
+    slots: Vec<u32>,
     /// Entries the traversal stack can need (3 per level + 1).
     stack_needed: usize,
 }
 
 impl Bvh4 {
     /// Collapses `bvh` (any obvhs BVH2: its leaves and their primitive ranges are kept).
-    pub(crate) fn from_bvh2(bvh: &Bvh2) -> Bvh4 {
-        let mut tree = Bvh4 { nodes: Vec::new(), stack_needed: 1 };
+    pub(crate) fn from_bvh2(bvh: &Bvh2, triangles: &[RtTriangle]) -> Bvh4 {
+        let mut tree = Bvh4 { nodes: Vec::new(), blocks: Vec::new(), slots: Vec::new(), stack_needed: 1 };
         if bvh.nodes.is_empty() {
             return tree;
         }
         tree.nodes.push(EMPTY);
         let root = &bvh.nodes[0];
         let depth = if root.is_leaf() {
-            set_lane(&mut tree.nodes[0], 0, root, 0);
+            let first = tree.add_leaf(root, triangles);
+            set_lane(&mut tree.nodes[0], 0, root, first);
             1
         } else {
-            tree.collapse(bvh, 0, 0)
+            tree.collapse(bvh, triangles, 0, 0)
         };
         tree.stack_needed = 3 * depth + 1;
         tree
@@ -94,7 +120,7 @@ impl Bvh4 {
 
     /// Fills wide node `at` from BVH2 inner node `inner` and its subtree (depth-first, so a
     /// node's children follow it closely in memory); returns the subtree's depth in wide nodes.
-    fn collapse(&mut self, bvh: &Bvh2, inner: usize, at: usize) -> usize {
+    fn collapse(&mut self, bvh: &Bvh2, triangles: &[RtTriangle], inner: usize, at: usize) -> usize {
         let first = bvh.nodes[inner].first_index as usize;
         let mut children = vec![first, first + 1];
         // Open the inner child of largest area until four children (or only leaves) remain.
@@ -113,36 +139,72 @@ impl Bvh4 {
         for (lane, &c) in children.iter().enumerate() {
             let node = &bvh.nodes[c];
             if node.is_leaf() {
-                set_lane(&mut self.nodes[at], lane, node, node.first_index);
+                let first = self.add_leaf(node, triangles);
+                set_lane(&mut self.nodes[at], lane, node, first);
             } else {
                 let index = self.nodes.len();
                 self.nodes.push(EMPTY);
                 set_lane(&mut self.nodes[at], lane, node, index as u32);
                 self.nodes[at].count[lane] = 0;
-                depth = depth.max(1 + self.collapse(bvh, c, index));
+                depth = depth.max(1 + self.collapse(bvh, triangles, c, index));
             }
         }
         depth
     }
 
-    /// `true` as soon as `hit(triangle)` says a triangle of a leaf the ray reaches occludes it
-    /// (any-hit: leaves are tested as they are reached, the first occluder ends the walk).
+    /// Packs the triangles of BVH2 leaf `leaf` (`triangles` in the BVH2's primitive order) into
+    /// new blocks; returns the first block.
+    fn add_leaf(&mut self, leaf: &obvhs::bvh2::node::Bvh2Node, triangles: &[RtTriangle]) -> u32 {
+        let first = self.blocks.len();
+        let prims = leaf.first_index as usize..(leaf.first_index + leaf.prim_count) as usize;
+        for chunk in prims.collect::<Vec<_>>().chunks(WIDTH) {
+            let mut block = NAN_TRI4;
+            for (l, &p) in chunk.iter().enumerate() {
+                let t = &triangles[p];
+                for axis in 0..3 {
+                    block.v0[axis][l] = t.v0[axis];
+                    block.e1[axis][l] = t.e1[axis];
+                    block.e2[axis][l] = t.e2[axis];
+                    block.ng[axis][l] = t.ng[axis];
+                }
+            }
+            self.blocks.push(block);
+            self.slots.extend((0..WIDTH).map(|l| chunk.get(l).map_or(u32::MAX, |&p| p as u32)));
+        }
+        first as u32
+    }
+
+    /// Per triangle slot, the BVH2 primitive it holds (`None` for padding).
+    pub(crate) fn slots(&self) -> impl Iterator<Item = Option<u32>> + '_ {
+        self.slots.iter().map(|&p| (p != u32::MAX).then_some(p))
+    }
+
+    /// The triangle in slot `slot`, as it was given.
+    pub(crate) fn triangle(&self, slot: usize) -> RtTriangle {
+        let (b, l) = (&self.blocks[slot / WIDTH], slot % WIDTH);
+        let lane = |v: &[[f32; WIDTH]; 3]| glam::Vec3A::new(v[0][l], v[1][l], v[2][l]);
+        RtTriangle { v0: lane(&b.v0), e1: lane(&b.e1), e2: lane(&b.e2), ng: lane(&b.ng) }
+    }
+
+    /// `true` as soon as the ray hits, with t in (tmin, tmax), a triangle slot that `skip` does
+    /// not exclude (any-hit: leaves are tested as they are reached, the first hit ends the walk;
+    /// `skip` is asked only about triangles the ray hits).
     #[inline(always)]
-    pub(crate) fn any_hit(&self, ray: &TraversalRay, hit: impl FnMut(usize) -> bool) -> bool {
+    pub(crate) fn any_hit(&self, ray: &TraversalRay, skip: impl Fn(usize) -> bool) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
         if self.stack_needed <= SMALL_STACK {
-            self.any_hit_with(&mut [0u32; SMALL_STACK], ray, hit)
+            self.any_hit_with(&mut [0u32; SMALL_STACK], ray, skip)
         } else if self.stack_needed <= INLINE_STACK {
-            self.any_hit_with(&mut [0u32; INLINE_STACK], ray, hit)
+            self.any_hit_with(&mut [0u32; INLINE_STACK], ray, skip)
         } else {
-            self.any_hit_with(&mut vec![0u32; self.stack_needed], ray, hit)
+            self.any_hit_with(&mut vec![0u32; self.stack_needed], ray, skip)
         }
     }
 
     #[inline(always)]
-    fn any_hit_with(&self, stack: &mut [u32], ray: &TraversalRay, mut hit: impl FnMut(usize) -> bool) -> bool {
+    fn any_hit_with(&self, stack: &mut [u32], ray: &TraversalRay, skip: impl Fn(usize) -> bool) -> bool {
         let mut len = 0;
         let mut at = 0usize;
         loop {
@@ -155,8 +217,17 @@ impl Bvh4 {
                 if count == 0 {
                     stack[len] = child as u32;
                     len += 1;
-                } else if (child..child + count).any(&mut hit) {
-                    return true;
+                    continue;
+                }
+                for b in child..child + count.div_ceil(WIDTH) {
+                    let (_, _, _, mut hits) = intersect4(&self.blocks[b], ray, ray.tmax);
+                    while hits != 0 {
+                        let l = hits.trailing_zeros() as usize;
+                        hits &= hits - 1;
+                        if !skip(b * WIDTH + l) {
+                            return true;
+                        }
+                    }
                 }
             }
             if len == 0 {
@@ -167,20 +238,25 @@ impl Bvh4 {
         }
     }
 
-    /// Closest hit: `test(triangle, t_max)` returns the hit distance (∞ for none, or one not
-    /// below `t_max`); leaves nearer than the closest hit so far are visited nearest box first.
-    /// Returns the closest distance, if any.
+    /// The closest hit with t in (tmin, tmax) among the triangle slots that `skip` does not
+    /// exclude: (t, slot, u, v), u and v the barycentric weights of v₁ and v₂. Leaves nearer
+    /// than the closest hit so far are visited nearest box first; a leaf's triangles in their
+    /// order, the first of equal distances kept.
     #[inline(always)]
-    pub(crate) fn closest_hit(&self, ray: &TraversalRay, test: impl FnMut(usize, f32) -> f32) -> Option<f32> {
+    pub(crate) fn closest_hit(
+        &self,
+        ray: &TraversalRay,
+        skip: impl Fn(usize) -> bool,
+    ) -> Option<(f32, usize, f32, f32)> {
         if self.nodes.is_empty() {
             return None;
         }
         if self.stack_needed <= SMALL_STACK {
-            self.closest_hit_with(&mut [(0u32, 0f32); SMALL_STACK], ray, test)
+            self.closest_hit_with(&mut [(0u32, 0f32); SMALL_STACK], ray, skip)
         } else if self.stack_needed <= INLINE_STACK {
-            self.closest_hit_with(&mut [(0u32, 0f32); INLINE_STACK], ray, test)
+            self.closest_hit_with(&mut [(0u32, 0f32); INLINE_STACK], ray, skip)
         } else {
-            self.closest_hit_with(&mut vec![(0u32, 0f32); self.stack_needed], ray, test)
+            self.closest_hit_with(&mut vec![(0u32, 0f32); self.stack_needed], ray, skip)
         }
     }
 
@@ -189,10 +265,10 @@ impl Bvh4 {
         &self,
         stack: &mut [(u32, f32)],
         ray: &TraversalRay,
-        mut test: impl FnMut(usize, f32) -> f32,
-    ) -> Option<f32> {
+        skip: impl Fn(usize) -> bool,
+    ) -> Option<(f32, usize, f32, f32)> {
         let mut closest = ray.tmax;
-        let mut found = false;
+        let mut best = None;
         let mut len = 0;
         let mut at = 0usize;
         loop {
@@ -208,12 +284,16 @@ impl Bvh4 {
                 if count == 0 {
                     inner[inner_len] = (child as u32, near[lane]);
                     inner_len += 1;
-                } else {
-                    for t in child..child + count {
-                        let d = test(t, closest);
-                        if d < closest {
-                            closest = d;
-                            found = true;
+                    continue;
+                }
+                for b in child..child + count.div_ceil(WIDTH) {
+                    let (t, u, v, mut hits) = intersect4(&self.blocks[b], ray, closest);
+                    while hits != 0 {
+                        let l = hits.trailing_zeros() as usize;
+                        hits &= hits - 1;
+                        if t[l] < closest && !skip(b * WIDTH + l) {
+                            closest = t[l];
+                            best = Some((t[l], b * WIDTH + l, u[l], v[l]));
                         }
                     }
                 }
@@ -226,7 +306,7 @@ impl Bvh4 {
             }
             loop {
                 if len == 0 {
-                    return found.then_some(closest);
+                    return best;
                 }
                 len -= 1;
                 let (node, near) = stack[len];
@@ -261,6 +341,33 @@ impl Bvh4 {
         }
         (near, mask)
     }
+}
+
+/// Möller–Trumbore on four triangles at once, lane by lane the exact operations of
+/// `accel::intersect_triangle` (glam's dot and cross sum in the same order), so a lane's t, u, v
+/// and verdict are bit for bit the scalar test's: t, u, v per lane and the mask of lanes hit
+/// with t in (tmin, t_max) and u, v, 1 − u − v ≥ +0.
+#[inline(always)]
+fn intersect4(tri: &Tri4, ray: &TraversalRay, t_max: f32) -> ([f32; WIDTH], [f32; WIDTH], [f32; WIDTH], u32) {
+    let [ox, oy, oz] = ray.origin;
+    let [dx, dy, dz] = ray.dir;
+    let (mut t, mut u, mut v) = ([0f32; WIDTH], [0f32; WIDTH], [0f32; WIDTH]);
+    let mut mask = 0u32;
+    for l in 0..WIDTH {
+        let (cx, cy, cz) = (tri.v0[0][l] - ox, tri.v0[1][l] - oy, tri.v0[2][l] - oz);
+        // r = d × c
+        let (rx, ry, rz) = (dy * cz - cy * dz, dz * cx - cz * dx, dx * cy - cx * dy);
+        let (nx, ny, nz) = (tri.ng[0][l], tri.ng[1][l], tri.ng[2][l]);
+        let inv_det = 1.0 / ((nx * dx + ny * dy) + nz * dz);
+        u[l] = ((rx * tri.e2[0][l] + ry * tri.e2[1][l]) + rz * tri.e2[2][l]) * inv_det;
+        v[l] = ((rx * tri.e1[0][l] + ry * tri.e1[1][l]) + rz * tri.e1[2][l]) * inv_det;
+        let w = (1.0 - u[l]) - v[l];
+        t[l] = ((nx * cx + ny * cy) + nz * cz) * inv_det;
+        let inside = (u[l].to_bits() | v[l].to_bits() | w.to_bits()) & 0x8000_0000 == 0;
+        let hit = inside && inv_det.is_finite() && t[l] > ray.tmin && t[l] < t_max;
+        mask |= u32::from(hit) << l;
+    }
+    (t, u, v, mask)
 }
 
 /// Lane `lane` of `node`: the box of BVH2 node `source`, pointing at `target` (a wide node or
@@ -306,12 +413,10 @@ mod tests {
                 BvhBuildParams::medium_build(),
                 &mut Duration::default(),
             );
-            let ordered: Vec<_> = bvh
-                .primitive_indices
-                .iter()
-                .map(|&i| obvhs::rt_triangle::RtTriangle::from(&tris[i as usize]))
-                .collect();
-            let wide = Bvh4::from_bvh2(&bvh);
+            let ordered: Vec<_> = bvh.primitive_indices.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+            let wide = Bvh4::from_bvh2(&bvh, &ordered);
+            let slots: Vec<Option<u32>> = wide.slots().collect();
+            assert_eq!(slots.iter().flatten().count(), ordered.len(), "every triangle in one slot");
             let mut rng = Rng::for_stream(seed, 1);
             for k in 0..2000 {
                 let o = [0, 1, 2].map(|_| rng.next_f32() * 12.0 - 1.0);
@@ -324,10 +429,20 @@ mod tests {
                 let t_of = |i: usize| crate::accel::intersect_triangle(&ordered[i], &ray).0;
                 let brute = (0..ordered.len()).map(t_of).fold(f32::INFINITY, f32::min);
                 let tr = TraversalRay::new(o, d, 0.0, tmax);
-                let any = wide.any_hit(&tr, |i| t_of(i) < tmax);
+                let any = wide.any_hit(&tr, |_| false);
                 assert_eq!(any, brute < tmax, "any-hit, {n} triangles, ray {k}");
-                let closest = wide.closest_hit(&tr, |i, _| t_of(i));
-                assert_eq!(closest, (brute < tmax).then_some(brute), "closest hit, {n} triangles, ray {k}");
+                let closest = wide.closest_hit(&tr, |_| false);
+                assert_eq!(
+                    closest.map(|c| c.0),
+                    (brute < tmax).then_some(brute),
+                    "closest hit, {n} triangles, ray {k}"
+                );
+                if let Some((t, slot, u, v)) = closest {
+                    // The slot's triangle, scalar-tested, gives the same bits.
+                    let p = slots[slot].expect("a hit slot holds a triangle") as usize;
+                    assert_eq!(crate::accel::intersect_triangle(&ordered[p], &ray), (t, u, v));
+                    assert_eq!(wide.triangle(slot).v0, ordered[p].v0);
+                }
             }
         }
     }
