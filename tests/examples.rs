@@ -16,9 +16,19 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The tools in the order their examples feed one another (relight reads raytrace-transport's
-/// T.npy, img-compare relight's and mc-render's images, pca-fit cluster's labels).
-const ORDER: [&str; 8] =
-    ["raytrace-transport", "relight", "mc-render", "img-compare", "wavelet-encode", "cluster", "pca-fit", "dtit-build"];
+/// T.npy, img-compare relight's and mc-render's images, pca-fit cluster's labels, shard-merge
+/// raytrace-transport's and wavelet-encode's shards).
+const ORDER: [&str; 9] = [
+    "raytrace-transport",
+    "relight",
+    "mc-render",
+    "img-compare",
+    "wavelet-encode",
+    "cluster",
+    "pca-fit",
+    "dtit-build",
+    "shard-merge",
+];
 
 fn bin_dir() -> PathBuf {
     tool("relight").parent().unwrap().to_path_buf()

@@ -8,8 +8,17 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const TOOLS: [&str; 8] =
-    ["raytrace-transport", "relight", "mc-render", "img-compare", "wavelet-encode", "cluster", "pca-fit", "dtit-build"];
+const TOOLS: [&str; 9] = [
+    "raytrace-transport",
+    "relight",
+    "mc-render",
+    "img-compare",
+    "wavelet-encode",
+    "cluster",
+    "pca-fit",
+    "dtit-build",
+    "shard-merge",
+];
 
 /// The help lines of the flags that `cli::CommonArgs` gives every tool.
 const COMMON: [&str; 3] = ["--seed <N>", "--threads <N>", "--quiet"];

@@ -57,7 +57,9 @@ struct Args {
     /// multiplies by it; always Lambertian, whatever the vertex's material) or `pixels` (one
     /// per pixel of the scene camera and colour channel, albedo applied, background included;
     /// view-dependent where a material is glossy: the glTF metallic-roughness BRDF towards the
-    /// camera, Lambertian only for roughness 1 and metallic 0).
+    /// camera, Lambertian only for roughness 1 and metallic 0). `--shard` and `--row-range`
+    /// count these outputs (vertices or pixels), not matrix rows: a shard of a 3-channel run
+    /// holds 3 rows per output.
     #[arg(long, value_enum)]
     rows: Rows,
 

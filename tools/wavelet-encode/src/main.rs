@@ -27,9 +27,9 @@ const TOOL: cli::Tool = cli::tool!("wavelet-encode");
 const EXAMPLES: &str = "Examples (after raytrace-transport's):
   # Haar wavelets of T.npy's cube:8 rows, the 32 largest terms per row (a scipy CSR .npz)
   wavelet-encode T.npy --keep-top 32 -o T.npz
-  # one shard of raytrace-transport --shard (a CSR shard of its rows, for shard-merge)
-  wavelet-encode T.0.npy --keep-top 32 -o T.0.npz
-  relight T.npz --env assets/envmaps/courtyard.exr -o relit_wavelet.exr";
+  relight T.npz --env assets/envmaps/courtyard.exr -o relit_wavelet.exr
+  # one shard of raytrace-transport --shard: a CSR shard of its rows, for shard-merge
+  wavelet-encode T.0.npy --keep-top 32 -o T.0.npz";
 
 /// Compress a cube-map transport matrix into per-face Haar wavelets (Ng et al. 2003): each
 /// row is transformed to the orthonormal non-standard Haar basis `haar:R`, only its
