@@ -125,6 +125,27 @@ fn base() -> &'static Path {
             "raytrace-transport",
             &["bunny_on_plane.gltf", "--rows", "vertices", "--basis", "sh:2", "--unshadowed", "-o", "V.npy"],
         );
+        // V.npy's two shards (V0: vertices 0..3032, V1: 3032..6064), and shard 1/2 of
+        // another job (seed 1).
+        for (shard, seed, out) in [("0/2", "0", "V0.npy"), ("1/2", "0", "V1.npy"), ("1/2", "1", "S1.npy")] {
+            made(
+                "raytrace-transport",
+                &[
+                    "bunny_on_plane.gltf",
+                    "--rows",
+                    "vertices",
+                    "--basis",
+                    "sh:2",
+                    "--unshadowed",
+                    "--shard",
+                    shard,
+                    "--seed",
+                    seed,
+                    "-o",
+                    out,
+                ],
+            );
+        }
         b
     })
 }
@@ -269,6 +290,10 @@ fn images(fx: &Fixture) {
     fx.copy(&["a.exr", "b.exr", "c.exr"]);
 }
 fn nothing(_: &Fixture) {}
+/// The two shards of `V.npy` (`V0.npy`, `V1.npy`) with their sidecars.
+fn shards(fx: &Fixture) {
+    fx.copy(&["V0.npy", "V0.npy.json", "V1.npy", "V1.npy.json"]);
+}
 
 // ---- The runner -----------------------------------------------------------------------------
 
@@ -471,8 +496,17 @@ fn the_runner_reports_what_is_not_a_clean_refusal() {
     assert_eq!(repeated_os_error("x: No such file (os error 2)"), None);
 }
 
-const TOOLS: [&str; 8] =
-    ["raytrace-transport", "relight", "mc-render", "img-compare", "wavelet-encode", "cluster", "pca-fit", "dtit-build"];
+const TOOLS: [&str; 9] = [
+    "raytrace-transport",
+    "relight",
+    "mc-render",
+    "img-compare",
+    "wavelet-encode",
+    "cluster",
+    "pca-fit",
+    "dtit-build",
+    "shard-merge",
+];
 
 // ---- The corpus -----------------------------------------------------------------------------
 
@@ -486,6 +520,7 @@ fn corpus() -> Vec<Case> {
     all.extend(cluster());
     all.extend(pca_fit());
     all.extend(dtit_build());
+    all.extend(shard_merge());
     all
 }
 
@@ -3234,5 +3269,147 @@ fn dtit_build() -> Vec<Case> {
             &["out.npz", "directory"],
         ),
         case("db_gathers_word", t, &build(&["--gathers", "many", "--keep-top", "4"]), cornell, &["--gathers", "many"]),
+    ]
+}
+
+// ---- shards (issue 13): raytrace-transport's selection flags and shard-merge -----------------
+
+fn shard_merge() -> Vec<Case> {
+    let t = "shard-merge";
+    let rt = "raytrace-transport";
+    let vertices = |extra: &[&'static str]| -> Vec<&'static str> {
+        let mut a = vec!["bunny_on_plane.gltf", "--rows", "vertices", "--basis", "sh:2", "--unshadowed"];
+        a.extend_from_slice(extra);
+        a
+    };
+    vec![
+        case(
+            "rt_shard_to_stdout",
+            rt,
+            &vertices(&["--shard", "0/2", "-o", "-", "--sidecar", "s.json"]),
+            bunny,
+            &["--shard", "not to `-o -`"],
+        ),
+        case(
+            "rt_row_range_to_stdout",
+            rt,
+            &vertices(&["--row-range", "0..10", "-o", "-", "--sidecar", "s.json"]),
+            bunny,
+            &["--row-range", "not to `-o -`"],
+        ),
+        case("rt_shard_past_the_last", rt, &vertices(&["--shard", "2/2", "-o", "T.npy"]), bunny, &["--shard", "2/2"]),
+        case("rt_shard_zero_count", rt, &vertices(&["--shard", "0/0", "-o", "T.npy"]), bunny, &["--shard", "0 shards"]),
+        case("rt_shard_word", rt, &vertices(&["--shard", "half", "-o", "T.npy"]), bunny, &["--shard", "I/K"]),
+        case(
+            "rt_row_range_past_the_end",
+            rt,
+            &vertices(&["--row-range", "6000..7000", "-o", "T.npy"]),
+            bunny,
+            &["--row-range", "6064 vertices"],
+        ),
+        case("rt_row_range_empty", rt, &vertices(&["--row-range", "5..5", "-o", "T.npy"]), bunny, &["--row-range", "empty"]),
+        case(
+            "rt_shard_and_row_range",
+            rt,
+            &vertices(&["--shard", "0/2", "--row-range", "0..5", "-o", "T.npy"]),
+            bunny,
+            &["--shard", "--row-range"],
+        ),
+        case("sm_missing_shard", t, &["V0.npy", "-o", "o.npy"], shards, &["missing vertices 3032..6064 of 6064"]),
+        case(
+            "sm_missing_shard_stream",
+            t,
+            &["V1.npy", "-o", "-", "--sidecar", "o.json"],
+            shards,
+            &["missing vertices 0..3032"],
+        ),
+        case(
+            "sm_duplicate_shard",
+            t,
+            &["V0.npy", "V1.npy", "again.npy", "-o", "o.npy"],
+            |fx| {
+                shards(fx);
+                fx.copy_as("V1.npy", "again.npy");
+                fx.copy_as("V1.npy.json", "again.npy.json");
+            },
+            &["v1.npy (vertices 3032..6064)", "again.npy", "duplicate"],
+        ),
+        case("sm_same_file_twice", t, &["V0.npy", "V0.npy", "V1.npy", "-o", "o.npy"], shards, &["v0.npy", "duplicate"]),
+        case(
+            "sm_overlap",
+            t,
+            &["V0.npy", "V1.npy", "-o", "o.npy"],
+            |fx| {
+                shards(fx);
+                fx.edit_json("V1.npy.json", |v| v["shard"]["start"] = json!(3000));
+            },
+            &["v0.npy (vertices 0..3032)", "v1.npy (vertices 3000..6064)", "overlap in 3000..3032"],
+        ),
+        case(
+            "sm_another_job",
+            t,
+            &["V0.npy", "S1.npy", "-o", "o.npy"],
+            |fx| fx.copy(&["V0.npy", "V0.npy.json", "S1.npy", "S1.npy.json"]),
+            &["s1.npy", "another job", "v0.npy"],
+        ),
+        case(
+            "sm_truncated_shard",
+            t,
+            &["V0.npy", "V1.npy", "-o", "o.npy"],
+            |fx| {
+                shards(fx);
+                fx.truncated("V1.npy", "V1.npy", 1000);
+            },
+            &["v1.npy", "truncated"],
+        ),
+        case(
+            "sm_altered_shard",
+            t,
+            &["V0.npy", "V1.npy", "-o", "o.npy"],
+            |fx| {
+                shards(fx);
+                fx.patch("V0.npy", 200, &[0x7f, 0x7f]);
+            },
+            &["v0.npy", "altered"],
+        ),
+        case(
+            "sm_another_kind",
+            t,
+            &["V0.npy", "V1.npy", "-o", "o.npy"],
+            |fx| {
+                shards(fx);
+                fx.edit_json("V1.npy.json", |v| v["kind"] = json!("image"));
+            },
+            &["v1.npy", "kind image", "kind transport"],
+        ),
+        case("sm_not_a_shard", t, &["V.npy", "-o", "o.npy"], vertex, &["v.npy", "not a shard"]),
+        case(
+            "sm_shard_without_sidecar",
+            t,
+            &["V0.npy", "V1.npy", "-o", "o.npy"],
+            |fx| fx.copy(&["V0.npy", "V1.npy", "V1.npy.json"]),
+            &["v0.npy.json", "no such file"],
+        ),
+        case("sm_shard_missing", t, &["nope.npy", "-o", "o.npy"], nothing, &["nope.npy", "no such file"]),
+        case(
+            "sm_range_outside_the_total",
+            t,
+            &["V0.npy", "V1.npy", "-o", "o.npy"],
+            |fx| {
+                shards(fx);
+                fx.edit_json("V1.npy.json", |v| v["shard"]["end"] = json!(7000));
+            },
+            &["v1.npy.json", "3032..7000", "0..6064"],
+        ),
+        case("sm_output_is_a_shard", t, &["V0.npy", "V1.npy", "-o", "V0.npy"], shards, &["would destroy the input"]),
+        case("sm_stream_without_sidecar", t, &["V0.npy", "V1.npy", "-o", "-"], shards, &["--sidecar"]),
+        case("sm_no_shards", t, &["-o", "o.npy"], nothing, &["<SHARD>"]),
+        case(
+            "sm_output_directory_missing",
+            t,
+            &["V0.npy", "V1.npy", "-o", "no/o.npy"],
+            shards,
+            &["no/o.npy", "does not exist"],
+        ),
     ]
 }
