@@ -3307,7 +3307,13 @@ fn shard_merge() -> Vec<Case> {
             bunny,
             &["--row-range", "6064 vertices"],
         ),
-        case("rt_row_range_empty", rt, &vertices(&["--row-range", "5..5", "-o", "T.npy"]), bunny, &["--row-range", "empty"]),
+        case(
+            "rt_row_range_empty",
+            rt,
+            &vertices(&["--row-range", "5..5", "-o", "T.npy"]),
+            bunny,
+            &["--row-range", "empty"],
+        ),
         case(
             "rt_shard_and_row_range",
             rt,

@@ -16,15 +16,14 @@ pub enum MergeError {
     OtherJob { file: PathBuf, job: String, first: PathBuf, first_job: String, what: String },
     #[error("missing {unit} {ranges} of {total}: no shard holds them (the shards given cover {covered})")]
     Missing { unit: String, ranges: String, total: usize, covered: String },
-    #[error("{} ({unit} {range}) and {} ({unit} {other_range}) {how}: every {unit_one} must be in exactly one shard", file.display(), other.display())]
+    #[error("{} ({range}) and {} ({other_range}) {how}", file.display(), other.display())]
     Overlap {
         file: PathBuf,
+        /// `vertices 0..3032`.
         range: String,
         other: PathBuf,
         other_range: String,
-        unit: String,
-        unit_one: String,
-        /// "are the same shard twice" or "overlap in 10..12".
+        /// "hold the same range (a duplicate shard): every vertex must be in exactly one shard".
         how: String,
     },
     #[error("{}: {why}; the shard was truncated or altered after it was written (compute it again)", file.display())]

@@ -68,9 +68,8 @@ fn run(args: &Args) -> Result<()> {
 
     let provenance = Provenance { command: cli::provenance::command_line(), created_by: TOOL.created_by() };
     let progress = Progress::new(&TOOL, args.common.quiet, set.total as u64, &set.unit);
-    let summary = merge(&set, &args.output.output, &sidecar_path, &provenance, &|done| {
-        progress.set_position(done as u64)
-    })?;
+    let summary =
+        merge(&set, &args.output.output, &sidecar_path, &provenance, &|done| progress.set_position(done as u64))?;
     progress.finish();
     TOOL.info(
         args.common.quiet,

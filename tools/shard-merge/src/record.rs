@@ -41,15 +41,7 @@ pub fn merged_sidecar(set: &ShardSet, shape: [usize; 2], command: Vec<String>, c
         })
         .collect();
     statistics.insert("shards".into(), Value::Array(shards));
-    Sidecar {
-        shape: Some(shape),
-        parameters,
-        statistics,
-        shard: None,
-        command,
-        created_by,
-        ..first.clone()
-    }
+    Sidecar { shape: Some(shape), parameters, statistics, shard: None, command, created_by, ..first.clone() }
 }
 
 /// The union of every shard's map (`field`), each key's values (in range order, from the

@@ -120,12 +120,10 @@ fn check_coverage(sorted: &[ShardFile], total: usize, unit: &str) -> Result<(), 
             };
             return Err(MergeError::Overlap {
                 file: prev.data.clone(),
-                range: prev.range(),
+                range: format!("{unit} {}", prev.range()),
                 other: s.data.clone(),
-                other_range: s.range(),
-                unit: unit.to_string(),
-                unit_one: singular(unit),
-                how,
+                other_range: format!("{unit} {}", s.range()),
+                how: format!("{how}: every {} must be in exactly one shard", singular(unit)),
             });
         }
         if s.info.start > cursor {
@@ -164,10 +162,7 @@ fn check_digest(s: &ShardFile) -> Result<(), MergeError> {
         Some(promised) if len < promised => {
             format!("truncated: {len} bytes, its header promises {promised}")
         }
-        _ => format!(
-            "its bytes ({len}) have digest {found}, not the {} its sidecar recorded",
-            s.info.content_hash
-        ),
+        _ => format!("its bytes ({len}) have digest {found}, not the {} its sidecar recorded", s.info.content_hash),
     };
     Err(MergeError::Damaged { file: s.data.clone(), why })
 }

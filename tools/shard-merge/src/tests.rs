@@ -66,7 +66,8 @@ fn refusal(shards: &[PathBuf]) -> String {
 fn shards_in_any_order_merge_into_the_whole_matrix_with_summed_statistics() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let shards = vec![dense_shard(d, "c.npy", 7, 10, 0), dense_shard(d, "a.npy", 0, 3, 0), dense_shard(d, "b.npy", 3, 7, 0)];
+    let shards =
+        vec![dense_shard(d, "c.npy", 7, 10, 0), dense_shard(d, "a.npy", 0, 3, 0), dense_shard(d, "b.npy", 3, 7, 0)];
     let set = ShardSet::read(&shards).unwrap();
     let out = d.join("merged.npy");
     let summary = merge(&set, &out, &sidecar::sidecar_path(&out), &provenance(), &|_| {}).unwrap();

@@ -171,7 +171,12 @@ fn merge_csr(
         if [part.rows, part.cols] != [s.len() * channels, cols] {
             return Err(shape_error(
                 s,
-                &format!("the archive is {} × {}, its sidecar says {:?}", part.rows, part.cols, [s.len() * channels, cols]),
+                &format!(
+                    "the archive is {} × {}, its sidecar says {:?}",
+                    part.rows,
+                    part.cols,
+                    [s.len() * channels, cols]
+                ),
             ));
         }
         let offset = merged.data.len();
