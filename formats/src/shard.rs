@@ -10,7 +10,7 @@
 
 use crate::hash::Fnv1a64;
 use crate::sidecar::Sidecar;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::fmt;
 use std::ops::Range;
 use std::str::FromStr;
@@ -110,22 +110,9 @@ impl fmt::Display for Selection {
     }
 }
 
-/// What a shard's sidecar adds to the whole run's (field `shard`; absent in a whole output).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ShardInfo {
-    /// [`job_digest`] of the run: equal for every shard of one job.
-    pub job: String,
-    /// The selection as given (`3/8` or `100..200`).
-    pub selection: String,
-    /// This shard holds rows `start..end` of `total` (in `unit`s).
-    pub start: usize,
-    pub end: usize,
-    pub total: usize,
-    /// What a row is: `vertices`, `pixels`, `scanlines`, `rows` (a tool's own unit).
-    pub unit: String,
-    /// [`crate::hash::file_digest`] of the shard's data file.
-    pub content_hash: String,
-}
+// `ShardInfo` is defined beside `Sidecar` (its field `shard`), so that the module graph stays
+// acyclic (sidecar → nothing here; shard → sidecar); it belongs to this contract.
+pub use crate::sidecar::ShardInfo;
 
 /// The digest of everything that must agree between the shards of one job: the kind, basis,
 /// row meaning (the whole job's), channels, albedo, scene contents, the column count and the

@@ -148,6 +148,23 @@ impl SceneRef {
     }
 }
 
+/// What a shard's sidecar adds to the whole run's (field `shard`; absent in a whole output).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    /// [`crate::shard::job_digest`] of the run: equal for every shard of one job.
+    pub job: String,
+    /// The selection as given (`3/8` or `100..200`).
+    pub selection: String,
+    /// This shard holds rows `start..end` of `total` (in `unit`s).
+    pub start: usize,
+    pub end: usize,
+    pub total: usize,
+    /// What a row is: `vertices`, `pixels`, `scanlines`, `rows` (a tool's own unit).
+    pub unit: String,
+    /// [`crate::hash::file_digest`] of the shard's data file.
+    pub content_hash: String,
+}
+
 /// The sidecar of a transport-like matrix (dense or compressed).
 ///
 /// Matrix row `output·channels + c` is colour channel c of output `output`.
@@ -173,7 +190,7 @@ pub struct Sidecar {
     /// The rows this file holds when it is one shard of a run (`crate::shard`); absent in a
     /// whole output.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shard: Option<crate::shard::ShardInfo>,
+    pub shard: Option<ShardInfo>,
     /// The command line that made the file.
     pub command: Vec<String>,
     /// `<tool> <version>`.
