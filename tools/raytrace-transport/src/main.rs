@@ -98,7 +98,10 @@ struct Args {
     /// --bounce-tolerance of the energy (a pilot pass on every 16th output decides; the count
     /// is in the sidecar statistics). Paths continue by BRDF sampling at glossy surfaces and
     /// cosine sampling at Lambertian ones. Coloured bounce surfaces make vertex rows 3-channel
-    /// (row vertex·3 + c); vertex rows still exclude the vertex's own albedo.
+    /// (row vertex·3 + c); vertex rows still exclude the vertex's own albedo. With --shard every
+    /// shard runs the whole job's pilot (so all choose the same N); for many shards run it once
+    /// (`--row-range 0..1`, its sidecar's statistics.bounces) and give every shard --bounces N:
+    /// the rows are the same bytes.
     #[arg(long, default_value = "0", value_name = "N|auto", allow_negative_numbers = true)]
     bounces: raytrace_transport::Bounces,
 
