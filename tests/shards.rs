@@ -5,6 +5,8 @@
 //! - pixel rows of the Cornell box (coloured: three rows per pixel) with `--bounces auto`, whose
 //!   pilot pass and bounce paths would change the rows if a shard saw only its own outputs;
 //! - vertex rows of the bunny (one row per vertex), also as explicit `--row-range`s;
+//! - the same with the pilot run once and `--bounces N` given to every shard (`--help`'s
+//!   recipe for many shards);
 //! - the vertex shards wavelet-encoded one by one and merged as CSR rows, against
 //!   `wavelet-encode` of the unsharded matrix (the dense matrix never exists whole).
 //!
@@ -53,6 +55,7 @@ fn assert_same_bytes(a: &Path, b: &Path, what: &str) {
 /// The K shards of `args` at `threads`, written to `dir` (given to the merge in reverse order),
 /// checked for one job digest and ranges that tile the outputs.
 fn shards(args: &[String], dir: &Path, k: usize, threads: usize) -> Vec<PathBuf> {
+    std::fs::create_dir_all(dir).unwrap();
     let mut files = Vec::new();
     let mut job = None;
     let mut next = 0;
@@ -104,7 +107,20 @@ fn merged_equals_unsharded(name: &str, args: &[String]) -> (PathBuf, Vec<PathBuf
 
 #[test]
 fn pixel_row_shards_with_auto_bounces_merge_into_the_unsharded_bytes() {
-    let (_, _) = merged_equals_unsharded("shards_pixels", &pixel_rows());
+    let args = pixel_rows();
+    let (dir, _) = merged_equals_unsharded("shards_pixels", &args);
+
+    // The recipe of --help for many shards: the pilot once (one output), then --bounces N in
+    // every shard: the same bytes as the auto run.
+    let pilot = dir.join("pilot.npy");
+    transport(&args, &["--row-range", "0..1"], &pilot);
+    let n = sidecar(&pilot)["statistics"]["bounces"].as_u64().unwrap();
+    assert!(n > 0, "the Cornell box's pilot chooses some bounces");
+    let fixed: Vec<String> = args.iter().map(|a| if a == "auto" { n.to_string() } else { a.clone() }).collect();
+    let files = shards(&fixed, &dir.join("fixed"), 3, 2);
+    let merged = dir.join("merged_fixed.npy");
+    merge(&files, &merged);
+    assert_same_bytes(&merged, &dir.join("whole.npy"), "shards at the pilot's --bounces N");
 }
 
 #[test]
