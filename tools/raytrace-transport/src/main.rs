@@ -57,7 +57,9 @@ struct Args {
     /// multiplies by it; always Lambertian, whatever the vertex's material) or `pixels` (one
     /// per pixel of the scene camera and colour channel, albedo applied, background included;
     /// view-dependent where a material is glossy: the glTF metallic-roughness BRDF towards the
-    /// camera, Lambertian only for roughness 1 and metallic 0).
+    /// camera, Lambertian only for roughness 1 and metallic 0). `--shard` and `--row-range`
+    /// count these outputs (vertices or pixels), not matrix rows: a shard of a 3-channel run
+    /// holds 3 rows per output.
     #[arg(long, value_enum)]
     rows: Rows,
 
@@ -96,7 +98,10 @@ struct Args {
     /// --bounce-tolerance of the energy (a pilot pass on every 16th output decides; the count
     /// is in the sidecar statistics). Paths continue by BRDF sampling at glossy surfaces and
     /// cosine sampling at Lambertian ones. Coloured bounce surfaces make vertex rows 3-channel
-    /// (row vertex·3 + c); vertex rows still exclude the vertex's own albedo.
+    /// (row vertex·3 + c); vertex rows still exclude the vertex's own albedo. With --shard every
+    /// shard runs the whole job's pilot (so all choose the same N); for many shards run it once
+    /// (`--row-range 0..1`, its sidecar's statistics.bounces) and give every shard --bounces N:
+    /// the rows are the same bytes.
     #[arg(long, default_value = "0", value_name = "N|auto", allow_negative_numbers = true)]
     bounces: raytrace_transport::Bounces,
 
