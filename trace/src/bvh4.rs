@@ -344,7 +344,7 @@ impl Bvh4 {
 }
 
 /// Möller–Trumbore on four triangles at once, lane by lane the exact operations of
-/// `accel::intersect_triangle` (glam's dot and cross sum in the same order), so a lane's t, u, v
+/// `triangle::intersect_triangle` (glam's dot and cross sum in the same order), so a lane's t, u, v
 /// and verdict are bit for bit the scalar test's: t, u, v per lane and the mask of lanes hit
 /// with t in (tmin, t_max) and u, v, 1 − u − v ≥ +0.
 #[inline(always)]
@@ -426,7 +426,7 @@ mod tests {
                 }
                 let tmax = if k % 2 == 0 { f32::INFINITY } else { rng.next_f32() * 8.0 };
                 let ray = obvhs::ray::Ray::new(o.into(), d.into(), 0.0, tmax);
-                let t_of = |i: usize| crate::accel::intersect_triangle(&ordered[i], &ray).0;
+                let t_of = |i: usize| crate::triangle::intersect_triangle(&ordered[i], &ray).0;
                 let brute = (0..ordered.len()).map(t_of).fold(f32::INFINITY, f32::min);
                 let tr = TraversalRay::new(o, d, 0.0, tmax);
                 let any = wide.any_hit(&tr, |_| false);
@@ -440,7 +440,7 @@ mod tests {
                 if let Some((t, slot, u, v)) = closest {
                     // The slot's triangle, scalar-tested, gives the same bits.
                     let p = slots[slot].expect("a hit slot holds a triangle") as usize;
-                    assert_eq!(crate::accel::intersect_triangle(&ordered[p], &ray), (t, u, v));
+                    assert_eq!(crate::triangle::intersect_triangle(&ordered[p], &ray), (t, u, v));
                     assert_eq!(wide.triangle(slot).v0, ordered[p].v0);
                 }
             }

@@ -16,5 +16,6 @@ pub mod distribution;
 pub mod light_buffer;
 pub mod lights;
 pub mod sampling;
+mod triangle;
 
 pub use accel::{Hit, SceneAccel, SurfacePoint};

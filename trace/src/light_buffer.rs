@@ -209,7 +209,7 @@ impl<'a> LightBuffer<'a> {
 
     /// `true` when the ray from the buffer's centre along `dir` is blocked for t in
     /// (0, t_max): the answer of [`crate::SceneAccel::occluded`]`(centre, dir, t_max)`, for rays
-    /// that share their origin (every gather from one receiver; [`crate::accel::SharedOrigin`]).
+    /// that share their origin (every gather from one receiver; `SceneAccel::shared_origin`).
     /// The ray starts at the centre exactly, so its direction has no rounding to cover: the
     /// rasterisation's slack for the f32 triangle test is the whole margin.
     #[inline]
@@ -222,7 +222,7 @@ impl<'a> LightBuffer<'a> {
             if c.near > reach {
                 break;
             }
-            if crate::accel::intersect_triangle(&self.occluders.triangles[c.triangle as usize], &ray).0 < t_max {
+            if crate::triangle::intersect_triangle(&self.occluders.triangles[c.triangle as usize], &ray).0 < t_max {
                 return true;
             }
         }

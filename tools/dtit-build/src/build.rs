@@ -24,7 +24,7 @@ use crate::compress::{validate_keep, RowCompressor};
 use crate::error::{DtitError, Result};
 use crate::gathers::{self, Gathers};
 use crate::kernel::accumulate_row;
-use crate::shard::{job_rows, DtitShard};
+use crate::shard::{DtitShard, JobRows};
 use formats::npz::CsrMatrix;
 use formats::scene::{Camera, Scene};
 use formats::schema::dtit::ViewShape;
@@ -56,6 +56,12 @@ pub struct BuildOptions {
 }
 
 impl BuildOptions {
+    /// The rows of this job ([`crate::shard`]): F's pixel rows, then K's gather rows when
+    /// `bounces` > 1.
+    pub fn job_rows(&self) -> JobRows {
+        JobRows::new(self.width * self.height, self.gathers, self.bounces)
+    }
+
     /// Checks every parameter and that the scene has the camera and a punctual light.
     pub fn validate<'s>(&self, scene: &'s Scene) -> Result<&'s Camera> {
         gathers::square_side(self.gathers)?;
@@ -100,7 +106,7 @@ impl BuildOptions {
 
     /// Rows the precompute computes (pixels, plus gathers when bounces > 1): the progress total.
     pub fn total_rows(&self) -> usize {
-        job_rows(self).total()
+        self.job_rows().total()
     }
 }
 
@@ -146,7 +152,7 @@ pub fn build_rows(
     mut progress: impl FnMut(usize),
 ) -> Result<(DtitShard, BuildStatistics)> {
     let camera = options.validate(scene)?;
-    let job = job_rows(options);
+    let job = options.job_rows();
     if rows.start > rows.end || rows.end > job.total() {
         return Err(DtitError::option(
             "rows",
