@@ -50,6 +50,8 @@ pub struct Gathers {
     /// Gather g's stratum is `pieces[patch_start[g]..patch_start[g + 1]]` (N + 1 entries).
     pub patch_start: Vec<u32>,
     pub pieces: Vec<PatchPiece>,
+    /// Per stratum, a sphere holding every piece's bounding sphere ([`Gathers::patch_bound`]).
+    pub patch_bounds: Vec<(DVec3, f64)>,
 }
 
 /// One triangle's share of a gather's stratum (see the module docs): the stratum holds the
@@ -74,6 +76,14 @@ impl Gathers {
     }
 
     /// The pieces of gather g's stratum.
+    /// A sphere (centre, radius) holding every piece sphere of gather g's stratum: a point
+    /// farther than `radius + r` from its centre is farther than `r` from every piece, so the
+    /// near-field test of a stratum of thousands of pieces (a large scene, few gathers) is one
+    /// distance for most receivers.
+    pub fn patch_bound(&self, g: usize) -> (DVec3, f64) {
+        self.patch_bounds[g]
+    }
+
     pub fn patch(&self, g: usize) -> &[PatchPiece] {
         &self.pieces[self.patch_start[g] as usize..self.patch_start[g + 1] as usize]
     }
@@ -151,7 +161,17 @@ pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Resu
         stratum_pieces(scene, &cumulative, k, count, &mut pieces);
         patch_start.push(pieces.len() as u32);
     }
-    Ok(Gathers { side, locations, points: ordered_points, area: total / count as f64, patch_start, pieces })
+    let patch_bounds =
+        (0..count).map(|g| bound(&pieces[patch_start[g] as usize..patch_start[g + 1] as usize])).collect();
+    Ok(Gathers {
+        side,
+        locations,
+        points: ordered_points,
+        area: total / count as f64,
+        patch_start,
+        pieces,
+        patch_bounds,
+    })
 }
 
 /// Appends the pieces of stratum k of `count`: every triangle overlapping [k/count · A,
@@ -250,4 +270,15 @@ mod tests {
             }
         }
     }
+}
+
+/// The sphere about the pieces' mean centre through the farthest piece sphere, its radius
+/// rounded up by a relative 10⁻⁹ so that rounding can only make it larger.
+fn bound(pieces: &[PatchPiece]) -> (DVec3, f64) {
+    if pieces.is_empty() {
+        return (DVec3::ZERO, -f64::INFINITY);
+    }
+    let centre = pieces.iter().map(|p| p.centre).sum::<DVec3>() / pieces.len() as f64;
+    let radius = pieces.iter().map(|p| centre.distance(p.centre) + p.radius).fold(0.0, f64::max);
+    (centre, radius * (1.0 + 1e-9))
 }

@@ -138,7 +138,9 @@ fn kernel(rays: &RowRays<'_>, receiver: &SurfacePoint, gathers: &Gathers, g: usi
     let gather = &gathers.points[g];
     let pieces = gathers.patch(g);
     let x = receiver.position.as_dvec3();
-    if is_near(x, pieces, NEAR_FIELD_REACH * gathers.area.sqrt()) {
+    let reach = NEAR_FIELD_REACH * gathers.area.sqrt();
+    let (centre, radius) = gathers.patch_bound(g);
+    if x.distance(centre) <= (radius + reach) * (1.0 + 1e-9) && is_near(x, pieces, reach) {
         let f = patch_form_factor(x, receiver.shading_normal.as_dvec3(), pieces);
         // A receiver on the gather itself (K's diagonal) has nothing in between.
         let visible =
