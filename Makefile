@@ -58,6 +58,7 @@ include pipelines/wavelet.mk
 include pipelines/cpca.mk
 include pipelines/bounces.mk
 include pipelines/dtit.mk
+include pipelines/large.mk
 
 demo: $(DEMO_OUTPUTS)
 	@cat $(OUT)/report.txt
@@ -85,7 +86,7 @@ check-tools:
 # Each benchmark runs its peer side by side in the same run and writes raw CSV under
 # bench/results/ (Python scripts there may pip-install numpy/scipy/scikit-learn/PyWavelets/
 # embreex; nothing else in relume needs Python).
-BENCHES := bench-first-light bench-embree bench-wavelet bench-cpca bench-bounces bench-dtit
+BENCHES := bench-first-light bench-embree bench-wavelet bench-cpca bench-bounces bench-dtit bench-large
 .PHONY: bench $(BENCHES)
 bench: $(BENCHES)
 bench-first-light: tools

@@ -21,7 +21,7 @@
 //! benchmarks against other tracers).
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use formats::scene::Scene;
 use glam::{DVec3, Vec3, Vec3A};
@@ -69,6 +69,23 @@ impl SurfacePoint {
     }
 }
 
+/// Wall time of each stage of [`SceneAccel::build_timed`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BuildTimes {
+    /// [`scene_triangles`]: obvhs' input.
+    pub scene_triangles: Duration,
+    /// obvhs' PLOC build with reinsertion and leaf collapse.
+    pub bvh: Duration,
+    /// Triangles and their corners put in the tree's primitive order.
+    pub reorder: Duration,
+    /// [`all_vertex_origins`].
+    pub vertex_origins: Duration,
+    /// [`corner_tolerances`].
+    pub corner_tolerances: Duration,
+    /// Copies of the normals and positions.
+    pub copies: Duration,
+}
+
 /// The acceleration structure over a scene's triangles.
 pub struct SceneAccel {
     bvh: Bvh2,
@@ -93,23 +110,44 @@ pub struct SceneAccel {
 impl SceneAccel {
     /// Builds the BVH over all triangles of `scene` (in parallel on the current rayon pool).
     pub fn build(scene: &Scene) -> SceneAccel {
+        SceneAccel::build_timed(scene).0
+    }
+
+    /// [`SceneAccel::build`], and the time each stage took (for the large-scene benchmark).
+    pub fn build_timed(scene: &Scene) -> (SceneAccel, BuildTimes) {
+        let mut times = BuildTimes::default();
+        let mut clock = Instant::now();
+        let mut lap = |slot: &mut Duration| {
+            let now = Instant::now();
+            *slot = now - clock;
+            clock = now;
+        };
         let tris = scene_triangles(scene);
+        lap(&mut times.scene_triangles);
         let bvh =
             obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        lap(&mut times.bvh);
         let triangle_ids = bvh.primitive_indices.clone();
         let corners = triangle_ids.iter().map(|&t| scene.triangles[t as usize]).collect();
         let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
-        SceneAccel {
+        lap(&mut times.reorder);
+        let vertex_origins = all_vertex_origins(scene);
+        lap(&mut times.vertex_origins);
+        let corner_tolerance = corner_tolerances(scene);
+        lap(&mut times.corner_tolerances);
+        let accel = SceneAccel {
             bvh,
             triangles,
             triangle_ids,
-            vertex_origins: all_vertex_origins(scene),
+            vertex_origins,
             normals: scene.normals.clone(),
             positions: scene.positions.clone(),
             corners,
-            corner_tolerance: corner_tolerances(scene),
+            corner_tolerance,
             rays: RayCounter::default(),
-        }
+        };
+        lap(&mut times.copies);
+        (accel, times)
     }
 
     /// Closest hit with t in (0, t_max).

@@ -6,6 +6,7 @@
 
 use glam::{DMat3, DVec3, Vec3};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use super::camera::Camera;
 use super::hash::content_hash;
@@ -27,10 +28,30 @@ pub(super) struct RawScene {
     pub(super) skipped: Vec<String>,
 }
 
+/// Wall time of each stage of [`Scene::load_timed`](super::Scene::load_timed).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoadTimes {
+    /// Reading the file and what it refers to, and parsing (glTF JSON, buffers, images; all of
+    /// an OBJ's loading).
+    pub read: Duration,
+    /// Walking the glTF nodes: accessors read, transformed into world space, appended.
+    pub flatten: Duration,
+    /// Checks, degenerate triangles, normals ([`RawScene::finish`]).
+    pub clean: Duration,
+    /// The content hash.
+    pub hash: Duration,
+}
+
 impl RawScene {
     /// Refuses bad indices and non-finite values, drops degenerate triangles, completes the
     /// normals, hashes.
     pub(super) fn finish(self, source: PathBuf) -> crate::Result<Scene> {
+        self.finish_timed(source, &mut LoadTimes::default())
+    }
+
+    /// [`RawScene::finish`], timing cleaning and hashing into `times`.
+    pub(super) fn finish_timed(self, source: PathBuf, times: &mut LoadTimes) -> crate::Result<Scene> {
+        let start = Instant::now();
         let RawScene { positions, normals, albedo, triangles, triangle_material, materials, cameras, lights, skipped } =
             self;
         let n = positions.len();
@@ -97,7 +118,10 @@ impl RawScene {
             warnings: SceneWarnings { repairs, skipped },
             content_hash: String::new(),
         };
+        times.clean = start.elapsed();
+        let start = Instant::now();
         scene.content_hash = content_hash(&scene);
+        times.hash = start.elapsed();
         Ok(scene)
     }
 }

@@ -15,9 +15,10 @@ use gltf::json::extensions::scene::khr_lights_punctual as json_lights;
 use gltf::json::validation::Checked;
 use std::collections::HashMap;
 use std::path::Path;
+use std::time::Instant;
 
 use super::camera::Camera;
-use super::clean::{GivenNormal, RawScene};
+use super::clean::{GivenNormal, LoadTimes, RawScene};
 use super::gltf_accessors;
 use super::gltf_import::{import, Imported};
 use super::light::{LightKind, PunctualLight};
@@ -25,8 +26,11 @@ use super::texture::{decode_srgb, LinearImage};
 use super::types::Material;
 use crate::FormatError;
 
-pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
+pub(super) fn load(path: &Path, times: &mut LoadTimes) -> crate::Result<RawScene> {
+    let start = Instant::now();
     let Imported { document, buffers, images } = import(path)?;
+    times.read = start.elapsed();
+    let start = Instant::now();
     let mut loader = Loader {
         path,
         document: &document,
@@ -45,6 +49,7 @@ pub(super) fn load(path: &Path) -> crate::Result<RawScene> {
     for node in scene.nodes() {
         loader.visit(&node, DMat4::IDENTITY, &mut on_path)?;
     }
+    times.flatten = start.elapsed();
     Ok(loader.raw)
 }
 

@@ -36,6 +36,7 @@ mod texture;
 mod types;
 
 pub use camera::Camera;
+pub use clean::LoadTimes;
 pub use files::referenced_files;
 pub use light::{InvalidLight, LightKind, PunctualLight, MAX_RADIANT_INTENSITY};
 pub use types::{Material, Scene, SceneRepairs, SceneWarnings, DEFAULT_ALBEDO};
@@ -49,10 +50,21 @@ use clean::{GivenNormal, RawScene};
 impl Scene {
     /// Loads `.gltf`, `.glb` or `.obj` by extension.
     pub fn load(path: &Path) -> crate::Result<Scene> {
+        Scene::load_timed(path).map(|(scene, _)| scene)
+    }
+
+    /// [`Scene::load`], and the time each stage took (for the large-scene benchmark).
+    pub fn load_timed(path: &Path) -> crate::Result<(Scene, LoadTimes)> {
+        let mut times = LoadTimes::default();
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
         let raw = match ext.as_str() {
-            "gltf" | "glb" => gltf_loader::load(path)?,
-            "obj" => obj_loader::load(path)?,
+            "gltf" | "glb" => gltf_loader::load(path, &mut times)?,
+            "obj" => {
+                let start = std::time::Instant::now();
+                let raw = obj_loader::load(path)?;
+                times.read = start.elapsed();
+                raw
+            }
             _ => {
                 return Err(FormatError::invalid(
                     path,
@@ -60,7 +72,8 @@ impl Scene {
                 ))
             }
         };
-        raw.finish(path.to_path_buf())
+        let scene = raw.finish_timed(path.to_path_buf(), &mut times)?;
+        Ok((scene, times))
     }
 
     /// Builds a scene from raw arrays (tests, generated scenes), cleaned as a file is (the
