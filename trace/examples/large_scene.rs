@@ -101,11 +101,7 @@ fn run(options: &Options) -> Result<(), String> {
         options.levels,
         ground.triangles.len()
     );
-    println!(
-        "triangles {}  vertices {}",
-        bunny_tris + ground.triangles.len(),
-        bunny_verts + ground.positions.len()
-    );
+    println!("triangles {}  vertices {}", bunny_tris + ground.triangles.len(), bunny_verts + ground.positions.len());
     Ok(())
 }
 
@@ -241,7 +237,8 @@ const OCTAVES: [f64; 2] = [12.0, 31.0];
 fn displace(mesh: &mut Mesh, seed: u64) -> Vec<DVec3> {
     let before = vertex_normals(mesh);
     for (p, n) in mesh.positions.iter_mut().zip(&before) {
-        let bump: f64 = OCTAVES.iter().enumerate().map(|(o, f)| value_noise(*p * *f, seed, o as u64) / (o + 1) as f64).sum();
+        let bump: f64 =
+            OCTAVES.iter().enumerate().map(|(o, f)| value_noise(*p * *f, seed, o as u64) / (o + 1) as f64).sum();
         *p += DISPLACEMENT * bump * *n;
     }
     vertex_normals(mesh)
@@ -347,11 +344,8 @@ fn instances(options: &Options) -> Vec<Instance> {
     let tall_x = offset + 1.4 * SPACING;
     for t in 0..options.tall {
         let mut rng = Rng::for_stream(options.seed ^ 0x7a11, u64::from(t));
-        let z = if options.tall == 1 {
-            0.0
-        } else {
-            -offset + 2.0 * offset * f64::from(t) / f64::from(options.tall - 1)
-        };
+        let z =
+            if options.tall == 1 { 0.0 } else { -offset + 2.0 * offset * f64::from(t) / f64::from(options.tall - 1) };
         out.push(Instance {
             translation: DVec3::new(tall_x, 0.0, z),
             yaw: -0.5 * PI + 0.6 * (rng.next_f64() - 0.5),
@@ -401,7 +395,9 @@ fn push_u32s(bin: &mut Vec<u8>, values: impl Iterator<Item = u32>) -> (usize, us
 /// Accessor JSON (with min/max for positions, which glTF requires).
 fn accessor(view: usize, component: u32, count: usize, kind: &str, bounds: Option<([f32; 3], [f32; 3])>) -> String {
     let bounds = bounds.map_or(String::new(), |(lo, hi)| format!(", \"min\": {lo:?}, \"max\": {hi:?}"));
-    format!("{{\"bufferView\": {view}, \"componentType\": {component}, \"count\": {count}, \"type\": \"{kind}\"{bounds}}}")
+    format!(
+        "{{\"bufferView\": {view}, \"componentType\": {component}, \"count\": {count}, \"type\": \"{kind}\"{bounds}}}"
+    )
 }
 
 fn bounds(positions: &[DVec3]) -> ([f32; 3], [f32; 3]) {
@@ -417,7 +413,13 @@ fn bounds(positions: &[DVec3]) -> ([f32; 3], [f32; 3]) {
     (lo, hi)
 }
 
-fn write_gltf(path: &Path, bunny: &Mesh, normals: &[DVec3], ground: &Mesh, instances: &[Instance]) -> Result<(), String> {
+fn write_gltf(
+    path: &Path,
+    bunny: &Mesh,
+    normals: &[DVec3],
+    ground: &Mesh,
+    instances: &[Instance],
+) -> Result<(), String> {
     let mut bin = Vec::new();
     let mut views = Vec::new();
     let mut accessors = Vec::new();

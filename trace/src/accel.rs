@@ -30,6 +30,13 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
+use rayon::prelude::*;
+
+mod adjacency;
+#[cfg(test)]
+mod build_tests;
+
+use adjacency::VertexTriangles;
 
 /// A ray–triangle hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,14 +81,19 @@ impl SurfacePoint {
 pub struct BuildTimes {
     /// [`scene_triangles`]: obvhs' input.
     pub scene_triangles: Duration,
-    /// obvhs' PLOC build with reinsertion and leaf collapse.
+    /// The triangles around each vertex (for the per-vertex tables).
+    pub adjacency: Duration,
+    /// obvhs' PLOC build with reinsertion and leaf collapse (beside the per-vertex tables).
     pub bvh: Duration,
-    /// Triangles and their corners put in the tree's primitive order.
+    /// Triangles and their corners put in the tree's primitive order (after `bvh`).
     pub reorder: Duration,
-    /// [`all_vertex_origins`].
+    /// [`all_vertex_origins`] (beside the tree).
     pub vertex_origins: Duration,
-    /// [`corner_tolerances`].
+    /// [`corner_tolerances`] (after `vertex_origins`).
     pub corner_tolerances: Duration,
+    /// Wall time of the two above side by side: max(bvh + reorder, vertex_origins +
+    /// corner_tolerances) when each has the threads to itself.
+    pub overlapped: Duration,
     /// Copies of the normals and positions.
     pub copies: Duration,
 }
@@ -116,29 +128,52 @@ impl SceneAccel {
     /// [`SceneAccel::build`], and the time each stage took (for the large-scene benchmark).
     pub fn build_timed(scene: &Scene) -> (SceneAccel, BuildTimes) {
         let mut times = BuildTimes::default();
+        let mut vertex_times = (Duration::ZERO, Duration::ZERO);
         let mut clock = Instant::now();
-        let mut lap = |slot: &mut Duration| {
+        let lap = |clock: &mut Instant, slot: &mut Duration| {
             let now = Instant::now();
-            *slot = now - clock;
-            clock = now;
+            *slot = now - *clock;
+            *clock = now;
         };
         let tris = scene_triangles(scene);
-        lap(&mut times.scene_triangles);
-        let bvh =
-            obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
-        lap(&mut times.bvh);
-        let triangle_ids = bvh.primitive_indices.clone();
-        let corners = triangle_ids.iter().map(|&t| scene.triangles[t as usize]).collect();
-        let triangles = triangle_ids.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
-        lap(&mut times.reorder);
-        let vertex_origins = all_vertex_origins(scene);
-        lap(&mut times.vertex_origins);
-        let corner_tolerance = corner_tolerances(scene);
-        lap(&mut times.corner_tolerances);
+        lap(&mut clock, &mut times.scene_triangles);
+        let adjacency = VertexTriangles::new(scene);
+        lap(&mut clock, &mut times.adjacency);
+        // The tree and the per-vertex tables are independent: built side by side, the latter
+        // fill the threads wherever obvhs' build runs serially.
+        let ((bvh, triangles, corners), (vertex_origins, corner_tolerance)) = rayon::join(
+            || {
+                let mut clock = Instant::now();
+                let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(
+                    &tris,
+                    BvhBuildParams::medium_build(),
+                    &mut Duration::default(),
+                );
+                times.bvh = clock.elapsed();
+                clock = Instant::now();
+                let corners: Vec<[u32; 3]> =
+                    bvh.primitive_indices.par_iter().map(|&t| scene.triangles[t as usize]).collect();
+                let triangles: Vec<RtTriangle> =
+                    bvh.primitive_indices.par_iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+                times.reorder = clock.elapsed();
+                (bvh, triangles, corners)
+            },
+            || {
+                let mut clock = Instant::now();
+                let origins = all_vertex_origins(scene, &adjacency);
+                vertex_times.0 = clock.elapsed();
+                clock = Instant::now();
+                let tolerances = corner_tolerances(scene, &adjacency);
+                vertex_times.1 = clock.elapsed();
+                (origins, tolerances)
+            },
+        );
+        (times.vertex_origins, times.corner_tolerances) = vertex_times;
+        lap(&mut clock, &mut times.overlapped);
         let accel = SceneAccel {
+            triangle_ids: bvh.primitive_indices.clone(),
             bvh,
             triangles,
-            triangle_ids,
             vertex_origins,
             normals: scene.normals.clone(),
             positions: scene.positions.clone(),
@@ -146,7 +181,7 @@ impl SceneAccel {
             corner_tolerance,
             rays: RayCounter::default(),
         };
-        lap(&mut times.copies);
+        lap(&mut clock, &mut times.copies);
         (accel, times)
     }
 
@@ -268,7 +303,7 @@ impl SceneAccel {
 pub fn scene_triangles(scene: &Scene) -> Vec<Triangle> {
     scene
         .triangles
-        .iter()
+        .par_iter()
         .map(|t| {
             let [v0, v1, v2] = t.map(|v| Vec3A::from(scene.positions[v as usize]));
             Triangle { v0, v1, v2 }
@@ -306,26 +341,28 @@ fn intersect_triangle(tri: &RtTriangle, ray: &Ray) -> (f32, f32, f32) {
 /// tolerance is [`CORNER_ULPS`] ulps of the vertex's largest coordinate, but never more than
 /// 10⁻³ of its shortest edge: far from the world origin (10⁵, where an ulp is 2⁻⁷) only exact
 /// duplicates count, as the rounding there puts duplicates on the same grid point.
-fn corner_tolerances(scene: &Scene) -> Vec<f32> {
-    let mut shortest = vec![f32::INFINITY; scene.positions.len()];
-    for tri in &scene.triangles {
-        let [a, b, c] = tri.map(|i| scene.positions[i as usize]);
-        for (v, len) in tri.iter().zip([
-            (b - a).length().min((c - a).length()),
-            (b - a).length().min((c - b).length()),
-            (c - a).length().min((c - b).length()),
-        ]) {
-            if len > 0.0 {
-                shortest[*v as usize] = shortest[*v as usize].min(len);
+///
+/// Per vertex from its own triangles (`adjacency`), in parallel: the shortest edge is a minimum,
+/// which no order changes.
+fn corner_tolerances(scene: &Scene, adjacency: &VertexTriangles) -> Vec<f32> {
+    (0..scene.positions.len())
+        .into_par_iter()
+        .map(|v| {
+            let mut edge = f32::INFINITY;
+            for &t in adjacency.of(v) {
+                let tri = scene.triangles[t as usize];
+                let [a, b, c] = tri.map(|i| scene.positions[i as usize]);
+                for (&corner, len) in tri.iter().zip([
+                    (b - a).length().min((c - a).length()),
+                    (b - a).length().min((c - b).length()),
+                    (c - a).length().min((c - b).length()),
+                ]) {
+                    if corner as usize == v && len > 0.0 {
+                        edge = edge.min(len);
+                    }
+                }
             }
-        }
-    }
-    scene
-        .positions
-        .iter()
-        .zip(shortest)
-        .map(|(p, edge)| {
-            let ulps = CORNER_ULPS * f32::EPSILON * p.abs().max_element();
+            let ulps = CORNER_ULPS * f32::EPSILON * scene.positions[v].abs().max_element();
             if edge.is_finite() {
                 ulps.min(1e-3 * edge)
             } else {
@@ -453,24 +490,18 @@ fn interpolation_error(p: Vec3, e1: Vec3, e2: Vec3, b1: f32, b2: f32) -> Vec3 {
     gamma(1) * p.abs() + gamma(3) * ((b1 * e1).abs() + (b2 * e2).abs()) + Vec3::splat(gamma(8) * longest)
 }
 
-/// Per vertex: [`vertex_origin`] on the side of the vertex normal and on the other side.
-fn all_vertex_origins(scene: &Scene) -> Vec<[Vec3; 2]> {
-    let mut adjacent: Vec<Vec<u32>> = vec![Vec::new(); scene.positions.len()];
-    for (t, tri) in scene.triangles.iter().enumerate() {
-        for &v in tri {
-            adjacent[v as usize].push(t as u32);
-        }
-    }
-    let mut corners = Vec::new();
-    scene
-        .positions
-        .iter()
-        .zip(&scene.normals)
-        .zip(&adjacent)
-        .map(|((&p, &n), tris)| {
+/// Per vertex: [`vertex_origin`] on the side of the vertex normal and on the other side, in
+/// parallel (each vertex's from its own triangles, listed in `adjacency` in triangle order).
+fn all_vertex_origins(scene: &Scene, adjacency: &VertexTriangles) -> Vec<[Vec3; 2]> {
+    (0..scene.positions.len())
+        .into_par_iter()
+        .map_init(Vec::new, |corners, v| {
             corners.clear();
-            corners.extend(tris.iter().map(|&t| scene.triangles[t as usize].map(|i| scene.positions[i as usize])));
-            [vertex_origin(p, n, &corners), vertex_origin(p, -n, &corners)]
+            corners.extend(
+                adjacency.of(v).iter().map(|&t| scene.triangles[t as usize].map(|i| scene.positions[i as usize])),
+            );
+            let (p, n) = (scene.positions[v], scene.normals[v]);
+            [vertex_origin(p, n, corners), vertex_origin(p, -n, corners)]
         })
         .collect()
 }
