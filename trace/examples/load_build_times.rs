@@ -1,6 +1,8 @@
 //! Wall time of loading a scene and building its `SceneAccel`, stage by stage (issue 12: load
 //! and build of 1.5 M triangles in ≤ 3 s). The scene is loaded and built `--repeat` times (the
-//! first run also warms the page cache); the fastest time of each stage is printed.
+//! first run also warms the page cache); the fastest time of each stage is printed. The BVH
+//! (PLOC, reorder) and the per-vertex tables (vertex origins, corner tolerances) are built side
+//! by side: their own times overlap, "the two side by side" is the wall time of both.
 //!
 //! cargo run --release -p relume-trace --example load_build_times -- SCENE [--threads 2] [--repeat 3]
 
@@ -80,10 +82,12 @@ fn main() -> ExitCode {
                 ("load: content hash", load.hash),
                 ("load total", loaded),
                 ("build: scene_triangles", build.scene_triangles),
+                ("build: adjacency", build.adjacency),
                 ("build: obvhs PLOC", build.bvh),
                 ("build: reorder", build.reorder),
                 ("build: all_vertex_origins", build.vertex_origins),
                 ("build: corner_tolerances", build.corner_tolerances),
+                ("build: the two side by side", build.overlapped),
                 ("build: copies", build.copies),
                 ("build total", built),
                 ("load + build", loaded + built),
