@@ -18,7 +18,8 @@
 #   LARGE_RES (512), LARGE_PIXEL_SAMPLES (4), LARGE_KEEP (wavelet keep-top per row, 256),
 #   LARGE_GATHERS (16384), LARGE_DTIT_RES (256), LARGE_DTIT_BOUNCES (8), LARGE_DTIT_KEEP (256),
 #   LARGE_SPP (mc-render paths per pixel, 1024), LARGE_ENV, LARGE_STAGES (which of
-#   "load vertices pixels dtit relight mc compare" to run).
+#   "load vertices pixels dtit relight mc compare" to run), LARGE_APPEND (1: add the rows to the
+#   existing table, for a rerun of some stages).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 LARGE_DIR=${LARGE_DIR:-bench/results/tmp/large}
@@ -51,11 +52,16 @@ cargo build --quiet --release -p relume-trace --example large_scene --example lo
 has() { [[ " $LARGE_STAGES " == *" $1 "* ]]; }
 
 MACHINE="$(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
+# LARGE_APPEND=1 adds this run's rows to the table (a rerun of some stages) instead of starting it.
+if [ "${LARGE_APPEND:-0}" = 1 ] && [ -f "$CSV" ]; then
+  echo "# appended: stages $LARGE_STAGES, load average $(cut -d' ' -f1-3 /proc/loadavg)" >> "$CSV"
+else
 echo "# $MACHINE; load average at start $(cut -d' ' -f1-3 /proc/loadavg); threads $LARGE_THREADS;" \
   "basis $LARGE_BASIS (vertices $LARGE_VERTEX_BASIS) texel-samples $LARGE_TEXEL_SAMPLES; pixels ${LARGE_RES}² ×" \
   "$LARGE_PIXEL_SAMPLES; keep-top $LARGE_KEEP; dtit $LARGE_GATHERS gathers ${LARGE_DTIT_RES}² bounces" \
   "$LARGE_DTIT_BOUNCES keep-top $LARGE_DTIT_KEEP; mc-render $LARGE_SPP spp" > "$CSV"
 echo "stage,seconds,rays,rays_per_s,peak_rss_mib,note" >> "$CSV"
+fi
 
 # $(wall F) / $(rss F): elapsed seconds and peak RSS (MiB) from a `/usr/bin/time -v -o F` log.
 wall() { awk -F': ' '/Elapsed \(wall clock\)/ { n = split($2, p, ":"); s = 0; for (i = 1; i <= n; i++) s = s * 60 + p[i]; printf "%.2f", s }' "$1"; }
@@ -121,8 +127,9 @@ if has relight; then
     row "relight $name" "$TMP/relight_$name.time" "" "${ms} ms/frame"
   done
   if [ -f "$TMP/dtit.npz" ]; then
+    # (a DTIT model writes its PNGs beside the EXRs by itself)
     $T "$TMP/relight_dtit.time" $BIN/relight "$TMP/dtit.npz" --frames 4 "${COMMON[@]}" -o "$TMP/relit_dtit.exr" \
-      --png "$TMP/relit_dtit.png" --timings "$TMP/relight_dtit.timings.json"
+      --timings "$TMP/relight_dtit.timings.json"
     ms=$(sed -n 's/.*"total": *\([0-9.]*\).*/\1/p' "$TMP/relight_dtit.timings.json" | head -1)
     row "relight dtit" "$TMP/relight_dtit.time" "" "${ms} ms/frame"
   fi
