@@ -123,14 +123,14 @@ if has relight; then
     $T "$TMP/relight_$name.time" $BIN/relight "$TMP/$name.npz" --env "$LARGE_ENV" --width "$LARGE_RES" \
       --height "$LARGE_RES" --frames 4 "${COMMON[@]}" -o "$TMP/relit_$name.exr" --png "$TMP/relit_$name.png" \
       --timings "$TMP/relight_$name.timings.json"
-    ms=$(sed -n 's/.*"total": *\([0-9.]*\).*/\1/p' "$TMP/relight_$name.timings.json" | head -1)
+    ms=$(sed -n 's/.*"total": *\([0-9.]*\).*/\1/p' "$TMP/relight_$name.timings.json" | head -1 | xargs printf '%.1f')
     row "relight $name" "$TMP/relight_$name.time" "" "${ms} ms/frame"
   done
   if [ -f "$TMP/dtit.npz" ]; then
     # (a DTIT model writes its PNGs beside the EXRs by itself)
     $T "$TMP/relight_dtit.time" $BIN/relight "$TMP/dtit.npz" --frames 4 "${COMMON[@]}" -o "$TMP/relit_dtit.exr" \
       --timings "$TMP/relight_dtit.timings.json"
-    ms=$(sed -n 's/.*"total": *\([0-9.]*\).*/\1/p' "$TMP/relight_dtit.timings.json" | head -1)
+    ms=$(sed -n 's/.*"total": *\([0-9.]*\).*/\1/p' "$TMP/relight_dtit.timings.json" | head -1 | xargs printf '%.1f')
     row "relight dtit" "$TMP/relight_dtit.time" "" "${ms} ms/frame"
   fi
 fi
@@ -159,4 +159,5 @@ if has compare; then
   fi
 fi
 echo "load average at end $(cut -d' ' -f1-3 /proc/loadavg)" | sed 's/^/# /' >> "$CSV"
-column -s, -t < "$CSV"
+grep '^#' "$CSV"
+grep -v '^#' "$CSV" | column -s, -t
