@@ -89,7 +89,7 @@ pub struct BuildTimes {
     pub reorder: Duration,
     /// [`all_vertex_origins`] (beside the tree).
     pub vertex_origins: Duration,
-    /// [`corner_tolerances`] (after `vertex_origins`).
+    /// [`corner_tolerances`] (serial, after `vertex_origins`).
     pub corner_tolerances: Duration,
     /// Wall time of the two above side by side: max(bvh + reorder, vertex_origins +
     /// corner_tolerances) when each has the threads to itself.
@@ -163,7 +163,7 @@ impl SceneAccel {
                 let origins = all_vertex_origins(scene, &adjacency);
                 vertex_times.0 = clock.elapsed();
                 clock = Instant::now();
-                let tolerances = corner_tolerances(scene, &adjacency);
+                let tolerances = corner_tolerances(scene);
                 vertex_times.1 = clock.elapsed();
                 (origins, tolerances)
             },
@@ -341,28 +341,26 @@ fn intersect_triangle(tri: &RtTriangle, ray: &Ray) -> (f32, f32, f32) {
 /// tolerance is [`CORNER_ULPS`] ulps of the vertex's largest coordinate, but never more than
 /// 10⁻³ of its shortest edge: far from the world origin (10⁵, where an ulp is 2⁻⁷) only exact
 /// duplicates count, as the rounding there puts duplicates on the same grid point.
-///
-/// Per vertex from its own triangles (`adjacency`), in parallel: the shortest edge is a minimum,
-/// which no order changes.
-fn corner_tolerances(scene: &Scene, adjacency: &VertexTriangles) -> Vec<f32> {
-    (0..scene.positions.len())
-        .into_par_iter()
-        .map(|v| {
-            let mut edge = f32::INFINITY;
-            for &t in adjacency.of(v) {
-                let tri = scene.triangles[t as usize];
-                let [a, b, c] = tri.map(|i| scene.positions[i as usize]);
-                for (&corner, len) in tri.iter().zip([
-                    (b - a).length().min((c - a).length()),
-                    (b - a).length().min((c - b).length()),
-                    (c - a).length().min((c - b).length()),
-                ]) {
-                    if corner as usize == v && len > 0.0 {
-                        edge = edge.min(len);
-                    }
-                }
+fn corner_tolerances(scene: &Scene) -> Vec<f32> {
+    let mut shortest = vec![f32::INFINITY; scene.positions.len()];
+    for tri in &scene.triangles {
+        let [a, b, c] = tri.map(|i| scene.positions[i as usize]);
+        for (v, len) in tri.iter().zip([
+            (b - a).length().min((c - a).length()),
+            (b - a).length().min((c - b).length()),
+            (c - a).length().min((c - b).length()),
+        ]) {
+            if len > 0.0 {
+                shortest[*v as usize] = shortest[*v as usize].min(len);
             }
-            let ulps = CORNER_ULPS * f32::EPSILON * scene.positions[v].abs().max_element();
+        }
+    }
+    scene
+        .positions
+        .iter()
+        .zip(shortest)
+        .map(|(p, edge)| {
+            let ulps = CORNER_ULPS * f32::EPSILON * p.abs().max_element();
             if edge.is_finite() {
                 ulps.min(1e-3 * edge)
             } else {

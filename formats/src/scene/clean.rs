@@ -5,7 +5,6 @@
 //! cross products summed), vertices no triangle uses given a zero normal, and the content hash.
 
 use glam::{DMat3, DVec3, Vec3};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -71,21 +70,18 @@ impl RawScene {
         }
         check_finite(&source, &positions, &normals, &albedo, &materials)?;
 
-        // Tested in parallel, kept in order.
-        let degenerate: Vec<bool> = triangles
-            .par_iter()
-            .map(|tri| {
-                let [a, b, c] = tri.map(|v| positions[v as usize]);
-                let repeated = tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2];
-                // Area in f64 so that only truly flat (or overflowing) triangles are dropped.
-                let area2 = face_cross(a, b, c).length();
-                repeated || !(area2 > 0.0 && area2.is_finite())
-            })
-            .collect();
-        let degenerate_triangles = degenerate.iter().filter(|&&d| d).count();
-        let mut kept = Vec::with_capacity(triangles.len() - degenerate_triangles);
-        let mut kept_material = Vec::with_capacity(triangles.len() - degenerate_triangles);
-        for ((tri, &m), _) in triangles.iter().zip(&triangle_material).zip(&degenerate).filter(|(_, &d)| !d) {
+        let mut kept = Vec::with_capacity(triangles.len());
+        let mut kept_material = Vec::with_capacity(triangles.len());
+        let mut degenerate_triangles = 0;
+        for (tri, &m) in triangles.iter().zip(&triangle_material) {
+            let [a, b, c] = tri.map(|v| positions[v as usize]);
+            let repeated = tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2];
+            // Area in f64 so that only truly flat (or overflowing) triangles are dropped.
+            let area2 = face_cross(a, b, c).length();
+            if repeated || !(area2 > 0.0 && area2.is_finite()) {
+                degenerate_triangles += 1;
+                continue;
+            }
             kept.push(*tri);
             kept_material.push(m);
         }
@@ -176,12 +172,12 @@ fn check_finite(
             format!("{} of {n} vertices have {what} (the first is vertex {}: {value}); {why}", bad.len(), bad[0]),
         )
     };
-    let bad: Vec<usize> = (0..n).into_par_iter().filter(|&v| !positions[v].is_finite()).collect();
+    let bad: Vec<usize> = (0..n).filter(|&v| !positions[v].is_finite()).collect();
     if let Some(&first) = bad.first() {
         let why = "a NaN or infinite position (in the file, or made by a node transform) cannot be traced";
         return Err(refuse(&bad, "a NaN or infinite position", format!("{:?}", positions[first].to_array()), why));
     }
-    let bad: Vec<usize> = (0..n).into_par_iter().filter(|&v| matches!(normals[v], GivenNormal::NonFinite(_))).collect();
+    let bad: Vec<usize> = (0..n).filter(|&v| matches!(normals[v], GivenNormal::NonFinite(_))).collect();
     if let Some(&first) = bad.first() {
         let value = match normals[first] {
             GivenNormal::NonFinite(value) => value,
@@ -190,8 +186,7 @@ fn check_finite(
         let why = "fix the normals, or leave them out to have them computed from the faces";
         return Err(refuse(&bad, "a NaN or infinite normal", format!("{value:?}"), why));
     }
-    let bad: Vec<usize> =
-        (0..n).into_par_iter().filter(|&v| !albedo[v].iter().all(|a| a.is_finite() && *a >= 0.0)).collect();
+    let bad: Vec<usize> = (0..n).filter(|&v| !albedo[v].iter().all(|a| a.is_finite() && *a >= 0.0)).collect();
     if let Some(&first) = bad.first() {
         let why = "the albedo (base colour factor × vertex colour × texture) must be finite and ≥ 0";
         return Err(refuse(&bad, "a NaN, infinite or negative albedo", format!("{:?}", albedo[first]), why));
@@ -233,7 +228,7 @@ fn complete_normals(positions: &[Vec3], given: &[GivenNormal], triangles: &[[u32
         }
     }
     given
-        .par_iter()
+        .iter()
         .zip(&sum)
         .zip(used)
         .map(|((g, s), &used)| match g {

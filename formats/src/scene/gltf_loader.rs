@@ -13,7 +13,6 @@ use glam::{DMat3, DMat4, DQuat, DVec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::json::extensions::scene::khr_lights_punctual as json_lights;
 use gltf::json::validation::Checked;
-use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
@@ -195,26 +194,20 @@ impl Loader<'_> {
 
         let normal_matrix = DMat3::from_mat4(*world).inverse().transpose();
         let base = self.raw.positions.len() as u32;
-        // Per vertex and independent: transformed in parallel (a large scene's instances are
-        // hundreds of thousands of vertices each), appended in order.
-        self.raw
-            .positions
-            .par_extend(positions.par_iter().map(|p| world.transform_point3(DVec3::from(p.map(f64::from))).as_vec3()));
-        match &normals {
-            Some(n) => self.raw.normals.par_extend(n.par_iter().map(|n| GivenNormal::from_file(*n, &normal_matrix))),
-            None => self.raw.normals.extend(std::iter::repeat_n(GivenNormal::Absent, count)),
-        }
-        let start = self.raw.albedo.len();
-        match &colors {
-            Some(c) => self.raw.albedo.par_extend(c.par_iter().map(|c| [0, 1, 2].map(|k| factor[k] * c[k]))),
-            None => self.raw.albedo.extend(std::iter::repeat_n(factor, count)),
-        }
-        if let (Some(info), Some(uv)) = (&texture, &texcoords) {
-            for i in 0..count {
-                let t = self.sample_texture(&info.texture(), uv[i])?;
-                let albedo = &mut self.raw.albedo[start + i];
-                *albedo = [0, 1, 2].map(|k| albedo[k] * t[k]);
+        for (i, p) in positions.iter().enumerate() {
+            let p = world.transform_point3(DVec3::from(p.map(f64::from)));
+            self.raw.positions.push(p.as_vec3());
+            let n = normals.as_ref().map_or(GivenNormal::Absent, |n| GivenNormal::from_file(n[i], &normal_matrix));
+            self.raw.normals.push(n);
+            let mut albedo = factor;
+            if let Some(c) = &colors {
+                albedo = [0, 1, 2].map(|k| albedo[k] * c[i][k]);
             }
+            if let (Some(info), Some(uv)) = (&texture, &texcoords) {
+                let t = self.sample_texture(&info.texture(), uv[i])?;
+                albedo = [0, 1, 2].map(|k| albedo[k] * t[k]);
+            }
+            self.raw.albedo.push(albedo);
         }
 
         let indices: Vec<u32> = match reader.read_indices() {

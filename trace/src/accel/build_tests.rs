@@ -1,7 +1,7 @@
-//! The per-vertex tables of `SceneAccel::build` (CSR adjacency, in parallel) against the
-//! serial implementation they replaced (one `Vec` of triangles per vertex, a scatter over the
-//! triangles for the tolerances), bit for bit, on the asset scenes and on a mesh with the cases
-//! that differ: repeated positions (seams), unused vertices, vertices of one triangle.
+//! The vertex ray origins of `SceneAccel::build` (CSR adjacency, in parallel) against the
+//! serial implementation they replaced (one `Vec` of triangles per vertex), bit for bit, on the
+//! asset scenes and on a mesh with the cases that differ: repeated positions (seams), a vertex
+//! of no triangle, a sliver, far from the origin.
 
 use std::path::{Path, PathBuf};
 
@@ -9,7 +9,7 @@ use formats::scene::Scene;
 use glam::Vec3;
 
 use super::adjacency::VertexTriangles;
-use super::{all_vertex_origins, corner_tolerances, vertex_origin, CORNER_ULPS};
+use super::{all_vertex_origins, vertex_origin};
 
 /// The serial `all_vertex_origins` before the CSR adjacency.
 fn reference_vertex_origins(scene: &Scene) -> Vec<[Vec3; 2]> {
@@ -29,36 +29,6 @@ fn reference_vertex_origins(scene: &Scene) -> Vec<[Vec3; 2]> {
             corners.clear();
             corners.extend(tris.iter().map(|&t| scene.triangles[t as usize].map(|i| scene.positions[i as usize])));
             [vertex_origin(p, n, &corners), vertex_origin(p, -n, &corners)]
-        })
-        .collect()
-}
-
-/// The serial `corner_tolerances` before the CSR adjacency.
-fn reference_corner_tolerances(scene: &Scene) -> Vec<f32> {
-    let mut shortest = vec![f32::INFINITY; scene.positions.len()];
-    for tri in &scene.triangles {
-        let [a, b, c] = tri.map(|i| scene.positions[i as usize]);
-        for (v, len) in tri.iter().zip([
-            (b - a).length().min((c - a).length()),
-            (b - a).length().min((c - b).length()),
-            (c - a).length().min((c - b).length()),
-        ]) {
-            if len > 0.0 {
-                shortest[*v as usize] = shortest[*v as usize].min(len);
-            }
-        }
-    }
-    scene
-        .positions
-        .iter()
-        .zip(shortest)
-        .map(|(p, edge)| {
-            let ulps = CORNER_ULPS * f32::EPSILON * p.abs().max_element();
-            if edge.is_finite() {
-                ulps.min(1e-3 * edge)
-            } else {
-                0.0
-            }
         })
         .collect()
 }
@@ -108,28 +78,24 @@ fn assert_same_tables(scene: &Scene) {
         let bits = |o: &[Vec3; 2]| o.map(|p| p.to_array().map(f32::to_bits));
         assert_eq!(bits(got), bits(want), "{}: vertex {v} origins", scene.source.display());
     }
-    let tolerances = corner_tolerances(scene, &adjacency);
-    let expected = reference_corner_tolerances(scene);
-    let bits = |t: &[f32]| t.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&tolerances), bits(&expected), "{}: corner tolerances", scene.source.display());
 }
 
 #[test]
-fn vertex_tables_match_the_serial_implementation_on_the_bunny() {
+fn vertex_origins_match_the_serial_implementation_on_the_bunny() {
     assert_same_tables(&asset("bunny/bunny_on_plane.gltf"));
 }
 
 #[test]
-fn vertex_tables_match_the_serial_implementation_on_the_cornell_box() {
+fn vertex_origins_match_the_serial_implementation_on_the_cornell_box() {
     assert_same_tables(&asset("cornell/cornell_box.gltf"));
 }
 
 #[test]
-fn vertex_tables_match_the_serial_implementation_on_seams_far_from_the_origin() {
+fn vertex_origins_match_the_serial_implementation_on_seams_far_from_the_origin() {
     let scene = seam_scene();
-    // The cases the test is for are there: an unused vertex (tolerance 0) and seam duplicates.
-    let tolerances = reference_corner_tolerances(&scene);
-    assert!(tolerances.contains(&0.0));
+    // The case the test is for is there: a vertex of no triangle (no adjacency at all).
+    let adjacency = VertexTriangles::new(&scene);
+    assert!((0..scene.positions.len()).any(|v| adjacency.of(v).is_empty()));
     assert_same_tables(&scene);
 }
 
