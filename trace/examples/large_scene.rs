@@ -46,13 +46,16 @@ fn parse_options() -> Result<Options, String> {
     let mut args = std::env::args().skip(1);
     while let Some(flag) = args.next() {
         let mut value = || args.next().ok_or_else(|| format!("{flag} needs a value"));
-        let number = |s: String| s.parse::<u64>().map_err(|_| format!("{flag}: {s:?} is not a whole number"));
+        let number = |s: String, range: std::ops::RangeInclusive<u64>| match s.parse::<u64>() {
+            Ok(n) if range.contains(&n) => Ok(n),
+            _ => Err(format!("{flag}: {s:?} is not a whole number in {}..={}", range.start(), range.end())),
+        };
         match flag.as_str() {
             "--out" => options.out = PathBuf::from(value()?),
-            "--levels" => options.levels = number(value()?)?.min(4) as u32,
-            "--grid" => options.grid = number(value()?)?.clamp(1, 64) as u32,
-            "--tall" => options.tall = number(value()?)?.min(64) as u32,
-            "--seed" => options.seed = number(value()?)?,
+            "--levels" => options.levels = number(value()?, 0..=4)? as u32,
+            "--grid" => options.grid = number(value()?, 1..=64)? as u32,
+            "--tall" => options.tall = number(value()?, 0..=64)? as u32,
+            "--seed" => options.seed = number(value()?, 0..=u64::MAX)?,
             _ => return Err(format!("unknown flag {flag} (expected --out, --levels, --grid, --tall, --seed)")),
         }
     }
