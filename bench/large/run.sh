@@ -7,7 +7,8 @@
 #   4. dtit-build (LARGE_GATHERS gathers at LARGE_DTIT_RES²)
 #   5. relight of both wavelet transports under LARGE_ENV, and of the DTIT model
 #   6. mc-render of the same view (two seeds: their difference is the reference's own noise)
-#   7. img-compare: relit pixel rows against mc-render, and mc-render against itself
+#   7. img-compare: relit pixel rows (box-reduced to the reference) against mc-render, and
+#      mc-render against itself
 # Each stage: wall seconds, rays and rays/s where the tool reports rays, peak RSS
 # (/usr/bin/time -v "Maximum resident set size") into bench/results/large_stages.csv, and the
 # table printed at the end. A streamed pair is timed per process (and the pipe as a whole).
@@ -17,7 +18,10 @@
 #   LARGE_BASIS (cube:32), LARGE_VERTEX_BASIS (LARGE_BASIS), LARGE_TEXEL_SAMPLES (1),
 #   LARGE_RES (512), LARGE_PIXEL_SAMPLES (4), LARGE_KEEP (wavelet keep-top per row, 256),
 #   LARGE_GATHERS (16384), LARGE_DTIT_RES (256), LARGE_DTIT_BOUNCES (8), LARGE_DTIT_KEEP (256),
-#   LARGE_SPP (mc-render paths per pixel, 1024), LARGE_ENV, LARGE_STAGES (which of
+#   LARGE_REF_RES (mc-render's resolution, 64: the relit images are box-reduced to it, so that
+#   the reference's own noise, measured by its two seeds, stays well below the 2 % asked: about
+#   0.4 % at 64² and 16384 spp, 3 % at 128² and 2048 spp on this scene), LARGE_SPP (16384),
+#   LARGE_ENV, LARGE_STAGES (which of
 #   "load vertices pixels dtit relight mc compare" to run), LARGE_APPEND (1: add the rows to the
 #   existing table, for a rerun of some stages).
 set -euo pipefail
@@ -35,7 +39,8 @@ LARGE_GATHERS=${LARGE_GATHERS:-16384}
 LARGE_DTIT_RES=${LARGE_DTIT_RES:-256}
 LARGE_DTIT_BOUNCES=${LARGE_DTIT_BOUNCES:-8}
 LARGE_DTIT_KEEP=${LARGE_DTIT_KEEP:-256}
-LARGE_SPP=${LARGE_SPP:-1024}
+LARGE_REF_RES=${LARGE_REF_RES:-64}
+LARGE_SPP=${LARGE_SPP:-16384}
 LARGE_ENV=${LARGE_ENV:-assets/envmaps/courtyard.exr}
 LARGE_STAGES=${LARGE_STAGES:-"load vertices pixels dtit relight mc compare"}
 BIN=target/release
@@ -59,7 +64,7 @@ else
 echo "# $MACHINE; load average at start $(cut -d' ' -f1-3 /proc/loadavg); threads $LARGE_THREADS;" \
   "basis $LARGE_BASIS (vertices $LARGE_VERTEX_BASIS) texel-samples $LARGE_TEXEL_SAMPLES; pixels ${LARGE_RES}² ×" \
   "$LARGE_PIXEL_SAMPLES; keep-top $LARGE_KEEP; dtit $LARGE_GATHERS gathers ${LARGE_DTIT_RES}² bounces" \
-  "$LARGE_DTIT_BOUNCES keep-top $LARGE_DTIT_KEEP; mc-render $LARGE_SPP spp" > "$CSV"
+  "$LARGE_DTIT_BOUNCES keep-top $LARGE_DTIT_KEEP; mc-render ${LARGE_REF_RES}² $LARGE_SPP spp" > "$CSV"
 echo "stage,seconds,rays,rays_per_s,peak_rss_mib,note" >> "$CSV"
 fi
 
@@ -138,9 +143,9 @@ fi
 if has mc; then
   # Direct light only (max-depth 2), as the transports; two seeds measure its own noise.
   for seed in 0 1; do
-    $T "$TMP/mc$seed.time" $BIN/mc-render "$SCENE" --env "$LARGE_ENV" --width "$LARGE_RES" --height "$LARGE_RES" \
+    $T "$TMP/mc$seed.time" $BIN/mc-render "$SCENE" --env "$LARGE_ENV" --width "$LARGE_REF_RES" --height "$LARGE_REF_RES" \
       --spp "$LARGE_SPP" --max-depth 2 --seed "$seed" "${COMMON[@]}" -o "$TMP/mc$seed.exr" --png "$TMP/mc$seed.png"
-    row "mc-render seed $seed" "$TMP/mc$seed.time" "$TMP/mc$seed.exr.json" "$LARGE_SPP spp"
+    row "mc-render seed $seed" "$TMP/mc$seed.time" "$TMP/mc$seed.exr.json" "${LARGE_REF_RES}² $LARGE_SPP spp"
   done
 fi
 
@@ -148,10 +153,18 @@ if has compare; then
   # img-compare prints "rel_rmse X ...": relit pixel rows against the reference, and the
   # reference's two seeds against each other (√2 × its own relative noise).
   cmp() { $BIN/img-compare "$1" "$2" --quiet | sed -n 's/^rel_rmse \([^ ]*\).*/\1/p'; }
+  # The relit images box-reduced to the reference's resolution (OpenImageIO's oiiotool, which
+  # `make test` installs for idiff; img-compare reduces only the reference).
   for name in pixels vertices; do
     [ -f "$TMP/relit_$name.exr" ] && [ -f "$TMP/mc0.exr" ] || continue
-    e=$(cmp "$TMP/relit_$name.exr" "$TMP/mc0.exr")
-    echo "img-compare relit $name vs mc-render,,,,,rel_rmse $e" >> "$CSV"
+    test_image=$TMP/relit_$name.exr
+    if [ "$LARGE_RES" != "$LARGE_REF_RES" ]; then
+      command -v oiiotool >/dev/null || { echo "img-compare $name: needs oiiotool (openimageio-tools) to box-reduce" >&2; continue; }
+      test_image=$TMP/relit_${name}_at_ref.exr
+      oiiotool "$TMP/relit_$name.exr" --resize:filter=box "${LARGE_REF_RES}x$LARGE_REF_RES" -o "$test_image"
+    fi
+    e=$(cmp "$test_image" "$TMP/mc0.exr")
+    echo "img-compare relit $name vs mc-render,,,,,rel_rmse $e at ${LARGE_REF_RES}²" >> "$CSV"
   done
   if [ -f "$TMP/mc1.exr" ]; then
     e=$(cmp "$TMP/mc1.exr" "$TMP/mc0.exr")
