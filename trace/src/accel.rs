@@ -33,8 +33,6 @@ use obvhs::BvhBuildParams;
 use rayon::prelude::*;
 
 mod adjacency;
-#[cfg(test)]
-mod build_tests;
 
 use adjacency::VertexTriangles;
 
@@ -652,3 +650,8 @@ fn thread_slot() -> usize {
     }
     SLOT.with(|s| *s)
 }
+
+// Declared last: tests/architecture.rs reads a file's module edges up to its first
+// `#[cfg(test)]`.
+#[cfg(test)]
+mod build_tests;
