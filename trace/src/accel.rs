@@ -22,7 +22,7 @@
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::OnceLock;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::bvh4::{Bvh4, TraversalRay};
 use crate::light_buffer::{LightBuffer, Occluders};
@@ -31,6 +31,11 @@ use glam::{DVec3, Vec3, Vec3A};
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
+use rayon::prelude::*;
+
+mod adjacency;
+
+use adjacency::VertexTriangles;
 
 /// A ray–triangle hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,6 +75,28 @@ impl SurfacePoint {
     }
 }
 
+/// Wall time of each stage of [`SceneAccel::build_timed`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BuildTimes {
+    /// [`scene_triangles`]: obvhs' input.
+    pub scene_triangles: Duration,
+    /// The triangles around each vertex (for the per-vertex tables).
+    pub adjacency: Duration,
+    /// obvhs' PLOC build with reinsertion and leaf collapse (beside the per-vertex tables).
+    pub bvh: Duration,
+    /// The 4-wide tree collapsed from the BVH2, its triangle blocks and their corners (after `bvh`).
+    pub reorder: Duration,
+    /// [`all_vertex_origins`] (beside the tree).
+    pub vertex_origins: Duration,
+    /// [`corner_tolerances`] (serial, after `vertex_origins`).
+    pub corner_tolerances: Duration,
+    /// Wall time of the two above side by side: max(bvh + reorder, vertex_origins +
+    /// corner_tolerances) when each has the threads to itself.
+    pub overlapped: Duration,
+    /// Copies of the normals and positions.
+    pub copies: Duration,
+}
+
 /// The acceleration structure over a scene's triangles.
 pub struct SceneAccel {
     /// The wide tree, holding the triangles in its leaves' blocks ([`Bvh4::slots`]).
@@ -98,27 +125,69 @@ pub struct SceneAccel {
 impl SceneAccel {
     /// Builds the BVH over all triangles of `scene` (in parallel on the current rayon pool).
     pub fn build(scene: &Scene) -> SceneAccel {
+        SceneAccel::build_timed(scene).0
+    }
+
+    /// [`SceneAccel::build`], and the time each stage took (for the large-scene benchmark).
+    pub fn build_timed(scene: &Scene) -> (SceneAccel, BuildTimes) {
+        let mut times = BuildTimes::default();
+        let mut vertex_times = (Duration::ZERO, Duration::ZERO);
+        let mut clock = Instant::now();
+        let lap = |clock: &mut Instant, slot: &mut Duration| {
+            let now = Instant::now();
+            *slot = now - *clock;
+            *clock = now;
+        };
         let tris = scene_triangles(scene);
-        let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BUILD_PARAMS, &mut Duration::default());
-        let ordered: Vec<RtTriangle> =
-            bvh.primitive_indices.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
-        let wide = Bvh4::from_bvh2(&bvh, &ordered);
-        let triangle_ids: Vec<u32> =
-            wide.slots().map(|p| p.map_or(u32::MAX, |p| bvh.primitive_indices[p as usize])).collect();
-        let corners =
-            triangle_ids.iter().map(|&t| scene.triangles.get(t as usize).copied().unwrap_or([0; 3])).collect();
-        SceneAccel {
+        lap(&mut clock, &mut times.scene_triangles);
+        let adjacency = VertexTriangles::new(scene);
+        lap(&mut clock, &mut times.adjacency);
+        // The tree and the per-vertex tables are independent: built side by side, the latter
+        // fill the threads wherever obvhs' build runs serially.
+        let ((wide, triangle_ids, corners), (vertex_origins, corner_tolerance)) = rayon::join(
+            || {
+                let mut clock = Instant::now();
+                let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BUILD_PARAMS, &mut Duration::default());
+                times.bvh = clock.elapsed();
+                clock = Instant::now();
+                let ordered: Vec<RtTriangle> =
+                    bvh.primitive_indices.par_iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+                let wide = Bvh4::from_bvh2(&bvh, &ordered);
+                let triangle_ids: Vec<u32> =
+                    wide.slots().map(|p| p.map_or(u32::MAX, |p| bvh.primitive_indices[p as usize])).collect();
+                let corners: Vec<[u32; 3]> = triangle_ids
+                    .par_iter()
+                    .map(|&t| scene.triangles.get(t as usize).copied().unwrap_or([0; 3]))
+                    .collect();
+                times.reorder = clock.elapsed();
+                (wide, triangle_ids, corners)
+            },
+            || {
+                let mut clock = Instant::now();
+                let origins = all_vertex_origins(scene, &adjacency);
+                vertex_times.0 = clock.elapsed();
+                clock = Instant::now();
+                let tolerances = corner_tolerances(scene);
+                vertex_times.1 = clock.elapsed();
+                (origins, tolerances)
+            },
+        );
+        (times.vertex_origins, times.corner_tolerances) = vertex_times;
+        lap(&mut clock, &mut times.overlapped);
+        let accel = SceneAccel {
             bvh: wide,
             triangle_count: scene.triangles.len(),
             triangle_ids,
-            vertex_origins: all_vertex_origins(scene),
+            vertex_origins,
             normals: scene.normals.clone(),
             positions: scene.positions.clone(),
             corners,
-            corner_tolerance: corner_tolerances(scene),
+            corner_tolerance,
             occluders: OnceLock::new(),
             rays: RayCounter::default(),
-        }
+        };
+        lap(&mut clock, &mut times.copies);
+        (accel, times)
     }
 
     /// Closest hit with t in (0, t_max).
@@ -296,7 +365,7 @@ impl SharedOrigin<'_> {
 pub fn scene_triangles(scene: &Scene) -> Vec<Triangle> {
     scene
         .triangles
-        .iter()
+        .par_iter()
         .map(|t| {
             let [v0, v1, v2] = t.map(|v| Vec3A::from(scene.positions[v as usize]));
             Triangle { v0, v1, v2 }
@@ -458,24 +527,18 @@ fn interpolation_error(p: Vec3, e1: Vec3, e2: Vec3, b1: f32, b2: f32) -> Vec3 {
     gamma(1) * p.abs() + gamma(3) * ((b1 * e1).abs() + (b2 * e2).abs()) + Vec3::splat(gamma(8) * longest)
 }
 
-/// Per vertex: [`vertex_origin`] on the side of the vertex normal and on the other side.
-fn all_vertex_origins(scene: &Scene) -> Vec<[Vec3; 2]> {
-    let mut adjacent: Vec<Vec<u32>> = vec![Vec::new(); scene.positions.len()];
-    for (t, tri) in scene.triangles.iter().enumerate() {
-        for &v in tri {
-            adjacent[v as usize].push(t as u32);
-        }
-    }
-    let mut corners = Vec::new();
-    scene
-        .positions
-        .iter()
-        .zip(&scene.normals)
-        .zip(&adjacent)
-        .map(|((&p, &n), tris)| {
+/// Per vertex: [`vertex_origin`] on the side of the vertex normal and on the other side, in
+/// parallel (each vertex's from its own triangles, listed in `adjacency` in triangle order).
+fn all_vertex_origins(scene: &Scene, adjacency: &VertexTriangles) -> Vec<[Vec3; 2]> {
+    (0..scene.positions.len())
+        .into_par_iter()
+        .map_init(Vec::new, |corners, v| {
             corners.clear();
-            corners.extend(tris.iter().map(|&t| scene.triangles[t as usize].map(|i| scene.positions[i as usize])));
-            [vertex_origin(p, n, &corners), vertex_origin(p, -n, &corners)]
+            corners.extend(
+                adjacency.of(v).iter().map(|&t| scene.triangles[t as usize].map(|i| scene.positions[i as usize])),
+            );
+            let (p, n) = (scene.positions[v], scene.normals[v]);
+            [vertex_origin(p, n, corners), vertex_origin(p, -n, corners)]
         })
         .collect()
 }
@@ -628,3 +691,8 @@ fn thread_slot() -> usize {
     }
     SLOT.with(|s| *s)
 }
+
+// Declared last: tests/architecture.rs reads a file's module edges up to its first
+// `#[cfg(test)]`.
+#[cfg(test)]
+mod build_tests;
