@@ -235,6 +235,17 @@ pub fn square_index(m: usize, side: usize) -> usize {
     row * side + col
 }
 
+/// The sphere about the pieces' mean centre through the farthest piece sphere, its radius
+/// rounded up by a relative 10⁻⁹ so that rounding can only make it larger.
+fn bound(pieces: &[PatchPiece]) -> (DVec3, f64) {
+    if pieces.is_empty() {
+        return (DVec3::ZERO, -f64::INFINITY);
+    }
+    let centre = pieces.iter().map(|p| p.centre).sum::<DVec3>() / pieces.len() as f64;
+    let radius = pieces.iter().map(|p| centre.distance(p.centre) + p.radius).fold(0.0, f64::max);
+    (centre, radius * (1.0 + 1e-9))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -270,15 +281,4 @@ mod tests {
             }
         }
     }
-}
-
-/// The sphere about the pieces' mean centre through the farthest piece sphere, its radius
-/// rounded up by a relative 10⁻⁹ so that rounding can only make it larger.
-fn bound(pieces: &[PatchPiece]) -> (DVec3, f64) {
-    if pieces.is_empty() {
-        return (DVec3::ZERO, -f64::INFINITY);
-    }
-    let centre = pieces.iter().map(|p| p.centre).sum::<DVec3>() / pieces.len() as f64;
-    let radius = pieces.iter().map(|p| centre.distance(p.centre) + p.radius).fold(0.0, f64::max);
-    (centre, radius * (1.0 + 1e-9))
 }
