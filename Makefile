@@ -58,6 +58,7 @@ include pipelines/wavelet.mk
 include pipelines/cpca.mk
 include pipelines/bounces.mk
 include pipelines/dtit.mk
+include pipelines/shards.mk
 
 demo: $(DEMO_OUTPUTS)
 	@cat $(OUT)/report.txt
