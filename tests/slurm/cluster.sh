@@ -45,7 +45,7 @@ mkdir -p "$tmp"/{munge,state,spool,log}
 rm -rf "$work"
 mkdir -p "$work"
 pids=()
-array= merge= ok=0
+array= merge= whole_pid= ok=0
 
 dump_logs() {
   local f
@@ -59,6 +59,9 @@ dump_logs() {
 cleanup() {
   local status=$?
   set +e
+  # A reader that went away (a closed pipe) must not stop the cleanup half-way.
+  trap '' PIPE
+  [[ -z $whole_pid ]] || kill -KILL "$whole_pid" 2>/dev/null
   ((ok)) || { log "FAILED (exit $status): logs follow"; dump_logs; }
   if [[ -f $tmp/slurm.conf ]]; then
     export SLURM_CONF=$tmp/slurm.conf
@@ -112,7 +115,7 @@ chmod 600 "$tmp/munge/munge.key"
 RELUME_SLURM_TEST=$tmp munged --foreground --force --key-file="$tmp/munge/munge.key" \
   --socket="$tmp/munge/munge.socket" --pid-file="$tmp/munge/munged.pid" --seed-file="$tmp/munge/seed" \
   --log-file="$tmp/log/munged.log" > "$tmp/log/munged.out" 2>&1 &
-pids+=($!)
+pids+=($!) && echo "munged $!" >> "$work/daemons"
 
 cat > "$tmp/slurm.conf" <<EOF
 ClusterName=relume-test
@@ -163,9 +166,9 @@ wait_for() {
 }
 wait_for 15 "munged's socket" test -S "$tmp/munge/munge.socket"
 RELUME_SLURM_TEST=$tmp slurmctld -D -f "$tmp/slurm.conf" > "$tmp/log/slurmctld.out" 2>&1 &
-pids+=($!)
+pids+=($!) && echo "slurmctld $!" >> "$work/daemons"
 RELUME_SLURM_TEST=$tmp slurmd -D -N localhost -f "$tmp/slurm.conf" > "$tmp/log/slurmd.out" 2>&1 &
-pids+=($!)
+pids+=($!) && echo "slurmd $!" >> "$work/daemons"
 node_idle() { [[ $(timeout 5 sinfo -h -n localhost -o %T) = idle ]]; }
 wait_for 60 "sinfo to show the node idle" node_idle
 log "cluster up: slurmctld :$ctld_port, slurmd :$slurmd_port, node localhost ($cpus CPUs, $mem_mb MB) idle"
