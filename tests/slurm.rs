@@ -29,6 +29,7 @@ fn a_killed_shard_is_requeued_and_the_merge_equals_the_unsharded_run() {
     let mut child = Command::new("timeout")
         .args(["--kill-after=40", &LIMIT_SECONDS.to_string()])
         .arg(repo().join("tests/slurm/cluster.sh"))
+        .arg("test")
         .arg(&bin)
         .arg(work.join("run"))
         .stdout(Stdio::piped())

@@ -1,7 +1,12 @@
 #!/usr/bin/env bash
-# cluster.sh BIN_DIR WORK_DIR: a real single-node Slurm on localhost runs a sharded
-# precompute through pipelines/slurm/ (tests/slurm.rs drives it; `make test` runs that).
+# A real single-node Slurm on localhost, started and stopped here.
 #
+#   cluster.sh test BIN_DIR WORK_DIR   runs a sharded precompute through pipelines/slurm/ and
+#                                      checks it (tests/slurm.rs drives this; `make test` runs it)
+#   cluster.sh with WORK_DIR CMD...    runs CMD on the cluster (SLURM_CONF set), exits with its
+#                                      status (bench/shards/overhead.sh)
+#
+# The test:
 #  1. slurm-wlm and munge: installed with apt when missing (root only); without root, or when
 #     they cannot be installed, exit 77 with one line saying why (the test is then skipped).
 #  2. munged with a key of its own, slurmctld and slurmd (-D, in the background), all on a
@@ -17,8 +22,12 @@
 # the jobs and every daemon started here, on success and failure alike.
 set -euo pipefail
 exec 2>&1
-bin=$(cd "$1" && pwd)
-work=$2
+mode=${1:-}
+case $mode in
+  test) [[ $# -eq 3 ]] && bin=$(cd "$2" && pwd) && work=$3 ;;
+  with) [[ $# -ge 3 ]] && work=$2 && shift 2 ;;
+  *) false ;;
+esac || { sed -n '2,8p' "$0"; exit 2; }
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 shards=${RELUME_SLURM_SHARDS:-4}
 log() { echo "[slurm-test $(date +%T)] $*"; }
@@ -34,16 +43,19 @@ if ! have; then
     skip "slurm-wlm and munge are not installed and apt-get could not install them"
   have || skip "slurm-wlm was installed but slurmctld/slurmd/munged/sbatch are still missing"
 fi
-for tool in raytrace-transport shard-merge; do
-  [[ -x $bin/$tool ]] || { echo "FAIL: $bin/$tool not built (cargo build --profile ci --bins)"; exit 1; }
-done
+if [[ $mode = test ]]; then
+  for tool in raytrace-transport shard-merge; do
+    [[ -x $bin/$tool ]] || { echo "FAIL: $bin/$tool not built (cargo build --profile ci --bins)"; exit 1; }
+  done
+fi
 
 # ---- 2. the cluster ----------------------------------------------------------------------
 tmp=$(mktemp -d /tmp/relume-slurm.XXXXXX)
 chmod 755 "$tmp"
 mkdir -p "$tmp"/{munge,state,spool,log}
-rm -rf "$work"
+[[ $mode = with ]] || rm -rf "$work"
 mkdir -p "$work"
+rm -f "$work/daemons"
 pids=()
 array= merge= whole_pid= ok=0
 
@@ -62,10 +74,11 @@ cleanup() {
   # A reader that went away (a closed pipe) must not stop the cleanup half-way.
   trap '' PIPE
   [[ -z $whole_pid ]] || kill -KILL "$whole_pid" 2>/dev/null
-  ((ok)) || { log "FAILED (exit $status): logs follow"; dump_logs; }
+  ((ok || status == 0)) || { log "FAILED (exit $status): logs follow"; dump_logs; }
   if [[ -f $tmp/slurm.conf ]]; then
     export SLURM_CONF=$tmp/slurm.conf
-    [[ -z $array$merge ]] || scancel ${array:+"$array"} ${merge:+"$merge"} 2>/dev/null
+    # Every job of this private cluster is this run's.
+    timeout 10 scancel --user="$(id -un)" 2>/dev/null
     # Let slurmd end the job steps before it goes.
     for _ in $(seq 50); do
       [[ -z $(timeout 5 squeue -h -o %i 2>/dev/null) ]] && break
@@ -172,6 +185,13 @@ pids+=($!) && echo "slurmd $!" >> "$work/daemons"
 node_idle() { [[ $(timeout 5 sinfo -h -n localhost -o %T) = idle ]]; }
 wait_for 60 "sinfo to show the node idle" node_idle
 log "cluster up: slurmctld :$ctld_port, slurmd :$slurmd_port, node localhost ($cpus CPUs, $mem_mb MB) idle"
+
+if [[ $mode = with ]]; then
+  status=0
+  RELUME_SLURM_TEST=$tmp "$@" || status=$?
+  ok=1
+  exit "$status"
+fi
 
 # ---- 3. the sharded job, through the same scripts a user runs -----------------------------
 job=$work/out/job.env
