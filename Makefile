@@ -86,7 +86,7 @@ check-tools:
 # Each benchmark runs its peer side by side in the same run and writes raw CSV under
 # bench/results/ (Python scripts there may pip-install numpy/scipy/scikit-learn/PyWavelets/
 # embreex; nothing else in relume needs Python).
-BENCHES := bench-first-light bench-embree bench-wavelet bench-cpca bench-bounces bench-dtit
+BENCHES := bench-first-light bench-embree bench-wavelet bench-cpca bench-bounces bench-dtit bench-shards
 .PHONY: bench $(BENCHES)
 bench: $(BENCHES)
 bench-first-light: tools
@@ -101,6 +101,10 @@ bench-bounces: tools
 	bench/bounces/run.sh && bench/bounces/glossy.sh
 bench-dtit: tools
 	bench/dtit/run.sh
+# K = 8 shards through make -j2 and the local Slurm against one unsharded run (needs root and
+# slurm-wlm for the Slurm part, as tests/slurm.rs; SLURM=0 leaves it out).
+bench-shards: tools
+	bench/shards/overhead.sh
 
 # Besides the outputs, the hidden temporaries `.NAME.tmp.<pid>.<n>` that a run killed by
 # `kill -9` leaves wherever the tools write (formats::atomic; a tool's next run in that directory
