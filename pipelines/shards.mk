@@ -80,5 +80,6 @@ shards-clean:
 slurm-precompute: $(SH_JOB) $(RAYTRACE) $(SHARDMERGE)
 	@SH_PARALLEL=$(SH_PARALLEL) SH_RETRIES=$(SH_RETRIES) pipelines/slurm/submit.sh $(SH_JOB)
 
+# progress.sh exits 1 while the job is still going: not an error here; 3 (stuck) is.
 slurm-progress:
-	@pipelines/slurm/progress.sh $(SH_JOB)
+	@pipelines/slurm/progress.sh $(SH_JOB) || [ $$? = 1 ]
