@@ -11,7 +11,7 @@
 #     they cannot be installed, exit 77 with one line saying why (the test is then skipped).
 #  2. munged with a key of its own, slurmctld and slurmd (-D, in the background), all on a
 #     slurm.conf written here: no accounting database, proctrack/linuxproc, task/none, state and
-#     spool under a temporary directory, free ports, a 5 s credential lifetime (the delay before
+#     spool under a temporary directory, free ports, a 10 s credential lifetime (the delay before
 #     a requeued task may start again; 120 s by default).
 #  3. pipelines/slurm/submit.sh submits a K-shard raytrace-transport job: the array and the
 #     merge (afterok). Shard 1's tool is killed (SIGKILL) mid-run; its task must requeue itself
@@ -93,7 +93,7 @@ cleanup() {
     kill -KILL "$pid" 2>/dev/null
   done
   # Anything left that this run started (a job's processes, a slurmstepd): they carry the marker.
-  for pid in $(grep -lsz "^RELUME_SLURM_TEST=$tmp\$" /proc/[0-9]*/environ | cut -d/ -f3); do
+  for pid in $(grep -lsFxz "RELUME_SLURM_TEST=$tmp" /proc/[0-9]*/environ | cut -d/ -f3); do
     kill -KILL "$pid" 2>/dev/null && log "killed leftover process $pid"
   done
   mkdir -p "$work/daemon-logs" && cp -r "$tmp"/log/. "$work/daemon-logs/" 2>/dev/null
@@ -137,7 +137,7 @@ SlurmctldPort=$ctld_port
 SlurmdPort=$slurmd_port
 AuthType=auth/munge
 CredType=cred/munge
-AuthInfo=socket=$tmp/munge/munge.socket,cred_expire=5
+AuthInfo=socket=$tmp/munge/munge.socket,cred_expire=10
 SlurmUser=root
 SlurmdUser=root
 StateSaveLocation=$tmp/state
