@@ -92,7 +92,7 @@ cleanup() {
     for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
     kill -KILL "$pid" 2>/dev/null
   done
-  # Anything left that this run started (a job's processes, a slurmstepd): they carry the marker.
+  # Anything left of the jobs (their processes inherit the marker from the submitting shell).
   for pid in $(grep -lsFxz "RELUME_SLURM_TEST=$tmp" /proc/[0-9]*/environ | cut -d/ -f3); do
     kill -KILL "$pid" 2>/dev/null && log "killed leftover process $pid"
   done
