@@ -14,7 +14,7 @@
 #     spool under a temporary directory, free ports, a 10 s credential lifetime (the delay before
 #     a requeued task may start again; 120 s by default) and the scheduling loops every second
 #     (sched_interval, bf_interval: a freed CPU takes the next array task sooner; on a loaded
-#     2-core machine 8 × 2 s tasks and a merge took 14–16 s with the defaults, 9–11 s so).
+#     2-core machine 8 × 2 s tasks and a merge took 14 s with the defaults, 9–11 s so).
 #  3. pipelines/slurm/submit.sh submits a K-shard raytrace-transport job: the array and the
 #     merge (afterok). Shard 1's tool is killed (SIGKILL) mid-run; its task must requeue itself
 #     and succeed on a second attempt; the merge must then run.
