@@ -60,7 +60,9 @@ whole=$(pipelines/shard-job.sh "$TMP/whole/job.env" path whole)
 echo "make -j$CORES ($K shards) ..." >&2
 job "$TMP/make" 1 "$K"
 t0=$(now)
-make --no-print-directory -j"$CORES" -o "$BIN/raytrace-transport" -o "$BIN/shard-merge" PROFILE="$PROFILE" shards \
+# -o: the tools are built (above); make must not run cargo (its names are relative, as here).
+make --no-print-directory -j"$CORES" -o "target/$PROFILE/raytrace-transport" -o "target/$PROFILE/shard-merge" \
+  PROFILE="$PROFILE" shards \
   SCENE="$SCENE" SHARDS="$K" SH_BASIS="$BASIS" SH_WIDTH="$WIDTH" SH_PIXEL_SAMPLES="$PIXEL_SAMPLES" \
   SH_TEXEL_SAMPLES="$TEXEL_SAMPLES" SH_THREADS=1 SH_DIR="$TMP/make" >&2
 t_make=$(since "$t0")
