@@ -95,7 +95,7 @@ bench-first-light: tools
 bench-embree:
 	bench/embree/run.sh
 # relume's traversals and Embree on the same ray sets, 1 and 2 threads (bench/rays/run.sh).
-bench-rays: tools
+bench-rays: tools $(LARGE_SCENE)
 	bench/rays/run.sh
 bench-wavelet: tools
 	bench/wavelet/k_sweep.sh

@@ -13,13 +13,13 @@
 # Output: bench/results/rays.csv (every row of both tracers; clock = wall, or cpu = summed thread
 # CPU time, the per-core rate that other processes on a shared machine do not lower) and a
 # table of relume/Embree ratios per core. Knobs: RAYS_ROUNDS (3), RAYS_GATHERS (2048),
-# RAYS_WIDTH (24, texel set and whole run), LARGE_SCENE (the generated scene's .gltf).
+# RAYS_WIDTH (48, texel set and whole run), LARGE_SCENE (the generated scene's .gltf).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 ROUNDS=${RAYS_ROUNDS:-3}
 GATHERS=${RAYS_GATHERS:-2048}
-WIDTH=${RAYS_WIDTH:-24}
-LARGE=${LARGE_SCENE:-bench/results/tmp/large/large.gltf}
+WIDTH=${RAYS_WIDTH:-48}
+LARGE=${LARGE_SCENE:-bench/results/tmp/large/large_scene.gltf}
 TMP=bench/results/tmp/rays
 CSV=bench/results/rays.csv
 EXAMPLE=target/release/examples/bench_rays
