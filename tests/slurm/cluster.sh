@@ -198,7 +198,22 @@ fi
 # ---- 3. the sharded job, through the same scripts a user runs -----------------------------
 job=$work/out/job.env
 mkdir -p "$work/out"
-SH_BIN=$bin SH_SCENE=$repo/assets/bunny/bunny_on_plane.gltf SH_ROWS=pixels SH_BASIS=cube:16 SH_WIDTH=64 \
+# The tools the job runs: shard-merge itself, and a stand-in for raytrace-transport whose first
+# attempt of shard 1 holds (as `raytrace-transport-held`, the pid the shard's pid file names)
+# until the test kills it, so that the kill lands mid-run however fast the machine is (a real
+# shard of this tiny job ends in a fraction of a second); every other call is the real tool.
+tools=$tmp/bin
+mkdir -p "$tools"
+ln -sf "$bin/shard-merge" "$tools/shard-merge"
+cat > "$tools/raytrace-transport" <<HELD
+#!/usr/bin/env bash
+case " \$* " in
+  *" --shard 1/"*) mkdir "$tmp/held-once" 2>/dev/null && exec -a raytrace-transport-held sleep 300 ;;
+esac
+exec "$bin/raytrace-transport" "\$@"
+HELD
+chmod +x "$tools/raytrace-transport"
+SH_BIN=$tools SH_SCENE=$repo/assets/bunny/bunny_on_plane.gltf SH_ROWS=pixels SH_BASIS=cube:16 SH_WIDTH=64 \
   SH_PIXEL_SAMPLES=4 SH_TEXEL_SAMPLES=1 SH_THREADS=1 SH_SHARDS=$shards SH_DIR=$work/out \
   "$repo/pipelines/shard-job.sh" describe > "$job"
 submitted=$(RELUME_SLURM_TEST=$tmp SH_PARALLEL=2 SH_RETRIES=2 timeout 30 "$repo/pipelines/slurm/submit.sh" "$job")
