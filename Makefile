@@ -60,6 +60,7 @@ include pipelines/bounces.mk
 include pipelines/dtit.mk
 include pipelines/large.mk
 include pipelines/shards.mk
+include pipelines/maps.mk
 
 demo: $(DEMO_OUTPUTS)
 	@cat $(OUT)/report.txt
