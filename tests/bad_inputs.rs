@@ -1367,6 +1367,16 @@ fn relight() -> Vec<Case> {
         case("rl_terms_zero", t, &wavelet_run(&["--terms", "0"]), wavelet, &["--terms", "0"]),
         case("rl_terms_on_dense", t, &dense_run(&["--terms", "4"]), dense, &["--terms", "does not apply"]),
         case("rl_select_without_terms", t, &wavelet_run(&["--select", "area"]), wavelet, &["--terms"]),
+        case("rl_sh_window_unknown", t, &vertex_run(&["--sh-window", "gauss"]), vertex, &["--sh-window", "gauss"]),
+        case("rl_sh_window_on_cube", t, &dense_run(&["--sh-window", "hann"]), dense, &["--sh-window", "cube:4"]),
+        case(
+            "rl_sh_window_on_wavelet",
+            t,
+            &wavelet_run(&["--sh-window", "lanczos"]),
+            wavelet,
+            &["--sh-window", "haar:4"],
+        ),
+        case("rl_sh_window_on_dtit", t, &dtit_run(&["--sh-window", "hann"]), dtit, &["--sh-window", "does not apply"]),
         case(
             "rl_select_unknown",
             t,

@@ -307,6 +307,62 @@ pub fn reconstruct(coeffs: &[[f64; 3]], dir: DVec3) -> [f64; 3] {
     out
 }
 
+/// A per-band window of an SH expansion: band l of an order-L expansion (bands 0..L−1) is
+/// multiplied by w_l, which tapers the truncation that makes a bright small source ring (the
+/// Gibbs phenomenon) into negative lobes. Sloan, "Stupid Spherical Harmonics (SH) Tricks",
+/// GDC 2008, §"Windowing", with the window width h = L:
+///
+/// - `None`: w_l = 1 (the truncated expansion as projected);
+/// - `Hann`: w_l = (1 + cos(π l / L)) / 2;
+/// - `Lanczos`: w_l = sinc(l / L) = sin(π l / L) / (π l / L), w_0 = 1.
+///
+/// Both keep band 0 (w_0 = 1, so a constant function is unchanged) and fall monotonically to
+/// near 0 at l = L − 1. A window is a zonal filter, so it commutes with rotations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Window {
+    #[default]
+    None,
+    Hann,
+    Lanczos,
+}
+
+impl Window {
+    /// The name used by flags and sidecars (`none`, `hann`, `lanczos`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Window::None => "none",
+            Window::Hann => "hann",
+            Window::Lanczos => "lanczos",
+        }
+    }
+
+    /// w_l for band `l` of an order-`order` expansion.
+    pub fn band_weight(self, l: usize, order: usize) -> f64 {
+        let x = l as f64 / order as f64;
+        match self {
+            Window::None => 1.0,
+            Window::Hann => 0.5 * (1.0 + (PI * x).cos()),
+            Window::Lanczos if l == 0 => 1.0,
+            Window::Lanczos => (PI * x).sin() / (PI * x),
+        }
+    }
+
+    /// Multiplies each band of `coeffs` (order² RGB coefficients) by its weight; `None` leaves
+    /// them untouched (bit for bit).
+    pub fn apply(self, coeffs: &mut [[f64; 3]], order: usize) {
+        assert_eq!(coeffs.len(), order * order, "order {order} has {} coefficients", order * order);
+        if self == Window::None {
+            return;
+        }
+        for l in 0..order {
+            let w = self.band_weight(l, order);
+            for c in &mut coeffs[l * l..(l + 1) * (l + 1)] {
+                c.iter_mut().for_each(|v| *v *= w);
+            }
+        }
+    }
+}
+
 /// Zonal coefficient k_l of the clamped cosine max(0, cos θ)/π about the pole: the
 /// coefficient of Y_l^0 in its expansion, k_l = 2·√((2l+1)/4π)·∫₀¹ t P_l(t) dt.
 ///
@@ -357,6 +413,39 @@ pub fn zonal_about(axis: DVec3, zonal: &[f64]) -> Vec<f64> {
 mod tests {
     use super::*;
     use crate::image::RgbImage;
+
+    #[test]
+    fn windows_follow_sloans_formulas_band_by_band() {
+        let order = 6;
+        let mut coeffs: Vec<[f64; 3]> = (0..36).map(|i| [1.0 + i as f64, -2.0, 0.5]).collect();
+        let original = coeffs.clone();
+        Window::None.apply(&mut coeffs, order);
+        assert_eq!(coeffs, original);
+        for window in [Window::Hann, Window::Lanczos] {
+            let mut windowed = original.clone();
+            window.apply(&mut windowed, order);
+            for l in 0..order {
+                let x = l as f64 / order as f64;
+                let expected = match window {
+                    Window::Hann => (1.0 + (PI * x).cos()) / 2.0,
+                    _ if l == 0 => 1.0,
+                    _ => (PI * x).sin() / (PI * x),
+                };
+                for i in l * l..(l + 1) * (l + 1) {
+                    for c in 0..3 {
+                        assert!((windowed[i][c] - expected * original[i][c]).abs() < 1e-12, "{window:?} l={l}");
+                    }
+                }
+            }
+            // Band 0 kept, strictly decreasing, positive at the last band.
+            let w: Vec<f64> = (0..order).map(|l| window.band_weight(l, order)).collect();
+            assert_eq!(w[0], 1.0);
+            assert!(w.windows(2).all(|p| p[1] < p[0]) && w[order - 1] > 0.0, "{window:?}: {w:?}");
+        }
+        // Known values: Hann at l = L/2 is ½; Lanczos at l = L/2 is 2/π.
+        assert!((Window::Hann.band_weight(3, 6) - 0.5).abs() < 1e-15);
+        assert!((Window::Lanczos.band_weight(3, 6) - 2.0 / PI).abs() < 1e-15);
+    }
 
     /// Legendre polynomial P_l by Bonnet's recurrence (independent of the normalised one).
     fn legendre(l: usize, t: f64) -> f64 {

@@ -23,6 +23,9 @@ pub enum ModelError {
     /// A model kind stored in a basis it cannot be in.
     #[error("a {kind} model must be in the {expected} basis, but the sidecar says {basis}")]
     KindBasis { kind: &'static str, basis: Basis, expected: &'static str },
+    /// An SH window asked of a model whose lighting is not in an SH basis.
+    #[error("an SH window ({window}) applies to SH lighting, but the model's basis is {basis}")]
+    ShWindow { window: &'static str, basis: Basis },
     /// K lighting terms for a wavelet model must be at least one.
     #[error("{0} lighting terms: relight with at least one")]
     Terms(usize),

@@ -12,17 +12,24 @@
 //!   through), so T̂·L̂ = T·L (Parseval; Ng, Ramamoorthi and Hanrahan 2003, §4). Which K of
 //!   these terms a frame keeps is the model's choice ([`crate::wavelet`]).
 //!
+//! SH lighting may be windowed per band ([`LightingProjector::sh_windowed`],
+//! [`formats::sh::Window`]: Hann or Lanczos, Sloan 2008) before the product, trading
+//! sharpness for less ringing; the window is zonal, so it is applied once to the unrotated
+//! coefficients and commutes with the per-frame rotation.
+//!
 //! Rotation about +Y: the cube lighting is the filter applied to the rotated map
 //! ([`formats::envmap::LatLongMap::rotated_y`]); SH coefficients are rotated exactly in SH
 //! space, which is the same to rounding and costs O(L²) per frame. Haar wavelets have no
 //! closed-form rotation, so a rotated frame re-filters the rotated map to the cube and
 //! transforms it again (the `projection` stage of the frame timings measures that cost).
 
+use crate::error::ModelError;
 use formats::basis::Basis;
 use formats::cubemap::{CubeMap, LatLongToCube};
 use formats::envmap::LatLongMap;
 use formats::haar::{forward_cube, inverse_cube, transform_channels};
 use formats::npy::NpyArray;
+use formats::sh::Window;
 
 /// One RGB lighting value per basis coefficient, structure of arrays.
 #[derive(Clone, Debug, PartialEq)]
@@ -123,6 +130,20 @@ impl<'a> LightingProjector<'a> {
         LightingProjector { env, basis, method }
     }
 
+    /// The projector with the SH lighting multiplied band by band by `window` (Sloan 2008,
+    /// [`formats::sh::Window`]). `Window::None` changes nothing; any other window is refused
+    /// for a cube or Haar basis.
+    pub fn sh_windowed(mut self, window: Window) -> Result<LightingProjector<'a>, ModelError> {
+        if window == Window::None {
+            return Ok(self);
+        }
+        match &mut self.method {
+            Method::Sh { order, unrotated } => window.apply(unrotated, *order),
+            _ => return Err(ModelError::ShWindow { window: window.name(), basis: self.basis }),
+        }
+        Ok(self)
+    }
+
     pub fn basis(&self) -> Basis {
         self.basis
     }
@@ -216,6 +237,62 @@ mod tests {
                     assert!((a[c] - b[c]).abs() < 1e-9 * scale, "{degrees}°, coefficient {i}: {} vs {}", a[c], b[c]);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn sh_window_scales_each_band_of_the_rotated_lighting() {
+        let map = test_map(64);
+        let (order, sh) = (6, Basis::Sh { order: 6 });
+        for window in [Window::Hann, Window::Lanczos] {
+            let plain = LightingProjector::new(&map, sh);
+            let windowed = LightingProjector::new(&map, sh).sh_windowed(window).unwrap();
+            for degrees in [0.0, 37.0] {
+                let (a, b) = (plain.lighting(degrees), windowed.lighting(degrees));
+                for l in 0..order {
+                    let w = window.band_weight(l, order) as f32;
+                    for i in l * l..(l + 1) * (l + 1) {
+                        for c in 0..3 {
+                            let expected = a.channel(c)[i] * w;
+                            let found = b.channel(c)[i];
+                            assert!((found - expected).abs() <= 1e-6 * expected.abs().max(1e-3), "{window:?} {i}");
+                        }
+                    }
+                }
+            }
+        }
+        // `none` is the unwindowed projector, bit for bit.
+        let none = LightingProjector::new(&map, sh).sh_windowed(Window::None).unwrap();
+        assert_eq!(none.lighting(20.0), LightingProjector::new(&map, sh).lighting(20.0));
+    }
+
+    #[test]
+    fn sh_window_leaves_a_constant_map_unchanged() {
+        // A constant map has only band 0 (L_00 = c·2√π), which every window keeps (w_0 = 1).
+        let mut image = RgbImage::new(64, 32);
+        image.pixels.iter_mut().for_each(|p| *p = [2.0, 0.5, 1.0]);
+        let map = LatLongMap { image };
+        let sh = Basis::Sh { order: 8 };
+        let plain = LightingProjector::new(&map, sh).lighting(0.0);
+        for window in [Window::Hann, Window::Lanczos] {
+            let windowed = LightingProjector::new(&map, sh).sh_windowed(window).unwrap().lighting(0.0);
+            for (c, value) in [2.0f64, 0.5, 1.0].into_iter().enumerate() {
+                let l00 = (value * 2.0 * std::f64::consts::PI.sqrt()) as f32;
+                assert!((windowed.channel(c)[0] - l00).abs() <= 1e-6 * l00, "{window:?}");
+                for (i, (a, b)) in plain.channel(c).iter().zip(windowed.channel(c)).enumerate() {
+                    assert!((a - b).abs() <= 1e-6 * l00, "{window:?}, coefficient {i}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sh_window_is_refused_for_cube_and_haar_lighting() {
+        let map = test_map(32);
+        for basis in [Basis::Cube { resolution: 4 }, Basis::Haar { resolution: 4 }] {
+            let refused = LightingProjector::new(&map, basis).sh_windowed(Window::Hann).err();
+            assert!(matches!(refused, Some(ModelError::ShWindow { window: "hann", .. })), "{basis}");
+            assert!(LightingProjector::new(&map, basis).sh_windowed(Window::None).is_ok());
         }
     }
 

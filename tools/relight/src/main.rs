@@ -9,6 +9,7 @@ use cli::{FlagContext, NotApplicable, Progress};
 use formats::envmap::LatLongMap;
 use formats::npy::{DenseMatrix, MatrixReader};
 use formats::scene::Scene;
+use formats::sh::Window;
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
 use formats::stream::StreamId;
 use models::pca::PcaModel;
@@ -87,6 +88,13 @@ struct Args {
     /// et al. 2003) [default: magnitude].
     #[arg(long, value_enum, value_name = "RULE", requires = "terms")]
     select: Option<Select>,
+    /// SH models (dense `sh:L` rows, PCA models on an SH basis): multiply band l of the
+    /// lighting's L bands by a window w_l before the product, against ringing (negative
+    /// radiance) under small bright sources; Sloan 2008, "Stupid Spherical Harmonics (SH)
+    /// Tricks", §Windowing. `hann`: w_l = (1 + cos(π l/L))/2; `lanczos`: w_l = sin(π l/L)/(π l/L)
+    /// (w_0 = 1); `none`: w_l = 1. Refused for a cube, Haar or DTIT model.
+    #[arg(long, value_enum, value_name = "WINDOW", default_value_t = ShWindow::None)]
+    sh_window: ShWindow,
     /// Relight N frames and report the median ms/frame of each stage. Environment maps: the
     /// lighting rotated by --rotate-y + k·360°/N, the image written is frame 0 [default: 1].
     /// DTIT: frame k is lit by frame k mod L of the L light frames (the sequence repeats), the
@@ -146,6 +154,24 @@ impl Select {
     }
 }
 
+/// `--sh-window`: the per-band window of SH lighting ([`formats::sh::Window`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ShWindow {
+    None,
+    Hann,
+    Lanczos,
+}
+
+impl From<ShWindow> for Window {
+    fn from(w: ShWindow) -> Window {
+        match w {
+            ShWindow::None => Window::None,
+            ShWindow::Hann => Window::Hann,
+            ShWindow::Lanczos => Window::Lanczos,
+        }
+    }
+}
+
 impl From<Select> for TermRule {
     fn from(s: Select) -> TermRule {
         match s {
@@ -183,6 +209,7 @@ fn flag_of(e: &RelightError) -> Option<&'static str> {
 fn model_flag_of(e: &models::ModelError) -> Option<&'static str> {
     match e {
         models::ModelError::Terms(_) => Some("--terms"),
+        models::ModelError::ShWindow { .. } => Some("--sh-window"),
         _ => None,
     }
 }
@@ -222,6 +249,11 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     }
     let kind =
         ModelKind::from_sidecar(&model_sidecar).with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
+    if kind == ModelKind::Dtit && args.sh_window != ShWindow::None {
+        let why = "it is lit by point and spot lights, not SH lighting";
+        return Err(NotApplicable { flag: "--sh-window", what: "dtit model".into(), why })
+            .with_context(|| format!("model {}", args.model.display()));
+    }
     if kind == ModelKind::Dtit {
         return dtit_cli::relight(args, threads, &sidecar_path, &model_sidecar);
     }
@@ -261,7 +293,10 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
             (target, Some(scene_ref))
         }
     };
-    let relighter = Relighter::new(&model, &env, target).flagged(flag_of)?;
+    let relighter = Relighter::new(&model, &env, target)
+        .and_then(|r| r.with_sh_window(args.sh_window.into()))
+        .flagged(flag_of)
+        .with_context(|| format!("model {}", args.model.display()))?;
     TOOL.info(args.common.quiet, format_args!("{}, {threads} thread(s)", model.describe()));
 
     let frames = args.frames.unwrap_or(1) as usize;
@@ -287,10 +322,11 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         model.describe(),
     );
     let negative = NegativeRadiance::of(&image);
-    match negative.summary() {
-        Some(clause) => TOOL.info(args.common.quiet, format_args!("{}; {clause}", report.summary())),
-        None => TOOL.info(args.common.quiet, report.summary()),
-    }
+    let window = match args.sh_window {
+        ShWindow::None => String::new(),
+        w => format!("; SH window {}", Window::from(w).name()),
+    };
+    TOOL.info(args.common.quiet, format_args!("{}{window}; {}", report.summary(), negative.summary()));
 
     // The image, its sidecar, the PNG and the timings appear together or not at all.
     formats::atomic::all_or_nothing(|| -> Result<()> {
@@ -512,6 +548,7 @@ fn image_sidecar(
         exposure_ev: args.exposure,
         frames: args.frames,
         seed: args.common.seed,
+        sh_window: (args.sh_window != ShWindow::None).then(|| Window::from(args.sh_window).name()),
     };
     Ok(Sidecar {
         rows: Some(RowMeaning::Pixels { width: image.width, height: image.height, camera, pixel_samples }),

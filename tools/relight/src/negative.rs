@@ -31,14 +31,16 @@ impl NegativeRadiance {
         found
     }
 
-    /// The clause the summary line ends with, when there are negative values.
-    pub fn summary(&self) -> Option<String> {
-        (self.values > 0).then(|| {
-            format!(
-                "{} negative value(s) in {} pixel(s), most negative {:.4e} (ringing or truncation of the model)",
-                self.values, self.pixels, self.most_negative
-            )
-        })
+    /// The clause the summary line ends with: the count, also when it is zero (so that a
+    /// comparison of windows or models reads it from every run).
+    pub fn summary(&self) -> String {
+        if self.values == 0 {
+            return "0 negative pixel(s)".into();
+        }
+        format!(
+            "{} negative value(s) in {} pixel(s), most negative {:.4e} (ringing or truncation of the model)",
+            self.values, self.pixels, self.most_negative
+        )
     }
 }
 
@@ -50,13 +52,13 @@ mod tests {
     fn counts_values_and_pixels_and_finds_the_most_negative() {
         let mut image = RgbImage::new(3, 2);
         assert_eq!(NegativeRadiance::of(&image), NegativeRadiance::default());
-        assert_eq!(NegativeRadiance::default().summary(), None);
+        assert_eq!(NegativeRadiance::default().summary(), "0 negative pixel(s)");
         image.pixels[1] = [-0.5, 0.2, -0.25];
         image.pixels[4] = [1.0, -0.75, 0.0];
         image.pixels[5] = [-0.0, 0.0, 3.0]; // −0 is not negative radiance
         let found = NegativeRadiance::of(&image);
         assert_eq!(found, NegativeRadiance { values: 3, pixels: 2, most_negative: -0.75 });
-        let line = found.summary().unwrap();
+        let line = found.summary();
         assert!(line.starts_with("3 negative value(s) in 2 pixel(s), most negative -7.5000e-1"), "{line}");
     }
 }

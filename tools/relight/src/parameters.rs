@@ -20,6 +20,10 @@ pub struct ImageParameters {
     pub exposure_ev: f32,
     pub frames: Option<u64>,
     pub seed: u64,
+    /// The per-band SH window (`hann`, `lanczos`); absent for `none`, so that the default run's
+    /// sidecar is what it was before windows existed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sh_window: Option<&'static str>,
 }
 
 /// The `parameters` of one image of a DTIT run (serialised with sorted keys).

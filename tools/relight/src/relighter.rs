@@ -5,6 +5,7 @@ use crate::error::{RelightError, Result};
 use crate::gbuffer::GBuffer;
 use formats::envmap::LatLongMap;
 use formats::image::RgbImage;
+use formats::sh::Window;
 use formats::sidecar::RowMeaning;
 use models::{Lighting, LightingProjector, Model, ModelError, TransportModel};
 use rayon::prelude::*;
@@ -82,6 +83,14 @@ impl<'a> Relighter<'a> {
         }
         let projector = LightingProjector::new(env, layout.basis);
         Ok(Relighter { model, projector, target })
+    }
+
+    /// The relighter with the SH lighting windowed per band before the product (Sloan 2008,
+    /// [`formats::sh::Window`]); refused unless the model's basis is SH (dense `sh:L` rows or
+    /// a PCA model on an SH basis). `Window::None` changes nothing.
+    pub fn with_sh_window(self, window: Window) -> Result<Relighter<'a>> {
+        let Relighter { model, projector, target } = self;
+        Ok(Relighter { model, projector: projector.sh_windowed(window)?, target })
     }
 
     /// The lighting of a frame: the map rotated by `rotation_deg` about +Y, in the model's

@@ -339,3 +339,93 @@ fn synthesis_is_independent_of_the_thread_count() {
     // And the model sees the basis it was built for.
     assert_eq!(model.layout().basis, basis);
 }
+
+/// A sun-like map: a dim sky and a 2×2-texel sun 10⁴ times brighter, the kind of map whose
+/// truncated SH expansion rings below zero.
+fn sun_env(width: usize) -> LatLongMap {
+    let mut env = uniform_env(width, [0.2, 0.25, 0.3]);
+    let (x, y) = (width / 3, width / 8);
+    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+        env.image.set(x + dx, y + dy, [3000.0, 2500.0, 2000.0]);
+    }
+    env
+}
+
+/// Pixel rows that show the lighting itself in one direction each (row = Y_i(ω_pixel), the
+/// sharpest transfer there is: a mirror or an unoccluded view of the sky), ω over a lat-long
+/// grid of the image.
+fn sh_view_of_the_sky(order: usize, width: usize, height: usize) -> (Model, Vec<DVec3>) {
+    let dirs: Vec<DVec3> = (0..width * height)
+        .map(|p| {
+            LatLongMap::direction(((p % width) as f64 + 0.5) / width as f64, ((p / width) as f64 + 0.5) / height as f64)
+        })
+        .collect();
+    let rows = dirs
+        .iter()
+        .map(|&d| {
+            let mut y = vec![0.0; order * order];
+            formats::sh::eval(order, d, &mut y);
+            y.into_iter().map(|v| v as f32).collect()
+        })
+        .collect();
+    (dense(pixel_layout(Basis::Sh { order }, width, height, 1), rows), dirs)
+}
+
+#[test]
+fn sh_windows_reduce_the_negative_pixels_of_a_sun_and_match_the_windowed_expansion() {
+    use formats::sh::Window;
+    use relight::negative::NegativeRadiance;
+    let (order, width, height) = (10, 32, 16);
+    let env = sun_env(128);
+    let (model, dirs) = sh_view_of_the_sky(order, width, height);
+    let coeffs = formats::sh::project_latlong(&env, order);
+    let render = |window: Window| {
+        let relighter = Relighter::new(&model, &env, ImageTarget::Pixels { width, height }).unwrap();
+        relighter.with_sh_window(window).unwrap().frame(0.0).image
+    };
+    let plain = NegativeRadiance::of(&render(Window::None));
+    assert!(plain.pixels > 0, "the truncated sun must ring: {plain:?}");
+    for window in [Window::Hann, Window::Lanczos] {
+        let image = render(window);
+        let negative = NegativeRadiance::of(&image);
+        assert!(
+            negative.pixels < plain.pixels && negative.most_negative > plain.most_negative,
+            "{window:?}: {negative:?} vs unwindowed {plain:?}"
+        );
+        // Each pixel is Σ_lm w_l L_lm Y_lm(ω), with w_l from the window's closed form.
+        let mut windowed = coeffs.clone();
+        for l in 0..order {
+            let x = l as f64 / order as f64;
+            let w = match window {
+                Window::Hann => (1.0 + (PI * x).cos()) / 2.0,
+                _ if l == 0 => 1.0,
+                _ => (PI * x).sin() / (PI * x),
+            };
+            windowed[l * l..(l + 1) * (l + 1)].iter_mut().for_each(|c| *c = c.map(|v| v * w));
+        }
+        let scale = coeffs[0][0];
+        for (p, &d) in dirs.iter().enumerate() {
+            let expected = formats::sh::reconstruct(&windowed, d);
+            for c in 0..3 {
+                let found = image.pixels[p][c] as f64;
+                assert!(
+                    (found - expected[c]).abs() <= 1e-4 * scale,
+                    "{window:?} pixel {p}: {found} vs {}",
+                    expected[c]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn sh_window_is_refused_for_a_cube_model() {
+    let env = uniform_env(32, [1.0; 3]);
+    let model = dense(pixel_layout(Basis::Cube { resolution: 2 }, 1, 1, 1), vec![vec![0.0; 24]]);
+    let relighter = Relighter::new(&model, &env, ImageTarget::Pixels { width: 1, height: 1 }).unwrap();
+    let refused = relighter.with_sh_window(formats::sh::Window::Lanczos).err().map(|e| e.to_string());
+    assert_eq!(
+        refused.as_deref(),
+        Some("an SH window (lanczos) applies to SH lighting, but the model's basis is cube:2")
+    );
+}
