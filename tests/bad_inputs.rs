@@ -1377,6 +1377,15 @@ fn relight() -> Vec<Case> {
             &["--sh-window", "haar:4"],
         ),
         case("rl_sh_window_on_dtit", t, &dtit_run(&["--sh-window", "hann"]), dtit, &["--sh-window", "does not apply"]),
+        case("rl_edge_samples_not_square", t, &dtit_run(&["--edge-samples", "8"]), dtit, &["--edge-samples", "square"]),
+        case("rl_edge_samples_too_many", t, &dtit_run(&["--edge-samples", "9999"]), dtit, &["--edge-samples", "9999"]),
+        case(
+            "rl_edge_samples_on_dense",
+            t,
+            &dense_run(&["--edge-samples", "4"]),
+            dense,
+            &["--edge-samples", "does not apply"],
+        ),
         case(
             "rl_select_unknown",
             t,

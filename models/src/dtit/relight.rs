@@ -31,11 +31,13 @@ use super::timings::{ms_since, FrameTimings};
 use super::view::ViewSamples;
 use crate::error::{ModelError, Result};
 use formats::image::RgbImage;
-use formats::scene::{PunctualLight, Scene};
+use formats::scene::{Camera, LightKind, PunctualLight, Scene};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
+use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::light_buffer::{LightBuffer, Occluders, DEFAULT_RESOLUTION};
+use trace::lights::spot_factor;
 use trace::lights::{diffuse_radiance, direct_irradiance_by, incident, light_target, shadowed, shadowed_in};
 use trace::{SceneAccel, SurfacePoint};
 
@@ -61,7 +63,34 @@ pub struct DtitRelighter<'a> {
     /// The scene's triangles for the per-frame light buffers.
     occluders: Occluders,
     shadow_accel: ShadowAccel,
+    /// Extra sub-pixel samples of the direct term at edge pixels (off by default).
+    edges: Option<EdgeSampling<'a>>,
 }
+
+/// Adaptive view samples for the direct term (issue 14; Hašan et al. 2006 take the direct
+/// image from the view samples alone, so a hard shadow or a steep spot cone crossing a pixel
+/// is resolved by only its S samples). A pixel is an *edge pixel* under a frame's lights when
+/// its own samples disagree: they lie on different surfaces (a silhouette or crease inside the
+/// pixel: [`same_surface`] fails, or some hit and some do not) and some sample is lit, or on
+/// a light one is lit and another dark (shadowed, below the horizon or outside the cone), or
+/// the spot factor varies across them by more than [`CONE_TOLERANCE`]. Such a pixel gets `strata.count()` extra jittered sub-pixel camera rays
+/// (n × n strata, re-derived from the scene camera, their own shadow rays), and its direct
+/// value is the mean over all S + E samples — the same box filter, so the estimate stays
+/// unbiased, with E + S samples where the edge is and S elsewhere. Where the samples agree no
+/// ray is added. The extra samples are drawn from the pixel's stream `pixels + p` of `seed`
+/// (streams 0..pixels are the view samples'), so a frame is deterministic at any thread
+/// count.
+struct EdgeSampling<'a> {
+    scene: &'a Scene,
+    rays: CameraRays<'a>,
+    strata: PixelStrata,
+    seed: u64,
+}
+
+/// A spot factor that changes by more than this across one pixel's samples makes it an edge
+/// pixel (a hard cone, inner = outer, jumps by 1; a soft one varies by a few thousandths per
+/// pixel and is left to the S samples).
+pub const CONE_TOLERANCE: f64 = 0.05;
 
 /// What answers the frame's shadow rays: the same rays, with the same verdicts, either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -124,6 +153,7 @@ impl DtitModel {
             visibility: ViewVisibility::default(),
             occluders: Occluders::new(scene),
             shadow_accel: ShadowAccel::default(),
+            edges: None,
         })
     }
 
@@ -131,6 +161,26 @@ impl DtitModel {
     /// [`DtitRelighter::relight`] per frame).
     pub fn relight(&self, accel: &SceneAccel, scene: &Scene, lights: &[PunctualLight]) -> Result<DtitFrame> {
         Ok(self.bind(scene, accel)?.relight(lights))
+    }
+}
+
+impl<'a> DtitRelighter<'a> {
+    /// Adds `extra` = n² jittered camera rays of `camera` (the model's, in `scene`, the bound
+    /// scene) at each frame's edge pixels ([`EdgeSampling`]); `extra` = 0 turns them off (the
+    /// default: the direct image from the S stored view samples only).
+    pub fn set_edge_samples(&mut self, scene: &'a Scene, camera: &'a Camera, extra: usize, seed: u64) -> Result<()> {
+        if extra == 0 {
+            self.edges = None;
+            return Ok(());
+        }
+        let (width, height) = (self.model.view.width, self.model.view.height);
+        let strata = PixelStrata::square_view(width, height, extra).map_err(|_| {
+            ModelError::Parameter(format!(
+                "{extra} edge samples: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
+            ))
+        })?;
+        self.edges = Some(EdgeSampling { scene, rays: CameraRays::new(camera, width, height), strata, seed });
+        Ok(())
     }
 }
 
@@ -145,8 +195,9 @@ impl DtitRelighter<'_> {
         let start = Instant::now();
         let shadows = self.light_shadows(lights);
         let (gather_direct, gather_rays) = self.gather_radiance(lights, &shadows);
-        let (direct_pixels, view_rays) = self.direct_view(lights, &shadows);
+        let (direct_pixels, view_rays, edge_pixels) = self.direct_view(lights, &shadows);
         timings.shadow_ms = ms_since(start);
+        timings.edge_pixels = edge_pixels;
         timings.shadow_rays = gather_rays + view_rays;
 
         // Indirect = ρ_p ⊙ F·W (I + M) B ([`crate::dtit::transfer`]).
@@ -207,9 +258,10 @@ impl DtitRelighter<'_> {
         (lit.into_iter().map(|(l, _)| l).collect(), rays)
     }
 
-    /// The direct image: per pixel, the mean over its view samples of ρ/π Σ_lights E · V; and
-    /// the number of shadow rays cast.
-    fn direct_view(&self, lights: &[PunctualLight], shadows: &[LightShadows<'_>]) -> (Vec<[f32; 3]>, u64) {
+    /// The direct image: per pixel, the mean over its view samples (and its edge samples) of
+    /// ρ/π Σ_lights E · V;
+    /// and the number of shadow rays cast and of edge pixels sampled further.
+    fn direct_view(&self, lights: &[PunctualLight], shadows: &[LightShadows<'_>]) -> (Vec<[f32; 3]>, u64, u64) {
         let view = &self.model.view;
         let (width, height, spp) = (view.width, view.height, view.samples_per_pixel);
         let blocks = BlockGrid::new(view);
@@ -233,19 +285,30 @@ impl DtitRelighter<'_> {
                 .collect(),
         };
         let block_rays: usize = verdicts.iter().map(|v| v.iter().flatten().count()).sum();
-        let pixels: Vec<([f32; 3], u32)> = (0..width * height)
+        // Pass 1: the S view samples of every pixel (their sum), and what they saw.
+        let pixels: Vec<([f64; 3], u32, bool, u64)> = (0..width * height)
             .into_par_iter()
             .with_min_len(64)
             .map(|pixel| {
                 let (x, y) = (pixel % width, pixel / width);
                 let mut rays = 0;
                 let mut mean = [0.0f64; 3];
+                // Per light, what the samples saw (for the edge test): dark and/or lit, and the
+                // range of the spot factor.
+                let mut seen = EdgeTest::new(self.edges.is_some(), lights.len());
                 for s in pixel * spp..(pixel + 1) * spp {
-                    let Some(point) = self.view_points[s].as_ref() else { continue };
+                    let Some(point) = self.view_points[s].as_ref() else {
+                        seen.surface(None);
+                        continue;
+                    };
+                    seen.surface(Some(point));
                     // Σ_lights E · V at this sample, lights in order.
                     let mut e = [0.0f64; 3];
                     for (k, light) in lights.iter().enumerate() {
-                        let Some(inc) = incident(light, point.position, point.shading_normal) else { continue };
+                        let Some(inc) = incident(light, point.position, point.shading_normal) else {
+                            seen.record(k, light, point, None);
+                            continue;
+                        };
                         let block_verdict = verdicts.get(k).and_then(|v| {
                             let shared = if self.view_shares[s] { blocks.agreed(v, x, y) } else { None };
                             shared.or_else(|| blocks.own(v, s))
@@ -254,6 +317,7 @@ impl DtitRelighter<'_> {
                             rays += 1;
                             !shadows[k].shadowed(point, inc.direction)
                         });
+                        seen.record(k, light, point, Some(lit));
                         if lit {
                             for (e, i) in e.iter_mut().zip(inc.irradiance) {
                                 *e += i;
@@ -265,16 +329,147 @@ impl DtitRelighter<'_> {
                         mean[c] += f64::from(l[c]);
                     }
                 }
-                (mean.map(|m| (m / spp as f64) as f32), rays)
+                (mean, rays, seen.is_edge(), seen.signature())
             })
             .collect();
-        let rays = block_rays as u64 + pixels.iter().map(|&(_, r)| u64::from(r)).sum::<u64>();
-        (pixels.into_iter().map(|(p, _)| p).collect(), rays)
+        // Pass 2: edge samples where the pixel's own samples disagree, or where a 4-neighbour
+        // saw the lights otherwise (an edge that none of the pixel's S samples straddles); the
+        // mean of all samples.
+        let signature = |x: usize, y: usize| pixels[y * width + x].3;
+        let resolved: Vec<([f32; 3], u32, bool)> = (0..width * height)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|pixel| {
+                let (mut mean, mut rays, own_edge, own) = pixels[pixel];
+                let (x, y) = (pixel % width, pixel / width);
+                let mut samples = spp;
+                let edge = self.edges.as_ref().filter(|_| {
+                    own_edge
+                        || (x > 0 && signature(x - 1, y) != own)
+                        || (x + 1 < width && signature(x + 1, y) != own)
+                        || (y > 0 && signature(x, y - 1) != own)
+                        || (y + 1 < height && signature(x, y + 1) != own)
+                });
+                if let Some(edges) = edge {
+                    let (extra, extra_rays) = self.edge_samples(edges, pixel, lights, shadows);
+                    for c in 0..3 {
+                        mean[c] += extra[c];
+                    }
+                    rays += extra_rays;
+                    samples += edges.strata.count();
+                }
+                (mean.map(|m| (m / samples as f64) as f32), rays, edge.is_some())
+            })
+            .collect();
+        let rays = block_rays as u64 + resolved.iter().map(|&(_, r, _)| u64::from(r)).sum::<u64>();
+        let edge_pixels = resolved.iter().filter(|&&(_, _, edge)| edge).count() as u64;
+        (resolved.into_iter().map(|(p, _, _)| p).collect(), rays, edge_pixels)
+    }
+
+    /// The sum of ρ/π Σ_lights E · V over the E extra jittered samples of edge pixel `pixel`
+    /// (their own primary and shadow rays; a sample that escapes or meets a back face adds 0)
+    /// and the shadow rays cast.
+    fn edge_samples(
+        &self,
+        edges: &EdgeSampling<'_>,
+        pixel: usize,
+        lights: &[PunctualLight],
+        shadows: &[LightShadows<'_>],
+    ) -> ([f64; 3], u32) {
+        let (i, j) = edges.rays.pixel(pixel);
+        let mut rng = CameraRays::pixel_stream(edges.seed, self.model.view.pixels() + pixel);
+        let (mut sum, mut rays) = ([0.0f64; 3], 0);
+        for k in 0..edges.strata.count() {
+            let dir = edges.rays.sample_direction(i, j, k, &edges.strata, &mut rng).as_vec3();
+            let PrimaryHit::Front(seen) = edges.rays.first_hit(edges.scene, self.accel, dir) else { continue };
+            let point = &seen.surface;
+            let e = direct_irradiance_by(point, lights, |light, direction| {
+                rays += 1;
+                shadows[light].shadowed(point, direction)
+            });
+            let l = diffuse_radiance(point.albedo, e);
+            for c in 0..3 {
+                sum[c] += f64::from(l[c]);
+            }
+        }
+        (sum, rays)
     }
 
     /// Direct radiance leaving every gather under `lights` (gather order), for inspection.
     pub fn gather_direct(&self, lights: &[PunctualLight]) -> Vec<[f32; 3]> {
         self.gather_radiance(lights, &self.light_shadows(lights)).0
+    }
+}
+
+/// What one pixel's view samples saw of each light, for the edge test of [`EdgeSampling`].
+struct EdgeTest {
+    active: bool,
+    /// The first sample's surface (`Some(None)`: it saw nothing), and whether a later one lay
+    /// on another surface (a silhouette or crease inside the pixel).
+    first: Option<Option<SurfacePoint>>,
+    geometry: bool,
+    /// Per light: bit 0 a sample is dark (no light arrives, or its shadow ray is blocked), bit
+    /// 1 a sample is lit.
+    verdicts: Vec<u8>,
+    /// Per light: the least and greatest spot factor of the samples it reaches.
+    factors: Vec<[f64; 2]>,
+}
+
+impl EdgeTest {
+    /// Records nothing (and allocates nothing) unless `active`.
+    fn new(active: bool, lights: usize) -> EdgeTest {
+        let n = if active { lights } else { 0 };
+        EdgeTest {
+            active,
+            first: None,
+            geometry: false,
+            verdicts: vec![0; n],
+            factors: vec![[f64::INFINITY, f64::NEG_INFINITY]; n],
+        }
+    }
+
+    /// Records the surface a sample saw (`None`: it escaped or met a back face, so it is dark
+    /// under every light).
+    fn surface(&mut self, point: Option<&SurfacePoint>) {
+        if !self.active {
+            return;
+        }
+        if point.is_none() {
+            self.verdicts.iter_mut().for_each(|v| *v |= 1);
+        }
+        match (&self.first, point) {
+            (None, _) => self.first = Some(point.copied()),
+            (Some(None), None) => {}
+            (Some(Some(first)), Some(point)) if same_surface(first, point) => {}
+            _ => self.geometry = true,
+        }
+    }
+
+    fn record(&mut self, k: usize, light: &PunctualLight, point: &SurfacePoint, lit: Option<bool>) {
+        let Some(verdicts) = self.verdicts.get_mut(k) else { return };
+        // No light arriving (horizon, cone, range) and a blocked ray both leave the sample
+        // dark: only dark against lit is an edge.
+        *verdicts |= if lit == Some(true) { 2 } else { 1 };
+        if light.kind != LightKind::Point {
+            let to_point = (point.position.as_dvec3() - glam::DVec3::from(light.position)).normalize_or_zero();
+            let f = spot_factor(light, to_point);
+            let range = &mut self.factors[k];
+            *range = [range[0].min(f), range[1].max(f)];
+        }
+    }
+
+    /// The verdicts of the first 32 lights, two bits each (0 when the test is off).
+    fn signature(&self) -> u64 {
+        self.verdicts.iter().take(32).enumerate().fold(0, |sig, (k, &v)| sig | u64::from(v) << (2 * k))
+    }
+
+    /// The samples lie on different surfaces and some is lit, disagree on some light (dark or
+    /// lit), or its spot factor varies by more than [`CONE_TOLERANCE`] across them.
+    fn is_edge(&self) -> bool {
+        let lit = self.verdicts.iter().any(|v| v & 2 != 0);
+        (self.geometry && lit)
+            || self.verdicts.iter().any(|v| v.count_ones() > 1)
+            || self.factors.iter().any(|[lo, hi]| hi - lo > CONE_TOLERANCE)
     }
 }
 

@@ -11,6 +11,9 @@ pub struct FrameTimings {
     pub matvec_ms: f64,
     /// Shadow rays cast.
     pub shadow_rays: u64,
+    /// Pixels of the direct image that got extra edge samples
+    /// ([`crate::dtit::DtitRelighter::set_edge_samples`]; 0 when off).
+    pub edge_pixels: u64,
 }
 
 impl FrameTimings {

@@ -291,7 +291,8 @@ mod tests {
 
     #[test]
     fn the_total_median_is_of_frame_totals_not_a_sum_of_stage_medians() {
-        let t = |s, tr, m| FrameTimings { shadow_ms: s, transform_ms: tr, matvec_ms: m, shadow_rays: 10 };
+        let t =
+            |s, tr, m| FrameTimings { shadow_ms: s, transform_ms: tr, matvec_ms: m, shadow_rays: 10, edge_pixels: 0 };
         let timings = [t(4.0, 1.0, 5.0), t(2.0, 1.0, 2.0), t(40.0, 2.0, 1.0)];
         assert_eq!(median_ms(timings.iter().map(|t| t.shadow_ms).collect()), 4.0);
         assert_eq!(median_ms(timings.iter().map(|t| t.matvec_ms).collect()), 2.0);

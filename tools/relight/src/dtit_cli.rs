@@ -85,7 +85,21 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
     TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, &plan, width, height)?)?;
 
     let accel = trace::SceneAccel::build(&scene);
-    let relighter = model.bind(&scene, &accel).context("binding the model to its scene")?;
+    let mut relighter = model.bind(&scene, &accel).context("binding the model to its scene")?;
+    if args.edge_samples > 0 {
+        let index = match model_sidecar.rows {
+            Some(RowMeaning::Pixels { camera, .. }) => camera,
+            _ => 0,
+        };
+        let camera = scene.cameras.get(index).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--edge-samples: the scene has no camera {index} (the model's), to cast the extra rays from"
+            )
+        })?;
+        relighter
+            .set_edge_samples(&scene, camera, args.edge_samples, args.common.seed)
+            .map_err(|e| anyhow::anyhow!("--edge-samples: {e}"))?;
+    }
     TOOL.info(args.common.quiet, format_args!("{}, {threads} thread(s)", describe(&model)));
     let progress = if plan.frames == 1 {
         Progress::hidden()
@@ -152,6 +166,9 @@ fn check_flags(args: &Args) -> Result<(), NotApplicable> {
     if args.png.is_some() {
         return not_here("--png", "a PNG is written beside every EXR, named after -o");
     }
+    if args.sh_window != super::ShWindow::None {
+        return not_here("--sh-window", "it is lit by point and spot lights, not SH lighting");
+    }
     Ok(())
 }
 
@@ -183,6 +200,7 @@ fn base_sidecar(
         frame: 0,
         component: Component::ALL[0].name(),
         light_count: 0,
+        edge_samples: (args.edge_samples > 0).then_some(args.edge_samples),
     };
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels {

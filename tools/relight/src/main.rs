@@ -95,6 +95,13 @@ struct Args {
     /// (w_0 = 1); `none`: w_l = 1. Refused for a cube, Haar or DTIT model.
     #[arg(long, value_enum, value_name = "WINDOW", default_value_t = ShWindow::None)]
     sh_window: ShWindow,
+    /// DTIT models: E extra jittered camera rays (a square: 1, 4, 9, 16, ...; at most 4096),
+    /// each with its own shadow rays, at the frame's edge pixels: those whose view samples
+    /// disagree on a light (lit, shadowed or unlit), or across which a spot factor changes by
+    /// more than 0.05. The direct value of such a pixel is the mean of its S + E samples;
+    /// other pixels are unchanged [default: 0, the S stored view samples only].
+    #[arg(long, value_name = "E", default_value_t = 0)]
+    edge_samples: usize,
     /// Relight N frames and report the median ms/frame of each stage. Environment maps: the
     /// lighting rotated by --rotate-y + k·360°/N, the image written is frame 0 [default: 1].
     /// DTIT: frame k is lit by frame k mod L of the L light frames (the sequence repeats), the
@@ -249,13 +256,13 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     }
     let kind =
         ModelKind::from_sidecar(&model_sidecar).with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
-    if kind == ModelKind::Dtit && args.sh_window != ShWindow::None {
-        let why = "it is lit by point and spot lights, not SH lighting";
-        return Err(NotApplicable { flag: "--sh-window", what: "dtit model".into(), why })
-            .with_context(|| format!("model {}", args.model.display()));
-    }
     if kind == ModelKind::Dtit {
         return dtit_cli::relight(args, threads, &sidecar_path, &model_sidecar);
+    }
+    if args.edge_samples != 0 {
+        let why = "edge samples refine the direct light of point and spot lights of DTIT models";
+        return Err(NotApplicable { flag: "--edge-samples", what: format!("{} model", kind.name()), why })
+            .with_context(|| format!("model {}", args.model.display()));
     }
     if args.lights.is_some() {
         let not_here =
@@ -446,6 +453,7 @@ fn check_bounds(args: &Args) -> Result<()> {
     use cli::budget::at_most;
     at_most("--pixel-samples", args.pixel_samples as u64, MAX_PIXEL_SAMPLES, "primary rays per pixel")?;
     at_most("--frames", args.frames.unwrap_or(1), MAX_FRAMES, "frames relit in one run")?;
+    at_most("--edge-samples", args.edge_samples as u64, MAX_PIXEL_SAMPLES, "extra camera rays per edge pixel")?;
     Ok(())
 }
 

@@ -1,0 +1,149 @@
+//! Adaptive edge samples of DTIT's direct term (`DtitRelighter::set_edge_samples`, issue 14):
+//! on a small Cornell box under a steep spot and a point light, the direct image with edge
+//! samples approaches a brute-force direct image of 16 × 16 jittered samples per pixel (cast
+//! here with `trace::camera` and shaded with `trace::lights::direct_diffuse`, independently of
+//! the relighter); pixels whose samples agree get no extra ray and keep their bits; frames are
+//! deterministic at any thread count.
+
+use dtit_build::{build, BuildOptions, KeepRule};
+use formats::image::RgbImage;
+use formats::scene::{LightKind, PunctualLight, Scene};
+use models::dtit::{trace_view, DtitFrame, DtitModel};
+use std::path::Path;
+use trace::lights::direct_diffuse;
+use trace::SceneAccel;
+
+const SIZE: usize = 48;
+
+fn scene() -> Scene {
+    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/cornell/cornell_box.gltf")).unwrap()
+}
+
+fn model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
+    let options = BuildOptions {
+        camera: 0,
+        width: SIZE,
+        height: SIZE,
+        pixel_samples: 4,
+        transfer_samples: 1,
+        gathers: 64,
+        bounces: 1,
+        keep: KeepRule::Top(8),
+        seed: 3,
+    };
+    build(scene, accel, &options, |_| {}).unwrap().0
+}
+
+/// A steep spot (cone edge 0.35–0.36 rad) straight down from under the ceiling, whose disk and
+/// the blocks' shadows cross the floor, and a point light low beside the tall block.
+fn lights() -> Vec<PunctualLight> {
+    let mut spot = PunctualLight::point([0.25, 0.5, 0.3], [1.0, 0.9, 0.8], 0.6);
+    spot.kind = LightKind::Spot;
+    spot.direction = [0.0, -1.0, 0.0];
+    spot.inner_cone_angle = 0.35;
+    spot.outer_cone_angle = 0.36;
+    vec![spot, PunctualLight::point([0.1, 0.25, 0.2], [0.6, 0.7, 1.0], 0.1)]
+}
+
+/// Direct radiance per pixel: the mean over 16 × 16 jittered camera rays of ρ/π E · V.
+fn brute_force_direct(scene: &Scene, accel: &SceneAccel, lights: &[PunctualLight]) -> Vec<[f64; 3]> {
+    let spp = 256;
+    let view = trace_view(scene, accel, &scene.cameras[0], SIZE, SIZE, spp, 99).unwrap();
+    (0..SIZE * SIZE)
+        .map(|p| {
+            let mut sum = [0.0f64; 3];
+            for location in view.pixel(p).iter().flatten() {
+                let l = direct_diffuse(accel, &location.point(scene, accel), lights);
+                (0..3).for_each(|c| sum[c] += f64::from(l[c]));
+            }
+            sum.map(|s| s / spp as f64)
+        })
+        .collect()
+}
+
+fn relative_rmse(test: &RgbImage, reference: &[[f64; 3]]) -> f64 {
+    let (mut err, mut norm) = (0.0, 0.0);
+    for (t, r) in test.pixels.iter().zip(reference) {
+        for c in 0..3 {
+            err += (f64::from(t[c]) - r[c]).powi(2);
+            norm += r[c].powi(2);
+        }
+    }
+    (err / norm).sqrt()
+}
+
+fn relight(model: &DtitModel, scene: &Scene, accel: &SceneAccel, extra: usize, lights: &[PunctualLight]) -> DtitFrame {
+    let mut relighter = model.bind(scene, accel).unwrap();
+    relighter.set_edge_samples(scene, &scene.cameras[0], extra, 5).unwrap();
+    relighter.relight(lights)
+}
+
+#[test]
+fn edge_samples_approach_the_brute_force_direct_image() {
+    let scene = scene();
+    let accel = SceneAccel::build(&scene);
+    let model = model(&scene, &accel);
+    let reference = brute_force_direct(&scene, &accel, &lights());
+    let plain = relight(&model, &scene, &accel, 0, &lights());
+    let adaptive = relight(&model, &scene, &accel, 64, &lights());
+    let (before, after) = (relative_rmse(&plain.direct, &reference), relative_rmse(&adaptive.direct, &reference));
+    // On the pixels that got edge samples (those whose value changed) alone.
+    let changed: Vec<usize> =
+        (0..SIZE * SIZE).filter(|&p| plain.direct.pixels[p] != adaptive.direct.pixels[p]).collect();
+    let on_edges = |image: &RgbImage| {
+        let pick = |p: &usize| image.pixels[*p];
+        let test = RgbImage { width: changed.len(), height: 1, pixels: changed.iter().map(pick).collect() };
+        relative_rmse(&test, &changed.iter().map(|&p| reference[p]).collect::<Vec<_>>())
+    };
+    let (edge_before, edge_after) = (on_edges(&plain.direct), on_edges(&adaptive.direct));
+    println!(
+        "direct vs brute force: {before:.4} with the 4 view samples, {after:.4} with 64 edge samples; \
+         on the {} edge pixels {edge_before:.4} and {edge_after:.4}",
+        changed.len()
+    );
+    assert!(after < 0.5 * before, "edge samples: {after:.4} vs {before:.4} without");
+    assert!(edge_after < 0.5 * edge_before, "edge pixels: {edge_after:.4} vs {edge_before:.4} without");
+    // The indirect term does not depend on the direct image's edge samples.
+    assert_eq!(plain.indirect, adaptive.indirect);
+}
+
+#[test]
+fn pixels_whose_samples_agree_get_no_extra_ray() {
+    let scene = scene();
+    let accel = SceneAccel::build(&scene);
+    let model = model(&scene, &accel);
+    let plain = relight(&model, &scene, &accel, 0, &lights());
+    let adaptive = relight(&model, &scene, &accel, 16, &lights());
+    assert_eq!(plain.timings.edge_pixels, 0);
+    let edges = adaptive.timings.edge_pixels as usize;
+    let changed = plain.direct.pixels.iter().zip(&adaptive.direct.pixels).filter(|(a, b)| a != b).count();
+    // Every changed pixel is an edge pixel; the others keep their bits.
+    assert!(changed > 0 && changed <= edges && edges < SIZE * SIZE, "{changed} pixels changed, {edges} edge pixels");
+    // Each edge pixel adds 16 camera rays and at most one shadow ray per ray and light.
+    let extra_rays = adaptive.timings.shadow_rays - plain.timings.shadow_rays;
+    assert!(extra_rays > 0 && extra_rays <= (edges * 16 * lights().len()) as u64, "{extra_rays} extra rays");
+    // A light below the floor leaves every view sample dark: they all agree, no ray is added.
+    let outside = [PunctualLight::point([0.28, -0.5, 0.28], [1.0; 3], 1.0)];
+    let (plain, adaptive) =
+        (relight(&model, &scene, &accel, 0, &outside), relight(&model, &scene, &accel, 16, &outside));
+    assert_eq!((adaptive.timings.edge_pixels, adaptive.timings.shadow_rays), (0, plain.timings.shadow_rays));
+    assert_eq!(adaptive.direct, plain.direct);
+}
+
+#[test]
+fn edge_samples_are_deterministic_at_any_thread_count() {
+    let scene = scene();
+    let accel = SceneAccel::build(&scene);
+    let model = model(&scene, &accel);
+    let on = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| relight(&model, &scene, &accel, 9, &lights()).direct)
+    };
+    let one = on(1);
+    assert_eq!(one, on(3));
+    assert_eq!(one, on(1));
+    // A non-square count is refused.
+    let mut relighter = model.bind(&scene, &accel).unwrap();
+    let refused = relighter.set_edge_samples(&scene, &scene.cameras[0], 8, 0).unwrap_err().to_string();
+    assert!(refused.contains("8 edge samples") && refused.contains("square"), "{refused}");
+}
