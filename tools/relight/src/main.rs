@@ -97,9 +97,10 @@ struct Args {
     sh_window: ShWindow,
     /// DTIT models: E extra jittered camera rays (a square: 1, 4, 9, 16, ...; at most 4096),
     /// each with its own shadow rays, at the frame's edge pixels: those whose view samples
-    /// disagree on a light (lit, shadowed or unlit), or across which a spot factor changes by
-    /// more than 0.05. The direct value of such a pixel is the mean of its S + E samples;
-    /// other pixels are unchanged [default: 0, the S stored view samples only].
+    /// disagree on a light (lit or dark), whose 4-neighbours see the lights otherwise, across
+    /// which a spot factor changes by more than 0.05, or that hold a lit silhouette. The direct
+    /// value of such a pixel is the mean of its S + E samples; other pixels are unchanged. 0:
+    /// the S stored view samples only.
     #[arg(long, value_name = "E", default_value_t = 0)]
     edge_samples: usize,
     /// Relight N frames and report the median ms/frame of each stage. Environment maps: the
