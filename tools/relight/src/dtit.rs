@@ -193,6 +193,8 @@ pub struct DtitTimingReport {
     pub frames_per_second: f64,
     /// Shadow rays cast per frame (mean).
     pub shadow_rays_per_frame: f64,
+    /// Pixels given extra edge samples per frame (mean; 0 without --edge-samples).
+    pub edge_pixels_per_frame: f64,
     /// Coefficients stored in F and K.
     pub nnz: usize,
     pub bounces: usize,
@@ -221,6 +223,7 @@ impl DtitTimingReport {
             },
             frames_per_second: if total > 0.0 { 1e3 / total } else { f64::INFINITY },
             shadow_rays_per_frame: timings.iter().map(|t| t.shadow_rays as f64).sum::<f64>() / timings.len() as f64,
+            edge_pixels_per_frame: timings.iter().map(|t| t.edge_pixels as f64).sum::<f64>() / timings.len() as f64,
             nnz: model.nnz(),
             bounces: model.bounces,
         }
@@ -233,7 +236,11 @@ impl DtitTimingReport {
             "{} frame(s), {} thread(s): median ms/frame: shadow rays {:.3}, transform {:.3}, mat-vec {:.3}, \
              total {:.3} ({:.1} frames/s)",
             self.frames, self.threads, m.shadow_rays, m.transform, m.matvec, m.total, self.frames_per_second
-        )
+        ) + &if self.edge_pixels_per_frame > 0.0 {
+            format!("; {:.0} edge pixel(s)/frame sampled further", self.edge_pixels_per_frame)
+        } else {
+            String::new()
+        }
     }
 }
 
