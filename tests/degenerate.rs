@@ -272,7 +272,10 @@ fn negative_radiance_is_reported_in_the_summary_and_the_sidecar() {
     // The transport as computed: no negative value.
     transport_copy(&dir, |_| {});
     let out = run_ok(Command::new(tool("relight")).current_dir(&dir).args(["T.npy", "--env", &env, "-o", "out.exr"]));
-    assert!(!String::from_utf8_lossy(&out.stderr).contains("negative"));
+    // The summary states the count also when it is zero (issue 14: the relight summary counts
+    // negative pixels in every run).
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("; 0 negative pixel(s)") && !stderr.contains("negative value"), "{stderr}");
     assert_eq!(stats(&dir)["values"], 0);
     // Negated (a stand-in for SH ringing): every lit pixel is negative, and relight says so.
     let mut lit_rows = 0;
