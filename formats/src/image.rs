@@ -254,15 +254,23 @@ pub fn write_exr(path: &Path, image: &RgbImage) -> crate::Result<()> {
 
 /// Writes an 8-bit sRGB PNG atomically: each channel × 2^exposure_ev, clamped, sRGB-encoded.
 pub fn write_png(path: &Path, image: &RgbImage, exposure_ev: f32) -> crate::Result<()> {
+    let bytes = encode_png(path, image, exposure_ev)?;
+    write_atomic(path, &bytes)
+}
+
+/// The 8-bit sRGB pixels (RGB, row-major) of `image` scaled by 2^`exposure_ev`: what
+/// [`write_png`] stores, and what a viewer shows.
+pub fn srgb8(image: &RgbImage, exposure_ev: f32) -> Vec<u8> {
+    let scale = exposure_ev.exp2();
+    image.pixels.iter().flatten().map(|&v| (srgb_encode((v * scale).clamp(0.0, 1.0)) * 255.0).round() as u8).collect()
+}
+
+/// The bytes [`write_png`] writes, in memory (`path` names the image in errors): a server
+/// sends them, a file writer stores them.
+pub fn encode_png(path: &Path, image: &RgbImage, exposure_ev: f32) -> crate::Result<Vec<u8>> {
     use ::image::ImageEncoder;
     check_finite(path, image)?;
-    let scale = exposure_ev.exp2();
-    let rgb8: Vec<u8> = image
-        .pixels
-        .iter()
-        .flatten()
-        .map(|&v| (srgb_encode((v * scale).clamp(0.0, 1.0)) * 255.0).round() as u8)
-        .collect();
+    let rgb8 = srgb8(image, exposure_ev);
     let (Ok(width), Ok(height)) = (u32::try_from(image.width), u32::try_from(image.height)) else {
         return Err(FormatError::Parameter(format!("{}: image too large for PNG", path.display())));
     };
@@ -270,7 +278,7 @@ pub fn write_png(path: &Path, image: &RgbImage, exposure_ev: f32) -> crate::Resu
     ::image::codecs::png::PngEncoder::new(&mut bytes)
         .write_image(&rgb8, width, height, ::image::ExtendedColorType::Rgb8)
         .map_err(|e| FormatError::invalid(path, format!("PNG: {e}")))?;
-    write_atomic(path, &bytes)
+    Ok(bytes)
 }
 
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value in [0, 1] (clamped there).

@@ -7,6 +7,9 @@
 //! primitives: the vertex rows are the flattened vertex lists in file order (node order, then
 //! primitive order).
 //!
+//! [`gltf_export`] writes the other way: a vertex-row SH model's per-vertex transfer as a glTF
+//! for engines.
+//!
 //! Degenerate input is either refused or repaired and counted, never passed on silently:
 //!
 //! | input | what happens |
@@ -26,6 +29,7 @@
 mod camera;
 mod clean;
 mod files;
+pub mod gltf_export;
 mod gltf_accessors;
 mod gltf_import;
 mod gltf_loader;

@@ -83,6 +83,16 @@ impl WaveletTransport {
     pub fn nnz(&self) -> usize {
         self.blocks.nnz()
     }
+
+    /// [`TransportModel::synthesize`] with `count` lighting terms (`None`: every non-zero
+    /// one) instead of the model's own K, ranked by the model's rule: a viewer changes K per
+    /// frame without laying the matrix out again.
+    pub fn synthesize_terms(&self, lighting: &Lighting, count: Option<usize>, out: &mut [[f32; 3]]) {
+        assert_eq!(lighting.basis(), self.layout.basis, "lighting and model bases differ");
+        let kept = select_terms(lighting, count.unwrap_or(usize::MAX), &self.ranking)
+            .expect("ranking weights sized for this basis in new");
+        self.blocks.relight(&kept, out).expect("one output slot per model output, terms within the columns");
+    }
 }
 
 impl TransportModel for WaveletTransport {
@@ -91,10 +101,7 @@ impl TransportModel for WaveletTransport {
     }
 
     fn synthesize(&self, lighting: &Lighting, out: &mut [[f32; 3]]) {
-        assert_eq!(lighting.basis(), self.layout.basis, "lighting and model bases differ");
-        let kept = select_terms(lighting, self.terms.count.unwrap_or(usize::MAX), &self.ranking)
-            .expect("ranking weights sized for this basis in new");
-        self.blocks.relight(&kept, out).expect("one output slot per model output, terms within the columns");
+        self.synthesize_terms(lighting, self.terms.count, out)
     }
 
     fn describe(&self) -> String {
