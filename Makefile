@@ -16,7 +16,7 @@ MAKEFLAGS += --no-builtin-rules
 
 PROFILE ?= release
 BIN := target/$(PROFILE)
-TOOLS := raytrace-transport relight mc-render img-compare wavelet-encode cluster pca-fit dtit-build shard-merge
+TOOLS := raytrace-transport relight mc-render img-compare wavelet-encode cluster pca-fit dtit-build shard-merge relume-view
 RAYTRACE := $(BIN)/raytrace-transport
 RELIGHT := $(BIN)/relight
 MCRENDER := $(BIN)/mc-render

@@ -496,7 +496,7 @@ fn the_runner_reports_what_is_not_a_clean_refusal() {
     assert_eq!(repeated_os_error("x: No such file (os error 2)"), None);
 }
 
-const TOOLS: [&str; 9] = [
+const TOOLS: [&str; 10] = [
     "raytrace-transport",
     "relight",
     "mc-render",
@@ -506,6 +506,7 @@ const TOOLS: [&str; 9] = [
     "pca-fit",
     "dtit-build",
     "shard-merge",
+    "relume-view",
 ];
 
 // ---- The corpus -----------------------------------------------------------------------------
@@ -521,6 +522,7 @@ fn corpus() -> Vec<Case> {
     all.extend(pca_fit());
     all.extend(dtit_build());
     all.extend(shard_merge());
+    all.extend(relume_view());
     all
 }
 
@@ -3417,5 +3419,81 @@ fn shard_merge() -> Vec<Case> {
             shards,
             &["no/o.npy", "does not exist"],
         ),
+    ]
+}
+
+// ---- relume-view (issue 15): everything is refused before the server listens -----------------
+
+fn vertex_and_cornell(fx: &Fixture) {
+    vertex(fx);
+    cornell(fx);
+}
+
+fn broken_sidecar(fx: &Fixture) {
+    dense(fx);
+    fx.write("T.npy.json", "{ not json");
+}
+
+fn relume_view() -> Vec<Case> {
+    let t = "relume-view";
+    // --port 0: a case that were not refused would listen on a free port (and hang until the
+    // runner's limit fails it), never on a fixed one another test uses.
+    let with = |args: &[&'static str]| -> Vec<&'static str> {
+        let mut a = args.to_vec();
+        a.extend_from_slice(&["--port", "0"]);
+        a
+    };
+    vec![
+        case("view_missing_model", t, &with(&["nope.npy", "--env", "env.exr"]), dense, &["nope.npy"]),
+        case("view_no_env", t, &with(&["T.npy"]), dense, &["--env"]),
+        case("view_env_missing", t, &with(&["T.npy", "--env", "none.exr"]), dense, &["none.exr"]),
+        case("view_env_not_a_map", t, &with(&["T.npy", "--env", "T.npy.json"]), dense, &["T.npy.json"]),
+        case("view_port_word", t, &["T.npy", "--env", "env.exr", "--port", "http"], dense, &["--port", "http"]),
+        case("view_port_too_large", t, &["T.npy", "--env", "env.exr", "--port", "70000"], dense, &["--port", "70000"]),
+        case(
+            "view_bind_not_an_address",
+            t,
+            &with(&["T.npy", "--env", "env.exr", "--bind", "localhost"]),
+            dense,
+            &["--bind"],
+        ),
+        case("view_dtit_with_env", t, &with(&["D.npz", "--env", "moving_lights.json"]), dtit, &["--env", "dtit"]),
+        case(
+            "view_pixels_with_scene",
+            t,
+            &with(&["T.npy", "--env", "env.exr", "--scene", "env.exr"]),
+            dense,
+            &["--scene", "pixel rows"],
+        ),
+        case(
+            "view_width_mismatch",
+            t,
+            &with(&["T.npy", "--env", "env.exr", "--width", "17"]),
+            dense,
+            &["--width/--height", "16"],
+        ),
+        case("view_broken_sidecar", t, &with(&["T.npy", "--env", "env.exr"]), broken_sidecar, &["T.npy.json"]),
+        case(
+            "view_vertex_wrong_scene",
+            t,
+            &with(&["V.npy", "--env", "env.exr", "--scene", "cornell_box.gltf"]),
+            vertex_and_cornell,
+            &["cornell_box.gltf", "hash"],
+        ),
+        case(
+            "relight_export_gltf_pixel_rows",
+            "relight",
+            &["T.npy", "--env", "env.exr", "--export-gltf", "T.gltf", "-o", "o.exr"],
+            dense,
+            &["--export-gltf", "pixel rows"],
+        ),
+        case(
+            "relight_export_gltf_dtit",
+            "relight",
+            &["D.npz", "--export-gltf", "D.gltf", "-o", "o.exr"],
+            dtit,
+            &["--export-gltf", "dtit"],
+        ),
+        case("view_terms_flag", t, &with(&["W.npz", "--env", "env.exr", "--terms", "5"]), wavelet, &["--terms"]),
     ]
 }

@@ -33,7 +33,9 @@ const TERMS: &str = "40";
 
 /// Chromium and chromedriver on PATH, installed as root if missing; `Err(why)` to skip.
 fn chromium_ready() -> Result<(), String> {
-    let have = |name: &str| Command::new("sh").arg("-c").arg(format!("command -v {name}")).output().is_ok_and(|o| o.status.success());
+    let have = |name: &str| {
+        Command::new("sh").arg("-c").arg(format!("command -v {name}")).output().is_ok_and(|o| o.status.success())
+    };
     if have("chromium") && have("chromedriver") {
         return Ok(());
     }
@@ -165,21 +167,26 @@ fn the_page_relights_like_relight_in_headless_chromium() {
     let dir = scratch("viewer");
     // The two models: Haar pixel rows (48², cube:8) and bunny vertex rows (sh:3).
     let t = dir.join("T.npy");
-    run_ok(cmd("raytrace-transport").arg(asset("bunny/bunny_on_plane.gltf")).args([
-        "--rows",
-        "pixels",
-        "--basis",
-        "cube:8",
-        "--width",
-        "48",
-        "--height",
-        "48",
-        "--pixel-samples",
-        "1",
-        "--texel-samples",
-        "1",
-        "-o",
-    ]).arg(&t));
+    run_ok(
+        cmd("raytrace-transport")
+            .arg(asset("bunny/bunny_on_plane.gltf"))
+            .args([
+                "--rows",
+                "pixels",
+                "--basis",
+                "cube:8",
+                "--width",
+                "48",
+                "--height",
+                "48",
+                "--pixel-samples",
+                "1",
+                "--texel-samples",
+                "1",
+                "-o",
+            ])
+            .arg(&t),
+    );
     let haar = dir.join("W.npz");
     run_ok(cmd("wavelet-encode").arg(&t).args(["--keep-energy", "0.999", "-o"]).arg(&haar));
     let vertex = dir.join("V.npy");
@@ -194,22 +201,45 @@ fn the_page_relights_like_relight_in_headless_chromium() {
     let haar_server = start_viewer(&[haar.as_os_str(), "--env".as_ref(), courtyard().as_os_str()]);
     let mut haar_refs = Vec::new();
     for rotate in ["0", "120"] {
-        let (pixels, png, width) = relight_reference(&dir, &haar, &format!("haar_{rotate}"), rotate, &["--terms", TERMS]);
-        let (status, served) = http("GET", &format!("{}frame.png?rotate={rotate}&map=0&terms={TERMS}", haar_server.url), None);
+        let (pixels, png, width) =
+            relight_reference(&dir, &haar, &format!("haar_{rotate}"), rotate, &["--terms", TERMS]);
+        let (status, served) =
+            http("GET", &format!("{}frame.png?rotate={rotate}&map=0&terms={TERMS}", haar_server.url), None);
         assert_eq!(status, 200, "{}", String::from_utf8_lossy(&served));
         assert!(served == png, "/frame.png?rotate={rotate} differs from relight's PNG");
         haar_refs.push((rotate.parse::<f64>().unwrap(), pixels, width));
     }
-    let vertex_server =
-        start_viewer(&[vertex.as_os_str(), "--env".as_ref(), courtyard().as_os_str(), "--width".as_ref(), "64".as_ref()]);
+    let vertex_server = start_viewer(&[
+        vertex.as_os_str(),
+        "--env".as_ref(),
+        courtyard().as_os_str(),
+        "--width".as_ref(),
+        "64".as_ref(),
+    ]);
     let (status, _) = http("GET", &format!("{}frame.png", vertex_server.url), None);
     assert_eq!(status, 400, "vertex models have no server frame");
+    // The page's mesh is relight's glTF export of the same model, byte for byte.
+    let exported = dir.join("V.gltf");
+    run_ok(
+        cmd("relight")
+            .arg(&vertex)
+            .arg("--env")
+            .arg(courtyard())
+            .args(["--width", "8"])
+            .arg("--export-gltf")
+            .arg(&exported)
+            .arg("-o")
+            .arg(dir.join("export.exr")),
+    );
+    let (status, served) = http("GET", &format!("{}model.gltf", vertex_server.url), None);
+    assert_eq!(status, 200);
+    assert!(served == std::fs::read(&exported).unwrap(), "/model.gltf differs from relight --export-gltf");
 
     if let Err(why) = chromium_ready() {
         println!("viewer browser test skipped: {why}");
         return;
     }
-    let browser = Browser::start((900, 640));
+    let browser = Browser::start((1100, 660));
 
     // The streamed Haar model: first frame, the drag, then two rotations exactly as relight.
     browser.open(&haar_server.url);
@@ -250,7 +280,8 @@ fn the_page_relights_like_relight_in_headless_chromium() {
     let (changed, _, _) = differences(&canvas_rgb(&browser, "#frame3d"), &before);
     assert!(changed > 0.05, "the drag changed only {:.1} % of the WebGL pixels", 100.0 * changed);
     for rotate in ["0", "120"] {
-        let (reference, _, _) = relight_reference(&dir, &vertex, &format!("vertex_{rotate}"), rotate, &["--width", "64"]);
+        let (reference, _, _) =
+            relight_reference(&dir, &vertex, &format!("vertex_{rotate}"), rotate, &["--width", "64"]);
         show(&browser, json!({"rotate": rotate.parse::<f64>().unwrap()}));
         let shown = canvas_rgb(&browser, "#frame3d");
         write_ppm(&dir.join(format!("webgl_{rotate}.ppm")), &shown, 64);
@@ -259,8 +290,60 @@ fn the_page_relights_like_relight_in_headless_chromium() {
             "WebGL vs relight at {rotate}°: {:.2} % of pixels off by > 0.02, largest {largest:.3}, mean {mean:.4}",
             100.0 * failing
         );
-        assert!(failing <= 0.06 && mean <= 0.008, "WebGL frame at {rotate}° vs relight: {:.2} % failing, mean {mean:.4}", 100.0 * failing);
+        assert!(
+            failing <= 0.06 && mean <= 0.008,
+            "WebGL frame at {rotate}° vs relight: {:.2} % failing, mean {mean:.4}",
+            100.0 * failing
+        );
     }
     std::fs::write(dir.join("page.png"), browser.screenshot()).unwrap();
     println!("({:.1} s)", started.elapsed().as_secs_f64());
+}
+
+/// Frames/s delivered to the page, as the page counts them (frames received in the last
+/// second), while the map spins (environment models) or the light orbits (DTIT): the issue's
+/// figure for server-side relighting. Not part of `make test` (it needs a 256² model); run as
+///   RELUME_VIEW_MODEL=W.npz RELUME_VIEW_ARGS="--env assets/envmaps/courtyard.exr" \
+///   RELUME_VIEW_STATE='{"terms":200}' cargo test --profile ci -p relume-e2e --test viewer -- --ignored --nocapture
+#[test]
+#[ignore]
+fn page_frame_rate() {
+    let model = std::env::var("RELUME_VIEW_MODEL").expect("RELUME_VIEW_MODEL=MODEL");
+    let extra = std::env::var("RELUME_VIEW_ARGS").unwrap_or_default();
+    let state: Value = serde_json::from_str(&std::env::var("RELUME_VIEW_STATE").unwrap_or("{}".into())).unwrap();
+    chromium_ready().expect("chromium");
+    let mut args: Vec<std::ffi::OsString> = vec![model.into()];
+    args.extend(extra.split_whitespace().map(Into::into));
+    let server = start_viewer(&args.iter().map(|a| a.as_os_str()).collect::<Vec<_>>());
+    let browser = Browser::start((1100, 660));
+    browser.open(&server.url);
+    browser.wait_for("window.relumeView && window.relumeView.framesDrawn > 0", "the first frame", 60.0);
+    show(&browser, state);
+    browser.eval(
+        "for (const id of ['spin', 'orbit']) { const b = document.getElementById(id); b.checked = true; \
+         b.dispatchEvent(new Event('change')); }",
+        json!([]),
+    );
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let mut rates = Vec::new();
+    let drawn_before = browser.eval("return window.relumeView.framesDrawn;", json!([])).as_u64().unwrap();
+    let start = std::time::Instant::now();
+    for _ in 0..8 {
+        std::thread::sleep(std::time::Duration::from_secs(1));
+        let fps = browser.eval("return Number(document.getElementById('fps').textContent);", json!([]));
+        rates.push(fps.as_f64().unwrap());
+    }
+    let drawn = browser.eval("return window.relumeView.framesDrawn;", json!([])).as_u64().unwrap() - drawn_before;
+    let ms = browser.eval("return document.getElementById('ms').textContent;", json!([]));
+    std::fs::create_dir_all(repo().join("target/e2e")).unwrap();
+    std::fs::write(repo().join("target/e2e/viewer_frame_rate.png"), browser.screenshot()).unwrap();
+    rates.sort_by(f64::total_cmp);
+    println!(
+        "{}: page frames/s median {:.1} (min {:.1}, max {:.1}); {drawn} frames in {:.1} s; last relight {ms} ms",
+        server.url,
+        rates[rates.len() / 2],
+        rates[0],
+        rates[rates.len() - 1],
+        start.elapsed().as_secs_f64()
+    );
 }

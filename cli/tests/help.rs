@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const TOOLS: [&str; 9] = [
+const TOOLS: [&str; 10] = [
     "raytrace-transport",
     "relight",
     "mc-render",
@@ -18,6 +18,7 @@ const TOOLS: [&str; 9] = [
     "pca-fit",
     "dtit-build",
     "shard-merge",
+    "relume-view",
 ];
 
 /// The help lines of the flags that `cli::CommonArgs` gives every tool.

@@ -29,6 +29,29 @@ impl Model {
         }
     }
 
+    /// Every output's transfer vector, `outputs × 3 × basis.len()` floats (output by output,
+    /// channel-major), read through the model's own synthesis: lighting coefficient j = 1
+    /// alone gives column j of every output. Exact for every kind (the synthesis is linear),
+    /// so that a dense or a CPCA model exports the numbers it relights with (the glTF of
+    /// `formats::scene::gltf_export`).
+    pub fn transfer_vectors(&self) -> Vec<f32> {
+        let basis = self.layout().basis;
+        let (outputs, coefficients) = (self.layout().outputs(), basis.len());
+        let mut transfer = vec![0.0f32; outputs * 3 * coefficients];
+        let mut out = vec![[0.0f32; 3]; outputs];
+        for j in 0..coefficients {
+            let mut unit = vec![0.0f32; coefficients];
+            unit[j] = 1.0;
+            self.synthesize(&Lighting::from_channels(basis, [unit.clone(), unit.clone(), unit]), &mut out);
+            for (o, radiance) in out.iter().enumerate() {
+                for c in 0..3 {
+                    transfer[(o * 3 + c) * coefficients + j] = radiance[c];
+                }
+            }
+        }
+        transfer
+    }
+
     pub fn kind(&self) -> ModelKind {
         match self {
             Model::Dense(_) => ModelKind::DenseTransport,

@@ -135,7 +135,8 @@ impl Browser {
                 return;
             }
             if start.elapsed().as_secs_f64() > seconds {
-                let error = self.eval("return window.relumeView ? window.relumeView.error : 'no relumeView';", json!([]));
+                let error =
+                    self.eval("return window.relumeView ? window.relumeView.error : 'no relumeView';", json!([]));
                 panic!("{what}: not after {seconds} s (page error: {error})");
             }
             std::thread::sleep(Duration::from_millis(50));

@@ -238,8 +238,8 @@ mod tests {
                 assert_eq!(value, expected, "vertex {v} float {f}");
             }
         }
-        let extras: Value = serde_json::from_str(document.meshes().next().unwrap().extras().as_ref().unwrap().get())
-            .unwrap();
+        let extras: Value =
+            serde_json::from_str(document.meshes().next().unwrap().extras().as_ref().unwrap().get()).unwrap();
         assert_eq!(extras["relume_prt"]["attributes"], 7);
         assert_eq!(extras["relume_prt"]["albedo_applied"], false);
         let camera_node = document.nodes().find(|n| n.camera().is_some()).unwrap();

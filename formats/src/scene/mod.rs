@@ -29,8 +29,8 @@
 mod camera;
 mod clean;
 mod files;
-pub mod gltf_export;
 mod gltf_accessors;
+pub mod gltf_export;
 mod gltf_import;
 mod gltf_loader;
 mod hash;

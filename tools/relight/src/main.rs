@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod dtit_cli;
+mod gltf_cli;
 
 const TOOL: cli::Tool = cli::tool!("relight");
 
@@ -126,6 +127,11 @@ struct Args {
     /// Write the median ms/frame of each stage as JSON.
     #[arg(long, value_name = "OUT.json")]
     timings: Option<PathBuf>,
+    /// Vertex-row SH models: also write the per-vertex transfer as a glTF (custom attributes
+    /// _PRT_SH_n on the scene's mesh, with its camera; docs/engines.md), which relume-view and
+    /// engines load.
+    #[arg(long, value_name = "OUT.gltf")]
+    export_gltf: Option<PathBuf>,
 }
 
 /// `--select`: the ranking of a wavelet model's lighting terms.
@@ -200,7 +206,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         files = files.input(input);
     }
     let mut files = files.output(&args.output).output(sidecar::sidecar_path(&args.output));
-    for output in args.png.iter().chain(&args.timings) {
+    for output in args.png.iter().chain(&args.timings).chain(&args.export_gltf) {
         files = files.output(output);
     }
     files.check()?;
@@ -223,6 +229,11 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     let kind =
         ModelKind::from_sidecar(&model_sidecar).with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
     if kind == ModelKind::Dtit {
+        if args.export_gltf.is_some() {
+            let why = "the glTF carries per-vertex SH transfer (vertex rows, basis sh:L)";
+            return Err(NotApplicable { flag: "--export-gltf", what: "dtit model".into(), why })
+                .with_context(|| format!("model {}", args.model.display()));
+        }
         return dtit_cli::relight(args, threads, &sidecar_path, &model_sidecar);
     }
     if args.lights.is_some() {
@@ -236,6 +247,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         .ok_or_else(|| anyhow::anyhow!("a {} model is lit by an environment map: give --env ENV", kind.name()))?;
     let layout = ModelLayout::from_sidecar(&model_sidecar)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
+    gltf_cli::check(args, &layout)?;
     // The image size first (vertex rows: from the scene camera), then the budget, then the work.
     let view = match layout.rows {
         RowMeaning::Pixels { width, height, .. } => {
@@ -253,6 +265,10 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
     TOOL.check_budget(&args.common, Some(&args.output), &estimate(args, kind, &layout, &view)?)?;
     let model = load_model(args, kind, ModelFiles { sidecar: &sidecar_path, sidecar_id, stream }, &layout)?;
     let env = LatLongMap::read(env_path).context("reading the environment map")?;
+    let gltf = match (&args.export_gltf, &view) {
+        (Some(_), View::Vertices(v)) => Some(gltf_cli::gltf_text(&model, &layout, &v.scene, args.camera)?),
+        _ => None,
+    };
 
     let (target, scene_ref) = match view {
         View::Pixels { width, height } => (ImageTarget::Pixels { width, height }, layout.scene.clone()),
@@ -304,6 +320,9 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         if let Some(path) = &args.timings {
             let json = serde_json::to_vec_pretty(&report).context("encoding the timings")?;
             formats::atomic::write_atomic(path, &json).context("writing the timings")?;
+        }
+        if let (Some(path), Some(text)) = (&args.export_gltf, &gltf) {
+            formats::atomic::write_atomic(path, text.as_bytes()).context("writing the glTF")?;
         }
         Ok(())
     })

@@ -25,8 +25,8 @@ use glam::DVec3;
 use models::dtit::{DtitModel, DtitRelighter};
 use models::pca::PcaModel;
 use models::{
-    DenseTransport, Lighting, LightingProjector, LightingTerms, Model, ModelKind, ModelLayout, PcaTransport,
-    TransportModel, WaveletTransport,
+    DenseTransport, LightingProjector, LightingTerms, Model, ModelKind, ModelLayout, PcaTransport, TransportModel,
+    WaveletTransport,
 };
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -151,7 +151,7 @@ impl Viewer {
                 let camera = scene.cameras.first().ok_or_else(|| {
                     anyhow::anyhow!("scene {}: no camera to view the model from", scene_path.display())
                 })?;
-                let transfer = vertex_transfer(&model, order);
+                let transfer = model.transfer_vectors();
                 let gltf = gltf_export::prt_gltf(&PrtMesh {
                     positions: &scene.positions,
                     normals: &scene.normals,
@@ -263,26 +263,6 @@ fn load_model(path: &Path, sidecar_path: &Path, kind: ModelKind, layout: &ModelL
     })
 }
 
-/// Each vertex's transfer, `3 × n²` floats (channel-major), read through the model's own
-/// synthesis: lighting coefficient j = 1 alone gives every vertex's column j.
-fn vertex_transfer(model: &Model, order: usize) -> Vec<f32> {
-    let basis = Basis::Sh { order };
-    let (vertices, coefficients) = (model.layout().outputs(), order * order);
-    let mut transfer = vec![0.0f32; vertices * 3 * coefficients];
-    let mut out = vec![[0.0f32; 3]; vertices];
-    for j in 0..coefficients {
-        let mut unit = vec![0.0f32; coefficients];
-        unit[j] = 1.0;
-        model.synthesize(&Lighting::from_channels(basis, [unit.clone(), unit.clone(), unit]), &mut out);
-        for (v, o) in out.iter().enumerate() {
-            for c in 0..3 {
-                transfer[(v * 3 + c) * coefficients + j] = o[c];
-            }
-        }
-    }
-    transfer
-}
-
 fn load_dtit(
     model_path: &Path,
     sidecar_path: &Path,
@@ -301,7 +281,8 @@ fn load_dtit(
         anyhow::bail!("scene {}: no KHR_lights_punctual light to move", scene_path.display());
     }
     let (width, height) = (model.view.width, model.view.height);
-    let describe = format!("dtit: {width}x{height} pixels, {} gathers, {} bounce(s)", model.gather_count(), model.bounces);
+    let describe =
+        format!("dtit: {width}x{height} pixels, {} gathers, {} bounce(s)", model.gather_count(), model.bounces);
     let lights = scene.lights.clone();
     let scene = leak(scene);
     let accel = leak(trace::SceneAccel::build(scene));

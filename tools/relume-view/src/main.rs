@@ -71,6 +71,13 @@ fn run(args: &Args) -> Result<()> {
         files = files.input(input);
     }
     files.check()?;
+    // What the server holds: the model, about four times its file once inflated and indexed
+    // (relight's estimate), and the maps.
+    let model_bytes = std::fs::metadata(&args.model).map_or(0, |m| m.len()).saturating_mul(4);
+    let map_bytes = args.envs.iter().map(|p| std::fs::metadata(p).map_or(0, |m| m.len()).saturating_mul(4)).sum();
+    let estimate =
+        cli::Estimate::new(format!("the model {} or the maps", args.model.display())).hold(model_bytes).hold(map_bytes);
+    TOOL.check_budget(&args.common, None, &estimate)?;
     let inputs = Inputs { model: &args.model, envs: &args.envs, scene: args.scene.as_deref(), size: args.size };
     let viewer: &'static Viewer = Box::leak(Box::new(pool.install(|| Viewer::load(&inputs))?));
     let address = SocketAddr::new(args.bind, args.port);

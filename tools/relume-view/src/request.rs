@@ -170,7 +170,9 @@ pub fn route(target: &str) -> Result<Route, RequestError> {
             };
             Ok(Route::Env { map })
         }
-        other => Err(RequestError::NotFound(format!("no page {other:?} (the viewer serves /, /frame.png, /info.json)"))),
+        other => {
+            Err(RequestError::NotFound(format!("no page {other:?} (the viewer serves /, /frame.png, /info.json)")))
+        }
     }
 }
 

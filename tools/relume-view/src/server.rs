@@ -62,9 +62,9 @@ fn answer(viewer: &Viewer, pool: &rayon::ThreadPool, route: Route) -> Result<Res
         },
         Route::Env { map } => match &viewer.content {
             Content::Vertices { maps, .. } => {
-                let m = maps.get(map).ok_or_else(|| {
-                    RequestError::Bad(format!("map={map}: the viewer has {} map(s)", maps.len()))
-                })?;
+                let m = maps
+                    .get(map)
+                    .ok_or_else(|| RequestError::Bad(format!("map={map}: the viewer has {} map(s)", maps.len())))?;
                 let body = m.image.pixels.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
                 let mut r = Response::ok("application/octet-stream", body);
                 r.headers.push(("X-Width", m.width().to_string()));
@@ -83,7 +83,8 @@ fn answer(viewer: &Viewer, pool: &rayon::ThreadPool, route: Route) -> Result<Res
         }
         Route::FrameRgb(query) => {
             let frame = pool.install(|| viewer.frame(&query))?;
-            let mut r = Response::ok("application/octet-stream", formats::image::srgb8(&frame.image, query.exposure_ev));
+            let mut r =
+                Response::ok("application/octet-stream", formats::image::srgb8(&frame.image, query.exposure_ev));
             r.headers.push(("X-Relight-Ms", format!("{:.3}", frame.relight_ms)));
             r.headers.push(("X-Width", frame.image.width.to_string()));
             r.headers.push(("X-Height", frame.image.height.to_string()));
@@ -92,7 +93,12 @@ fn answer(viewer: &Viewer, pool: &rayon::ThreadPool, route: Route) -> Result<Res
     })
 }
 
-fn write_response(stream: &mut TcpStream, response: &Response, head_only: bool, keep_alive: bool) -> std::io::Result<()> {
+fn write_response(
+    stream: &mut TcpStream,
+    response: &Response,
+    head_only: bool,
+    keep_alive: bool,
+) -> std::io::Result<()> {
     let mut head = format!(
         "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\nCache-Control: no-store\r\n\
          Access-Control-Expose-Headers: X-Relight-Ms, X-Width, X-Height\r\nConnection: {}\r\n",
