@@ -315,7 +315,7 @@ fn page_frame_rate() {
     let mut args: Vec<std::ffi::OsString> = vec![model.into()];
     args.extend(extra.split_whitespace().map(Into::into));
     let server = start_viewer(&args.iter().map(|a| a.as_os_str()).collect::<Vec<_>>());
-    let browser = Browser::start((1100, 660));
+    let browser = Browser::start((1100, 700));
     browser.open(&server.url);
     browser.wait_for("window.relumeView && window.relumeView.framesDrawn > 0", "the first frame", 60.0);
     show(&browser, state);
@@ -346,4 +346,49 @@ fn page_frame_rate() {
         rates[rates.len() - 1],
         start.elapsed().as_secs_f64()
     );
+}
+
+/// A DTIT model's `/frame.png?light=…&aim=…` is relight's PNG, byte for byte, for the scene's
+/// lights with the first one moved and aimed there (written as a LIGHTS.json); and the
+/// parameters of environment maps are refused for it (400).
+#[test]
+fn dtit_frames_equal_relight_with_the_moved_light() {
+    let dir = scratch("viewer_dtit");
+    let scene = asset("cornell/cornell_box_spot.gltf");
+    let model = dir.join("D.npz");
+    run_ok(
+        cmd("dtit-build")
+            .arg(&scene)
+            .args(["--gathers", "64", "--keep-top", "16", "--width", "24", "--height", "24", "-o"])
+            .arg(&model),
+    );
+    let server = start_viewer(&[model.as_os_str()]);
+    let (_, info) = http("GET", &format!("{}info.json", server.url), None);
+    let info: Value = serde_json::from_slice(&info).unwrap();
+    let light = &info["lights"][0];
+    assert_eq!(light["type"], "spot", "{info}");
+    for (position, aim) in [("0.3,0.5,0.25", "0,-1,0"), ("0.2,0.45,0.35", "0,0,-1")] {
+        let parse = |t: &str| t.split(',').map(|v| v.parse::<f64>().unwrap()).collect::<Vec<_>>();
+        let moved = json!([{
+            "type": "spot",
+            "position": parse(position),
+            "direction": parse(aim),
+            "color": light["color"],
+            "intensity": light["intensity"],
+            "innerConeAngle": light["inner_cone_angle"],
+            "outerConeAngle": light["outer_cone_angle"],
+        }]);
+        let lights = dir.join("L.json");
+        std::fs::write(&lights, moved.to_string()).unwrap();
+        let out = dir.join(format!("relit_{position}.exr"));
+        run_ok(cmd("relight").arg(&model).arg("--lights").arg(&lights).arg("-o").arg(&out));
+        let (status, served) = http("GET", &format!("{}frame.png?light={position}&aim={aim}", server.url), None);
+        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&served));
+        assert!(
+            served == std::fs::read(out.with_extension("png")).unwrap(),
+            "DTIT frame at {position} differs from relight's"
+        );
+    }
+    let (status, _) = http("GET", &format!("{}frame.png?rotate=10", server.url), None);
+    assert_eq!(status, 400);
 }
