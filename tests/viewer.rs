@@ -235,6 +235,36 @@ fn the_page_relights_like_relight_in_headless_chromium() {
     assert_eq!(status, 200);
     assert!(served == std::fs::read(&exported).unwrap(), "/model.gltf differs from relight --export-gltf");
 
+    // A clustered-PCA model of the same rows: its mesh is relight's export of it too (the
+    // transfer read back through the CPCA synthesis).
+    let labels = dir.join("labels.npy");
+    run_ok(cmd("cluster").arg(&vertex).args(["--k", "4", "-o"]).arg(&labels));
+    let cpca = dir.join("cpca.npz");
+    run_ok(
+        cmd("pca-fit")
+            .arg(&vertex)
+            .args(["--mode", "cpca", "--rank", "3", "--labels"])
+            .arg(&labels)
+            .arg("-o")
+            .arg(&cpca),
+    );
+    let cpca_gltf = dir.join("cpca.gltf");
+    run_ok(
+        cmd("relight")
+            .arg(&cpca)
+            .arg("--env")
+            .arg(courtyard())
+            .args(["--width", "8", "--export-gltf"])
+            .arg(&cpca_gltf)
+            .arg("-o")
+            .arg(dir.join("cpca.exr")),
+    );
+    let cpca_server = start_viewer(&[cpca.as_os_str(), "--env".as_ref(), courtyard().as_os_str()]);
+    let (status, served) = http("GET", &format!("{}model.gltf", cpca_server.url), None);
+    assert_eq!(status, 200);
+    assert!(served == std::fs::read(&cpca_gltf).unwrap(), "CPCA /model.gltf differs from relight --export-gltf");
+    drop(cpca_server);
+
     if let Err(why) = chromium_ready() {
         println!("viewer browser test skipped: {why}");
         return;

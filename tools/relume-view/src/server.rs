@@ -167,3 +167,70 @@ pub fn serve(viewer: &'static Viewer, pool: &'static rayon::ThreadPool, listener
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use formats::basis::Basis;
+    use formats::envmap::LatLongMap;
+    use formats::image::RgbImage;
+    use formats::npy::DenseMatrix;
+    use formats::sidecar::RowMeaning;
+    use models::{DenseTransport, LightingProjector, Model, ModelLayout};
+
+    /// A 3 × 2 pixel-row dense model in cube:1 (six texels) under an 8 × 4 map whose texels
+    /// all differ, so that a rotation changes the frame.
+    fn viewer() -> Viewer {
+        let (width, height) = (3, 2);
+        let basis = Basis::Cube { resolution: 1 };
+        let layout = ModelLayout {
+            basis,
+            rows: RowMeaning::Pixels { width, height, camera: 0, pixel_samples: 1 },
+            channels: 1,
+            albedo_applied: true,
+            scene: None,
+        };
+        let data = (0..width * height * 6).map(|i| ((i * 7) % 5) as f32 * 0.05).collect();
+        let model = Model::Dense(DenseTransport::new(layout, DenseMatrix { rows: 6, cols: 6, data }).unwrap());
+        let mut image = RgbImage::new(8, 4);
+        for (i, p) in image.pixels.iter_mut().enumerate() {
+            *p = [i as f32 * 0.1, (i % 3) as f32, 0.5];
+        }
+        let map: &'static LatLongMap = Box::leak(Box::new(LatLongMap { image }));
+        let content = Content::Pixels { model, projectors: vec![LightingProjector::new(map, basis)], width, height };
+        Viewer { content, info: serde_json::json!({"mode": "pixels"}) }
+    }
+
+    fn pool() -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap()
+    }
+
+    #[test]
+    fn routes_answer_with_their_status() {
+        let (viewer, pool) = (viewer(), pool());
+        let status = |target: &str| respond(&viewer, &pool, target).status.0;
+        for target in ["/", "/viewer.js", "/info.json", "/frame.png", "/frame.rgb?rotate=45"] {
+            assert_eq!(status(target), 200, "{target}");
+        }
+        for target in ["/frame.png?rotate=abc", "/frame.png?map=1", "/frame.png?terms=5", "/frame.png?light=0,1,0"] {
+            assert_eq!(status(target), 400, "{target}");
+        }
+        for target in ["/nope", "/../T.npy", "/model.gltf", "/env.bin"] {
+            assert_eq!(status(target), 404, "{target}");
+        }
+    }
+
+    #[test]
+    fn frames_follow_the_rotation_and_carry_their_size() {
+        let (viewer, pool) = (viewer(), pool());
+        let frame = |target: &str| respond(&viewer, &pool, target);
+        let still = frame("/frame.rgb?rotate=0");
+        assert_eq!(still.body.len(), 3 * 2 * 3);
+        assert!(still.headers.iter().any(|(k, v)| *k == "X-Width" && v == "3"));
+        assert_ne!(frame("/frame.rgb?rotate=90").body, still.body, "a quarter turn changes the frame");
+        assert_eq!(frame("/frame.rgb?rotate=360").body, still.body, "a whole turn does not");
+        let png = frame("/frame.png?exposure=1");
+        assert_eq!(&png.body[1..4], b"PNG");
+        assert_eq!(png.content_type, "image/png");
+    }
+}

@@ -70,6 +70,8 @@ function frameQuery() {
 
 // ---- server-relit frames ----------------------------------------------------------------
 
+// While the lighting animates, two requests are in flight, so that the server relights frame
+// n + 1 while frame n travels and is drawn; otherwise one, for the controls' latest state.
 async function streamFrames() {
   const canvas = $('frame2d');
   canvas.classList.remove('hidden');
@@ -77,31 +79,52 @@ async function streamFrames() {
   canvas.height = view.info.height;
   const ctx = canvas.getContext('2d');
   const image = ctx.createImageData(canvas.width, canvas.height);
-  for (;;) {
+  const request = () => {
     const wanted = key();
-    const response = await fetch('/frame.rgb?' + frameQuery());
-    if (!response.ok) { status(await response.text()); await changed(); continue; }
-    const rgb = new Uint8Array(await response.arrayBuffer());
-    for (let i = 0, j = 0; i < rgb.length; i += 3, j += 4) {
-      image.data[j] = rgb[i]; image.data[j + 1] = rgb[i + 1]; image.data[j + 2] = rgb[i + 2]; image.data[j + 3] = 255;
+    const reply = fetch('/frame.rgb?' + frameQuery()).then(async (response) => ({
+      response, body: response.ok ? new Uint8Array(await response.arrayBuffer()) : await response.text(),
+    }));
+    return { wanted, reply };
+  };
+  const inflight = [request()];
+  for (;;) {
+    const { wanted, reply } = inflight.shift();
+    if (spinning() && inflight.length === 0) { animate(); inflight.push(request()); }
+    const { response, body } = await reply;
+    if (!response.ok) {
+      status(body);
+      if (inflight.length === 0) { await changed(); inflight.push(request()); }
+      continue;
+    }
+    for (let i = 0, j = 0; i < body.length; i += 3, j += 4) {
+      image.data[j] = body[i]; image.data[j + 1] = body[i + 1]; image.data[j + 2] = body[i + 2]; image.data[j + 3] = 255;
     }
     ctx.putImageData(image, 0, 0);
     view.shown = wanted;
     status('');
     recordFrame(parseFloat(response.headers.get('X-Relight-Ms')));
-    if (!animate() && key() === wanted) await changed();
+    if (inflight.length === 0) {
+      if (spinning()) animate();
+      else if (key() === wanted) await changed();
+      inflight.push(request());
+    }
   }
 }
 
 // The spin and orbit checkboxes turn the lighting a little each frame (what a drag does).
+function spinning() {
+  return view.info.mode === 'dtit' ? $('orbit').checked : $('spin').checked;
+}
+
 function animate() {
   const s = view.state;
-  if ($('spin').checked && view.info.mode !== 'dtit') { s.rotate = (s.rotate + 3) % 360; syncControls(); return true; }
-  if ($('orbit').checked && view.info.mode === 'dtit') {
+  if (view.info.mode === 'dtit') {
     orbitPhase += 0.05;
-    s.light = orbitLight(orbitPhase); syncControls(); return true;
+    s.light = orbitLight(orbitPhase);
+  } else {
+    s.rotate = (s.rotate + 3) % 360;
   }
-  return false;
+  syncControls();
 }
 
 let orbitPhase = 0;
@@ -423,7 +446,8 @@ async function drawVertices() {
     view.shown = wanted;
     recordFrame(ms);
     await new Promise((r) => requestAnimationFrame(r));
-    if (!animate() && key() === wanted) await changed();
+    if (spinning()) animate();
+    else if (key() === wanted) await changed();
   }
 }
 
