@@ -421,4 +421,36 @@ fn dtit_frames_equal_relight_with_the_moved_light() {
     }
     let (status, _) = http("GET", &format!("{}frame.png?rotate=10", server.url), None);
     assert_eq!(status, 400);
+
+    // In the page: a drag moves the light, and the canvas is relight's image for where it went.
+    if let Err(why) = chromium_ready() {
+        println!("viewer DTIT browser check skipped: {why}");
+        return;
+    }
+    let browser = Browser::start((1100, 700));
+    browser.open(&server.url);
+    browser.wait_for("window.relumeView && window.relumeView.framesDrawn > 0", "the first DTIT frame", 20.0);
+    let canvas = browser.element("#frame2d");
+    browser.drag(&canvas, 60, -40);
+    let dragged = format!(
+        "window.relumeView.shown === JSON.stringify(window.relumeView.state) && window.relumeView.state.light[0] !== {}",
+        light["position"][0]
+    );
+    browser.wait_for(&dragged, "the dragged light's frame", 20.0);
+    let moved = browser.eval("return window.relumeView.state.light;", json!([]));
+    let lights = json!([{
+        "type": "spot",
+        "position": moved,
+        "direction": light["direction"],
+        "color": light["color"],
+        "intensity": light["intensity"],
+        "innerConeAngle": light["inner_cone_angle"],
+        "outerConeAngle": light["outer_cone_angle"],
+    }]);
+    let path = dir.join("dragged.json");
+    std::fs::write(&path, lights.to_string()).unwrap();
+    let out = dir.join("dragged.exr");
+    run_ok(cmd("relight").arg(&model).arg("--lights").arg(&path).arg("-o").arg(&out));
+    let reference = formats::image::srgb8(&formats::image::read_rgb(&out).unwrap(), 0.0);
+    assert!(canvas_rgb(&browser, "#frame2d") == reference, "the page's DTIT frame at {moved} differs from relight's");
 }
