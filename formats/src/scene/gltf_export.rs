@@ -246,6 +246,44 @@ mod tests {
         assert_eq!(camera_node.transform().matrix()[3], [0.0, 1.0, 5.0, 1.0]);
     }
 
+    /// relume's own scene loader reads the export back as a scene: the same vertices, in the
+    /// same order (so that the rows of a model computed on it are the exported ones), and the
+    /// camera.
+    #[test]
+    fn relume_loads_the_export_as_a_scene() {
+        let positions = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.5)];
+        let normals = [Vec3::Z; 4];
+        let albedo = [[0.5, 0.25, 1.0], [0.1, 0.2, 0.3], [0.9, 0.8, 0.7], [0.4, 0.4, 0.4]];
+        let transfer = vec![0.25f32; 4 * 3 * 4];
+        let camera = Camera {
+            name: "cam".into(),
+            to_world: DMat4::from_translation(glam::DVec3::new(0.5, 0.5, 4.0)),
+            yfov: 0.6,
+            aspect_ratio: Some(1.5),
+        };
+        let mesh = PrtMesh {
+            positions: &positions,
+            normals: &normals,
+            albedo: &albedo,
+            triangles: &[[0, 1, 2], [1, 3, 2]],
+            camera: Some(&camera),
+            order: 2,
+            channels: 3,
+            transfer: &transfer,
+            albedo_applied: true,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("prt.gltf");
+        write_prt_gltf(&path, &mesh).unwrap();
+        let scene = crate::scene::Scene::load(&path).unwrap();
+        assert_eq!(scene.positions, positions);
+        assert_eq!(scene.triangles, [[0, 1, 2], [1, 3, 2]]);
+        assert_eq!(scene.cameras.len(), 1);
+        // glTF numbers are read as f32.
+        assert!((scene.cameras[0].yfov - 0.6).abs() < 1e-6);
+        assert!((scene.cameras[0].position() - glam::DVec3::new(0.5, 0.5, 4.0)).length() < 1e-6);
+    }
+
     #[test]
     fn inconsistent_meshes_are_refused() {
         let mesh = PrtMesh {
