@@ -61,6 +61,7 @@ include pipelines/dtit.mk
 include pipelines/large.mk
 include pipelines/shards.mk
 include pipelines/maps.mk
+include pipelines/report.mk
 
 demo: $(DEMO_OUTPUTS)
 	@cat $(OUT)/report.txt
@@ -88,7 +89,7 @@ check-tools:
 # Each benchmark runs its peer side by side in the same run and writes raw CSV under
 # bench/results/ (Python scripts there may pip-install numpy/scipy/scikit-learn/PyWavelets/
 # embreex; nothing else in relume needs Python).
-BENCHES := bench-first-light bench-embree bench-rays bench-wavelet bench-cpca bench-bounces bench-dtit bench-large bench-shards
+BENCHES := bench-first-light bench-embree bench-rays bench-wavelet bench-cpca bench-bounces bench-dtit bench-large bench-shards bench-report
 .PHONY: bench $(BENCHES)
 bench: $(BENCHES)
 bench-first-light: tools
@@ -110,6 +111,10 @@ bench-dtit: tools
 # slurm-wlm for the Slurm part, as tests/slurm.rs; SLURM=0 leaves it out).
 bench-shards: tools
 	bench/shards/overhead.sh
+# The table a user reads first: every method's precompute, bytes, relight ms/frame and error
+# against assets/refs, beside mc-render's time to the same error (pipelines/report.mk).
+bench-report: tools
+	$(REPORT_RUN)
 
 # Besides the outputs, the hidden temporaries `.NAME.tmp.<pid>.<n>` that a run killed by
 # `kill -9` leaves wherever the tools write (formats::atomic; a tool's next run in that directory
