@@ -80,9 +80,19 @@ class Panel:
         return s
 
 
-def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None):
+def family_line(p, pts, stroke, dash):
+    """A polyline through a family's points by increasing x (an error-versus-cost curve)."""
+    pts = sorted(pts)
+    if len(pts) < 2:
+        return []
+    d = " ".join(f"{'M' if j == 0 else 'L'}{p.px(x, y)[0]:.1f},{p.px(x, y)[1]:.1f}" for j, (x, y) in enumerate(pts))
+    return [f'<path d="{d}" fill="none" stroke="{stroke}" stroke-width="1" opacity="0.6"'
+            + (f' stroke-dasharray="{dash}"' if dash else "") + "/>"]
+
+
+def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None, families=False):
     """One panel per reference: y = rel RMSE, x = rows[xkey]; curves: {reference: [(x, y)]} drawn
-    as a grey line (mc-render's ladder)."""
+    as a grey line (mc-render's ladder); families: each family's points joined (before: dashed)."""
     refs = list(dict.fromkeys(r["reference"] for r in rows))
     families = list(dict.fromkeys(r["family"] for r in rows + (before or [])))
     colour = {f: COLOURS[i % len(COLOURS)] for i, f in enumerate(families)}
@@ -110,6 +120,11 @@ def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None):
             x, y = p.px(*sorted(curve)[-1])
             s.append(f'<text x="{x - 4:.1f}" y="{y + 13:.1f}" text-anchor="end" font-size="10" fill="#666">'
                      f'mc-render</text>')
+        if families:
+            for fam in dict.fromkeys(r["family"] for _, _, r in pts):
+                s += family_line(p, [(max(x, 1e-6), y) for x, y, r in pts if r["family"] == fam], colour[fam], None)
+                s += family_line(p, [(max(x, 1e-6), y) for x, y, r in old.values() if r["family"] == fam],
+                                 "#999", "3,2")
         front = pareto([(x, y) for x, y, _ in pts if x > 0])
         if len(front) > 1:
             d = ""
@@ -139,6 +154,8 @@ def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None):
         s.append(f'<circle cx="{x}" cy="{y}" r="4" fill="{colour[f]}"/>')
         s.append(f'<text x="{x + 8}" y="{y + 4}" font-size="11">{html.escape(f)}</text>')
     note = "dotted staircase: Pareto front (lower-left is better)"
+    if families:
+        note += "; thin lines join a family's points"
     if curves:
         note += "; grey line: mc-render's spp ladder"
     if before:
@@ -156,14 +173,15 @@ def write_all(rows, before, ladders, fig_dir, run):
     figs = []
     res = f"{run['res']}²"
     spec = [
-        ("pareto_relight", f"Relight time versus error ({res})", "relight_ms", "relight ms/frame (median)", None),
-        ("pareto_storage", f"Storage versus error ({res})", "bytes", "stored bytes (model files)", None),
+        ("pareto_relight", f"Relight time versus error ({res})", "relight_ms", "relight ms/frame (median)", None,
+         False),
+        ("pareto_storage", f"Storage versus error ({res})", "bytes", "stored bytes (model files)", None, False),
         ("error_precompute", f"Error versus precompute time ({res})", "precompute_cpu_s",
          "precompute CPU s (user + sys); mc-render: CPU s per image",
-         {k: [(p[2], p[3]) for p in pts] for k, pts in ladders.items()}),
+         {k: [(p[2], p[3]) for p in pts] for k, pts in ladders.items()}, True),
     ]
-    for name, title, xkey, xlabel, curves in spec:
+    for name, title, xkey, xlabel, curves, families in spec:
         path = os.path.join(fig_dir, name + ".svg")
-        scatter_svg(path, title, rows, before, xkey, xlabel, curves)
+        scatter_svg(path, title, rows, before, xkey, xlabel, curves, families)
         figs.append((title, path))
     return figs

@@ -210,22 +210,33 @@ def timed(cmd):
     return wall, cpu
 
 
-def run_stage(out, cmd, label):
-    """Runs a command writing `out` unless `out` and its record exist (FORCE=1 reruns);
-    returns the record {cmd, wall_s, cpu_s}."""
+COMMANDS = []  # every command this run's figures come from, in order
+RAN = []  # the records of the stages this run executed (not skipped)
+
+
+def run_stage(out, cmd, label, inputs=()):
+    """Runs a command writing `out`; returns its record {cmd, wall_s, cpu_s}. Skipped (the stored
+    record returned) when `out` and its record exist, the record's command is this one and
+    neither the tool binary nor any input is newer than `out`; FORCE=1 reruns every stage."""
     record_path = out + ".stage.json"
+    joined = shlex.join(cmd)
+    COMMANDS.append(joined)
     if not FORCE and os.path.exists(out) and os.path.exists(record_path):
         with open(record_path) as f:
-            return json.load(f)
+            rec = json.load(f)
+        newest = max([os.path.getmtime(p) for p in [cmd[0], *inputs] if os.path.exists(p)], default=0)
+        if rec.get("cmd") == joined and newest <= os.path.getmtime(out):
+            return rec
     if os.path.exists(record_path):
         os.remove(record_path)
     wall, cpu = timed(cmd)
-    record = {"cmd": shlex.join(cmd), "wall_s": wall, "cpu_s": cpu}
+    rec = {"cmd": joined, "wall_s": wall, "cpu_s": cpu}
+    RAN.append(rec)
     with open(record_path + ".tmp", "w") as f:
-        json.dump(record, f, indent=1)
+        json.dump(rec, f, indent=1)
     os.replace(record_path + ".tmp", record_path)
     print(f"  {label:<34} {wall:8.1f} s wall {cpu:8.1f} s CPU", file=sys.stderr, flush=True)
-    return record
+    return rec
 
 
 def build(name, done):
@@ -239,7 +250,8 @@ def build(name, done):
             if s not in chain:
                 chain.append(s)
     cmd = [f"{BIN}/{tool}"] + expand(tool, args) + ["--threads", THREADS, "--quiet", "-o", stage_path(name)]
-    run_stage(stage_path(name), cmd, name)
+    inputs = [stage_path(d) for d in deps_of(args)] + [a for a in args if isinstance(a, str) and a.startswith("assets/")]
+    run_stage(stage_path(name), cmd, name, inputs)
     chain.append(name)
     done[name] = chain
     return chain
@@ -277,7 +289,7 @@ def ladder(key, done):
         out = f"{WORK}/mc_{key}_{spp}.exr"
         cmd = [f"{BIN}/mc-render"] + args + PX + ["--spp", str(spp), "--seed", "1", "--threads", THREADS,
                                                   "--quiet", "-o", out]
-        rec = run_stage(out, cmd, f"mc-render {key} {spp} spp")
+        rec = run_stage(out, cmd, f"mc-render {key} {spp} spp", [a for a in args if a.startswith("assets/")])
         points.append((spp, rec["wall_s"], rec["cpu_s"], compare(out, ref, mask)["rel_rmse"]))
     return points
 
@@ -331,7 +343,8 @@ def relight(method, done):
     timings = f"{WORK}/relit_{tag}.timings.json"
     cmd = [f"{BIN}/relight", stage_path(model)] + expand("relight", args) + [
         "--frames", FRAMES, "--threads", THREADS, "--quiet", "-o", out, "--timings", timings]
-    run_stage(out, cmd, f"relight {name}")
+    run_stage(out, cmd, f"relight {name}", [stage_path(model)] + [a for a in args if isinstance(a, str)
+                                                                   and a.startswith("assets/")])
     with open(timings) as f:
         ms = json.load(f)["median_ms"]["total"]
     return out, ms
@@ -440,6 +453,8 @@ def main():
         "commit": COMMIT, "skipped": skipped, "ref2_spp": REF2_SPP,
         "refs": {k: v[3] for k, v in REFS.items()},
         "commands": command_list(done, ladders),
+        "stage_cpu_s": sum(r["cpu_s"] for r in RAN), "stage_wall_s": sum(r["wall_s"] for r in RAN),
+        "stages_run": len(RAN), "stages_total": len(set(COMMANDS)),
     }
     before = read_csv(BEFORE_CSV) if os.path.exists(BEFORE_CSV) else None
     if before is not None and read_csv(CSV_PATH) == before:
@@ -449,14 +464,7 @@ def main():
 
 
 def command_list(done, ladders):
-    cmds = []
-    for name in done:
-        cmds.append(record(stage_path(name))["cmd"])
-    for path in sorted(os.listdir(WORK)):
-        if path.endswith(".stage.json") and (path.startswith("relit_") or path.startswith("mc_")):
-            with open(f"{WORK}/{path}") as f:
-                cmds.append(json.load(f)["cmd"])
-    return cmds
+    return list(dict.fromkeys(COMMANDS))
 
 
 def read_csv(path):
@@ -488,6 +496,9 @@ def write_report(rows, before, run, figs):
              f"`--threads {THREADS}`, binaries from `{BIN}`.")
     if run["note"]:
         L.append(f"- Note: {run['note']}")
+    L.append(f"- This run executed {run['stages_run']} of the {run['stages_total']} stages (the others were "
+             f"kept from an earlier run: their recorded times are used): {run['stage_wall_s'] / 60:.1f} min wall, "
+             f"{run['stage_cpu_s'] / 60:.1f} min CPU.")
     L.append("- Precompute = every stage that builds the model (listed per method below), CPU = user + sys "
              "of the tools (the contention-free figure; wall time is noisy on a shared machine).")
     L.append("- Error = relative RMSE inside the reference's mask (`img-compare`, the 256² reference "
