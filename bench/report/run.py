@@ -211,7 +211,8 @@ def timed(cmd):
 
 
 COMMANDS = []  # every command this run's figures come from, in order
-RAN = []  # the records of the stages this run executed (not skipped)
+RAN = []  # the records of the stages this invocation executed (not skipped)
+RECORDS = {}  # command -> record, of every stage this run's figures come from
 
 
 def run_stage(out, cmd, label, inputs=()):
@@ -226,12 +227,14 @@ def run_stage(out, cmd, label, inputs=()):
             rec = json.load(f)
         newest = max([os.path.getmtime(p) for p in [cmd[0], *inputs] if os.path.exists(p)], default=0)
         if rec.get("cmd") == joined and newest <= os.path.getmtime(out):
+            RECORDS[joined] = rec
             return rec
     if os.path.exists(record_path):
         os.remove(record_path)
     wall, cpu = timed(cmd)
     rec = {"cmd": joined, "wall_s": wall, "cpu_s": cpu}
     RAN.append(rec)
+    RECORDS[joined] = rec
     with open(record_path + ".tmp", "w") as f:
         json.dump(rec, f, indent=1)
     os.replace(record_path + ".tmp", record_path)
@@ -453,8 +456,9 @@ def main():
         "commit": COMMIT, "skipped": skipped, "ref2_spp": REF2_SPP,
         "refs": {k: v[3] for k, v in REFS.items()},
         "commands": command_list(done, ladders),
-        "stage_cpu_s": sum(r["cpu_s"] for r in RAN), "stage_wall_s": sum(r["wall_s"] for r in RAN),
-        "stages_run": len(RAN), "stages_total": len(set(COMMANDS)),
+        "stage_cpu_s": sum(r["cpu_s"] for r in RECORDS.values()),
+        "stage_wall_s": sum(r["wall_s"] for r in RECORDS.values()),
+        "stages_run": len(RAN), "stages_total": len(RECORDS),
     }
     before = read_csv(BEFORE_CSV) if os.path.exists(BEFORE_CSV) else None
     if before is not None and read_csv(CSV_PATH) == before:
@@ -489,16 +493,16 @@ def write_report(rows, before, run, figs):
     L = []
     L.append("# relume: time versus error for every method (`make bench-report`)")
     L.append("")
-    L.append(f"Produced by `make bench-report` ({'BIG=1, ' if BIG else ''}{RES}² images) on "
-             f"{run['started']} in {run['minutes']:.1f} min, at commit {run['commit']}.")
+    L.append(f"Produced by `make bench-report` ({'BIG=1, ' if BIG else ''}{RES}² images), last invocation "
+             f"{run['started']}, at commit {run['commit']}.")
     L.append("")
     L.append(f"- Machine: {run['machine']}; load average {run['load']}; tools run with "
              f"`--threads {THREADS}`, binaries from `{BIN}`.")
     if run["note"]:
         L.append(f"- Note: {run['note']}")
-    L.append(f"- This run executed {run['stages_run']} of the {run['stages_total']} stages (the others were "
-             f"kept from an earlier run: their recorded times are used): {run['stage_wall_s'] / 60:.1f} min wall, "
-             f"{run['stage_cpu_s'] / 60:.1f} min CPU.")
+    L.append(f"- The {run['stages_total']} stages took {run['stage_wall_s'] / 60:.1f} min wall and "
+             f"{run['stage_cpu_s'] / 60:.1f} min CPU in all ({run['stages_run']} run by the last invocation, the "
+             "others kept from earlier invocations of the same commands and binaries, with their recorded times).")
     L.append("- Precompute = every stage that builds the model (listed per method below), CPU = user + sys "
              "of the tools (the contention-free figure; wall time is noisy on a shared machine).")
     L.append("- Error = relative RMSE inside the reference's mask (`img-compare`, the 256² reference "
