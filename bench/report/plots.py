@@ -21,6 +21,9 @@ def log_ticks(lo, hi):
             v = m * 10.0 ** e
             if lo <= v <= hi:
                 ticks.append(v)
+    if len(ticks) < 2:  # a short range (one point): every integer multiple of its decade
+        e = math.floor(math.log10(lo))
+        ticks = sorted({m * 10.0 ** k for k in (e, e + 1) for m in range(1, 10) if lo <= m * 10.0 ** k <= hi})
     return ticks
 
 
@@ -90,7 +93,7 @@ def family_line(p, pts, stroke, dash):
             + (f' stroke-dasharray="{dash}"' if dash else "") + "/>"]
 
 
-def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None, families=False):
+def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None, join_families=False):
     """One panel per reference: y = rel RMSE, x = rows[xkey]; curves: {reference: [(x, y)]} drawn
     as a grey line (mc-render's ladder); families: each family's points joined (before: dashed)."""
     refs = list(dict.fromkeys(r["reference"] for r in rows))
@@ -120,7 +123,7 @@ def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None, families=F
             x, y = p.px(*sorted(curve)[-1])
             s.append(f'<text x="{x - 4:.1f}" y="{y + 13:.1f}" text-anchor="end" font-size="10" fill="#666">'
                      f'mc-render</text>')
-        if families:
+        if join_families:
             for fam in dict.fromkeys(r["family"] for _, _, r in pts):
                 s += family_line(p, [(max(x, 1e-6), y) for x, y, r in pts if r["family"] == fam], colour[fam], None)
                 s += family_line(p, [(max(x, 1e-6), y) for x, y, r in old.values() if r["family"] == fam],
@@ -154,7 +157,7 @@ def scatter_svg(path, title, rows, before, xkey, xlabel, curves=None, families=F
         s.append(f'<circle cx="{x}" cy="{y}" r="4" fill="{colour[f]}"/>')
         s.append(f'<text x="{x + 8}" y="{y + 4}" font-size="11">{html.escape(f)}</text>')
     note = "dotted staircase: Pareto front (lower-left is better)"
-    if families:
+    if join_families:
         note += "; thin lines join a family's points"
     if curves:
         note += "; grey line: mc-render's spp ladder"
@@ -180,8 +183,8 @@ def write_all(rows, before, ladders, fig_dir, run):
          "precompute CPU s (user + sys); mc-render: CPU s per image",
          {k: [(p[2], p[3]) for p in pts] for k, pts in ladders.items()}, True),
     ]
-    for name, title, xkey, xlabel, curves, families in spec:
+    for name, title, xkey, xlabel, curves, join_families in spec:
         path = os.path.join(fig_dir, name + ".svg")
-        scatter_svg(path, title, rows, before, xkey, xlabel, curves, families)
+        scatter_svg(path, title, rows, before, xkey, xlabel, curves, join_families)
         figs.append((title, path))
     return figs

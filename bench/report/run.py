@@ -461,7 +461,8 @@ def main():
         "stages_run": len(RAN), "stages_total": len(RECORDS),
     }
     before = read_csv(BEFORE_CSV) if os.path.exists(BEFORE_CSV) else None
-    if before is not None and read_csv(CSV_PATH) == before:
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "commit"} for r in rows]  # noqa: E731
+    if before is not None and strip(read_csv(CSV_PATH)) == strip(before):
         before = None  # this run is the "before": nothing to compare yet
     figs = plots.write_all(rows, before, ladders, FIG_DIR, run)
     write_report(rows, before, run, figs)
@@ -510,9 +511,11 @@ def write_report(rows, before, run, figs):
              + "; ".join(f"`{k}` = {v}" for k, v in run["refs"].items()) + f"; the depth-4 stand-in has "
              f"{run['ref2_spp']} spp.")
     L.append(f"- mc-render to the same error: `mc-render` at {', '.join(map(str, run['ladder']))} spp on the "
-             "same scene, map/lights and depth, each timed and compared with the same reference; the time "
-             "at the method's error is interpolated log-log between the bracketing spp (or extrapolated along "
-             "the last three points' slope, marked ›).")
+             "same scene, map/lights and depth, each timed and compared with the same reference. The spp at the "
+             "method's error is interpolated log-log between the two ladder points that bracket it (or "
+             "extrapolated along the last three points' slope, marked ›; < : worse than 1 spp), and its time is "
+             "the least-squares line time = a + b·spp through the ladder's timings (wall; the CSV has CPU too). "
+             "Where a reference is itself noisy (the depth-4 stand-in) its noise floors the ladder.")
     L.append(f"- relight ms/frame: median of {FRAMES} frames (`relight --frames {FRAMES}`), lighting "
              "rotated each frame (environment maps) or the scene's light (DTIT).")
     if run["skipped"]:
