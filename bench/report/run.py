@@ -490,6 +490,25 @@ def fmt_bytes(b):
     return f"{b:.0f} B"
 
 
+# Issue 14's goals that these references can judge: (label, figure from the rows or None, goal).
+def goals(rows):
+    by = {r["method"]: r for r in rows}
+    e = lambda m: float(by[m]["rel_rmse"]) if m in by else None  # noqa: E731
+    ratio = lambda a, b: e(a) / e(b) if e(a) is not None and e(b) else None  # noqa: E731
+    ind = lambda m: float(by[m]["indirect_rel_rmse"]) if m in by and by[m]["indirect_rel_rmse"] != "" else None  # noqa: E731
+    pct = lambda v: None if v is None else f"{100 * v:.2f} %"  # noqa: E731
+    x = lambda v: None if v is None else f"{v:.2f}×"  # noqa: E731
+    return [
+        ("one-bounce cube:32 pixel rows (bounces 1) vs bunny_courtyard_onebounce", pct(e("bounces 1")), "≤ 1.5 %"),
+        ("Haar K=200 / SH order 14 (196 coefficients), courtyard", x(ratio("haar K=200", "sh:14")), "≤ 0.5×"),
+        ("DTIT K=256 total vs cornell_point_full", pct(e("dtit K=256")), "≤ 3 %"),
+        ("DTIT K=256 indirect vs full − direct", pct(ind("dtit K=256")), "≤ 8 %"),
+        ("negative pixels, sh:14 (no window / best window)",
+         " / ".join(str(by[m]["negative_pixels"]) for m in ("sh:14", "sh:14 hann", "sh:14 lanczos") if m in by) or None,
+         "fewer with --sh-window"),
+    ]
+
+
 def write_report(rows, before, run, figs):
     L = []
     L.append("# relume: time versus error for every method (`make bench-report`)")
@@ -537,6 +556,16 @@ def write_report(rows, before, run, figs):
                  "`cornell_point_full` − `cornell_point_direct`: " + "; ".join(
                      f"{r['method']}: direct {100 * float(r['direct_rel_rmse']):.2f} %, indirect "
                      f"{100 * float(r['indirect_rel_rmse']):.2f} %" for r in dt) + ".")
+    L.append("")
+    L.append("Issue 14's goals that these references judge (computed from the table; the small-source "
+             "maps' goals need references this report does not have):")
+    L.append("")
+    L.append("| goal | this run | target |" + (" before |" if before else ""))
+    L.append("| --- | ---: | ---: |" + (" ---: |" if before else ""))
+    old_goals = goals(before) if before else None
+    for i, (label, value, target) in enumerate(goals(rows)):
+        L.append(f"| {label} | {value or 'not measured'} | {target} |"
+                 + (f" {old_goals[i][1] or 'not measured'} |" if before else ""))
     L.append("")
     if before:
         old = {r["method"]: r for r in before}
