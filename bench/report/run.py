@@ -9,14 +9,18 @@ precompute time of each stage (wall and CPU = user + sys of the child processes)
 time mc-render needs to reach the same error on the same reference (a ladder of sample counts,
 interpolated log-log). It writes bench/results/report.csv, SVG plots under bench/report/ and
 bench/REPORT.md. Every stage is a file under bench/results/tmp/report/<res>/ with a .stage.json
-beside it (its command, wall and CPU seconds); a stage whose output and record exist is skipped
-unless FORCE=1, so a crash near the end costs only the stages after it.
+beside it (its command, wall and CPU seconds); a stage is skipped when its output and record exist,
+the record's command is the same and neither its tool binary nor its inputs are newer (FORCE=1
+reruns all), so a crash near the end costs only the stages after it, and new binaries (new
+estimators) rerun exactly what they touch.
 
 Knobs (environment): BIG=1 (256^2 instead of 128^2), RES, THREADS, FORCE=1, ONLY (a regular
 expression: only the methods whose name matches), LADDER (mc-render spp, space-separated),
 FRAMES (relight frames timed), BIN (default target/release), REPORT_NOTE (a line printed under
-the machine, e.g. that it was loaded), NO_REPORT=1 (CSV only), SAVE_BEFORE=1 (also copy this run's CSV to
-bench/results/report_before.csv: the "before" figures that later runs are plotted against).
+the machine, e.g. that it was loaded), NO_REPORT=1 (CSV only), SAVE_BEFORE=1 (also copy this
+run's CSV to bench/results/report_before.csv: the "before" figures later runs are plotted
+against). Method groups with disjoint stages may run as parallel invocations (ONLY=..., NO_REPORT=1);
+a last plain invocation then finds every stage done and writes the report from their records.
 
 To add a variant (a new estimator, a new flag), add one line to STAGES (how its model is built)
 and one to METHODS (how it is relit and judged). A flag that only some versions of a tool have is
@@ -253,7 +257,8 @@ def build(name, done):
             if s not in chain:
                 chain.append(s)
     cmd = [f"{BIN}/{tool}"] + expand(tool, args) + ["--threads", THREADS, "--quiet", "-o", stage_path(name)]
-    inputs = [stage_path(d) for d in deps_of(args)] + [a for a in args if isinstance(a, str) and a.startswith("assets/")]
+    assets = [a for a in args if isinstance(a, str) and a.startswith("assets/")]
+    inputs = [stage_path(d) for d in deps_of(args)] + assets
     run_stage(stage_path(name), cmd, name, inputs)
     chain.append(name)
     done[name] = chain
@@ -495,7 +500,8 @@ def goals(rows):
     by = {r["method"]: r for r in rows}
     e = lambda m: float(by[m]["rel_rmse"]) if m in by else None  # noqa: E731
     ratio = lambda a, b: e(a) / e(b) if e(a) is not None and e(b) else None  # noqa: E731
-    ind = lambda m: float(by[m]["indirect_rel_rmse"]) if m in by and by[m]["indirect_rel_rmse"] != "" else None  # noqa: E731
+    ind = lambda m: (float(by[m]["indirect_rel_rmse"])  # noqa: E731
+                     if m in by and by[m]["indirect_rel_rmse"] != "" else None)
     pct = lambda v: None if v is None else f"{100 * v:.2f} %"  # noqa: E731
     x = lambda v: None if v is None else f"{v:.2f}×"  # noqa: E731
     return [
@@ -547,7 +553,8 @@ def write_report(rows, before, run, figs):
         mark = "›" if r["mc_how"] == "extrapolated" else "<" if r["mc_how"] == "below first point" else ""
         L.append(f"| {r['method']} | {r['reference']} | {fmt_s(r['precompute_cpu_s'])} | "
                  f"{fmt_s(r['precompute_wall_s'])} | {fmt_bytes(r['bytes'])} | {float(r['relight_ms']):.2f} | "
-                 f"{100 * float(r['rel_rmse']):.2f} % | {mark}{fmt_s(r['mc_wall_s_same_error'])} ({float(r['mc_spp_same_error']):.0f}) | "
+                 f"{100 * float(r['rel_rmse']):.2f} % | {mark}{fmt_s(r['mc_wall_s_same_error'])} "
+                 f"({float(r['mc_spp_same_error']):.0f}) | "
                  f"{r['negative_pixels']} |")
     dt = [r for r in rows if r["direct_rel_rmse"] != ""]
     if dt:
