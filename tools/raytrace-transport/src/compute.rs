@@ -1,11 +1,12 @@
 //! Rows of the transport matrix, produced in order in parallel chunks.
 
 use crate::bounce::{self, PathTracer};
+use crate::bounce_cache::{self, BounceCache, CacheSettings, Candidate};
 use crate::error::TransportError;
 use crate::glossy::{self, GlossyPoint, Mis};
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
 use crate::occluders::{BoundsTree, Cone, Occluders, TexelConeTree};
-use crate::spec::{Bounces, PixelSpec, RowSpec, TransportSpec};
+use crate::spec::{BounceEstimator, Bounces, PixelSpec, RowSpec, TransportSpec};
 use crate::texels::TexelTable;
 use formats::basis::Basis;
 use formats::npy::DenseMatrix;
@@ -15,6 +16,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use rayon::ThreadPool;
 use serde::Serialize;
+use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
 use trace::brdf::MaterialBrdf;
 use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
@@ -66,6 +68,11 @@ pub struct Statistics {
     /// `--bounces auto`: outputs and rays of the pilot pass that chose the bounce count.
     pub pilot_outputs: usize,
     pub pilot_rays: u64,
+    /// `--bounce-estimator cache` ([`crate::bounce_cache`]): records placed (by the whole job's
+    /// placement pass), records whose rows this run computed, the probe rays of the placement,
+    /// and Lambertian receivers interpolated from records / left to per-point paths.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounce_cache: Option<CacheStatistics>,
     /// Skip rule (c): rows per output (1 when grey or albedo-separable, 3 when colours mix).
     pub channels: usize,
     /// Skip rule 5, glossy work only for glossy materials: camera samples that hit a
@@ -129,6 +136,7 @@ impl Statistics {
             },
             pilot_outputs: 0,
             pilot_rays: 0,
+            bounce_cache: None,
             channels: plan.channels,
             diffuse_hits: counts.diffuse_hits,
             glossy_hits: counts.glossy_hits,
@@ -146,6 +154,16 @@ impl Statistics {
             rays_per_second_per_thread: per_second / threads.max(1) as f64,
         }
     }
+}
+
+/// What the bounce cache did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct CacheStatistics {
+    pub records: usize,
+    pub records_computed: u64,
+    pub placement_rays: u64,
+    pub receivers_interpolated: u64,
+    pub receivers_uncovered: u64,
 }
 
 /// A validated request bound to its scene: the matrix shape and everything precomputed once
@@ -291,9 +309,13 @@ impl<'s> Plan<'s> {
             Bounces::Fixed(n) => (n, None),
             Bounces::Auto { tolerance } => {
                 let outputs: Vec<usize> = (0..self.outputs).step_by(PILOT_STRIDE).collect();
-                let counts = self.pass(pool, Bounces::MAX, &outputs, &mut []);
+                let counts = self.pass(pool, Bounces::MAX, None, &outputs, &mut []);
                 (bounce::choose_bounces(&counts.bounce_energy, tolerance), Some((outputs.len(), counts)))
             }
+        };
+        let cache = match self.spec.bounce_estimator {
+            BounceEstimator::Cache(_) if bounces > 0 => Some(self.place_records(pool, bounces)),
+            _ => None,
         };
         let row_entries = self.channels * self.spec.basis.len();
         let chunk_outputs = self.chunk_outputs().min(range.len().max(1));
@@ -303,7 +325,7 @@ impl<'s> Plan<'s> {
             let count = chunk_outputs.min(range.end - first);
             let chunk = &mut buffer[..count * row_entries];
             let outputs: Vec<usize> = (first..first + count).collect();
-            totals = totals + self.pass(pool, bounces, &outputs, chunk);
+            totals = totals + self.pass(pool, bounces, cache.as_ref(), &outputs, chunk);
             sink(chunk)?;
             progress(first + count - range.start);
         }
@@ -313,12 +335,22 @@ impl<'s> Plan<'s> {
             stats.pilot_outputs = outputs;
             stats.pilot_rays = counts.camera_rays + counts.transport_rays + counts.bounce_rays + counts.brdf_rays;
         }
+        if let Some(cache) = &cache {
+            stats.bounce_cache = Some(cache.statistics());
+        }
         Ok(stats)
     }
 
     /// Computes `outputs` in parallel into `rows` (their rows in order; empty for a pilot
     /// pass, which runs only the camera rays and the bounce paths, for their energy).
-    fn pass(&self, pool: &ThreadPool, bounces: usize, outputs: &[usize], rows: &mut [f32]) -> Counts {
+    fn pass(
+        &self,
+        pool: &ThreadPool,
+        bounces: usize,
+        cache: Option<&BounceCache>,
+        outputs: &[usize],
+        rows: &mut [f32],
+    ) -> Counts {
         let projection = self.projection();
         let integrator = Integrator {
             accel: self.accel,
@@ -336,7 +368,17 @@ impl<'s> Plan<'s> {
             strata: Strata::for_count(self.spec.bounce_samples),
             channels: self.channels,
         };
-        let run = Run { integrator: &integrator, paths: (bounces > 0).then_some(&paths), direct: !rows.is_empty() };
+        let record_paths = match self.spec.bounce_estimator {
+            BounceEstimator::Cache(c) => c.record_paths,
+            BounceEstimator::Paths => 1,
+        };
+        let record_tracer = PathTracer { strata: Strata::for_count(record_paths), ..paths };
+        let run = Run {
+            integrator: &integrator,
+            paths: (bounces > 0).then_some(&paths),
+            direct: !rows.is_empty(),
+            cache: cache.filter(|_| !rows.is_empty()).map(|c| (c, &record_tracer)),
+        };
         let row_entries = self.channels * self.spec.basis.len();
         let scratch = || OutputScratch::new(&self.table, projection, self.spec.texel_samples, row_entries);
         pool.install(|| {
@@ -387,6 +429,7 @@ impl<'s> Plan<'s> {
                         self.occluders(self.scene.positions[index], normal, origins.front, &mut counts, cones);
                     self.point(
                         run,
+                        self.scene.positions[index],
                         normal,
                         &origins,
                         &occluders,
@@ -407,6 +450,9 @@ impl<'s> Plan<'s> {
                 self.pixel(run, &pixel, index, &mut streams, scratch, &mut counts);
             }
         }
+        if let Some((cache, tracer)) = run.cache {
+            self.add_records(cache, tracer, scratch, &mut counts);
+        }
         for (o, a) in out.iter_mut().zip(&scratch.accumulator) {
             *o = *a as f32;
         }
@@ -419,6 +465,7 @@ impl<'s> Plan<'s> {
     fn point(
         &self,
         run: &Run<'_>,
+        position: Vec3,
         normal: Vec3,
         origins: &RayOrigins,
         occluders: &Occluders,
@@ -430,7 +477,7 @@ impl<'s> Plan<'s> {
     ) {
         let columns = self.spec.basis.len();
         let channels = self.channels;
-        let OutputScratch { integral, accumulator, .. } = scratch;
+        let OutputScratch { integral, accumulator, found, records, .. } = scratch;
         if run.direct {
             run.integrator.point(normal, origins, occluders, rng, integral, counts, |column, value| {
                 for c in 0..channels {
@@ -442,9 +489,115 @@ impl<'s> Plan<'s> {
             if *occluders == Occluders::Nothing {
                 counts.bounce_points_skipped += 1;
             }
+            if let Some((cache, _)) = run.cache {
+                let total = cache.lookup(position, normal, found);
+                if total > 0.0 {
+                    // Ward's interpolation: Σ w_i T_i / Σ w_i, the records' rows added once per
+                    // output by [`Plan::add_records`].
+                    cache.receivers_interpolated.fetch_add(1, Relaxed);
+                    for &(i, w) in found.iter() {
+                        let share = f64::from(w) / f64::from(total);
+                        records.push((i, weight.map(|x| x * share)));
+                    }
+                    return;
+                }
+                cache.receivers_uncovered.fetch_add(1, Relaxed);
+            }
             let scale = weight.map(|w| w / paths.strata.count() as f64);
             paths.point(normal, origins, occluders, bounce_rng, scale, accumulator, &mut integral.sh_values, counts);
         }
+    }
+
+    /// Places the bounce cache's records over the whole job ([`crate::bounce_cache`]): the
+    /// candidates (pixel centres' Lambertian front hits, or vertices) are found in parallel,
+    /// then placed in their fixed order on one thread.
+    fn place_records(&self, pool: &ThreadPool, _bounces: usize) -> BounceCache {
+        let BounceEstimator::Cache(spec) = self.spec.bounce_estimator else {
+            unreachable!("records are placed for the cache estimator only");
+        };
+        let order = match self.spec.rows {
+            RowSpec::Vertices => bounce_cache::vertex_order(self.outputs),
+            RowSpec::Pixels(p) => bounce_cache::pixel_order(p.width, p.height),
+        };
+        let candidates: Vec<(usize, Candidate)> = pool.install(|| {
+            order.par_iter().filter_map(|&o| self.candidate(o).map(|c| (o, c))).collect()
+        });
+        let (lo, hi) = self.scene.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+        let diagonal = (hi - lo).length().max(f32::MIN_POSITIVE);
+        let columns = self.spec.basis.len().min(spec.record_paths);
+        let record_bytes = columns * (4 + 4 * self.channels) + 128;
+        let settings = CacheSettings {
+            error: spec.error as f32,
+            r_min: diagonal * std::env::var("RELUME_RMIN").ok().and_then(|v| v.parse().ok()).unwrap_or(CACHE_R_MIN),
+            r_max: diagonal * CACHE_R_MAX,
+            max_records: (CACHE_BYTES / record_bytes).max(1),
+            seed: self.spec.seed,
+        };
+        BounceCache::place(self.accel, settings, &candidates)
+    }
+
+    /// Output `o`'s candidate for a cache record: the Lambertian front hit of its pixel's
+    /// centre ray, or the vertex.
+    fn candidate(&self, o: usize) -> Option<Candidate> {
+        match self.spec.rows {
+            RowSpec::Vertices => {
+                let normal = unit_normal(self.scene.normals[o])?;
+                let position = self.scene.positions[o];
+                Some(Candidate { position, normal, origins: RayOrigins::at_vertex(o, position, normal) })
+            }
+            RowSpec::Pixels(p) => {
+                let rays = CameraRays::new(&self.scene.cameras[p.camera], p.width, p.height);
+                let (x, y) = rays.pixel(o);
+                let PrimaryHit::Front(seen) = rays.first_hit(self.scene, self.accel, rays.direction(x, y, 0.5, 0.5).as_vec3())
+                else {
+                    return None;
+                };
+                let surface = seen.surface;
+                let normal = unit_normal(surface.shading_normal)?;
+                if !matches!(MaterialBrdf::at(self.scene, &surface), MaterialBrdf::Lambert(_)) {
+                    return None;
+                }
+                let origins = RayOrigins::new(surface.geometric_normal, |d| surface.ray_origin(d));
+                Some(Candidate { position: surface.position, normal, origins })
+            }
+        }
+    }
+
+    /// Adds the bounce-cache records an output's receivers interpolated (each record once, in
+    /// record order, its factors summed over the output's receivers) to its accumulator.
+    fn add_records(&self, cache: &BounceCache, tracer: &PathTracer<'_>, scratch: &mut OutputScratch, counts: &mut Counts) {
+        let OutputScratch { records, accumulator, .. } = scratch;
+        if records.is_empty() {
+            return;
+        }
+        records.sort_by_key(|&(i, _)| i);
+        let columns = self.spec.basis.len();
+        let channels = self.channels;
+        let mut k = 0;
+        while k < records.len() {
+            let i = records[k].0;
+            let mut factor = [0.0f64; 3];
+            while k < records.len() && records[k].0 == i {
+                for c in 0..3 {
+                    factor[c] += records[k].1[c];
+                }
+                k += 1;
+            }
+            let row = cache.row(
+                i as usize,
+                tracer,
+                |r| self.occluders(r.position, r.origins.normal, r.origins.front, &mut Counts::default(), Vec::new()),
+                counts,
+            );
+            for (&j, values) in row.columns.iter().zip(row.values.chunks_exact(channels)) {
+                for c in 0..channels {
+                    accumulator[c * columns + j as usize] += factor[c] * f64::from(values[c]);
+                }
+            }
+        }
+        records.clear();
     }
 
     /// Accumulates the average over the pixel's jittered camera samples into
@@ -517,7 +670,7 @@ impl<'s> Plan<'s> {
                 counts.diffuse_hits += 1;
                 let weight = lambert.albedo.map(|a| a as f64 * weight);
                 let (rng, bounce_rng) = (&mut *streams.texels, &mut *streams.bounces);
-                self.point(run, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
+                self.point(run, surface.position, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
             }
             MaterialBrdf::Pbr(brdf) => {
                 counts.glossy_hits += 1;
@@ -660,6 +813,12 @@ struct GlossyHit<'h> {
     occluders: &'h Occluders,
 }
 
+/// The bounce cache's record radii are clamped to these fractions of the scene's diagonal.
+const CACHE_R_MIN: f32 = 1.0 / 256.0;
+const CACHE_R_MAX: f32 = 1.0 / 8.0;
+/// The bounce cache holds at most this many bytes of record rows.
+pub const CACHE_BYTES: usize = 1 << 30;
+
 /// `--bounces auto` estimates the energy per bounce on every this-many-th output.
 pub const PILOT_STRIDE: usize = 16;
 
@@ -667,6 +826,8 @@ pub const PILOT_STRIDE: usize = 16;
 struct Run<'a> {
     integrator: &'a Integrator<'a>,
     paths: Option<&'a PathTracer<'a>>,
+    /// The bounce cache and the tracer of its records' paths (`--bounce-estimator cache`).
+    cache: Option<(&'a BounceCache, &'a PathTracer<'a>)>,
     /// `false` for the pilot: no direct integral, no escape columns.
     direct: bool,
 }
@@ -678,6 +839,10 @@ struct OutputScratch {
     accumulator: Vec<f64>,
     /// Potential-occluder cones of the current point (kept to reuse the allocation).
     cones: Vec<Cone>,
+    /// Bounce-cache records valid at the current receiver, with their weights.
+    found: Vec<(u32, f32)>,
+    /// The records an output's receivers interpolate, with their per-channel factors.
+    records: Vec<(u32, [f64; 3])>,
 }
 
 impl OutputScratch {
@@ -686,6 +851,8 @@ impl OutputScratch {
             integral: Scratch::new(table, projection, texel_samples),
             accumulator: vec![0.0; row_entries],
             cones: Vec::new(),
+            found: Vec::new(),
+            records: Vec::new(),
         }
     }
 }

@@ -23,6 +23,9 @@ pub enum TransportError {
     /// An automatic bounce count's tolerance outside (0, 1).
     #[error("bounce tolerance {0}: must be in (0, 1), a fraction of the energy")]
     BadTolerance(f64),
+    /// A bounce-cache accuracy outside (0, 2].
+    #[error("bounce-cache error {0}: must be in (0, 2] (Ward's a; records are valid where their error is below it)")]
+    BadCacheError(f64),
     /// Interreflections need the rays that find the other surfaces.
     #[error("unshadowed transport (V = 1) ignores geometry, so it cannot interreflect: compute it without bounces")]
     UnshadowedBounces,
@@ -37,6 +40,8 @@ pub enum SampleCount {
     Bounce,
     /// GGX samples per glossy camera hit.
     Brdf,
+    /// Interreflection paths per bounce-cache record.
+    Record,
     /// Camera rays per pixel.
     Pixel,
 }
@@ -47,6 +52,7 @@ impl std::fmt::Display for SampleCount {
             SampleCount::Texel => "texel samples",
             SampleCount::Bounce => "bounce samples",
             SampleCount::Brdf => "BRDF samples",
+            SampleCount::Record => "bounce record paths",
             SampleCount::Pixel => "pixel samples",
         })
     }

@@ -106,6 +106,7 @@
 //! chunk, not by the matrix.
 
 pub mod bounce;
+pub mod bounce_cache;
 pub mod compute;
 pub mod error;
 pub mod glossy;
@@ -118,4 +119,4 @@ pub mod texels;
 pub use compute::{compute, compute_matrix, Plan, Statistics};
 pub use error::{SampleCount, TransportError};
 pub use parameters::Parameters;
-pub use spec::{Bounces, BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec};
+pub use spec::{BounceEstimator, Bounces, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec};

@@ -14,7 +14,7 @@ use formats::shard::{job_digest, ShardInfo};
 use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use formats::stream::StreamId;
 use raytrace_transport::{
-    BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
+    BounceEstimator, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
     TransportSpec,
 };
 use std::path::PathBuf;
@@ -114,6 +114,25 @@ struct Args {
     #[arg(long, default_value_t = 128, value_name = "S")]
     bounce_samples: usize,
 
+    /// How the bounce light of Lambertian receivers is estimated: `cache` = a transfer cache
+    /// (Ward et al. 1988): rows of --bounce-record-paths paths at sparse records, placed by a
+    /// deterministic pass over the whole job (pixel centres or vertices, coarse to fine) and
+    /// interpolated to every receiver with Ward's position and normal weights; receivers no
+    /// record covers and glossy ones take --bounce-samples paths of their own. `paths` = the
+    /// older estimator: --bounce-samples independent paths per receiver (reproduces its rows).
+    #[arg(long, value_enum, default_value_t = BounceEstimatorArg::Cache)]
+    bounce_estimator: BounceEstimatorArg,
+
+    /// With `--bounce-estimator cache`: interreflection paths per cache record; at most 1048576.
+    #[arg(long, default_value_t = 4096, value_name = "P")]
+    bounce_record_paths: usize,
+
+    /// With `--bounce-estimator cache`: Ward's accuracy a in (0, 2]: a record is used where
+    /// |x − x_i|/R_i + √(1 − n·n_i) < a (R_i: the harmonic mean distance it sees); smaller is
+    /// denser records, less interpolation bias and more noise.
+    #[arg(long, default_value_t = 0.5, value_name = "A", value_parser = cli::values::finite_f64)]
+    bounce_cache_error: f64,
+
     /// Glossy pixel hits: GGX visible-normal samples per hit, combined with the texel samples
     /// by multiple importance sampling (see --brdf-sampling); at most 65536.
     #[arg(long, default_value_t = 64, value_name = "N")]
@@ -153,6 +172,12 @@ struct Args {
 enum Rows {
     Vertices,
     Pixels,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum BounceEstimatorArg {
+    Cache,
+    Paths,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -205,6 +230,12 @@ fn run(args: &Args) -> Result<()> {
         fixed => fixed,
     };
     spec.bounce_samples = args.bounce_samples;
+    spec.bounce_estimator = match args.bounce_estimator {
+        BounceEstimatorArg::Paths => BounceEstimator::Paths,
+        BounceEstimatorArg::Cache => {
+            BounceEstimator::Cache(CacheSpec { record_paths: args.bounce_record_paths, error: args.bounce_cache_error })
+        }
+    };
     spec.skip_unoccludable = !args.no_skip;
     spec.glossy = GlossySpec {
         brdf_samples: args.brdf_samples,
@@ -327,6 +358,7 @@ const MAX_PIXEL_SAMPLES: u64 = 4096;
 const MAX_TEXEL_SAMPLES: u64 = 4096;
 const MAX_BOUNCE_SAMPLES: u64 = 65536;
 const MAX_BRDF_SAMPLES: u64 = 65536;
+const MAX_RECORD_PATHS: u64 = 1 << 20;
 
 /// What the run will write (the `.npy` and its sidecar) and hold (the row chunks in flight,
 /// one accumulator row per thread, the texel tables), with every product checked; `selected`
@@ -345,6 +377,7 @@ fn estimate(
     at_most("--texel-samples", args.texel_samples as u64, MAX_TEXEL_SAMPLES, "rays per texel")?;
     at_most("--bounce-samples", args.bounce_samples as u64, MAX_BOUNCE_SAMPLES, "paths per point")?;
     at_most("--brdf-samples", args.brdf_samples as u64, MAX_BRDF_SAMPLES, "BRDF samples per glossy hit")?;
+    at_most("--bounce-record-paths", args.bounce_record_paths as u64, MAX_RECORD_PATHS, "paths per cache record")?;
     let cols = spec.basis.len() as u64;
     let coloured = !scene.albedo_is_grey();
     let (outputs, channels, flag, flags) = match spec.rows {
@@ -379,6 +412,8 @@ fn flag_of(e: &TransportError) -> Option<&'static str> {
         TransportError::ZeroSamples(SampleCount::Bounce) => "--bounce-samples",
         TransportError::ZeroSamples(SampleCount::Brdf) => "--brdf-samples",
         TransportError::ZeroSamples(SampleCount::Pixel) => "--pixel-samples",
+        TransportError::ZeroSamples(SampleCount::Record) => "--bounce-record-paths",
+        TransportError::BadCacheError(_) => "--bounce-cache-error",
         TransportError::ZeroResolution { .. } => "--width/--height",
         TransportError::BadTolerance(_) => "--bounce-tolerance",
         TransportError::UnshadowedBounces => "--unshadowed",

@@ -2,7 +2,7 @@
 //! request, the sampling patterns derived from it and which BRDF each kind of row uses.
 
 use crate::compute::Plan;
-use crate::spec::{Bounces, RowSpec};
+use crate::spec::{BounceEstimator, Bounces, RowSpec};
 use formats::scene::Scene;
 use serde::{Serialize, Serializer};
 use trace::brdf::PbrBrdf;
@@ -24,6 +24,13 @@ pub struct Parameters {
     pub shadowed: bool,
     pub bounces: Bounces,
     pub bounce_samples: usize,
+    /// `paths` or `cache` (with its record paths and Ward's a), when there are bounces.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounce_estimator: Option<&'static str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounce_record_paths: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounce_cache_error: Option<f64>,
     pub skip_unoccludable: bool,
     pub albedo_note: &'static str,
     /// Names of the materials that are not Lambertian.
@@ -47,6 +54,11 @@ impl Parameters {
             (RowSpec::Pixels(p), Some(strata)) => Some((p.pixel_samples, [strata.nx, strata.ny])),
             _ => None,
         };
+        let bounces = spec.bounces != Bounces::Fixed(0);
+        let cache = match spec.bounce_estimator {
+            BounceEstimator::Cache(c) if bounces => Some(c),
+            _ => None,
+        };
         let glossy_materials = scene
             .materials
             .iter()
@@ -65,6 +77,9 @@ impl Parameters {
             shadowed: spec.shadowed,
             bounces: spec.bounces,
             bounce_samples: spec.bounce_samples,
+            bounce_estimator: bounces.then_some(spec.bounce_estimator.name()),
+            bounce_record_paths: cache.map(|c| c.record_paths),
+            bounce_cache_error: cache.map(|c| c.error),
             skip_unoccludable: spec.skip_unoccludable,
             albedo_note: if plan.albedo_applied() {
                 "rows include the albedo of every surface"

@@ -62,6 +62,8 @@ pub struct TransportSpec {
     /// Paths per point for the interreflected part (stratified cosine-weighted first
     /// directions).
     pub bounce_samples: usize,
+    /// How the bounce rows of Lambertian receivers are estimated ([`BounceEstimator`]).
+    pub bounce_estimator: BounceEstimator,
     /// Skip rays that provably hit nothing ([`crate::occluders`]); `false` traces them all
     /// (same rows, for benchmarks).
     pub skip_unoccludable: bool,
@@ -121,6 +123,41 @@ impl MisHeuristic {
         match self {
             MisHeuristic::Balance => "balance",
             MisHeuristic::Power => "power",
+        }
+    }
+}
+
+/// How the bounce rows of Lambertian receivers are estimated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BounceEstimator {
+    /// `bounce_samples` independent paths per receiver ([`crate::bounce`]).
+    Paths,
+    /// A transfer cache ([`crate::bounce_cache`]): rows of many paths at sparse records,
+    /// interpolated with Ward's weights; receivers no record covers, and glossy ones, take
+    /// per-point paths.
+    Cache(CacheSpec),
+}
+
+/// The settings of [`BounceEstimator::Cache`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CacheSpec {
+    /// Paths per record.
+    pub record_paths: usize,
+    /// Ward's accuracy a (records valid where ε < a).
+    pub error: f64,
+}
+
+impl Default for CacheSpec {
+    fn default() -> Self {
+        CacheSpec { record_paths: 4096, error: 0.5 }
+    }
+}
+
+impl BounceEstimator {
+    pub fn name(self) -> &'static str {
+        match self {
+            BounceEstimator::Paths => "paths",
+            BounceEstimator::Cache(_) => "cache",
         }
     }
 }
@@ -185,6 +222,7 @@ impl TransportSpec {
             seed,
             bounces: Bounces::Fixed(0),
             bounce_samples: 64,
+            bounce_estimator: BounceEstimator::Paths,
             skip_unoccludable: true,
             glossy: GlossySpec::default(),
         }
@@ -202,6 +240,14 @@ impl TransportSpec {
         }
         if self.bounce_samples == 0 {
             return Err(TransportError::ZeroSamples(SampleCount::Bounce));
+        }
+        if let BounceEstimator::Cache(cache) = self.bounce_estimator {
+            if cache.record_paths == 0 {
+                return Err(TransportError::ZeroSamples(SampleCount::Record));
+            }
+            if !(cache.error > 0.0 && cache.error <= 2.0) {
+                return Err(TransportError::BadCacheError(cache.error));
+            }
         }
         if self.glossy.brdf_samples == 0 {
             return Err(TransportError::ZeroSamples(SampleCount::Brdf));
