@@ -109,6 +109,8 @@ pub struct BounceCache {
     grid: LevelGrid,
     /// Rays the placement traced (probes).
     pub placement_rays: u64,
+    /// Paths per record.
+    record_paths: usize,
     /// Records whose rows were computed, and receivers interpolated from records / left to
     /// per-point paths (sums over outputs: the same at any thread count).
     pub records_computed: AtomicU64,
@@ -125,6 +127,7 @@ impl BounceCache {
             rows: Vec::new(),
             grid: LevelGrid::new(settings.error * settings.r_min),
             placement_rays: 0,
+            record_paths: 1,
             records_computed: AtomicU64::new(0),
             receivers_interpolated: AtomicU64::new(0),
             receivers_uncovered: AtomicU64::new(0),
@@ -134,7 +137,7 @@ impl BounceCache {
             if cache.records.len() >= settings.max_records {
                 break;
             }
-            if cache.lookup(candidate.position, candidate.normal, &mut found) >= dev_env("RELUME_COV", COVERAGE) {
+            if cache.lookup(candidate.position, candidate.normal, &mut found) >= COVERAGE {
                 continue;
             }
             let radius = cache.probe_radius(accel, id, &candidate);
@@ -150,6 +153,15 @@ impl BounceCache {
         self.records.len()
     }
 
+    /// Paths per record (the strata of the tracer given to [`BounceCache::row`]).
+    pub fn record_paths(&self) -> usize {
+        self.record_paths
+    }
+
+    pub fn set_record_paths(&mut self, paths: usize) {
+        self.record_paths = paths.max(1);
+    }
+
     pub fn is_empty(&self) -> bool {
         self.records.is_empty()
     }
@@ -162,6 +174,7 @@ impl BounceCache {
             placement_rays: self.placement_rays,
             receivers_interpolated: self.receivers_interpolated.load(Relaxed),
             receivers_uncovered: self.receivers_uncovered.load(Relaxed),
+            record_paths: self.record_paths,
         }
     }
 
@@ -196,7 +209,7 @@ impl BounceCache {
             }
             let error = offset.length() / r.radius + (1.0 - normal.dot(r.normal)).max(0.0).sqrt();
             if error < a {
-                found.push((i, (1.0 - error / a).powf(dev_env("RELUME_WPOW", 1.0))));
+                found.push((i, 1.0 - error / a));
             }
         });
         // The grid visits its levels in turn: sort, so that sums run in record order.
@@ -284,6 +297,22 @@ impl LevelGrid {
     }
 }
 
+/// Paths per record for `--bounce-record-paths auto`: the path estimator's budget, `samples`
+/// paths for each of `receivers` (camera samples on Lambertian surfaces, or vertices), shared
+/// by the `records`, rounded down to a power of two (so that a record's first directions stay
+/// on a square stratification) and within [`samples`, [`MAX_AUTO_RECORD_PATHS`]]. Interpolation
+/// and placement come on top, and receivers no record covers keep their own paths; the records
+/// cost at most what the paths did.
+pub fn auto_record_paths(samples: usize, receivers: usize, records: usize) -> usize {
+    let share = samples.saturating_mul(receivers) / records.max(1);
+    let power = if share == 0 { 1 } else { 1usize << share.ilog2() };
+    power.min(MAX_AUTO_RECORD_PATHS).max(samples)
+}
+
+/// `auto` gives a record at most this many paths: past it, interpolation (not the records'
+/// noise) sets the error.
+pub const MAX_AUTO_RECORD_PATHS: usize = 16384;
+
 /// The placement order of a `width` × `height` pixel grid: pixels on a 16-pixel lattice, then
 /// those new on the 8-pixel one, …, then every pixel (row-major within each lattice).
 pub fn pixel_order(width: usize, height: usize) -> Vec<usize> {
@@ -327,6 +356,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn auto_record_paths_share_the_path_budget() {
+        // 128 paths × 40 000 receivers over 2 000 records: 2 560 each, 2 048 as a power of two.
+        assert_eq!(auto_record_paths(128, 40_000, 2_000), 2048);
+        // Never fewer than a receiver's own paths, never more than the cap.
+        assert_eq!(auto_record_paths(128, 100, 100), 128);
+        assert_eq!(auto_record_paths(128, 10_000_000, 10), MAX_AUTO_RECORD_PATHS);
+        assert_eq!(auto_record_paths(1, 0, 0), 1);
+    }
+
+    #[test]
     fn placement_orders_visit_every_output_once() {
         for (w, h) in [(1, 1), (17, 5), (64, 48), (33, 33)] {
             let mut order = pixel_order(w, h);
@@ -340,8 +379,4 @@ mod tests {
             assert_eq!(order, (0..n).collect::<Vec<_>>(), "{n} vertices");
         }
     }
-}
-
-fn dev_env(name: &str, default: f32) -> f32 {
-    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
 }

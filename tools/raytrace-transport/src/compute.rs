@@ -164,6 +164,8 @@ pub struct CacheStatistics {
     pub placement_rays: u64,
     pub receivers_interpolated: u64,
     pub receivers_uncovered: u64,
+    /// Paths per record (`--bounce-record-paths`, or the count `auto` chose).
+    pub record_paths: usize,
 }
 
 /// A validated request bound to its scene: the matrix shape and everything precomputed once
@@ -314,7 +316,7 @@ impl<'s> Plan<'s> {
             }
         };
         let cache = match self.spec.bounce_estimator {
-            BounceEstimator::Cache(_) if bounces > 0 => Some(self.place_records(pool, bounces)),
+            BounceEstimator::Cache(_) if bounces > 0 => Some(self.place_records(pool)),
             _ => None,
         };
         let row_entries = self.channels * self.spec.basis.len();
@@ -368,10 +370,7 @@ impl<'s> Plan<'s> {
             strata: Strata::for_count(self.spec.bounce_samples),
             channels: self.channels,
         };
-        let record_paths = match self.spec.bounce_estimator {
-            BounceEstimator::Cache(c) => c.record_paths,
-            BounceEstimator::Paths => 1,
-        };
+        let record_paths = cache.map_or(1, BounceCache::record_paths);
         let record_tracer = PathTracer { strata: Strata::for_count(record_paths), ..paths };
         let run = Run {
             integrator: &integrator,
@@ -511,7 +510,7 @@ impl<'s> Plan<'s> {
     /// Places the bounce cache's records over the whole job ([`crate::bounce_cache`]): the
     /// candidates (pixel centres' Lambertian front hits, or vertices) are found in parallel,
     /// then placed in their fixed order on one thread.
-    fn place_records(&self, pool: &ThreadPool, _bounces: usize) -> BounceCache {
+    fn place_records(&self, pool: &ThreadPool) -> BounceCache {
         let BounceEstimator::Cache(spec) = self.spec.bounce_estimator else {
             unreachable!("records are placed for the cache estimator only");
         };
@@ -526,16 +525,28 @@ impl<'s> Plan<'s> {
             (lo.min(p), hi.max(p))
         });
         let diagonal = (hi - lo).length().max(f32::MIN_POSITIVE);
-        let columns = self.spec.basis.len().min(spec.record_paths);
+        let columns = self.spec.basis.len().min(spec.record_paths.unwrap_or(usize::MAX));
         let record_bytes = columns * (4 + 4 * self.channels) + 128;
         let settings = CacheSettings {
             error: spec.error as f32,
-            r_min: diagonal * std::env::var("RELUME_RMIN").ok().and_then(|v| v.parse().ok()).unwrap_or(CACHE_R_MIN),
+            r_min: diagonal * CACHE_R_MIN,
             r_max: diagonal * CACHE_R_MAX,
             max_records: (CACHE_BYTES / record_bytes).max(1),
             seed: self.spec.seed,
         };
-        BounceCache::place(self.accel, settings, &candidates)
+        let receivers_per_candidate = match self.spec.rows {
+            RowSpec::Vertices => 1,
+            RowSpec::Pixels(p) => p.pixel_samples,
+        };
+        let mut cache = BounceCache::place(self.accel, settings, &candidates);
+        cache.set_record_paths(spec.record_paths.unwrap_or_else(|| {
+            bounce_cache::auto_record_paths(
+                self.spec.bounce_samples,
+                candidates.len() * receivers_per_candidate,
+                cache.len(),
+            )
+        }));
+        cache
     }
 
     /// Output `o`'s candidate for a cache record: the Lambertian front hit of its pixel's

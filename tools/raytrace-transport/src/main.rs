@@ -123,14 +123,17 @@ struct Args {
     #[arg(long, value_enum, default_value_t = BounceEstimatorArg::Cache)]
     bounce_estimator: BounceEstimatorArg,
 
-    /// With `--bounce-estimator cache`: interreflection paths per cache record; at most 1048576.
-    #[arg(long, default_value_t = 4096, value_name = "P")]
-    bounce_record_paths: usize,
+    /// With `--bounce-estimator cache`: interreflection paths per cache record, at most
+    /// 1048576, or `auto`: the paths --bounce-samples would spend on the receivers the records
+    /// serve (Lambertian camera samples or vertices), shared by the records, as a power of two
+    /// between --bounce-samples and 16384 (the count is in the sidecar statistics).
+    #[arg(long, default_value = "auto", value_name = "P|auto", value_parser = record_paths)]
+    bounce_record_paths: RecordPaths,
 
     /// With `--bounce-estimator cache`: Ward's accuracy a in (0, 2]: a record is used where
     /// |x − x_i|/R_i + √(1 − n·n_i) < a (R_i: the harmonic mean distance it sees); smaller is
     /// denser records, less interpolation bias and more noise.
-    #[arg(long, default_value_t = 0.5, value_name = "A", value_parser = cli::values::finite_f64)]
+    #[arg(long, default_value_t = 0.2, value_name = "A", value_parser = cli::values::finite_f64)]
     bounce_cache_error: f64,
 
     /// Glossy pixel hits: GGX visible-normal samples per hit, combined with the texel samples
@@ -193,6 +196,17 @@ enum MisHeuristicArg {
     Balance,
 }
 
+/// `--bounce-record-paths`: a count, or `auto` (`None`).
+#[derive(Clone, Copy, Debug)]
+struct RecordPaths(Option<usize>);
+
+fn record_paths(s: &str) -> Result<RecordPaths, String> {
+    if s == "auto" {
+        return Ok(RecordPaths(None));
+    }
+    s.parse::<usize>().map(|p| RecordPaths(Some(p))).map_err(|_| format!("{s:?}: expected a path count or `auto`"))
+}
+
 fn main() -> ExitCode {
     let args = Args::parse();
     TOOL.main(|| run(&args))
@@ -233,7 +247,7 @@ fn run(args: &Args) -> Result<()> {
     spec.bounce_estimator = match args.bounce_estimator {
         BounceEstimatorArg::Paths => BounceEstimator::Paths,
         BounceEstimatorArg::Cache => {
-            BounceEstimator::Cache(CacheSpec { record_paths: args.bounce_record_paths, error: args.bounce_cache_error })
+            BounceEstimator::Cache(CacheSpec { record_paths: args.bounce_record_paths.0, error: args.bounce_cache_error })
         }
     };
     spec.skip_unoccludable = !args.no_skip;
@@ -377,7 +391,9 @@ fn estimate(
     at_most("--texel-samples", args.texel_samples as u64, MAX_TEXEL_SAMPLES, "rays per texel")?;
     at_most("--bounce-samples", args.bounce_samples as u64, MAX_BOUNCE_SAMPLES, "paths per point")?;
     at_most("--brdf-samples", args.brdf_samples as u64, MAX_BRDF_SAMPLES, "BRDF samples per glossy hit")?;
-    at_most("--bounce-record-paths", args.bounce_record_paths as u64, MAX_RECORD_PATHS, "paths per cache record")?;
+    if let Some(paths) = args.bounce_record_paths.0 {
+        at_most("--bounce-record-paths", paths as u64, MAX_RECORD_PATHS, "paths per cache record")?;
+    }
     let cols = spec.basis.len() as u64;
     let coloured = !scene.albedo_is_grey();
     let (outputs, channels, flag, flags) = match spec.rows {
@@ -402,6 +418,17 @@ fn estimate(
     // About 64 bytes per integration texel: its frame, solid angle and cone-tree node.
     let tables = 6 * integration * integration * 64;
     let held = row_bytes.saturating_mul(chunk_outputs.saturating_add(2 * threads as u64)).saturating_add(tables);
+    // The bounce cache's records: at most one per output, each at most min(P, columns) entries
+    // of a column index and `channels` values, within the cache's byte cap.
+    let cache = match spec.bounce_estimator {
+        BounceEstimator::Cache(c) if spec.bounces != raytrace_transport::Bounces::Fixed(0) => {
+            let entries = c.record_paths.map_or(cols, |p| cols.min(p as u64));
+            let record = entries * (4 + 4 * channels) + 128;
+            record.saturating_mul(outputs).min(raytrace_transport::compute::CACHE_BYTES as u64)
+        }
+        _ => 0,
+    };
+    let held = held.saturating_add(cache);
     Ok(cli::Estimate::new(flags).write(written).hold(held))
 }
 

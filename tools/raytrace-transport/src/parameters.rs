@@ -27,8 +27,9 @@ pub struct Parameters {
     /// `paths` or `cache` (with its record paths and Ward's a), when there are bounces.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bounce_estimator: Option<&'static str>,
+    /// A count, or `"auto"` (the count chosen is in the statistics' `bounce_cache`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub bounce_record_paths: Option<usize>,
+    pub bounce_record_paths: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bounce_cache_error: Option<f64>,
     pub skip_unoccludable: bool,
@@ -78,7 +79,7 @@ impl Parameters {
             bounces: spec.bounces,
             bounce_samples: spec.bounce_samples,
             bounce_estimator: bounces.then_some(spec.bounce_estimator.name()),
-            bounce_record_paths: cache.map(|c| c.record_paths),
+            bounce_record_paths: cache.map(|c| c.record_paths.map_or_else(|| "auto".to_string(), |p| p.to_string())),
             bounce_cache_error: cache.map(|c| c.error),
             skip_unoccludable: spec.skip_unoccludable,
             albedo_note: if plan.albedo_applied() {

@@ -141,15 +141,16 @@ pub enum BounceEstimator {
 /// The settings of [`BounceEstimator::Cache`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CacheSpec {
-    /// Paths per record.
-    pub record_paths: usize,
+    /// Paths per record; `None`: as many as the path estimator would spend on the receivers
+    /// the records serve ([`crate::bounce_cache::auto_record_paths`]).
+    pub record_paths: Option<usize>,
     /// Ward's accuracy a (records valid where ε < a).
     pub error: f64,
 }
 
 impl Default for CacheSpec {
     fn default() -> Self {
-        CacheSpec { record_paths: 4096, error: 0.5 }
+        CacheSpec { record_paths: None, error: 0.2 }
     }
 }
 
@@ -242,7 +243,7 @@ impl TransportSpec {
             return Err(TransportError::ZeroSamples(SampleCount::Bounce));
         }
         if let BounceEstimator::Cache(cache) = self.bounce_estimator {
-            if cache.record_paths == 0 {
+            if cache.record_paths == Some(0) {
                 return Err(TransportError::ZeroSamples(SampleCount::Record));
             }
             if !(cache.error > 0.0 && cache.error <= 2.0) {
