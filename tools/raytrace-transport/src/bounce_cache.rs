@@ -34,15 +34,15 @@
 //! paths.
 
 use crate::bounce::PathTracer;
+use crate::compute::CacheStatistics;
 use crate::integrate::{Counts, RayOrigins};
 use crate::occluders::Occluders;
 use glam::Vec3;
 use std::collections::HashMap;
-use crate::compute::CacheStatistics;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::sync::OnceLock;
-use trace::sampling::{cosine_hemisphere, Rng, Strata};
 use trace::brdf::ShadingFrame;
+use trace::sampling::{cosine_hemisphere, Rng, Strata};
 use trace::SceneAccel;
 
 /// Probe rays per record for its radius R_i (harmonic mean distance).
@@ -141,7 +141,8 @@ impl BounceCache {
                 continue;
             }
             let radius = cache.probe_radius(accel, id, &candidate);
-            let record = Record { position: candidate.position, normal: candidate.normal, radius, origins: candidate.origins };
+            let record =
+                Record { position: candidate.position, normal: candidate.normal, radius, origins: candidate.origins };
             cache.grid.insert(cache.records.len() as u32, record.position, settings.error * radius);
             cache.records.push(record);
         }
@@ -232,7 +233,8 @@ impl BounceCache {
             let columns = tracer.basis.len();
             let channels = tracer.channels;
             let mut acc = vec![0.0f64; channels * columns];
-            let mut sh_values = vec![0.0f64; if let formats::basis::Basis::Sh { order } = tracer.basis { order * order } else { 0 }];
+            let mut sh_values =
+                vec![0.0f64; if let formats::basis::Basis::Sh { order } = tracer.basis { order * order } else { 0 }];
             let mut rng = Rng::for_stream(self.settings.seed ^ RECORD_STREAM, i as u64);
             let occluders = occluders(record);
             let scale = [1.0 / tracer.strata.count() as f64; 3];
@@ -300,14 +302,18 @@ impl LevelGrid {
 /// Paths per record for `--bounce-record-paths auto`: the path estimator's budget, `samples`
 /// paths for each of `receivers` (camera samples on Lambertian surfaces, or vertices), shared
 /// by the `records`, rounded down to a power of two (so that a record's first directions stay
-/// on a square stratification) and within [`samples`, [`MAX_AUTO_RECORD_PATHS`]]. Interpolation
-/// and placement come on top, and receivers no record covers keep their own paths; the records
-/// cost at most what the paths did.
+/// on a square stratification) and within [[`MIN_AUTO_RECORD_PATHS`],
+/// [`MAX_AUTO_RECORD_PATHS`]]. Interpolation and placement come on top, and receivers no record
+/// covers keep their own paths; the records cost about what the paths did (the receivers are
+/// counted at pixel centres, and a minimum applies where records are denser than receivers).
 pub fn auto_record_paths(samples: usize, receivers: usize, records: usize) -> usize {
     let share = samples.saturating_mul(receivers) / records.max(1);
     let power = if share == 0 { 1 } else { 1usize << share.ilog2() };
-    power.min(MAX_AUTO_RECORD_PATHS).max(samples)
+    power.clamp(MIN_AUTO_RECORD_PATHS, MAX_AUTO_RECORD_PATHS)
 }
+
+/// `auto` gives a record at least this many paths (a 4 × 4 stratification).
+pub const MIN_AUTO_RECORD_PATHS: usize = 16;
 
 /// `auto` gives a record at most this many paths: past it, interpolation (not the records'
 /// noise) sets the error.
@@ -359,10 +365,13 @@ mod tests {
     fn auto_record_paths_share_the_path_budget() {
         // 128 paths × 40 000 receivers over 2 000 records: 2 560 each, 2 048 as a power of two.
         assert_eq!(auto_record_paths(128, 40_000, 2_000), 2048);
-        // Never fewer than a receiver's own paths, never more than the cap.
+        // A record per receiver: the receiver's own budget; records denser than receivers:
+        // less, down to the minimum; never more than the cap.
         assert_eq!(auto_record_paths(128, 100, 100), 128);
+        assert_eq!(auto_record_paths(128, 100, 400), 32);
+        assert_eq!(auto_record_paths(128, 100, 10_000), MIN_AUTO_RECORD_PATHS);
         assert_eq!(auto_record_paths(128, 10_000_000, 10), MAX_AUTO_RECORD_PATHS);
-        assert_eq!(auto_record_paths(1, 0, 0), 1);
+        assert_eq!(auto_record_paths(1, 0, 0), MIN_AUTO_RECORD_PATHS);
     }
 
     #[test]

@@ -518,12 +518,13 @@ impl<'s> Plan<'s> {
             RowSpec::Vertices => bounce_cache::vertex_order(self.outputs),
             RowSpec::Pixels(p) => bounce_cache::pixel_order(p.width, p.height),
         };
-        let candidates: Vec<(usize, Candidate)> = pool.install(|| {
-            order.par_iter().filter_map(|&o| self.candidate(o).map(|c| (o, c))).collect()
-        });
-        let (lo, hi) = self.scene.positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
-            (lo.min(p), hi.max(p))
-        });
+        let candidates: Vec<(usize, Candidate)> =
+            pool.install(|| order.par_iter().filter_map(|&o| self.candidate(o).map(|c| (o, c))).collect());
+        let (lo, hi) = self
+            .scene
+            .positions
+            .iter()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
         let diagonal = (hi - lo).length().max(f32::MIN_POSITIVE);
         let columns = self.spec.basis.len().min(spec.record_paths.unwrap_or(usize::MAX));
         let record_bytes = columns * (4 + 4 * self.channels) + 128;
@@ -561,7 +562,8 @@ impl<'s> Plan<'s> {
             RowSpec::Pixels(p) => {
                 let rays = CameraRays::new(&self.scene.cameras[p.camera], p.width, p.height);
                 let (x, y) = rays.pixel(o);
-                let PrimaryHit::Front(seen) = rays.first_hit(self.scene, self.accel, rays.direction(x, y, 0.5, 0.5).as_vec3())
+                let PrimaryHit::Front(seen) =
+                    rays.first_hit(self.scene, self.accel, rays.direction(x, y, 0.5, 0.5).as_vec3())
                 else {
                     return None;
                 };
@@ -578,7 +580,13 @@ impl<'s> Plan<'s> {
 
     /// Adds the bounce-cache records an output's receivers interpolated (each record once, in
     /// record order, its factors summed over the output's receivers) to its accumulator.
-    fn add_records(&self, cache: &BounceCache, tracer: &PathTracer<'_>, scratch: &mut OutputScratch, counts: &mut Counts) {
+    fn add_records(
+        &self,
+        cache: &BounceCache,
+        tracer: &PathTracer<'_>,
+        scratch: &mut OutputScratch,
+        counts: &mut Counts,
+    ) {
         let OutputScratch { records, accumulator, .. } = scratch;
         if records.is_empty() {
             return;
@@ -681,7 +689,18 @@ impl<'s> Plan<'s> {
                 counts.diffuse_hits += 1;
                 let weight = lambert.albedo.map(|a| a as f64 * weight);
                 let (rng, bounce_rng) = (&mut *streams.texels, &mut *streams.bounces);
-                self.point(run, surface.position, normal, &origins, &occluders, weight, rng, bounce_rng, scratch, counts);
+                self.point(
+                    run,
+                    surface.position,
+                    normal,
+                    &origins,
+                    &occluders,
+                    weight,
+                    rng,
+                    bounce_rng,
+                    scratch,
+                    counts,
+                );
             }
             MaterialBrdf::Pbr(brdf) => {
                 counts.glossy_hits += 1;

@@ -55,6 +55,14 @@
 //! ([`bounce::choose_bounces`]); the sidecar statistics give N and the energy per bounce.
 //! Path vertices on glossy surfaces continue by BRDF sampling (below).
 //!
+//! By default (`--bounce-estimator cache`, [`bounce_cache`]) the bounce rows of Lambertian
+//! receivers are not traced per receiver: a transfer cache (Ward, Rubinstein & Clear 1988)
+//! places records by a deterministic pass over the whole job, gives each many paths, and
+//! interpolates their rows to every receiver with Ward's position-and-normal weights, so the
+//! per-pixel noise of independent paths becomes a smooth, much smaller error at the same
+//! number of paths. Glossy receivers and ones no record covers keep their own paths;
+//! `--bounce-estimator paths` reproduces the older rows exactly.
+//!
 //! ## Glossy pixel rows ([`glossy`])
 //!
 //! A camera sample that hits a material other than the Lambertian "roughness 1, metallic 0"
@@ -119,4 +127,6 @@ pub mod texels;
 pub use compute::{compute, compute_matrix, Plan, Statistics};
 pub use error::{SampleCount, TransportError};
 pub use parameters::Parameters;
-pub use spec::{BounceEstimator, Bounces, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec};
+pub use spec::{
+    BounceEstimator, Bounces, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec,
+};

@@ -14,8 +14,8 @@ use formats::shard::{job_digest, ShardInfo};
 use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use formats::stream::StreamId;
 use raytrace_transport::{
-    BounceEstimator, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
-    TransportSpec,
+    BounceEstimator, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec,
+    SampleCount, TransportError, TransportSpec,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -110,7 +110,8 @@ struct Args {
     bounce_tolerance: f64,
 
     /// Interreflection paths per point (stratified cosine-weighted first directions); at most
-    /// 65536.
+    /// 65536. With `--bounce-estimator cache` they are the paths of glossy and uncovered
+    /// receivers, and what `--bounce-record-paths auto` shares among the records.
     #[arg(long, default_value_t = 128, value_name = "S")]
     bounce_samples: usize,
 
@@ -126,7 +127,7 @@ struct Args {
     /// With `--bounce-estimator cache`: interreflection paths per cache record, at most
     /// 1048576, or `auto`: the paths --bounce-samples would spend on the receivers the records
     /// serve (Lambertian camera samples or vertices), shared by the records, as a power of two
-    /// between --bounce-samples and 16384 (the count is in the sidecar statistics).
+    /// from 16 to 16384 (the count is in the sidecar statistics).
     #[arg(long, default_value = "auto", value_name = "P|auto", value_parser = record_paths)]
     bounce_record_paths: RecordPaths,
 
@@ -246,9 +247,10 @@ fn run(args: &Args) -> Result<()> {
     spec.bounce_samples = args.bounce_samples;
     spec.bounce_estimator = match args.bounce_estimator {
         BounceEstimatorArg::Paths => BounceEstimator::Paths,
-        BounceEstimatorArg::Cache => {
-            BounceEstimator::Cache(CacheSpec { record_paths: args.bounce_record_paths.0, error: args.bounce_cache_error })
-        }
+        BounceEstimatorArg::Cache => BounceEstimator::Cache(CacheSpec {
+            record_paths: args.bounce_record_paths.0,
+            error: args.bounce_cache_error,
+        }),
     };
     spec.skip_unoccludable = !args.no_skip;
     spec.glossy = GlossySpec {
