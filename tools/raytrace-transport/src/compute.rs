@@ -293,7 +293,9 @@ impl<'s> Plan<'s> {
     /// order, are the bytes the whole run writes for them. Output o's values depend on o alone
     /// (its own random streams, `Rng::for_stream(seed, o)`); what depends on the set of outputs
     /// is kept global: the `--bounces auto` pilot still runs over every [`PILOT_STRIDE`]-th
-    /// output of the whole job (so every shard chooses the same bounce count), and the channel
+    /// output of the whole job (so every shard chooses the same bounce count), the bounce cache's
+    /// records are placed over the whole job (each record's row from its own stream, computed
+    /// only where the range uses it: [`crate::bounce_cache`]), and the channel
     /// count and skip structures come from the whole scene ([`Plan::new`]). Chunks start at
     /// `range.start`; chunking does not change a row. `progress` counts outputs of the range.
     ///
