@@ -14,8 +14,8 @@ use formats::shard::{job_digest, ShardInfo};
 use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use formats::stream::StreamId;
 use raytrace_transport::{
-    BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
-    TransportSpec,
+    BounceEstimator, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec,
+    SampleCount, TransportError, TransportSpec,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -110,9 +110,32 @@ struct Args {
     bounce_tolerance: f64,
 
     /// Interreflection paths per point (stratified cosine-weighted first directions); at most
-    /// 65536.
+    /// 65536. With `--bounce-estimator cache` they are the paths of glossy and uncovered
+    /// receivers, and what `--bounce-record-paths auto` shares among the records.
     #[arg(long, default_value_t = 128, value_name = "S")]
     bounce_samples: usize,
+
+    /// How the bounce light of Lambertian receivers is estimated: `cache` = a transfer cache
+    /// (Ward et al. 1988): rows of --bounce-record-paths paths at sparse records, placed by a
+    /// deterministic pass over the whole job (pixel centres or vertices, coarse to fine) and
+    /// interpolated to every receiver with Ward's position and normal weights; receivers no
+    /// record covers and glossy ones take --bounce-samples paths of their own. `paths` = the
+    /// older estimator: --bounce-samples independent paths per receiver (reproduces its rows).
+    #[arg(long, value_enum, default_value_t = BounceEstimatorArg::Cache)]
+    bounce_estimator: BounceEstimatorArg,
+
+    /// With `--bounce-estimator cache`: interreflection paths per cache record, at most
+    /// 1048576, or `auto`: the paths --bounce-samples would spend on the receivers the records
+    /// serve (Lambertian camera samples or vertices), shared by the records, as a power of two
+    /// from 16 to 16384 (the count is in the sidecar statistics).
+    #[arg(long, default_value = "auto", value_name = "P|auto", value_parser = record_paths)]
+    bounce_record_paths: RecordPaths,
+
+    /// With `--bounce-estimator cache`: Ward's accuracy a in (0, 2]: a record is used where
+    /// |x − x_i|/R_i + √(1 − n·n_i) < a (R_i: the harmonic mean distance it sees); smaller is
+    /// denser records, less interpolation bias and more noise.
+    #[arg(long, default_value_t = 0.2, value_name = "A", value_parser = cli::values::finite_f64)]
+    bounce_cache_error: f64,
 
     /// Glossy pixel hits: GGX visible-normal samples per hit, combined with the texel samples
     /// by multiple importance sampling (see --brdf-sampling); at most 65536.
@@ -156,6 +179,12 @@ enum Rows {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum BounceEstimatorArg {
+    Cache,
+    Paths,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum BrdfSamplingArg {
     Auto,
     Mis,
@@ -166,6 +195,17 @@ enum BrdfSamplingArg {
 enum MisHeuristicArg {
     Power,
     Balance,
+}
+
+/// `--bounce-record-paths`: a count, or `auto` (`None`).
+#[derive(Clone, Copy, Debug)]
+struct RecordPaths(Option<usize>);
+
+fn record_paths(s: &str) -> Result<RecordPaths, String> {
+    if s == "auto" {
+        return Ok(RecordPaths(None));
+    }
+    s.parse::<usize>().map(|p| RecordPaths(Some(p))).map_err(|_| format!("{s:?}: expected a path count or `auto`"))
 }
 
 fn main() -> ExitCode {
@@ -205,6 +245,13 @@ fn run(args: &Args) -> Result<()> {
         fixed => fixed,
     };
     spec.bounce_samples = args.bounce_samples;
+    spec.bounce_estimator = match args.bounce_estimator {
+        BounceEstimatorArg::Paths => BounceEstimator::Paths,
+        BounceEstimatorArg::Cache => BounceEstimator::Cache(CacheSpec {
+            record_paths: args.bounce_record_paths.0,
+            error: args.bounce_cache_error,
+        }),
+    };
     spec.skip_unoccludable = !args.no_skip;
     spec.glossy = GlossySpec {
         brdf_samples: args.brdf_samples,
@@ -327,6 +374,7 @@ const MAX_PIXEL_SAMPLES: u64 = 4096;
 const MAX_TEXEL_SAMPLES: u64 = 4096;
 const MAX_BOUNCE_SAMPLES: u64 = 65536;
 const MAX_BRDF_SAMPLES: u64 = 65536;
+const MAX_RECORD_PATHS: u64 = 1 << 20;
 
 /// What the run will write (the `.npy` and its sidecar) and hold (the row chunks in flight,
 /// one accumulator row per thread, the texel tables), with every product checked; `selected`
@@ -345,6 +393,9 @@ fn estimate(
     at_most("--texel-samples", args.texel_samples as u64, MAX_TEXEL_SAMPLES, "rays per texel")?;
     at_most("--bounce-samples", args.bounce_samples as u64, MAX_BOUNCE_SAMPLES, "paths per point")?;
     at_most("--brdf-samples", args.brdf_samples as u64, MAX_BRDF_SAMPLES, "BRDF samples per glossy hit")?;
+    if let Some(paths) = args.bounce_record_paths.0 {
+        at_most("--bounce-record-paths", paths as u64, MAX_RECORD_PATHS, "paths per cache record")?;
+    }
     let cols = spec.basis.len() as u64;
     let coloured = !scene.albedo_is_grey();
     let (outputs, channels, flag, flags) = match spec.rows {
@@ -369,6 +420,17 @@ fn estimate(
     // About 64 bytes per integration texel: its frame, solid angle and cone-tree node.
     let tables = 6 * integration * integration * 64;
     let held = row_bytes.saturating_mul(chunk_outputs.saturating_add(2 * threads as u64)).saturating_add(tables);
+    // The bounce cache's records: at most one per output, each at most min(P, columns) entries
+    // of a column index and `channels` values, within the cache's byte cap.
+    let cache = match spec.bounce_estimator {
+        BounceEstimator::Cache(c) if spec.bounces != raytrace_transport::Bounces::Fixed(0) => {
+            let entries = c.record_paths.map_or(cols, |p| cols.min(p as u64));
+            let record = entries * (4 + 4 * channels) + 128;
+            record.saturating_mul(outputs).min(raytrace_transport::compute::CACHE_BYTES as u64)
+        }
+        _ => 0,
+    };
+    let held = held.saturating_add(cache);
     Ok(cli::Estimate::new(flags).write(written).hold(held))
 }
 
@@ -379,6 +441,8 @@ fn flag_of(e: &TransportError) -> Option<&'static str> {
         TransportError::ZeroSamples(SampleCount::Bounce) => "--bounce-samples",
         TransportError::ZeroSamples(SampleCount::Brdf) => "--brdf-samples",
         TransportError::ZeroSamples(SampleCount::Pixel) => "--pixel-samples",
+        TransportError::ZeroSamples(SampleCount::Record) => "--bounce-record-paths",
+        TransportError::BadCacheError(_) => "--bounce-cache-error",
         TransportError::ZeroResolution { .. } => "--width/--height",
         TransportError::BadTolerance(_) => "--bounce-tolerance",
         TransportError::UnshadowedBounces => "--unshadowed",
