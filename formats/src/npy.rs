@@ -89,6 +89,9 @@ npy_element!(i32, "<i4");
 npy_element!(i64, "<i8");
 npy_element!(u32, "<u4");
 npy_element!(u8, "|u1");
+// The packed wavelet layout (formats::sparse::PackedCsr): u16 column indices, i8 levels.
+npy_element!(u16, "<u2");
+npy_element!(i8, "|i1");
 
 /// `true` if a file's `descr` stores elements of type `T`. One-byte types have no byte order,
 /// so `|u1`, `<u1` and `=u1` are the same.

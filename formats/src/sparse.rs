@@ -11,9 +11,11 @@
 //! that prefix ends when it lies on the boundary. Each encoder keeps the one its files were
 //! made with.
 
-use crate::npz::CsrMatrix;
+use crate::error::FormatError;
+use crate::npz::{CsrMatrix, NpzReader, NpzWriter};
 use std::cmp::Ordering;
 use std::fmt;
+use std::path::Path;
 
 /// How many of a row's coefficients to keep.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -280,6 +282,213 @@ pub fn truncate_rows(m: &CsrMatrix, rule: KeepRule, search: EnergySearch) -> Csr
         });
     }
     builder.finish()
+}
+
+// ---------------------------------------------------------------------------------------------
+// The packed layout: u16 column indices, i8 levels, one f32 step per row
+// ---------------------------------------------------------------------------------------------
+
+/// A CSR matrix quantised to at most 8 bits per value with per-row steps, as stored on disk:
+/// value (r, k) = `levels[k]` × the step of row r and of the column's group,
+/// `row_step[r·G + col_group[indices[k]]]` (G = 1 and no `col_group`: one step per row).
+/// Column indices are u16, so it holds matrices of at most 65536 columns (`cube:64`'s 24576
+/// `haar:64` coefficients fit).
+///
+/// The `.npz` is scipy's CSR layout with narrower dtypes plus members: `indices` (`<u2`),
+/// `indptr` (int32, int64 when nnz ≥ 2³¹), `format` (b'csr'), `shape` (int64), `data` (`|i1`,
+/// the levels), `row_step` (`<f4`, shape (rows,) or (rows, G)) and, with G > 1, `col_group`
+/// (`|u1`, one group per column). `scipy.sparse.load_npz` reads the levels (it widens the
+/// indices to int32); `bench/wavelet/packed_scipy.py` turns them into the float32 matrix
+/// (one step per row: `diags(row_step) @ load_npz(f).astype(np.float32)`). 3 bytes per kept
+/// value instead of 8.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PackedCsr {
+    pub rows: usize,
+    pub cols: usize,
+    pub indptr: Vec<usize>,
+    pub indices: Vec<u16>,
+    pub levels: Vec<i8>,
+    /// rows × groups steps, row-major.
+    pub row_step: Vec<f32>,
+    /// Each column's group (`None`: one group, a step per row).
+    pub col_group: Option<Vec<u8>>,
+}
+
+/// The member that marks a packed archive.
+pub const PACKED_STEP_MEMBER: &str = "row_step";
+const PACKED_GROUP_MEMBER: &str = "col_group";
+
+impl PackedCsr {
+    /// Steps per row (G).
+    pub fn groups(&self) -> usize {
+        self.col_group.as_ref().map_or(1, |g| g.iter().map(|&x| x as usize + 1).max().unwrap_or(1))
+    }
+
+    fn step(&self, row: usize, col: usize) -> f32 {
+        match &self.col_group {
+            None => self.row_step[row],
+            Some(g) => self.row_step[row * self.groups() + g[col] as usize],
+        }
+    }
+
+    /// Packs a quantised matrix: every value must be an integer multiple q·step of its step
+    /// (`row_step`, laid out as in the type's docs) with |q| ≤ 127 — what a uniform quantiser
+    /// of ≤ 8 bits writes; the levels are recovered as round(v / step), so unpacking gives the
+    /// same f32 products back. `None` if a value is not such a multiple, the columns do not
+    /// fit u16 or the steps do not match the groups.
+    pub fn pack(m: &CsrMatrix, row_step: &[f32], col_group: Option<&[u8]>) -> Option<PackedCsr> {
+        let mut p = PackedCsr {
+            rows: m.rows,
+            cols: m.cols,
+            indptr: m.indptr.clone(),
+            indices: Vec::with_capacity(m.nnz()),
+            levels: Vec::with_capacity(m.nnz()),
+            row_step: row_step.to_vec(),
+            col_group: col_group.map(<[u8]>::to_vec),
+        };
+        if m.cols > 1 << 16 || col_group.is_some_and(|g| g.len() != m.cols) || row_step.len() != m.rows * p.groups() {
+            return None;
+        }
+        for r in 0..m.rows {
+            for k in m.indptr[r]..m.indptr[r + 1] {
+                let (c, v) = (m.indices[k] as usize, m.data[k]);
+                let step = p.step(r, c);
+                let q = if step > 0.0 { (v / step).round() } else { f32::NAN };
+                if !(q.abs() <= 127.0) || q * step != v {
+                    return None;
+                }
+                p.levels.push(q as i8);
+                p.indices.push(c as u16);
+            }
+        }
+        Some(p)
+    }
+
+    /// The values as float32: level × its step.
+    pub fn unpack(&self) -> CsrMatrix {
+        let mut data = Vec::with_capacity(self.levels.len());
+        for r in 0..self.rows {
+            let (lo, hi) = (self.indptr[r], self.indptr[r + 1]);
+            data.extend((lo..hi).map(|k| f32::from(self.levels[k]) * self.step(r, self.indices[k] as usize)));
+        }
+        CsrMatrix {
+            rows: self.rows,
+            cols: self.cols,
+            indptr: self.indptr.clone(),
+            indices: self.indices.iter().map(|&c| u32::from(c)).collect(),
+            data,
+        }
+    }
+
+    /// Writes the archive atomically (members as in the type's docs, deflated).
+    pub fn write(&self, path: &Path) -> crate::Result<()> {
+        let mut npz = NpzWriter::new();
+        let nnz = self.levels.len();
+        npz.add_slice("indices", &[nnz], &self.indices);
+        if nnz <= i32::MAX as usize {
+            let indptr: Vec<i32> = self.indptr.iter().map(|&p| p as i32).collect();
+            npz.add_slice("indptr", &[self.rows + 1], &indptr);
+        } else {
+            let indptr: Vec<i64> = self.indptr.iter().map(|&p| p as i64).collect();
+            npz.add_slice("indptr", &[self.rows + 1], &indptr);
+        }
+        npz.add_bytes_scalar("format", b"csr");
+        npz.add_slice("shape", &[2], &[self.rows as i64, self.cols as i64]);
+        npz.add_slice("data", &[nnz], &self.levels);
+        match &self.col_group {
+            None => npz.add_slice(PACKED_STEP_MEMBER, &[self.rows], &self.row_step),
+            Some(g) => {
+                npz.add_slice(PACKED_STEP_MEMBER, &[self.rows, self.groups()], &self.row_step);
+                npz.add_slice(PACKED_GROUP_MEMBER, &[self.cols], g);
+            }
+        }
+        npz.write(path)
+    }
+
+    /// Reads a packed archive, checking every member's dtype and length, the steps (finite,
+    /// ≥ 0) and the CSR structure ([`CsrMatrix::validate`]). Errors name the file and member.
+    pub fn read(path: &Path) -> crate::Result<PackedCsr> {
+        let mut npz = NpzReader::open(path)?;
+        read_packed(&mut npz, path)
+    }
+}
+
+fn read_packed(npz: &mut NpzReader, path: &Path) -> crate::Result<PackedCsr> {
+    // Named as NpzReader names members: `archive.npz:member`.
+    let member = |m: &str| std::path::PathBuf::from(format!("{}:{m}", path.display()));
+    let format = npz.get_bytes_scalar("format")?;
+    if format != b"csr" {
+        return Err(FormatError::mismatch(
+            path,
+            format!("sparse format '{}': a packed matrix is csr", String::from_utf8_lossy(&format)),
+        ));
+    }
+    let shape = npz.get::<i64>("shape")?;
+    let &[rows, cols] = shape.data.as_slice() else {
+        return Err(FormatError::invalid(member("shape"), format!("expected 2 dimensions, found {:?}", shape.data)));
+    };
+    let (Ok(rows), Ok(cols)) = (usize::try_from(rows), usize::try_from(cols)) else {
+        return Err(FormatError::invalid(member("shape"), format!("negative dimension in ({rows}, {cols})")));
+    };
+    let indices = npz.get::<u16>("indices")?.data;
+    let indptr: Vec<i64> = match npz.header("indptr")?.descr.as_str() {
+        "<i4" => npz.get::<i32>("indptr")?.data.into_iter().map(i64::from).collect(),
+        _ => npz.get::<i64>("indptr")?.data,
+    };
+    let indptr = indptr
+        .into_iter()
+        .map(|p| usize::try_from(p).map_err(|_| FormatError::invalid(member("indptr"), format!("negative offset {p}"))))
+        .collect::<crate::Result<Vec<_>>>()?;
+    let levels = npz.get::<i8>("data")?.data;
+    let steps = npz.get::<f32>(PACKED_STEP_MEMBER)?;
+    let col_group = if npz.names().iter().any(|n| n == PACKED_GROUP_MEMBER) {
+        let g = npz.get::<u8>(PACKED_GROUP_MEMBER)?.data;
+        if g.len() != cols {
+            return Err(FormatError::mismatch(
+                member(PACKED_GROUP_MEMBER),
+                format!("{} column groups for {cols} columns", g.len()),
+            ));
+        }
+        Some(g)
+    } else {
+        None
+    };
+    let packed = PackedCsr { rows, cols, indptr, indices, levels, row_step: steps.data, col_group };
+    let groups = packed.groups();
+    let expected = if packed.col_group.is_some() { vec![rows, groups] } else { vec![rows] };
+    if steps.shape != expected {
+        return Err(FormatError::mismatch(
+            member(PACKED_STEP_MEMBER),
+            format!("shape {:?}, but {rows} rows of {groups} group(s) need {expected:?}", steps.shape),
+        ));
+    }
+    if let Some(i) = packed.row_step.iter().position(|s| !(s.is_finite() && *s >= 0.0)) {
+        return Err(FormatError::invalid(
+            member(PACKED_STEP_MEMBER),
+            format!("step {i} is {}: must be finite and ≥ 0", packed.row_step[i]),
+        ));
+    }
+    // The structure is CsrMatrix's; check it on an index-only view (values are checked above).
+    CsrMatrix {
+        rows,
+        cols,
+        indptr: packed.indptr.clone(),
+        indices: packed.indices.iter().map(|&c| u32::from(c)).collect(),
+        data: vec![0.0; packed.levels.len()],
+    }
+    .validate(path)?;
+    Ok(packed)
+}
+
+/// Reads a wavelet transport in either layout: packed (it has a `row_step` member; the values
+/// unpacked to float32) or plain scipy CSR ([`crate::npz::read_csr`]).
+pub fn read_csr_or_packed(path: &Path) -> crate::Result<CsrMatrix> {
+    let mut npz = NpzReader::open(path)?;
+    if npz.names().iter().any(|n| n == PACKED_STEP_MEMBER) {
+        Ok(read_packed(&mut npz, path)?.unpack())
+    } else {
+        npz.csr("")
+    }
 }
 
 #[cfg(test)]

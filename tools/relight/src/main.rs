@@ -349,7 +349,8 @@ fn load_model(args: &Args, kind: ModelKind, files: ModelFiles<'_>, layout: &Mode
             )
         }
         ModelKind::WaveletTransport => {
-            let csr = formats::npz::read_csr(&args.model).context("reading the wavelet model")?;
+            // Either layout: scipy's f32 CSR or wavelet-encode --packed (i8 levels, row steps).
+            let csr = formats::sparse::read_csr_or_packed(&args.model).context("reading the wavelet model")?;
             let terms = LightingTerms {
                 count: args.terms.map(|k| k as usize),
                 rule: args.select.unwrap_or(Select::Magnitude).into(),

@@ -64,6 +64,12 @@ pub struct EncodeConfig {
     /// Ranking weight per `haar:R` coefficient (score = |c|·w); `None` = magnitude.
     pub weights: Option<Vec<f32>>,
     pub quantizer: Option<Quantizer>,
+    /// Quantise with one step per group of columns instead of per row: `groups[col]` is the
+    /// column's group ([`level_groups`]: its wavelet level). `None` = one step per row.
+    pub quantize_groups: Option<Vec<u8>>,
+    /// Noise-aware threshold: coefficients below this many times the row's noise level
+    /// ([`row_noise_sigma`]) are never kept. `None` = none.
+    pub noise_floor: Option<f64>,
     /// Rows per chunk (bounded memory: chunk_rows × 6R² floats).
     pub chunk_rows: usize,
 }
@@ -94,6 +100,12 @@ pub struct EncodeStatistics {
     sum_row_relative_error: f64,
     /// Largest quantisation step of any row (0 without quantisation).
     pub max_quantization_step: f64,
+    /// Every row's quantisation steps, in row order (one per row, or one per group and row
+    /// with [`EncodeConfig::quantize_groups`]; empty without quantisation): what a
+    /// packed file ([`formats::sparse::PackedCsr`]) stores beside the levels.
+    pub row_steps: Vec<f32>,
+    /// Coefficients that ranked high enough to keep but sat below the noise floor.
+    pub below_noise: usize,
 }
 
 impl EncodeStatistics {
@@ -113,6 +125,7 @@ impl EncodeStatistics {
             self.sum_row_relative_error += row.error_energy / row.total_energy;
         }
         self.max_quantization_step = self.max_quantization_step.max(row.step as f64);
+        self.below_noise += row.below_noise;
     }
     pub fn mean_row_kept_fraction(&self) -> f64 {
         if self.rows == 0 {
@@ -155,12 +168,15 @@ struct RowStatistics {
     kept_energy: f64,
     error_energy: f64,
     step: f32,
+    below_noise: usize,
 }
 
 /// Per-thread buffers.
 #[derive(Default)]
 struct Workspace {
     coeffs: Vec<f32>,
+    /// The coefficients the ranking sees: `coeffs` with those below the noise floor zeroed.
+    ranked: Vec<f32>,
     haar: HaarScratch<f32>,
     selection: Selection<f32>,
 }
@@ -170,6 +186,8 @@ struct EncodedRow {
     indices: Vec<u32>,
     values: Vec<f32>,
     stats: RowStatistics,
+    /// The quantisation step of each group (one for a per-row step); empty unquantised.
+    steps: Vec<f32>,
 }
 
 fn encode_row(
@@ -184,9 +202,31 @@ fn encode_row(
     ws.coeffs.resize(texels.len(), 0.0);
     forward_cube(texels, &mut ws.coeffs, &mut ws.haar);
     let coeffs = &ws.coeffs;
-    let kept = ws.selection.select(coeffs, config.rule, config.weights.as_deref(), EnergySearch::Doubling);
+    let mut below_noise = 0;
+    let ranked = match config.noise_floor {
+        None => coeffs,
+        Some(k) => {
+            let floor = (k * row_noise_sigma(coeffs, config.resolution)) as f32;
+            ws.ranked.clear();
+            ws.ranked.extend(coeffs.iter().map(|&c| if c.abs() < floor { 0.0 } else { c }));
+            below_noise = coeffs.iter().filter(|c| **c != 0.0 && c.abs() < floor).count();
+            &ws.ranked
+        }
+    };
+    let kept = ws.selection.select(ranked, config.rule, config.weights.as_deref(), EnergySearch::Doubling);
     let mut values: Vec<f32> = kept.iter().map(|&i| coeffs[i as usize]).collect();
-    let step = config.quantizer.map_or(0.0, |q| q.quantize_row(&mut values));
+    let mut steps = Vec::new();
+    let step = match (config.quantizer, &config.quantize_groups) {
+        (None, _) => 0.0,
+        (Some(q), None) => q.quantize_row(&mut values),
+        (Some(q), Some(groups)) => {
+            steps = q.quantize_grouped(&mut values, kept, groups);
+            steps.iter().fold(0.0f32, |m, &s| m.max(s))
+        }
+    };
+    if config.quantizer.is_some() && steps.is_empty() {
+        steps.push(step);
+    }
 
     let total_energy: f64 = coeffs.iter().map(|&c| (c as f64).powi(2)).sum();
     let kept_energy: f64 = kept.iter().map(|&i| (coeffs[i as usize] as f64).powi(2)).sum();
@@ -201,8 +241,41 @@ fn encode_row(
         // Dropped energy = total − kept, computed as a sum of squares rather than a difference.
         error_energy: dropped_energy(coeffs, kept) + quant_error,
         step,
+        below_noise,
     };
-    Ok(EncodedRow { indices, values, stats })
+    Ok(EncodedRow { indices, values, stats, steps })
+}
+
+/// The wavelet level of every `haar:R` coefficient (0 the scaling coefficient, 1 + log₂ s a
+/// detail of the s×s grid), the groups of a per-level quantisation step: a row's coarse
+/// coefficients are orders of magnitude above its fine ones, and one step per row rounds
+/// the fine ones (the ones that place a small bright source) to zero.
+pub fn level_groups(resolution: usize) -> Vec<u8> {
+    (0..6 * resolution * resolution)
+        .map(|j| match formats::haar::FaceCoefficient::from_index(j % (resolution * resolution)) {
+            formats::haar::FaceCoefficient::Scaling => 0,
+            formats::haar::FaceCoefficient::Detail { size, .. } => 1 + size.ilog2() as u8,
+        })
+        .collect()
+}
+
+/// The Monte Carlo noise level of a row's coefficients, σ = median|d| / 0.6745 over the
+/// finest-level details d of every face (Donoho and Johnstone 1994, "Ideal spatial adaptation
+/// by wavelet shrinkage", §4: the MAD of the finest scale, where a piecewise-smooth signal
+/// leaves almost nothing but the noise). A texel-exact, noise-free row has σ = 0 wherever
+/// most of its finest 2×2 blocks are flat.
+pub fn row_noise_sigma(coeffs: &[f32], resolution: usize) -> f64 {
+    let face = resolution * resolution;
+    let mut finest: Vec<f32> = coeffs
+        .chunks_exact(face)
+        .flat_map(|f| f[face / 4..].iter().map(|c| c.abs()))
+        .collect();
+    if finest.is_empty() {
+        return 0.0;
+    }
+    let mid = finest.len() / 2;
+    let (_, median, _) = finest.select_nth_unstable_by(mid, f32::total_cmp);
+    f64::from(*median) / 0.6745
 }
 
 /// Σc² over the coefficients not in `kept` (ascending).
@@ -256,6 +329,7 @@ pub fn encode_stream(
             let row = row?;
             csr.push_row(&row.indices, &row.values);
             stats.add_row(&row.stats);
+            stats.row_steps.extend_from_slice(&row.steps);
         }
         done += n;
         progress(done);

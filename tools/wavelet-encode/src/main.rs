@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 use wavelet_encode::parameters::{top_energy_fractions, LightingParameters};
-use wavelet_encode::{encode_stream, EncodeConfig, KeepRule, Parameters, Quantizer, Statistics};
+use wavelet_encode::{encode_stream, EncodeConfig, KeepRule, Parameters, PriorPooling, Quantizer, Statistics};
 
 const TOOL: cli::Tool = cli::tool!("wavelet-encode");
 
@@ -78,10 +78,36 @@ struct Args {
     #[arg(long, value_name = "ENV.exr")]
     lighting: Vec<PathBuf>,
 
+    /// With `--weight lighting`: which coefficients share a lighting second moment:
+    /// `coefficient` (each its own: exact for the --lighting maps, blind where they are dark),
+    /// `level` (pooled over each wavelet level: how much light each scale carries, wherever it
+    /// sits), `face-level` (per level, the top, bottom and side faces apart).
+    #[arg(long, value_enum, default_value_t = Pooling::Coefficient)]
+    lighting_pool: Pooling,
+
     /// Quantise kept values uniformly with a per-row step (max|c| / (2^(BITS−1) − 1)),
     /// BITS in 6..=16.
     #[arg(long, value_name = "BITS")]
     quantize: Option<u32>,
+
+    /// Store the quantised matrix packed: u16 column indices, i8 levels and one f32 step per
+    /// row (`row_step`), 3 bytes per kept value instead of 8; needs --quantize 6..=8 and at
+    /// most 65536 columns (cube:64). scipy reads it as
+    /// `diags(np.load(f)["row_step"]) @ load_npz(f).astype(np.float32)`; relight reads either.
+    #[arg(long, requires = "quantize")]
+    packed: bool,
+
+    /// With --quantize: one step per row (`row`), or one per row and wavelet level (`level`:
+    /// 7 steps a row at cube:64, so a row's fine coefficients are not rounded by its coarse
+    /// ones' step).
+    #[arg(long, value_enum, default_value_t = QuantizeScale::Row, requires = "quantize")]
+    quantize_scale: QuantizeScale,
+
+    /// Noise-aware threshold: never keep a coefficient below K × the row's noise level σ
+    /// (σ = median |finest-level detail| / 0.6745, Donoho and Johnstone 1994), so kept slots
+    /// are not spent on Monte Carlo noise.
+    #[arg(long, value_name = "K", value_parser = cli::values::finite_f64)]
+    noise_floor: Option<f64>,
 
     /// Dense input per chunk, in MiB (the memory bound of the stream); at most 4096. The run
     /// says how many bytes it will write and hold, and is refused above the free disk, the
@@ -114,6 +140,29 @@ enum Weight {
     Lighting,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum QuantizeScale {
+    Row,
+    Level,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Pooling {
+    Coefficient,
+    Level,
+    FaceLevel,
+}
+
+impl Pooling {
+    fn prior(self) -> PriorPooling {
+        match self {
+            Pooling::Coefficient => PriorPooling::Coefficient,
+            Pooling::Level => PriorPooling::Level,
+            Pooling::FaceLevel => PriorPooling::FaceLevel,
+        }
+    }
+}
+
 impl Weight {
     fn name(self) -> &'static str {
         match self {
@@ -137,6 +186,9 @@ fn run(args: &Args) -> Result<()> {
     }
     if !args.lighting.is_empty() && args.weight != Weight::Lighting {
         bail!("--lighting maps rank coefficients only with --weight lighting");
+    }
+    if args.lighting_pool != Pooling::Coefficient && args.weight != Weight::Lighting {
+        bail!("--lighting-pool pools the --lighting maps' prior: it needs --weight lighting");
     }
     let mut files = cli::RunFiles::new();
     for input in args.input.iter().chain(&args.env).chain(&args.lighting) {
@@ -248,7 +300,7 @@ fn ranking_weights(args: &Args, resolution: usize) -> Result<Option<Vec<f32>>> {
                 bail!("--weight lighting needs at least one --lighting ENV.exr");
             }
             let maps = args.lighting.iter().map(|e| project_env(e, resolution)).collect::<Result<Vec<_>>>()?;
-            Some(wavelet_encode::lighting_prior(&maps)?)
+            Some(wavelet_encode::pooled_lighting_prior(&maps, resolution, args.lighting_pool.prior())?)
         }
     })
 }
@@ -272,6 +324,14 @@ fn transport_estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate
 fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     let rule = keep_rule(args)?;
     let quantizer = args.quantize.map(Quantizer::new).transpose().context("--quantize")?;
+    if args.packed && args.quantize.is_some_and(|b| b > 8) {
+        bail!("--packed stores i8 levels: give --quantize 6..=8 (not {})", args.quantize.unwrap_or(0));
+    }
+    if let Some(k) = args.noise_floor {
+        if k < 0.0 {
+            bail!("--noise-floor {k}: must be at least 0 (a multiple of the row's noise level)");
+        }
+    }
     let start = Instant::now();
     // Open the stream first: a producer writes its sidecar before the first byte of data, and
     // the sidecar must carry the id of the stream's header (formats::stream): a stale one of an
@@ -297,12 +357,17 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         TOOL.warn(format_args!("{}: no sidecar{hint}; R from the columns, rows and channels unknown", input.display()));
     }
     let resolution = input_resolution(input, input_sidecar.as_ref(), rows, cols)?;
+    if args.packed && cols > 1 << 16 {
+        bail!("--packed stores u16 column indices: {cols} columns (cube:{resolution}) do not fit 65536");
+    }
     TOOL.check_budget(&args.common, Some(&args.output), &transport_estimate(args, rows as u64, cols as u64)?)?;
     let config = EncodeConfig {
         resolution,
         rule,
         weights: ranking_weights(args, resolution)?,
         quantizer,
+        noise_floor: args.noise_floor,
+        quantize_groups: (args.quantize_scale == QuantizeScale::Level).then(|| wavelet_encode::encode::level_groups(resolution)),
         chunk_rows: EncodeConfig::chunk_rows_for(args.chunk_mib.max(1) << 20, resolution),
     };
 
@@ -315,8 +380,15 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     // The transport and its sidecar appear together or not at all; the sidecar records the
     // archive's size, read from its (staged) file.
     let npz_bytes = formats::atomic::all_or_nothing(|| -> Result<u64> {
-        formats::schema::wavelet::write_transport(&args.output, &csr)
-            .context("cannot write the compressed transport")?;
+        if args.packed {
+            // Every kept value is a level × its row's step (the quantiser wrote them so).
+            let packed = formats::sparse::PackedCsr::pack(&csr, &stats.row_steps, config.quantize_groups.as_deref())
+                .context("internal: the quantised rows do not pack into i8 levels")?;
+            packed.write(&args.output).context("cannot write the compressed transport")?;
+        } else {
+            formats::schema::wavelet::write_transport(&args.output, &csr)
+                .context("cannot write the compressed transport")?;
+        }
         let npz_bytes = formats::atomic::written_len(&args.output)?;
         let mut parameters = Parameters::new(
             &config,
@@ -327,13 +399,21 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         );
         if args.weight == Weight::Lighting {
             parameters.lighting = Some(args.lighting.clone());
+            if args.lighting_pool != Pooling::Coefficient {
+                parameters.lighting_pool = Some(args.lighting_pool.prior().name());
+            }
         }
         // A transport shard encodes into a CSR shard of the same rows (shard-merge concatenates
         // them, so the dense matrix never exists anywhere): the input's job digest goes into the
         // parameters, which the encoding's own job digest covers.
         let input_shard = input_sidecar.as_ref().and_then(|s| s.shard.clone());
+        if args.packed {
+            parameters.layout = Some("packed: indices <u2, data |i1 levels, row_step <f4 per row");
+        }
+        parameters.noise_floor = args.noise_floor;
         parameters.input_job = input_shard.as_ref().map(|s| s.job.clone());
-        let statistics = Statistics::new(&stats, &config, [rows, cols], npz_bytes, seconds, threads);
+        let mut statistics = Statistics::new(&stats, &config, [rows, cols], npz_bytes, seconds, threads);
+        statistics.below_noise_floor = args.noise_floor.map(|_| stats.below_noise);
         // The rows, channels and scene are the input's; a bare stream's are unknown.
         let base = input_sidecar.unwrap_or_else(|| TOOL.sidecar(SidecarKind::Matrix));
         let mut out = Sidecar {

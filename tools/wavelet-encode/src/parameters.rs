@@ -18,8 +18,17 @@ pub struct Parameters {
     /// The environment maps of `weight: lighting`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lighting: Option<Vec<PathBuf>>,
+    /// How the lighting prior was pooled (`level`, `face-level`); absent for per-coefficient.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lighting_pool: Option<&'static str>,
     pub decomposition: &'static str,
     pub quantization: Option<Quantization>,
+    /// The packed layout's members (`formats::sparse::PackedCsr`); absent for scipy's f32 CSR.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layout: Option<&'static str>,
+    /// `--noise-floor K`: coefficients below K × the row's noise level were never kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_floor: Option<f64>,
     /// The input as given (`-` for a stream).
     pub input: PathBuf,
     pub seed: u64,
@@ -47,12 +56,15 @@ impl Parameters {
             keep: config.rule,
             weight,
             lighting: None,
+            lighting_pool: None,
             decomposition: "non-standard",
             quantization: config.quantizer.map(|q| Quantization {
                 scheme: "uniform, per-row step max|c|/(2^(bits-1)-1); data stored dequantised as float32",
                 bits: q.bits(),
                 max_abs_error: "step/2 per value",
             }),
+            layout: None,
+            noise_floor: None,
             input,
             seed,
             unknown: (!input_known).then_some(["rows", "channels", "albedo_applied", "scene"]),
@@ -117,6 +129,9 @@ pub struct Statistics {
     pub seconds: f64,
     pub rows_per_second: f64,
     pub threads: usize,
+    /// With `--noise-floor`: coefficients left out for sitting below the row's noise floor.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub below_noise_floor: Option<usize>,
 }
 
 impl Statistics {
@@ -154,6 +169,7 @@ impl Statistics {
             seconds,
             rows_per_second: rows as f64 / seconds,
             threads,
+            below_noise_floor: None,
         }
     }
 }

@@ -30,6 +30,27 @@ impl Quantizer {
     pub fn step(&self, max_abs: f32) -> f32 {
         max_abs / self.levels() as f32
     }
+    /// Quantises each group of `values` with its own step: value k is column `columns[k]`,
+    /// of group `groups[column]`; returns one step per group (0 where a group is empty), the
+    /// same arithmetic as [`Quantizer::quantize_row`] within each group.
+    pub fn quantize_grouped(&self, values: &mut [f32], columns: &[u32], groups: &[u8]) -> Vec<f32> {
+        let count = groups.iter().map(|&g| g as usize + 1).max().unwrap_or(0);
+        let mut max_abs = vec![0.0f32; count];
+        for (v, &c) in values.iter().zip(columns) {
+            let g = groups[c as usize] as usize;
+            max_abs[g] = max_abs[g].max(v.abs());
+        }
+        let steps: Vec<f32> = max_abs.iter().map(|&m| if m == 0.0 { 0.0 } else { self.step(m) }).collect();
+        let levels = self.levels() as f32;
+        for (v, &c) in values.iter_mut().zip(columns) {
+            let step = steps[groups[c as usize] as usize];
+            if step > 0.0 {
+                *v = (*v / step).round().clamp(-levels, levels) * step;
+            }
+        }
+        steps
+    }
+
     /// Quantises `values` in place and returns the step (0 for an empty or all-zero row).
     /// Every value moves by at most step/2 (plus one f32 rounding of the product).
     pub fn quantize_row(&self, values: &mut [f32]) -> f32 {
