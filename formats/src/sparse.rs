@@ -380,8 +380,26 @@ impl PackedCsr {
         }
     }
 
-    /// Writes the archive atomically (members as in the type's docs, deflated).
+    /// Writes the archive atomically (members as in the type's docs, deflated); refuses a
+    /// matrix whose steps, levels or row offsets do not match its shape.
     pub fn write(&self, path: &Path) -> crate::Result<()> {
+        if self.row_step.len() != self.rows * self.groups()
+            || self.indptr.len() != self.rows + 1
+            || self.indices.len() != self.levels.len()
+        {
+            return Err(FormatError::invalid(
+                path,
+                format!(
+                    "packed CSR: {} steps, {} row offsets, {} indices and {} levels for {} rows of {} group(s)",
+                    self.row_step.len(),
+                    self.indptr.len(),
+                    self.indices.len(),
+                    self.levels.len(),
+                    self.rows,
+                    self.groups()
+                ),
+            ));
+        }
         let mut npz = NpzWriter::new();
         let nnz = self.levels.len();
         npz.add_slice("indices", &[nnz], &self.indices);

@@ -85,6 +85,12 @@ struct Args {
     #[arg(long, value_enum, default_value_t = Pooling::Coefficient)]
     lighting_pool: Pooling,
 
+    /// With `--weight lighting`: each --lighting map also counts turned by k·360°/N about +Y,
+    /// k = 1 … N−1 (relight --rotate-y turns maps so), so its sources rank coefficients at
+    /// every azimuth, not only where that map put them; at most 360.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    lighting_rotations: u32,
+
     /// Quantise kept values uniformly with a per-row step (max|c| / (2^(BITS−1) − 1)),
     /// BITS in 6..=16.
     #[arg(long, value_name = "BITS")]
@@ -186,6 +192,12 @@ fn run(args: &Args) -> Result<()> {
     }
     if !args.lighting.is_empty() && args.weight != Weight::Lighting {
         bail!("--lighting maps rank coefficients only with --weight lighting");
+    }
+    if !(1..=360).contains(&args.lighting_rotations) {
+        bail!("--lighting-rotations {}: give 1 to 360 turns", args.lighting_rotations);
+    }
+    if args.lighting_rotations > 1 && args.weight != Weight::Lighting {
+        bail!("--lighting-rotations turns the --lighting maps: it needs --weight lighting");
     }
     if args.lighting_pool != Pooling::Coefficient && args.weight != Weight::Lighting {
         bail!("--lighting-pool pools the --lighting maps' prior: it needs --weight lighting");
@@ -299,7 +311,15 @@ fn ranking_weights(args: &Args, resolution: usize) -> Result<Option<Vec<f32>>> {
             if args.lighting.is_empty() {
                 bail!("--weight lighting needs at least one --lighting ENV.exr");
             }
-            let maps = args.lighting.iter().map(|e| project_env(e, resolution)).collect::<Result<Vec<_>>>()?;
+            let n = args.lighting_rotations;
+            let mut maps = Vec::new();
+            for env in &args.lighting {
+                let map = LatLongMap::read(env).with_context(|| format!("--lighting {}", env.display()))?;
+                for k in 0..n {
+                    let turned = if k == 0 { map.clone() } else { map.rotated_y(f64::from(k) * 360.0 / f64::from(n)) };
+                    maps.push(Lighting::haar(&CubeMap::from_latlong(&turned, resolution)));
+                }
+            }
             Some(wavelet_encode::pooled_lighting_prior(&maps, resolution, args.lighting_pool.prior())?)
         }
     })
@@ -399,6 +419,9 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         );
         if args.weight == Weight::Lighting {
             parameters.lighting = Some(args.lighting.clone());
+            if args.lighting_rotations > 1 {
+                parameters.lighting_rotations = Some(args.lighting_rotations);
+            }
             if args.lighting_pool != Pooling::Coefficient {
                 parameters.lighting_pool = Some(args.lighting_pool.prior().name());
             }

@@ -21,6 +21,9 @@ pub struct Parameters {
     /// How the lighting prior was pooled (`level`, `face-level`); absent for per-coefficient.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lighting_pool: Option<&'static str>,
+    /// Turns about +Y each lighting map counted at (`--lighting-rotations`); absent for 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lighting_rotations: Option<u32>,
     pub decomposition: &'static str,
     pub quantization: Option<Quantization>,
     /// The packed layout's members (`formats::sparse::PackedCsr`); absent for scipy's f32 CSR.
@@ -57,6 +60,7 @@ impl Parameters {
             weight,
             lighting: None,
             lighting_pool: None,
+            lighting_rotations: None,
             decomposition: "non-standard",
             quantization: config.quantizer.map(|q| Quantization {
                 scheme: "uniform, per-row step max|c|/(2^(bits-1)-1); data stored dequantised as float32",
