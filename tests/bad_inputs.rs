@@ -2599,6 +2599,21 @@ fn wavelet_encode() -> Vec<Case> {
             &["--quantize", "17"],
         ),
         case(
+            "we_packed_more_than_8_bits",
+            t,
+            &enc(&["--keep-top", "8", "--quantize", "12", "--packed"]),
+            dense,
+            &["--packed", "12"],
+        ),
+        case("we_noise_floor_negative", t, &enc(&["--keep-top", "8", "--noise-floor=-1"]), dense, &["--noise-floor"]),
+        case(
+            "we_lighting_rotations_zero",
+            t,
+            &enc(&["--keep-top", "8", "--weight", "lighting", "--lighting", "env.exr", "--lighting-rotations", "0"]),
+            dense,
+            &["--lighting-rotations", "0"],
+        ),
+        case(
             "we_weight_lighting_without_maps",
             t,
             &enc(&["--keep-top", "8", "--weight", "lighting"]),
