@@ -266,10 +266,7 @@ pub fn level_groups(resolution: usize) -> Vec<u8> {
 /// most of its finest 2×2 blocks are flat.
 pub fn row_noise_sigma(coeffs: &[f32], resolution: usize) -> f64 {
     let face = resolution * resolution;
-    let mut finest: Vec<f32> = coeffs
-        .chunks_exact(face)
-        .flat_map(|f| f[face / 4..].iter().map(|c| c.abs()))
-        .collect();
+    let mut finest: Vec<f32> = coeffs.chunks_exact(face).flat_map(|f| f[face / 4..].iter().map(|c| c.abs())).collect();
     if finest.is_empty() {
         return 0.0;
     }

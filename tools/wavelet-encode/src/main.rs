@@ -387,7 +387,8 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         weights: ranking_weights(args, resolution)?,
         quantizer,
         noise_floor: args.noise_floor,
-        quantize_groups: (args.quantize_scale == QuantizeScale::Level).then(|| wavelet_encode::encode::level_groups(resolution)),
+        quantize_groups: (args.quantize_scale == QuantizeScale::Level)
+            .then(|| wavelet_encode::encode::level_groups(resolution)),
         chunk_rows: EncodeConfig::chunk_rows_for(args.chunk_mib.max(1) << 20, resolution),
     };
 

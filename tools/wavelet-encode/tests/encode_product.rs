@@ -21,7 +21,15 @@ fn encode(
     threads: usize,
 ) -> (CsrMatrix, EncodeStatistics) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-    let config = EncodeConfig { resolution: r, rule, weights: None, quantizer, noise_floor: None, quantize_groups: None, chunk_rows };
+    let config = EncodeConfig {
+        resolution: r,
+        rule,
+        weights: None,
+        quantizer,
+        noise_floor: None,
+        quantize_groups: None,
+        chunk_rows,
+    };
     pool.install(|| encode_stream(&mut DenseRows { matrix: m, next_row: 0 }, &config, &|_| {})).unwrap()
 }
 
@@ -108,7 +116,15 @@ fn non_finite_input_and_wrong_columns_are_errors() {
     let r = 4;
     let mut m = common::transport_rows(3, r, 4);
     m.data[6 * r * r + 5] = f32::NAN;
-    let config = EncodeConfig { resolution: r, rule: KeepRule::Top(3), weights: None, quantizer: None, noise_floor: None, quantize_groups: None, chunk_rows: 2 };
+    let config = EncodeConfig {
+        resolution: r,
+        rule: KeepRule::Top(3),
+        weights: None,
+        quantizer: None,
+        noise_floor: None,
+        quantize_groups: None,
+        chunk_rows: 2,
+    };
     let err = encode_stream(&mut DenseRows { matrix: &m, next_row: 0 }, &config, &|_| {}).unwrap_err();
     assert!(matches!(err, EncodeError::NonFinite { row: 1, col: 5, .. }), "{err}");
     let config = EncodeConfig { resolution: 8, ..config };

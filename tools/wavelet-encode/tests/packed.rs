@@ -59,7 +59,10 @@ fn quantisation_error_is_at_most_half_a_step_through_the_packed_file() {
                     let step = packed.row_step[row * g + group];
                     let err = (csr.data[k] - coeffs[col]).abs();
                     // Half a step, plus one f32 rounding of the product level × step.
-                    assert!(err <= step / 2.0 + 1e-6 * coeffs[col].abs(), "{bits} bits {scale}: row {row} col {col}: {err} > {step}/2");
+                    assert!(
+                        err <= step / 2.0 + 1e-6 * coeffs[col].abs(),
+                        "{bits} bits {scale}: row {row} col {col}: {err} > {step}/2"
+                    );
                 }
             }
             // The unpacked values are the same f32s as the dequantised float32 CSR.

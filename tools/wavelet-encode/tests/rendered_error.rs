@@ -91,7 +91,8 @@ fn lighting_ranking_minimises_the_expected_squared_rendered_error_over_all_subse
                 .sum()
         };
         let k = 4;
-        let lighting = Selection::<f32>::new().select(&row, KeepRule::Top(k), Some(&prior), EnergySearch::Doubling).to_vec();
+        let lighting =
+            Selection::<f32>::new().select(&row, KeepRule::Top(k), Some(&prior), EnergySearch::Doubling).to_vec();
         let magnitude = Selection::<f32>::new().select(&row, KeepRule::Top(k), None, EnergySearch::Doubling).to_vec();
         let mut best = f64::INFINITY;
         for mask in 0u32..1 << small {
