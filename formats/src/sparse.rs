@@ -354,7 +354,7 @@ impl PackedCsr {
                 let (c, v) = (m.indices[k] as usize, m.data[k]);
                 let step = p.step(r, c);
                 let q = if step > 0.0 { (v / step).round() } else { f32::NAN };
-                if !(q.abs() <= 127.0) || q * step != v {
+                if q.is_nan() || q.abs() > 127.0 || q * step != v {
                     return None;
                 }
                 p.levels.push(q as i8);
@@ -558,7 +558,7 @@ mod tests {
             builder.finish()
         };
         let wide = build(KeepRule::Top(32));
-        wide.validate(std::path::Path::new("wide")).unwrap();
+        wide.validate(Path::new("wide")).unwrap();
         assert_eq!(truncate_rows(&wide, KeepRule::Top(8), EnergySearch::FullSort), build(KeepRule::Top(8)));
     }
 }

@@ -251,10 +251,22 @@ fn encode_row(
 /// coefficients are orders of magnitude above its fine ones, and one step per row rounds
 /// the fine ones (the ones that place a small bright source) to zero.
 pub fn level_groups(resolution: usize) -> Vec<u8> {
-    (0..6 * resolution * resolution)
-        .map(|j| match formats::haar::FaceCoefficient::from_index(j % (resolution * resolution)) {
-            formats::haar::FaceCoefficient::Scaling => 0,
-            formats::haar::FaceCoefficient::Detail { size, .. } => 1 + size.ilog2() as u8,
+    face_level_groups(resolution, false)
+}
+
+/// [`level_groups`], with `per_face` each face's levels a group of their own (face·L + level,
+/// L = 1 + log₂ R): a source on one face does not set the step of the other five.
+pub fn face_level_groups(resolution: usize, per_face: bool) -> Vec<u8> {
+    let levels = 1 + resolution.ilog2() as usize;
+    let face_len = resolution * resolution;
+    (0..6 * face_len)
+        .map(|j| {
+            let level = match formats::haar::FaceCoefficient::from_index(j % face_len) {
+                formats::haar::FaceCoefficient::Scaling => 0,
+                formats::haar::FaceCoefficient::Detail { size, .. } => 1 + size.ilog2() as usize,
+            };
+            let face = if per_face { j / face_len } else { 0 };
+            (face * levels + level) as u8
         })
         .collect()
 }

@@ -105,7 +105,7 @@ struct Args {
 
     /// With --quantize: one step per row (`row`), or one per row and wavelet level (`level`:
     /// 7 steps a row at cube:64, so a row's fine coefficients are not rounded by its coarse
-    /// ones' step).
+    /// ones' step), or one per row, face and level (`face-level`: 42 steps a row at cube:64).
     #[arg(long, value_enum, default_value_t = QuantizeScale::Row, requires = "quantize")]
     quantize_scale: QuantizeScale,
 
@@ -150,6 +150,7 @@ enum Weight {
 enum QuantizeScale {
     Row,
     Level,
+    FaceLevel,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -387,8 +388,11 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         weights: ranking_weights(args, resolution)?,
         quantizer,
         noise_floor: args.noise_floor,
-        quantize_groups: (args.quantize_scale == QuantizeScale::Level)
-            .then(|| wavelet_encode::encode::level_groups(resolution)),
+        quantize_groups: match args.quantize_scale {
+            QuantizeScale::Row => None,
+            QuantizeScale::Level => Some(wavelet_encode::encode::face_level_groups(resolution, false)),
+            QuantizeScale::FaceLevel => Some(wavelet_encode::encode::face_level_groups(resolution, true)),
+        },
         chunk_rows: EncodeConfig::chunk_rows_for(args.chunk_mib.max(1) << 20, resolution),
     };
 

@@ -43,12 +43,17 @@ fn quantisation_error_is_at_most_half_a_step_through_the_packed_file() {
     formats::npy::write_matrix(&input, &m).unwrap();
     let exact = coefficients(&m);
     for bits in ["6", "8"] {
-        for scale in ["row", "level"] {
+        for scale in ["row", "level", "face-level"] {
             let out = dir.join(format!("T{bits}{scale}.npz"));
             let o = encode(&input, &out, &["--quantize", bits, "--quantize-scale", scale, "--packed"]);
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             let packed = PackedCsr::read(&out).unwrap();
-            assert_eq!(packed.groups(), if scale == "row" { 1 } else { 4 }, "cube:8 has 4 levels");
+            let groups = match scale {
+                "row" => 1,
+                "level" => 4,
+                _ => 24,
+            };
+            assert_eq!(packed.groups(), groups, "cube:8 has 4 levels on each of 6 faces");
             let csr = read_csr_or_packed(&out).unwrap();
             assert_eq!(csr, packed.unpack());
             let g = packed.groups();
