@@ -324,10 +324,11 @@ impl PackedCsr {
         self.col_group.as_ref().map_or(1, |g| g.iter().map(|&x| x as usize + 1).max().unwrap_or(1))
     }
 
-    fn step(&self, row: usize, col: usize) -> f32 {
+    /// The step of (row, col), with `groups` = [`PackedCsr::groups`] (computed once by callers).
+    fn step(&self, groups: usize, row: usize, col: usize) -> f32 {
         match &self.col_group {
             None => self.row_step[row],
-            Some(g) => self.row_step[row * self.groups() + g[col] as usize],
+            Some(g) => self.row_step[row * groups + g[col] as usize],
         }
     }
 
@@ -349,10 +350,11 @@ impl PackedCsr {
         if m.cols > 1 << 16 || col_group.is_some_and(|g| g.len() != m.cols) || row_step.len() != m.rows * p.groups() {
             return None;
         }
+        let groups = p.groups();
         for r in 0..m.rows {
             for k in m.indptr[r]..m.indptr[r + 1] {
                 let (c, v) = (m.indices[k] as usize, m.data[k]);
-                let step = p.step(r, c);
+                let step = p.step(groups, r, c);
                 let q = if step > 0.0 { (v / step).round() } else { f32::NAN };
                 if q.is_nan() || q.abs() > 127.0 || q * step != v {
                     return None;
@@ -367,9 +369,10 @@ impl PackedCsr {
     /// The values as float32: level × its step.
     pub fn unpack(&self) -> CsrMatrix {
         let mut data = Vec::with_capacity(self.levels.len());
+        let groups = self.groups();
         for r in 0..self.rows {
             let (lo, hi) = (self.indptr[r], self.indptr[r + 1]);
-            data.extend((lo..hi).map(|k| f32::from(self.levels[k]) * self.step(r, self.indices[k] as usize)));
+            data.extend((lo..hi).map(|k| f32::from(self.levels[k]) * self.step(groups, r, self.indices[k] as usize)));
         }
         CsrMatrix {
             rows: self.rows,
