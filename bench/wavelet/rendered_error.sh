@@ -6,7 +6,7 @@
 # coefficients vs relit with the dense T.npy, relative RMSE (img-compare), plus the bytes on
 # disk and the encode CPU time (user+sys; the machine may be shared).
 #
-# Encodings (all --keep-top 1024 of 24576): magnitude f32; magnitude 8-bit packed (per-level
+# Encodings (all --keep-top 1024 of 24576): magnitude f32; magnitude 8-bit packed (per-face-level
 # steps); lighting prior pooled per level over the TRAIN maps, 8-bit packed; the same prior per
 # coefficient over all ten maps (in-sample), 8-bit packed. Held out of TRAIN: sunrise,
 # interior_window, sunset, ring_lights.
@@ -20,9 +20,9 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 flags() { local f=(); for m in "$@"; do f+=(--lighting "$m"); done; echo "${f[@]}"; }
 declare -A enc=(
   [magnitude_f32]=""
-  [magnitude_q8]="--quantize 8 --quantize-scale level --packed"
-  [level_train_q8]="--weight lighting --lighting-pool level $(flags "${train[@]}") --quantize 8 --quantize-scale level --packed"
-  [coefficient_all_q8]="--weight lighting $(flags "${all[@]}") --quantize 8 --quantize-scale level --packed"
+  [magnitude_q8]="--quantize 8 --quantize-scale face-level --packed"
+  [level_train_q8]="--weight lighting --lighting-pool level $(flags "${train[@]}") --quantize 8 --quantize-scale face-level --packed"
+  [coefficient_all_q8]="--weight lighting $(flags "${all[@]}") --quantize 8 --quantize-scale face-level --packed"
 )
 for m in "${all[@]}"; do
   "$bin/relight" "$in" --env "$m" -o "$tmp/dense_$(basename "$m" .exr).exr" --quiet
