@@ -435,6 +435,16 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         // them, so the dense matrix never exists anywhere): the input's job digest goes into the
         // parameters, which the encoding's own job digest covers.
         let input_shard = input_sidecar.as_ref().and_then(|s| s.shard.clone());
+        if let Some(q) = parameters.quantization.as_mut() {
+            q.scale = match args.quantize_scale {
+                QuantizeScale::Row => None,
+                QuantizeScale::Level => Some("level"),
+                QuantizeScale::FaceLevel => Some("face-level"),
+            };
+            if args.packed {
+                q.scheme = "uniform, step max|c|/(2^(bits-1)-1) per row (or per row and group); stored as i8 levels";
+            }
+        }
         if args.packed {
             parameters.layout = Some("packed: indices <u2, data |i1 levels, row_step <f4 per row");
         }

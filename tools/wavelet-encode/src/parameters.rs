@@ -65,6 +65,7 @@ impl Parameters {
             quantization: config.quantizer.map(|q| Quantization {
                 scheme: "uniform, per-row step max|c|/(2^(bits-1)-1); data stored dequantised as float32",
                 bits: q.bits(),
+                scale: None,
                 max_abs_error: "step/2 per value",
             }),
             layout: None,
@@ -88,6 +89,10 @@ pub struct LightingParameters {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Quantization {
     pub scheme: &'static str,
+    /// `level` or `face-level` (`--quantize-scale`): one step per row and group; absent for
+    /// one step per row.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scale: Option<&'static str>,
     pub bits: u32,
     pub max_abs_error: &'static str,
 }
