@@ -3,9 +3,10 @@
 use crate::bounce::{self, PathTracer};
 use crate::error::TransportError;
 use crate::glossy::{self, GlossyPoint, Mis};
+use crate::adaptive::TexelSampling;
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
 use crate::occluders::{BoundsTree, Cone, Occluders, TexelConeTree};
-use crate::spec::{Bounces, PixelSpec, RowSpec, TransportSpec};
+use crate::spec::{Bounces, PixelSpec, RowSpec, TexelSamplingMode, TransportSpec};
 use crate::texels::TexelTable;
 use formats::basis::Basis;
 use formats::npy::DenseMatrix;
@@ -40,6 +41,8 @@ pub struct Statistics {
     pub transport_rays: u64,
     pub camera_rays: u64,
     pub texels_below_horizon: u64,
+    /// Adaptive texel sampling: texels whose visibility was mixed and got more rays.
+    pub texels_refined: u64,
     /// Texel samples not cast because they were below the point's horizon.
     pub rays_skipped_below_horizon: u64,
     pub escaped_camera_samples: u64,
@@ -109,6 +112,7 @@ impl Statistics {
             transport_rays: counts.transport_rays,
             camera_rays: counts.camera_rays,
             texels_below_horizon: counts.texels_below_horizon,
+            texels_refined: counts.texels_refined,
             rays_skipped_below_horizon: counts.samples_below_horizon,
             escaped_camera_samples: counts.escaped_camera_samples,
             back_faces_passed: counts.back_faces_passed,
@@ -197,7 +201,7 @@ impl<'s> Plan<'s> {
             table,
             texel_strata: Strata::for_count(spec.texel_samples),
             pixel_strata,
-            mis: Mis::new(&spec.glossy, spec.integration_resolution(), spec.texel_samples),
+            mis: Mis::new(&spec.glossy, spec.integration_resolution(), spec.first_pass_texel_samples()),
             channels,
             outputs,
         })
@@ -324,7 +328,10 @@ impl<'s> Plan<'s> {
             accel: self.accel,
             table: &self.table,
             cone_tree: &self.cone_tree,
-            strata: self.texel_strata,
+            sampling: match self.spec.texel_sampling {
+                TexelSamplingMode::Fixed => TexelSampling::Fixed(self.texel_strata),
+                TexelSamplingMode::Adaptive => TexelSampling::Adaptive { refine: self.texel_strata },
+            },
             shadowed: self.spec.shadowed,
             projection,
         };
@@ -378,6 +385,7 @@ impl<'s> Plan<'s> {
         let mut bounce_rng = Rng::for_stream(self.spec.seed ^ BOUNCE_STREAM, index as u64);
         let mut brdf_rng = Rng::for_stream(self.spec.seed ^ BRDF_STREAM, index as u64);
         scratch.accumulator.fill(0.0);
+        scratch.integral.start_output(self.spec.seed, index);
         match self.spec.rows {
             RowSpec::Vertices => match unit_normal(self.scene.normals[index]) {
                 Some(normal) => {
@@ -548,7 +556,7 @@ impl<'s> Plan<'s> {
             &self.spec.glossy,
             hit.brdf.lobe(),
             self.spec.integration_resolution(),
-            self.spec.texel_samples,
+            self.spec.first_pass_texel_samples(),
             self.projection(),
         );
         let point = GlossyPoint::new(hit.brdf, hit.normal, hit.wo, brdf_samples.then_some(self.mis));

@@ -191,6 +191,10 @@ impl Integrand<3> for GlossyPoint {
         };
         f.map(|f| f as f64 * weight)
     }
+    /// MIS weights assume the same texel density everywhere: no refined texels there.
+    fn refinable(&self) -> bool {
+        !self.uses_brdf_samples()
+    }
 }
 
 impl Integrator<'_> {

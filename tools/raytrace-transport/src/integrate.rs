@@ -19,6 +19,7 @@
 //! ([`crate::occluders`]) is unoccluded: its front-side samples count as visible without a ray
 //! (the random numbers are still drawn, so the row is bit-identical to tracing them).
 
+use crate::adaptive::{is_mixed, Seen, TexelSampling};
 use crate::occluders::{Occluders, TexelConeTree};
 use crate::spec::Bounces;
 use crate::texels::{DirectionBatch, TexelTable};
@@ -45,6 +46,8 @@ pub struct Counts {
     pub camera_rays: u64,
     /// Texels wholly below a point's horizon (no ray, no random number).
     pub texels_below_horizon: u64,
+    /// Adaptive sampling: texels whose visibility was mixed and got the refine grid.
+    pub texels_refined: u64,
     /// Samples not cast because they were below the horizon: S per skipped texel plus the
     /// individual samples below it inside straddling texels.
     pub samples_below_horizon: u64,
@@ -99,6 +102,7 @@ impl Default for Counts {
             transport_rays: 0,
             camera_rays: 0,
             texels_below_horizon: 0,
+            texels_refined: 0,
             samples_below_horizon: 0,
             escaped_camera_samples: 0,
             back_faces_passed: 0,
@@ -133,6 +137,7 @@ impl std::ops::Add for Counts {
             transport_rays: self.transport_rays + o.transport_rays,
             camera_rays: self.camera_rays + o.camera_rays,
             texels_below_horizon: self.texels_below_horizon + o.texels_below_horizon,
+            texels_refined: self.texels_refined + o.texels_refined,
             samples_below_horizon: self.samples_below_horizon + o.samples_below_horizon,
             escaped_camera_samples: self.escaped_camera_samples + o.escaped_camera_samples,
             back_faces_passed: self.back_faces_passed + o.back_faces_passed,
@@ -224,6 +229,41 @@ struct PendingTexel {
     end: usize,
 }
 
+/// The samples `first..end` of the batch of one texel, and whether no geometry can occlude
+/// its front-side directions.
+#[derive(Clone, Copy, Debug)]
+struct TexelSamples {
+    first: usize,
+    end: usize,
+    free: bool,
+}
+
+/// A traced texel: Σ J over all its samples, Σ J·g over the visible ones, the samples above
+/// the horizon, and (for a one-sample texel) what its ray saw.
+#[derive(Clone, Copy, Debug)]
+struct TexelSums<const N: usize> {
+    jacobian: f64,
+    visible: [f64; N],
+    evaluated: u64,
+    seen: Seen,
+}
+
+impl<const N: usize> TexelSums<N> {
+    fn is_zero(&self) -> bool {
+        self.visible.iter().all(|&s| s == 0.0)
+    }
+}
+
+/// A first-pass texel of the adaptive scheme, held until the point's mixed texels are known:
+/// its sample's direction and its scaled value per channel (the column value for cube rows,
+/// the weight of Y(dir) for SH).
+#[derive(Clone, Copy, Debug)]
+struct Deferred {
+    texel: usize,
+    dir: Vec3,
+    value: [f64; 3],
+}
+
 /// Per-thread buffers, allocated once per worker and reused for every row.
 #[derive(Clone, Debug)]
 pub struct Scratch {
@@ -242,6 +282,15 @@ pub struct Scratch {
     sh_sum: Vec<f64>,
     /// Values of the L² basis functions at one direction.
     pub sh_values: Vec<f64>,
+    /// Adaptive sampling: what the first pass saw per texel of the cube, the texels it left
+    /// for later, and the mixed texels ([`crate::adaptive`]).
+    seen: Vec<Seen>,
+    deferred: Vec<Deferred>,
+    mixed: Vec<usize>,
+    /// The random stream of refined samples, one per output ([`Scratch::start_output`]):
+    /// apart from the texel stream, so that the first pass and the camera jitter of a pixel
+    /// are the same whatever is refined.
+    refine_rng: Rng,
 }
 
 impl Scratch {
@@ -259,9 +308,22 @@ impl Scratch {
             visible: Vec::with_capacity(texel_samples),
             sh_sum: vec![0.0; 3 * sh_len],
             sh_values: vec![0.0; sh_len],
+            seen: Vec::new(),
+            deferred: Vec::new(),
+            mixed: Vec::new(),
+            refine_rng: Rng::for_stream(REFINE_STREAM, 0),
         }
     }
+
+    /// Starts output `output` of a run with seed `seed`: its refined samples draw from
+    /// `Rng::for_stream(seed ^ REFINE_STREAM, output)`.
+    pub fn start_output(&mut self, seed: u64, output: usize) {
+        self.refine_rng = Rng::for_stream(seed ^ REFINE_STREAM, output as u64);
+    }
 }
+
+/// Refined texel samples draw from `Rng::for_stream(seed ^ this, output)`.
+const REFINE_STREAM: u64 = 0x7e1e_5a3b_d1f4_90c5;
 
 /// The transport integrator of a run: the texel tables, the sample pattern and the scene.
 pub struct Integrator<'a> {
@@ -269,7 +331,8 @@ pub struct Integrator<'a> {
     pub table: &'a TexelTable,
     /// The texel cones of `table` as a quadtree, for the skip test of a whole face.
     pub cone_tree: &'a TexelConeTree,
-    pub strata: Strata,
+    /// Fixed or adaptive texel samples ([`crate::adaptive`]).
+    pub sampling: TexelSampling,
     pub shadowed: bool,
     pub projection: Projection,
 }
@@ -285,6 +348,11 @@ pub trait Integrand<const N: usize> {
     /// Value at the unit direction `dir`, with cos θ = n·dir > 0 and the face Jacobian
     /// |d|⁻³ of the sample ([`crate::texels::FaceFrame::direction`]).
     fn eval(&self, dir: Vec3, cos: f32, jacobian: f32) -> [f64; N];
+    /// Whether adaptive texel sampling may give some texels more samples than others: not
+    /// where the texel samples' density enters a multiple-importance weight.
+    fn refinable(&self) -> bool {
+        true
+    }
 }
 
 /// The diffuse point: f·cos = cos θ / π (the albedo stays outside the row).
@@ -327,6 +395,11 @@ impl Integrator<'_> {
     /// The horizon test is separable: on a face, n·d(a, b) = n·m + a (n·u) + b (n·v) is linear
     /// in (a, b), so its maximum over a texel's four corners is n·m plus the larger edge term
     /// of the texel's column plus that of its row; the texel is wholly below iff that is ≤ 0.
+    ///
+    /// With [`TexelSampling::Adaptive`] (and shadows on, and an integrand that allows it,
+    /// [`Integrand::refinable`]) the first pass casts one ray per texel and records what it saw;
+    /// texels whose visibility is mixed ([`crate::adaptive`]) are sampled again on the refine
+    /// grid, and every texel is emitted after that.
     #[allow(clippy::too_many_arguments)]
     pub fn point_with<const N: usize, I: Integrand<N>>(
         &self,
@@ -340,12 +413,21 @@ impl Integrator<'_> {
         mut emit: impl FnMut(usize, [f64; N]),
     ) {
         let r = self.table.resolution();
-        let samples = self.strata.count();
+        let strata = self.sampling.first_pass();
+        let samples = strata.count();
+        let refine = match self.sampling {
+            TexelSampling::Adaptive { refine } if self.shadowed && integrand.refinable() => Some(refine),
+            _ => None,
+        };
         let texels_per_face = (r * r) as u64;
         let edges = self.table.edges();
-        let sh_len = scratch.sh_values.len();
         if let Projection::Sh { .. } = self.projection {
             scratch.sh_sum.fill(0.0);
+        }
+        if refine.is_some() {
+            scratch.seen.clear();
+            scratch.seen.resize(self.table.texel_count(), Seen::Below);
+            scratch.deferred.clear();
         }
         let mut evaluated = 0u64;
         for face in 0..6 {
@@ -377,7 +459,7 @@ impl Integrator<'_> {
                     }
                     let first = scratch.batch.len();
                     for k in 0..samples {
-                        let (fs, ft) = self.strata.sample(k, rng);
+                        let (fs, ft) = strata.sample(k, rng);
                         scratch.batch.push(self.table.coordinate(col, fs), self.table.coordinate(row, ft));
                     }
                     let texel = (face * r + row) * r + col;
@@ -389,62 +471,32 @@ impl Integrator<'_> {
                 // 2. Directions and Jacobians, vectorised.
                 frame.directions(&mut scratch.batch);
                 // 3. Visibility and weights w_k = ΔΩ J_k / ΣJ, with the integrand's constant.
-                for p in &scratch.pending {
+                for i in 0..scratch.pending.len() {
+                    let p = scratch.pending[i];
                     let free = self.shadowed && scratch.free[p.texel - face * r * r];
-                    let mut jacobian_sum = 0.0f64;
-                    let mut visible_sum = [0.0f64; N];
-                    scratch.visible.clear();
-                    for i in p.first..p.end {
-                        let dir = scratch.batch.direction(i);
-                        let jacobian_f32 = scratch.batch.jacobian[i];
-                        let jacobian = jacobian_f32 as f64;
-                        jacobian_sum += jacobian;
-                        let cos = normal.dot(dir);
-                        if cos <= 0.0 {
-                            counts.samples_below_horizon += 1;
+                    let texel = TexelSamples { first: p.first, end: p.end, free };
+                    let sums = self.trace_texel(integrand, normal, origins, &texel, scratch, counts);
+                    evaluated += sums.evaluated;
+                    if refine.is_some() {
+                        // One sample: what it saw, and its value for later (the row of
+                        // `--texel-samples 1` where nothing is refined, bit for bit).
+                        scratch.seen[p.texel] = sums.seen;
+                        if sums.is_zero() {
                             continue;
                         }
-                        evaluated += 1;
-                        if free && origins.normal.dot(dir) >= 0.0 {
-                            counts.samples_unoccludable += 1;
-                        } else if self.shadowed {
-                            counts.transport_rays += 1;
-                            if origins.occluded(self.accel, dir, f32::INFINITY) {
-                                continue;
-                            }
-                        }
-                        let value = integrand.eval(dir, cos, jacobian_f32);
-                        let weighted = value.map(|v| jacobian * v);
-                        for (sum, w) in visible_sum.iter_mut().zip(weighted) {
-                            *sum += w;
-                        }
-                        if let Projection::Sh { .. } = self.projection {
-                            let mut padded = [0.0; 3];
-                            padded[..N].copy_from_slice(&weighted);
-                            scratch.visible.push((dir, padded));
-                        }
-                    }
-                    if visible_sum.iter().all(|&s| s == 0.0) {
-                        continue;
-                    }
-                    let scale = self.table.solid_angle(p.texel) * I::NORMALISATION / jacobian_sum;
-                    match self.projection {
-                        Projection::Texels => emit(p.texel, visible_sum.map(|s| s * scale)),
-                        Projection::Sh { order } => {
-                            for &(dir, weighted) in &scratch.visible {
-                                formats::sh::eval(order, dir.as_dvec3(), &mut scratch.sh_values);
-                                let channels = scratch.sh_sum.chunks_exact_mut(sh_len).zip(&weighted[..N]);
-                                for (sums, weighted) in channels {
-                                    let w = weighted * scale;
-                                    for (sum, y) in sums.iter_mut().zip(&scratch.sh_values) {
-                                        *sum += w * y;
-                                    }
-                                }
-                            }
-                        }
+                        let scale = self.table.solid_angle(p.texel) * I::NORMALISATION / sums.jacobian;
+                        let mut value = [0.0; 3];
+                        value[..N].copy_from_slice(&sums.visible.map(|s| s * scale));
+                        let dir = scratch.batch.direction(p.first);
+                        scratch.deferred.push(Deferred { texel: p.texel, dir, value });
+                    } else {
+                        self.finish_texel::<N, I>(p.texel, &sums, scratch, &mut emit);
                     }
                 }
             }
+        }
+        if let Some(refine) = refine {
+            evaluated += self.refine(integrand, normal, origins, refine, scratch, counts, &mut emit);
         }
         if I::GLOSSY {
             counts.glossy_samples += evaluated;
@@ -452,8 +504,155 @@ impl Integrator<'_> {
             counts.diffuse_samples += evaluated;
         }
         if let Projection::Sh { .. } = self.projection {
+            let sh_len = scratch.sh_values.len();
             for i in 0..sh_len {
                 emit(i, std::array::from_fn(|c| scratch.sh_sum[c * sh_len + i]));
+            }
+        }
+    }
+
+    /// The adaptive second pass of a point ([`crate::adaptive`]): the mixed texels get the
+    /// `refine` grid of fresh rays (their first-pass sample dropped), then every first-pass
+    /// texel that was not refined is emitted as it was. Returns the samples evaluated.
+    #[allow(clippy::too_many_arguments)]
+    fn refine<const N: usize, I: Integrand<N>>(
+        &self,
+        integrand: &I,
+        normal: Vec3,
+        origins: &RayOrigins,
+        refine: Strata,
+        scratch: &mut Scratch,
+        counts: &mut Counts,
+        emit: &mut impl FnMut(usize, [f64; N]),
+    ) -> u64 {
+        let r = self.table.resolution();
+        scratch.mixed.clear();
+        for texel in 0..self.table.texel_count() {
+            if is_mixed(self.table, &scratch.seen, texel) {
+                scratch.mixed.push(texel);
+            }
+        }
+        let mut evaluated = 0;
+        for i in 0..scratch.mixed.len() {
+            let texel = scratch.mixed[i];
+            let (face, row, col) = (texel / (r * r), (texel / r) % r, texel % r);
+            scratch.batch.clear();
+            for k in 0..refine.count() {
+                let (fs, ft) = refine.sample(k, &mut scratch.refine_rng);
+                scratch.batch.push(self.table.coordinate(col, fs), self.table.coordinate(row, ft));
+            }
+            self.table.face(face).directions(&mut scratch.batch);
+            let samples = TexelSamples { first: 0, end: refine.count(), free: false };
+            let sums = self.trace_texel(integrand, normal, origins, &samples, scratch, counts);
+            evaluated += sums.evaluated;
+            counts.texels_refined += 1;
+            // Marks the texel as replaced for the pass over the deferred first samples below.
+            scratch.seen[texel] = Seen::Below;
+            self.finish_texel::<N, I>(texel, &sums, scratch, emit);
+        }
+        let sh_len = scratch.sh_values.len();
+        for d in &scratch.deferred {
+            if scratch.seen[d.texel] == Seen::Below {
+                continue;
+            }
+            match self.projection {
+                Projection::Texels => emit(d.texel, std::array::from_fn(|c| d.value[c])),
+                Projection::Sh { order } => {
+                    formats::sh::eval(order, d.dir.as_dvec3(), &mut scratch.sh_values);
+                    for (sums, w) in scratch.sh_sum.chunks_exact_mut(sh_len).zip(&d.value[..N]) {
+                        for (sum, y) in sums.iter_mut().zip(&scratch.sh_values) {
+                            *sum += w * y;
+                        }
+                    }
+                }
+            }
+        }
+        evaluated
+    }
+
+    /// Traces the samples `texel.first..texel.end` of `scratch.batch` (directions computed) and
+    /// sums J·g over the visible ones; for SH the visible samples are kept in
+    /// `scratch.visible`.
+    #[inline]
+    fn trace_texel<const N: usize, I: Integrand<N>>(
+        &self,
+        integrand: &I,
+        normal: Vec3,
+        origins: &RayOrigins,
+        texel: &TexelSamples,
+        scratch: &mut Scratch,
+        counts: &mut Counts,
+    ) -> TexelSums<N> {
+        let mut sums = TexelSums { jacobian: 0.0, visible: [0.0; N], evaluated: 0, seen: Seen::Unknown };
+        scratch.visible.clear();
+        for i in texel.first..texel.end {
+            let dir = scratch.batch.direction(i);
+            let jacobian_f32 = scratch.batch.jacobian[i];
+            let jacobian = jacobian_f32 as f64;
+            sums.jacobian += jacobian;
+            let cos = normal.dot(dir);
+            if cos <= 0.0 {
+                counts.samples_below_horizon += 1;
+                continue;
+            }
+            sums.evaluated += 1;
+            if texel.free && origins.normal.dot(dir) >= 0.0 {
+                counts.samples_unoccludable += 1;
+                sums.seen = Seen::Free;
+            } else if self.shadowed {
+                counts.transport_rays += 1;
+                if origins.occluded(self.accel, dir, f32::INFINITY) {
+                    sums.seen = Seen::Occluded;
+                    continue;
+                }
+                sums.seen = Seen::Visible;
+            }
+            let value = integrand.eval(dir, cos, jacobian_f32);
+            let weighted = value.map(|v| jacobian * v);
+            for (sum, w) in sums.visible.iter_mut().zip(weighted) {
+                *sum += w;
+            }
+            if let Projection::Sh { .. } = self.projection {
+                let mut padded = [0.0; 3];
+                padded[..N].copy_from_slice(&weighted);
+                scratch.visible.push((dir, padded));
+            }
+        }
+        if texel.free && sums.seen == Seen::Unknown {
+            // A free texel whose sample fell below the horizon: still never refined.
+            sums.seen = Seen::Free;
+        }
+        sums
+    }
+
+    /// Emits a traced texel ([`Integrator::trace_texel`]): its column for cube rows, its
+    /// visible samples projected onto SH otherwise.
+    #[inline]
+    fn finish_texel<const N: usize, I: Integrand<N>>(
+        &self,
+        texel: usize,
+        sums: &TexelSums<N>,
+        scratch: &mut Scratch,
+        emit: &mut impl FnMut(usize, [f64; N]),
+    ) {
+        if sums.is_zero() {
+            return;
+        }
+        let scale = self.table.solid_angle(texel) * I::NORMALISATION / sums.jacobian;
+        match self.projection {
+            Projection::Texels => emit(texel, sums.visible.map(|s| s * scale)),
+            Projection::Sh { order } => {
+                let sh_len = scratch.sh_values.len();
+                for &(dir, weighted) in &scratch.visible {
+                    formats::sh::eval(order, dir.as_dvec3(), &mut scratch.sh_values);
+                    let channels = scratch.sh_sum.chunks_exact_mut(sh_len).zip(&weighted[..N]);
+                    for (sums, weighted) in channels {
+                        let w = weighted * scale;
+                        for (sum, y) in sums.iter_mut().zip(&scratch.sh_values) {
+                            *sum += w * y;
+                        }
+                    }
+                }
             }
         }
     }

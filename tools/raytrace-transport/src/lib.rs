@@ -105,6 +105,7 @@
 //! chunks of outputs computed in parallel and handed to a sink in order: memory is bounded by a
 //! chunk, not by the matrix.
 
+pub mod adaptive;
 pub mod bounce;
 pub mod compute;
 pub mod error;
@@ -118,4 +119,4 @@ pub mod texels;
 pub use compute::{compute, compute_matrix, Plan, Statistics};
 pub use error::{SampleCount, TransportError};
 pub use parameters::Parameters;
-pub use spec::{Bounces, BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec};
+pub use spec::{Bounces, BrdfSampling, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TexelSamplingMode, TransportSpec};

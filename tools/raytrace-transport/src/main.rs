@@ -14,8 +14,8 @@ use formats::shard::{job_digest, ShardInfo};
 use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use formats::stream::StreamId;
 use raytrace_transport::{
-    BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TransportError,
-    TransportSpec,
+    BrdfSampling, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec, SampleCount, TexelSamplingMode,
+    TransportError, TransportSpec,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -84,10 +84,19 @@ struct Args {
     pixel_samples: usize,
 
     /// Stratified rays per cube texel above a point's horizon (for sh:L: per texel of the
-    /// internal integration cube, resolution max(8, 2L rounded up to a power of two)); at most
-    /// 4096.
-    #[arg(long, default_value_t = 1)]
-    texel_samples: usize,
+    /// internal integration cube, resolution max(8, 2L rounded up to a power of two)): with
+    /// `--texel-sampling fixed` in every texel [default 1], with `adaptive` in the texels whose
+    /// visibility is mixed [default 16]; at most 4096.
+    #[arg(long, value_name = "N")]
+    texel_samples: Option<usize>,
+
+    /// How texels get their rays: `adaptive` = one jittered ray per texel, then --texel-samples
+    /// fresh stratified rays in each texel whose ray disagrees with one of its 8 neighbours' on
+    /// the cube (where an occluder's outline crosses it; small bright sources stop aliasing);
+    /// `fixed` = --texel-samples rays in every texel, the rows of earlier versions byte for
+    /// byte. Without mixed texels (nothing occludes) both give the rows of one ray per texel.
+    #[arg(long, value_enum, default_value_t = TexelSamplingArg::Adaptive)]
+    texel_sampling: TexelSamplingArg,
 
     /// Ignore visibility (V = 1): no shadow rays.
     #[arg(long)]
@@ -156,6 +165,30 @@ enum Rows {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum TexelSamplingArg {
+    Adaptive,
+    Fixed,
+}
+
+/// `--texel-samples` when not given: one ray per texel (fixed), the refine grid of a mixed
+/// texel (adaptive; 4 × 4, measured on interior maps in bench/texels).
+const DEFAULT_FIXED_TEXEL_SAMPLES: usize = 1;
+const DEFAULT_ADAPTIVE_TEXEL_SAMPLES: usize = 16;
+
+impl Args {
+    fn texel_sampling(&self) -> (TexelSamplingMode, usize) {
+        match self.texel_sampling {
+            TexelSamplingArg::Fixed => {
+                (TexelSamplingMode::Fixed, self.texel_samples.unwrap_or(DEFAULT_FIXED_TEXEL_SAMPLES))
+            }
+            TexelSamplingArg::Adaptive => {
+                (TexelSamplingMode::Adaptive, self.texel_samples.unwrap_or(DEFAULT_ADAPTIVE_TEXEL_SAMPLES))
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum BrdfSamplingArg {
     Auto,
     Mis,
@@ -197,7 +230,9 @@ fn run(args: &Args) -> Result<()> {
             RowSpec::Pixels(PixelSpec::for_camera(&scene, args.camera, width, height, args.pixel_samples)?)
         }
     };
-    let mut spec = TransportSpec::direct(rows, basis, args.texel_samples, !args.unshadowed, args.common.seed);
+    let (texel_sampling, texel_samples) = args.texel_sampling();
+    let mut spec = TransportSpec::direct(rows, basis, texel_samples, !args.unshadowed, args.common.seed);
+    spec.texel_sampling = texel_sampling;
     spec.bounces = match args.bounces {
         raytrace_transport::Bounces::Auto { .. } => {
             raytrace_transport::Bounces::Auto { tolerance: args.bounce_tolerance }
@@ -342,7 +377,7 @@ fn estimate(
 ) -> Result<cli::Estimate> {
     use cli::budget::{at_most, Factor};
     at_most("--pixel-samples", args.pixel_samples as u64, MAX_PIXEL_SAMPLES, "camera rays per pixel")?;
-    at_most("--texel-samples", args.texel_samples as u64, MAX_TEXEL_SAMPLES, "rays per texel")?;
+    at_most("--texel-samples", spec.texel_samples as u64, MAX_TEXEL_SAMPLES, "rays per texel")?;
     at_most("--bounce-samples", args.bounce_samples as u64, MAX_BOUNCE_SAMPLES, "paths per point")?;
     at_most("--brdf-samples", args.brdf_samples as u64, MAX_BRDF_SAMPLES, "BRDF samples per glossy hit")?;
     let cols = spec.basis.len() as u64;

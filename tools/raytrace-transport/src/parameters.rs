@@ -11,7 +11,9 @@ use trace::brdf::PbrBrdf;
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Parameters {
     pub texel_samples: usize,
-    /// nx × ny of a texel's samples.
+    /// `fixed`, or `adaptive` (`texel_samples` only where visibility is mixed).
+    pub texel_sampling: &'static str,
+    /// nx × ny of a texel's samples (adaptive: of a mixed texel's).
     pub texel_strata: [usize; 2],
     pub integration_cube_resolution: usize,
     /// Pixel rows only.
@@ -57,6 +59,7 @@ impl Parameters {
             .collect();
         Parameters {
             texel_samples: spec.texel_samples,
+            texel_sampling: spec.texel_sampling.name(),
             texel_strata: [texel.nx, texel.ny],
             integration_cube_resolution: spec.integration_resolution(),
             pixel_samples: pixels.map(|(samples, _)| samples),

@@ -51,8 +51,12 @@ pub struct TransportSpec {
     pub rows: RowSpec,
     /// `cube:R` or `sh:L`.
     pub basis: Basis,
-    /// Rays per cube texel above the horizon (for `sh:L`: per texel of the integration cube).
+    /// Rays per cube texel above the horizon (for `sh:L`: per texel of the integration cube):
+    /// the count of every texel, or with [`TexelSamplingMode::Adaptive`] the count of the
+    /// texels whose visibility is mixed.
     pub texel_samples: usize,
+    /// Fixed or adaptive texel samples ([`crate::adaptive`]).
+    pub texel_sampling: TexelSamplingMode,
     /// `false`: V = 1, no visibility rays (unshadowed transport).
     pub shadowed: bool,
     pub seed: u64,
@@ -67,6 +71,25 @@ pub struct TransportSpec {
     pub skip_unoccludable: bool,
     /// How pixel rows integrate non-Lambertian (glossy) materials ([`crate::glossy`]).
     pub glossy: GlossySpec,
+}
+
+/// How many rays each texel gets ([`crate::adaptive`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TexelSamplingMode {
+    /// `texel_samples` stratified rays in every texel above the horizon.
+    #[default]
+    Fixed,
+    /// One ray per texel, then `texel_samples` fresh stratified rays where visibility is mixed.
+    Adaptive,
+}
+
+impl TexelSamplingMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            TexelSamplingMode::Fixed => "fixed",
+            TexelSamplingMode::Adaptive => "adaptive",
+        }
+    }
 }
 
 /// Sampling of the view-dependent transport at glossy camera hits ([`crate::glossy`]).
@@ -175,12 +198,23 @@ impl TransportSpec {
         }
     }
 
-    /// A direct-light request with the default bounce and skip settings.
+    /// Samples of every texel's first pass: `texel_samples` when fixed, one when adaptive (the
+    /// density that the MIS weights of glossy hits assume: those never refine).
+    pub fn first_pass_texel_samples(&self) -> usize {
+        match self.texel_sampling {
+            TexelSamplingMode::Fixed => self.texel_samples,
+            TexelSamplingMode::Adaptive => 1,
+        }
+    }
+
+    /// A direct-light request with the default bounce and skip settings and fixed texel
+    /// samples (the library's default; the command line's is adaptive).
     pub fn direct(rows: RowSpec, basis: Basis, texel_samples: usize, shadowed: bool, seed: u64) -> TransportSpec {
         TransportSpec {
             rows,
             basis,
             texel_samples,
+            texel_sampling: TexelSamplingMode::Fixed,
             shadowed,
             seed,
             bounces: Bounces::Fixed(0),

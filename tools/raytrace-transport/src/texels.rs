@@ -154,6 +154,24 @@ impl TexelTable {
         (i as f32 + f) * (2.0 / self.resolution as f32) - 1.0
     }
 
+    /// The eight texels around `texel` (index order), across face edges too: inside a face
+    /// they are the row and column neighbours; on a face's border the neighbour is the texel
+    /// that the gnomonic extension of the face plane half a texel beyond the edge points into
+    /// (at a cube corner, where only seven texels touch, one of them appears twice).
+    pub fn neighbours(&self, texel: usize) -> [usize; 8] {
+        const OFFSETS: [(isize, isize); 8] = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)];
+        let r = self.resolution;
+        let t = cubemap::CubeMapTexel::from_index(texel, r);
+        let inside = t.row > 0 && t.col > 0 && t.row + 1 < r && t.col + 1 < r;
+        OFFSETS.map(|(dr, dc)| {
+            if inside {
+                return texel.wrapping_add_signed(dr * r as isize + dc);
+            }
+            let (fs, ft) = (0.5 + dc as f64, 0.5 + dr as f64);
+            cubemap::direction_to_texel(cubemap::texel_direction(t, r, fs, ft), r).index(r)
+        })
+    }
+
     /// Unit direction and Jacobian of the point (fs, ft) ∈ \[0, 1\]² inside texel (row, col) of
     /// `face` (see [`FaceFrame::direction`]).
     pub fn sample(&self, face: usize, row: usize, col: usize, fs: f32, ft: f32) -> (Vec3, f32) {
@@ -197,6 +215,30 @@ mod tests {
             let exact = table.solid_angle(index);
             assert!((sum / exact - 1.0).abs() < 1e-4, "texel {index}: {sum} vs {exact}");
         }
+    }
+
+    /// Neighbours are symmetric (a is b's iff b is a's), never the texel itself, and each is
+    /// adjacent on the sphere: its centre is within 1.5 texel spacings of the texel's centre.
+    #[test]
+    fn neighbours_are_adjacent_and_symmetric_across_face_edges() {
+        for r in [1, 2, 5, 8] {
+            let table = TexelTable::new(r);
+            for index in 0..table.texel_count() {
+                let centre = cubemap::texel_direction(texel(index, r), r, 0.5, 0.5);
+                let spacing = 2.0 * (table.cone(index).2).asin();
+                for n in table.neighbours(index) {
+                    assert_ne!(n, index, "R {r} texel {index}");
+                    assert!(table.neighbours(n).contains(&index), "R {r}: {n} is next to {index} but not back");
+                    let angle = centre.angle_between(cubemap::texel_direction(texel(n, r), r, 0.5, 0.5));
+                    assert!(angle <= 1.5 * spacing.max(std::f64::consts::FRAC_PI_2 / r as f64), "R {r} {index}->{n}");
+                }
+            }
+        }
+        // Inside a face: the 3×3 block.
+        let table = TexelTable::new(8);
+        let mut inside = table.neighbours(8 * 3 + 4);
+        inside.sort();
+        assert_eq!(inside, [19, 20, 21, 27, 29, 35, 36, 37]);
     }
 
     #[test]
