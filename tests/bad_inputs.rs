@@ -744,6 +744,14 @@ fn raytrace_transport() -> Vec<Case> {
         case("rt_pixel_samples_zero", t, &px(&["--pixel-samples", "0"]), bunny, &["--pixel-samples"]),
         case("rt_texel_samples_zero", t, &px(&["--texel-samples", "0"]), bunny, &["--texel-samples"]),
         case(
+            "rt_texel_samples_zero_fixed",
+            t,
+            &px(&["--texel-sampling", "fixed", "--texel-samples", "0"]),
+            bunny,
+            &["--texel-samples"],
+        ),
+        case("rt_texel_sampling_unknown", t, &px(&["--texel-sampling", "some"]), bunny, &["--texel-sampling", "some"]),
+        case(
             "rt_bounce_samples_zero",
             t,
             &px(&["--bounces", "1", "--bounce-samples", "0"]),

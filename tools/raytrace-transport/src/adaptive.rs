@@ -116,8 +116,8 @@ mod tests {
         // A texel whose own sample saw nothing is mixed only where its neighbours disagree.
         seen[3 * r + 3] = Seen::Unknown;
         assert!(!is_mixed(&table, &seen, 3 * r + 3));
-        seen[3 * r + 6] = Seen::Unknown;
-        assert!(is_mixed(&table, &seen, 3 * r + 6));
+        seen[3 * r + 5] = Seen::Unknown;
+        assert!(is_mixed(&table, &seen, 3 * r + 5));
     }
 
     /// Across a face edge: an occluded texel on face 0's border makes the texels beside it on
@@ -129,8 +129,7 @@ mod tests {
         let mut seen = vec![Seen::Visible; table.texel_count()];
         let border = r + (r - 1); // face 0, row 1, last column
         seen[border] = Seen::Occluded;
-        let across: Vec<usize> =
-            table.neighbours(border).into_iter().filter(|&n| n / (r * r) != 0).collect();
+        let across: Vec<usize> = table.neighbours(border).into_iter().filter(|&n| n / (r * r) != 0).collect();
         assert!(!across.is_empty());
         for n in across {
             assert!(is_mixed(&table, &seen, n), "texel {n} of face {}", n / (r * r));

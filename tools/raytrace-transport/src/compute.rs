@@ -1,9 +1,9 @@
 //! Rows of the transport matrix, produced in order in parallel chunks.
 
+use crate::adaptive::TexelSampling;
 use crate::bounce::{self, PathTracer};
 use crate::error::TransportError;
 use crate::glossy::{self, GlossyPoint, Mis};
-use crate::adaptive::TexelSampling;
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
 use crate::occluders::{BoundsTree, Cone, Occluders, TexelConeTree};
 use crate::spec::{Bounces, PixelSpec, RowSpec, TexelSamplingMode, TransportSpec};

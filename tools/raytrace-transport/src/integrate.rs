@@ -527,9 +527,17 @@ impl Integrator<'_> {
     ) -> u64 {
         let r = self.table.resolution();
         scratch.mixed.clear();
-        for texel in 0..self.table.texel_count() {
-            if is_mixed(self.table, &scratch.seen, texel) {
-                scratch.mixed.push(texel);
+        // Mixed texels need an occluded and a visible texel side by side: none without both.
+        let (mut occluded, mut visible) = (false, false);
+        for s in &scratch.seen {
+            occluded |= *s == Seen::Occluded;
+            visible |= matches!(s, Seen::Visible | Seen::Free);
+        }
+        if occluded && visible {
+            for texel in 0..self.table.texel_count() {
+                if is_mixed(self.table, &scratch.seen, texel) {
+                    scratch.mixed.push(texel);
+                }
             }
         }
         let mut evaluated = 0;

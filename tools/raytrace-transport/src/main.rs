@@ -86,7 +86,7 @@ struct Args {
     /// Stratified rays per cube texel above a point's horizon (for sh:L: per texel of the
     /// internal integration cube, resolution max(8, 2L rounded up to a power of two)): with
     /// `--texel-sampling fixed` in every texel [default 1], with `adaptive` in the texels whose
-    /// visibility is mixed [default 16]; at most 4096.
+    /// visibility is mixed [default 4]; at most 4096.
     #[arg(long, value_name = "N")]
     texel_samples: Option<usize>,
 
@@ -171,9 +171,9 @@ enum TexelSamplingArg {
 }
 
 /// `--texel-samples` when not given: one ray per texel (fixed), the refine grid of a mixed
-/// texel (adaptive; 4 × 4, measured on interior maps in bench/texels).
+/// texel (adaptive; 2 × 2: 16 gains little for twice the rays, bench/texels/README.md).
 const DEFAULT_FIXED_TEXEL_SAMPLES: usize = 1;
-const DEFAULT_ADAPTIVE_TEXEL_SAMPLES: usize = 16;
+const DEFAULT_ADAPTIVE_TEXEL_SAMPLES: usize = 4;
 
 impl Args {
     fn texel_sampling(&self) -> (TexelSamplingMode, usize) {

@@ -101,7 +101,13 @@ pub struct TexelTable {
     /// largest angle to a corner: the farthest point of a gnomonic rectangle from its centre
     /// direction is a corner).
     cones: Vec<(glam::DVec3, f64, f64)>,
+    /// [`TexelTable::neighbours`] of every texel, up to [`NEIGHBOUR_TABLE_MAX_RESOLUTION`]
+    /// (32 bytes a texel; computed on the fly above).
+    neighbour_table: Vec<[u32; 8]>,
 }
+
+/// The largest resolution whose neighbour table is kept (12 MiB at 256).
+const NEIGHBOUR_TABLE_MAX_RESOLUTION: usize = 256;
 
 impl TexelTable {
     pub fn new(resolution: usize) -> TexelTable {
@@ -121,9 +127,19 @@ impl TexelTable {
                 (axis, cos, (1.0 - cos * cos).max(0.0).sqrt())
             })
             .collect();
-        let mut table =
-            TexelTable { resolution, faces, edges: Vec::new(), solid_angles: cubemap::solid_angles(resolution), cones };
+        let mut table = TexelTable {
+            resolution,
+            faces,
+            edges: Vec::new(),
+            solid_angles: cubemap::solid_angles(resolution),
+            cones,
+            neighbour_table: Vec::new(),
+        };
         table.edges = (0..=resolution).map(|i| table.coordinate(i, 0.0)).collect();
+        if resolution <= NEIGHBOUR_TABLE_MAX_RESOLUTION {
+            table.neighbour_table =
+                (0..table.texel_count()).map(|t| table.compute_neighbours(t).map(|n| n as u32)).collect();
+        }
         table
     }
 
@@ -158,7 +174,15 @@ impl TexelTable {
     /// they are the row and column neighbours; on a face's border the neighbour is the texel
     /// that the gnomonic extension of the face plane half a texel beyond the edge points into
     /// (at a cube corner, where only seven texels touch, one of them appears twice).
+    #[inline]
     pub fn neighbours(&self, texel: usize) -> [usize; 8] {
+        match self.neighbour_table.get(texel) {
+            Some(n) => n.map(|n| n as usize),
+            None => self.compute_neighbours(texel),
+        }
+    }
+
+    fn compute_neighbours(&self, texel: usize) -> [usize; 8] {
         const OFFSETS: [(isize, isize); 8] = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)];
         let r = self.resolution;
         let t = cubemap::CubeMapTexel::from_index(texel, r);
