@@ -111,7 +111,7 @@ mod tests {
         // Other faces are uniform.
         assert!((r * r..table.texel_count()).all(|t| !is_mixed(&table, &seen, t)));
         seen[2 * r + 1] = Seen::Free;
-        seen[1 * r + 1] = Seen::Below;
+        seen[r + 1] = Seen::Below;
         assert!(!is_mixed(&table, &seen, 2 * r + 1) && !is_mixed(&table, &seen, r + 1));
         // A texel whose own sample saw nothing is mixed only where its neighbours disagree.
         seen[3 * r + 3] = Seen::Unknown;
