@@ -416,7 +416,10 @@ impl Integrator<'_> {
         let strata = self.sampling.first_pass();
         let samples = strata.count();
         let refine = match self.sampling {
-            TexelSampling::Adaptive { refine } if self.shadowed && integrand.refinable() => Some(refine),
+            // One ray at most per texel: nothing to refine (the rows of one fixed ray, exactly).
+            TexelSampling::Adaptive { refine } if self.shadowed && integrand.refinable() && refine.count() > 1 => {
+                Some(refine)
+            }
             _ => None,
         };
         let texels_per_face = (r * r) as u64;

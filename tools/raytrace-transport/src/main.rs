@@ -94,7 +94,8 @@ struct Args {
     /// fresh stratified rays in each texel whose ray disagrees with one of its 8 neighbours' on
     /// the cube (where an occluder's outline crosses it; small bright sources stop aliasing);
     /// `fixed` = --texel-samples rays in every texel, the rows of earlier versions byte for
-    /// byte. Without mixed texels (nothing occludes) both give the rows of one ray per texel.
+    /// byte. Where no texel is mixed (nothing occludes), and with --texel-samples 1, adaptive
+    /// gives the rows of one fixed ray per texel exactly.
     #[arg(long, value_enum, default_value_t = TexelSamplingArg::Adaptive)]
     texel_sampling: TexelSamplingArg,
 

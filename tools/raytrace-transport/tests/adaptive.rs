@@ -101,6 +101,19 @@ fn without_mixed_texels_adaptive_is_one_ray_per_texel_exactly() {
     }
 }
 
+/// With at most one ray per texel there is nothing to refine: the rows of one fixed ray, bit
+/// for bit, even where visibility is mixed (so `--texel-samples 1` reads the same in both modes).
+#[test]
+fn adaptive_with_one_ray_is_fixed_with_one_ray() {
+    let scene = shadowed_floor();
+    let base = spec(RowSpec::Vertices, "cube:8", 1);
+    let (one, one_stats) = run(&scene, base, 2);
+    let (adapt, stats) = run(&scene, adaptive(base, 1), 2);
+    assert!(one == adapt);
+    assert_eq!((stats.texels_refined, stats.transport_rays), (0, one_stats.transport_rays));
+    assert!(run(&scene, adaptive(base, 4), 2).1.texels_refined > 0, "the scene has mixed texels");
+}
+
 /// Under a large occluder: the columns that adaptive sampling changed are the refined ones;
 /// they are near many fixed rays per texel (much nearer than one ray), all others are the
 /// one-ray columns bit for bit, and only a small part of the texels was refined.
