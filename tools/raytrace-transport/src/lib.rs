@@ -113,6 +113,7 @@
 //! chunks of outputs computed in parallel and handed to a sink in order: memory is bounded by a
 //! chunk, not by the matrix.
 
+pub mod adaptive;
 pub mod bounce;
 pub mod bounce_cache;
 pub mod compute;
@@ -128,5 +129,6 @@ pub use compute::{compute, compute_matrix, Plan, Statistics};
 pub use error::{SampleCount, TransportError};
 pub use parameters::Parameters;
 pub use spec::{
-    BounceEstimator, Bounces, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TransportSpec,
+    BounceEstimator, Bounces, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, PixelSpec, RowSpec, TexelSamplingMode,
+    TransportSpec,
 };
