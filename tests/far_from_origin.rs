@@ -350,9 +350,14 @@ fn vertex_rows_sh_far_from_origin() {
 
 #[test]
 fn pixel_rows_far_from_origin() {
+    // The same rays in both scenes: fixed texel sampling. Adaptive sampling (the default)
+    // refines a texel where its first-pass ray disagrees with a neighbour's, so the half-grid-step
+    // shift of a camera hit at 1e5 can change which texels of a 22° cube:4 texel grid are
+    // refined: a different, equally valid sample set (8.3e-3 mean here), which measures sampling
+    // and not the robustness of ray origins that this test is about.
     transport_case(
         "pixels",
-        &["--rows", "pixels", "--basis", "cube:4", "--width", "24", "--height", "24"],
+        &["--rows", "pixels", "--basis", "cube:4", "--width", "24", "--height", "24", "--texel-sampling", "fixed"],
         false,
         Bounds { mean: 0.005, max: Some(0.03) },
         Bounds { mean: 0.005, max: Some(0.06) },

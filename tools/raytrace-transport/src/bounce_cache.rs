@@ -34,16 +34,28 @@
 //! paths.
 
 use crate::bounce::PathTracer;
-use crate::compute::CacheStatistics;
 use crate::integrate::{Counts, RayOrigins};
 use crate::occluders::Occluders;
 use glam::Vec3;
+use serde::Serialize;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::sync::OnceLock;
 use trace::brdf::ShadingFrame;
 use trace::sampling::{cosine_hemisphere, Rng, Strata};
 use trace::SceneAccel;
+
+/// What the bounce cache did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct CacheStatistics {
+    pub records: usize,
+    pub records_computed: u64,
+    pub placement_rays: u64,
+    pub receivers_interpolated: u64,
+    pub receivers_uncovered: u64,
+    /// Paths per record (`--bounce-record-paths`, or the count `auto` chose).
+    pub record_paths: usize,
+}
 
 /// Probe rays per record for its radius R_i (harmonic mean distance).
 pub const PROBE_RAYS: usize = 64;

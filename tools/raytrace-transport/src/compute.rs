@@ -2,7 +2,7 @@
 
 use crate::adaptive::TexelSampling;
 use crate::bounce::{self, PathTracer};
-use crate::bounce_cache::{self, BounceCache, CacheSettings, Candidate};
+use crate::bounce_cache::{self, BounceCache, CacheSettings, CacheStatistics, Candidate};
 use crate::error::TransportError;
 use crate::glossy::{self, GlossyPoint, Mis};
 use crate::integrate::{Counts, Integrator, Projection, RayOrigins, Scratch};
@@ -158,18 +158,6 @@ impl Statistics {
             rays_per_second_per_thread: per_second / threads.max(1) as f64,
         }
     }
-}
-
-/// What the bounce cache did.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct CacheStatistics {
-    pub records: usize,
-    pub records_computed: u64,
-    pub placement_rays: u64,
-    pub receivers_interpolated: u64,
-    pub receivers_uncovered: u64,
-    /// Paths per record (`--bounce-record-paths`, or the count `auto` chose).
-    pub record_paths: usize,
 }
 
 /// A validated request bound to its scene: the matrix shape and everything precomputed once
