@@ -113,7 +113,7 @@ bench-shards: tools
 	bench/shards/overhead.sh
 # The table a user reads first: every method's precompute, bytes, relight ms/frame and error
 # against assets/refs, beside mc-render's time to the same error (pipelines/report.mk).
-bench-report: tools
+bench-report: tools maps
 	$(REPORT_RUN)
 
 # Besides the outputs, the hidden temporaries `.NAME.tmp.<pid>.<n>` that a run killed by

@@ -22,4 +22,4 @@ REPORT_NOTE ?=
 # The Makefile's bench-report runs this (after `tools`).
 REPORT_RUN = BIG=$(BIG) FORCE=$(FORCE) ONLY='$(REPORT_ONLY)' LADDER='$(REPORT_LADDER)' \
 	  FRAMES=$(REPORT_FRAMES) REPORT_NOTE='$(REPORT_NOTE)' THREADS=$(THREADS) BIN=$(BIN) \
-	  python3 bench/report/run.py
+	  MAPS_DIR=$(MAPS_DIR) python3 bench/report/run.py

@@ -94,6 +94,12 @@ REFS = {
 REF2_SPP = os.environ.get("REF2_SPP", "4096" if BIG else "2048")
 
 
+MAPS_DIR = os.environ.get("MAPS_DIR", "bench/results/tmp/maps")
+HELD_OUT_PRIOR_MAPS = ["assets/envmaps/sunrise.exr"] + [
+    f"{MAPS_DIR}/{m}.exr" for m in ("interior_lamps", "interior_window", "night_lamps", "sun_sky", "sunset",
+                                    "studio", "overcast", "ring_lights")]
+
+
 def trace(rows, basis, *extra):
     return ("raytrace-transport", [BUNNY, "--rows", rows, "--basis", basis] + (PX if rows == "pixels" else [])
             + list(extra), ".npy")
@@ -131,6 +137,17 @@ STAGES = {
                                                                     "--keep-top", "256"], ".npz"),
     "D_k1024": ("dtit-build", [CORNELL, "--gathers", "1024"] + PX + ["--pixel-samples", "4", "--bounces", "8",
                                                                      "--keep-top", "1024"], ".npz"),
+    # Haar rows ranked by their rendered effect (issue 14): the lighting second moments of the
+    # nine maps other than courtyard (make maps; courtyard, the judged map, is held out), pooled
+    # per wavelet level, 256 of cube:32's 6144 kept (4 %), 8-bit levels with per-face-and-level
+    # steps, packed (u16 columns, i8 levels)
+    "W_cube32_lit": ("wavelet-encode", ["{T_px_cube32}", "--keep-top", "256", "--weight", "lighting"]
+                     + [a for m in HELD_OUT_PRIOR_MAPS for a in ("--lighting", m)]
+                     + ["--lighting-pool", "level", "--quantize", "8", "--quantize-scale", "face-level",
+                        "--packed"], ".npz"),
+    # DTIT with 4096 gathers and 1024 kept per row (relit with 16 edge samples below)
+    "D_g4096_k1024": ("dtit-build", [CORNELL, "--gathers", "4096"] + PX + ["--pixel-samples", "4", "--bounces", "8",
+                                                                          "--keep-top", "1024"], ".npz"),
     # the stand-in reference of two bounces
     "mc_ref_depth4": ("mc-render", [BUNNY, "--env", COURTYARD, "--max-depth", "4", "--spp", REF2_SPP,
                                     "--seed", "7"] + PX, ".exr"),
@@ -157,6 +174,10 @@ METHODS = [
     ("haar K=50", "Haar K", 50, "bunny_direct", "W_cube32", HAAR + ["50"], None),
     ("haar K=200", "Haar K", 200, "bunny_direct", "W_cube32", HAAR + ["200"], None),
     ("haar K=1000", "Haar K", 1000, "bunny_direct", "W_cube32", HAAR + ["1000"], None),
+    ("haar lit-256 K=200", "Haar K, rendered-error rows", 200, "bunny_direct", "W_cube32_lit", HAAR + ["200"],
+     ("wavelet-encode", "--packed")),
+    ("haar lit-256 all", "Haar K, rendered-error rows", "all", "bunny_direct", "W_cube32_lit", ENV,
+     ("wavelet-encode", "--packed")),
     ("cpca 16x4", "CPCA KxR", "16x4", "bunny_direct", "P_sh10_k16_r4", ENV, None),
     ("cpca 16x16", "CPCA KxR", "16x16", "bunny_direct", "P_sh10_k16_r16", ENV, None),
     ("cpca 64x8", "CPCA KxR", "64x8", "bunny_direct", "P_sh10_k64_r8", ENV, None),
@@ -166,6 +187,8 @@ METHODS = [
     ("dtit K=64", "DTIT K", 64, "cornell_full", "D_k64", [], None),
     ("dtit K=256", "DTIT K", 256, "cornell_full", "D_k256", [], None),
     ("dtit K=1024", "DTIT K", 1024, "cornell_full", "D_k1024", [], None),
+    ("dtit g4096 K=1024 edges 16", "DTIT K, 4096 gathers, edge samples", 1024, "cornell_full", "D_g4096_k1024",
+     ["--edge-samples", "16"], ("relight", "--edge-samples")),
 ]
 
 HELP = {}
@@ -509,6 +532,10 @@ def goals(rows):
         ("Haar K=200 / SH order 14 (196 coefficients), courtyard", x(ratio("haar K=200", "sh:14")), "≤ 0.5×"),
         ("DTIT K=256 total vs cornell_point_full", pct(e("dtit K=256")), "≤ 3 %"),
         ("DTIT K=256 indirect vs full − direct", pct(ind("dtit K=256")), "≤ 8 %"),
+        ("Haar rows ranked by rendered error (256 kept, courtyard held out), K=200 / SH-196",
+         x(ratio("haar lit-256 K=200", "sh:14")), "≤ 0.5×"),
+        ("DTIT 4096 gathers, K=1024, 16 edge samples: total", pct(e("dtit g4096 K=1024 edges 16")), "≤ 3 %"),
+        ("DTIT 4096 gathers, K=1024, 16 edge samples: indirect", pct(ind("dtit g4096 K=1024 edges 16")), "≤ 8 %"),
         ("negative pixels, sh:14 (no window / best window)",
          " / ".join(str(by[m]["negative_pixels"]) for m in ("sh:14", "sh:14 hann", "sh:14 lanczos") if m in by) or None,
          "fewer with --sh-window"),
