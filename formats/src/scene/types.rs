@@ -125,8 +125,8 @@ impl Scene {
         self.albedo.iter().all(|a| a[0] == a[1] && a[1] == a[2])
     }
 
-    /// Bounding-box diagonal (for scale-relative epsilons) of the vertices used by triangles.
-    pub fn extent(&self) -> f32 {
+    /// Bounding box (min, max) of the vertices used by triangles; (+∞, −∞) when there are none.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for &v in self.triangles.iter().flatten() {
@@ -134,6 +134,12 @@ impl Scene {
             lo = lo.min(p);
             hi = hi.max(p);
         }
+        (lo, hi)
+    }
+
+    /// Bounding-box diagonal (for scale-relative epsilons) of the vertices used by triangles.
+    pub fn extent(&self) -> f32 {
+        let (lo, hi) = self.bounds();
         (hi - lo).length() as f32
     }
 

@@ -518,12 +518,7 @@ impl<'s> Plan<'s> {
         };
         let candidates: Vec<(usize, Candidate)> =
             pool.install(|| order.par_iter().filter_map(|&o| self.candidate(o).map(|c| (o, c))).collect());
-        let (lo, hi) = self
-            .scene
-            .positions
-            .iter()
-            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
-        let diagonal = (hi - lo).length().max(f32::MIN_POSITIVE);
+        let diagonal = self.scene.extent().max(f32::MIN_POSITIVE);
         let columns = self.spec.basis.len().min(spec.record_paths.unwrap_or(usize::MAX));
         let record_bytes = columns * (4 + 4 * self.channels) + 128;
         let settings = CacheSettings {

@@ -290,10 +290,8 @@ fn load_dtit(
     let relighter = model
         .bind(scene, accel)
         .with_context(|| format!("binding model {} to scene {}", model_path.display(), scene_path.display()))?;
-    let (min, max) = scene
-        .positions
-        .iter()
-        .fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let (min, max) = scene.bounds();
+    let (min, max) = (min.as_vec3(), max.as_vec3());
     let info = json!({
         "mode": "dtit", "kind": "dtit", "model": describe, "width": width, "height": height, "maps": [],
         "lights": lights, "bounds": [min.to_array(), max.to_array()],
