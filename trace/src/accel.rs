@@ -239,6 +239,20 @@ impl SceneAccel {
         self.any(self.positions[v], dir, t_max, |id| self.is_own(v, id))
     }
 
+    /// For every ray `(dir, t_max)` of `rays` leaving `start`, whether it is occluded: `out[i]`
+    /// is exactly [`SceneAccel::occluded`] (or [`SceneAccel::occluded_from_vertex`]) of ray i.
+    /// Rows whose rays share an origin (a point and its texels, a receiver and its gathers) ask
+    /// here, so the traversal can answer them together.
+    pub fn occluded_batch(&self, start: RayStart, rays: &[(Vec3, f32)], out: &mut [bool]) {
+        assert_eq!(rays.len(), out.len(), "one answer per ray");
+        for (answer, &(dir, t_max)) in out.iter_mut().zip(rays) {
+            *answer = match start {
+                RayStart::Point(origin) => self.occluded(origin, dir, t_max),
+                RayStart::Vertex(v) => self.occluded_from_vertex(v, dir, t_max),
+            };
+        }
+    }
+
     /// Whether triangle `id` (tree order) has a corner at vertex `v` ([`CornerTest`]).
     #[inline(always)]
     fn is_own(&self, v: usize, id: usize) -> bool {
@@ -329,6 +343,16 @@ const BUFFER_RAYS_PER_TRIANGLE: usize = 64;
 /// Rays per light-buffer cell a shared-origin buffer is sized for.
 const BUFFER_RAYS_PER_CELL: usize = 4;
 
+/// Where the rays of [`SceneAccel::occluded_batch`] start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RayStart {
+    /// An origin already offset off its surface ([`SurfacePoint::ray_origin`]).
+    Point(Vec3),
+    /// Mesh vertex `v` itself, the triangles around it ignored
+    /// ([`SceneAccel::occluded_from_vertex`]).
+    Vertex(usize),
+}
+
 /// Rays from one origin ([`SceneAccel::shared_origin`]).
 pub struct SharedOrigin<'a> {
     accel: &'a SceneAccel,
@@ -351,6 +375,19 @@ impl SharedOrigin<'_> {
                 buffer.occluded_from_centre(dir, t_max)
             }
             None => self.accel.occluded(self.origin, dir, t_max),
+        }
+    }
+
+    /// [`SharedOrigin::occluded`] of every ray `(dir, t_max)` of `rays`, into `out`.
+    pub fn occluded_batch(&self, rays: &[(Vec3, f32)], out: &mut [bool]) {
+        match &self.buffer {
+            Some(_) => {
+                assert_eq!(rays.len(), out.len(), "one answer per ray");
+                for (answer, &(dir, t_max)) in out.iter_mut().zip(rays) {
+                    *answer = self.occluded(dir, t_max);
+                }
+            }
+            None => self.accel.occluded_batch(RayStart::Point(self.origin), rays, out),
         }
     }
 
