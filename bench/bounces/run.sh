@@ -8,6 +8,10 @@
 #   BENCH_REF_SPP (default 1024)    mc-render reference samples per pixel
 #   BENCH_MITSUBA (default 1)       also one 256×256 one-bounce run against Mitsuba's reference
 #
+# The sweep is over independent paths per point, so it asks for `--bounce-estimator paths` and
+# one fixed ray per texel (the defaults, a transfer cache and adaptive texels, have their own
+# bench: bench/bounces/estimators.sh and bench/texels/run.sh).
+#
 # Errors: relative RMSE of relight(T, courtyard) against mc-render with --max-depth bounces+2
 # (Mitsuba's meaning: 2 = direct, 3 = one bounce) at the same resolution inside
 # assets/refs/bunny_mask.exr (img-compare resamples it); the 256×256 run is
@@ -45,7 +49,8 @@ for bounces in 0 1 2 3; do
   for samples in $samples_list; do
     t=$TMP/T_b${bounces}_s${samples}.npy img=$TMP/relit_b${bounces}_s${samples}.exr
     "$BIN/raytrace-transport" "$SCENE" --rows pixels --basis $BASIS --width "$RES" --height "$RES" \
-      --pixel-samples 2 --texel-samples 1 --bounces "$bounces" --bounce-samples "$samples" \
+      --pixel-samples 2 --texel-sampling fixed --texel-samples 1 --bounce-estimator paths \
+      --bounces "$bounces" --bounce-samples "$samples" \
       --threads "$THREADS" --quiet -o "$t"
     "$BIN/relight" "$t" --env "$ENV" --quiet -o "$img"
     e=$(relrmse "$img" "$ref" --mask assets/refs/bunny_mask.exr)
@@ -59,7 +64,8 @@ done
 if [ "${BENCH_MITSUBA:-1}" = 1 ]; then
   t=$TMP/T_mitsuba.npy img=$TMP/relit_mitsuba.exr
   "$BIN/raytrace-transport" "$SCENE" --rows pixels --basis $BASIS --width 256 --height 256 \
-    --pixel-samples 1 --texel-samples 1 --bounces 1 --bounce-samples 32 --threads "$THREADS" --quiet -o "$t"
+    --pixel-samples 1 --texel-sampling fixed --texel-samples 1 --bounce-estimator paths \
+    --bounces 1 --bounce-samples 32 --threads "$THREADS" --quiet -o "$t"
   "$BIN/relight" "$t" --env "$ENV" --quiet -o "$img"
   e=$(relrmse "$img" assets/refs/bunny_courtyard_onebounce.exr --mask assets/refs/bunny_mask.exr)
   s=$t.json
