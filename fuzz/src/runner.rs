@@ -202,23 +202,23 @@ pub fn fuzz_reader(
         let took = start.elapsed();
         report.executions += 1;
         let accepted = matches!(outcome, Ok(true));
+        // The pool takes every accepted input, slow or not, so the inputs a seed gives depend
+        // only on the reader's verdicts, never on the machine's load.
+        if accepted {
+            report.accepted += 1;
+            if (i as usize) >= seeds.len() {
+                if pool.len() < POOL_SIZE {
+                    pool.push(input.clone());
+                } else {
+                    let at = below(&mut rng, POOL_SIZE);
+                    pool[at] = input.clone();
+                }
+            }
+        }
         let what = match outcome {
             Err(message) => Some(format!("panic: {message}")),
             Ok(_) if took > config.input_budget => Some(format!("slow: {:.2} s", took.as_secs_f64())),
-            Ok(accepted) => {
-                if accepted {
-                    report.accepted += 1;
-                    if (i as usize) >= seeds.len() {
-                        if pool.len() < POOL_SIZE {
-                            pool.push(input.clone());
-                        } else {
-                            let at = below(&mut rng, POOL_SIZE);
-                            pool[at] = input.clone();
-                        }
-                    }
-                }
-                None
-            }
+            Ok(_) => None,
         };
         if let Some(what) = what {
             let saved = config.crashes.as_deref().map(|dir| save_crash(dir, reader, &input)).transpose()?;

@@ -141,19 +141,20 @@ fn test_reader(name: &'static str) -> Reader {
 fn the_loop_saves_panicking_and_slow_inputs_and_is_deterministic() {
     silence_panics();
     let reader = test_reader("selftest-panic");
-    let run = |seed| {
-        let dir = scratch(&format!("loop-{seed}"));
+    let run_with = |seed, budget_ms| {
+        let dir = scratch(&format!("loop-{seed}-{budget_ms}"));
         let config = Config {
             iterations: 1000,
             wall_limit: None,
             seed,
-            input_budget: Duration::from_millis(10),
+            input_budget: Duration::from_millis(budget_ms),
             work: dir.join("work"),
             corpus: None,
             crashes: Some(dir.join("crashes")),
         };
         runner::fuzz_reader(&reader, 0, &config, |_, _| {}).unwrap()
     };
+    let run = |seed| run_with(seed, 10);
     let report = run(5);
     assert_eq!(report.executions, 1000);
     let panics: Vec<_> = report.crashes.iter().filter(|c| c.what.starts_with("panic: found boom")).collect();
@@ -172,6 +173,13 @@ fn the_loop_saves_panicking_and_slow_inputs_and_is_deterministic() {
         panics(r).into_iter().map(|p| p.unwrap().file_name().unwrap().to_owned()).collect::<Vec<_>>()
     };
     assert_eq!(names(&report), names(&again));
+    assert_eq!(report.accepted, again.accepted);
+    // Timing never steers the inputs: every input slow, or none, gives the same sequence.
+    let (all_slow, none_slow) = (run_with(5, 0), run_with(5, 60_000));
+    assert!(all_slow.crashes.iter().filter(|c| c.what.starts_with("slow: ")).count() > 900);
+    assert_eq!(names(&all_slow), names(&report));
+    assert_eq!(names(&none_slow), names(&report));
+    assert_eq!((all_slow.accepted, none_slow.accepted), (report.accepted, report.accepted));
 }
 
 #[test]
