@@ -451,12 +451,13 @@ fn the_corpus_covers_every_tool() {
             assert!(why.starts_with("class "), "{}: a known failure names its class of issue 11: {why}", c.name);
         }
     }
-    let tools: BTreeSet<&str> = cases.iter().map(|c| c.tool).collect();
-    for t in TOOLS {
+    let covered: BTreeSet<&str> = cases.iter().map(|c| c.tool).collect();
+    let every = tools();
+    for t in &every {
         let n = cases.iter().filter(|c| c.tool == t).count();
         assert!(n >= 10, "{t}: only {n} cases");
     }
-    assert_eq!(tools, TOOLS.into_iter().collect::<BTreeSet<_>>());
+    assert_eq!(covered, every.iter().map(String::as_str).collect::<BTreeSet<_>>());
 }
 
 /// The checks of the runner bite: runs that are not refusals fail it, each for its reason.
@@ -495,19 +496,6 @@ fn the_runner_reports_what_is_not_a_clean_refusal() {
     );
     assert_eq!(repeated_os_error("x: No such file (os error 2)"), None);
 }
-
-const TOOLS: [&str; 10] = [
-    "raytrace-transport",
-    "relight",
-    "mc-render",
-    "img-compare",
-    "wavelet-encode",
-    "cluster",
-    "pca-fit",
-    "dtit-build",
-    "shard-merge",
-    "relume-view",
-];
 
 // ---- The corpus -----------------------------------------------------------------------------
 

@@ -30,6 +30,9 @@ const ORDER: [&str; 9] = [
     "shard-merge",
 ];
 
+/// The tools whose examples are not run: relume-view's start a server that runs until stopped.
+const NOT_RUN: [&str; 1] = ["relume-view"];
+
 fn bin_dir() -> PathBuf {
     tool("relight").parent().unwrap().to_path_buf()
 }
@@ -90,6 +93,9 @@ fn the_parser_joins_continuations_and_drops_comments() {
 
 #[test]
 fn every_example_in_every_tools_help_runs() {
+    let mut listed: Vec<String> = ORDER.iter().chain(&NOT_RUN).map(|s| s.to_string()).collect();
+    listed.sort();
+    assert_eq!(listed, tools(), "every tool is in ORDER (its examples run) or in NOT_RUN");
     let dir = workdir("examples_help");
     let mut ran = 0;
     for tool_name in ORDER {

@@ -28,6 +28,31 @@ pub fn tool(name: &str) -> PathBuf {
     p
 }
 
+/// The workspace's tools: every crate under `tools/`, named as its binary (`tools/<name>`
+/// builds `<name>`), sorted. Tests that must cover every tool ask here, so a new tool cannot
+/// be left out of them.
+pub fn tools() -> Vec<String> {
+    workspace_tools(&repo())
+}
+
+/// [`tools`] of the workspace at `root`; panics if a crate's directory and binary disagree.
+pub fn workspace_tools(root: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(root.join("tools"))
+        .expect("the workspace has a tools/ directory")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("Cargo.toml").is_file())
+        .map(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            let manifest = std::fs::read_to_string(p.join("Cargo.toml")).unwrap();
+            let bin = format!("[[bin]]\nname = \"{name}\"");
+            assert!(manifest.contains(&bin), "tools/{name}/Cargo.toml builds no binary named {name}");
+            name
+        })
+        .collect();
+    names.sort();
+    names
+}
+
 /// A fresh scratch directory under `target/e2e/<name>`.
 pub fn scratch(name: &str) -> PathBuf {
     let d = repo().join("target/e2e").join(name);

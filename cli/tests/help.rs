@@ -8,18 +8,20 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-const TOOLS: [&str; 10] = [
-    "raytrace-transport",
-    "relight",
-    "mc-render",
-    "img-compare",
-    "wavelet-encode",
-    "cluster",
-    "pca-fit",
-    "dtit-build",
-    "shard-merge",
-    "relume-view",
-];
+/// Every crate under `tools/`, named as its binary: a new tool gets a snapshot without being
+/// listed anywhere.
+fn tools() -> Vec<String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().join("tools");
+    let mut names: Vec<String> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("Cargo.toml").is_file())
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert!(names.len() >= 10, "the tools under {}: {names:?}", root.display());
+    names
+}
 
 /// The help lines of the flags that `cli::CommonArgs` gives every tool.
 const COMMON: [&str; 3] = ["--seed <N>", "--threads <N>", "--quiet"];
@@ -47,7 +49,8 @@ fn help_of_every_tool_matches_its_snapshot() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/help");
     let bless = std::env::var_os("RELUME_BLESS").is_some();
     let mut drifted = Vec::new();
-    for tool in TOOLS {
+    for tool in tools() {
+        let tool = tool.as_str();
         let text = help(tool);
         let snapshot = dir.join(format!("{tool}.txt"));
         if bless {
@@ -63,7 +66,8 @@ fn help_of_every_tool_matches_its_snapshot() {
 #[test]
 fn every_tool_has_the_common_flags_with_one_meaning() {
     let threads_help = "Worker threads; 0 = all cores";
-    for tool in TOOLS {
+    for tool in tools() {
+        let tool = tool.as_str();
         let text = help(tool);
         for flag in COMMON.iter().chain(&["--version", "--help"]) {
             assert!(text.contains(flag), "{tool} --help lacks {flag}:\n{text}");
