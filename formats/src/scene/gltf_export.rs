@@ -180,6 +180,20 @@ mod tests {
     use super::*;
     use glam::DMat4;
 
+    /// Two triangles over four vertices (one off the plane), facing +z.
+    const QUAD_POSITIONS: [Vec3; 4] = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.5)];
+    const QUAD_NORMALS: [Vec3; 4] = [Vec3::Z; 4];
+    const QUAD_TRIANGLES: [[u32; 3]; 2] = [[0, 1, 2], [1, 3, 2]];
+
+    fn camera_at(position: glam::DVec3, yfov: f64, aspect_ratio: f64) -> Camera {
+        Camera {
+            name: "cam".into(),
+            to_world: DMat4::from_translation(position),
+            yfov,
+            aspect_ratio: Some(aspect_ratio),
+        }
+    }
+
     #[test]
     fn base64_matches_rfc_4648_vectors() {
         for (text, encoded) in
@@ -193,23 +207,16 @@ mod tests {
     /// every attribute, the packing and the camera.
     #[test]
     fn the_gltf_crate_reads_back_the_transfer_attributes() {
-        let positions = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.5)];
-        let normals = [Vec3::Z; 4];
         let albedo = [[0.5, 0.25, 1.0]; 4];
         let (order, channels) = (3, 3);
         let floats = channels * order * order;
         let transfer: Vec<f32> = (0..4 * floats).map(|i| i as f32 * 0.5 - 3.0).collect();
-        let camera = Camera {
-            name: "cam".into(),
-            to_world: DMat4::from_translation(glam::DVec3::new(0.0, 1.0, 5.0)),
-            yfov: 0.7,
-            aspect_ratio: Some(1.0),
-        };
+        let camera = camera_at(glam::DVec3::new(0.0, 1.0, 5.0), 0.7, 1.0);
         let mesh = PrtMesh {
-            positions: &positions,
-            normals: &normals,
+            positions: &QUAD_POSITIONS,
+            normals: &QUAD_NORMALS,
             albedo: &albedo,
-            triangles: &[[0, 1, 2], [1, 3, 2]],
+            triangles: &QUAD_TRIANGLES,
             camera: Some(&camera),
             order,
             channels,
@@ -251,21 +258,14 @@ mod tests {
     /// camera.
     #[test]
     fn relume_loads_the_export_as_a_scene() {
-        let positions = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.5)];
-        let normals = [Vec3::Z; 4];
         let albedo = [[0.5, 0.25, 1.0], [0.1, 0.2, 0.3], [0.9, 0.8, 0.7], [0.4, 0.4, 0.4]];
         let transfer = vec![0.25f32; 4 * 3 * 4];
-        let camera = Camera {
-            name: "cam".into(),
-            to_world: DMat4::from_translation(glam::DVec3::new(0.5, 0.5, 4.0)),
-            yfov: 0.6,
-            aspect_ratio: Some(1.5),
-        };
+        let camera = camera_at(glam::DVec3::new(0.5, 0.5, 4.0), 0.6, 1.5);
         let mesh = PrtMesh {
-            positions: &positions,
-            normals: &normals,
+            positions: &QUAD_POSITIONS,
+            normals: &QUAD_NORMALS,
             albedo: &albedo,
-            triangles: &[[0, 1, 2], [1, 3, 2]],
+            triangles: &QUAD_TRIANGLES,
             camera: Some(&camera),
             order: 2,
             channels: 3,
@@ -276,8 +276,8 @@ mod tests {
         let path = dir.path().join("prt.gltf");
         write_prt_gltf(&path, &mesh).unwrap();
         let scene = crate::scene::Scene::load(&path).unwrap();
-        assert_eq!(scene.positions, positions);
-        assert_eq!(scene.triangles, [[0, 1, 2], [1, 3, 2]]);
+        assert_eq!(scene.positions, QUAD_POSITIONS);
+        assert_eq!(scene.triangles, QUAD_TRIANGLES);
         assert_eq!(scene.cameras.len(), 1);
         // glTF numbers are read as f32.
         assert!((scene.cameras[0].yfov - 0.6).abs() < 1e-6);
