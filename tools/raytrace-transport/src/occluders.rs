@@ -390,8 +390,7 @@ impl BoundsTree {
                 // Straddles the plane: its triangles may all lie below it (a convex object's
                 // own neighbourhood), so look at them, all of them for a small inner node (one
                 // cone instead of one per leaf).
-                let tris = &self.corners[node.first as usize..(node.first + node.count) as usize];
-                if tris.iter().flatten().all(|p| m.dot(*p - x) <= limit) {
+                if self.all_below(&node, m, x, limit) {
                     continue;
                 }
             }
@@ -419,6 +418,29 @@ impl BoundsTree {
         let bound = bounding_cone(&cones);
         cones.insert(0, bound);
         Occluders::Cones(cones)
+    }
+}
+
+impl BoundsTree {
+    /// Whether every triangle corner under `node` lies at most `limit` above the plane (x, m):
+    /// the scan of [`BoundsTree::occluders`] over a straddling node's triangles, descending its
+    /// subtree instead of reading them all, and passing over a child whose box lies wholly at
+    /// or below `limit`. That skip is exact, not a bound: for a corner p inside the box and the
+    /// box corner c farthest along m, each term m_i (p_i − x_i) ≤ m_i (c_i − x_i) after rounding
+    /// (subtraction and multiplication round monotonically), and so does their sum, so the
+    /// corner test could only pass there too. A small node far from a curved surface's own
+    /// points (the rest of a bunny below a vertex's tangent plane) used to cost a read of every
+    /// one of its triangles.
+    fn all_below(&self, node: &Node, m: DVec3, x: DVec3, limit: f64) -> bool {
+        if node.children == 0 {
+            let tris = &self.corners[node.first as usize..(node.first + node.count) as usize];
+            return tris.iter().flatten().all(|p| m.dot(*p - x) <= limit);
+        }
+        let upper = m.cmpge(DVec3::ZERO);
+        [node.children as usize, node.children as usize + 1].into_iter().all(|c| {
+            let child = &self.nodes[c];
+            m.dot(DVec3::select(upper, child.hi, child.lo) - x) <= limit || self.all_below(child, m, x, limit)
+        })
     }
 }
 
