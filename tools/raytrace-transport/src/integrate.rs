@@ -15,6 +15,12 @@
 //! and no random number. Samples below the horizon inside a straddling texel keep their weight
 //! (they are part of the texel's area) but cast no ray either.
 //!
+//! A point's rays are cast together: its samples are drawn face row by face row (the random
+//! numbers never depend on what a ray saw), the rays that remain after the horizon and free-texel
+//! tests go to [`SceneAccel::occluded_batch`] in one call per ray start (front or back offset
+//! origin, or the vertex), and the texels are then integrated in the order of one-by-one
+//! tracing, so the rows and counts are the same bytes.
+//!
 //! A texel whose direction cone misses every potential occluder of the point
 //! ([`crate::occluders`]) is unoccluded: its front-side samples count as visible without a ray
 //! (the random numbers are still drawn, so the row is bit-identical to tracing them).
@@ -25,6 +31,7 @@ use crate::spec::Bounces;
 use crate::texels::{DirectionBatch, TexelTable};
 use glam::Vec3;
 use std::f64::consts::FRAC_1_PI;
+use trace::accel::RayStart;
 use trace::sampling::{Rng, Strata};
 use trace::{Hit, SceneAccel};
 
@@ -221,22 +228,47 @@ impl RayOrigins {
     }
 }
 
-/// A texel of the current face row: its index and its samples `first..end` in the batch.
+/// A texel waiting for its rays: its index, its samples `first..end` in the batch, and
+/// whether no geometry can occlude its front-side directions.
 #[derive(Clone, Copy, Debug)]
 struct PendingTexel {
     texel: usize,
     first: usize,
     end: usize,
-}
-
-/// The samples `first..end` of the batch of one texel, and whether no geometry can occlude
-/// its front-side directions.
-#[derive(Clone, Copy, Debug)]
-struct TexelSamples {
-    first: usize,
-    end: usize,
     free: bool,
 }
+
+/// What became of one sample of the batch ([`Integrator::cast`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Fate {
+    /// Below the horizon of the shading normal: no ray, no value.
+    Below,
+    /// Front side of a free texel: visible without a ray.
+    Free,
+    /// Shadows off: visible, no ray.
+    Unshadowed,
+    /// Traced: what the ray saw.
+    Visible,
+    Occluded,
+}
+
+/// A point's rays that need tracing, one list per ray start ([`RayOrigins`]: the front and
+/// back offset origins of a hit point, or the vertex itself, which uses `front` alone), each
+/// with the batch index of the sample it answers, and the answers.
+#[derive(Clone, Debug, Default)]
+struct RayLists {
+    front: Vec<(Vec3, f32)>,
+    front_samples: Vec<u32>,
+    back: Vec<(Vec3, f32)>,
+    back_samples: Vec<u32>,
+    answers: Vec<bool>,
+}
+
+/// Samples (over whole face rows, or whole refined texels) gathered before their rays are
+/// cast together: a point's rays go out in one [`SceneAccel::occluded_batch`] call per ray
+/// start up to this many (all of them at cube:32 with up to 5 samples a texel), in a few
+/// beyond, so that the scratch of a fine cube stays a few MiB.
+const MAX_BATCH_SAMPLES: usize = 1 << 15;
 
 /// A traced texel: Σ J over all its samples, Σ J·g over the visible ones, the samples above
 /// the horizon, and (for a one-sample texel) what its ray saw.
@@ -269,10 +301,14 @@ struct Deferred {
 pub struct Scratch {
     /// Per texel column of the current face: max over its two edges of a·(n·s_axis).
     column_max: Vec<f32>,
-    /// Samples of one face row of texels: coordinates drawn first, then all directions in
-    /// one vectorised pass, then traced and accumulated texel by texel.
+    /// Samples of the point's texels, face row by face row: coordinates drawn first, then
+    /// each row's directions in one vectorised pass, then all the rays cast together
+    /// ([`Integrator::cast`]) and the texels accumulated one by one.
     batch: DirectionBatch,
     pending: Vec<PendingTexel>,
+    /// Per sample of the batch: below the horizon, free, or what its ray saw.
+    fates: Vec<Fate>,
+    rays: RayLists,
     /// Per texel of the current face: no potential occluder in its cone
     /// ([`Occluders::free_texels`]).
     free: Vec<bool>,
@@ -296,14 +332,18 @@ pub struct Scratch {
 impl Scratch {
     pub fn new(table: &TexelTable, projection: Projection, texel_samples: usize) -> Scratch {
         let r = table.resolution();
+        // The most samples gathered at once: a point's, or a batch and the row beyond it.
+        let batch = (6 * r * r * texel_samples).min(MAX_BATCH_SAMPLES + r * texel_samples);
         let sh_len = match projection {
             Projection::Texels => 0,
             Projection::Sh { order } => order * order,
         };
         Scratch {
             column_max: vec![0.0; r],
-            batch: DirectionBatch::with_capacity(r * texel_samples),
-            pending: Vec::with_capacity(r),
+            batch: DirectionBatch::with_capacity(batch),
+            pending: Vec::with_capacity(batch.min(6 * r * r)),
+            fates: Vec::with_capacity(batch),
+            rays: RayLists::default(),
             free: vec![false; r * r],
             visible: Vec::with_capacity(texel_samples),
             sh_sum: vec![0.0; 3 * sh_len],
@@ -433,6 +473,8 @@ impl Integrator<'_> {
             scratch.deferred.clear();
         }
         let mut evaluated = 0u64;
+        scratch.batch.clear();
+        scratch.pending.clear();
         for face in 0..6 {
             let frame = self.table.face(face);
             let centre = normal.dot(frame.major);
@@ -452,8 +494,7 @@ impl Integrator<'_> {
             for row in 0..r {
                 let row_max = centre + (edges[row] * along_t).max(edges[row + 1] * along_t);
                 // 1. Draw the samples of every texel of the row above the horizon.
-                scratch.batch.clear();
-                scratch.pending.clear();
+                let row_first = scratch.batch.len();
                 for col in 0..r {
                     if row_max + scratch.column_max[col] <= 0.0 {
                         counts.texels_below_horizon += 1;
@@ -466,38 +507,28 @@ impl Integrator<'_> {
                         scratch.batch.push(self.table.coordinate(col, fs), self.table.coordinate(row, ft));
                     }
                     let texel = (face * r + row) * r + col;
-                    scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len() });
-                }
-                if scratch.pending.is_empty() {
-                    continue;
+                    let free = self.shadowed && scratch.free[row * r + col];
+                    scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), free });
                 }
                 // 2. Directions and Jacobians, vectorised.
-                frame.directions(&mut scratch.batch);
-                // 3. Visibility and weights w_k = ΔΩ J_k / ΣJ, with the integrand's constant.
-                for i in 0..scratch.pending.len() {
-                    let p = scratch.pending[i];
-                    let free = self.shadowed && scratch.free[p.texel - face * r * r];
-                    let texel = TexelSamples { first: p.first, end: p.end, free };
-                    let sums = self.trace_texel(integrand, normal, origins, &texel, scratch, counts);
-                    evaluated += sums.evaluated;
-                    if refine.is_some() {
-                        // One sample: what it saw, and its value for later (the row of
-                        // `--texel-samples 1` where nothing is refined, bit for bit).
-                        scratch.seen[p.texel] = sums.seen;
-                        if sums.is_zero() {
-                            continue;
-                        }
-                        let scale = self.table.solid_angle(p.texel) * I::NORMALISATION / sums.jacobian;
-                        let mut value = [0.0; 3];
-                        value[..N].copy_from_slice(&sums.visible.map(|s| s * scale));
-                        let dir = scratch.batch.direction(p.first);
-                        scratch.deferred.push(Deferred { texel: p.texel, dir, value });
-                    } else {
-                        self.finish_texel::<N, I>(p.texel, &sums, scratch, &mut emit);
-                    }
+                frame.directions_from(&mut scratch.batch, row_first);
+                // 3. The rows gathered so far traced together, then integrated in order (the
+                // random numbers of later rows do not depend on what earlier rays saw).
+                if scratch.batch.len() >= MAX_BATCH_SAMPLES {
+                    evaluated += self.integrate_first_pass(
+                        integrand,
+                        normal,
+                        origins,
+                        refine.is_some(),
+                        scratch,
+                        counts,
+                        &mut emit,
+                    );
                 }
             }
         }
+        evaluated +=
+            self.integrate_first_pass(integrand, normal, origins, refine.is_some(), scratch, counts, &mut emit);
         if let Some(refine) = refine {
             evaluated += self.refine(integrand, normal, origins, refine, scratch, counts, &mut emit);
         }
@@ -512,6 +543,48 @@ impl Integrator<'_> {
                 emit(i, std::array::from_fn(|c| scratch.sh_sum[c * sh_len + i]));
             }
         }
+    }
+
+    /// Casts the rays of the gathered first-pass texels ([`Integrator::cast`]) and integrates
+    /// them in order (visibility and weights w_k = ΔΩ J_k / ΣJ, with the integrand's
+    /// constant): each texel emitted, or with `deferred` (adaptive sampling) recorded with what
+    /// it saw for the refine pass. Empties the batch; returns the samples evaluated.
+    #[allow(clippy::too_many_arguments)]
+    fn integrate_first_pass<const N: usize, I: Integrand<N>>(
+        &self,
+        integrand: &I,
+        normal: Vec3,
+        origins: &RayOrigins,
+        deferred: bool,
+        scratch: &mut Scratch,
+        counts: &mut Counts,
+        emit: &mut impl FnMut(usize, [f64; N]),
+    ) -> u64 {
+        self.cast(normal, origins, scratch);
+        let mut evaluated = 0;
+        for i in 0..scratch.pending.len() {
+            let p = scratch.pending[i];
+            let sums = self.integrate_texel(integrand, normal, &p, scratch, counts);
+            evaluated += sums.evaluated;
+            if deferred {
+                // One sample: what it saw, and its value for later (the row of
+                // `--texel-samples 1` where nothing is refined, bit for bit).
+                scratch.seen[p.texel] = sums.seen;
+                if sums.is_zero() {
+                    continue;
+                }
+                let scale = self.table.solid_angle(p.texel) * I::NORMALISATION / sums.jacobian;
+                let mut value = [0.0; 3];
+                value[..N].copy_from_slice(&sums.visible.map(|s| s * scale));
+                let dir = scratch.batch.direction(p.first);
+                scratch.deferred.push(Deferred { texel: p.texel, dir, value });
+            } else {
+                self.finish_texel::<N, I>(p.texel, &sums, scratch, emit);
+            }
+        }
+        scratch.batch.clear();
+        scratch.pending.clear();
+        evaluated
     }
 
     /// The adaptive second pass of a point ([`crate::adaptive`]): the mixed texels get the
@@ -544,22 +617,33 @@ impl Integrator<'_> {
             }
         }
         let mut evaluated = 0;
+        scratch.batch.clear();
+        scratch.pending.clear();
         for i in 0..scratch.mixed.len() {
             let texel = scratch.mixed[i];
             let (face, row, col) = (texel / (r * r), (texel / r) % r, texel % r);
-            scratch.batch.clear();
+            let first = scratch.batch.len();
             for k in 0..refine.count() {
                 let (fs, ft) = refine.sample(k, &mut scratch.refine_rng);
                 scratch.batch.push(self.table.coordinate(col, fs), self.table.coordinate(row, ft));
             }
-            self.table.face(face).directions(&mut scratch.batch);
-            let samples = TexelSamples { first: 0, end: refine.count(), free: false };
-            let sums = self.trace_texel(integrand, normal, origins, &samples, scratch, counts);
-            evaluated += sums.evaluated;
-            counts.texels_refined += 1;
-            // Marks the texel as replaced for the pass over the deferred first samples below.
-            scratch.seen[texel] = Seen::Below;
-            self.finish_texel::<N, I>(texel, &sums, scratch, emit);
+            self.table.face(face).directions_from(&mut scratch.batch, first);
+            scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), free: false });
+            if scratch.batch.len() >= MAX_BATCH_SAMPLES || i + 1 == scratch.mixed.len() {
+                self.cast(normal, origins, scratch);
+                for j in 0..scratch.pending.len() {
+                    let p = scratch.pending[j];
+                    let sums = self.integrate_texel(integrand, normal, &p, scratch, counts);
+                    evaluated += sums.evaluated;
+                    counts.texels_refined += 1;
+                    // Marks the texel as replaced for the pass over the deferred first samples
+                    // below.
+                    scratch.seen[p.texel] = Seen::Below;
+                    self.finish_texel::<N, I>(p.texel, &sums, scratch, emit);
+                }
+                scratch.batch.clear();
+                scratch.pending.clear();
+            }
         }
         let sh_len = scratch.sh_values.len();
         for d in &scratch.deferred {
@@ -581,16 +665,74 @@ impl Integrator<'_> {
         evaluated
     }
 
-    /// Traces the samples `texel.first..texel.end` of `scratch.batch` (directions computed) and
-    /// sums J·g over the visible ones; for SH the visible samples are kept in
+    /// Decides the fate of every sample of `scratch.pending`'s texels (directions computed):
+    /// below the horizon of `normal`, free (front side of a free texel), unshadowed, or a ray;
+    /// and casts the rays, one [`SceneAccel::occluded_batch`] call per ray start, in sample
+    /// order. The verdicts are those of tracing them one by one.
+    fn cast(&self, normal: Vec3, origins: &RayOrigins, scratch: &mut Scratch) {
+        let Scratch { batch, pending, fates, rays, .. } = scratch;
+        fates.clear();
+        fates.resize(batch.len(), Fate::Below);
+        rays.front.clear();
+        rays.front_samples.clear();
+        rays.back.clear();
+        rays.back_samples.clear();
+        for p in pending.iter() {
+            for i in p.first..p.end {
+                let dir = batch.direction(i);
+                if normal.dot(dir) <= 0.0 {
+                    continue;
+                }
+                let front = origins.normal.dot(dir) >= 0.0;
+                fates[i] = if p.free && front {
+                    Fate::Free
+                } else if self.shadowed {
+                    // A vertex's rays all start at the vertex: one list.
+                    if front || origins.vertex.is_some() {
+                        rays.front.push((dir, f32::INFINITY));
+                        rays.front_samples.push(i as u32);
+                    } else {
+                        rays.back.push((dir, f32::INFINITY));
+                        rays.back_samples.push(i as u32);
+                    }
+                    Fate::Visible
+                } else {
+                    Fate::Unshadowed
+                };
+            }
+        }
+        let front_start = match origins.vertex {
+            Some(v) => RayStart::Vertex(v),
+            None => RayStart::Point(origins.front),
+        };
+        let lists = [
+            (front_start, &rays.front, &rays.front_samples),
+            (RayStart::Point(origins.back), &rays.back, &rays.back_samples),
+        ];
+        for (start, list, samples) in lists {
+            if list.is_empty() {
+                continue;
+            }
+            rays.answers.clear();
+            rays.answers.resize(list.len(), false);
+            self.accel.occluded_batch(start, list, &mut rays.answers);
+            for (&i, &occluded) in samples.iter().zip(&rays.answers) {
+                if occluded {
+                    fates[i as usize] = Fate::Occluded;
+                }
+            }
+        }
+    }
+
+    /// Sums J·g over the visible samples `texel.first..texel.end` of `scratch.batch` (their
+    /// fates decided by [`Integrator::cast`]); for SH the visible samples are kept in
     /// `scratch.visible`.
     #[inline]
-    fn trace_texel<const N: usize, I: Integrand<N>>(
+    fn integrate_texel<const N: usize, I: Integrand<N>>(
         &self,
         integrand: &I,
         normal: Vec3,
-        origins: &RayOrigins,
-        texel: &TexelSamples,
+        texel: &PendingTexel,
         scratch: &mut Scratch,
         counts: &mut Counts,
     ) -> TexelSums<N> {
@@ -602,22 +744,28 @@ impl Integrator<'_> {
             let jacobian = jacobian_f32 as f64;
             sums.jacobian += jacobian;
             let cos = normal.dot(dir);
-            if cos <= 0.0 {
-                counts.samples_below_horizon += 1;
-                continue;
-            }
-            sums.evaluated += 1;
-            if texel.free && origins.normal.dot(dir) >= 0.0 {
-                counts.samples_unoccludable += 1;
-                sums.seen = Seen::Free;
-            } else if self.shadowed {
-                counts.transport_rays += 1;
-                if origins.occluded(self.accel, dir, f32::INFINITY) {
+            match scratch.fates[i] {
+                Fate::Below => {
+                    counts.samples_below_horizon += 1;
+                    continue;
+                }
+                Fate::Free => {
+                    counts.samples_unoccludable += 1;
+                    sums.seen = Seen::Free;
+                }
+                Fate::Unshadowed => {}
+                Fate::Visible => {
+                    counts.transport_rays += 1;
+                    sums.seen = Seen::Visible;
+                }
+                Fate::Occluded => {
+                    counts.transport_rays += 1;
+                    sums.evaluated += 1;
                     sums.seen = Seen::Occluded;
                     continue;
                 }
-                sums.seen = Seen::Visible;
             }
+            sums.evaluated += 1;
             let value = integrand.eval(dir, cos, jacobian_f32);
             let weighted = value.map(|v| jacobian * v);
             for (sum, w) in sums.visible.iter_mut().zip(weighted) {
@@ -636,7 +784,7 @@ impl Integrator<'_> {
         sums
     }
 
-    /// Emits a traced texel ([`Integrator::trace_texel`]): its column for cube rows, its
+    /// Emits a traced texel ([`Integrator::integrate_texel`]): its column for cube rows, its
     /// visible samples projected onto SH otherwise.
     #[inline]
     fn finish_texel<const N: usize, I: Integrand<N>>(

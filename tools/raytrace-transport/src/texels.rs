@@ -38,12 +38,19 @@ impl FaceFrame {
     /// [`FaceFrame::direction`] of every point of `batch`, as a loop over plain slices that
     /// the compiler vectorises (the square root and division are the cost of a sample).
     pub fn directions(&self, batch: &mut DirectionBatch) {
+        self.directions_from(batch, 0);
+    }
+
+    /// [`FaceFrame::directions`] of the points `first..` of `batch` only (the points before
+    /// belong to other faces).
+    pub fn directions_from(&self, batch: &mut DirectionBatch, first: usize) {
         let n = batch.a.len();
         for v in [&mut batch.x, &mut batch.y, &mut batch.z, &mut batch.jacobian] {
             v.resize(n, 0.0);
         }
-        let outputs = batch.x.iter_mut().zip(&mut batch.y).zip(&mut batch.z).zip(&mut batch.jacobian);
-        for ((((x, y), z), jacobian), (&a, &b)) in outputs.zip(batch.a.iter().zip(&batch.b)) {
+        let outputs = batch.x[first..].iter_mut().zip(&mut batch.y[first..]).zip(&mut batch.z[first..]);
+        let outputs = outputs.zip(&mut batch.jacobian[first..]);
+        for ((((x, y), z), jacobian), (&a, &b)) in outputs.zip(batch.a[first..].iter().zip(&batch.b[first..])) {
             let (d, j) = self.direction(a, b);
             (*x, *y, *z, *jacobian) = (d.x, d.y, d.z, j);
         }
