@@ -747,13 +747,12 @@ impl<'s> Plan<'s> {
             );
             if point.uses_brdf_samples() {
                 counts.mis_hits += 1;
-                let sh_values = &mut integral.sh_values;
                 run.integrator.brdf_samples(
                     &point,
                     hit.origins,
                     hit.occluders,
                     streams.brdf,
-                    sh_values,
+                    integral,
                     counts,
                     &mut add,
                 );

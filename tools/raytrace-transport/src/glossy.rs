@@ -67,7 +67,7 @@
 //! `"vertex_rows_brdf": "lambertian"`); light bouncing off glossy surfaces on the way to it
 //! does use their BRDF.
 
-use crate::integrate::{Counts, Integrand, Integrator, Projection, RayOrigins};
+use crate::integrate::{Counts, Integrand, Integrator, Projection, RayOrigins, Scratch};
 use crate::occluders::Occluders;
 use crate::spec::{BrdfSampling, GlossySpec, MisHeuristic};
 use glam::Vec3;
@@ -202,6 +202,9 @@ impl Integrator<'_> {
     /// directions, each adding m_b f V cos / ρ_b per channel to the texel of its direction
     /// (`emit(texel, value)`) or to every SH column (`emit(i, value · Y_i(ω))`). Columns may be
     /// emitted more than once. Does nothing for a point without BRDF samples.
+    ///
+    /// The samples are drawn first, their rays cast together ([`crate::integrate::RayLists::cast`]), and then
+    /// integrated in order: the rows of tracing them one by one.
     #[allow(clippy::too_many_arguments)]
     pub fn brdf_samples(
         &self,
@@ -209,7 +212,7 @@ impl Integrator<'_> {
         origins: &RayOrigins,
         occluders: &Occluders,
         rng: &mut Rng,
-        sh_values: &mut [f64],
+        scratch: &mut Scratch,
         counts: &mut Counts,
         mut emit: impl FnMut(usize, [f64; 3]),
     ) {
@@ -217,6 +220,9 @@ impl Integrator<'_> {
             return;
         };
         let resolution = self.table.resolution();
+        let Scratch { rays, brdf, sh_values, .. } = scratch;
+        brdf.clear();
+        rays.clear();
         for k in 0..mis.strata.count() {
             let (u1, u2) = mis.strata.sample(k, rng);
             counts.brdf_samples += 1;
@@ -229,11 +235,14 @@ impl Integrator<'_> {
                     counts.brdf_rays_skipped += 1;
                 } else {
                     counts.brdf_rays += 1;
-                    if origins.occluded(self.accel, dir, f32::INFINITY) {
-                        continue;
-                    }
+                    rays.push(origins, dir, brdf.len());
                 }
             }
+            brdf.push(BrdfSample { wi, pdf, dir, occluded: false });
+        }
+        rays.cast(self.accel, origins, |i| brdf[i].occluded = true);
+        for sample in brdf.iter().filter(|s| !s.occluded) {
+            let BrdfSample { wi, pdf, dir, .. } = *sample;
             let own = mis.brdf_density(pdf);
             let jacobian = dir.abs().max_element().powi(3) as f64;
             let weight = mis.weight(own, mis.texel_density(jacobian)) / own * wi.z as f64;
@@ -252,6 +261,16 @@ impl Integrator<'_> {
             }
         }
     }
+}
+
+/// A BRDF sample of a glossy point waiting for its ray: the local and world directions, its
+/// density, and what the ray saw (false without one).
+#[derive(Clone, Copy, Debug)]
+pub struct BrdfSample {
+    wi: Vec3,
+    pdf: f32,
+    dir: Vec3,
+    occluded: bool,
 }
 
 #[cfg(test)]

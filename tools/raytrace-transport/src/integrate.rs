@@ -256,12 +256,62 @@ enum Fate {
 /// back offset origins of a hit point, or the vertex itself, which uses `front` alone), each
 /// with the batch index of the sample it answers, and the answers.
 #[derive(Clone, Debug, Default)]
-struct RayLists {
+pub struct RayLists {
     front: Vec<(Vec3, f32)>,
     front_samples: Vec<u32>,
     back: Vec<(Vec3, f32)>,
     back_samples: Vec<u32>,
     answers: Vec<bool>,
+}
+
+impl RayLists {
+    pub fn clear(&mut self) {
+        self.front.clear();
+        self.front_samples.clear();
+        self.back.clear();
+        self.back_samples.clear();
+    }
+
+    /// Adds the ray leaving `origins` along `dir` (t = ∞) that answers sample `sample`, to the
+    /// list of its start ([`RayOrigins::occluded`]'s choice).
+    #[inline]
+    pub fn push(&mut self, origins: &RayOrigins, dir: Vec3, sample: usize) {
+        // A vertex's rays all start at the vertex: one list.
+        if origins.vertex.is_some() || origins.normal.dot(dir) >= 0.0 {
+            self.front.push((dir, f32::INFINITY));
+            self.front_samples.push(sample as u32);
+        } else {
+            self.back.push((dir, f32::INFINITY));
+            self.back_samples.push(sample as u32);
+        }
+    }
+
+    /// Casts the rays added since [`RayLists::clear`], one [`SceneAccel::occluded_batch`] call
+    /// per start, and hands the sample of every occluded one to `occluded` (front list first,
+    /// each in the order added). The verdicts are those of [`RayOrigins::occluded`].
+    pub fn cast(&mut self, accel: &SceneAccel, origins: &RayOrigins, mut occluded: impl FnMut(usize)) {
+        let front_start = match origins.vertex {
+            Some(v) => RayStart::Vertex(v),
+            None => RayStart::Point(origins.front),
+        };
+        let lists = [
+            (front_start, &self.front, &self.front_samples),
+            (RayStart::Point(origins.back), &self.back, &self.back_samples),
+        ];
+        for (start, list, samples) in lists {
+            if list.is_empty() {
+                continue;
+            }
+            self.answers.clear();
+            self.answers.resize(list.len(), false);
+            accel.occluded_batch(start, list, &mut self.answers);
+            for (&i, &answer) in samples.iter().zip(&self.answers) {
+                if answer {
+                    occluded(i as usize);
+                }
+            }
+        }
+    }
 }
 
 /// Samples (over whole face rows, or whole refined texels) gathered before their rays are
@@ -308,7 +358,10 @@ pub struct Scratch {
     pending: Vec<PendingTexel>,
     /// Per sample of the batch: below the horizon, free, or what its ray saw.
     fates: Vec<Fate>,
-    rays: RayLists,
+    /// The rays of the batch (or of a glossy point's BRDF samples) waiting to be cast.
+    pub rays: RayLists,
+    /// A glossy point's BRDF samples waiting for their rays ([`crate::glossy`]).
+    pub brdf: Vec<crate::glossy::BrdfSample>,
     /// Per texel of the current face: no potential occluder in its cone
     /// ([`Occluders::free_texels`]).
     free: Vec<bool>,
@@ -344,6 +397,7 @@ impl Scratch {
             pending: Vec::with_capacity(batch.min(6 * r * r)),
             fates: Vec::with_capacity(batch),
             rays: RayLists::default(),
+            brdf: Vec::new(),
             free: vec![false; r * r],
             visible: Vec::with_capacity(texel_samples),
             sh_sum: vec![0.0; 3 * sh_len],
@@ -673,55 +727,24 @@ impl Integrator<'_> {
         let Scratch { batch, pending, fates, rays, .. } = scratch;
         fates.clear();
         fates.resize(batch.len(), Fate::Below);
-        rays.front.clear();
-        rays.front_samples.clear();
-        rays.back.clear();
-        rays.back_samples.clear();
+        rays.clear();
         for p in pending.iter() {
             for i in p.first..p.end {
                 let dir = batch.direction(i);
                 if normal.dot(dir) <= 0.0 {
                     continue;
                 }
-                let front = origins.normal.dot(dir) >= 0.0;
-                fates[i] = if p.free && front {
+                fates[i] = if p.free && origins.normal.dot(dir) >= 0.0 {
                     Fate::Free
                 } else if self.shadowed {
-                    // A vertex's rays all start at the vertex: one list.
-                    if front || origins.vertex.is_some() {
-                        rays.front.push((dir, f32::INFINITY));
-                        rays.front_samples.push(i as u32);
-                    } else {
-                        rays.back.push((dir, f32::INFINITY));
-                        rays.back_samples.push(i as u32);
-                    }
+                    rays.push(origins, dir, i);
                     Fate::Visible
                 } else {
                     Fate::Unshadowed
                 };
             }
         }
-        let front_start = match origins.vertex {
-            Some(v) => RayStart::Vertex(v),
-            None => RayStart::Point(origins.front),
-        };
-        let lists = [
-            (front_start, &rays.front, &rays.front_samples),
-            (RayStart::Point(origins.back), &rays.back, &rays.back_samples),
-        ];
-        for (start, list, samples) in lists {
-            if list.is_empty() {
-                continue;
-            }
-            rays.answers.clear();
-            rays.answers.resize(list.len(), false);
-            self.accel.occluded_batch(start, list, &mut rays.answers);
-            for (&i, &occluded) in samples.iter().zip(&rays.answers) {
-                if occluded {
-                    fates[i as usize] = Fate::Occluded;
-                }
-            }
-        }
+        rays.cast(self.accel, origins, |i| fates[i] = Fate::Occluded);
     }
 
     /// Sums J·g over the visible samples `texel.first..texel.end` of `scratch.batch` (their
