@@ -316,7 +316,8 @@ fn run(args: &Args) -> Result<()> {
     let output = (!args.output.is_stdout()).then_some(args.output.output.as_path());
     TOOL.check_budget(&args.common, output, &estimate(args, &scene, &spec, threads, range.len())?)?;
     let accel = pool.install(|| SceneAccel::build(&scene));
-    let plan = Plan::new(&scene, &accel, spec).flagged(flag_of)?;
+    // In the pool: the bounds tree of the skip test builds its halves in parallel.
+    let plan = pool.install(|| Plan::new(&scene, &accel, spec)).flagged(flag_of)?;
 
     let mut record = describe(args, &scene, &plan, threads)?;
     // A stream and its sidecar carry one fresh id (formats::stream). The reader of `-` reads

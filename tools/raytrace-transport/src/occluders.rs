@@ -21,6 +21,7 @@ use crate::texels::TexelTable;
 use formats::cubemap::{self, CubeFace};
 use formats::scene::Scene;
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 /// At most this many potential-occluder cones per point; beyond, trace everything.
 pub const MAX_CONES: usize = 128;
@@ -41,11 +42,12 @@ struct Node {
     /// contiguous).
     first: u32,
     count: u32,
-    /// Inner nodes: children `children`, `children + 1`; leaves: 0.
-    children: u32,
+    /// Inner nodes: the right child (the left one follows the node: depth-first order);
+    /// leaves: 0.
+    right: u32,
 }
 
-/// A median-split tree of triangle bounds, built once per run.
+/// A median-split tree of triangle bounds, built once per run, nodes in depth-first order.
 pub struct BoundsTree {
     nodes: Vec<Node>,
     /// Triangle corners in leaf order.
@@ -305,53 +307,26 @@ fn descend(tree: &TexelConeTree, index: u32, mask: ConeMask, cones: &[Cone], nor
 
 impl BoundsTree {
     pub fn new(scene: &Scene) -> BoundsTree {
-        let corners: Vec<[DVec3; 3]> =
-            scene.triangles.iter().map(|t| t.map(|v| scene.positions[v as usize].as_dvec3())).collect();
-        let mut order: Vec<u32> = (0..corners.len() as u32).collect();
-        let mut tree = BoundsTree { nodes: Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1), corners: Vec::new() };
-        tree.nodes.push(Node { lo: DVec3::ZERO, hi: DVec3::ZERO, first: 0, count: 0, children: 0 });
-        tree.build(0, &corners, &mut order, 0);
-        tree.corners = order.iter().map(|&i| corners[i as usize]).collect();
-        tree
+        BoundsTree::build_in_parallel_from(scene, PARALLEL_TRIANGLES)
     }
 
-    /// Fills node `index` with the triangles `order[..]` (which start at `offset` in leaf
-    /// order): a leaf when small, otherwise split at the median centroid on the longest axis.
-    fn build(&mut self, index: usize, corners: &[[DVec3; 3]], order: &mut [u32], offset: usize) {
-        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-        for &t in order.iter() {
-            for p in corners[t as usize] {
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
-        }
-        let (first, count) = (offset as u32, order.len() as u32);
-        if order.len() <= LEAF_SIZE {
-            self.nodes[index] = Node { lo, hi, first, count, children: 0 };
-            return;
-        }
-        let extent = hi - lo;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z {
-            0
-        } else if extent.y >= extent.z {
-            1
-        } else {
-            2
-        };
-        let centroid = |t: u32| -> f64 {
-            let [a, b, c] = corners[t as usize];
-            (a + b + c)[axis]
-        };
-        let mid = order.len() / 2;
-        order.select_nth_unstable_by(mid, |&a, &b| centroid(a).total_cmp(&centroid(b)));
-        let child = self.nodes.len();
-        self.nodes[index] = Node { lo, hi, first, count, children: child as u32 };
-        let blank = Node { lo, hi, first: 0, count: 0, children: 0 };
-        self.nodes.push(blank);
-        self.nodes.push(blank);
-        let (left, right) = order.split_at_mut(mid);
-        self.build(child, corners, left, offset);
-        self.build(child + 1, corners, right, offset + mid);
+    /// [`BoundsTree::new`], the two halves of every node of at least `parallel` triangles
+    /// built side by side (`rayon::join`, in the current pool). The tree is the same at any
+    /// thread count and threshold: a node's split depends on its triangles alone.
+    fn build_in_parallel_from(scene: &Scene, parallel: usize) -> BoundsTree {
+        let corners: Vec<[DVec3; 3]> =
+            scene.triangles.par_iter().map(|t| t.map(|v| scene.positions[v as usize].as_dvec3())).collect();
+        // The split's key, (a + b + c)[axis] of a triangle's corners, once per triangle and
+        // axis (the same sums the comparisons formed before, per comparison).
+        let sums: Vec<DVec3> = corners.par_iter().map(|&[a, b, c]| a + b + c).collect();
+        let keys = [0, 1, 2].map(|axis| sums.par_iter().map(|s| s[axis]).collect::<Vec<f64>>());
+        drop(sums);
+        let mut order: Vec<u32> = (0..corners.len() as u32).collect();
+        let input = BuildInput { corners: &corners, keys: &keys, parallel };
+        let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
+        input.build(&mut order, 0, &mut nodes);
+        let corners = order.par_iter().map(|&i| corners[i as usize]).collect();
+        BoundsTree { nodes, corners }
     }
 
     /// The potential occluders of the front-side rays of point `x` with plane normal `m`
@@ -380,24 +355,24 @@ impl BoundsTree {
             }
             let bottom = m.dot(DVec3::select(m.cmpge(DVec3::ZERO), node.lo, node.hi) - x);
             let is_small = small(&node, x, slack);
-            if node.children != 0 && !is_small {
+            if node.right != 0 && !is_small {
                 // A wide cone is worth splitting.
-                stack.push(node.children as usize);
-                stack.push(node.children as usize + 1);
+                stack.push(i + 1);
+                stack.push(node.right as usize);
                 continue;
             }
             if bottom <= limit {
                 // Straddles the plane: its triangles may all lie below it (a convex object's
                 // own neighbourhood), so look at them, all of them for a small inner node (one
                 // cone instead of one per leaf).
-                if self.all_below(&node, m, x, limit) {
+                if self.all_below(i, m, x, limit) {
                     continue;
                 }
             }
             match cone_of(node.lo, node.hi, x, slack) {
                 Some(cone) if cones.len() < MAX_CONES => cones.push(cone),
                 Some(_) => return Occluders::Everywhere,
-                None if node.children != 0 => return Occluders::Everywhere,
+                None if node.right != 0 => return Occluders::Everywhere,
                 None => {
                     // A leaf around the point (its own neighbourhood): one cone per triangle
                     // that reaches above the plane, unless the point is inside its bounds too.
@@ -421,6 +396,70 @@ impl BoundsTree {
     }
 }
 
+/// Nodes of at least this many triangles build their halves in parallel.
+const PARALLEL_TRIANGLES: usize = 1 << 16;
+
+/// What [`BuildInput::build`] reads: the triangles' corners, their split keys per axis
+/// (`keys[axis][t]`), and the parallel threshold.
+struct BuildInput<'a> {
+    corners: &'a [[DVec3; 3]],
+    keys: &'a [Vec<f64>; 3],
+    parallel: usize,
+}
+
+impl BuildInput<'_> {
+    /// Appends to `out` the subtree of the triangles `order[..]` (which start at `offset` in
+    /// leaf order), depth first: a leaf when small, otherwise split at the median centroid on
+    /// the longest axis. `right` indices are relative to `out`'s start.
+    fn build(&self, order: &mut [u32], offset: usize, out: &mut Vec<Node>) {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for &t in order.iter() {
+            for p in self.corners[t as usize] {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        let (first, count) = (offset as u32, order.len() as u32);
+        let index = out.len();
+        out.push(Node { lo, hi, first, count, right: 0 });
+        if order.len() <= LEAF_SIZE {
+            return;
+        }
+        let extent = hi - lo;
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
+        let key = &self.keys[axis];
+        let mid = order.len() / 2;
+        order.select_nth_unstable_by(mid, |&a, &b| key[a as usize].total_cmp(&key[b as usize]));
+        let parallel = order.len() >= self.parallel;
+        let (left, right) = order.split_at_mut(mid);
+        if !parallel {
+            self.build(left, offset, out);
+            out[index].right = out.len() as u32;
+            self.build(right, offset + mid, out);
+            return;
+        }
+        let half = |order: &mut [u32], offset| {
+            let mut nodes = Vec::with_capacity(2 * order.len() / LEAF_SIZE + 1);
+            self.build(order, offset, &mut nodes);
+            nodes
+        };
+        let (left, right) = rayon::join(|| half(left, offset), || half(right, offset + mid));
+        let right_base = index + 1 + left.len();
+        out[index].right = right_base as u32;
+        for (half, base) in [(left, index + 1), (right, right_base)] {
+            // Relative to the half's start: moved to where the half lands in `out`.
+            let moved = |n: Node| Node { right: if n.right == 0 { 0 } else { n.right + base as u32 }, ..n };
+            out.extend(half.into_iter().map(moved));
+        }
+    }
+}
+
 impl BoundsTree {
     /// Whether every triangle corner under `node` lies at most `limit` above the plane (x, m):
     /// the scan of [`BoundsTree::occluders`] over a straddling node's triangles, descending its
@@ -431,15 +470,16 @@ impl BoundsTree {
     /// corner test could only pass there too. A small node far from a curved surface's own
     /// points (the rest of a bunny below a vertex's tangent plane) used to cost a read of every
     /// one of its triangles.
-    fn all_below(&self, node: &Node, m: DVec3, x: DVec3, limit: f64) -> bool {
-        if node.children == 0 {
+    fn all_below(&self, index: usize, m: DVec3, x: DVec3, limit: f64) -> bool {
+        let node = &self.nodes[index];
+        if node.right == 0 {
             let tris = &self.corners[node.first as usize..(node.first + node.count) as usize];
             return tris.iter().flatten().all(|p| m.dot(*p - x) <= limit);
         }
         let upper = m.cmpge(DVec3::ZERO);
-        [node.children as usize, node.children as usize + 1].into_iter().all(|c| {
+        [index + 1, node.right as usize].into_iter().all(|c| {
             let child = &self.nodes[c];
-            m.dot(DVec3::select(upper, child.hi, child.lo) - x) <= limit || self.all_below(child, m, x, limit)
+            m.dot(DVec3::select(upper, child.hi, child.lo) - x) <= limit || self.all_below(c, m, x, limit)
         })
     }
 }
@@ -626,6 +666,85 @@ mod tests {
         }
         // Both outcomes occur often enough for the comparison to mean something.
         assert!(freed > compared / 10 && freed < compared * 9 / 10, "{freed} of {compared} free");
+    }
+
+    /// The serial median-split build before the key table and the parallel halves: nodes as
+    /// (lo, hi, first, count, children), children at `children` and `children + 1`.
+    fn reference_tree(scene: &Scene) -> (Vec<(DVec3, DVec3, u32, u32, u32)>, Vec<[DVec3; 3]>) {
+        fn build(
+            nodes: &mut Vec<(DVec3, DVec3, u32, u32, u32)>,
+            index: usize,
+            corners: &[[DVec3; 3]],
+            order: &mut [u32],
+            offset: usize,
+        ) {
+            let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+            for &t in order.iter() {
+                for p in corners[t as usize] {
+                    lo = lo.min(p);
+                    hi = hi.max(p);
+                }
+            }
+            let (first, count) = (offset as u32, order.len() as u32);
+            if order.len() <= LEAF_SIZE {
+                nodes[index] = (lo, hi, first, count, 0);
+                return;
+            }
+            let extent = hi - lo;
+            let axis = if extent.x >= extent.y && extent.x >= extent.z {
+                0
+            } else if extent.y >= extent.z {
+                1
+            } else {
+                2
+            };
+            let centroid = |t: u32| -> f64 {
+                let [a, b, c] = corners[t as usize];
+                (a + b + c)[axis]
+            };
+            let mid = order.len() / 2;
+            order.select_nth_unstable_by(mid, |&a, &b| centroid(a).total_cmp(&centroid(b)));
+            let child = nodes.len();
+            nodes[index] = (lo, hi, first, count, child as u32);
+            nodes.push((lo, hi, 0, 0, 0));
+            nodes.push((lo, hi, 0, 0, 0));
+            let (left, right) = order.split_at_mut(mid);
+            build(nodes, child, corners, left, offset);
+            build(nodes, child + 1, corners, right, offset + mid);
+        }
+        let corners: Vec<[DVec3; 3]> =
+            scene.triangles.iter().map(|t| t.map(|v| scene.positions[v as usize].as_dvec3())).collect();
+        let mut order: Vec<u32> = (0..corners.len() as u32).collect();
+        let mut nodes = vec![(DVec3::ZERO, DVec3::ZERO, 0, 0, 0)];
+        build(&mut nodes, 0, &corners, &mut order, 0);
+        (nodes, order.iter().map(|&i| corners[i as usize]).collect())
+    }
+
+    /// The tree (every node's box and triangle range, and the shape) and the leaf order are
+    /// those of the serial reference build, with halves built in parallel from 64 triangles
+    /// up on two threads, and serially: the cones, and so the rows, cannot change.
+    #[test]
+    fn bounds_tree_matches_the_serial_reference_build() {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/bunny/bunny_on_plane.gltf");
+        let scene = Scene::load(&path).unwrap();
+        let (reference, reference_corners) = reference_tree(&scene);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        for parallel in [64, usize::MAX] {
+            let tree = pool.install(|| BoundsTree::build_in_parallel_from(&scene, parallel));
+            assert_eq!(tree.nodes.len(), reference.len(), "parallel from {parallel}");
+            assert!(tree.corners == reference_corners, "leaf order, parallel from {parallel}");
+            // Both trees walked depth first, left child first.
+            let mut stack = vec![(0usize, 0usize)];
+            while let Some((i, j)) = stack.pop() {
+                let (node, (lo, hi, first, count, children)) = (tree.nodes[i], reference[j]);
+                assert_eq!((node.lo, node.hi, node.first, node.count), (lo, hi, first, count), "node {i}");
+                assert_eq!(node.right == 0, children == 0, "node {i}");
+                if children != 0 {
+                    stack.push((node.right as usize, children as usize + 1));
+                    stack.push((i + 1, children as usize));
+                }
+            }
+        }
     }
 
     #[test]
