@@ -314,18 +314,17 @@ impl BoundsTree {
     /// built side by side (`rayon::join`, in the current pool). The tree is the same at any
     /// thread count and threshold: a node's split depends on its triangles alone.
     fn build_in_parallel_from(scene: &Scene, parallel: usize) -> BoundsTree {
-        let corners: Vec<[DVec3; 3]> =
+        let mut corners: Vec<[DVec3; 3]> =
             scene.triangles.par_iter().map(|t| t.map(|v| scene.positions[v as usize].as_dvec3())).collect();
         // The split's key, (a + b + c)[axis] of a triangle's corners, once per triangle and
         // axis (the same sums the comparisons formed before, per comparison).
-        let sums: Vec<DVec3> = corners.par_iter().map(|&[a, b, c]| a + b + c).collect();
-        let keys = [0, 1, 2].map(|axis| sums.par_iter().map(|s| s[axis]).collect::<Vec<f64>>());
-        drop(sums);
+        let keys = [0, 1, 2].map(|axis| corners.par_iter().map(|&[a, b, c]| (a + b + c)[axis]).collect::<Vec<f64>>());
         let mut order: Vec<u32> = (0..corners.len() as u32).collect();
         let input = BuildInput { corners: &corners, keys: &keys, parallel };
         let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
         input.build(&mut order, 0, &mut nodes);
-        let corners = order.par_iter().map(|&i| corners[i as usize]).collect();
+        drop(keys);
+        permute_in_place(&mut corners, &mut order);
         BoundsTree { nodes, corners }
     }
 
@@ -399,6 +398,32 @@ impl BoundsTree {
 /// Nodes of at least this many triangles build their halves in parallel.
 const PARALLEL_TRIANGLES: usize = 1 << 16;
 
+/// Puts `items[order[i]]` at position i for every i, following the permutation's cycles
+/// instead of copying into a second array (the corners of a million triangles are 72 MB);
+/// `order` is used up.
+fn permute_in_place<T: Copy>(items: &mut [T], order: &mut [u32]) {
+    const DONE: u32 = u32::MAX;
+    for start in 0..items.len() {
+        if order[start] == DONE {
+            continue;
+        }
+        let first = items[start];
+        let mut i = start;
+        loop {
+            let from = std::mem::replace(&mut order[i], DONE) as usize;
+            if from == start {
+                items[i] = first;
+                break;
+            }
+            items[i] = items[from];
+            i = from;
+        }
+    }
+}
+
+/// Nodes of at least this many triangles select their median on (key, triangle) pairs.
+const PAIRED_SELECT_TRIANGLES: usize = 1 << 10;
+
 /// What [`BuildInput::build`] reads: the triangles' corners, their split keys per axis
 /// (`keys[axis][t]`), and the parallel threshold.
 struct BuildInput<'a> {
@@ -435,7 +460,19 @@ impl BuildInput<'_> {
         };
         let key = &self.keys[axis];
         let mid = order.len() / 2;
-        order.select_nth_unstable_by(mid, |&a, &b| key[a as usize].total_cmp(&key[b as usize]));
+        if order.len() >= PAIRED_SELECT_TRIANGLES {
+            // The same selection on (key, triangle) pairs side by side in memory: the
+            // comparisons no longer gather keys from all over the table. The permutation is
+            // the same, as `select_nth_unstable_by` moves elements by comparison outcomes
+            // alone (and picks its partition scheme by element size, the same up to 96 bytes).
+            let mut pairs: Vec<(f64, u32)> = order.iter().map(|&t| (key[t as usize], t)).collect();
+            pairs.select_nth_unstable_by(mid, |a, b| a.0.total_cmp(&b.0));
+            for (t, &(_, paired)) in order.iter_mut().zip(&pairs) {
+                *t = paired;
+            }
+        } else {
+            order.select_nth_unstable_by(mid, |&a, &b| key[a as usize].total_cmp(&key[b as usize]));
+        }
         let parallel = order.len() >= self.parallel;
         let (left, right) = order.split_at_mut(mid);
         if !parallel {
