@@ -314,7 +314,7 @@ impl BoundsTree {
     /// built side by side (`rayon::join`, in the current pool). The tree is the same at any
     /// thread count and threshold: a node's split depends on its triangles alone.
     fn build_in_parallel_from(scene: &Scene, parallel: usize) -> BoundsTree {
-        let mut corners: Vec<[DVec3; 3]> =
+        let corners: Vec<[DVec3; 3]> =
             scene.triangles.par_iter().map(|t| t.map(|v| scene.positions[v as usize].as_dvec3())).collect();
         // The split's key, (a + b + c)[axis] of a triangle's corners, once per triangle and
         // axis (the same sums the comparisons formed before, per comparison).
@@ -324,7 +324,7 @@ impl BoundsTree {
         let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
         input.build(&mut order, 0, &mut nodes);
         drop(keys);
-        permute_in_place(&mut corners, &mut order);
+        let corners = order.par_iter().map(|&i| corners[i as usize]).collect();
         BoundsTree { nodes, corners }
     }
 
@@ -397,29 +397,6 @@ impl BoundsTree {
 
 /// Nodes of at least this many triangles build their halves in parallel.
 const PARALLEL_TRIANGLES: usize = 1 << 16;
-
-/// Puts `items[order[i]]` at position i for every i, following the permutation's cycles
-/// instead of copying into a second array (the corners of a million triangles are 72 MB);
-/// `order` is used up.
-fn permute_in_place<T: Copy>(items: &mut [T], order: &mut [u32]) {
-    const DONE: u32 = u32::MAX;
-    for start in 0..items.len() {
-        if order[start] == DONE {
-            continue;
-        }
-        let first = items[start];
-        let mut i = start;
-        loop {
-            let from = std::mem::replace(&mut order[i], DONE) as usize;
-            if from == start {
-                items[i] = first;
-                break;
-            }
-            items[i] = items[from];
-            i = from;
-        }
-    }
-}
 
 /// Nodes of at least this many triangles select their median on (key, triangle) pairs.
 const PAIRED_SELECT_TRIANGLES: usize = 1 << 10;
