@@ -9,9 +9,12 @@
 #   6. mc-render of the same view (two seeds: their difference is the reference's own noise)
 #   7. img-compare: relit pixel rows (box-reduced to the reference) against mc-render, and
 #      mc-render against itself
-# Each stage: wall seconds, rays and rays/s where the tool reports rays, peak RSS
-# (/usr/bin/time -v "Maximum resident set size") into bench/results/large_stages.csv, and the
-# table printed at the end. A streamed pair is timed per process (and the pipe as a whole).
+# Each stage: wall seconds, CPU seconds (user + sys), rays, rays per wall second and per CPU
+# second where the tool reports rays, peak RSS (/usr/bin/time -v "Maximum resident set size")
+# into bench/results/large_stages.csv, and the table printed at the end. A streamed pair is
+# timed per process (and the pipe as a whole). On a shared machine compare the CPU columns: wall
+# time there includes waiting for a core. raytrace-transport's rows also give its compute phase
+# alone (after load and build: the sidecar's statistics.seconds, wall) in the note.
 #
 # Knobs (defaults are the issue's figures; the full run takes hours on 2 cores):
 #   LARGE_DIR (scene directory), LARGE_SCENE_ARGS (generator flags), LARGE_THREADS (2),
@@ -23,9 +26,19 @@
 #   0.4 % at 64² and 16384 spp, 3 % at 128² and 2048 spp on this scene), LARGE_SPP (16384),
 #   LARGE_ENV, LARGE_STAGES (which of
 #   "load vertices pixels dtit relight mc compare" to run), LARGE_APPEND (1: add the rows to the
-#   existing table, for a rerun of some stages).
+#   existing table, for a rerun of some stages), LARGE_VERTEX_RANGE (A..B: only those vertices'
+#   rows, written to a file: a shard cannot stream, so they are neither encoded nor relit),
+#   LARGE_QUICK=1 (a reduced run of a few minutes: every size knob not set defaults small,
+#   vertices 0..20000 at cube:4, pixels 64² × 1, 256 gathers at 64², mc-render 32² at 1024 spp),
+#   LARGE_PROFILE (release: the cargo profile whose binaries run; ci checks the script quickly).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+if [ "${LARGE_QUICK:-0}" = 1 ]; then
+  : "${LARGE_VERTEX_RANGE=0..20000}" "${LARGE_VERTEX_BASIS:=cube:4}" "${LARGE_RES:=64}" "${LARGE_PIXEL_SAMPLES:=1}"
+  : "${LARGE_KEEP:=64}" "${LARGE_GATHERS:=256}" "${LARGE_DTIT_RES:=64}" "${LARGE_DTIT_BOUNCES:=2}"
+  : "${LARGE_DTIT_KEEP:=64}" "${LARGE_REF_RES:=32}" "${LARGE_SPP:=1024}"
+fi
+LARGE_VERTEX_RANGE=${LARGE_VERTEX_RANGE:-}
 LARGE_DIR=${LARGE_DIR:-bench/results/tmp/large}
 LARGE_SCENE_ARGS=${LARGE_SCENE_ARGS:-}
 LARGE_THREADS=${LARGE_THREADS:-2}
@@ -43,17 +56,18 @@ LARGE_REF_RES=${LARGE_REF_RES:-64}
 LARGE_SPP=${LARGE_SPP:-16384}
 LARGE_ENV=${LARGE_ENV:-assets/envmaps/courtyard.exr}
 LARGE_STAGES=${LARGE_STAGES:-"load vertices pixels dtit relight mc compare"}
-BIN=target/release
+PROFILE=${LARGE_PROFILE:-release}
+BIN=target/$PROFILE
 SCENE=$LARGE_DIR/large_scene.gltf
 TMP=$LARGE_DIR/run
 CSV=bench/results/large_stages.csv
 command -v /usr/bin/time >/dev/null || [ -x /usr/bin/time ] || {
   echo "bench/large/run.sh needs GNU time: sudo apt-get install -y time" >&2; exit 2; }
 mkdir -p "$TMP" bench/results
-cargo build --quiet --release --bin raytrace-transport --bin wavelet-encode --bin dtit-build --bin relight \
+cargo build --quiet --profile "$PROFILE" --bin raytrace-transport --bin wavelet-encode --bin dtit-build --bin relight \
   --bin mc-render --bin img-compare
-cargo build --quiet --release -p relume-trace --example large_scene --example load_build_times
-[ -f "$SCENE" ] || target/release/examples/large_scene --out "$LARGE_DIR" $LARGE_SCENE_ARGS
+cargo build --quiet --profile "$PROFILE" -p relume-trace --example large_scene --example load_build_times
+[ -f "$SCENE" ] || $BIN/examples/large_scene --out "$LARGE_DIR" $LARGE_SCENE_ARGS
 has() { [[ " $LARGE_STAGES " == *" $1 "* ]]; }
 
 MACHINE="$(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
@@ -64,35 +78,47 @@ else
 echo "# $MACHINE; load average at start $(cut -d' ' -f1-3 /proc/loadavg); threads $LARGE_THREADS;" \
   "basis $LARGE_BASIS (vertices $LARGE_VERTEX_BASIS) texel-samples $LARGE_TEXEL_SAMPLES; pixels ${LARGE_RES}² ×" \
   "$LARGE_PIXEL_SAMPLES; keep-top $LARGE_KEEP; dtit $LARGE_GATHERS gathers ${LARGE_DTIT_RES}² bounces" \
-  "$LARGE_DTIT_BOUNCES keep-top $LARGE_DTIT_KEEP; mc-render ${LARGE_REF_RES}² $LARGE_SPP spp" > "$CSV"
-echo "stage,seconds,rays,rays_per_s,peak_rss_mib,note" >> "$CSV"
+  "$LARGE_DTIT_BOUNCES keep-top $LARGE_DTIT_KEEP; mc-render ${LARGE_REF_RES}² $LARGE_SPP spp" \
+  "${LARGE_VERTEX_RANGE:+; vertex rows $LARGE_VERTEX_RANGE only}" > "$CSV"
+echo "stage,seconds,cpu_seconds,rays,rays_per_s,rays_per_cpu_s,peak_rss_mib,note" >> "$CSV"
 fi
 
 # $(wall F) / $(rss F): elapsed seconds and peak RSS (MiB) from a `/usr/bin/time -v -o F` log.
 wall() { awk -F': ' '/Elapsed \(wall clock\)/ { n = split($2, p, ":"); s = 0; for (i = 1; i <= n; i++) s = s * 60 + p[i]; printf "%.2f", s }' "$1"; }
 rss() { awk -F': ' '/Maximum resident set size/ { printf "%.0f", $2 / 1024 }' "$1"; }
+cpu() { awk -F': ' '/User time|System time/ { s += $2 } END { printf "%.2f", s }' "$1"; }
+# $(rate RAYS SECONDS): rays per second, empty without rays.
+rate() { if [ -n "$1" ]; then awk -v r="$1" -v s="$2" 'BEGIN { if (s > 0) printf "%.3g", r / s }'; fi; }
 # $(stat_of SIDECAR KEY): a number from the sidecar's statistics (empty if absent).
 stat_of() { python3 -c 'import json,sys; s=json.load(open(sys.argv[1])).get("statistics",{}); v=s.get(sys.argv[2]); print("" if v is None else v)' "$1" "$2" 2>/dev/null || true; }
 # row STAGE TIMELOG [SIDECAR] [NOTE] [RAYS]: one CSV row; rays given, or from the sidecar's
-# statistics; rays/s over the process's wall time (start-up, load and build included).
+# statistics; rays/s over the process's wall and CPU time (start-up, load and build included).
 row() {
-  local stage=$1 log=$2 sidecar=${3:-} note=${4:-} rays=${5:-} seconds rate=""
+  local stage=$1 log=$2 sidecar=${3:-} note=${4:-} rays=${5:-} seconds cpu_seconds
   seconds=$(wall "$log")
+  cpu_seconds=$(cpu "$log")
   if [ -z "$rays" ] && [ -n "$sidecar" ] && [ -f "$sidecar" ]; then
     rays=$(stat_of "$sidecar" rays)
   fi
-  [ -n "$rays" ] && rate=$(awk -v r="$rays" -v s="$seconds" 'BEGIN { if (s > 0) printf "%.3g", r / s }')
-  echo "$stage,$seconds,$rays,$rate,$(rss "$log"),$note" >> "$CSV"
+  echo "$stage,$seconds,$cpu_seconds,$rays,$(rate "$rays" "$seconds"),$(rate "$rays" "$cpu_seconds"),$(rss "$log"),$note" >> "$CSV"
+}
+# $(compute_note SIDECAR): the transport's compute phase alone (statistics.seconds, wall, after
+# load and build) and its rays per second, for the note column.
+compute_note() {
+  local s r
+  s=$(stat_of "$1" seconds)
+  r=$(stat_of "$1" rays_traced)
+  if [ -n "$s" ]; then printf 'compute %.2f s %s rays/s' "$s" "$(rate "$r" "$s")"; fi
 }
 T="/usr/bin/time -v -o"
 COMMON=(--threads "$LARGE_THREADS" --quiet)
 
 if has load; then
   # Load + build in one process (the tools' own start-up): every sub-stage, best of 3.
-  $T "$TMP/load.time" target/release/examples/load_build_times "$SCENE" --threads "$LARGE_THREADS" --repeat 3 \
+  $T "$TMP/load.time" $BIN/examples/load_build_times "$SCENE" --threads "$LARGE_THREADS" --repeat 3 \
     | tee "$TMP/load.txt"
   total=$(awk '/load \+ build/ { print $(NF-1) }' "$TMP/load.txt")
-  echo "load+build (best of 3),$total,,,$(rss "$TMP/load.time"),$(grep -m1 triangles "$TMP/load.txt" | sed 's/.*: //; s/,.*//')" >> "$CSV"
+  echo "load+build (best of 3),$total,,,,,$(rss "$TMP/load.time"),$(grep -m1 triangles "$TMP/load.txt" | sed 's/.*: //; s/,.*//')" >> "$CSV"
 fi
 
 # stream NAME PRODUCER-ARGS...: raytrace-transport … -o - | wavelet-encode -, each timed.
@@ -108,10 +134,28 @@ stream() {
   end=$(date +%s%N)
   local rays
   rays=$(sed -n 's/.* \([0-9][0-9]*\) rays in [0-9.]* s.*/\1/p' "$TMP/$name.rt.log" | tail -1)
-  row "raytrace-transport $name" "$TMP/$name.rt.time" "" "streamed" "$rays"
+  row "raytrace-transport $name" "$TMP/$name.rt.time" "" "streamed; $(compute_note "$TMP/$name.npy.json")" "$rays"
   row "wavelet-encode $name" "$TMP/$name.wl.time" "" "keep-top $LARGE_KEEP; pipe $(( (end - start) / 1000000 )) ms"
 }
-has vertices && stream vertices --rows vertices --basis "$LARGE_VERTEX_BASIS" --texel-samples "$LARGE_TEXEL_SAMPLES"
+# shard NAME RANGE PRODUCER-ARGS...: raytrace-transport … --row-range RANGE into a file (a shard
+# cannot stream), timed alone; no encoded transport comes of it (an older one is removed, so
+# that relight does not pick it up).
+shard() {
+  local name=$1 range=$2; shift 2
+  rm -f "$TMP/$name.npz" "$TMP/relit_$name.exr" "$TMP/relit_$name.png" "$TMP/relit_${name}_at_ref.exr"
+  $T "$TMP/$name.rt.time" $BIN/raytrace-transport "$SCENE" "$@" --row-range "$range" --threads "$LARGE_THREADS" \
+    --quiet -o "$TMP/$name.npy" --sidecar "$TMP/$name.npy.json"
+  row "raytrace-transport $name $range" "$TMP/$name.rt.time" "" "to a file; $(compute_note "$TMP/$name.npy.json")" \
+    "$(stat_of "$TMP/$name.npy.json" rays_traced)"
+  rm -f "$TMP/$name.npy"
+}
+if has vertices; then
+  if [ -n "$LARGE_VERTEX_RANGE" ]; then
+    shard vertices "$LARGE_VERTEX_RANGE" --rows vertices --basis "$LARGE_VERTEX_BASIS" --texel-samples "$LARGE_TEXEL_SAMPLES"
+  else
+    stream vertices --rows vertices --basis "$LARGE_VERTEX_BASIS" --texel-samples "$LARGE_TEXEL_SAMPLES"
+  fi
+fi
 has pixels && stream pixels --rows pixels --basis "$LARGE_BASIS" --width "$LARGE_RES" --height "$LARGE_RES" \
   --pixel-samples "$LARGE_PIXEL_SAMPLES" --texel-samples "$LARGE_TEXEL_SAMPLES"
 
@@ -164,11 +208,11 @@ if has compare; then
       oiiotool "$TMP/relit_$name.exr" --resize:filter=box "${LARGE_REF_RES}x$LARGE_REF_RES" -o "$test_image"
     fi
     e=$(cmp "$test_image" "$TMP/mc0.exr")
-    echo "img-compare relit $name vs mc-render,,,,,rel_rmse $e at ${LARGE_REF_RES}²" >> "$CSV"
+    echo "img-compare relit $name vs mc-render,,,,,,,rel_rmse $e at ${LARGE_REF_RES}²" >> "$CSV"
   done
   if [ -f "$TMP/mc1.exr" ]; then
     e=$(cmp "$TMP/mc1.exr" "$TMP/mc0.exr")
-    echo "img-compare mc-render seed 1 vs seed 0,,,,,rel_rmse $e" >> "$CSV"
+    echo "img-compare mc-render seed 1 vs seed 0,,,,,,,rel_rmse $e" >> "$CSV"
   fi
 fi
 echo "load average at end $(cut -d' ' -f1-3 /proc/loadavg)" | sed 's/^/# /' >> "$CSV"
