@@ -682,11 +682,14 @@ mod tests {
         assert!(freed > compared / 10 && freed < compared * 9 / 10, "{freed} of {compared} free");
     }
 
-    /// The serial median-split build before the key table and the parallel halves: nodes as
-    /// (lo, hi, first, count, children), children at `children` and `children + 1`.
-    fn reference_tree(scene: &Scene) -> (Vec<(DVec3, DVec3, u32, u32, u32)>, Vec<[DVec3; 3]>) {
+    /// A node of the reference build: (lo, hi, first, count, children).
+    type ReferenceNode = (DVec3, DVec3, u32, u32, u32);
+
+    /// The serial median-split build before the key table and the parallel halves: children at
+    /// `children` and `children + 1`.
+    fn reference_tree(scene: &Scene) -> (Vec<ReferenceNode>, Vec<[DVec3; 3]>) {
         fn build(
-            nodes: &mut Vec<(DVec3, DVec3, u32, u32, u32)>,
+            nodes: &mut Vec<ReferenceNode>,
             index: usize,
             corners: &[[DVec3; 3]],
             order: &mut [u32],
