@@ -376,6 +376,8 @@ pub struct Scratch {
     seen: Vec<Seen>,
     deferred: Vec<Deferred>,
     mixed: Vec<usize>,
+    /// Samples gathered before their rays are cast ([`MAX_BATCH_SAMPLES`]; smaller in tests).
+    batch_limit: usize,
     /// The random stream of refined samples, one per output ([`Scratch::start_output`]):
     /// apart from the texel stream, so that the first pass and the camera jitter of a pixel
     /// are the same whatever is refined.
@@ -406,6 +408,7 @@ impl Scratch {
             deferred: Vec::new(),
             mixed: Vec::new(),
             refine_rng: Rng::for_stream(REFINE_STREAM, 0),
+            batch_limit: MAX_BATCH_SAMPLES,
         }
     }
 
@@ -568,7 +571,7 @@ impl Integrator<'_> {
                 frame.directions_from(&mut scratch.batch, row_first);
                 // 3. The rows gathered so far traced together, then integrated in order (the
                 // random numbers of later rows do not depend on what earlier rays saw).
-                if scratch.batch.len() >= MAX_BATCH_SAMPLES {
+                if scratch.batch.len() >= scratch.batch_limit {
                     evaluated += self.integrate_first_pass(
                         integrand,
                         normal,
@@ -683,7 +686,7 @@ impl Integrator<'_> {
             }
             self.table.face(face).directions_from(&mut scratch.batch, first);
             scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), free: false });
-            if scratch.batch.len() >= MAX_BATCH_SAMPLES || i + 1 == scratch.mixed.len() {
+            if scratch.batch.len() >= scratch.batch_limit || i + 1 == scratch.mixed.len() {
                 self.cast(normal, origins, scratch);
                 for j in 0..scratch.pending.len() {
                     let p = scratch.pending[j];
@@ -837,5 +840,80 @@ impl Integrator<'_> {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::occluders::BoundsTree;
+    use formats::scene::Scene;
+    use std::path::PathBuf;
+
+    /// One point's columns (sorted) and counts, its rays cast in batches of at most `limit`
+    /// samples (1: one face row, or one refined texel, at a time).
+    fn point_row(
+        integrator: &Integrator<'_>,
+        scene: &Scene,
+        bounds: &BoundsTree,
+        v: usize,
+        limit: usize,
+    ) -> (Vec<(usize, f64)>, Counts) {
+        let table = integrator.table;
+        let mut scratch = Scratch::new(table, integrator.projection, 4);
+        scratch.batch_limit = limit;
+        scratch.start_output(7, v);
+        let normal = scene.normals[v].normalize();
+        let origins = RayOrigins::at_vertex(v, scene.positions[v], normal);
+        let occluders = bounds.occluders(scene.positions[v], normal, origins.front, Vec::new());
+        let (mut rng, mut counts, mut row) = (Rng::for_stream(7, v as u64), Counts::default(), Vec::new());
+        integrator.point(normal, &origins, &occluders, &mut rng, &mut scratch, &mut counts, |c, x| row.push((c, x)));
+        row.sort_by_key(|&(c, _)| c);
+        (row, counts)
+    }
+
+    /// The batched casting integrates every texel in the order of one-by-one tracing: a row
+    /// whose rays go out one face row (or refined texel) at a time, as before the batches, is
+    /// the same bits as one whose rays go out in one call per ray start, with the same counts,
+    /// for cube and SH rows, fixed and adaptive sampling, on the bunny's vertices (occluded,
+    /// free and below-horizon samples all occur).
+    #[test]
+    fn batched_rays_give_the_rows_of_row_by_row_rays() {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/bunny/bunny_on_plane.gltf");
+        let scene = Scene::load(&path).unwrap();
+        let accel = SceneAccel::build(&scene);
+        let bounds = BoundsTree::new(&scene);
+        let table = TexelTable::new(8);
+        let cone_tree = TexelConeTree::new(&table);
+        let strata = Strata::for_count(4);
+        let modes = [
+            (TexelSampling::Adaptive { refine: strata }, Projection::Texels),
+            (TexelSampling::Fixed(strata), Projection::Texels),
+            (TexelSampling::Adaptive { refine: strata }, Projection::Sh { order: 3 }),
+        ];
+        let mut totals = Counts::default();
+        for (sampling, projection) in modes {
+            let integrator = Integrator {
+                accel: &accel,
+                table: &table,
+                cone_tree: &cone_tree,
+                sampling,
+                shadowed: true,
+                projection,
+            };
+            for v in (0..scene.positions.len()).step_by(97) {
+                let (one_call, counts) = point_row(&integrator, &scene, &bounds, v, MAX_BATCH_SAMPLES);
+                let (row_by_row, row_counts) = point_row(&integrator, &scene, &bounds, v, 1);
+                assert_eq!(one_call.len(), row_by_row.len(), "vertex {v} {sampling:?} {projection:?}");
+                for (a, b) in one_call.iter().zip(&row_by_row) {
+                    assert!(a.0 == b.0 && a.1.to_bits() == b.1.to_bits(), "vertex {v}: {a:?} vs {b:?}");
+                }
+                assert_eq!(counts, row_counts, "vertex {v} {sampling:?} {projection:?}");
+                totals = totals + counts;
+            }
+        }
+        // The comparison covered occluded rays, refined texels and free samples.
+        assert!(totals.transport_rays > 10_000 && totals.texels_refined > 100, "{totals:?}");
+        assert!(totals.samples_unoccludable > 0 && totals.samples_below_horizon > 0, "{totals:?}");
     }
 }
