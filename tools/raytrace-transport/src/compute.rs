@@ -377,22 +377,32 @@ impl<'s> Plan<'s> {
         };
         let row_entries = self.channels * self.spec.basis.len();
         let scratch = || OutputScratch::new(&self.table, projection, self.spec.texel_samples, row_entries);
-        pool.install(|| {
+        // The counts are summed per fixed chunk of outputs and then chunk by chunk in output
+        // order, never in the shape of rayon's work splitting: the f64 energies (and the
+        // bounce count `--bounces auto` derives from them) are the same bits at any thread count.
+        let per_chunk: Vec<Counts> = pool.install(|| {
             if rows.is_empty() {
                 outputs
-                    .par_iter()
-                    .map_init(scratch, |scratch, &o| {
+                    .par_chunks(COUNT_CHUNK)
+                    .map_init(scratch, |scratch, chunk| {
                         let mut discard = vec![0.0f32; row_entries];
-                        self.output(&run, o, &mut discard, scratch)
+                        chunk
+                            .iter()
+                            .fold(Counts::default(), |sum, &o| sum + self.output(&run, o, &mut discard, scratch))
                     })
-                    .reduce(Counts::default, |a, b| a + b)
+                    .collect()
             } else {
-                rows.par_chunks_mut(row_entries)
-                    .zip(outputs.par_iter())
-                    .map_init(scratch, |scratch, (out, &o)| self.output(&run, o, out, scratch))
-                    .reduce(Counts::default, |a, b| a + b)
+                rows.par_chunks_mut(row_entries * COUNT_CHUNK)
+                    .zip(outputs.par_chunks(COUNT_CHUNK))
+                    .map_init(scratch, |scratch, (out, chunk)| {
+                        out.chunks_mut(row_entries)
+                            .zip(chunk)
+                            .fold(Counts::default(), |sum, (row, &o)| sum + self.output(&run, o, row, scratch))
+                    })
+                    .collect()
             }
-        })
+        });
+        per_chunk.into_iter().fold(Counts::default(), |sum, c| sum + c)
     }
 
     /// The potential occluders of a point's front-side rays (everything when skipping is off).
@@ -843,6 +853,11 @@ pub const CACHE_BYTES: usize = 1 << 30;
 
 /// `--bounces auto` estimates the energy per bounce on every this-many-th output.
 pub const PILOT_STRIDE: usize = 16;
+
+/// Outputs whose counts are summed together before the chunks are summed in order
+/// (`Plan::pass`): small enough to balance two threads on a 16² image, large enough
+/// that the per-chunk sums cost nothing.
+const COUNT_CHUNK: usize = 16;
 
 /// What one pass computes.
 struct Run<'a> {

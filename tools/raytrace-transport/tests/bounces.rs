@@ -192,8 +192,12 @@ fn bounces_add_to_the_direct_rows_deterministically() {
     let bounced = with_bounces(direct, Bounces::Fixed(2), 8);
     let (d, _) = compute_matrix(&scene, &accel, direct, &pool(1)).unwrap();
     let (one, stats) = compute_matrix(&scene, &accel, bounced, &pool(1)).unwrap();
-    let (three, _) = compute_matrix(&scene, &accel, bounced, &pool(3)).unwrap();
+    let (three, stats_three) = compute_matrix(&scene, &accel, bounced, &pool(3)).unwrap();
     assert_eq!(one.data, three.data);
+    // The statistics too: the f64 energies are summed in output order, not rayon's.
+    let bits = |f: &[f64]| f.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&stats.bounce_energy_fractions), bits(&stats_three.bounce_energy_fractions));
+    assert!(stats.bounce_energy_fractions.iter().all(|&f| f > 0.0));
     assert_eq!(stats.channels, 3);
     assert_eq!(one.rows, 3 * d.rows);
     for v in 0..d.rows {
