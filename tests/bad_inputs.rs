@@ -3278,6 +3278,21 @@ fn dtit_build() -> Vec<Case> {
         ),
         case("db_transfer_samples_zero", t, &g16(&["--transfer-samples", "0"]), cornell, &["--transfer-samples"]),
         case(
+            "db_gather_footprint_zero",
+            t,
+            &g16(&["--gather-footprint", "0"]),
+            cornell,
+            &["--gather-footprint", "1 ("],
+        ),
+        case(
+            "db_gather_footprint_too_many",
+            t,
+            &g16(&["--gather-footprint", "65"]),
+            cornell,
+            &["--gather-footprint", "64"],
+        ),
+        case("db_gather_footprint_word", t, &g16(&["--gather-footprint", "many"]), cornell, &["--gather-footprint"]),
+        case(
             "db_transfer_samples_above_pixel_samples",
             t,
             &g16(&["--transfer-samples", "9"]),

@@ -78,6 +78,7 @@ fn dtit() -> DtitArchive<'static> {
         gather_normal: vec![[0.0, 1.0, 0.0]; 4].into(),
         gather_albedo: vec![[0.7; 3]; 4].into(),
         gather_area: 0.125,
+        gather_footprint: None,
     }
 }
 

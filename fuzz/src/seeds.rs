@@ -128,6 +128,7 @@ pub fn dtit(scratch: &Path) -> Vec<Vec<u8>> {
         gather_normal: vec![[0.0, 1.0, 0.0]; 4].into(),
         gather_albedo: vec![[0.7; 3]; 4].into(),
         gather_area: 0.25,
+        gather_footprint: None,
     };
     with_stored(vec![
         written(scratch, "d1.npz", |p| archive(None).write(p)),

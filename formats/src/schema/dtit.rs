@@ -18,6 +18,8 @@
 //! | `gather_barycentric` | float32 (N, 2) | its barycentric weights b1, b2 |
 //! | `gather_position`, `gather_normal`, `gather_albedo` | float32 (N, 3) | the gather points (for inspection; relight rebuilds them from the locations) |
 //! | `gather_area` | float64 (1,) | area each gather stands for |
+//! | `gather_footprint_triangle` | uint32 (N·M,) | optional (`dtit-build --gather-footprint M`, M > 1): M points of each gather's stratum, gather-major, at which relighting averages the gather's direct light |
+//! | `gather_footprint_barycentric` | float32 (N·M, 2) | their barycentric weights b1, b2 (present exactly when the triangles are) |
 //!
 //! F and K are stored in the Haar basis over the gather square ([`crate::haar`]); columns are
 //! wavelet coefficients, rows pixels (row-major, row 0 at the top) or gathers. Both exclude the
@@ -66,6 +68,17 @@ pub struct DtitArchive<'a> {
     pub gather_normal: Cow<'a, [[f32; 3]]>,
     pub gather_albedo: Cow<'a, [[f32; 3]]>,
     pub gather_area: f64,
+    /// M > 1 points of every gather's stratum (gather-major), or `None` (the gather point
+    /// alone stands for its stratum).
+    pub gather_footprint: Option<GatherFootprint<'a>>,
+}
+
+/// Points of each gather's stratum at which relighting averages its direct light: point j of
+/// gather g is entry g·M + j.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GatherFootprint<'a> {
+    pub triangle: Cow<'a, [u32]>,
+    pub barycentric: Cow<'a, [[f32; 2]]>,
 }
 
 /// The side √N of the gather square of N gathers, or `None` unless N is a power of four.
@@ -104,6 +117,11 @@ impl DtitArchive<'_> {
         npz.add_slice("gather_normal", &[n, 3], self.gather_normal.as_flattened());
         npz.add_slice("gather_albedo", &[n, 3], self.gather_albedo.as_flattened());
         npz.add_slice("gather_area", &[1], &[self.gather_area]);
+        if let Some(f) = &self.gather_footprint {
+            let len = f.triangle.len();
+            npz.add_slice("gather_footprint_triangle", &[len], &f.triangle);
+            npz.add_slice("gather_footprint_barycentric", &[len, 2], f.barycentric.as_flattened());
+        }
         npz.write(path)
     }
 
@@ -150,6 +168,7 @@ impl DtitArchive<'_> {
         let gather_albedo = triples(get_shaped(&mut npz, path, "gather_albedo", &[n, 3])?);
         let area: NpyArray<f64> = get_shaped(&mut npz, path, "gather_area", &[1])?;
         let gather_area = area.data[0];
+        let gather_footprint = read_footprint(&mut npz, path, n)?;
 
         if final_gather.rows != pixels {
             return Err(bad(format!(
@@ -184,8 +203,35 @@ impl DtitArchive<'_> {
             gather_normal: Cow::Owned(gather_normal),
             gather_albedo: Cow::Owned(gather_albedo),
             gather_area,
+            gather_footprint,
         })
     }
+}
+
+/// The optional footprint members of a model or shard archive with N = `n` gathers: both or
+/// neither, M = len / N ≥ 2 points per gather, finite weights.
+pub fn read_footprint(npz: &mut NpzReader, path: &Path, n: usize) -> crate::Result<Option<GatherFootprint<'static>>> {
+    let names = npz.names();
+    let has = |name: &str| names.iter().any(|m| m == name);
+    let (triangle, barycentric) = ("gather_footprint_triangle", "gather_footprint_barycentric");
+    match (has(triangle), has(barycentric)) {
+        (false, false) => return Ok(None),
+        (true, true) => {}
+        _ => return Err(FormatError::invalid(path, format!("{triangle} and {barycentric} come together"))),
+    }
+    let t: NpyArray<u32> = npz.get(triangle)?;
+    let len = t.data.len();
+    if t.shape != [len] || len == 0 || !len.is_multiple_of(n) || len / n < 2 {
+        return Err(FormatError::invalid(
+            path,
+            format!("{triangle}: shape {:?}, expected M·{n} points (M ≥ 2 per gather)", t.shape),
+        ));
+    }
+    let b = pairs(get_shaped(npz, path, barycentric, &[len, 2])?);
+    if !b.iter().flatten().all(|v| v.is_finite()) {
+        return Err(FormatError::non_finite(path, barycentric));
+    }
+    Ok(Some(GatherFootprint { triangle: Cow::Owned(t.data), barycentric: Cow::Owned(b) }))
 }
 
 fn pairs(a: NpyArray<f32>) -> Vec<[f32; 2]> {

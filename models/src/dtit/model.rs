@@ -12,7 +12,7 @@ use super::transfer::{BounceSolver, Transfer};
 use super::view::ViewSamples;
 use crate::error::Result;
 use formats::npz::CsrMatrix;
-use formats::schema::dtit::{DtitArchive, ViewShape};
+use formats::schema::dtit::{DtitArchive, GatherFootprint, ViewShape};
 use formats::sparse::{truncate_rows, EnergySearch, KeepRule};
 use formats::FormatError;
 use std::borrow::Cow;
@@ -34,6 +34,10 @@ pub struct DtitModel {
     pub gather_normals: Vec<[f32; 3]>,
     pub gather_albedo: Vec<[f32; 3]>,
     pub gather_area: f64,
+    /// M > 1 points of each gather's stratum, gather-major (point j of gather g at g·M + j),
+    /// where relighting averages the gather's direct light ([`DtitModel::footprint_points`]);
+    /// empty: the gather point alone.
+    pub gather_footprint: Vec<SurfaceLocation>,
     /// F, pixels × N, Haar coefficients over the gather square, albedo excluded.
     pub final_gather: CsrMatrix,
     /// K, N × N, Haar coefficients over the gather square, albedo excluded (bounces > 1).
@@ -103,11 +107,28 @@ impl DtitModel {
             gather_normals: gathers.normals,
             gather_albedo: gathers.albedo,
             gather_area: gathers.area,
+            gather_footprint: Vec::new(),
             final_gather,
             bounce,
             bounces,
             bounce_solver: BounceSolver::default(),
             transfer: TransferCache::default(),
+        }
+    }
+
+    /// The same model with `footprint` (gather-major, M > 1 points per gather; empty for
+    /// none) as the gathers' footprints.
+    pub fn with_footprint(self, footprint: Vec<SurfaceLocation>) -> DtitModel {
+        debug_assert!(footprint.is_empty() || footprint.len().is_multiple_of(self.gathers.len()));
+        DtitModel { gather_footprint: footprint, ..self }
+    }
+
+    /// Footprint points per gather: M, or 1 when the model has none (the gather itself).
+    pub fn footprint_points(&self) -> usize {
+        if self.gather_footprint.is_empty() {
+            1
+        } else {
+            self.gather_footprint.len() / self.gathers.len()
         }
     }
 
@@ -178,6 +199,10 @@ impl DtitModel {
             gather_normal: Cow::Borrowed(&self.gather_normals),
             gather_albedo: Cow::Borrowed(&self.gather_albedo),
             gather_area: self.gather_area,
+            gather_footprint: (!self.gather_footprint.is_empty()).then(|| GatherFootprint {
+                triangle: self.gather_footprint.iter().map(|l| l.triangle).collect(),
+                barycentric: self.gather_footprint.iter().map(|l| [l.b1, l.b2]).collect(),
+            }),
         };
         Ok(archive.write(path)?)
     }
@@ -214,6 +239,13 @@ impl DtitModel {
             .zip(a.gather_barycentric.iter())
             .map(|(&triangle, b)| SurfaceLocation { triangle, b1: b[0], b2: b[1] })
             .collect();
+        let gather_footprint = a.gather_footprint.map_or_else(Vec::new, |f| {
+            f.triangle
+                .iter()
+                .zip(f.barycentric.iter())
+                .map(|(&triangle, b)| SurfaceLocation { triangle, b1: b[0], b2: b[1] })
+                .collect()
+        });
         Ok(DtitModel {
             scene_hash: a.scene_hash.into_owned(),
             view,
@@ -224,6 +256,7 @@ impl DtitModel {
             gather_normals: a.gather_normal.into_owned(),
             gather_albedo: a.gather_albedo.into_owned(),
             gather_area: a.gather_area,
+            gather_footprint,
             final_gather: a.final_gather.into_owned(),
             bounce: a.bounce.map(Cow::into_owned),
             bounces: a.bounces,
@@ -255,9 +288,40 @@ mod tests {
             gather_normal: vec![[0.0, 1.0, 0.0]; 4].into(),
             gather_albedo: vec![[0.7; 3]; 4].into(),
             gather_area: 0.125,
+            gather_footprint: None,
         };
         edit(&mut a);
         a
+    }
+
+    #[test]
+    fn footprints_round_trip_and_one_point_per_gather_is_refused() {
+        let path = std::env::temp_dir().join(format!("relume-dtit-footprint-{}.npz", std::process::id()));
+        let footprint = |m: usize| GatherFootprint {
+            triangle: (0..4 * m as u32).map(|i| i % 4).collect(),
+            barycentric: (0..4 * m).map(|i| [0.1 * (i % 5) as f32, 0.2]).collect(),
+        };
+        archive_with(|a| a.gather_footprint = Some(footprint(3))).write(&path).unwrap();
+        let model = DtitModel::load(&path).unwrap();
+        assert_eq!(model.footprint_points(), 3);
+        assert_eq!(model.gather_footprint[5], SurfaceLocation { triangle: 1, b1: 0.0, b2: 0.2 });
+        let again = std::env::temp_dir().join(format!("relume-dtit-footprint-again-{}.npz", std::process::id()));
+        model.save(&again).unwrap();
+        assert_eq!(DtitModel::load(&again).unwrap(), model);
+        // M = 1 is the gather itself: a file claiming it is not one dtit-build writes.
+        archive_with(|a| a.gather_footprint = Some(footprint(1))).write(&path).unwrap();
+        let err = DtitModel::load(&path).unwrap_err().to_string();
+        assert!(err.contains("gather_footprint_triangle") && err.contains("M ≥ 2"), "{err}");
+        archive_with(|a| {
+            let mut f = footprint(2);
+            f.barycentric.to_mut()[7][0] = f32::NAN;
+            a.gather_footprint = Some(f);
+        })
+        .write(&path)
+        .unwrap();
+        assert!(DtitModel::load(&path).unwrap_err().to_string().contains("gather_footprint_barycentric"));
+        std::fs::remove_file(&path).unwrap();
+        std::fs::remove_file(&again).unwrap();
     }
 
     #[test]

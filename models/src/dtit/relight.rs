@@ -55,6 +55,8 @@ pub struct DtitRelighter<'a> {
     model: &'a DtitModel,
     accel: &'a SceneAccel,
     gather_points: Vec<SurfacePoint>,
+    /// The gathers' footprint points, gather-major, M per gather (empty: none).
+    footprint_points: Vec<SurfacePoint>,
     view_points: Vec<Option<SurfacePoint>>,
     visibility: ViewVisibility,
     /// Per view sample: every 2×2 block around its pixel was cast from the sample's own
@@ -133,7 +135,7 @@ impl DtitModel {
             ));
         }
         let triangles = scene.triangles.len();
-        let locations = self.gathers.iter().chain(self.view.locations.iter().flatten());
+        let locations = self.gathers.iter().chain(&self.gather_footprint).chain(self.view.locations.iter().flatten());
         if let Some(l) = locations.clone().find(|l| l.triangle as usize >= triangles) {
             return Err(ModelError::dtit_scene(
                 &scene.source,
@@ -141,6 +143,7 @@ impl DtitModel {
             ));
         }
         let gather_points = self.gathers.par_iter().map(|l| l.point(scene, accel)).collect();
+        let footprint_points = self.gather_footprint.par_iter().map(|l| l.point(scene, accel)).collect();
         let view_points: Vec<Option<SurfacePoint>> =
             self.view.locations.par_iter().map(|l| l.map(|l| l.point(scene, accel))).collect();
         let view_shares = BlockGrid::new(&self.view).view_shares(&view_points);
@@ -148,6 +151,7 @@ impl DtitModel {
             model: self,
             accel,
             gather_points,
+            footprint_points,
             view_points,
             view_shares,
             visibility: ViewVisibility::default(),
@@ -239,21 +243,46 @@ impl DtitRelighter<'_> {
     }
 
     /// Direct radiance ρ/π E leaving every gather (as [`trace::lights::direct_diffuse`]) and
-    /// the number of shadow rays cast.
+    /// the number of shadow rays cast. With footprints ([`DtitModel::gather_footprint`]) a
+    /// gather's value is the mean of ρ/π E · V over its M footprint points, each with its own
+    /// albedo, normal and shadow rays: the stratified estimate of its stratum's mean radiance
+    /// (the gather point alone is the one-sample estimate, so the mean stays the same, but a
+    /// spot cone's or a shadow's edge crossing the stratum no longer decides it by one point).
     fn gather_radiance(&self, lights: &[PunctualLight], shadows: &[LightShadows<'_>]) -> (Vec<[f32; 3]>, u64) {
-        let lit: Vec<([f32; 3], u32)> = self
-            .gather_points
-            .par_iter()
-            .with_min_len(256)
-            .map(|p| {
-                let mut rays = 0;
-                let e = direct_irradiance_by(p, lights, |k, direction| {
-                    rays += 1;
-                    shadows[k].shadowed(p, direction)
-                });
-                (diffuse_radiance(p.albedo, e), rays)
-            })
-            .collect();
+        let radiance = |p: &SurfacePoint, rays: &mut u32| {
+            let e = direct_irradiance_by(p, lights, |k, direction| {
+                *rays += 1;
+                shadows[k].shadowed(p, direction)
+            });
+            diffuse_radiance(p.albedo, e)
+        };
+        let m = self.model.footprint_points();
+        let lit: Vec<([f32; 3], u32)> = if self.footprint_points.is_empty() {
+            self.gather_points
+                .par_iter()
+                .with_min_len(256)
+                .map(|p| {
+                    let mut rays = 0;
+                    (radiance(p, &mut rays), rays)
+                })
+                .collect()
+        } else {
+            self.footprint_points
+                .par_chunks(m)
+                .with_min_len(64)
+                .map(|points| {
+                    let mut rays = 0;
+                    let mut sum = [0.0f64; 3];
+                    for p in points {
+                        let l = radiance(p, &mut rays);
+                        for c in 0..3 {
+                            sum[c] += f64::from(l[c]);
+                        }
+                    }
+                    (sum.map(|s| (s / m as f64) as f32), rays)
+                })
+                .collect()
+        };
         let rays = lit.iter().map(|&(_, r)| u64::from(r)).sum();
         (lit.into_iter().map(|(l, _)| l).collect(), rays)
     }

@@ -30,6 +30,7 @@
 //! | `view_triangle`, `view_barycentric` | int32 (p·S,), float32 (p·S, 2) | the view samples of its pixels |
 //! | `pixel_albedo` | float32 (p, 3) | the albedo of its pixels |
 //! | `gather_triangle`, `gather_barycentric`, `gather_position`, `gather_normal`, `gather_albedo`, `gather_area` | as in the model, all N | the gathers (every shard's are the same; the merge checks it) |
+//! | `gather_footprint_triangle`, `gather_footprint_barycentric` | as in the model (optional) | the gathers' footprint points, all N·M (the same in every shard) |
 //!
 //! A shard may hold no row (more shards than rows): its matrices have 0 rows. Its sidecar is
 //! the whole run's, with a [`formats::shard::ShardInfo`] (unit `rows`).
@@ -87,6 +88,8 @@ pub struct DtitShard {
     pub pixel_albedo: Vec<[f32; 3]>,
     /// All the gathers.
     pub gathers: StoredGathers,
+    /// All the gathers' footprint points ([`DtitModel::gather_footprint`]; empty for none).
+    pub gather_footprint: Vec<SurfaceLocation>,
     /// F's rows of the shard's pixels.
     pub final_gather: CsrMatrix,
     /// K's rows of the shard's gathers (`Some` exactly when `bounces` > 1).
@@ -133,6 +136,13 @@ impl DtitShard {
         npz.add_slice("gather_normal", &[n, 3], g.normals.as_flattened());
         npz.add_slice("gather_albedo", &[n, 3], g.albedo.as_flattened());
         npz.add_slice("gather_area", &[1], &[g.area]);
+        if !self.gather_footprint.is_empty() {
+            let len = self.gather_footprint.len();
+            let triangle: Vec<u32> = self.gather_footprint.iter().map(|l| l.triangle).collect();
+            let barycentric: Vec<[f32; 2]> = self.gather_footprint.iter().map(|l| [l.b1, l.b2]).collect();
+            npz.add_slice("gather_footprint_triangle", &[len], &triangle);
+            npz.add_slice("gather_footprint_barycentric", &[len, 2], barycentric.as_flattened());
+        }
         Ok(npz.write(path)?)
     }
 
@@ -213,6 +223,13 @@ impl DtitShard {
         let normals = triples(shaped(&mut npz, path, "gather_normal", &[n, 3])?);
         let albedo = triples(shaped(&mut npz, path, "gather_albedo", &[n, 3])?);
         let area: Vec<f64> = shaped(&mut npz, path, "gather_area", &[1])?;
+        let gather_footprint = formats::schema::dtit::read_footprint(&mut npz, path, n)?.map_or_else(Vec::new, |f| {
+            f.triangle
+                .iter()
+                .zip(f.barycentric.iter())
+                .map(|(&triangle, b)| SurfaceLocation { triangle, b1: b[0], b2: b[1] })
+                .collect()
+        });
         let finite = view_barycentric.iter().chain(&gather_barycentric).flatten().all(|v| v.is_finite())
             && pixel_albedo.iter().chain(&albedo).chain(&positions).chain(&normals).flatten().all(|v| v.is_finite())
             && area[0].is_finite()
@@ -242,6 +259,7 @@ impl DtitShard {
             view_locations,
             pixel_albedo,
             gathers: StoredGathers { side, locations, positions, normals, albedo, area: area[0] },
+            gather_footprint,
             final_gather,
             bounce,
             bounces,
@@ -336,7 +354,7 @@ impl Join {
         if part.scene_hash != f.scene_hash || part.view != f.view || part.bounces != f.bounces {
             return mismatch("another scene, view or bounce count than the first shard's: not the same job".into());
         }
-        if part.gathers != f.gathers {
+        if part.gathers != f.gathers || part.gather_footprint != f.gather_footprint {
             return mismatch("other gathers than the first shard's: not the same job (or another build)".into());
         }
         let first = &mut self.first;
@@ -361,6 +379,7 @@ impl Join {
             locations: s.view_locations,
         };
         DtitModel::new(s.scene_hash, view, s.pixel_albedo, s.gathers, s.final_gather, s.bounce, s.bounces)
+            .with_footprint(s.gather_footprint)
     }
 }
 

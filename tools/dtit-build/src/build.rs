@@ -52,8 +52,15 @@ pub struct BuildOptions {
     /// between gathers.
     pub bounces: usize,
     pub keep: KeepRule,
+    /// Footprint points per gather ([`crate::gathers::Gathers::footprint`]): M > 1 stores M
+    /// points of each gather's stratum, over which relighting averages its direct light; 1
+    /// stores none (the gather point alone, the model of Hašan et al.).
+    pub footprint: usize,
     pub seed: u64,
 }
+
+/// Most footprint points per gather: each is one shadow ray per gather, light and frame.
+pub const MAX_FOOTPRINT: usize = 64;
 
 impl BuildOptions {
     /// The rows of this job ([`crate::shard`]): F's pixel rows, then K's gather rows when
@@ -66,6 +73,15 @@ impl BuildOptions {
     pub fn validate<'s>(&self, scene: &'s Scene) -> Result<&'s Camera> {
         gathers::square_side(self.gathers)?;
         validate_keep(self.keep)?;
+        if self.footprint == 0 || self.footprint > MAX_FOOTPRINT {
+            return Err(DtitError::option(
+                "footprint",
+                format!(
+                    "{} footprint points: give 1 (the gather point alone) to {MAX_FOOTPRINT} per gather",
+                    self.footprint
+                ),
+            ));
+        }
         if self.bounces == 0 {
             return Err(DtitError::option(
                 "bounces",
@@ -164,6 +180,7 @@ pub fn build_rows(
 
     let start = Instant::now();
     let gathers = gathers::place(scene, accel, options.gathers, options.seed)?;
+    let gather_footprint = gathers.footprint(scene, options.footprint, options.seed);
     let view = trace_view(scene, accel, camera, options.width, options.height, options.pixel_samples, options.seed)?;
     stats.gather_seconds = start.elapsed().as_secs_f64();
     stats.view_samples = view.locations.len();
@@ -204,6 +221,7 @@ pub fn build_rows(
         view_locations: view.locations[pixel_rows.start * spp..pixel_rows.end * spp].to_vec(),
         pixel_albedo,
         gathers: gathers.stored(),
+        gather_footprint,
         final_gather,
         bounce,
         bounces: options.bounces,

@@ -36,6 +36,9 @@ use trace::{Hit, SceneAccel, SurfacePoint};
 
 /// Offset mixed into the seed for gather placement, so gather and view streams differ.
 const GATHER_STREAM: u64 = 0x6761_7468_6572; // "gather"
+/// Offset mixed into the seed for the footprint points ([`Gathers::footprint`]), a stream per
+/// stratum apart from the placement's, so the gathers are the same with and without them.
+const FOOTPRINT_STREAM: u64 = 0x666f_6f74_7072_696e; // "footprin"
 
 /// The gather samples of a model, in gather-index order (row-major on the square).
 #[derive(Clone, Debug)]
@@ -52,6 +55,10 @@ pub struct Gathers {
     pub pieces: Vec<PatchPiece>,
     /// Per stratum, a sphere holding every piece's bounding sphere ([`Gathers::patch_bound`]).
     pub patch_bounds: Vec<(DVec3, f64)>,
+    /// Gather g's stratum number k (its stretch [k/N · A, (k+1)/N · A) of the area line).
+    pub strata: Vec<usize>,
+    /// The triangles' cumulative areas in scene order: the area line.
+    pub cumulative: Vec<f64>,
 }
 
 /// One triangle's share of a gather's stratum (see the module docs): the stratum holds the
@@ -88,6 +95,35 @@ impl Gathers {
         &self.pieces[self.patch_start[g] as usize..self.patch_start[g + 1] as usize]
     }
 
+    /// `m` points of every gather's stratum, gather-major (empty for `m` ≤ 1): the stratum's
+    /// stretch of the area line cut into m equal parts, point j at a uniform position in part
+    /// j. On the triangle there, the position's fraction u of the triangle's own stretch is the
+    /// first coordinate of pbrt-v4's `SampleUniformTriangle` (barycentrics (1 − √u, √u(1 − v),
+    /// √u v), v uniform): a point of part j lies in the band of the triangle that part j's
+    /// share of it maps to, and the bands of all parts of all strata tile every triangle
+    /// exactly. So the mean of a function over a gather's m points is a stratified, unbiased
+    /// estimate of its mean over the gather's share of the surface, and the sum over all
+    /// gathers (times A/N) of the whole-surface integral: the gathers' total direct flux no
+    /// longer depends on which side of a spot cone's or a shadow's edge each gather point fell
+    /// (the gather points themselves are placed as before). Streams are per stratum
+    /// (deterministic per seed, the same for every gather order).
+    pub fn footprint(&self, scene: &Scene, m: usize, seed: u64) -> Vec<SurfaceLocation> {
+        if m <= 1 {
+            return Vec::new();
+        }
+        let (count, total) = (self.len(), self.cumulative[self.cumulative.len() - 1]);
+        let mut points = Vec::with_capacity(count * m);
+        for &k in &self.strata {
+            let mut rng = Rng::for_stream(seed ^ FOOTPRINT_STREAM, k as u64);
+            for j in 0..m {
+                let target = (k as f64 + (j as f64 + rng.next_f64()) / m as f64) / count as f64 * total;
+                points.push(band_point(&self.cumulative, target, &mut rng));
+            }
+        }
+        debug_assert!(points.iter().all(|l| (l.triangle as usize) < scene.triangles.len()));
+        points
+    }
+
     /// What a model stores of the gathers: locations, the points for inspection, the area.
     pub fn stored(&self) -> StoredGathers {
         StoredGathers {
@@ -122,11 +158,7 @@ pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Resu
         .map(|k| {
             let mut rng = Rng::for_stream(seed ^ GATHER_STREAM, k as u64);
             let target = (k as f64 + rng.next_f64()) / count as f64 * total;
-            let triangle = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
-            // Uniform on the triangle: weights (1 − √u₁, √u₁(1 − u₂), √u₁ u₂).
-            let su = rng.next_f32().sqrt();
-            let u2 = rng.next_f32();
-            SurfaceLocation { triangle: triangle as u32, b1: su * (1.0 - u2), b2: su * u2 }
+            point_on_line(&cumulative, target, &mut rng)
         })
         .collect();
     let points: Vec<SurfacePoint> = placed
@@ -171,7 +203,31 @@ pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Resu
         patch_start,
         pieces,
         patch_bounds,
+        strata: stratum,
+        cumulative,
     })
+}
+
+/// The triangle at `target` on the area line of `cumulative` areas, and a point in its band at
+/// `target` (see [`Gathers::footprint`]): u = the fraction of the triangle's stretch before
+/// `target`, barycentrics (1 − √u, √u(1 − v), √u v) with v uniform.
+fn band_point(cumulative: &[f64], target: f64, rng: &mut Rng) -> SurfaceLocation {
+    let triangle = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
+    let start = if triangle == 0 { 0.0 } else { cumulative[triangle - 1] };
+    let area = cumulative[triangle] - start;
+    let u = if area > 0.0 { ((target - start) / area).clamp(0.0, 1.0) } else { rng.next_f64() };
+    let su = u.sqrt() as f32;
+    let v = rng.next_f32();
+    SurfaceLocation { triangle: triangle as u32, b1: su * (1.0 - v), b2: su * v }
+}
+
+/// The triangle at `target` on the area line of `cumulative` areas, and a uniform point on it:
+/// barycentric weights (1 − √u₁, √u₁(1 − u₂), √u₁ u₂).
+fn point_on_line(cumulative: &[f64], target: f64, rng: &mut Rng) -> SurfaceLocation {
+    let triangle = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
+    let su = rng.next_f32().sqrt();
+    let u2 = rng.next_f32();
+    SurfaceLocation { triangle: triangle as u32, b1: su * (1.0 - u2), b2: su * u2 }
 }
 
 /// Appends the pieces of stratum k of `count`: every triangle overlapping [k/count · A,

@@ -43,6 +43,7 @@
 //!     gathers: 1024,
 //!     bounces: 2,
 //!     keep: KeepRule::Top(64),
+//!     footprint: 1,
 //!     seed: 0,
 //! };
 //! let (model, _statistics) = build(&scene, &accel, &options, |_rows| {})?;

@@ -69,6 +69,14 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     transfer_samples: usize,
 
+    /// Footprint points M per gather (1 to 64): M > 1 stores M stratified points of each
+    /// gather's patch, and relighting averages the gather's direct light (spot factor, cosine,
+    /// shadow) over them instead of taking it at the gather point alone, so a spot cone's or a
+    /// shadow's edge across a patch lights it in proportion. Costs M shadow rays per gather and
+    /// light per frame (rays are cast only where light arrives); 1 keeps the gather point.
+    #[arg(long, value_name = "M", default_value_t = 1)]
+    gather_footprint: usize,
+
     /// Indirect bounces carried by the model: 1 = the final gather only; B > 1 adds the
     /// gather-to-gather matrix for B − 1 further bounces (indirect = F·(I + M)·direct); at most
     /// 64.
@@ -141,7 +149,9 @@ fn estimate(options: &BuildOptions, threads: usize) -> Result<cli::Estimate> {
         0
     };
     // Position, normal, albedo and patch of a gather; position, normal and weights of a view sample.
-    let samples = (gathers * 64).saturating_add(pixels.times(options.pixel_samples as u64)?.bytes(48)?);
+    let samples = (gathers * 64).saturating_add(pixels.times(options.pixel_samples as u64)?.bytes(48)?).saturating_add(
+        gathers.saturating_mul(if options.footprint > 1 { options.footprint as u64 } else { 0 }).saturating_mul(12),
+    );
     let rows = gathers.saturating_mul(16).saturating_mul(threads as u64);
     let flags = format!(
         "--width/--height ({} × {}), --gathers ({}) or the keep rule",
@@ -176,6 +186,7 @@ fn run(args: &Args) -> Result<()> {
         gathers: args.gathers,
         bounces: args.bounces,
         keep,
+        footprint: args.gather_footprint,
         seed: args.common.seed,
     };
     // The flag behind a request error.
@@ -188,6 +199,7 @@ fn run(args: &Args) -> Result<()> {
             "bounces" => Some("--bounces"),
             "pixel_samples" => Some("--pixel-samples"),
             "transfer_samples" => Some("--transfer-samples"),
+            "footprint" => Some("--gather-footprint"),
             "width" | "height" => Some("--width/--height"),
             _ => None,
         },

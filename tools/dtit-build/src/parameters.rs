@@ -20,7 +20,15 @@ pub struct Parameters {
     pub kernel: &'static str,
     pub pixel_samples: usize,
     pub transfer_samples: usize,
+    /// Footprint points per gather (recorded only when more than 1, so older sidecars and the
+    /// default's bytes are unchanged).
+    #[serde(skip_serializing_if = "is_one")]
+    pub gather_footprint: usize,
     pub seed: u64,
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 impl Parameters {
@@ -38,6 +46,7 @@ impl Parameters {
             kernel: "point-to-disk form factor A cos cos' / (pi r^2 + A), visibility by one segment",
             pixel_samples: options.pixel_samples,
             transfer_samples: options.transfer_samples,
+            gather_footprint: options.footprint,
             seed: options.seed,
         }
     }

@@ -29,6 +29,7 @@ fn model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
         gathers: 64,
         bounces: 1,
         keep: KeepRule::Top(8),
+        footprint: 1,
         seed: 3,
     };
     build(scene, accel, &options, |_| {}).unwrap().0

@@ -59,6 +59,7 @@ fn options(width: usize, gathers: usize, bounces: usize, keep: KeepRule) -> Buil
         gathers,
         bounces,
         keep,
+        footprint: 1,
         seed: 0,
     }
 }

@@ -26,6 +26,7 @@ fn small_model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
         gathers: 64,
         bounces: 1,
         keep: KeepRule::Top(8),
+        footprint: 1,
         seed: 3,
     };
     build(scene, accel, &options, |_| {}).unwrap().0

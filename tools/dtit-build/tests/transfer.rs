@@ -24,6 +24,7 @@ fn coarse_bounces_track_the_exact_series_on_the_cornell_box() {
         gathers: 1024,
         bounces: 8,
         keep: KeepRule::Top(128),
+        footprint: 1,
         seed: 3,
     };
     let (mut model, _) = build(&scene, &accel, &options, |_| {}).unwrap();
