@@ -2,7 +2,8 @@
 //! lights (or a LIGHTS.json), writes `<prefix>_{direct,indirect,total}.exr` for the first
 //! frame and prints the mean per-frame timings over `frames` repetitions.
 //!
-//! `cargo run --release -p dtit-build --example relight_frames -- SCENE DTIT.npz PREFIX [FRAMES] [LIGHTS.json] [THREADS]`
+//! `cargo run --release -p dtit-build --example relight_frames -- SCENE DTIT.npz PREFIX [FRAMES] [LIGHTS.json] [THREADS] [exact]`
+//! (`exact`: every bounce through K, [`models::dtit::BounceSolver::Exact`], not the coarse series)
 
 use formats::image::write_exr;
 use formats::lights::read_lights;
@@ -13,7 +14,10 @@ use std::path::Path;
 fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let args: Vec<String> = std::env::args().collect();
     let scene = Scene::load(Path::new(&args[1]))?;
-    let model = DtitModel::load(Path::new(&args[2]))?;
+    let mut model = DtitModel::load(Path::new(&args[2]))?;
+    if args.get(7).is_some_and(|a| a == "exact") {
+        model.set_bounce_solver(models::dtit::BounceSolver::Exact);
+    }
     let prefix = &args[3];
     let repeats: usize = args.get(4).map_or(Ok(20), |s| s.parse())?;
     let frames = match args.get(5).filter(|s| !s.is_empty() && *s != "-") {
