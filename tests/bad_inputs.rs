@@ -2677,6 +2677,10 @@ fn wavelet_encode() -> Vec<Case> {
             &["--packed", "12"],
         ),
         case("we_noise_floor_negative", t, &enc(&["--keep-top", "8", "--noise-floor=-1"]), dense, &["--noise-floor"]),
+        case("we_keep_mean_zero", t, &enc(&["--keep-mean", "0"]), dense, &["--keep-mean", "keeps nothing"]),
+        case("we_keep_mean_and_top", t, &enc(&["--keep-mean", "8", "--keep-top", "8"]), dense, &["--keep-mean"]),
+        case("we_keep_mean_stdin", t, &["-", "--keep-mean", "8", "-o", "W.npz"], dense, &["--keep-mean", "twice"])
+            .stdin("T.npy"),
         case(
             "we_lighting_rotations_zero",
             t,

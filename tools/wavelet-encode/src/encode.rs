@@ -173,10 +173,10 @@ struct RowStatistics {
 
 /// Per-thread buffers.
 #[derive(Default)]
-struct Workspace {
-    coeffs: Vec<f32>,
+pub(crate) struct Workspace {
+    pub(crate) coeffs: Vec<f32>,
     /// The coefficients the ranking sees: `coeffs` with those below the noise floor zeroed.
-    ranked: Vec<f32>,
+    pub(crate) ranked: Vec<f32>,
     haar: HaarScratch<f32>,
     selection: Selection<f32>,
 }
@@ -199,20 +199,9 @@ fn encode_row(
     if let Some((col, &value)) = texels.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(EncodeError::NonFinite { row, col, value });
     }
-    ws.coeffs.resize(texels.len(), 0.0);
-    forward_cube(texels, &mut ws.coeffs, &mut ws.haar);
+    let below_noise = transform_row(texels, config, ws);
     let coeffs = &ws.coeffs;
-    let mut below_noise = 0;
-    let ranked = match config.noise_floor {
-        None => coeffs,
-        Some(k) => {
-            let floor = (k * row_noise_sigma(coeffs, config.resolution)) as f32;
-            ws.ranked.clear();
-            ws.ranked.extend(coeffs.iter().map(|&c| if c.abs() < floor { 0.0 } else { c }));
-            below_noise = coeffs.iter().filter(|c| **c != 0.0 && c.abs() < floor).count();
-            &ws.ranked
-        }
-    };
+    let ranked = if config.noise_floor.is_some() { &ws.ranked } else { coeffs };
     let kept = ws.selection.select(ranked, config.rule, config.weights.as_deref(), EnergySearch::Doubling);
     let mut values: Vec<f32> = kept.iter().map(|&i| coeffs[i as usize]).collect();
     let mut steps = Vec::new();
@@ -244,6 +233,20 @@ fn encode_row(
         below_noise,
     };
     Ok(EncodedRow { indices, values, stats, steps })
+}
+
+/// Transforms a row into `ws.coeffs` and, with a noise floor, the coefficients the ranking
+/// sees into `ws.ranked` (those below the floor zeroed); returns how many the floor removed.
+/// Shared by the encoder and [`crate::budget`]'s threshold pass, so both rank the same values.
+pub(crate) fn transform_row(texels: &[f32], config: &EncodeConfig, ws: &mut Workspace) -> usize {
+    ws.coeffs.resize(texels.len(), 0.0);
+    forward_cube(texels, &mut ws.coeffs, &mut ws.haar);
+    let Some(k) = config.noise_floor else { return 0 };
+    let coeffs = &ws.coeffs;
+    let floor = (k * row_noise_sigma(coeffs, config.resolution)) as f32;
+    ws.ranked.clear();
+    ws.ranked.extend(coeffs.iter().map(|&c| if c.abs() < floor { 0.0 } else { c }));
+    coeffs.iter().filter(|c| **c != 0.0 && c.abs() < floor).count()
 }
 
 /// The wavelet level of every `haar:R` coefficient (0 the scaling coefficient, 1 + log₂ s a

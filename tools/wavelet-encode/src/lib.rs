@@ -12,18 +12,20 @@
 //! - [`encode`]: streaming row encoder (chunks, parallel per chunk) → CSR `haar:R` matrix
 //!   ([`formats::schema::wavelet`]) and kept-energy statistics; which coefficients a row keeps
 //!   is [`formats::sparse`]'s keep rule ([`KeepRule`]); [`quantize`] the optional per-row
-//!   uniform quantiser;
+//!   uniform quantiser; [`budget`] the one threshold of `--keep-mean` (N per row on average);
 //! - [`lighting_prior`]: the expected magnitude of each lighting term over a set of
 //!   environments, for ranking transport coefficients by the lighting they will meet.
 //!
 //! The read side — the `haar:R` lighting, the choice of K relit terms and the sparse × sparse
 //! product — is [`models::wavelet`] and [`models::Lighting`].
 
+pub mod budget;
 pub mod encode;
 pub mod error;
 pub mod parameters;
 pub mod quantize;
 
+pub use budget::{mean_budget, MeanBudget};
 pub use encode::{encode_stream, DenseRows, EncodeConfig, EncodeStatistics, RowSource};
 pub use error::EncodeError;
 pub use formats::sparse::KeepRule;

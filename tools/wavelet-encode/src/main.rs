@@ -59,6 +59,13 @@ struct Args {
     #[arg(long, value_name = "N", group = "keep")]
     keep_top: Option<usize>,
 
+    /// Keep N coefficients per row on average: the N × rows highest-ranked coefficients of the
+    /// whole matrix, so rows whose coefficients rank higher (that meet more of the expected
+    /// light) keep more and the sum of the dropped scores² is the least for that total. The
+    /// input is read twice (a threshold pass first): a file, not `-`.
+    #[arg(long, value_name = "N", group = "keep")]
+    keep_mean: Option<usize>,
+
     /// Keep, per row, the fewest highest-ranked coefficients holding fraction F ∈ (0, 1] of
     /// the row's energy.
     #[arg(long, value_name = "F", group = "keep", value_parser = cli::values::finite_f64)]
@@ -260,11 +267,13 @@ fn project_env(env: &Path, resolution: usize) -> Result<Lighting> {
 // ---- transport encoding -------------------------------------------------------------------
 
 fn keep_rule(args: &Args) -> Result<KeepRule> {
-    let (rule, flag) = match (args.keep_top, args.keep_energy, args.threshold) {
-        (Some(n), None, None) => (KeepRule::Top(n), "--keep-top"),
-        (None, Some(f), None) => (KeepRule::Energy(f), "--keep-energy"),
-        (None, None, Some(t)) => (KeepRule::Threshold(t), "--threshold"),
-        _ => bail!("give exactly one of --keep-top N, --keep-energy F, --threshold T"),
+    let (rule, flag) = match (args.keep_top, args.keep_energy, args.threshold, args.keep_mean) {
+        (Some(n), None, None, None) => (KeepRule::Top(n), "--keep-top"),
+        (None, Some(f), None, None) => (KeepRule::Energy(f), "--keep-energy"),
+        (None, None, Some(t), None) => (KeepRule::Threshold(t), "--threshold"),
+        // The threshold itself comes from the first pass (`mean_budget`); N = 0 keeps nothing.
+        (None, None, None, Some(n)) => (KeepRule::Top(n), "--keep-mean"),
+        _ => bail!("give exactly one of --keep-top N, --keep-mean N, --keep-energy F, --threshold T"),
     };
     rule.validate().context(flag)?;
     Ok(rule)
@@ -333,7 +342,7 @@ const MAX_CHUNK_MIB: u64 = 4096;
 /// and a 4-byte index per kept coefficient, at most --keep-top or every column per row, plus
 /// the row pointers), held until it is written, and two dense chunks in flight.
 fn transport_estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate> {
-    let kept = args.keep_top.map_or(cols, |k| (k as u64).min(cols));
+    let kept = args.keep_top.or(args.keep_mean).map_or(cols, |k| (k as u64).min(cols));
     let csr = cli::Factor::product("--keep-top", &[("rows", rows), ("kept", kept), ("bytes", 8)])?
         .value
         .saturating_add(rows.saturating_mul(8));
@@ -344,6 +353,9 @@ fn transport_estimate(args: &Args, rows: u64, cols: u64) -> Result<cli::Estimate
 
 fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
     let rule = keep_rule(args)?;
+    if args.keep_mean.is_some() && is_stdio(input) {
+        bail!("--keep-mean reads the input twice (a threshold pass, then the encoding): give a file, not -");
+    }
     let quantizer = args.quantize.map(Quantizer::new).transpose().context("--quantize")?;
     if args.packed && args.quantize.is_some_and(|b| b > 8) {
         bail!("--packed stores i8 levels: give --quantize 6..=8 (not {})", args.quantize.unwrap_or(0));
@@ -382,7 +394,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         bail!("--packed stores u16 column indices: {cols} columns (cube:{resolution}) do not fit 65536");
     }
     TOOL.check_budget(&args.common, Some(&args.output), &transport_estimate(args, rows as u64, cols as u64)?)?;
-    let config = EncodeConfig {
+    let mut config = EncodeConfig {
         resolution,
         rule,
         weights: ranking_weights(args, resolution)?,
@@ -396,6 +408,20 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
         chunk_rows: EncodeConfig::chunk_rows_for(args.chunk_mib.max(1) << 20, resolution),
     };
 
+    if let Some(mean) = args.keep_mean {
+        // The first of the two passes: the one threshold that keeps at most mean × rows.
+        let mut first = MatrixReader::open(input).context("cannot read the transport")?;
+        let found = wavelet_encode::mean_budget(&mut first, &config, mean)
+            .with_context(|| format!("{}: --keep-mean {mean}", input.display()))?;
+        config.rule = KeepRule::Threshold(f64::from(found.threshold));
+        TOOL.info(
+            args.common.quiet,
+            format_args!(
+                "--keep-mean {mean}: threshold {:e} keeps {} of {} non-zero coefficients",
+                found.threshold, found.kept, found.nonzero
+            ),
+        );
+    }
     let progress = Progress::new(&TOOL, args.common.quiet, rows as u64, "rows");
     let (csr, stats) = encode_stream(&mut reader, &config, &|done| progress.set_position(done as u64))
         .with_context(|| format!("{}: cannot encode", input.display()))?;
@@ -449,6 +475,7 @@ fn encode_transport(args: &Args, input: &Path, threads: usize) -> Result<()> {
             parameters.layout = Some("packed: indices <u2, data |i1 levels, row_step <f4 per row");
         }
         parameters.noise_floor = args.noise_floor;
+        parameters.keep_mean = args.keep_mean;
         parameters.input_job = input_shard.as_ref().map(|s| s.job.clone());
         let mut statistics = Statistics::new(&stats, &config, [rows, cols], npz_bytes, seconds, threads);
         statistics.below_noise_floor = args.noise_floor.map(|_| stats.below_noise);

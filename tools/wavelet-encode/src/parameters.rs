@@ -32,6 +32,9 @@ pub struct Parameters {
     /// `--noise-floor K`: coefficients below K × the row's noise level were never kept.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub noise_floor: Option<f64>,
+    /// `--keep-mean N`: `keep` is the threshold that kept at most N × rows coefficients.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub keep_mean: Option<usize>,
     /// The input as given (`-` for a stream).
     pub input: PathBuf,
     pub seed: u64,
@@ -70,6 +73,7 @@ impl Parameters {
             }),
             layout: None,
             noise_floor: None,
+            keep_mean: None,
             input,
             seed,
             unknown: (!input_known).then_some(["rows", "channels", "albedo_applied", "scene"]),
