@@ -22,7 +22,7 @@ bin=${BIN:-target/ci}
 maps_dir=${MAPS_DIR:-bench/results/tmp/maps}
 tmp=${LOO_TMP:-bench/results/tmp/haar_loo}
 in=${1:-$tmp/T.npy}
-csv=${2:-bench/results/wavelet_loo.csv}
+csv=${2:-$tmp/loo.csv}
 K=${LOO_KEEP:-1024}
 mkdir -p "$tmp" "$(dirname "$csv")"
 all=(assets/envmaps/courtyard.exr assets/envmaps/sunrise.exr "$maps_dir"/{interior_lamps,interior_window,night_lamps,sun_sky,sunset,studio,overcast,ring_lights}.exr)
@@ -42,9 +42,11 @@ declare -A flags=(
   [coefficient_prior_top]="--keep-top $K --weight lighting"
   [level_prior_top]="--keep-top $K --weight lighting --lighting-pool level"
   [level_prior_mean]="--keep-mean $K --weight lighting --lighting-pool level"
+  [rotation_prior_mean]="--keep-mean $K --weight lighting --lighting-rotations 8"
 )
 methods=${LOO_METHODS:-"magnitude_top magnitude_mean coefficient_prior_top level_prior_top level_prior_mean"}
-echo "method,map,fold,prior_maps,kept_per_row,encode_cpu_s,added_rel_rmse" > "$csv"
+# LOO_APPEND=1 adds methods to an existing CSV (e.g. LOO_METHODS=rotation_prior_mean, slow).
+[ "${LOO_APPEND:-0}" = 1 ] && [ -f "$csv" ] || echo "method,map,fold,prior_maps,kept_per_row,encode_cpu_s,added_rel_rmse" > "$csv"
 score() { # model map → rel_rmse
   "$bin/relight" "$1" --env "$2" -o "$tmp/r.exr" --quiet
   "$bin/img-compare" "$tmp/r.exr" "$tmp/dense_$(name "$2").exr" | awk '{print $2}'
