@@ -242,14 +242,18 @@ impl SceneAccel {
     /// For every ray `(dir, t_max)` of `rays` leaving `start`, whether it is occluded: `out[i]`
     /// is exactly [`SceneAccel::occluded`] (or [`SceneAccel::occluded_from_vertex`]) of ray i.
     /// Rows whose rays share an origin (a point and its texels, a receiver and its gathers) ask
-    /// here, so the traversal can answer them together.
+    /// here: the rays are sorted by direction and walk the tree in packets that load each node
+    /// once for all their rays (`bvh4::packet`; `tests/packet.rs` compares them ray by ray).
     pub fn occluded_batch(&self, start: RayStart, rays: &[(Vec3, f32)], out: &mut [bool]) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
-        for (answer, &(dir, t_max)) in out.iter_mut().zip(rays) {
-            *answer = match start {
-                RayStart::Point(origin) => self.occluded(origin, dir, t_max),
-                RayStart::Vertex(v) => self.occluded_from_vertex(v, dir, t_max),
-            };
+        self.rays.add(rays.len() as u64);
+        let row: Vec<([f32; 3], f32)> = rays.iter().map(|&(dir, t_max)| (dir.to_array(), t_max)).collect();
+        let mut order = Vec::new();
+        match start {
+            RayStart::Point(origin) => self.bvh.any_hit_row(origin.to_array(), &row, out, &mut order, |_| false),
+            RayStart::Vertex(v) => {
+                self.bvh.any_hit_row(self.positions[v].to_array(), &row, out, &mut order, |id| self.is_own(v, id))
+            }
         }
     }
 
@@ -713,6 +717,10 @@ impl RayCounter {
     #[inline(always)]
     fn add_one(&self) {
         self.slots[thread_slot()].0.fetch_add(1, Ordering::Relaxed);
+    }
+    #[inline(always)]
+    fn add(&self, rays: u64) {
+        self.slots[thread_slot()].0.fetch_add(rays, Ordering::Relaxed);
     }
     fn total(&self) -> u64 {
         self.slots.iter().map(|s| s.0.load(Ordering::Relaxed)).sum()

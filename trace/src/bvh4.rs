@@ -16,6 +16,8 @@
 use obvhs::bvh2::Bvh2;
 use obvhs::rt_triangle::RtTriangle;
 
+mod packet;
+
 /// Lanes of a wide node.
 const WIDTH: usize = 4;
 

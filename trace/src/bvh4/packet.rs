@@ -1,0 +1,389 @@
+//! Packets of rays from one origin walked through the wide tree together.
+//!
+//! A row of rays that share an origin (a pixel's texels, a receiver's gathers) is sorted by
+//! direction ([`coherent_order`]: octant, then the cube face of the major axis, then a Morton
+//! code of the face coordinates) and cut into packets of up to [`PACKET`] rays of one octant.
+//! A packet walks the tree once (Wald, Slusallek, Benthin & Wagner 2001, "Interactive rendering
+//! with coherent ray tracing"; on wide trees Dammertz et al. 2008): every node is loaded once
+//! for all its rays, and each ray that is still active tests the node's four boxes with its own
+//! reciprocal direction and its own t_max, which are exactly the single-ray test's operations
+//! (the shared origin makes `lo − o` one subtraction per plane for the whole packet, the same
+//! value the single ray computes). A child is pushed with the mask of the rays that meet it; a
+//! leaf tests each of those rays with [`intersect4`]; a ray retires on its first hit that
+//! `skip` does not exclude, and the packet ends when every ray has retired or the stack is
+//! empty. Since a ray visits every box its own conservative test accepts, it meets every
+//! triangle the single-ray walk can hit, with the same triangle test: its verdict is the
+//! single ray's, bit for bit, whatever the packet's other rays do.
+//!
+//! Before the per-ray tests, a node's boxes are culled for the whole packet by interval
+//! arithmetic on its reciprocal directions (Boulos et al. 2006, "Geometric and arithmetic
+//! culling methods for entire ray packets"): the rays share their signs, rounded products are
+//! monotone in each factor, so bounds from the least and greatest reciprocal per axis bound
+//! every ray's slab distances, and a box that no ray in the interval can meet is skipped.
+
+use super::{intersect4, Bvh4, Node4, TraversalRay, FAR_SCALE, INLINE_STACK, SMALL_STACK, WIDTH};
+
+/// Rays per packet (the width of the per-ray masks).
+pub(crate) const PACKET: usize = 16;
+
+/// Up to [`PACKET`] rays with one origin, one tmin and one sign per axis, structure-of-arrays
+/// for the node tests. Lanes past `len` repeat ray 0 and are never active.
+pub(crate) struct Packet {
+    origin: [f32; 3],
+    negative: [usize; 3],
+    tmin: f32,
+    inv: [[f32; PACKET]; 3],
+    tmax: [f32; PACKET],
+    /// Per axis, the least and greatest reciprocal of the packet (one sign).
+    inv_range: [[f32; 2]; 3],
+    tmax_max: f32,
+    rays: [TraversalRay; PACKET],
+    len: usize,
+}
+
+impl Packet {
+    /// The packet of `rays` (1 to [`PACKET`] rays, equal origin, tmin and signs).
+    pub(crate) fn new(rays: &[TraversalRay]) -> Packet {
+        assert!(!rays.is_empty() && rays.len() <= PACKET, "1 to {PACKET} rays per packet");
+        let first = rays[0];
+        let mut packet = Packet {
+            origin: first.origin,
+            negative: first.negative,
+            tmin: first.tmin,
+            inv: [[0.0; PACKET]; 3],
+            tmax: [first.tmax; PACKET],
+            inv_range: first.inv_dir.map(|i| [i, i]),
+            tmax_max: first.tmax,
+            rays: [first; PACKET],
+            len: rays.len(),
+        };
+        for axis in 0..3 {
+            packet.inv[axis] = [first.inv_dir[axis]; PACKET];
+        }
+        for (r, ray) in rays.iter().enumerate() {
+            debug_assert!(ray.origin == first.origin && ray.negative == first.negative && ray.tmin == first.tmin);
+            packet.rays[r] = *ray;
+            packet.tmax[r] = ray.tmax;
+            packet.tmax_max = packet.tmax_max.max(ray.tmax);
+            for axis in 0..3 {
+                packet.inv[axis][r] = ray.inv_dir[axis];
+                let range = &mut packet.inv_range[axis];
+                range[0] = range[0].min(ray.inv_dir[axis]);
+                range[1] = range[1].max(ray.inv_dir[axis]);
+            }
+        }
+        packet
+    }
+
+    fn all(&self) -> u32 {
+        (1u32 << self.len) - 1
+    }
+
+    /// Per lane of `node`, the mask of the `active` rays whose own box test
+    /// ([`Bvh4::test_node`]'s operations) accepts that lane's box.
+    #[inline(always)]
+    fn test_node(&self, node: &Node4, active: u32) -> [u32; WIDTH] {
+        let culled = self.cull(node);
+        let mut out = [0u32; WIDTH];
+        for (lane, mask) in out.iter_mut().enumerate() {
+            if culled & (1 << lane) != 0 {
+                continue;
+            }
+            let mut near = [self.tmin; PACKET];
+            let mut far = self.tmax;
+            for axis in 0..3 {
+                let neg = self.negative[axis];
+                let lo = node.bounds[axis][neg][lane] - self.origin[axis];
+                let hi = node.bounds[axis][1 - neg][lane] - self.origin[axis];
+                let inv = &self.inv[axis];
+                for r in 0..PACKET {
+                    let tn = lo * inv[r];
+                    let tf = hi * inv[r];
+                    near[r] = if tn > near[r] { tn } else { near[r] };
+                    far[r] = if tf < far[r] { tf } else { far[r] };
+                }
+            }
+            let mut hits = 0u32;
+            for r in 0..PACKET {
+                hits |= u32::from(near[r] <= far[r] * FAR_SCALE) << r;
+            }
+            *mask = hits & active;
+        }
+        out
+    }
+
+    /// The lanes of `node` whose box no ray of the packet can meet: the interval bound of the
+    /// near distances exceeds that of the far distances (see the module docs).
+    #[inline(always)]
+    fn cull(&self, node: &Node4) -> u32 {
+        let mut near = [self.tmin; WIDTH];
+        let mut far = [self.tmax_max; WIDTH];
+        for axis in 0..3 {
+            let neg = self.negative[axis];
+            let [a, b] = self.inv_range[axis];
+            let lo = &node.bounds[axis][neg];
+            let hi = &node.bounds[axis][1 - neg];
+            for lane in 0..WIDTH {
+                let (l, h) = (lo[lane] - self.origin[axis], hi[lane] - self.origin[axis]);
+                let (la, lb) = (l * a, l * b);
+                let (ha, hb) = (h * a, h * b);
+                let tn = if la < lb { la } else { lb };
+                let tf = if ha > hb { ha } else { hb };
+                near[lane] = if tn > near[lane] { tn } else { near[lane] };
+                far[lane] = if tf < far[lane] { tf } else { far[lane] };
+            }
+        }
+        let mut culled = 0;
+        for lane in 0..WIDTH {
+            // A NaN bound compares false: it culls nothing.
+            culled |= u32::from(near[lane] > far[lane] * FAR_SCALE) << lane;
+        }
+        culled
+    }
+}
+
+impl Bvh4 {
+    /// The mask of the packet's rays that hit, with t in (tmin, tmax), a triangle slot that
+    /// `skip` does not exclude: bit r is [`Bvh4::any_hit`] of ray r (see the module docs).
+    pub(crate) fn any_hit_packet(&self, packet: &Packet, skip: impl Fn(usize) -> bool) -> u32 {
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        if self.stack_needed <= SMALL_STACK {
+            self.any_hit_packet_with(&mut [(0u32, 0u32); SMALL_STACK], packet, skip)
+        } else if self.stack_needed <= INLINE_STACK {
+            self.any_hit_packet_with(&mut [(0u32, 0u32); INLINE_STACK], packet, skip)
+        } else {
+            self.any_hit_packet_with(&mut vec![(0u32, 0u32); self.stack_needed], packet, skip)
+        }
+    }
+
+    #[inline(always)]
+    fn any_hit_packet_with(&self, stack: &mut [(u32, u32)], packet: &Packet, skip: impl Fn(usize) -> bool) -> u32 {
+        let all = packet.all();
+        let mut hit = 0u32;
+        let mut len = 0;
+        let (mut at, mut active) = (0usize, all);
+        loop {
+            let node = &self.nodes[at];
+            let masks = packet.test_node(node, active);
+            for (lane, &mask) in masks.iter().enumerate() {
+                if mask == 0 {
+                    continue;
+                }
+                let (child, count) = (node.child[lane] as usize, node.count[lane] as usize);
+                if count == 0 {
+                    stack[len] = (child as u32, mask);
+                    len += 1;
+                    continue;
+                }
+                let mut todo = mask & !hit;
+                while todo != 0 {
+                    let r = todo.trailing_zeros() as usize;
+                    todo &= todo - 1;
+                    let ray = &packet.rays[r];
+                    'blocks: for b in child..child + count.div_ceil(WIDTH) {
+                        let (_, _, _, mut hits) = intersect4(&self.blocks[b], ray, ray.tmax);
+                        while hits != 0 {
+                            let l = hits.trailing_zeros() as usize;
+                            hits &= hits - 1;
+                            if !skip(b * WIDTH + l) {
+                                hit |= 1 << r;
+                                break 'blocks;
+                            }
+                        }
+                    }
+                }
+                if hit == all {
+                    return hit;
+                }
+            }
+            loop {
+                if len == 0 {
+                    return hit;
+                }
+                len -= 1;
+                let (node, mask) = stack[len];
+                active = mask & !hit;
+                if active != 0 {
+                    at = node as usize;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// For every ray `(dir, tmax)` of `rays` from `origin` (tmin 0), whether it hits a slot
+    /// that `skip` does not exclude, into `out`: `out[i]` is [`Bvh4::any_hit`] of ray i. The
+    /// rays are walked in coherent packets ([`coherent_order`]); `order` is scratch.
+    pub(crate) fn any_hit_row(
+        &self,
+        origin: [f32; 3],
+        rays: &[([f32; 3], f32)],
+        out: &mut [bool],
+        order: &mut Vec<u64>,
+        skip: impl Fn(usize) -> bool,
+    ) {
+        assert_eq!(rays.len(), out.len(), "one answer per ray");
+        let walks: Vec<TraversalRay> =
+            rays.iter().map(|&(dir, tmax)| TraversalRay::new(origin, dir, 0.0, tmax)).collect();
+        coherent_order(&walks, order);
+        let mut chunk = [walks.first().copied().unwrap_or(TraversalRay::new(origin, [1.0; 3], 0.0, 0.0)); PACKET];
+        let mut index = [0usize; PACKET];
+        let mut len = 0;
+        let flush = |chunk: &[TraversalRay], index: &[usize], out: &mut [bool]| {
+            let hits = self.any_hit_packet(&Packet::new(chunk), &skip);
+            for (r, &i) in index.iter().enumerate() {
+                out[i] = hits & (1 << r) != 0;
+            }
+        };
+        for (k, &key) in order.iter().enumerate() {
+            let i = (key & u64::from(u32::MAX)) as usize;
+            if len == PACKET || (len > 0 && octant_of(key) != octant_of(order[k - 1])) {
+                flush(&chunk[..len], &index[..len], out);
+                len = 0;
+            }
+            chunk[len] = walks[i];
+            index[len] = i;
+            len += 1;
+        }
+        if len > 0 {
+            flush(&chunk[..len], &index[..len], out);
+        }
+    }
+}
+
+/// Bits of a sort key ([`coherent_order`]) above the ray index: octant (3), major axis (2),
+/// Morton code of the two face coordinates (2 × [`FACE_BITS`]).
+const FACE_BITS: u32 = 10;
+
+fn octant_of(key: u64) -> u64 {
+    key >> (32 + 2 + 2 * FACE_BITS)
+}
+
+/// Sorts the rays' indices by direction into `order` (each entry `key << 32 | index`): by the
+/// octant of the reciprocal direction's signs (the node test's near planes, so a run of one
+/// octant shares them), then the major axis, then the Morton code (Morton 1966) of the other two
+/// components over the major one's, so nearby entries point nearly the same way.
+pub(crate) fn coherent_order(rays: &[TraversalRay], order: &mut Vec<u64>) {
+    assert!(rays.len() <= u32::MAX as usize, "at most 2³² rays per row");
+    order.clear();
+    order.extend(rays.iter().enumerate().map(|(i, ray)| {
+        let octant = (ray.negative[0] | ray.negative[1] << 1 | ray.negative[2] << 2) as u64;
+        let a = ray.dir.map(f32::abs);
+        let major = if a[0] >= a[1] && a[0] >= a[2] {
+            0
+        } else if a[1] >= a[2] {
+            1
+        } else {
+            2
+        };
+        let scale = ((1u32 << FACE_BITS) - 1) as f32;
+        let face = |axis: usize| -> u32 {
+            let q = if a[major] > 0.0 { a[axis] / a[major] } else { 0.0 };
+            // NaN and out-of-range values clamp (`as` saturates); only the order depends on it.
+            (q * scale) as u32
+        };
+        let (u, v) = (face((major + 1) % 3), face((major + 2) % 3));
+        let key = octant << (2 + 2 * FACE_BITS) | (major as u64) << (2 * FACE_BITS) | morton2(u, v);
+        key << 32 | i as u64
+    }));
+    order.sort_unstable();
+}
+
+/// Interleaves the low [`FACE_BITS`] bits of `u` (even bits) and `v` (odd bits).
+fn morton2(u: u32, v: u32) -> u64 {
+    let spread = |x: u32| -> u64 {
+        let mut x = u64::from(x & ((1 << FACE_BITS) - 1));
+        x = (x | x << 8) & 0x00ff_00ff;
+        x = (x | x << 4) & 0x0f0f_0f0f;
+        x = (x | x << 2) & 0x3333_3333;
+        (x | x << 1) & 0x5555_5555
+    };
+    spread(u) | spread(v) << 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use obvhs::rt_triangle::RtTriangle;
+    use obvhs::triangle::Triangle;
+    use obvhs::BvhBuildParams;
+    use rng::Rng;
+    use std::time::Duration;
+
+    fn tree(n: usize, seed: u64) -> Bvh4 {
+        let mut rng = Rng::for_stream(seed, 0);
+        let tris: Vec<Triangle> = (0..n)
+            .map(|_| {
+                let c = glam::Vec3A::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 10.0;
+                let mut corner = || c + glam::Vec3A::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5;
+                Triangle { v0: corner(), v1: corner(), v2: corner() }
+            })
+            .collect();
+        let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let ordered: Vec<_> = bvh.primitive_indices.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+        Bvh4::from_bvh2(&bvh, &ordered)
+    }
+
+    /// A row's answers are the single-ray any-hit's, with and without a skip rule, on an empty
+    /// tree and on soups, with every octant and ±0 components in one row.
+    #[test]
+    fn rows_answer_as_single_rays() {
+        for (n, seed) in [(0usize, 1u64), (1, 2), (40, 3), (3000, 4)] {
+            let wide = tree(n, seed);
+            let mut rng = Rng::for_stream(seed, 1);
+            let mut order = Vec::new();
+            let (mut hits, mut rays_total) = (0, 0);
+            for row in 0..30 {
+                let origin = [0, 1, 2].map(|_| rng.next_f32() * 12.0 - 1.0);
+                let rays: Vec<([f32; 3], f32)> = (0..1 + 37 * row)
+                    .map(|k| {
+                        let mut d = [0, 1, 2].map(|_| rng.next_f32() * 2.0 - 1.0);
+                        if k % 5 == 0 {
+                            d[k % 3] = if k % 2 == 0 { 0.0 } else { -0.0 };
+                        }
+                        (d, if k % 2 == 0 { f32::INFINITY } else { rng.next_f32() * 8.0 })
+                    })
+                    .collect();
+                // Skip every third slot: the row must honour the rule exactly as single rays do.
+                let skip = |slot: usize| row % 2 == 1 && slot % 3 == 0;
+                let mut out = vec![false; rays.len()];
+                wide.any_hit_row(origin, &rays, &mut out, &mut order, skip);
+                for (k, &(d, tmax)) in rays.iter().enumerate() {
+                    let single = wide.any_hit(&TraversalRay::new(origin, d, 0.0, tmax), skip);
+                    assert_eq!(out[k], single, "{n} triangles, row {row}, ray {k}");
+                }
+                hits += out.iter().filter(|&&b| b).count();
+                rays_total += rays.len();
+            }
+            if n == 3000 {
+                assert!(hits > rays_total / 20 && hits < rays_total - rays_total / 20, "{hits} of {rays_total} hit");
+            }
+        }
+    }
+
+    /// Packets hold one octant, and the order is a permutation of the rays.
+    #[test]
+    fn coherent_order_is_a_permutation_grouped_by_octant() {
+        let mut rng = Rng::for_stream(3, 0);
+        let rays: Vec<TraversalRay> = (0..500)
+            .map(|_| TraversalRay::new([0.0; 3], [0, 1, 2].map(|_| rng.next_f32() * 2.0 - 1.0), 0.0, 1.0))
+            .collect();
+        let mut order = Vec::new();
+        coherent_order(&rays, &mut order);
+        let mut seen: Vec<usize> = order.iter().map(|&k| (k & 0xffff_ffff) as usize).collect();
+        let octants: Vec<u64> = order.iter().map(|&k| octant_of(k)).collect();
+        assert!(octants.windows(2).all(|w| w[0] <= w[1]), "sorted by octant");
+        for (&key, &i) in order.iter().zip(&seen) {
+            let n = rays[i].negative;
+            assert_eq!(octant_of(key), (n[0] | n[1] << 1 | n[2] << 2) as u64);
+        }
+        seen.sort_unstable();
+        assert_eq!(seen, (0..500).collect::<Vec<_>>());
+    }
+}
