@@ -18,7 +18,9 @@
 //!
 //! Tracers timed, each on 1 thread (the calling thread) and a 2-thread pool, best of
 //! `--rounds`, by wall and by summed thread CPU time: `relume-bvh4` (`SceneAccel::occluded`, the
-//! default), `relume-shared` (`SceneAccel::shared_origin` per row), and `obvhs-bvh2` (obvhs'
+//! default), `relume-shared` (`SceneAccel::shared_origin` per row), `relume-packet` (each row's
+//! rays from its first origin through `SceneAccel::occluded_batch`: direction-sorted packets),
+//! and `obvhs-bvh2` (obvhs'
 //! BVH2 traversal and triangle test on the same tree, what relume used before). CSV on stdout:
 //! `set,tracer,threads,clock,rays,rows,seconds,rays_per_s,rows_per_s,occluded`.
 //!
@@ -36,6 +38,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use trace::camera::{CameraRays, PrimaryHit};
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
+use trace::accel::RayStart;
 use trace::{Hit, SceneAccel, SurfacePoint};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -76,6 +79,9 @@ struct Args {
     /// Thread counts to time.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
+    /// Tracers to time (all when not given).
+    #[arg(long, value_delimiter = ',')]
+    tracers: Vec<String>,
     /// Skip writing the dump (timing only).
     #[arg(long)]
     no_dump: bool,
@@ -137,7 +143,7 @@ fn run(args: &Args) -> Result<(), String> {
                 pool.install(|| set.rows.par_iter().map(|r| count(&set.rays[r.clone()])).sum())
             }
         };
-        let tracers: [(&str, &RowTracer<'_>); 3] = [
+        let tracers: [(&str, &RowTracer<'_>); 4] = [
             ("relume-bvh4", &|row| row.iter().filter(|&&(o, d, t)| accel.occluded(o, d, t)).count()),
             ("relume-shared", &|row| {
                 // Rows whose rays all leave one point.
@@ -154,9 +160,22 @@ fn run(args: &Args) -> Result<(), String> {
                     )
                     .count()
             }),
+            ("relume-packet", &|row| {
+                // The rays leaving the row's first origin in one batch, the rest (gather
+                // segments from the other side of a receiver's offset) one by one.
+                let origin = row[0].0;
+                let batch: Vec<(Vec3, f32)> = row.iter().filter(|r| r.0 == origin).map(|r| (r.1, r.2)).collect();
+                let mut out = vec![false; batch.len()];
+                accel.occluded_batch(RayStart::Point(origin), &batch, &mut out);
+                out.iter().filter(|&&b| b).count()
+                    + row.iter().filter(|&&(o, d, t)| o != origin && accel.occluded(o, d, t)).count()
+            }),
             ("obvhs-bvh2", &|row| row.iter().filter(|&&(o, d, t)| bvh2.occluded(o, d, t)).count()),
         ];
         for (tracer, count) in tracers {
+            if !args.tracers.is_empty() && !args.tracers.iter().any(|t| t == tracer) {
+                continue;
+            }
             let best = best_of(args.rounds, &pool, threads, || rows_of(count))?;
             if best.occluded != expected {
                 eprintln!("bench_rays: warning: {tracer} on {threads} thread(s) counted {} occluded rays, relume-bvh4 {expected}", best.occluded);

@@ -26,6 +26,9 @@ use super::{intersect4, Bvh4, Node4, TraversalRay, FAR_SCALE, INLINE_STACK, SMAL
 /// Rays per packet (the width of the per-ray masks).
 pub(crate) const PACKET: usize = 16;
 
+/// Rays per SIMD register in the node test.
+const QUAD: usize = 4;
+
 /// Up to [`PACKET`] rays with one origin, one tmin and one sign per axis, structure-of-arrays
 /// for the node tests. Lanes past `len` repeat ray 0 and are never active.
 pub(crate) struct Packet {
@@ -80,36 +83,52 @@ impl Packet {
     }
 
     /// Per lane of `node`, the mask of the `active` rays whose own box test
-    /// ([`Bvh4::test_node`]'s operations) accepts that lane's box.
+    /// ([`Bvh4::test_node`]'s operations) accepts that lane's box. Rays are tested four at a
+    /// time (one SIMD register), skipping quads with no active ray and lanes the interval
+    /// test culled.
     #[inline(always)]
     fn test_node(&self, node: &Node4, active: u32) -> [u32; WIDTH] {
         let culled = self.cull(node);
+        // The planes relative to the shared origin: the single ray's `lo − o`, once per packet.
+        let mut near_plane = [[0f32; WIDTH]; 3];
+        let mut far_plane = [[0f32; WIDTH]; 3];
+        for axis in 0..3 {
+            let neg = self.negative[axis];
+            for lane in 0..WIDTH {
+                near_plane[axis][lane] = node.bounds[axis][neg][lane] - self.origin[axis];
+                far_plane[axis][lane] = node.bounds[axis][1 - neg][lane] - self.origin[axis];
+            }
+        }
         let mut out = [0u32; WIDTH];
-        for (lane, mask) in out.iter_mut().enumerate() {
-            if culled & (1 << lane) != 0 {
+        for q in 0..PACKET / QUAD {
+            if (active >> (QUAD * q)) & ((1 << QUAD) - 1) == 0 {
                 continue;
             }
-            let mut near = [self.tmin; PACKET];
-            let mut far = self.tmax;
-            for axis in 0..3 {
-                let neg = self.negative[axis];
-                let lo = node.bounds[axis][neg][lane] - self.origin[axis];
-                let hi = node.bounds[axis][1 - neg][lane] - self.origin[axis];
-                let inv = &self.inv[axis];
-                for r in 0..PACKET {
-                    let tn = lo * inv[r];
-                    let tf = hi * inv[r];
-                    near[r] = if tn > near[r] { tn } else { near[r] };
-                    far[r] = if tf < far[r] { tf } else { far[r] };
+            let rays = QUAD * q..QUAD * (q + 1);
+            for (lane, mask) in out.iter_mut().enumerate() {
+                if culled & (1 << lane) != 0 {
+                    continue;
                 }
+                let mut near = [self.tmin; QUAD];
+                let mut far: [f32; QUAD] = self.tmax[rays.clone()].try_into().expect("a quad");
+                for axis in 0..3 {
+                    let (lo, hi) = (near_plane[axis][lane], far_plane[axis][lane]);
+                    let inv = &self.inv[axis][rays.clone()];
+                    for r in 0..QUAD {
+                        let tn = lo * inv[r];
+                        let tf = hi * inv[r];
+                        near[r] = if tn > near[r] { tn } else { near[r] };
+                        far[r] = if tf < far[r] { tf } else { far[r] };
+                    }
+                }
+                let mut hits = 0u32;
+                for r in 0..QUAD {
+                    hits |= u32::from(near[r] <= far[r] * FAR_SCALE) << r;
+                }
+                *mask |= hits << (QUAD * q);
             }
-            let mut hits = 0u32;
-            for r in 0..PACKET {
-                hits |= u32::from(near[r] <= far[r] * FAR_SCALE) << r;
-            }
-            *mask = hits & active;
         }
-        out
+        out.map(|m| m & active)
     }
 
     /// The lanes of `node` whose box no ray of the packet can meet: the interval bound of the
@@ -233,6 +252,7 @@ impl Bvh4 {
         let mut len = 0;
         let flush = |chunk: &[TraversalRay], index: &[usize], out: &mut [bool]| {
             let hits = self.any_hit_packet(&Packet::new(chunk), &skip);
+
             for (r, &i) in index.iter().enumerate() {
                 out[i] = hits & (1 << r) != 0;
             }
@@ -387,3 +407,4 @@ mod tests {
         assert_eq!(seen, (0..500).collect::<Vec<_>>());
     }
 }
+
