@@ -114,27 +114,17 @@ fn direction(receiver: &SurfacePoint, gather: &SurfacePoint) -> Option<(f64, Vec
 /// triangle and would hit it at t ≈ 1.
 const SHADOW_EPSILON: f32 = 1e-4;
 
-/// `true` when the segment between the two surface points is blocked. Every segment of a row
-/// that leaves the receiver's front side starts at one origin, and goes through the row's
-/// shared-origin queries ([`trace::accel::SharedOrigin`]: the same answers as the BVH's).
-fn blocked(rays: &RowRays<'_>, receiver: &SurfacePoint, gather: &SurfacePoint, dir: Vec3) -> bool {
+/// The segment from the receiver to the gather: its origin (the receiver's, offset to the side
+/// of `dir`) and the vector to the gather's offset point, traced for t < 1 − [`SHADOW_EPSILON`].
+fn segment(receiver: &SurfacePoint, gather: &SurfacePoint, dir: Vec3) -> (Vec3, Vec3) {
     let origin = receiver.ray_origin(dir);
-    let target = gather.ray_origin(-dir);
-    if origin == rays.shared.origin() {
-        rays.shared.occluded(target - origin, 1.0 - SHADOW_EPSILON)
-    } else {
-        rays.accel.occluded(origin, target - origin, 1.0 - SHADOW_EPSILON)
-    }
+    (origin, gather.ray_origin(-dir) - origin)
 }
 
-/// The visibility queries of one receiver's row.
-struct RowRays<'a> {
-    accel: &'a SceneAccel,
-    shared: trace::accel::SharedOrigin<'a>,
-}
-
-/// The shadowed kernel from gather g to `receiver` (see the module docs).
-fn kernel(rays: &RowRays<'_>, receiver: &SurfacePoint, gathers: &Gathers, g: usize) -> f64 {
+/// What gather g gives a receiver before visibility: the unshadowed kernel `f` (> 0) and the
+/// unit direction to the gather, or `None` where no segment is needed (a receiver on the gather
+/// itself, K's diagonal, has nothing in between).
+fn unoccluded(receiver: &SurfacePoint, gathers: &Gathers, g: usize) -> Option<(f64, Option<Vec3>)> {
     let gather = &gathers.points[g];
     let pieces = gathers.patch(g);
     let x = receiver.position.as_dvec3();
@@ -142,26 +132,43 @@ fn kernel(rays: &RowRays<'_>, receiver: &SurfacePoint, gathers: &Gathers, g: usi
     let (centre, radius) = gathers.patch_bound(g);
     if x.distance(centre) <= (radius + reach) * (1.0 + 1e-9) && is_near(x, pieces, reach) {
         let f = patch_form_factor(x, receiver.shading_normal.as_dvec3(), pieces);
-        // A receiver on the gather itself (K's diagonal) has nothing in between.
-        let visible =
-            f > 0.0 && direction(receiver, gather).is_none_or(|(_, dir)| !blocked(rays, receiver, gather, dir));
-        return if visible { f } else { 0.0 };
+        return (f > 0.0).then(|| (f, direction(receiver, gather).map(|(_, dir)| dir)));
     }
-    match unshadowed(receiver, gather, gathers.area) {
-        Some((f, dir)) if !blocked(rays, receiver, gather, dir) => f,
-        _ => 0.0,
-    }
+    unshadowed(receiver, gather, gathers.area).map(|(f, dir)| (f, Some(dir)))
 }
 
 /// Adds `weight ×` the shadowed kernel from every gather to `receiver` into `row` (one entry
-/// per gather, in gather order).
+/// per gather, in gather order; see the module docs).
+///
+/// The row's segments that leave the receiver's front side all start at one origin: they are
+/// collected and answered in one [`trace::accel::SharedOrigin::occluded_batch`] (the same
+/// answers as the BVH's per-ray queries, traced in direction-coherent packets); the few others
+/// (a receiver whose shading and geometric normals disagree) are traced one by one.
 pub fn accumulate_row(accel: &SceneAccel, receiver: &SurfacePoint, gathers: &Gathers, weight: f64, row: &mut [f64]) {
     let front = receiver.ray_origin(receiver.geometric_normal);
-    let rays = RowRays { accel, shared: accel.shared_origin(front, row.len()) };
+    let shared = accel.shared_origin(front, row.len());
+    // (gather, kernel) of the entries waiting for the batch, and their segments.
+    let mut waiting: Vec<(usize, f64)> = Vec::new();
+    let mut segments: Vec<(Vec3, f32)> = Vec::new();
     for (g, value) in row.iter_mut().enumerate() {
-        let f = kernel(&rays, receiver, gathers, g);
-        if f > 0.0 {
+        let Some((f, dir)) = unoccluded(receiver, gathers, g) else { continue };
+        let Some(dir) = dir else {
             *value += weight * f;
+            continue;
+        };
+        let (origin, to_gather) = segment(receiver, &gathers.points[g], dir);
+        if origin == shared.origin() {
+            waiting.push((g, f));
+            segments.push((to_gather, 1.0 - SHADOW_EPSILON));
+        } else if !accel.occluded(origin, to_gather, 1.0 - SHADOW_EPSILON) {
+            *value += weight * f;
+        }
+    }
+    let mut blocked = vec![false; segments.len()];
+    shared.occluded_batch(&segments, &mut blocked);
+    for (&(g, f), blocked) in waiting.iter().zip(blocked) {
+        if !blocked {
+            row[g] += weight * f;
         }
     }
 }

@@ -194,6 +194,10 @@ impl Bvh4 {
                 if count == 0 {
                     stack[len] = (child as u32, mask);
                     len += 1;
+                    // Touch both cache lines of the child now, so its loads overlap the rest
+                    // of this node's work (a read as prefetch: safe Rust has no prefetch).
+                    let next = &self.nodes[child];
+                    std::hint::black_box((next.bounds[0][0][0], next.count[0]));
                     continue;
                 }
                 let mut todo = mask & !hit;
