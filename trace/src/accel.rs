@@ -247,12 +247,11 @@ impl SceneAccel {
     pub fn occluded_batch(&self, start: RayStart, rays: &[(Vec3, f32)], out: &mut [bool]) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
         self.rays.add(rays.len() as u64);
-        let row: Vec<([f32; 3], f32)> = rays.iter().map(|&(dir, t_max)| (dir.to_array(), t_max)).collect();
         let mut order = Vec::new();
         match start {
-            RayStart::Point(origin) => self.bvh.any_hit_row(origin.to_array(), &row, out, &mut order, |_| false),
+            RayStart::Point(origin) => self.bvh.any_hit_row(origin.to_array(), rays, out, &mut order, |_| false),
             RayStart::Vertex(v) => {
-                self.bvh.any_hit_row(self.positions[v].to_array(), &row, out, &mut order, |id| self.is_own(v, id))
+                self.bvh.any_hit_row(self.positions[v].to_array(), rays, out, &mut order, |id| self.is_own(v, id))
             }
         }
     }

@@ -9,7 +9,8 @@
 //! reciprocal direction and its own t_max, which are exactly the single-ray test's operations
 //! (the shared origin makes `lo − o` one subtraction per plane for the whole packet, the same
 //! value the single ray computes). A child is pushed with the mask of the rays that meet it; a
-//! leaf tests each of those rays with [`intersect4`]; a ray retires on its first hit that
+//! leaf tests each of those rays with [`intersect4`]'s operations (its direction-independent
+//! terms, v₀ − o and the plane distance, once per block for the packet); a ray retires on its first hit that
 //! `skip` does not exclude, and the packet ends when every ray has retired or the stack is
 //! empty. Since a ray visits every box its own conservative test accepts, it meets every
 //! triangle the single-ray walk can hit, with the same triangle test: its verdict is the
@@ -21,7 +22,9 @@
 //! monotone in each factor, so bounds from the least and greatest reciprocal per axis bound
 //! every ray's slab distances, and a box that no ray in the interval can meet is skipped.
 
-use super::{intersect4, Bvh4, Node4, TraversalRay, FAR_SCALE, INLINE_STACK, SMALL_STACK, WIDTH};
+use super::{Bvh4, Node4, Tri4, TraversalRay, FAR_SCALE, INLINE_STACK, SMALL_STACK, WIDTH};
+#[cfg(doc)]
+use super::intersect4;
 
 /// Rays per packet (the width of the per-ray masks).
 pub(crate) const PACKET: usize = 16;
@@ -30,52 +33,54 @@ pub(crate) const PACKET: usize = 16;
 const QUAD: usize = 4;
 
 /// Up to [`PACKET`] rays with one origin, one tmin and one sign per axis, structure-of-arrays
-/// for the node tests. Lanes past `len` repeat ray 0 and are never active.
+/// for the node and triangle tests. Lanes past `len` repeat ray 0 and are never active.
 pub(crate) struct Packet {
     origin: [f32; 3],
     negative: [usize; 3],
     tmin: f32,
+    dir: [[f32; PACKET]; 3],
     inv: [[f32; PACKET]; 3],
     tmax: [f32; PACKET],
     /// Per axis, the least and greatest reciprocal of the packet (one sign).
     inv_range: [[f32; 2]; 3],
     tmax_max: f32,
-    rays: [TraversalRay; PACKET],
     len: usize,
 }
 
 impl Packet {
-    /// The packet of `rays` (1 to [`PACKET`] rays, equal origin, tmin and signs).
-    pub(crate) fn new(rays: &[TraversalRay]) -> Packet {
-        assert!(!rays.is_empty() && rays.len() <= PACKET, "1 to {PACKET} rays per packet");
-        let first = rays[0];
+    /// The packet of rays `index` of `row` (1 to [`PACKET`] rays, equal origin, tmin and signs).
+    pub(crate) fn new(row: &[TraversalRay], index: &[u32]) -> Packet {
+        assert!(!index.is_empty() && index.len() <= PACKET, "1 to {PACKET} rays per packet");
+        let first = row[index[0] as usize];
         let mut packet = Packet {
             origin: first.origin,
             negative: first.negative,
             tmin: first.tmin,
-            inv: [[0.0; PACKET]; 3],
+            dir: first.dir.map(|d| [d; PACKET]),
+            inv: first.inv_dir.map(|i| [i; PACKET]),
             tmax: [first.tmax; PACKET],
             inv_range: first.inv_dir.map(|i| [i, i]),
             tmax_max: first.tmax,
-            rays: [first; PACKET],
-            len: rays.len(),
+            len: index.len(),
         };
-        for axis in 0..3 {
-            packet.inv[axis] = [first.inv_dir[axis]; PACKET];
-        }
-        for (r, ray) in rays.iter().enumerate() {
+        for (r, &i) in index.iter().enumerate() {
+            let ray = &row[i as usize];
             debug_assert!(ray.origin == first.origin && ray.negative == first.negative && ray.tmin == first.tmin);
-            packet.rays[r] = *ray;
             packet.tmax[r] = ray.tmax;
             packet.tmax_max = packet.tmax_max.max(ray.tmax);
             for axis in 0..3 {
                 packet.inv[axis][r] = ray.inv_dir[axis];
+                packet.dir[axis][r] = ray.dir[axis];
                 let range = &mut packet.inv_range[axis];
                 range[0] = range[0].min(ray.inv_dir[axis]);
                 range[1] = range[1].max(ray.inv_dir[axis]);
             }
         }
         packet
+    }
+
+    fn dir(&self, r: usize) -> [f32; 3] {
+        [self.dir[0][r], self.dir[1][r], self.dir[2][r]]
     }
 
     fn all(&self) -> u32 {
@@ -200,19 +205,20 @@ impl Bvh4 {
                     std::hint::black_box((next.bounds[0][0][0], next.count[0]));
                     continue;
                 }
-                let mut todo = mask & !hit;
-                while todo != 0 {
-                    let r = todo.trailing_zeros() as usize;
-                    todo &= todo - 1;
-                    let ray = &packet.rays[r];
-                    'blocks: for b in child..child + count.div_ceil(WIDTH) {
-                        let (_, _, _, mut hits) = intersect4(&self.blocks[b], ray, ray.tmax);
+                for b in child..child + count.div_ceil(WIDTH) {
+                    let block = &self.blocks[b];
+                    let from_origin = BlockFromOrigin::new(block, packet.origin);
+                    let mut todo = mask & !hit;
+                    while todo != 0 {
+                        let r = todo.trailing_zeros() as usize;
+                        todo &= todo - 1;
+                        let mut hits = from_origin.intersect(block, packet.dir(r), packet.tmin, packet.tmax[r]);
                         while hits != 0 {
                             let l = hits.trailing_zeros() as usize;
                             hits &= hits - 1;
                             if !skip(b * WIDTH + l) {
                                 hit |= 1 << r;
-                                break 'blocks;
+                                break;
                             }
                         }
                     }
@@ -242,38 +248,77 @@ impl Bvh4 {
     pub(crate) fn any_hit_row(
         &self,
         origin: [f32; 3],
-        rays: &[([f32; 3], f32)],
+        rays: &[(glam::Vec3, f32)],
         out: &mut [bool],
         order: &mut Vec<u64>,
         skip: impl Fn(usize) -> bool,
     ) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
         let walks: Vec<TraversalRay> =
-            rays.iter().map(|&(dir, tmax)| TraversalRay::new(origin, dir, 0.0, tmax)).collect();
+            rays.iter().map(|&(dir, tmax)| TraversalRay::new(origin, dir.to_array(), 0.0, tmax)).collect();
         coherent_order(&walks, order);
-        let mut chunk = [walks.first().copied().unwrap_or(TraversalRay::new(origin, [1.0; 3], 0.0, 0.0)); PACKET];
-        let mut index = [0usize; PACKET];
+        let mut index = [0u32; PACKET];
         let mut len = 0;
-        let flush = |chunk: &[TraversalRay], index: &[usize], out: &mut [bool]| {
-            let hits = self.any_hit_packet(&Packet::new(chunk), &skip);
-
+        let flush = |index: &[u32], out: &mut [bool]| {
+            let hits = self.any_hit_packet(&Packet::new(&walks, index), &skip);
             for (r, &i) in index.iter().enumerate() {
-                out[i] = hits & (1 << r) != 0;
+                out[i as usize] = hits & (1 << r) != 0;
             }
         };
         for (k, &key) in order.iter().enumerate() {
-            let i = (key & u64::from(u32::MAX)) as usize;
             if len == PACKET || (len > 0 && octant_of(key) != octant_of(order[k - 1])) {
-                flush(&chunk[..len], &index[..len], out);
+                flush(&index[..len], out);
                 len = 0;
             }
-            chunk[len] = walks[i];
-            index[len] = i;
+            index[len] = key as u32;
             len += 1;
         }
         if len > 0 {
-            flush(&chunk[..len], &index[..len], out);
+            flush(&index[..len], out);
         }
+    }
+}
+
+/// One block's triangles seen from a packet's origin: c = v₀ − o and the plane distance
+/// n · c, the terms of [`intersect4`] that do not depend on the direction, once for all the
+/// packet's rays.
+struct BlockFromOrigin {
+    c: [[f32; WIDTH]; 3],
+    plane: [f32; WIDTH],
+}
+
+impl BlockFromOrigin {
+    #[inline(always)]
+    fn new(tri: &Tri4, origin: [f32; 3]) -> BlockFromOrigin {
+        let mut c = [[0f32; WIDTH]; 3];
+        let mut plane = [0f32; WIDTH];
+        for l in 0..WIDTH {
+            let (cx, cy, cz) = (tri.v0[0][l] - origin[0], tri.v0[1][l] - origin[1], tri.v0[2][l] - origin[2]);
+            (c[0][l], c[1][l], c[2][l]) = (cx, cy, cz);
+            plane[l] = (tri.ng[0][l] * cx + tri.ng[1][l] * cy) + tri.ng[2][l] * cz;
+        }
+        BlockFromOrigin { c, plane }
+    }
+
+    /// [`intersect4`]'s mask of lanes hit by the ray of direction `d` from the packet's origin, with the same
+    /// operations in the same order, so the same bits.
+    #[inline(always)]
+    fn intersect(&self, tri: &Tri4, [dx, dy, dz]: [f32; 3], t_min: f32, t_max: f32) -> u32 {
+        let mut mask = 0u32;
+        for l in 0..WIDTH {
+            let (cx, cy, cz) = (self.c[0][l], self.c[1][l], self.c[2][l]);
+            let (rx, ry, rz) = (dy * cz - cy * dz, dz * cx - cz * dx, dx * cy - cx * dy);
+            let (nx, ny, nz) = (tri.ng[0][l], tri.ng[1][l], tri.ng[2][l]);
+            let inv_det = 1.0 / ((nx * dx + ny * dy) + nz * dz);
+            let u = ((rx * tri.e2[0][l] + ry * tri.e2[1][l]) + rz * tri.e2[2][l]) * inv_det;
+            let v = ((rx * tri.e1[0][l] + ry * tri.e1[1][l]) + rz * tri.e1[2][l]) * inv_det;
+            let w = (1.0 - u) - v;
+            let t = self.plane[l] * inv_det;
+            let inside = (u.to_bits() | v.to_bits() | w.to_bits()) & 0x8000_0000 == 0;
+            let hit = inside && inv_det.is_finite() && t > t_min && t < t_max;
+            mask |= u32::from(hit) << l;
+        }
+        mask
     }
 }
 
@@ -365,13 +410,13 @@ mod tests {
             let (mut hits, mut rays_total) = (0, 0);
             for row in 0..30 {
                 let origin = [0, 1, 2].map(|_| rng.next_f32() * 12.0 - 1.0);
-                let rays: Vec<([f32; 3], f32)> = (0..1 + 37 * row)
+                let rays: Vec<(glam::Vec3, f32)> = (0..1 + 37 * row)
                     .map(|k| {
                         let mut d = [0, 1, 2].map(|_| rng.next_f32() * 2.0 - 1.0);
                         if k % 5 == 0 {
                             d[k % 3] = if k % 2 == 0 { 0.0 } else { -0.0 };
                         }
-                        (d, if k % 2 == 0 { f32::INFINITY } else { rng.next_f32() * 8.0 })
+                        (d.into(), if k % 2 == 0 { f32::INFINITY } else { rng.next_f32() * 8.0 })
                     })
                     .collect();
                 // Skip every third slot: the row must honour the rule exactly as single rays do.
@@ -379,7 +424,7 @@ mod tests {
                 let mut out = vec![false; rays.len()];
                 wide.any_hit_row(origin, &rays, &mut out, &mut order, skip);
                 for (k, &(d, tmax)) in rays.iter().enumerate() {
-                    let single = wide.any_hit(&TraversalRay::new(origin, d, 0.0, tmax), skip);
+                    let single = wide.any_hit(&TraversalRay::new(origin, d.to_array(), 0.0, tmax), skip);
                     assert_eq!(out[k], single, "{n} triangles, row {row}, ray {k}");
                 }
                 hits += out.iter().filter(|&&b| b).count();
@@ -389,6 +434,28 @@ mod tests {
                 assert!(hits > rays_total / 20 && hits < rays_total - rays_total / 20, "{hits} of {rays_total} hit");
             }
         }
+    }
+
+    /// The per-block precomputation gives [`intersect4`]'s lanes bit for bit.
+    #[test]
+    fn block_from_origin_is_intersect4() {
+        let wide = tree(500, 9);
+        let mut rng = Rng::for_stream(9, 1);
+        let mut hits = 0;
+        for k in 0..20000 {
+            let o = [0, 1, 2].map(|_| rng.next_f32() * 12.0 - 1.0);
+            let mut d = [0, 1, 2].map(|_| rng.next_f32() * 2.0 - 1.0);
+            if k % 5 == 0 {
+                d[k % 3] = 0.0;
+            }
+            let tmax = if k % 2 == 0 { f32::INFINITY } else { rng.next_f32() * 8.0 };
+            let ray = TraversalRay::new(o, d, 0.0, tmax);
+            let block = &wide.blocks[k % wide.blocks.len()];
+            let expected = super::super::intersect4(block, &ray, tmax).3;
+            assert_eq!(BlockFromOrigin::new(block, o).intersect(block, d, 0.0, tmax), expected, "ray {k}");
+            hits += expected.count_ones();
+        }
+        assert!(hits > 5, "{hits} lanes hit");
     }
 
     /// Packets hold one octant, and the order is a permutation of the rays.
