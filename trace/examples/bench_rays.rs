@@ -19,7 +19,8 @@
 //! Tracers timed, each on 1 thread (the calling thread) and a 2-thread pool, best of
 //! `--rounds`, by wall and by summed thread CPU time: `relume-bvh4` (`SceneAccel::occluded`, the
 //! default), `relume-shared` (`SceneAccel::shared_origin` per row), `relume-packet` (each row's
-//! rays from its first origin through `SceneAccel::occluded_batch`: direction-sorted packets),
+//! rays from its first origin through `SceneAccel::occluded_batch_with`, packets forced:
+//! direction-sorted packets of 16; `occluded_batch` itself chooses by scene size),
 //! and `obvhs-bvh2` (obvhs'
 //! BVH2 traversal and triangle test on the same tree, what relume used before). CSV on stdout:
 //! `set,tracer,threads,clock,rays,rows,seconds,rays_per_s,rows_per_s,occluded`.
@@ -38,7 +39,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use trace::camera::{CameraRays, PrimaryHit};
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
-use trace::accel::RayStart;
+use trace::accel::{BatchTraversal, RayStart};
 use trace::{Hit, SceneAccel, SurfacePoint};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -166,7 +167,7 @@ fn run(args: &Args) -> Result<(), String> {
                 let origin = row[0].0;
                 let batch: Vec<(Vec3, f32)> = row.iter().filter(|r| r.0 == origin).map(|r| (r.1, r.2)).collect();
                 let mut out = vec![false; batch.len()];
-                accel.occluded_batch(RayStart::Point(origin), &batch, &mut out);
+                accel.occluded_batch_with(BatchTraversal::Packets, RayStart::Point(origin), &batch, &mut out);
                 out.iter().filter(|&&b| b).count()
                     + row.iter().filter(|&&(o, d, t)| o != origin && accel.occluded(o, d, t)).count()
             }),

@@ -242,10 +242,29 @@ impl SceneAccel {
     /// For every ray `(dir, t_max)` of `rays` leaving `start`, whether it is occluded: `out[i]`
     /// is exactly [`SceneAccel::occluded`] (or [`SceneAccel::occluded_from_vertex`]) of ray i.
     /// Rows whose rays share an origin (a point and its texels, a receiver and its gathers) ask
-    /// here: the rays are sorted by direction and walk the tree in packets that load each node
-    /// once for all their rays (`bvh4::packet`; `tests/packet.rs` compares them ray by ray).
+    /// here, and are traced as [`BatchTraversal::Auto`] chooses.
     pub fn occluded_batch(&self, start: RayStart, rays: &[(Vec3, f32)], out: &mut [bool]) {
+        self.occluded_batch_with(BatchTraversal::Auto, start, rays, out);
+    }
+
+    /// [`SceneAccel::occluded_batch`] with the traversal chosen by the caller (benchmarks and
+    /// tests; the answers are the same whichever is chosen).
+    pub fn occluded_batch_with(&self, traversal: BatchTraversal, start: RayStart, rays: &[(Vec3, f32)], out: &mut [bool]) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
+        let packets = match traversal {
+            BatchTraversal::Auto => self.triangle_count >= PACKET_MIN_TRIANGLES,
+            BatchTraversal::Packets => true,
+            BatchTraversal::PerRay => false,
+        };
+        if !packets {
+            for (answer, &(dir, t_max)) in out.iter_mut().zip(rays) {
+                *answer = match start {
+                    RayStart::Point(origin) => self.occluded(origin, dir, t_max),
+                    RayStart::Vertex(v) => self.occluded_from_vertex(v, dir, t_max),
+                };
+            }
+            return;
+        }
         self.rays.add(rays.len() as u64);
         let mut order = Vec::new();
         match start {
@@ -346,6 +365,27 @@ const BUFFER_RAYS_PER_TRIANGLE: usize = 64;
 /// Rays per light-buffer cell a shared-origin buffer is sized for.
 const BUFFER_RAYS_PER_CELL: usize = 4;
 
+/// How [`SceneAccel::occluded_batch_with`] traces a row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BatchTraversal {
+    /// Packets on scenes of at least [`PACKET_MIN_TRIANGLES`] triangles, else ray by ray.
+    Auto,
+    /// The row sorted by direction and walked in packets of 16 rays through the tree, each node
+    /// loaded once per packet (`bvh4::packet`; `tests/packet.rs` compares them ray by ray).
+    Packets,
+    /// Every ray its own walk ([`SceneAccel::occluded`]).
+    PerRay,
+}
+
+/// Scenes from this many triangles trace their rows in packets (`bench_rays`, relume-packet
+/// against relume-bvh4, CPU time side by side, one thread, loaded 2-core Xeon): on the
+/// 1.66 M-triangle scene's texel rows (3072 rays each) packets trace 1.11–1.22× the per-ray
+/// rate, the tree far exceeding the caches; on the 10⁴-triangle bunny and Cornell box, which fit
+/// in them, packets lose at every row length measured (0.74× at 256 rays per row, 0.89× at
+/// 3072; gathers 1.04× at 1356 and 0.96× at 5400). The threshold lies between the two sizes
+/// measured, where the tree (~100 bytes per triangle) outgrows a 2-core machine's caches.
+pub const PACKET_MIN_TRIANGLES: usize = 1 << 18;
+
 /// Where the rays of [`SceneAccel::occluded_batch`] start.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RayStart {
@@ -383,6 +423,12 @@ impl SharedOrigin<'_> {
 
     /// [`SharedOrigin::occluded`] of every ray `(dir, t_max)` of `rays`, into `out`.
     pub fn occluded_batch(&self, rays: &[(Vec3, f32)], out: &mut [bool]) {
+        self.occluded_batch_with(BatchTraversal::Auto, rays, out);
+    }
+
+    /// [`SharedOrigin::occluded_batch`], the tree's traversal chosen by the caller (a light
+    /// buffer, where there is one, answers every ray).
+    pub fn occluded_batch_with(&self, traversal: BatchTraversal, rays: &[(Vec3, f32)], out: &mut [bool]) {
         match &self.buffer {
             Some(_) => {
                 assert_eq!(rays.len(), out.len(), "one answer per ray");
@@ -390,7 +436,7 @@ impl SharedOrigin<'_> {
                     *answer = self.occluded(dir, t_max);
                 }
             }
-            None => self.accel.occluded_batch(RayStart::Point(self.origin), rays, out),
+            None => self.accel.occluded_batch_with(traversal, RayStart::Point(self.origin), rays, out),
         }
     }
 

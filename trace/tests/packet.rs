@@ -10,7 +10,7 @@ use std::path::Path;
 
 use formats::scene::Scene;
 use glam::Vec3;
-use trace::accel::{RayStart, SharedOrigin};
+use trace::accel::{BatchTraversal, RayStart, SharedOrigin};
 use trace::sampling::Rng;
 use trace::{SceneAccel, SurfacePoint};
 
@@ -65,21 +65,34 @@ fn random_row(rng: &mut Rng, len: usize) -> Vec<(Vec3, f32)> {
         .collect()
 }
 
-/// The batch answers of `rays` from `start`, checked ray by ray against the per-ray query;
-/// also checks that the batch counts one ray per ray. Returns the number occluded.
+const TRAVERSALS: [BatchTraversal; 3] = [BatchTraversal::Packets, BatchTraversal::Auto, BatchTraversal::PerRay];
+
+/// The batch answers of `rays` from `start` (packets forced, and as chosen), checked ray by ray
+/// against the per-ray query; also checks that the batch counts one ray per ray. Returns the
+/// number occluded.
 fn check_row(accel: &SceneAccel, start: RayStart, rays: &[(Vec3, f32)], what: &str) -> usize {
     let mut out = vec![false; rays.len()];
-    let before = accel.rays_cast();
-    accel.occluded_batch(start, rays, &mut out);
-    assert_eq!(accel.rays_cast() - before, rays.len() as u64, "{what}: rays counted");
-    for (k, (&(dir, t_max), &answer)) in rays.iter().zip(&out).enumerate() {
+    for traversal in TRAVERSALS.into_iter().rev() {
+        let before = accel.rays_cast();
+        if traversal == BatchTraversal::Auto {
+            accel.occluded_batch(start, rays, &mut out);
+        } else {
+            accel.occluded_batch_with(traversal, start, rays, &mut out);
+        }
+        assert_eq!(accel.rays_cast() - before, rays.len() as u64, "{what}: rays counted, {traversal:?}");
+        check_answers(accel, start, rays, &out, &format!("{what}, {traversal:?}"));
+    }
+    out.iter().filter(|&&b| b).count()
+}
+
+fn check_answers(accel: &SceneAccel, start: RayStart, rays: &[(Vec3, f32)], out: &[bool], what: &str) {
+    for (k, (&(dir, t_max), &answer)) in rays.iter().zip(out).enumerate() {
         let expected = match start {
             RayStart::Point(origin) => accel.occluded(origin, dir, t_max),
             RayStart::Vertex(v) => accel.occluded_from_vertex(v, dir, t_max),
         };
         assert_eq!(answer, expected, "{what}: ray {k} of {}, {start:?}, dir {dir}, t_max {t_max}", rays.len());
     }
-    out.iter().filter(|&&b| b).count()
 }
 
 /// Both answers must occur often for a comparison to mean something.
@@ -170,13 +183,20 @@ fn check_surface_rows(relative: &str, points: usize) {
 /// [`SharedOrigin::occluded_batch`] against [`SharedOrigin::occluded`] and the BVH, ray by ray.
 fn check_shared(accel: &SceneAccel, shared: &SharedOrigin<'_>, rays: &[(Vec3, f32)], what: &str) {
     let mut out = vec![false; rays.len()];
-    let before = accel.rays_cast();
-    shared.occluded_batch(rays, &mut out);
-    assert_eq!(accel.rays_cast() - before, rays.len() as u64, "{what}: shared rays counted");
-    for (&(dir, t_max), &answer) in rays.iter().zip(&out) {
-        assert_eq!(answer, shared.occluded(dir, t_max), "{what}: shared, dir {dir}, t_max {t_max}");
-        assert_eq!(answer, accel.occluded(shared.origin(), dir, t_max), "{what}: shared vs BVH, dir {dir}");
+    for traversal in TRAVERSALS {
+        let before = accel.rays_cast();
+        shared.occluded_batch_with(traversal, rays, &mut out);
+        assert_eq!(accel.rays_cast() - before, rays.len() as u64, "{what}: shared rays counted");
+        for (&(dir, t_max), &answer) in rays.iter().zip(&out) {
+            assert_eq!(answer, shared.occluded(dir, t_max), "{what}: shared, dir {dir}, t_max {t_max}");
+            assert_eq!(answer, accel.occluded(shared.origin(), dir, t_max), "{what}: shared vs BVH, dir {dir}");
+        }
     }
+    let before = accel.rays_cast();
+    let mut auto = vec![false; rays.len()];
+    shared.occluded_batch(rays, &mut auto);
+    assert_eq!(accel.rays_cast() - before, rays.len() as u64, "{what}: shared rays counted");
+    assert_eq!(auto, out, "{what}: shared, as chosen");
 }
 
 #[test]
