@@ -37,9 +37,9 @@ use formats::npy::{write_array, NpyArray};
 use formats::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
+use trace::accel::{BatchTraversal, RayStart};
 use trace::camera::{CameraRays, PrimaryHit};
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
-use trace::accel::{BatchTraversal, RayStart};
 use trace::{Hit, SceneAccel, SurfacePoint};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -249,7 +249,13 @@ impl SceneAccel {
 
     /// [`SceneAccel::occluded_batch`] with the traversal chosen by the caller (benchmarks and
     /// tests; the answers are the same whichever is chosen).
-    pub fn occluded_batch_with(&self, traversal: BatchTraversal, start: RayStart, rays: &[(Vec3, f32)], out: &mut [bool]) {
+    pub fn occluded_batch_with(
+        &self,
+        traversal: BatchTraversal,
+        start: RayStart,
+        rays: &[(Vec3, f32)],
+        out: &mut [bool],
+    ) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
         let packets = match traversal {
             BatchTraversal::Auto => self.triangle_count >= PACKET_MIN_TRIANGLES,
@@ -377,13 +383,15 @@ pub enum BatchTraversal {
     PerRay,
 }
 
-/// Scenes from this many triangles trace their rows in packets (`bench_rays`, relume-packet
-/// against relume-bvh4, CPU time side by side, one thread, loaded 2-core Xeon): on the
-/// 1.66 M-triangle scene's texel rows (3072 rays each) packets trace 1.11–1.22× the per-ray
-/// rate, the tree far exceeding the caches; on the 10⁴-triangle bunny and Cornell box, which fit
-/// in them, packets lose at every row length measured (0.74× at 256 rays per row, 0.89× at
-/// 3072; gathers 1.04× at 1356 and 0.96× at 5400). The threshold lies between the two sizes
-/// measured, where the tree (~100 bytes per triangle) outgrows a 2-core machine's caches.
+/// Scenes from this many triangles trace their rows in packets. Measured with `bench_rays`
+/// (relume-packet against relume-bvh4, thread CPU time side by side in one run, a 2-core Xeon
+/// loaded by other jobs): on the 1.66 M-triangle scene's pixel × cube:32 texel rows (3072 rays
+/// each), whose tree far exceeds the caches, packets trace 0.96–1.14× the per-ray rate on one
+/// thread and 1.03–1.12× on two (six runs each); on the 10⁴-triangle bunny and Cornell box,
+/// which fit in the caches, they lose at every row length measured (vertex rows 0.68× at 256
+/// rays, 0.89× at 3072; gather rows 0.95× at 1356, 0.96× at 5400). The threshold lies between
+/// the sizes measured, where the tree (~100 bytes per triangle) outgrows a small machine's
+/// caches; no size in between was measured.
 pub const PACKET_MIN_TRIANGLES: usize = 1 << 18;
 
 /// Where the rays of [`SceneAccel::occluded_batch`] start.
