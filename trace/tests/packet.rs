@@ -39,15 +39,15 @@ fn direction(rng: &mut Rng, k: usize) -> Vec3 {
     let phi = std::f32::consts::TAU * rng.next_f32();
     let r = (1.0 - z * z).max(0.0).sqrt();
     let mut d = [r * phi.cos(), r * phi.sin(), z];
-    if k % 5 == 0 {
-        let zero = if k % 10 == 0 { -0.0 } else { 0.0 };
+    if k.is_multiple_of(5) {
+        let zero = if k.is_multiple_of(10) { -0.0 } else { 0.0 };
         d[k % 3] = zero;
-        if k % 15 == 0 {
+        if k.is_multiple_of(15) {
             d[(k + 1) % 3] = zero;
         }
     }
     let d = Vec3::from(d);
-    if k % 7 == 0 {
+    if k.is_multiple_of(7) {
         d * (0.1 + 3.0 * rng.next_f32())
     } else {
         d
@@ -59,7 +59,7 @@ fn direction(rng: &mut Rng, k: usize) -> Vec3 {
 fn random_row(rng: &mut Rng, len: usize) -> Vec<(Vec3, f32)> {
     (0..len)
         .map(|k| {
-            let t_max = if k % 2 == 0 { f32::INFINITY } else { 8.0 * rng.next_f32() };
+            let t_max = if k.is_multiple_of(2) { f32::INFINITY } else { 8.0 * rng.next_f32() };
             (direction(rng, k), t_max)
         })
         .collect()
@@ -226,8 +226,8 @@ fn vertex_batches_answer_as_single_vertex_rays() {
                 .map(|j| {
                     let d = direction(&mut rng, j + k);
                     // Mostly above the vertex's surface (its rows), some below, some in it.
-                    let d = if j % 4 == 0 { d } else { d + n * (d.dot(n).abs() * 2.0 + 0.05) };
-                    (d, if j % 3 == 0 { 0.5 * rng.next_f32() } else { f32::INFINITY })
+                    let d = if j.is_multiple_of(4) { d } else { d + n * (d.dot(n).abs() * 2.0 + 0.05) };
+                    (d, if j.is_multiple_of(3) { 0.5 * rng.next_f32() } else { f32::INFINITY })
                 })
                 .collect();
             blocked += check_row(&accel, RayStart::Vertex(v), &row, relative);

@@ -410,16 +410,16 @@ mod tests {
             for row in 0..30 {
                 let origin = [0, 1, 2].map(|_| rng.next_f32() * 12.0 - 1.0);
                 let rays: Vec<(glam::Vec3, f32)> = (0..1 + 37 * row)
-                    .map(|k| {
+                    .map(|k: usize| {
                         let mut d = [0, 1, 2].map(|_| rng.next_f32() * 2.0 - 1.0);
-                        if k % 5 == 0 {
-                            d[k % 3] = if k % 2 == 0 { 0.0 } else { -0.0 };
+                        if k.is_multiple_of(5) {
+                            d[k % 3] = if k.is_multiple_of(2) { 0.0 } else { -0.0 };
                         }
-                        (d.into(), if k % 2 == 0 { f32::INFINITY } else { rng.next_f32() * 8.0 })
+                        (d.into(), if k.is_multiple_of(2) { f32::INFINITY } else { rng.next_f32() * 8.0 })
                     })
                     .collect();
                 // Skip every third slot: the row must honour the rule exactly as single rays do.
-                let skip = |slot: usize| row % 2 == 1 && slot % 3 == 0;
+                let skip = |slot: usize| row % 2 == 1 && slot.is_multiple_of(3);
                 let mut out = vec![false; rays.len()];
                 wide.any_hit_row(origin, &rays, &mut out, &mut order, skip);
                 for (k, &(d, tmax)) in rays.iter().enumerate() {
@@ -441,13 +441,13 @@ mod tests {
         let wide = tree(500, 9);
         let mut rng = Rng::for_stream(9, 1);
         let mut hits = 0;
-        for k in 0..20000 {
+        for k in 0..20000usize {
             let o = [0, 1, 2].map(|_| rng.next_f32() * 12.0 - 1.0);
             let mut d = [0, 1, 2].map(|_| rng.next_f32() * 2.0 - 1.0);
-            if k % 5 == 0 {
+            if k.is_multiple_of(5) {
                 d[k % 3] = 0.0;
             }
-            let tmax = if k % 2 == 0 { f32::INFINITY } else { rng.next_f32() * 8.0 };
+            let tmax = if k.is_multiple_of(2) { f32::INFINITY } else { rng.next_f32() * 8.0 };
             let ray = TraversalRay::new(o, d, 0.0, tmax);
             let block = &wide.blocks[k % wide.blocks.len()];
             let expected = super::super::intersect4(block, &ray, tmax).3;
