@@ -386,12 +386,12 @@ pub enum BatchTraversal {
 /// Scenes from this many triangles trace their rows in packets. Measured with `bench_rays`
 /// (relume-packet against relume-bvh4, thread CPU time side by side in one run, a 2-core Xeon
 /// loaded by other jobs): on the 1.66 M-triangle scene's pixel × cube:32 texel rows (3072 rays
-/// each), whose tree far exceeds the caches, packets trace 0.96–1.14× the per-ray rate on one
-/// thread and 1.03–1.12× on two (six runs each); on the 10⁴-triangle bunny and Cornell box,
-/// which fit in the caches, they lose at every row length measured (vertex rows 0.68× at 256
-/// rays, 0.89× at 3072; gather rows 0.95× at 1356, 0.96× at 5400). The threshold lies between
-/// the sizes measured, where the tree (~100 bytes per triangle) outgrows a small machine's
-/// caches; no size in between was measured.
+/// each), whose tree far exceeds the caches, packets trace 1.07–1.16× the per-ray rate on one
+/// thread and 1.05–1.14× on two (three runs each); its gather rows (240 segments) 0.99×. On the
+/// 10⁴-triangle bunny and Cornell box, which fit in the caches, they lose at every row length
+/// measured (vertex rows 0.71× at 256 rays, 0.81–0.89× at 512–3072; gather rows 0.93× at 1356,
+/// 0.96× at 5400). The threshold lies between the sizes measured, where the tree (~100 bytes
+/// per triangle) outgrows a small machine's caches; no size in between was measured.
 pub const PACKET_MIN_TRIANGLES: usize = 1 << 18;
 
 /// Where the rays of [`SceneAccel::occluded_batch`] start.

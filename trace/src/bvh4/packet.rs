@@ -10,19 +10,19 @@
 //! (the shared origin makes `lo − o` one subtraction per plane for the whole packet, the same
 //! value the single ray computes). A child is pushed with the mask of the rays that meet it; a
 //! leaf tests each of those rays with [`intersect4`]'s operations (its direction-independent
-//! terms, v₀ − o and the plane distance, once per block for the packet); a ray retires on its first hit that
-//! `skip` does not exclude, and the packet ends when every ray has retired or the stack is
-//! empty. Since a ray visits every box its own conservative test accepts, it meets every
+//! terms, v₀ − o and the plane distance, once per block for the packet); a ray retires on its
+//! first hit that `skip` does not exclude, and the packet ends when every ray has retired or
+//! the stack is empty. Since a ray visits every box its own conservative test accepts, it meets every
 //! triangle the single-ray walk can hit, with the same triangle test: its verdict is the
 //! single ray's, bit for bit, whatever the packet's other rays do. A pushed child is touched
 //! at once, so its cache misses overlap the rest of the node's work (a load as prefetch; it
 //! took the large scene's texel rows from 0.90× to about 1.1× the per-ray rate).
 //!
-//! Before the per-ray tests, a node's boxes are culled for the whole packet by interval
-//! arithmetic on its reciprocal directions (Boulos et al. 2006, "Geometric and arithmetic
-//! culling methods for entire ray packets"): the rays share their signs, rounded products are
-//! monotone in each factor, so bounds from the least and greatest reciprocal per axis bound
-//! every ray's slab distances, and a box that no ray in the interval can meet is skipped.
+//! A packet-wide interval cull of the boxes before the per-ray tests (Boulos et al. 2006,
+//! "Geometric and arithmetic culling methods for entire ray packets") was tried and dropped:
+//! it culled 1.7 of a node's 4 boxes on the large scene's texel rows, but the packets traced
+//! 0.84–0.93× as fast as without it (separate runs on a loaded machine; the per-ray tests
+//! skip inactive quads anyway).
 
 #[cfg(doc)]
 use super::intersect4;
@@ -43,9 +43,6 @@ pub(crate) struct Packet {
     dir: [[f32; PACKET]; 3],
     inv: [[f32; PACKET]; 3],
     tmax: [f32; PACKET],
-    /// Per axis, the least and greatest reciprocal of the packet (one sign).
-    inv_range: [[f32; 2]; 3],
-    tmax_max: f32,
     len: usize,
 }
 
@@ -61,21 +58,15 @@ impl Packet {
             dir: first.dir.map(|d| [d; PACKET]),
             inv: first.inv_dir.map(|i| [i; PACKET]),
             tmax: [first.tmax; PACKET],
-            inv_range: first.inv_dir.map(|i| [i, i]),
-            tmax_max: first.tmax,
             len: index.len(),
         };
         for (r, &i) in index.iter().enumerate() {
             let ray = &row[i as usize];
             debug_assert!(ray.origin == first.origin && ray.negative == first.negative && ray.tmin == first.tmin);
             packet.tmax[r] = ray.tmax;
-            packet.tmax_max = packet.tmax_max.max(ray.tmax);
             for axis in 0..3 {
                 packet.inv[axis][r] = ray.inv_dir[axis];
                 packet.dir[axis][r] = ray.dir[axis];
-                let range = &mut packet.inv_range[axis];
-                range[0] = range[0].min(ray.inv_dir[axis]);
-                range[1] = range[1].max(ray.inv_dir[axis]);
             }
         }
         packet
@@ -91,11 +82,9 @@ impl Packet {
 
     /// Per lane of `node`, the mask of the `active` rays whose own box test
     /// ([`Bvh4::test_node`]'s operations) accepts that lane's box. Rays are tested four at a
-    /// time (one SIMD register), skipping quads with no active ray and lanes the interval
-    /// test culled.
+    /// time (one SIMD register), skipping quads with no active ray.
     #[inline(always)]
     fn test_node(&self, node: &Node4, active: u32) -> [u32; WIDTH] {
-        let culled = self.cull(node);
         // The planes relative to the shared origin: the single ray's `lo − o`, once per packet.
         let mut near_plane = [[0f32; WIDTH]; 3];
         let mut far_plane = [[0f32; WIDTH]; 3];
@@ -113,9 +102,6 @@ impl Packet {
             }
             let rays = QUAD * q..QUAD * (q + 1);
             for (lane, mask) in out.iter_mut().enumerate() {
-                if culled & (1 << lane) != 0 {
-                    continue;
-                }
                 let mut near = [self.tmin; QUAD];
                 let mut far: [f32; QUAD] = self.tmax[rays.clone()].try_into().expect("a quad");
                 for axis in 0..3 {
@@ -136,35 +122,6 @@ impl Packet {
             }
         }
         out.map(|m| m & active)
-    }
-
-    /// The lanes of `node` whose box no ray of the packet can meet: the interval bound of the
-    /// near distances exceeds that of the far distances (see the module docs).
-    #[inline(always)]
-    fn cull(&self, node: &Node4) -> u32 {
-        let mut near = [self.tmin; WIDTH];
-        let mut far = [self.tmax_max; WIDTH];
-        for axis in 0..3 {
-            let neg = self.negative[axis];
-            let [a, b] = self.inv_range[axis];
-            let lo = &node.bounds[axis][neg];
-            let hi = &node.bounds[axis][1 - neg];
-            for lane in 0..WIDTH {
-                let (l, h) = (lo[lane] - self.origin[axis], hi[lane] - self.origin[axis]);
-                let (la, lb) = (l * a, l * b);
-                let (ha, hb) = (h * a, h * b);
-                let tn = if la < lb { la } else { lb };
-                let tf = if ha > hb { ha } else { hb };
-                near[lane] = if tn > near[lane] { tn } else { near[lane] };
-                far[lane] = if tf < far[lane] { tf } else { far[lane] };
-            }
-        }
-        let mut culled = 0;
-        for lane in 0..WIDTH {
-            // A NaN bound compares false: it culls nothing.
-            culled |= u32::from(near[lane] > far[lane] * FAR_SCALE) << lane;
-        }
-        culled
     }
 }
 
