@@ -67,7 +67,7 @@
 //! `"vertex_rows_brdf": "lambertian"`); light bouncing off glossy surfaces on the way to it
 //! does use their BRDF.
 
-use crate::integrate::{Counts, Integrand, Integrator, Projection, RayOrigins, Scratch};
+use crate::integrate::{BrdfSample, Counts, Integrand, Integrator, Projection, RayOrigins, Scratch};
 use crate::occluders::Occluders;
 use crate::spec::{BrdfSampling, GlossySpec, MisHeuristic};
 use glam::Vec3;
@@ -261,16 +261,6 @@ impl Integrator<'_> {
             }
         }
     }
-}
-
-/// A BRDF sample of a glossy point waiting for its ray: the local and world directions, its
-/// density, and what the ray saw (false without one).
-#[derive(Clone, Copy, Debug)]
-pub struct BrdfSample {
-    wi: Vec3,
-    pdf: f32,
-    dir: Vec3,
-    occluded: bool,
 }
 
 #[cfg(test)]

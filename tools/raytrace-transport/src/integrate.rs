@@ -314,6 +314,17 @@ impl RayLists {
     }
 }
 
+/// A BRDF sample of a glossy point ([`crate::glossy`]) waiting for its ray: the local and
+/// world directions, its density, and what the ray saw (false without one). Defined here, with
+/// the scratch that holds it, so that the integrator does not depend on the glossy module.
+#[derive(Clone, Copy, Debug)]
+pub struct BrdfSample {
+    pub(crate) wi: Vec3,
+    pub(crate) pdf: f32,
+    pub(crate) dir: Vec3,
+    pub(crate) occluded: bool,
+}
+
 /// Samples (over whole face rows, or whole refined texels) gathered before their rays are
 /// cast together: a point's rays go out in one [`SceneAccel::occluded_batch`] call per ray
 /// start up to this many (all of them at cube:32 with up to 5 samples a texel), in a few
@@ -361,7 +372,7 @@ pub struct Scratch {
     /// The rays of the batch (or of a glossy point's BRDF samples) waiting to be cast.
     pub rays: RayLists,
     /// A glossy point's BRDF samples waiting for their rays ([`crate::glossy`]).
-    pub brdf: Vec<crate::glossy::BrdfSample>,
+    pub brdf: Vec<BrdfSample>,
     /// Per texel of the current face: no potential occluder in its cone
     /// ([`Occluders::free_texels`]).
     free: Vec<bool>,
