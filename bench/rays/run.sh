@@ -8,7 +8,8 @@
 #   gathers   Cornell box, DTIT gather-to-gather segments (RAYS_GATHERS points, facing pairs)
 #   texels    the large generated scene (pipelines/large.mk), pixel centres x cube:32 texels
 # and the whole-run row: `raytrace-transport --rows pixels --basis cube:32` on the large scene
-# (load + build + trace + write, one thread) against Embree's build + trace of the texel set.
+# (load + build + trace + write, one thread; one fixed ray per texel, the texel set's rays)
+# against Embree's build + trace of the texel set.
 #
 # Output: bench/results/rays.csv (every row of both tracers; clock = wall, or cpu = summed thread
 # CPU time, the per-core rate that other processes on a shared machine do not lower) and a
@@ -53,7 +54,7 @@ if [ -f "$LARGE" ]; then
   # Whole run: relume's wall time for load + build + trace + write, one thread.
   start=$(date +%s.%N)
   target/release/raytrace-transport "$LARGE" --rows pixels --basis cube:32 --width "$WIDTH" --height "$WIDTH" \
-    --pixel-samples 1 --texel-samples 1 --threads 1 --quiet -o "$TMP/whole.npy"
+    --pixel-samples 1 --texel-sampling fixed --texel-samples 1 --threads 1 --quiet -o "$TMP/whole.npy"
   end=$(date +%s.%N)
   rays=$(sed -n 's/.*"rays_traced": *\([0-9]*\).*/\1/p' "$TMP/whole.npy.json" | head -1)
   python3 -c "import sys; r, s = int(sys.argv[1]), float(sys.argv[3]) - float(sys.argv[2]); print(f'whole,relume-transport,1,wall,{r},{sys.argv[4]},{s:.6f},{r / s:.0f},0,0')" \
