@@ -125,6 +125,16 @@ pub struct Selection<T> {
     pub kept: Vec<u32>,
 }
 
+/// The score a coefficient is ranked by: |c|·w, or |c| without a weight (in `T`, so that a
+/// threshold found elsewhere, e.g. wavelet-encode's `--keep-mean` pass, meets the same values).
+#[inline]
+pub fn rank_score<T: Coefficient>(c: T, weight: Option<T>) -> T {
+    match weight {
+        Some(w) => c.abs().mul(w),
+        None => c.abs(),
+    }
+}
+
 impl<T: Coefficient> Selection<T> {
     pub fn new() -> Self {
         Selection { candidates: Vec::new(), kept: Vec::new() }
@@ -135,12 +145,13 @@ impl<T: Coefficient> Selection<T> {
     pub fn select(&mut self, coeffs: &[T], rule: KeepRule, weights: Option<&[T]>, search: EnergySearch) -> &[u32] {
         self.candidates.clear();
         self.kept.clear();
-        let score = |i: usize, c: T| match weights {
-            Some(w) => c.abs().mul(w[i]),
-            None => c.abs(),
-        };
-        self.candidates
-            .extend(coeffs.iter().enumerate().filter(|(_, &c)| c != T::ZERO).map(|(i, &c)| (score(i, c), i as u32)));
+        self.candidates.extend(
+            coeffs
+                .iter()
+                .enumerate()
+                .filter(|(_, &c)| c != T::ZERO)
+                .map(|(i, &c)| (rank_score(c, weights.map(|w| w[i])), i as u32)),
+        );
         let cand = &mut self.candidates;
         let keep = match rule {
             KeepRule::Top(n) => {

@@ -15,8 +15,9 @@
 //! the encoding pass then keeps every coefficient scoring at least the threshold
 //! ([`KeepRule::Threshold`], which compares the same f32 scores).
 
-use crate::encode::{transform_row, EncodeConfig, RowSource, Workspace};
+use crate::encode::{check_columns, transform_row, EncodeConfig, RowSource, Workspace};
 use crate::EncodeError;
+use formats::sparse::rank_score;
 use rayon::prelude::*;
 
 /// Low bits of an f32 score dropped from its histogram key: bins 2⁻¹⁰ wide in relative terms.
@@ -39,17 +40,9 @@ pub struct MeanBudget {
 /// `mean` × rows coefficients in all, ranked as `config` ranks them (weights, noise floor).
 pub fn mean_budget(source: &mut dyn RowSource, config: &EncodeConfig, mean: usize) -> Result<MeanBudget, EncodeError> {
     let cols = source.cols();
-    let r = config.resolution;
-    if cols != 6 * r * r {
-        return Err(EncodeError::Columns { cols, resolution: r, expected: 6 * r * r });
-    }
+    check_columns(cols, config)?;
     if mean == 0 {
         return Err(EncodeError::Parameter("keeping 0 coefficients per row on average keeps nothing".into()));
-    }
-    if let Some(w) = &config.weights {
-        if w.len() != cols {
-            return Err(EncodeError::Parameter(format!("{} ranking weights for {cols} coefficients", w.len())));
-        }
     }
     let rows = source.rows();
     let mut histogram = vec![0u64; BINS];
@@ -64,20 +57,14 @@ pub fn mean_budget(source: &mut dyn RowSource, config: &EncodeConfig, mean: usiz
             .par_chunks(cols)
             .enumerate()
             .map_init(Workspace::default, |ws, (i, texels)| -> Result<Vec<u32>, EncodeError> {
-                if let Some((col, &value)) = texels.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                    return Err(EncodeError::NonFinite { row: done + i, col, value });
-                }
-                transform_row(texels, config, ws);
+                transform_row(texels, done + i, config, ws)?;
                 let ranked = if config.noise_floor.is_some() { &ws.ranked } else { &ws.coeffs };
-                // The score Selection::select ranks by: |c|·w in f32, zeros never kept.
+                // The score Selection::select ranks by, zeros never kept.
                 Ok(ranked
                     .iter()
                     .enumerate()
                     .filter(|(_, &c)| c != 0.0)
-                    .map(|(j, &c)| {
-                        let score = config.weights.as_ref().map_or(c.abs(), |w| c.abs() * w[j]);
-                        score.to_bits() >> DROPPED_BITS
-                    })
+                    .map(|(j, &c)| rank_score(c, config.weights.as_ref().map(|w| w[j])).to_bits() >> DROPPED_BITS)
                     .collect())
             })
             .collect::<Vec<_>>();

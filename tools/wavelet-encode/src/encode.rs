@@ -196,10 +196,7 @@ fn encode_row(
     config: &EncodeConfig,
     ws: &mut Workspace,
 ) -> Result<EncodedRow, EncodeError> {
-    if let Some((col, &value)) = texels.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(EncodeError::NonFinite { row, col, value });
-    }
-    let below_noise = transform_row(texels, config, ws);
+    let below_noise = transform_row(texels, row, config, ws)?;
     let coeffs = &ws.coeffs;
     let ranked = if config.noise_floor.is_some() { &ws.ranked } else { coeffs };
     let kept = ws.selection.select(ranked, config.rule, config.weights.as_deref(), EnergySearch::Doubling);
@@ -235,18 +232,42 @@ fn encode_row(
     Ok(EncodedRow { indices, values, stats, steps })
 }
 
-/// Transforms a row into `ws.coeffs` and, with a noise floor, the coefficients the ranking
-/// sees into `ws.ranked` (those below the floor zeroed); returns how many the floor removed.
-/// Shared by the encoder and [`crate::budget`]'s threshold pass, so both rank the same values.
-pub(crate) fn transform_row(texels: &[f32], config: &EncodeConfig, ws: &mut Workspace) -> usize {
+/// Checks row `row` is finite and transforms it into `ws.coeffs` and, with a noise floor, the
+/// coefficients the ranking sees into `ws.ranked` (those below the floor zeroed); returns how
+/// many the floor removed. Shared by the encoder and [`crate::budget`]'s threshold pass, so
+/// both refuse the same rows and rank the same values.
+pub(crate) fn transform_row(
+    texels: &[f32],
+    row: usize,
+    config: &EncodeConfig,
+    ws: &mut Workspace,
+) -> Result<usize, EncodeError> {
+    if let Some((col, &value)) = texels.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(EncodeError::NonFinite { row, col, value });
+    }
     ws.coeffs.resize(texels.len(), 0.0);
     forward_cube(texels, &mut ws.coeffs, &mut ws.haar);
-    let Some(k) = config.noise_floor else { return 0 };
+    let Some(k) = config.noise_floor else { return Ok(0) };
     let coeffs = &ws.coeffs;
     let floor = (k * row_noise_sigma(coeffs, config.resolution)) as f32;
     ws.ranked.clear();
     ws.ranked.extend(coeffs.iter().map(|&c| if c.abs() < floor { 0.0 } else { c }));
-    coeffs.iter().filter(|c| **c != 0.0 && c.abs() < floor).count()
+    Ok(coeffs.iter().filter(|c| **c != 0.0 && c.abs() < floor).count())
+}
+
+/// Refuses a source whose rows are not `haar:R` cube rows, or ranking weights of another
+/// length (the encoder's and [`crate::budget`]'s one check).
+pub(crate) fn check_columns(cols: usize, config: &EncodeConfig) -> Result<(), EncodeError> {
+    let r = config.resolution;
+    if cols != 6 * r * r {
+        return Err(EncodeError::Columns { cols, resolution: r, expected: 6 * r * r });
+    }
+    if let Some(w) = &config.weights {
+        if w.len() != cols {
+            return Err(EncodeError::Parameter(format!("{} ranking weights for {cols} coefficients", w.len())));
+        }
+    }
+    Ok(())
 }
 
 /// The wavelet level of every `haar:R` coefficient (0 the scaling coefficient, 1 + log₂ s a
@@ -311,17 +332,9 @@ pub fn encode_stream(
     config: &EncodeConfig,
     progress: &dyn Fn(usize),
 ) -> Result<(CsrMatrix, EncodeStatistics), EncodeError> {
-    let r = config.resolution;
     let cols = source.cols();
-    if cols != 6 * r * r {
-        return Err(EncodeError::Columns { cols, resolution: r, expected: 6 * r * r });
-    }
+    check_columns(cols, config)?;
     config.rule.validate()?;
-    if let Some(w) = &config.weights {
-        if w.len() != cols {
-            return Err(EncodeError::Parameter(format!("{} ranking weights for {cols} coefficients", w.len())));
-        }
-    }
     let rows = source.rows();
     let mut csr = CsrBuilder::new(cols);
     let mut stats = EncodeStatistics::default();
