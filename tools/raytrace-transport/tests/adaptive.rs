@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{camera_looking, pool, row_sum, spec, SceneBuilder, GREY};
+use common::{camera_looking, compute_in_ranges, pool, row_sum, spec, SceneBuilder, GREY};
 use formats::basis::Basis;
 use formats::scene::Scene;
 use glam::{DVec3, Vec3};
@@ -231,18 +231,6 @@ fn adaptive_rows_do_not_depend_on_threads_or_shards() {
     assert!(whole == three, "thread count changed the rows");
     let accel = SceneAccel::build(&scene);
     let plan = Plan::new(&scene, &accel, spec).unwrap();
-    let mut data = Vec::new();
-    for w in [0, 5, 6, 40, plan.outputs()].windows(2) {
-        plan.compute_outputs(
-            &pool(2),
-            w[0]..w[1],
-            |chunk| {
-                data.extend_from_slice(chunk);
-                Ok::<(), ()>(())
-            },
-            |_| {},
-        )
-        .unwrap();
-    }
+    let (data, _) = compute_in_ranges(&plan, 2, &[0, 5, 6, 40, plan.outputs()]);
     assert!(data == whole, "ranges of outputs differ from the whole run");
 }

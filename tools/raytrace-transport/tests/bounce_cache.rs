@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{camera_looking, pool, spec, SceneBuilder};
+use common::{camera_looking, compute_in_ranges, pool, spec, SceneBuilder};
 use formats::npy::DenseMatrix;
 use formats::scene::Scene;
 use glam::{DVec3, Vec3};
@@ -171,20 +171,9 @@ fn cache_shards_concatenate_into_the_whole_matrix() {
         let (whole, whole_stats) = compute_matrix(&scene, &accel, spec, &pool(2)).unwrap();
         let plan = Plan::new(&scene, &accel, spec).unwrap();
         let n = plan.outputs();
-        let mut data = Vec::new();
+        let (data, shards) = compute_in_ranges(&plan, 3, &[0, 1, n / 3, n / 3 + 5, n]);
         let mut fewer = false;
-        for w in [0, 1, n / 3, n / 3 + 5, n].windows(2) {
-            let stats = plan
-                .compute_outputs(
-                    &pool(3),
-                    w[0]..w[1],
-                    |chunk| {
-                        data.extend_from_slice(chunk);
-                        Ok::<(), ()>(())
-                    },
-                    |_| {},
-                )
-                .unwrap();
+        for stats in shards {
             let (part, all) = (stats.bounce_cache.unwrap(), whole_stats.bounce_cache.clone().unwrap());
             assert_eq!(part.records, all.records, "every shard places the whole job's records");
             fewer |= part.records_computed < all.records_computed;

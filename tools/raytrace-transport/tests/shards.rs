@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{pool, spec, SceneBuilder};
+use common::{compute_in_ranges, pool, spec, SceneBuilder};
 use glam::Vec3;
 use raytrace_transport::{compute_matrix, Bounces, Plan, RowSpec};
 use trace::SceneAccel;
@@ -27,20 +27,9 @@ fn ranges_of_outputs_concatenate_into_the_whole_matrix() {
     assert!(whole_stats.bounces > 0, "the pilot chose some bounces");
     let n = plan.outputs();
     for (threads, cuts) in [(1, vec![0, 1, 17, n]), (3, vec![0, 40, 41, 90, n])] {
-        let mut data = Vec::new();
+        let (data, shards) = compute_in_ranges(&plan, threads, &cuts);
         let mut outputs = 0;
-        for w in cuts.windows(2) {
-            let stats = plan
-                .compute_outputs(
-                    &pool(threads),
-                    w[0]..w[1],
-                    |chunk| {
-                        data.extend_from_slice(chunk);
-                        Ok::<(), ()>(())
-                    },
-                    |_| {},
-                )
-                .unwrap();
+        for stats in shards {
             assert_eq!(stats.bounces, whole_stats.bounces, "every shard chooses the whole job's bounce count");
             assert_eq!(stats.pilot_rays, whole_stats.pilot_rays, "every shard runs the whole job's pilot");
             outputs += stats.outputs;

@@ -5,7 +5,7 @@ use formats::basis::Basis;
 use formats::npy::DenseMatrix;
 use formats::scene::{Camera, Scene};
 use glam::{DMat4, DQuat, DVec3, Vec3};
-use raytrace_transport::{compute_matrix, RowSpec, TransportSpec};
+use raytrace_transport::{compute_matrix, Plan, RowSpec, Statistics, TransportSpec};
 use std::path::PathBuf;
 use trace::SceneAccel;
 
@@ -92,6 +92,22 @@ pub fn pool(threads: usize) -> rayon::ThreadPool {
 pub fn matrix(scene: &Scene, spec: TransportSpec) -> DenseMatrix {
     let accel = SceneAccel::build(scene);
     compute_matrix(scene, &accel, spec, &pool(2)).expect("transport").0
+}
+
+/// The rows of `plan` computed as consecutive output ranges cut at `cuts` (one shard's run
+/// each, on `threads` threads), concatenated, with each range's statistics.
+pub fn compute_in_ranges(plan: &Plan<'_>, threads: usize, cuts: &[usize]) -> (Vec<f32>, Vec<Statistics>) {
+    let pool = pool(threads);
+    let mut data = Vec::new();
+    let mut stats = Vec::new();
+    for w in cuts.windows(2) {
+        let mut sink = |chunk: &[f32]| {
+            data.extend_from_slice(chunk);
+            Ok::<(), ()>(())
+        };
+        stats.push(plan.compute_outputs(&pool, w[0]..w[1], &mut sink, |_| {}).unwrap());
+    }
+    (data, stats)
 }
 
 pub fn row_sum(row: &[f32]) -> f64 {
