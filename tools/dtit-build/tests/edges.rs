@@ -5,34 +5,19 @@
 //! the relighter); pixels whose samples agree get no extra ray and keep their bits; frames are
 //! deterministic at any thread count.
 
-use dtit_build::{build, BuildOptions, KeepRule};
+mod common;
+
+use common::{asset, small_model, SMALL_SIZE};
 use formats::image::RgbImage;
 use formats::scene::{LightKind, PunctualLight, Scene};
 use models::dtit::{trace_view, DtitFrame, DtitModel};
-use std::path::Path;
 use trace::lights::direct_diffuse;
 use trace::SceneAccel;
 
-const SIZE: usize = 48;
+const SIZE: usize = SMALL_SIZE;
 
 fn scene() -> Scene {
-    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/cornell/cornell_box.gltf")).unwrap()
-}
-
-fn model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
-    let options = BuildOptions {
-        camera: 0,
-        width: SIZE,
-        height: SIZE,
-        pixel_samples: 4,
-        transfer_samples: 1,
-        gathers: 64,
-        bounces: 1,
-        keep: KeepRule::Top(8),
-        footprint: 1,
-        seed: 3,
-    };
-    build(scene, accel, &options, |_| {}).unwrap().0
+    Scene::load(&asset("cornell/cornell_box.gltf")).unwrap()
 }
 
 /// A steep spot (cone edge 0.35–0.36 rad) straight down from under the ceiling, whose disk and
@@ -83,7 +68,7 @@ fn relight(model: &DtitModel, scene: &Scene, accel: &SceneAccel, extra: usize, l
 fn edge_samples_approach_the_brute_force_direct_image() {
     let scene = scene();
     let accel = SceneAccel::build(&scene);
-    let model = model(&scene, &accel);
+    let model = small_model(&scene, &accel);
     let reference = brute_force_direct(&scene, &accel, &lights());
     let plain = relight(&model, &scene, &accel, 0, &lights());
     let adaptive = relight(&model, &scene, &accel, 64, &lights());
@@ -112,7 +97,7 @@ fn edge_samples_approach_the_brute_force_direct_image() {
 fn pixels_whose_samples_agree_get_no_extra_ray() {
     let scene = scene();
     let accel = SceneAccel::build(&scene);
-    let model = model(&scene, &accel);
+    let model = small_model(&scene, &accel);
     let plain = relight(&model, &scene, &accel, 0, &lights());
     let adaptive = relight(&model, &scene, &accel, 16, &lights());
     assert_eq!(plain.timings.edge_pixels, 0);
@@ -135,7 +120,7 @@ fn pixels_whose_samples_agree_get_no_extra_ray() {
 fn edge_samples_are_deterministic_at_any_thread_count() {
     let scene = scene();
     let accel = SceneAccel::build(&scene);
-    let model = model(&scene, &accel);
+    let model = small_model(&scene, &accel);
     let on = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| relight(&model, &scene, &accel, 9, &lights()).direct)

@@ -4,33 +4,14 @@
 //! direct image and the gathers' direct light are those of `trace::lights::direct_diffuse`
 //! (through the BVH) at every sample, computed here independently of the relighter.
 
-use dtit_build::{build, BuildOptions, KeepRule};
+mod common;
+
+use common::{asset, small_model};
 use formats::lights::read_lights;
 use formats::scene::{PunctualLight, Scene};
-use models::dtit::{DtitFrame, DtitModel, DtitRelighter, ShadowAccel, ViewVisibility};
-use std::path::{Path, PathBuf};
+use models::dtit::{DtitFrame, DtitRelighter, ShadowAccel, ViewVisibility};
 use trace::lights::direct_diffuse;
 use trace::SceneAccel;
-
-fn asset(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets").join(rel)
-}
-
-fn small_model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
-    let options = BuildOptions {
-        camera: 0,
-        width: 48,
-        height: 48,
-        pixel_samples: 4,
-        transfer_samples: 1,
-        gathers: 64,
-        bounces: 1,
-        keep: KeepRule::Top(8),
-        footprint: 1,
-        seed: 3,
-    };
-    build(scene, accel, &options, |_| {}).unwrap().0
-}
 
 fn point_light(position: [f64; 3], intensity: f64) -> PunctualLight {
     PunctualLight::point(position, [1.0, 0.8, 0.6], intensity)
