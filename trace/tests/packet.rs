@@ -8,6 +8,9 @@
 
 use std::path::Path;
 
+mod common;
+
+use common::surface_point;
 use formats::scene::Scene;
 use glam::Vec3;
 use trace::accel::{BatchTraversal, RayStart, SharedOrigin};
@@ -129,16 +132,6 @@ fn empty_rows_answer_nothing() {
     let soup = SceneAccel::build(&soup(50, 6));
     assert_eq!(check_row(&soup, RayStart::Point(Vec3::splat(5.0)), &[], "empty row"), 0);
     assert_eq!(check_row(&soup, RayStart::Vertex(3), &[], "empty vertex row"), 0);
-}
-
-/// A random surface point of `scene` and its ray origin for the side of the geometric normal.
-fn surface_point(scene: &Scene, accel: &SceneAccel, rng: &mut Rng) -> SurfacePoint {
-    let t = (rng.next_f32() * scene.triangles.len() as f32) as usize % scene.triangles.len();
-    let (mut b1, mut b2) = (rng.next_f32(), rng.next_f32());
-    if b1 + b2 > 1.0 {
-        (b1, b2) = (1.0 - b1, 1.0 - b2);
-    }
-    accel.surface_point(scene, &trace::Hit { t: 1.0, triangle: t as u32, b1, b2 })
 }
 
 /// The transport's rows (a surface point, the cube:16 texel directions above its horizon, t = ∞)

@@ -3,10 +3,13 @@
 //! through a light buffer centred on the origin) towards random targets on other surfaces
 //! (DTIT's segments), random directions with t = ∞ (transport's texels), and the cube's seams.
 
+mod common;
+
+use common::surface_point;
 use formats::scene::Scene;
 use glam::Vec3;
 use trace::sampling::Rng;
-use trace::{SceneAccel, SurfacePoint};
+use trace::SceneAccel;
 
 /// A room of 12 wall triangles (a box seen from inside) with a floating slab and a tilted
 /// quad: few triangles, so a shared origin with many rays uses a light buffer.
@@ -32,15 +35,6 @@ fn small_room() -> Scene {
     quad([Vec3::new(0.2, -0.8, 0.5), Vec3::new(0.9, -0.3, 0.5), Vec3::new(0.9, -0.3, 0.9), Vec3::new(0.2, -0.8, 0.9)]);
     let n = positions.len();
     Scene::from_triangles("room".into(), positions, Vec::new(), vec![[0.5; 3]; n], triangles).unwrap()
-}
-
-fn surface_point(scene: &Scene, accel: &SceneAccel, rng: &mut Rng) -> SurfacePoint {
-    let t = (rng.next_f32() * scene.triangles.len() as f32) as usize % scene.triangles.len();
-    let (mut b1, mut b2) = (rng.next_f32(), rng.next_f32());
-    if b1 + b2 > 1.0 {
-        (b1, b2) = (1.0 - b1, 1.0 - b2);
-    }
-    accel.surface_point(scene, &trace::Hit { t: 1.0, triangle: t as u32, b1, b2 })
 }
 
 #[test]
