@@ -15,7 +15,7 @@ use formats::scene::Scene;
 use glam::Vec3;
 use trace::accel::{BatchTraversal, RayStart, SharedOrigin};
 use trace::sampling::Rng;
-use trace::{SceneAccel, SurfacePoint};
+use trace::SceneAccel;
 
 fn load(relative: &str) -> Scene {
     Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)).unwrap()
