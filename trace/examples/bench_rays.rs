@@ -4,7 +4,7 @@
 //! Ray sets (deterministic for a seed):
 //!
 //! - `vertices`: from every vertex, `--per-row` cosine-distributed directions about its normal,
-//!   origin [`SceneAccel::vertex_ray_origin`], t = ∞ (incoherent occlusion, the transport's
+//!   origin [`VertexOrigins::ray_origin`], t = ∞ (incoherent occlusion, the transport's
 //!   vertex rows);
 //! - `gathers`: `--gathers` area-uniform surface points; for every ordered pair facing each other
 //!   the segment between their robust origins, t < 1 − 10⁻⁴ (DTIT's gather-to-gather
@@ -37,7 +37,7 @@ use formats::npy::{write_array, NpyArray};
 use formats::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
-use trace::accel::{BatchTraversal, RayStart};
+use trace::accel::{BatchTraversal, RayStart, VertexOrigins};
 use trace::camera::{CameraRays, PrimaryHit};
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
 use trace::{Hit, SceneAccel, SurfacePoint};
@@ -112,7 +112,7 @@ fn run(args: &Args) -> Result<(), String> {
     let accel = SceneAccel::build(&scene);
     let built = start.elapsed() - loaded;
     let set = match args.set {
-        Set::Vertices => vertex_rays(&scene, &accel, args.per_row, args.seed),
+        Set::Vertices => vertex_rays(&scene, args.per_row, args.seed),
         Set::Gathers => gather_rays(&scene, &accel, args.gathers, args.seed),
         Set::Texels => texel_rays(&scene, &accel, args.width, args.cube)?,
     };
@@ -197,7 +197,8 @@ fn run(args: &Args) -> Result<(), String> {
 }
 
 /// The transport's vertex rows: cosine-distributed directions about each vertex normal.
-fn vertex_rays(scene: &Scene, accel: &SceneAccel, per_vertex: usize, seed: u64) -> RaySet {
+fn vertex_rays(scene: &Scene, per_vertex: usize, seed: u64) -> RaySet {
+    let origins = VertexOrigins::new(scene);
     let mut set = RaySet { rays: Vec::with_capacity(scene.positions.len() * per_vertex), rows: Vec::new() };
     for (v, &n) in scene.normals.iter().enumerate() {
         let mut rng = Rng::for_stream(seed, v as u64);
@@ -206,7 +207,7 @@ fn vertex_rays(scene: &Scene, accel: &SceneAccel, per_vertex: usize, seed: u64) 
         for _ in 0..per_vertex {
             let l = cosine_hemisphere(rng.next_f32(), rng.next_f32());
             let dir = (l.x * t + l.y * b + l.z * n).normalize();
-            set.rays.push((accel.vertex_ray_origin(v, dir), dir, f32::INFINITY));
+            set.rays.push((origins.ray_origin(v, dir), dir, f32::INFINITY));
         }
         set.rows.push(first..set.rays.len());
     }

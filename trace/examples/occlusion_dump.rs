@@ -3,7 +3,7 @@
 //!
 //! Builds the ray set deterministically — from every vertex of the scene, `--rays-per-vertex`
 //! cosine-distributed directions about the vertex normal (stream `Rng::for_stream(seed, vertex)`),
-//! origin `SceneAccel::vertex_ray_origin`, t_max = ∞ — and writes it with the triangles to
+//! origin `VertexOrigins::ray_origin`, t_max = ∞ — and writes it with the triangles to
 //! `OUT_DIR`, so that Embree traces exactly the same rays:
 //!
 //! - `triangles.npy`  f32 (T, 3, 3): the corners of every triangle, in `Scene::triangles` order
@@ -29,6 +29,7 @@ use formats::npy::{write_array, NpyArray};
 use formats::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
+use trace::accel::VertexOrigins;
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
 use trace::SceneAccel;
 
@@ -66,7 +67,7 @@ fn main() {
 fn run(args: &Args) -> Result<(), String> {
     let scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
     let accel = SceneAccel::build(&scene);
-    let rays = vertex_rays(&scene, &accel, args.rays_per_vertex, args.seed);
+    let rays = vertex_rays(&scene, args.rays_per_vertex, args.seed);
     eprintln!(
         "{}: {} vertices, {} triangles, {} rays ({} per vertex)",
         args.scene.display(),
@@ -115,7 +116,8 @@ fn run(args: &Args) -> Result<(), String> {
 
 /// From every vertex, `per_vertex` cosine-distributed directions about its normal (pdf cos θ/π,
 /// the distribution of the transport's rays), each from the vertex's robust ray origin.
-fn vertex_rays(scene: &Scene, accel: &SceneAccel, per_vertex: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+fn vertex_rays(scene: &Scene, per_vertex: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+    let origins = VertexOrigins::new(scene);
     let mut rays = Vec::with_capacity(scene.positions.len() * per_vertex);
     for (v, &n) in scene.normals.iter().enumerate() {
         let mut rng = Rng::for_stream(seed, v as u64);
@@ -123,7 +125,7 @@ fn vertex_rays(scene: &Scene, accel: &SceneAccel, per_vertex: usize, seed: u64) 
         for _ in 0..per_vertex {
             let l = cosine_hemisphere(rng.next_f32(), rng.next_f32());
             let dir = (l.x * t + l.y * b + l.z * n).normalize();
-            rays.push((accel.vertex_ray_origin(v, dir), dir));
+            rays.push((origins.ray_origin(v, dir), dir));
         }
     }
     rays

@@ -13,6 +13,7 @@ use glam::Vec3;
 use obvhs::ray::Ray;
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::BvhBuildParams;
+use trace::accel::VertexOrigins;
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
 use trace::SceneAccel;
 
@@ -26,6 +27,7 @@ fn main() {
     let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
     // One thread: build outside the timed part, trace on the calling thread only.
     let accel = SceneAccel::build(&scene);
+    let origins = VertexOrigins::new(&scene);
 
     // The rays, generated once so that only traversal is timed.
     let mut rays = Vec::with_capacity(scene.positions.len() * per_vertex);
@@ -35,7 +37,7 @@ fn main() {
         for _ in 0..per_vertex {
             let l = cosine_hemisphere(rng.next_f32(), rng.next_f32());
             let dir = (l.x * t + l.y * b + l.z * scene.normals[v]).normalize();
-            rays.push((accel.vertex_ray_origin(v, dir), dir));
+            rays.push((origins.ray_origin(v, dir), dir));
         }
     }
     println!("{}: {} triangles, {} rays", path.display(), scene.triangles.len(), rays.len());

@@ -16,9 +16,9 @@
 //! not with the distance from the world origin. Rays leaving a mesh vertex start at the vertex
 //! itself and ignore the triangles with a corner there ([`SceneAccel::occluded_from_vertex`]),
 //! which is exact at any translation (`tests/far_from_origin.rs` measures both end to end);
-//! [`SceneAccel::vertex_ray_origin`], the least offset along the normal that clears those
-//! triangles once rounded to f32, remains for ray sets that need an ordinary origin (the
-//! benchmarks against other tracers).
+//! [`VertexOrigins`], the least offset along the normal that clears those triangles once rounded
+//! to f32, remains for ray sets that need an ordinary origin (the benchmarks against other
+//! tracers).
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::OnceLock;
@@ -80,20 +80,16 @@ impl SurfacePoint {
 pub struct BuildTimes {
     /// [`scene_triangles`]: obvhs' input.
     pub scene_triangles: Duration,
-    /// The triangles around each vertex (for the per-vertex tables).
-    pub adjacency: Duration,
-    /// obvhs' PLOC build with reinsertion and leaf collapse (beside the per-vertex tables).
+    /// obvhs' PLOC build with reinsertion and leaf collapse (beside the corner tolerances).
     pub bvh: Duration,
     /// The 4-wide tree collapsed from the BVH2, its triangle blocks and their corners (after `bvh`).
     pub reorder: Duration,
-    /// [`all_vertex_origins`] (beside the tree).
-    pub vertex_origins: Duration,
-    /// [`corner_tolerances`] (serial, after `vertex_origins`).
+    /// [`corner_tolerances`] (beside the tree).
     pub corner_tolerances: Duration,
-    /// Wall time of the two above side by side: max(bvh + reorder, vertex_origins +
-    /// corner_tolerances) when each has the threads to itself.
+    /// Wall time of the two above side by side: max(bvh + reorder, corner_tolerances) when
+    /// each has the threads to itself.
     pub overlapped: Duration,
-    /// Copies of the normals and positions.
+    /// Copies of the positions.
     pub copies: Duration,
 }
 
@@ -105,11 +101,6 @@ pub struct SceneAccel {
     triangle_count: usize,
     /// `Scene::triangles` index of each triangle slot of `bvh` (`u32::MAX`: padding).
     triangle_ids: Vec<u32>,
-    /// Per vertex: the ray origins on the side of its normal and on the opposite side
-    /// ([`vertex_origins`]).
-    vertex_origins: Vec<[Vec3; 2]>,
-    /// Per vertex: its normal, which decides the side of a direction.
-    normals: Vec<Vec3>,
     /// Per vertex: its position, where its rays start ([`SceneAccel::occluded_from_vertex`]).
     positions: Vec<Vec3>,
     /// The corners (vertex indices) of each triangle slot, for telling a vertex's own triangles.
@@ -131,7 +122,7 @@ impl SceneAccel {
     /// [`SceneAccel::build`], and the time each stage took (for the large-scene benchmark).
     pub fn build_timed(scene: &Scene) -> (SceneAccel, BuildTimes) {
         let mut times = BuildTimes::default();
-        let mut vertex_times = (Duration::ZERO, Duration::ZERO);
+        let mut tolerance_time = Duration::ZERO;
         let mut clock = Instant::now();
         let lap = |clock: &mut Instant, slot: &mut Duration| {
             let now = Instant::now();
@@ -140,11 +131,9 @@ impl SceneAccel {
         };
         let tris = scene_triangles(scene);
         lap(&mut clock, &mut times.scene_triangles);
-        let adjacency = VertexTriangles::new(scene);
-        lap(&mut clock, &mut times.adjacency);
-        // The tree and the per-vertex tables are independent: built side by side, the latter
-        // fill the threads wherever obvhs' build runs serially.
-        let ((wide, triangle_ids, corners), (vertex_origins, corner_tolerance)) = rayon::join(
+        // The tree and the per-vertex table are independent: built side by side, the latter
+        // fills a thread wherever obvhs' build runs serially.
+        let ((wide, triangle_ids, corners), corner_tolerance) = rayon::join(
             || {
                 let mut clock = Instant::now();
                 let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BUILD_PARAMS, &mut Duration::default());
@@ -163,23 +152,18 @@ impl SceneAccel {
                 (wide, triangle_ids, corners)
             },
             || {
-                let mut clock = Instant::now();
-                let origins = all_vertex_origins(scene, &adjacency);
-                vertex_times.0 = clock.elapsed();
-                clock = Instant::now();
+                let clock = Instant::now();
                 let tolerances = corner_tolerances(scene);
-                vertex_times.1 = clock.elapsed();
-                (origins, tolerances)
+                tolerance_time = clock.elapsed();
+                tolerances
             },
         );
-        (times.vertex_origins, times.corner_tolerances) = vertex_times;
+        times.corner_tolerances = tolerance_time;
         lap(&mut clock, &mut times.overlapped);
         let accel = SceneAccel {
             bvh: wide,
             triangle_count: scene.triangles.len(),
             triangle_ids,
-            vertex_origins,
-            normals: scene.normals.clone(),
             positions: scene.positions.clone(),
             corners,
             corner_tolerance,
@@ -313,12 +297,6 @@ impl SceneAccel {
             triangle: hit.triangle,
             weights,
         }
-    }
-
-    /// Origin for rays leaving mesh vertex `v` in direction `dir`: the vertex moved along its
-    /// normal, to the side `dir` points to, by the least offset [`vertex_origins`] verifies.
-    pub fn vertex_ray_origin(&self, v: usize, dir: Vec3) -> Vec3 {
-        self.vertex_origins[v][usize::from(self.normals[v].dot(dir) < 0.0)]
     }
 
     /// Occlusion queries of about `rays` rays that all start at `origin` (a receiver and every
@@ -579,11 +557,11 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
     offset_by_error(p, gamma(7) * p.abs(), ng, dir)
 }
 
-/// Origin for rays leaving mesh vertex `v` of `scene` in direction `dir`: the origin of
-/// [`SceneAccel::vertex_ray_origin`].
+/// Origin for rays leaving mesh vertex `v` of `scene` in direction `dir`: the vertex moved along
+/// its normal, to the side `dir` points to, by the least offset [`vertex_origin`] verifies.
 ///
 /// This scans every triangle for the vertex's neighbours (O(triangles)); loops over vertices
-/// use [`SceneAccel::vertex_ray_origin`], which has the origins precomputed.
+/// use [`VertexOrigins`], which has the origins precomputed.
 pub fn vertex_ray_origin(scene: &Scene, v: usize, dir: Vec3) -> Vec3 {
     let adjacent: Vec<[Vec3; 3]> = scene
         .triangles
@@ -619,6 +597,31 @@ fn interpolate(p0: Vec3, e1: Vec3, e2: Vec3, b1: f32, b2: f32) -> Vec3 {
 fn interpolation_error(p: Vec3, e1: Vec3, e2: Vec3, b1: f32, b2: f32) -> Vec3 {
     let longest = e1.length().max(e2.length()).max((e2 - e1).length());
     gamma(1) * p.abs() + gamma(3) * ((b1 * e1).abs() + (b2 * e2).abs()) + Vec3::splat(gamma(8) * longest)
+}
+
+/// Per vertex of a scene, the ordinary ray origins of [`vertex_ray_origin`], for ray sets that
+/// other tracers must trace from an ordinary origin (the benchmarks against Embree). relume's
+/// own vertex rows start at the vertex itself ([`SceneAccel::occluded_from_vertex`]), so the
+/// table is built only where asked for, not with every [`SceneAccel`].
+pub struct VertexOrigins {
+    /// Per vertex: the origins on the side of its normal and on the opposite side.
+    origins: Vec<[Vec3; 2]>,
+    normals: Vec<Vec3>,
+}
+
+impl VertexOrigins {
+    /// Every vertex's origins (in parallel on the current rayon pool).
+    pub fn new(scene: &Scene) -> VertexOrigins {
+        VertexOrigins {
+            origins: all_vertex_origins(scene, &VertexTriangles::new(scene)),
+            normals: scene.normals.clone(),
+        }
+    }
+
+    /// [`vertex_ray_origin`] of vertex `v` and direction `dir`, from the table.
+    pub fn ray_origin(&self, v: usize, dir: Vec3) -> Vec3 {
+        self.origins[v][usize::from(self.normals[v].dot(dir) < 0.0)]
+    }
 }
 
 /// Per vertex: [`vertex_origin`] on the side of the vertex normal and on the other side, in

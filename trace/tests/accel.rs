@@ -4,7 +4,7 @@
 use formats::scene::Scene;
 use glam::{DVec3, Quat, Vec3};
 use std::path::{Path, PathBuf};
-use trace::accel::{offset_ray_origin, vertex_ray_origin};
+use trace::accel::{offset_ray_origin, vertex_ray_origin, VertexOrigins};
 use trace::sampling::{cosine_hemisphere, orthonormal_frame, Rng};
 use trace::SceneAccel;
 
@@ -134,13 +134,14 @@ fn bvh_closest_hit_and_occlusion_match_brute_force_on_the_bunny() {
 /// Vertices 1839.. are the plane's.
 fn plane_rays_never_self_intersect(scene: &Scene, flat: bool) {
     let accel = SceneAccel::build(scene);
+    let origins = VertexOrigins::new(scene);
     let is_plane = |t: u32| scene.triangles[t as usize][0] >= 1839;
     let mut hits_elsewhere = 0;
     for v in 1839..scene.positions.len() {
         let mut rng = Rng::for_stream(1, v as u64);
         for _ in 0..8 {
             let dir = direction_about(scene.normals[v], &mut rng);
-            let origin = accel.vertex_ray_origin(v, dir);
+            let origin = origins.ray_origin(v, dir);
             if let Some(hit) = accel.intersect(origin, dir, f32::INFINITY) {
                 let tri = scene.triangles[hit.triangle as usize];
                 assert!(!tri.contains(&(v as u32)), "vertex {v} dir {dir}: hit its own triangle {hit:?}");
@@ -182,7 +183,7 @@ fn plane_rays_never_self_intersect(scene: &Scene, flat: bool) {
     assert!(plane_points > 1000, "{plane_points} plane points");
     // The one-off free function agrees with the precomputed bound.
     for v in [1839, 3000, scene.positions.len() - 1] {
-        assert_eq!(vertex_ray_origin(scene, v, Vec3::Y), accel.vertex_ray_origin(v, Vec3::Y));
+        assert_eq!(vertex_ray_origin(scene, v, Vec3::Y), origins.ray_origin(v, Vec3::Y));
     }
 }
 

@@ -319,8 +319,19 @@ impl BoundsTree {
         // The split's key, (a + b + c)[axis] of a triangle's corners, once per triangle and
         // axis (the same sums the comparisons formed before, per comparison).
         let keys = [0, 1, 2].map(|axis| corners.par_iter().map(|&[a, b, c]| (a + b + c)[axis]).collect::<Vec<f64>>());
+        // Each node's box is the bounds of its triangles' boxes, read from a third of the
+        // memory the corners take. The corners are f32 positions widened exactly, so the
+        // bounds in f32 widened afterwards are the same numbers.
+        let boxes: Vec<[Vec3; 2]> = scene
+            .triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| scene.positions[v as usize]);
+                [a.min(b).min(c), a.max(b).max(c)]
+            })
+            .collect();
         let mut order: Vec<u32> = (0..corners.len() as u32).collect();
-        let input = BuildInput { corners: &corners, keys: &keys, parallel };
+        let input = BuildInput { boxes: &boxes, keys: &keys, parallel };
         let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
         input.build(&mut order, 0, &mut nodes);
         drop(keys);
@@ -404,7 +415,7 @@ const PAIRED_SELECT_TRIANGLES: usize = 1 << 10;
 /// What [`BuildInput::build`] reads: the triangles' corners, their split keys per axis
 /// (`keys[axis][t]`), and the parallel threshold.
 struct BuildInput<'a> {
-    corners: &'a [[DVec3; 3]],
+    boxes: &'a [[Vec3; 2]],
     keys: &'a [Vec<f64>; 3],
     parallel: usize,
 }
@@ -414,13 +425,13 @@ impl BuildInput<'_> {
     /// leaf order), depth first: a leaf when small, otherwise split at the median centroid on
     /// the longest axis. `right` indices are relative to `out`'s start.
     fn build(&self, order: &mut [u32], offset: usize, out: &mut Vec<Node>) {
-        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for &t in order.iter() {
-            for p in self.corners[t as usize] {
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
+            let [tri_lo, tri_hi] = self.boxes[t as usize];
+            lo = lo.min(tri_lo);
+            hi = hi.max(tri_hi);
         }
+        let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
         let (first, count) = (offset as u32, order.len() as u32);
         let index = out.len();
         out.push(Node { lo, hi, first, count, right: 0 });
