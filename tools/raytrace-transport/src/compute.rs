@@ -160,6 +160,18 @@ impl Statistics {
     }
 }
 
+/// The bounds of the potential occluders behind the skip test (`occluders`), when the spec
+/// skips unoccludable rays: built from the scene and the spec alone, so a caller can build it
+/// beside the BVH ([`Plan::with_skip_bounds`]).
+pub struct SkipBounds(Option<BoundsTree>);
+
+impl SkipBounds {
+    /// The bounds tree of `scene` if `spec` uses one (in parallel on the current rayon pool).
+    pub fn new(scene: &Scene, spec: &TransportSpec) -> SkipBounds {
+        SkipBounds((spec.skip_unoccludable && spec.shadowed).then(|| BoundsTree::new(scene)))
+    }
+}
+
 /// A validated request bound to its scene: the matrix shape and everything precomputed once
 /// (texel tables, sample patterns).
 pub struct Plan<'s> {
@@ -188,7 +200,24 @@ impl<'s> Plan<'s> {
     /// whose bounce light comes off a coloured surface somewhere.
     pub fn new(scene: &'s Scene, accel: &'s SceneAccel, spec: TransportSpec) -> Result<Plan<'s>, TransportError> {
         spec.validate(scene)?;
-        let bounds = (spec.skip_unoccludable && spec.shadowed).then(|| BoundsTree::new(scene));
+        let bounds = SkipBounds::new(scene, &spec);
+        Plan::with_skip_bounds(scene, accel, spec, bounds)
+    }
+
+    /// [`Plan::new`] with the skip test's bounds already built (by [`SkipBounds::new`] for the
+    /// same scene and spec).
+    pub fn with_skip_bounds(
+        scene: &'s Scene,
+        accel: &'s SceneAccel,
+        spec: TransportSpec,
+        SkipBounds(bounds): SkipBounds,
+    ) -> Result<Plan<'s>, TransportError> {
+        spec.validate(scene)?;
+        assert_eq!(
+            bounds.is_some(),
+            spec.skip_unoccludable && spec.shadowed,
+            "the skip bounds were built for another spec"
+        );
         let coloured = if scene.albedo_is_grey() { 1 } else { 3 };
         let (outputs, channels, pixel_strata) = match spec.rows {
             RowSpec::Vertices => {

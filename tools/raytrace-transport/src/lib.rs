@@ -125,7 +125,7 @@ pub mod parameters;
 pub mod spec;
 pub mod texels;
 
-pub use compute::{compute, compute_matrix, Plan, Statistics};
+pub use compute::{compute, compute_matrix, Plan, SkipBounds, Statistics};
 pub use error::{SampleCount, TransportError};
 pub use parameters::Parameters;
 pub use spec::{

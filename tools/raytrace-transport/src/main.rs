@@ -15,7 +15,7 @@ use formats::sidecar::{self, SceneRef, Sidecar, SidecarKind};
 use formats::stream::StreamId;
 use raytrace_transport::{
     BounceEstimator, BrdfSampling, CacheSpec, GlossySpec, MisHeuristic, Parameters, PixelSpec, Plan, RowSpec,
-    SampleCount, TexelSamplingMode, TransportError, TransportSpec,
+    SampleCount, SkipBounds, TexelSamplingMode, TransportError, TransportSpec,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -315,9 +315,11 @@ fn run(args: &Args) -> Result<()> {
     let range = args.shard.rows(total_outputs, unit)?;
     let output = (!args.output.is_stdout()).then_some(args.output.output.as_path());
     TOOL.check_budget(&args.common, output, &estimate(args, &scene, &spec, threads, range.len())?)?;
-    let accel = pool.install(|| SceneAccel::build(&scene));
-    // In the pool: the bounds tree of the skip test builds its halves in parallel.
-    let plan = pool.install(|| Plan::new(&scene, &accel, spec)).flagged(flag_of)?;
+    // The BVH and the skip test's bounds tree depend on the scene alone: built side by side, in
+    // the pool, each fills the threads where the other runs serially.
+    let (accel, skip_bounds) =
+        pool.install(|| rayon::join(|| SceneAccel::build(&scene), || SkipBounds::new(&scene, &spec)));
+    let plan = Plan::with_skip_bounds(&scene, &accel, spec, skip_bounds).flagged(flag_of)?;
 
     let mut record = describe(args, &scene, &plan, threads)?;
     // A stream and its sidecar carry one fresh id (formats::stream). The reader of `-` reads

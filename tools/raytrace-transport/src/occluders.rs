@@ -314,11 +314,19 @@ impl BoundsTree {
     /// built side by side (`rayon::join`, in the current pool). The tree is the same at any
     /// thread count and threshold: a node's split depends on its triangles alone.
     fn build_in_parallel_from(scene: &Scene, parallel: usize) -> BoundsTree {
-        let corners: Vec<[DVec3; 3]> =
-            scene.triangles.par_iter().map(|t| t.map(|v| scene.positions[v as usize].as_dvec3())).collect();
+        let corners_of = |t: &[u32; 3]| t.map(|v| scene.positions[v as usize].as_dvec3());
         // The split's key, (a + b + c)[axis] of a triangle's corners, once per triangle and
         // axis (the same sums the comparisons formed before, per comparison).
-        let keys = [0, 1, 2].map(|axis| corners.par_iter().map(|&[a, b, c]| (a + b + c)[axis]).collect::<Vec<f64>>());
+        let keys = [0, 1, 2].map(|axis| {
+            scene
+                .triangles
+                .par_iter()
+                .map(|t| {
+                    let [a, b, c] = corners_of(t);
+                    (a + b + c)[axis]
+                })
+                .collect::<Vec<f64>>()
+        });
         // Each node's box is the bounds of its triangles' boxes, read from a third of the
         // memory the corners take. The corners are f32 positions widened exactly, so the
         // bounds in f32 widened afterwards are the same numbers.
@@ -330,12 +338,12 @@ impl BoundsTree {
                 [a.min(b).min(c), a.max(b).max(c)]
             })
             .collect();
-        let mut order: Vec<u32> = (0..corners.len() as u32).collect();
+        let mut order: Vec<u32> = (0..scene.triangles.len() as u32).collect();
         let input = BuildInput { boxes: &boxes, keys: &keys, parallel };
-        let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
+        let mut nodes = Vec::with_capacity(2 * scene.triangles.len() / LEAF_SIZE + 1);
         input.build(&mut order, 0, &mut nodes);
-        drop(keys);
-        let corners = order.par_iter().map(|&i| corners[i as usize]).collect();
+        drop((keys, boxes));
+        let corners = order.par_iter().map(|&i| corners_of(&scene.triangles[i as usize])).collect();
         BoundsTree { nodes, corners }
     }
 
@@ -412,7 +420,7 @@ const PARALLEL_TRIANGLES: usize = 1 << 16;
 /// Nodes of at least this many triangles select their median on (key, triangle) pairs.
 const PAIRED_SELECT_TRIANGLES: usize = 1 << 10;
 
-/// What [`BuildInput::build`] reads: the triangles' corners, their split keys per axis
+/// What [`BuildInput::build`] reads: the triangles' boxes, their split keys per axis
 /// (`keys[axis][t]`), and the parallel threshold.
 struct BuildInput<'a> {
     boxes: &'a [[Vec3; 2]],
