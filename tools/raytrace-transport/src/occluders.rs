@@ -50,8 +50,9 @@ struct Node {
 /// A median-split tree of triangle bounds, built once per run, nodes in depth-first order.
 pub struct BoundsTree {
     nodes: Vec<Node>,
-    /// Triangle corners in leaf order.
-    corners: Vec<[DVec3; 3]>,
+    /// Triangle corners in leaf order, as the scene's f32 (widened exactly where used: half
+    /// the memory of f64 corners, 60 MB on the 1.66 M-triangle benchmark scene).
+    corners: Vec<[Vec3; 3]>,
 }
 
 /// A cone of directions around a unit axis with half-angle θ, as (cos θ, sin θ).
@@ -343,7 +344,8 @@ impl BoundsTree {
         let mut nodes = Vec::with_capacity(2 * scene.triangles.len() / LEAF_SIZE + 1);
         input.build(&mut order, 0, &mut nodes);
         drop((keys, boxes));
-        let corners = order.par_iter().map(|&i| corners_of(&scene.triangles[i as usize])).collect();
+        let corners =
+            order.par_iter().map(|&i| scene.triangles[i as usize].map(|v| scene.positions[v as usize])).collect();
         BoundsTree { nodes, corners }
     }
 
@@ -395,7 +397,9 @@ impl BoundsTree {
                     // A leaf around the point (its own neighbourhood): one cone per triangle
                     // that reaches above the plane, unless the point is inside its bounds too.
                     let tris = &self.corners[node.first as usize..(node.first + node.count) as usize];
-                    for tri in tris.iter().filter(|t| t.iter().any(|p| m.dot(*p - x) > limit)) {
+                    for tri in
+                        tris.iter().map(|t| t.map(Vec3::as_dvec3)).filter(|t| t.iter().any(|p| m.dot(*p - x) > limit))
+                    {
                         let (lo, hi) = (tri[0].min(tri[1]).min(tri[2]), tri[0].max(tri[1]).max(tri[2]));
                         match cone_of(lo, hi, x, slack) {
                             Some(cone) if cones.len() < MAX_CONES => cones.push(cone),
@@ -507,7 +511,7 @@ impl BoundsTree {
         let node = &self.nodes[index];
         if node.right == 0 {
             let tris = &self.corners[node.first as usize..(node.first + node.count) as usize];
-            return tris.iter().flatten().all(|p| m.dot(*p - x) <= limit);
+            return tris.iter().flatten().all(|p| m.dot(p.as_dvec3() - x) <= limit);
         }
         let upper = m.cmpge(DVec3::ZERO);
         [index + 1, node.right as usize].into_iter().all(|c| {
@@ -768,7 +772,8 @@ mod tests {
         for parallel in [64, usize::MAX] {
             let tree = pool.install(|| BoundsTree::build_in_parallel_from(&scene, parallel));
             assert_eq!(tree.nodes.len(), reference.len(), "parallel from {parallel}");
-            assert!(tree.corners == reference_corners, "leaf order, parallel from {parallel}");
+            let corners: Vec<[DVec3; 3]> = tree.corners.iter().map(|t| t.map(Vec3::as_dvec3)).collect();
+            assert!(corners == reference_corners, "leaf order, parallel from {parallel}");
             // Both trees walked depth first, left child first.
             let mut stack = vec![(0usize, 0usize)];
             while let Some((i, j)) = stack.pop() {
