@@ -44,12 +44,17 @@ pub fn spot_factor(light: &PunctualLight, to_point: DVec3) -> f64 {
 /// Radiant intensity (per colour channel) that `light` sends toward `point`:
 /// `intensity × color × spot factor`, and zero beyond the light's `range`.
 pub fn radiant_intensity(light: &PunctualLight, point: Vec3) -> [f64; 3] {
+    radiant_intensity_with(light, point, |to_point| spot_factor(light, to_point))
+}
+
+/// [`radiant_intensity`] with the spot factor `spot` gives for the unit direction to the point.
+fn radiant_intensity_with(light: &PunctualLight, point: Vec3, spot: impl FnOnce(DVec3) -> f64) -> [f64; 3] {
     let offset = point.as_dvec3() - DVec3::from(light.position);
     let distance = offset.length();
     if distance == 0.0 || light.range.is_some_and(|range| distance > range) {
         return [0.0; 3];
     }
-    let factor = light.intensity * spot_factor(light, offset / distance);
+    let factor = light.intensity * spot(offset / distance);
     light.color.map(|c| c * factor)
 }
 
@@ -65,6 +70,22 @@ pub struct Incident {
 /// Unshadowed irradiance at `position` (unit `normal`) from `light`, or `None` when the light
 /// is below the horizon, outside its cone or range, or at the point itself.
 pub fn incident(light: &PunctualLight, position: Vec3, normal: Vec3) -> Option<Incident> {
+    incident_with(light, position, normal, |to_point| spot_factor(light, to_point))
+}
+
+/// [`incident`] with a given spot factor in place of the one at `position`: for estimators
+/// that average the factor over the footprint a sample stands for (relight's DTIT edge
+/// samples), where the cone's edge varies much faster than cos θ / r².
+pub fn incident_with_spot_factor(light: &PunctualLight, position: Vec3, normal: Vec3, factor: f64) -> Option<Incident> {
+    incident_with(light, position, normal, |_| factor)
+}
+
+fn incident_with(
+    light: &PunctualLight,
+    position: Vec3,
+    normal: Vec3,
+    spot: impl FnOnce(DVec3) -> f64,
+) -> Option<Incident> {
     let to_light = DVec3::from(light.position) - position.as_dvec3();
     let r2 = to_light.length_squared();
     if r2 == 0.0 || !r2.is_finite() {
@@ -75,7 +96,7 @@ pub fn incident(light: &PunctualLight, position: Vec3, normal: Vec3) -> Option<I
     if cos_theta <= 0.0 {
         return None;
     }
-    let intensity = radiant_intensity(light, position);
+    let intensity = radiant_intensity_with(light, position, spot);
     if intensity.iter().all(|&i| i <= 0.0) {
         return None;
     }

@@ -38,7 +38,9 @@ use std::time::Instant;
 use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::light_buffer::{LightBuffer, Occluders, DEFAULT_RESOLUTION};
 use trace::lights::spot_factor;
-use trace::lights::{diffuse_radiance, direct_irradiance_by, incident, light_target, shadowed, shadowed_in};
+use trace::lights::{
+    diffuse_radiance, direct_irradiance_by, incident, incident_with_spot_factor, light_target, shadowed, shadowed_in,
+};
 use trace::{SceneAccel, SurfacePoint};
 
 /// One relit frame: direct, indirect and their sum, linear radiance.
@@ -78,21 +80,46 @@ pub struct DtitRelighter<'a> {
 /// the spot factor varies across them by more than [`CONE_TOLERANCE`]. Such a pixel gets `strata.count()` extra jittered sub-pixel camera rays
 /// (n × n strata, re-derived from the scene camera, their own shadow rays), and its direct
 /// value is the mean over all S + E samples — the same box filter, so the estimate stays
-/// unbiased, with E + S samples where the edge is and S elsewhere. Where the samples agree no
+/// unbiased, with E + S samples where the edge is and S elsewhere (under a spot, the mean of
+/// the E samples alone, see below). Where the samples agree no
 /// ray is added. The extra samples are drawn from the pixel's stream `pixels + p` of `seed`
 /// (streams 0..pixels are the view samples'), so a frame is deterministic at any thread
 /// count.
+///
+/// A hard spot cone's edge is far narrower than a stratum of the n × n grid, and a shadow ray
+/// per sample costs as much as the camera ray: so under a spot the factor of an extra sample
+/// whose stratum the cone's edge crosses (a kink of the factor passes between the pixel's
+/// corners, or the factor varies by more than [`CONE_TOLERANCE`] over them; then likewise the
+/// stratum's) is the mean over [`FOOTPRINT_SIDE`]²
+/// points of the stratum — the camera rays through the centres of a sub-grid, met with the
+/// tangent plane of the sample's surface (no ray cast) — while cos θ / r², the albedo and the
+/// shadow verdict stay the sample's own (smooth, or resolved by the n × n shadow rays). The E samples then cover the pixel's strata with the
+/// cone resolved in each, and the pixel takes their mean alone: the S view samples' point
+/// factors would put the aliasing back. Frames lit by point lights alone are unchanged.
 struct EdgeSampling<'a> {
     scene: &'a Scene,
     rays: CameraRays<'a>,
     strata: PixelStrata,
+    /// n: the strata are the cells of an n × n grid.
+    side: usize,
     seed: u64,
 }
+
+/// The sub-grid per edge stratum over which a spot's factor is averaged (16 points: with 16
+/// edge samples, 256 per pixel, where the steep held-out spot of `bench/dtit/spots.sh` needed
+/// about that many full samples).
+pub const FOOTPRINT_SIDE: usize = 4;
 
 /// A spot factor that changes by more than this across one pixel's samples makes it an edge
 /// pixel (a hard cone, inner = outer, jumps by 1; a soft one varies by a few thousandths per
 /// pixel and is left to the S samples).
 pub const CONE_TOLERANCE: f64 = 0.05;
+
+/// A 4-neighbour on another surface whose S-sample direct radiance differs by more than this
+/// fraction of the larger makes a pixel an edge pixel even when all its own samples agree:
+/// a crease or silhouette between a lit and an unlit surface that none of the pixel's S
+/// samples straddles (a block's dark face over the lit floor).
+pub const NEIGHBOUR_CONTRAST: f64 = 0.5;
 
 /// What answers the frame's shadow rays: the same rays, with the same verdicts, either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -183,7 +210,8 @@ impl<'a> DtitRelighter<'a> {
                 "{extra} edge samples: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
             ))
         })?;
-        self.edges = Some(EdgeSampling { scene, rays: CameraRays::new(camera, width, height), strata, seed });
+        let side = (1..=extra).find(|n| n * n >= extra).unwrap_or(1);
+        self.edges = Some(EdgeSampling { scene, rays: CameraRays::new(camera, width, height), strata, side, seed });
         Ok(())
     }
 }
@@ -315,7 +343,7 @@ impl DtitRelighter<'_> {
         };
         let block_rays: usize = verdicts.iter().map(|v| v.iter().flatten().count()).sum();
         // Pass 1: the S view samples of every pixel (their sum), and what they saw.
-        let pixels: Vec<([f64; 3], u32, bool, u64)> = (0..width * height)
+        let pixels: Vec<ViewPixel> = (0..width * height)
             .into_par_iter()
             .with_min_len(64)
             .map(|pixel| {
@@ -358,29 +386,51 @@ impl DtitRelighter<'_> {
                         mean[c] += f64::from(l[c]);
                     }
                 }
-                (mean, rays, seen.is_edge(), seen.signature())
+                ViewPixel {
+                    sum: mean,
+                    rays,
+                    edge: seen.is_edge(),
+                    signature: seen.signature(),
+                    first: seen.first_surface(),
+                }
             })
             .collect();
         // Pass 2: edge samples where the pixel's own samples disagree, or where a 4-neighbour
-        // saw the lights otherwise (an edge that none of the pixel's S samples straddles); the
-        // mean of all samples.
-        let signature = |x: usize, y: usize| pixels[y * width + x].3;
+        // saw the lights otherwise or lies on another surface at a contrast (an edge that none
+        // of the pixel's S samples straddles); the mean of all samples.
+        let differs = |p: usize, q: usize| {
+            let (a, b) = (&pixels[p], &pixels[q]);
+            if a.signature != b.signature {
+                return true;
+            }
+            let (Some(pa), Some(pb)) = (&a.first, &b.first) else { return false };
+            let (ya, yb) = (a.sum.iter().sum::<f64>(), b.sum.iter().sum::<f64>());
+            !same_surface(pa, pb) && (ya - yb).abs() > NEIGHBOUR_CONTRAST * ya.max(yb)
+        };
+        let spot_frame = lights.iter().any(|l| l.kind != LightKind::Point);
         let resolved: Vec<([f32; 3], u32, bool)> = (0..width * height)
             .into_par_iter()
             .with_min_len(64)
             .map(|pixel| {
-                let (mut mean, mut rays, own_edge, own) = pixels[pixel];
+                let ViewPixel { sum: mut mean, mut rays, edge: own_edge, .. } = pixels[pixel];
                 let (x, y) = (pixel % width, pixel / width);
                 let mut samples = spp;
                 let edge = self.edges.as_ref().filter(|_| {
                     own_edge
-                        || (x > 0 && signature(x - 1, y) != own)
-                        || (x + 1 < width && signature(x + 1, y) != own)
-                        || (y > 0 && signature(x, y - 1) != own)
-                        || (y + 1 < height && signature(x, y + 1) != own)
+                        || (x > 0 && differs(pixel, pixel - 1))
+                        || (x + 1 < width && differs(pixel, pixel + 1))
+                        || (y > 0 && differs(pixel, pixel - width))
+                        || (y + 1 < height && differs(pixel, pixel + width))
                 });
                 if let Some(edges) = edge {
                     let (extra, extra_rays) = self.edge_samples(edges, pixel, lights, shadows);
+                    if spot_frame {
+                        // The E samples cover the pixel's strata on their own, their cone
+                        // resolved per stratum; the S point samples would put back the
+                        // aliasing (steep spot of bench/dtit/spots.sh at E = 16: direct
+                        // 25.6 % with them, 2.5 % without).
+                        (mean, samples) = ([0.0; 3], 0);
+                    }
                     for c in 0..3 {
                         mean[c] += extra[c];
                     }
@@ -407,15 +457,51 @@ impl DtitRelighter<'_> {
     ) -> ([f64; 3], u32) {
         let (i, j) = edges.rays.pixel(pixel);
         let mut rng = CameraRays::pixel_stream(edges.seed, self.model.view.pixels() + pixel);
+        let spot_frame = lights.iter().any(|l| l.kind != LightKind::Point);
+        let footprint = spot_frame.then(|| PixelFootprint::new(&edges.rays, (i, j)));
+        let cones: Vec<Option<SpotCone<'_>>> =
+            lights.iter().map(|l| (l.kind != LightKind::Point).then(|| SpotCone::new(l))).collect();
+        // Per light: whether the cone's edge crosses this pixel at all (decided on the first
+        // sample's plane, over the pixel's corners), so that only such pixels pay for strata.
+        let mut crossed: Vec<Option<bool>> = vec![None; lights.len()];
         let (mut sum, mut rays) = ([0.0f64; 3], 0);
         for k in 0..edges.strata.count() {
             let dir = edges.rays.sample_direction(i, j, k, &edges.strata, &mut rng).as_vec3();
             let PrimaryHit::Front(seen) = edges.rays.first_hit(edges.scene, self.accel, dir) else { continue };
             let point = &seen.surface;
-            let e = direct_irradiance_by(point, lights, |light, direction| {
-                rays += 1;
-                shadows[light].shadowed(point, direction)
-            });
+            let e = if !spot_frame {
+                direct_irradiance_by(point, lights, |light, direction| {
+                    rays += 1;
+                    shadows[light].shadowed(point, direction)
+                })
+            } else {
+                let mut e = [0.0f64; 3];
+                for (light, l) in lights.iter().enumerate() {
+                    let inc = match (&cones[light], &footprint) {
+                        (Some(cone), Some(footprint)) => {
+                            let plane = PlaneFactor::new(cone, footprint, point);
+                            let crossed =
+                                *crossed[light].get_or_insert_with(|| plane.varies_over([0.0, 0.0, 1.0, 1.0]));
+                            let stratum = edges.stratum(k);
+                            let factor = if crossed && plane.varies_over(stratum) {
+                                plane.mean_over(stratum)
+                            } else {
+                                plane.own
+                            };
+                            incident_with_spot_factor(l, point.position, point.shading_normal, factor)
+                        }
+                        _ => incident(l, point.position, point.shading_normal),
+                    };
+                    let Some(inc) = inc else { continue };
+                    rays += 1;
+                    if !shadows[light].shadowed(point, inc.direction) {
+                        for (s, v) in e.iter_mut().zip(inc.irradiance) {
+                            *s += v;
+                        }
+                    }
+                }
+                e
+            };
             let l = diffuse_radiance(point.albedo, e);
             for c in 0..3 {
                 sum[c] += f64::from(l[c]);
@@ -428,6 +514,154 @@ impl DtitRelighter<'_> {
     pub fn gather_direct(&self, lights: &[PunctualLight]) -> Vec<[f32; 3]> {
         self.gather_radiance(lights, &self.light_shadows(lights)).0
     }
+}
+
+/// One pixel's footprint as the camera sees it: the points where the rays through its four
+/// corners meet the plane one unit from the eye along its centre ray, so that the ray
+/// through any offset (fx, fy) is the eye towards their bilinear blend (a pixel is far too
+/// small for the projective distortion of that blend to matter to a quadrature).
+struct PixelFootprint {
+    eye: glam::DVec3,
+    corners: [glam::DVec3; 4],
+}
+
+impl PixelFootprint {
+    fn new(rays: &CameraRays<'_>, (i, j): (usize, usize)) -> PixelFootprint {
+        let eye = rays.eye().as_dvec3();
+        let centre = rays.direction(i, j, 0.5, 0.5);
+        let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)].map(|(fx, fy)| {
+            let d = rays.direction(i, j, fx, fy);
+            d / d.dot(centre)
+        });
+        PixelFootprint { eye, corners }
+    }
+
+    /// A direction (not unit) of the ray through offset (fx, fy) ∈ [0, 1]² of the pixel.
+    fn direction(&self, fx: f64, fy: f64) -> glam::DVec3 {
+        let [c00, c10, c01, c11] = self.corners;
+        (c00 * (1.0 - fx) + c10 * fx) * (1.0 - fy) + (c01 * (1.0 - fx) + c11 * fx) * fy
+    }
+}
+
+/// [`spot_factor`] with the cone's cosines precomputed: 1 and 0 without an arc cosine, the
+/// ramp between by `spot_factor` itself.
+struct SpotCone<'l> {
+    light: &'l PunctualLight,
+    axis: glam::DVec3,
+    cos_inner: f64,
+    cos_outer: f64,
+}
+
+impl SpotCone<'_> {
+    fn new(light: &PunctualLight) -> SpotCone<'_> {
+        let axis = glam::DVec3::from(light.direction);
+        SpotCone { light, axis, cos_inner: light.inner_cone_angle.cos(), cos_outer: light.outer_cone_angle.cos() }
+    }
+
+    /// The factor toward unit `to_point`.
+    fn factor(&self, to_point: glam::DVec3) -> f64 {
+        let c = self.axis.dot(to_point);
+        if c > self.cos_inner {
+            1.0
+        } else if c < self.cos_outer {
+            0.0
+        } else {
+            spot_factor(self.light, to_point)
+        }
+    }
+}
+
+/// The spot factor of one light on the tangent plane of one edge sample's surface point, at
+/// the points where the camera rays through a pixel's footprint meet that plane.
+struct PlaneFactor<'c> {
+    cone: &'c SpotCone<'c>,
+    footprint: &'c PixelFootprint,
+    point: glam::DVec3,
+    normal: glam::DVec3,
+    /// The factor at the sample's point itself.
+    own: f64,
+}
+
+impl<'c> PlaneFactor<'c> {
+    fn new(cone: &'c SpotCone<'c>, footprint: &'c PixelFootprint, point: &SurfacePoint) -> PlaneFactor<'c> {
+        let p = point.position.as_dvec3();
+        let own = spot_factor(cone.light, (p - glam::DVec3::from(cone.light.position)).normalize_or_zero());
+        PlaneFactor { cone, footprint, point: p, normal: point.geometric_normal.as_dvec3(), own }
+    }
+
+    /// The unit direction from the light to where the camera ray through offset (fx, fy) of
+    /// the pixel meets the plane (`None`: the ray is parallel to it, or meets it behind the eye).
+    fn to_point(&self, fx: f64, fy: f64) -> Option<glam::DVec3> {
+        let (eye, d) = (self.footprint.eye, self.footprint.direction(fx, fy));
+        let t = self.normal.dot(self.point - eye) / self.normal.dot(d);
+        (t > 0.0 && t.is_finite())
+            .then(|| (eye + t * d - glam::DVec3::from(self.cone.light.position)).normalize_or_zero())
+    }
+
+    /// The factor at offset (fx, fy) on the plane (the sample's own where the ray misses it).
+    fn at(&self, fx: f64, fy: f64) -> f64 {
+        self.to_point(fx, fy).map_or(self.own, |to_point| self.cone.factor(to_point))
+    }
+
+    /// Whether the factor's mean over the offsets [x0, x1] × [y0, y1] may differ from its value
+    /// at a point inside: a kink (the inner or the outer cone) passes between the rectangle's
+    /// corners, or a corner is off the plane, or the corners lie on the ramp between the kinks
+    /// with factors more than [`CONE_TOLERANCE`] apart. Inside or outside both cones the
+    /// factor is constant, and no arc cosine is taken.
+    fn varies_over(&self, [x0, y0, x1, y1]: [f64; 4]) -> bool {
+        let mut corners = [glam::DVec3::ZERO; 4];
+        for (c, (fx, fy)) in corners.iter_mut().zip([(x0, y0), (x1, y0), (x0, y1), (x1, y1)]) {
+            let Some(to_point) = self.to_point(fx, fy) else { return true };
+            *c = to_point;
+        }
+        let cosines = corners.map(|c| self.cone.axis.dot(c));
+        let straddles = |cut: f64| cosines.iter().any(|&c| c > cut) && cosines.iter().any(|&c| c <= cut);
+        if straddles(self.cone.cos_inner) || straddles(self.cone.cos_outer) {
+            return true;
+        }
+        if cosines[0] > self.cone.cos_inner || cosines[0] < self.cone.cos_outer {
+            return false;
+        }
+        let factors = corners.map(|c| self.cone.factor(c));
+        let (lo, hi) = factors.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &f| (lo.min(f), hi.max(f)));
+        hi - lo > CONE_TOLERANCE
+    }
+
+    /// The mean factor over [`FOOTPRINT_SIDE`]² sub-cell centres of [x0, x1] × [y0, y1].
+    fn mean_over(&self, [x0, y0, x1, y1]: [f64; 4]) -> f64 {
+        let m = FOOTPRINT_SIDE as f64;
+        let mut sum = 0.0;
+        for b in 0..FOOTPRINT_SIDE {
+            for a in 0..FOOTPRINT_SIDE {
+                sum += self.at(x0 + (x1 - x0) * (a as f64 + 0.5) / m, y0 + (y1 - y0) * (b as f64 + 0.5) / m);
+            }
+        }
+        sum / (m * m)
+    }
+}
+
+impl EdgeSampling<'_> {
+    /// The offsets [x0, y0, x1, y1] of stratum k of the n × n grid.
+    fn stratum(&self, k: usize) -> [f64; 4] {
+        let n = self.side as f64;
+        let (cx, cy) = ((k % self.side) as f64, (k / self.side) as f64);
+        [cx / n, cy / n, (cx + 1.0) / n, (cy + 1.0) / n]
+    }
+}
+
+/// One pixel's S view samples under a frame's lights (pass 1 of the direct image).
+#[derive(Clone, Copy)]
+struct ViewPixel {
+    /// Σ ρ/π E · V over the samples.
+    sum: [f64; 3],
+    /// Shadow rays cast.
+    rays: u32,
+    /// The samples disagree ([`EdgeTest::is_edge`]).
+    edge: bool,
+    /// [`EdgeTest::signature`].
+    signature: u64,
+    /// The surface the first sample saw.
+    first: Option<SurfacePoint>,
 }
 
 /// What one pixel's view samples saw of each light, for the edge test of [`EdgeSampling`].
@@ -485,6 +719,11 @@ impl EdgeTest {
             let range = &mut self.factors[k];
             *range = [range[0].min(f), range[1].max(f)];
         }
+    }
+
+    /// The surface the first sample saw (`None`: it saw nothing, or the test is off).
+    fn first_surface(&self) -> Option<SurfacePoint> {
+        self.first.flatten()
     }
 
     /// The verdicts of the first 32 lights, two bits each (0 when the test is off).

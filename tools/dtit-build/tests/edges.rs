@@ -133,3 +133,30 @@ fn edge_samples_are_deterministic_at_any_thread_count() {
     let refused = relighter.set_edge_samples(&scene, &scene.cameras[0], 8, 0).unwrap_err().to_string();
     assert!(refused.contains("8 edge samples") && refused.contains("square"), "{refused}");
 }
+
+/// Under a hard spot alone, the cone's edge is resolved per edge stratum (the factor averaged
+/// over a sub-grid of the stratum on the sample's tangent plane), and a lit surface's pixels
+/// beside an unlit one count as edge pixels, so few edge samples come close to the
+/// brute-force image.
+#[test]
+fn a_hard_spot_edge_is_resolved_by_few_edge_samples() {
+    let scene = scene();
+    let accel = SceneAccel::build(&scene);
+    let model = small_model(&scene, &accel);
+    let spot = vec![lights()[0].clone()];
+    let reference = brute_force_direct(&scene, &accel, &spot);
+    let plain = relight(&model, &scene, &accel, 0, &spot);
+    let errors: Vec<f64> = [16, 64]
+        .iter()
+        .map(|&e| relative_rmse(&relight(&model, &scene, &accel, e, &spot).direct, &reference))
+        .collect();
+    let before = relative_rmse(&plain.direct, &reference);
+    println!(
+        "hard spot, direct vs brute force: {before:.4} without edge samples, {:.4} with 16, {:.4} with 64",
+        errors[0], errors[1]
+    );
+    // Measured: 0.381 → 0.087 (16) and 0.047 (64); S + E point samples with the neighbours'
+    // verdicts alone as the edge test gave 0.142 and 0.115.
+    assert!(errors[0] < 0.3 * before, "16 edge samples: {:.4} vs {before:.4} without", errors[0]);
+    assert!(errors[1] < 0.2 * before, "64 edge samples: {:.4} vs {before:.4} without", errors[1]);
+}
