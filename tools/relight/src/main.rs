@@ -98,10 +98,12 @@ struct Args {
     sh_window: ShWindow,
     /// DTIT models: E extra jittered camera rays (a square: 1, 4, 9, 16, ...; at most 4096),
     /// each with its own shadow rays, at the frame's edge pixels: those whose view samples
-    /// disagree on a light (lit or dark), whose 4-neighbours see the lights otherwise, across
-    /// which a spot factor changes by more than 0.05, or that hold a lit silhouette. The direct
-    /// value of such a pixel is the mean of its S + E samples; other pixels are unchanged. 0:
-    /// the S stored view samples only.
+    /// disagree on a light (lit or dark), whose 4-neighbours see the lights otherwise or lie on
+    /// another surface at a 2:1 contrast, across which a spot factor changes by more than 0.05,
+    /// or that hold a lit silhouette. The direct value of such a pixel is the mean of its S + E
+    /// samples; under a spot light, of its E samples, each averaging the spot factor over its
+    /// stratum where the cone's edge crosses it (4×4 points, no extra ray). Other pixels are
+    /// unchanged. 0: the S stored view samples only.
     #[arg(long, value_name = "E", default_value_t = 0)]
     edge_samples: usize,
     /// Relight N frames and report the median ms/frame of each stage. Environment maps: the
