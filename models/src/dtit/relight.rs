@@ -89,8 +89,9 @@ pub struct DtitRelighter<'a> {
 /// A hard spot cone's edge is far narrower than a stratum of the n × n grid, and a shadow ray
 /// per sample costs as much as the camera ray: so under a spot the factor of an extra sample
 /// whose stratum the cone's edge crosses (a kink of the factor passes between the pixel's
-/// corners, or the factor varies by more than [`CONE_TOLERANCE`] over them; then likewise the
-/// stratum's) is the mean over [`FOOTPRINT_SIDE`]²
+/// corners, or the factor varies by more than n × [`CONE_TOLERANCE`] over them; then a kink
+/// between the stratum's, or more than [`CONE_TOLERANCE`] over them) is the mean over
+/// [`FOOTPRINT_SIDE`]²
 /// points of the stratum — the camera rays through the centres of a sub-grid, met with the
 /// tangent plane of the sample's surface (no ray cast) — while cos θ / r², the albedo and the
 /// shadow verdict stay the sample's own (smooth, or resolved by the n × n shadow rays). The E samples then cover the pixel's strata with the
@@ -480,15 +481,19 @@ impl DtitRelighter<'_> {
                     let inc = match (&cones[light], &footprint) {
                         (Some(cone), Some(footprint)) => {
                             let plane = PlaneFactor::new(cone, footprint, point);
-                            let crossed =
-                                *crossed[light].get_or_insert_with(|| plane.varies_over([0.0, 0.0, 1.0, 1.0]));
+                            // On the ramp alone (no kink inside), a pixel whose factor varies by
+                            // at most n × the tolerance varies by about the tolerance at most
+                            // over each of its n × n strata: a soft cone's pixels pay nothing.
+                            let crossed = *crossed[light].get_or_insert_with(|| {
+                                plane.varies_over([0.0, 0.0, 1.0, 1.0], CONE_TOLERANCE * edges.side as f64)
+                            });
                             let stratum = edges.stratum(k);
-                            let factor = if crossed && plane.varies_over(stratum) {
-                                plane.mean_over(stratum)
+                            if crossed && plane.varies_over(stratum, CONE_TOLERANCE) {
+                                let factor = plane.mean_over(stratum);
+                                incident_with_spot_factor(l, point.position, point.shading_normal, factor)
                             } else {
-                                plane.own
-                            };
-                            incident_with_spot_factor(l, point.position, point.shading_normal, factor)
+                                incident(l, point.position, point.shading_normal)
+                            }
                         }
                         _ => incident(l, point.position, point.shading_normal),
                     };
@@ -578,15 +583,11 @@ struct PlaneFactor<'c> {
     footprint: &'c PixelFootprint,
     point: glam::DVec3,
     normal: glam::DVec3,
-    /// The factor at the sample's point itself.
-    own: f64,
 }
 
 impl<'c> PlaneFactor<'c> {
     fn new(cone: &'c SpotCone<'c>, footprint: &'c PixelFootprint, point: &SurfacePoint) -> PlaneFactor<'c> {
-        let p = point.position.as_dvec3();
-        let own = spot_factor(cone.light, (p - glam::DVec3::from(cone.light.position)).normalize_or_zero());
-        PlaneFactor { cone, footprint, point: p, normal: point.geometric_normal.as_dvec3(), own }
+        PlaneFactor { cone, footprint, point: point.position.as_dvec3(), normal: point.geometric_normal.as_dvec3() }
     }
 
     /// The unit direction from the light to where the camera ray through offset (fx, fy) of
@@ -598,17 +599,17 @@ impl<'c> PlaneFactor<'c> {
             .then(|| (eye + t * d - glam::DVec3::from(self.cone.light.position)).normalize_or_zero())
     }
 
-    /// The factor at offset (fx, fy) on the plane (the sample's own where the ray misses it).
-    fn at(&self, fx: f64, fy: f64) -> f64 {
-        self.to_point(fx, fy).map_or(self.own, |to_point| self.cone.factor(to_point))
+    /// The factor at the sample's point itself.
+    fn own(&self) -> f64 {
+        spot_factor(self.cone.light, (self.point - glam::DVec3::from(self.cone.light.position)).normalize_or_zero())
     }
 
     /// Whether the factor's mean over the offsets [x0, x1] × [y0, y1] may differ from its value
     /// at a point inside: a kink (the inner or the outer cone) passes between the rectangle's
     /// corners, or a corner is off the plane, or the corners lie on the ramp between the kinks
-    /// with factors more than [`CONE_TOLERANCE`] apart. Inside or outside both cones the
-    /// factor is constant, and no arc cosine is taken.
-    fn varies_over(&self, [x0, y0, x1, y1]: [f64; 4]) -> bool {
+    /// with factors more than `tolerance` apart. Inside or outside both cones the factor is
+    /// constant, and no arc cosine is taken.
+    fn varies_over(&self, [x0, y0, x1, y1]: [f64; 4], tolerance: f64) -> bool {
         let mut corners = [glam::DVec3::ZERO; 4];
         for (c, (fx, fy)) in corners.iter_mut().zip([(x0, y0), (x1, y0), (x0, y1), (x1, y1)]) {
             let Some(to_point) = self.to_point(fx, fy) else { return true };
@@ -624,7 +625,7 @@ impl<'c> PlaneFactor<'c> {
         }
         let factors = corners.map(|c| self.cone.factor(c));
         let (lo, hi) = factors.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &f| (lo.min(f), hi.max(f)));
-        hi - lo > CONE_TOLERANCE
+        hi - lo > tolerance
     }
 
     /// The mean factor over [`FOOTPRINT_SIDE`]² sub-cell centres of [x0, x1] × [y0, y1].
@@ -633,7 +634,10 @@ impl<'c> PlaneFactor<'c> {
         let mut sum = 0.0;
         for b in 0..FOOTPRINT_SIDE {
             for a in 0..FOOTPRINT_SIDE {
-                sum += self.at(x0 + (x1 - x0) * (a as f64 + 0.5) / m, y0 + (y1 - y0) * (b as f64 + 0.5) / m);
+                let to_point =
+                    self.to_point(x0 + (x1 - x0) * (a as f64 + 0.5) / m, y0 + (y1 - y0) * (b as f64 + 0.5) / m);
+                // A ray that misses the plane counts the sample's own factor.
+                sum += to_point.map_or_else(|| self.own(), |to_point| self.cone.factor(to_point));
             }
         }
         sum / (m * m)
