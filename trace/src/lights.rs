@@ -135,11 +135,22 @@ pub fn direct_irradiance(accel: &SceneAccel, point: &SurfacePoint, lights: &[Pun
 pub fn direct_irradiance_by(
     point: &SurfacePoint,
     lights: &[PunctualLight],
+    is_shadowed: impl FnMut(usize, Vec3) -> bool,
+) -> [f64; 3] {
+    direct_irradiance_with(lights, |_, light| incident(light, point.position, point.shading_normal), is_shadowed)
+}
+
+/// [`direct_irradiance_by`] with each light's unshadowed light from `incident_of(k, light)`
+/// instead of [`incident`] at the point (relight's DTIT edge samples give some a spot factor
+/// averaged over their stratum).
+pub fn direct_irradiance_with(
+    lights: &[PunctualLight],
+    mut incident_of: impl FnMut(usize, &PunctualLight) -> Option<Incident>,
     mut is_shadowed: impl FnMut(usize, Vec3) -> bool,
 ) -> [f64; 3] {
     let mut sum = [0.0f64; 3];
     for (k, light) in lights.iter().enumerate() {
-        let Some(inc) = incident(light, point.position, point.shading_normal) else { continue };
+        let Some(inc) = incident_of(k, light) else { continue };
         if !is_shadowed(k, inc.direction) {
             for (s, e) in sum.iter_mut().zip(inc.irradiance) {
                 *s += e;

@@ -39,7 +39,8 @@ use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::light_buffer::{LightBuffer, Occluders, DEFAULT_RESOLUTION};
 use trace::lights::spot_factor;
 use trace::lights::{
-    diffuse_radiance, direct_irradiance_by, incident, incident_with_spot_factor, light_target, shadowed, shadowed_in,
+    diffuse_radiance, direct_irradiance_by, direct_irradiance_with, incident, incident_with_spot_factor, light_target,
+    shadowed, shadowed_in,
 };
 use trace::{SceneAccel, SurfacePoint};
 
@@ -81,22 +82,21 @@ pub struct DtitRelighter<'a> {
 /// (n × n strata, re-derived from the scene camera, their own shadow rays), and its direct
 /// value is the mean over all S + E samples — the same box filter, so the estimate stays
 /// unbiased, with E + S samples where the edge is and S elsewhere (under a spot, the mean of
-/// the E samples alone, see below). Where the samples agree no
-/// ray is added. The extra samples are drawn from the pixel's stream `pixels + p` of `seed`
-/// (streams 0..pixels are the view samples'), so a frame is deterministic at any thread
-/// count.
+/// the E samples alone, see below). Where the samples agree no ray is added. The extra samples
+/// are drawn from the pixel's stream `pixels + p` of `seed` (streams 0..pixels are the view
+/// samples'), so a frame is deterministic at any thread count.
 ///
 /// A hard spot cone's edge is far narrower than a stratum of the n × n grid, and a shadow ray
 /// per sample costs as much as the camera ray: so under a spot the factor of an extra sample
 /// whose stratum the cone's edge crosses (a kink of the factor passes between the pixel's
 /// corners, or the factor varies by more than n × [`CONE_TOLERANCE`] over them; then a kink
 /// between the stratum's, or more than [`CONE_TOLERANCE`] over them) is the mean over
-/// [`FOOTPRINT_SIDE`]²
-/// points of the stratum — the camera rays through the centres of a sub-grid, met with the
-/// tangent plane of the sample's surface (no ray cast) — while cos θ / r², the albedo and the
-/// shadow verdict stay the sample's own (smooth, or resolved by the n × n shadow rays). The E samples then cover the pixel's strata with the
-/// cone resolved in each, and the pixel takes their mean alone: the S view samples' point
-/// factors would put the aliasing back. Frames lit by point lights alone are unchanged.
+/// [`FOOTPRINT_SIDE`]² points of the stratum — the camera rays through the centres of a
+/// sub-grid, met with the tangent plane of the sample's surface (no ray cast) — while
+/// cos θ / r², the albedo and the shadow verdict stay the sample's own (smooth, or resolved by
+/// the n × n shadow rays). The E samples then cover the pixel's strata with the cone resolved
+/// in each, and the pixel takes their mean alone: the S view samples' point factors would put
+/// the aliasing back. Frames lit by point lights alone are unchanged.
 struct EdgeSampling<'a> {
     scene: &'a Scene,
     rays: CameraRays<'a>,
@@ -211,7 +211,8 @@ impl<'a> DtitRelighter<'a> {
                 "{extra} edge samples: must be a square number (1, 4, 9, 16, …) for the n×n jittered grid"
             ))
         })?;
-        let side = (1..=extra).find(|n| n * n >= extra).unwrap_or(1);
+        // `square_view` has checked that `extra` is n².
+        let side = extra.isqrt();
         self.edges = Some(EdgeSampling { scene, rays: CameraRays::new(camera, width, height), strata, side, seed });
         Ok(())
     }
@@ -408,7 +409,9 @@ impl DtitRelighter<'_> {
             let (ya, yb) = (a.sum.iter().sum::<f64>(), b.sum.iter().sum::<f64>());
             !same_surface(pa, pb) && (ya - yb).abs() > NEIGHBOUR_CONTRAST * ya.max(yb)
         };
-        let spot_frame = lights.iter().any(|l| l.kind != LightKind::Point);
+        let cones: Vec<Option<SpotCone<'_>>> =
+            lights.iter().map(|l| (l.kind != LightKind::Point).then(|| SpotCone::new(l))).collect();
+        let spot_frame = cones.iter().any(Option::is_some);
         let resolved: Vec<([f32; 3], u32, bool)> = (0..width * height)
             .into_par_iter()
             .with_min_len(64)
@@ -424,7 +427,7 @@ impl DtitRelighter<'_> {
                         || (y + 1 < height && differs(pixel, pixel + width))
                 });
                 if let Some(edges) = edge {
-                    let (extra, extra_rays) = self.edge_samples(edges, pixel, lights, shadows);
+                    let (extra, extra_rays) = self.edge_samples(edges, pixel, lights, &cones, shadows);
                     if spot_frame {
                         // The E samples cover the pixel's strata on their own, their cone
                         // resolved per stratum; the S point samples would put back the
@@ -454,14 +457,12 @@ impl DtitRelighter<'_> {
         edges: &EdgeSampling<'_>,
         pixel: usize,
         lights: &[PunctualLight],
+        cones: &[Option<SpotCone<'_>>],
         shadows: &[LightShadows<'_>],
     ) -> ([f64; 3], u32) {
         let (i, j) = edges.rays.pixel(pixel);
         let mut rng = CameraRays::pixel_stream(edges.seed, self.model.view.pixels() + pixel);
-        let spot_frame = lights.iter().any(|l| l.kind != LightKind::Point);
-        let footprint = spot_frame.then(|| PixelFootprint::new(&edges.rays, (i, j)));
-        let cones: Vec<Option<SpotCone<'_>>> =
-            lights.iter().map(|l| (l.kind != LightKind::Point).then(|| SpotCone::new(l))).collect();
+        let footprint = cones.iter().any(Option::is_some).then(|| PixelFootprint::new(&edges.rays, (i, j)));
         // Per light: whether the cone's edge crosses this pixel at all (decided on the first
         // sample's plane, over the pixel's corners), so that only such pixels pay for strata.
         let mut crossed: Vec<Option<bool>> = vec![None; lights.len()];
@@ -470,43 +471,28 @@ impl DtitRelighter<'_> {
             let dir = edges.rays.sample_direction(i, j, k, &edges.strata, &mut rng).as_vec3();
             let PrimaryHit::Front(seen) = edges.rays.first_hit(edges.scene, self.accel, dir) else { continue };
             let point = &seen.surface;
-            let e = if !spot_frame {
-                direct_irradiance_by(point, lights, |light, direction| {
-                    rays += 1;
-                    shadows[light].shadowed(point, direction)
-                })
-            } else {
-                let mut e = [0.0f64; 3];
-                for (light, l) in lights.iter().enumerate() {
-                    let inc = match (&cones[light], &footprint) {
-                        (Some(cone), Some(footprint)) => {
-                            let plane = PlaneFactor::new(cone, footprint, point);
-                            // On the ramp alone (no kink inside), a pixel whose factor varies by
-                            // at most n × the tolerance varies by about the tolerance at most
-                            // over each of its n × n strata: a soft cone's pixels pay nothing.
-                            let crossed = *crossed[light].get_or_insert_with(|| {
-                                plane.varies_over([0.0, 0.0, 1.0, 1.0], CONE_TOLERANCE * edges.side as f64)
-                            });
-                            let stratum = edges.stratum(k);
-                            if crossed && plane.varies_over(stratum, CONE_TOLERANCE) {
-                                let factor = plane.mean_over(stratum);
-                                incident_with_spot_factor(l, point.position, point.shading_normal, factor)
-                            } else {
-                                incident(l, point.position, point.shading_normal)
-                            }
-                        }
-                        _ => incident(l, point.position, point.shading_normal),
-                    };
-                    let Some(inc) = inc else { continue };
-                    rays += 1;
-                    if !shadows[light].shadowed(point, inc.direction) {
-                        for (s, v) in e.iter_mut().zip(inc.irradiance) {
-                            *s += v;
-                        }
+            let incident_of = |light: usize, l: &PunctualLight| match (&cones[light], &footprint) {
+                (Some(cone), Some(footprint)) => {
+                    let plane = PlaneFactor::new(cone, footprint, point);
+                    // On the ramp alone (no kink inside), a pixel whose factor varies by at most
+                    // n × the tolerance varies by about the tolerance at most over each of its
+                    // n × n strata: a soft cone's pixels pay nothing.
+                    let crossed = *crossed[light].get_or_insert_with(|| {
+                        plane.varies_over([0.0, 0.0, 1.0, 1.0], CONE_TOLERANCE * edges.side as f64)
+                    });
+                    let stratum = edges.stratum(k);
+                    if crossed && plane.varies_over(stratum, CONE_TOLERANCE) {
+                        incident_with_spot_factor(l, point.position, point.shading_normal, plane.mean_over(stratum))
+                    } else {
+                        incident(l, point.position, point.shading_normal)
                     }
                 }
-                e
+                _ => incident(l, point.position, point.shading_normal),
             };
+            let e = direct_irradiance_with(lights, incident_of, |light, direction| {
+                rays += 1;
+                shadows[light].shadowed(point, direction)
+            });
             let l = diffuse_radiance(point.albedo, e);
             for c in 0..3 {
                 sum[c] += f64::from(l[c]);
