@@ -8,9 +8,11 @@
 //! scheme of adaptive supersampling (Whitted 1980; Mitchell 1987). Such texels are sampled
 //! again with a stratified grid of fresh rays, which replaces the first ray's estimate (it is
 //! not averaged in: the decision to refine depends on it). Texels where every first-pass ray
-//! agrees, and texels no geometry can occlude ([`crate::occluders`]), keep the first pass as it
-//! is, so a point without a mixed texel gives exactly the row of `--texel-samples 1` and casts
-//! no extra ray. The refined rays draw their random numbers after the point's first pass, from
+//! agrees keep the first pass as it is, so a point without a mixed texel gives exactly the row
+//! of `--texel-samples 1` and casts no extra ray. A texel that no geometry can occlude
+//! ([`crate::occluders`]) counts as what its ray would have seen (visible), and its refined
+//! rays are skipped too, so the texels refined, and the rows, do not depend on the skip test
+//! (or on the tree behind it): they are those of `--no-skip`. The refined rays draw their random numbers after the point's first pass, from
 //! the point's own stream: rows stay a function of the output alone (any thread count, shards).
 //! An occluder smaller than a texel that every first-pass ray of its neighbourhood misses is
 //! missed, as in any such scheme.
@@ -50,8 +52,6 @@ pub enum Seen {
     Visible,
     /// Its ray hit something.
     Occluded,
-    /// No geometry can occlude it: visible everywhere, never refined.
-    Free,
 }
 
 impl Seen {
@@ -59,19 +59,19 @@ impl Seen {
     #[inline]
     fn visibility(self) -> Option<bool> {
         match self {
-            Seen::Visible | Seen::Free => Some(true),
+            Seen::Visible => Some(true),
             Seen::Occluded => Some(false),
             Seen::Below | Seen::Unknown => None,
         }
     }
 }
 
-/// Whether texel `texel` needs more rays: it was traced (not free, not below the horizon) and
+/// Whether texel `texel` needs more rays: it was sampled (not wholly below the horizon) and
 /// the visibilities seen in it and its 8 neighbours are not all the same (where its own ray
 /// saw nothing, any disagreement among the neighbours counts).
 pub fn is_mixed(table: &TexelTable, seen: &[Seen], texel: usize) -> bool {
     let own = match seen[texel] {
-        Seen::Below | Seen::Free => return false,
+        Seen::Below => return false,
         s => s.visibility(),
     };
     let mut first = own;
@@ -91,7 +91,7 @@ mod tests {
     use super::*;
 
     /// A shadowed disc of texels on one face: only texels along its outline (both sides) are
-    /// mixed; free texels and those below the horizon never are.
+    /// mixed; those below the horizon never are.
     #[test]
     fn only_texels_next_to_a_disagreeing_neighbour_are_mixed() {
         let r = 8;
@@ -110,9 +110,8 @@ mod tests {
         assert_eq!(mixed, want);
         // Other faces are uniform.
         assert!((r * r..table.texel_count()).all(|t| !is_mixed(&table, &seen, t)));
-        seen[2 * r + 1] = Seen::Free;
         seen[r + 1] = Seen::Below;
-        assert!(!is_mixed(&table, &seen, 2 * r + 1) && !is_mixed(&table, &seen, r + 1));
+        assert!(!is_mixed(&table, &seen, r + 1));
         // A texel whose own sample saw nothing is mixed only where its neighbours disagree.
         seen[3 * r + 3] = Seen::Unknown;
         assert!(!is_mixed(&table, &seen, 3 * r + 3));

@@ -385,6 +385,9 @@ pub struct Scratch {
     /// Adaptive sampling: what the first pass saw per texel of the cube, the texels it left
     /// for later, and the mixed texels ([`crate::adaptive`]).
     seen: Vec<Seen>,
+    /// Adaptive sampling: per texel of the cube, whether it is free ([`Scratch::free`]), for
+    /// its refined rays.
+    free_texels: Vec<bool>,
     deferred: Vec<Deferred>,
     mixed: Vec<usize>,
     /// Samples gathered before their rays are cast ([`MAX_BATCH_SAMPLES`]; smaller in tests).
@@ -416,6 +419,7 @@ impl Scratch {
             sh_sum: vec![0.0; 3 * sh_len],
             sh_values: vec![0.0; sh_len],
             seen: Vec::new(),
+            free_texels: Vec::new(),
             deferred: Vec::new(),
             mixed: Vec::new(),
             refine_rng: Rng::for_stream(REFINE_STREAM, 0),
@@ -538,6 +542,8 @@ impl Integrator<'_> {
         if refine.is_some() {
             scratch.seen.clear();
             scratch.seen.resize(self.table.texel_count(), Seen::Below);
+            scratch.free_texels.clear();
+            scratch.free_texels.resize(self.table.texel_count(), false);
             scratch.deferred.clear();
         }
         let mut evaluated = 0u64;
@@ -576,6 +582,9 @@ impl Integrator<'_> {
                     }
                     let texel = (face * r + row) * r + col;
                     let free = self.shadowed && scratch.free[row * r + col];
+                    if refine.is_some() {
+                        scratch.free_texels[texel] = free;
+                    }
                     scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), free });
                 }
                 // 2. Directions and Jacobians, vectorised.
@@ -675,7 +684,7 @@ impl Integrator<'_> {
         let (mut occluded, mut visible) = (false, false);
         for s in &scratch.seen {
             occluded |= *s == Seen::Occluded;
-            visible |= matches!(s, Seen::Visible | Seen::Free);
+            visible |= *s == Seen::Visible;
         }
         if occluded && visible {
             for texel in 0..self.table.texel_count() {
@@ -696,7 +705,9 @@ impl Integrator<'_> {
                 scratch.batch.push(self.table.coordinate(col, fs), self.table.coordinate(row, ft));
             }
             self.table.face(face).directions_from(&mut scratch.batch, first);
-            scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), free: false });
+            // A free texel's fresh rays are free too: they lie in the same texel cone.
+            let free = scratch.free_texels[texel];
+            scratch.pending.push(PendingTexel { texel, first, end: scratch.batch.len(), free });
             if scratch.batch.len() >= scratch.batch_limit || i + 1 == scratch.mixed.len() {
                 self.cast(normal, origins, scratch);
                 for j in 0..scratch.pending.len() {
@@ -787,8 +798,10 @@ impl Integrator<'_> {
                     continue;
                 }
                 Fate::Free => {
+                    // What its ray would have seen: adaptive sampling refines the same
+                    // texels with and without the skip test.
                     counts.samples_unoccludable += 1;
-                    sums.seen = Seen::Free;
+                    sums.seen = Seen::Visible;
                 }
                 Fate::Unshadowed => {}
                 Fate::Visible => {
@@ -813,10 +826,6 @@ impl Integrator<'_> {
                 padded[..N].copy_from_slice(&weighted);
                 scratch.visible.push((dir, padded));
             }
-        }
-        if texel.free && sums.seen == Seen::Unknown {
-            // A free texel whose sample fell below the horizon: still never refined.
-            sums.seen = Seen::Free;
         }
         sums
     }

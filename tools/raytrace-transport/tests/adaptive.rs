@@ -234,3 +234,23 @@ fn adaptive_rows_do_not_depend_on_threads_or_shards() {
     let (data, _) = compute_in_ranges(&plan, 2, &[0, 5, 6, 40, plan.outputs()]);
     assert!(data == whole, "ranges of outputs differ from the whole run");
 }
+
+/// Skipping rays that provably hit nothing leaves adaptive rows as they are, bit for bit: a
+/// texel no geometry can occlude is decided as if its ray had been traced, so the texels
+/// refined (and the fresh random numbers they draw) are those of tracing every ray. Vertex
+/// rows of the bunny on its plane, where free texels lie beside occluded ones.
+#[test]
+fn skipping_does_not_change_adaptive_rows() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/bunny/bunny_on_plane.gltf");
+    let scene = Scene::load(&path).unwrap();
+    let skipped = adaptive(spec(RowSpec::Vertices, "cube:8", 1), 4);
+    let mut traced = skipped;
+    traced.skip_unoccludable = false;
+    let (rows, s) = run(&scene, skipped, 2);
+    let (all, t) = run(&scene, traced, 2);
+    assert!(s.rays_skipped_unoccludable > 0 && s.texels_refined > 0, "{s:?}");
+    assert_eq!(s.texels_refined, t.texels_refined);
+    let differ = rows.iter().zip(&all).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "skipping changed {differ} entries");
+    assert_eq!(s.transport_rays + s.rays_skipped_unoccludable, t.transport_rays);
+}
