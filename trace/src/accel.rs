@@ -34,8 +34,10 @@ use obvhs::BvhBuildParams;
 use rayon::prelude::*;
 
 mod adjacency;
+mod hierarchy;
 
 use adjacency::VertexTriangles;
+pub use hierarchy::{BoxHierarchy, BoxNode, HIERARCHY_LEAF_TRIANGLES};
 
 /// A ray–triangle hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,7 +84,8 @@ pub struct BuildTimes {
     pub scene_triangles: Duration,
     /// obvhs' PLOC build with reinsertion and leaf collapse (beside the corner tolerances).
     pub bvh: Duration,
-    /// The 4-wide tree collapsed from the BVH2, its triangle blocks and their corners (after `bvh`).
+    /// The 4-wide tree collapsed from the BVH2, its triangle blocks and their corners (after `bvh`),
+    /// and the [`BoxHierarchy`] where one is asked for.
     pub reorder: Duration,
     /// [`corner_tolerances`] (beside the tree).
     pub corner_tolerances: Duration,
@@ -119,8 +122,20 @@ impl SceneAccel {
         SceneAccel::build_timed(scene).0
     }
 
+    /// [`SceneAccel::build`], and the hierarchy of the BVH2 it collapses into its wide tree
+    /// (see [`BoxHierarchy`]): a second bounding-volume tree of the scene for one linear pass.
+    pub fn build_with_hierarchy(scene: &Scene) -> (SceneAccel, BoxHierarchy) {
+        let (accel, hierarchy, _) = SceneAccel::build_stages(scene, true);
+        (accel, hierarchy.unwrap_or_default())
+    }
+
     /// [`SceneAccel::build`], and the time each stage took (for the large-scene benchmark).
     pub fn build_timed(scene: &Scene) -> (SceneAccel, BuildTimes) {
+        let (accel, _, times) = SceneAccel::build_stages(scene, false);
+        (accel, times)
+    }
+
+    fn build_stages(scene: &Scene, with_hierarchy: bool) -> (SceneAccel, Option<BoxHierarchy>, BuildTimes) {
         let mut times = BuildTimes::default();
         let mut tolerance_time = Duration::ZERO;
         let mut clock = Instant::now();
@@ -133,15 +148,21 @@ impl SceneAccel {
         lap(&mut clock, &mut times.scene_triangles);
         // The tree and the per-vertex table are independent: built side by side, the latter
         // fills a thread wherever obvhs' build runs serially.
-        let ((wide, triangle_ids, corners), corner_tolerance) = rayon::join(
+        let ((wide, triangle_ids, corners, hierarchy), corner_tolerance) = rayon::join(
             || {
                 let mut clock = Instant::now();
-                let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, BUILD_PARAMS, &mut Duration::default());
+                let tris = tris;
+                let bvh = build_bvh2(&tris);
                 times.bvh = clock.elapsed();
                 clock = Instant::now();
                 let ordered: Vec<RtTriangle> =
                     bvh.primitive_indices.par_iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+                // obvhs' input and the reordered copy are the largest buffers of the build
+                // (80 and 110 MB on the 1.66 M-triangle scene): gone before the next one.
+                drop(tris);
                 let wide = Bvh4::from_bvh2(&bvh, &ordered);
+                drop(ordered);
+                let hierarchy = with_hierarchy.then(|| BoxHierarchy::from_bvh2(&bvh, scene));
                 let triangle_ids: Vec<u32> =
                     wide.slots().map(|p| p.map_or(u32::MAX, |p| bvh.primitive_indices[p as usize])).collect();
                 let corners: Vec<[u32; 3]> = triangle_ids
@@ -149,7 +170,7 @@ impl SceneAccel {
                     .map(|&t| scene.triangles.get(t as usize).copied().unwrap_or([0; 3]))
                     .collect();
                 times.reorder = clock.elapsed();
-                (wide, triangle_ids, corners)
+                (wide, triangle_ids, corners, hierarchy)
             },
             || {
                 let clock = Instant::now();
@@ -171,7 +192,7 @@ impl SceneAccel {
             rays: RayCounter::default(),
         };
         lap(&mut clock, &mut times.copies);
-        (accel, times)
+        (accel, hierarchy, times)
     }
 
     /// Closest hit with t in (0, t_max).
@@ -341,6 +362,11 @@ impl SceneAccel {
 /// the full search (`bench_rays --set gathers`), at no measurable cost in build time; the
 /// bunny's rays are unchanged (11 M).
 const BUILD_PARAMS: BvhBuildParams = BvhBuildParams { search_depth_threshold: 0, ..BvhBuildParams::medium_build() };
+
+/// obvhs' BVH2 over `tris` with [`BUILD_PARAMS`] (parallel on the current rayon pool).
+fn build_bvh2(tris: &[Triangle]) -> obvhs::bvh2::Bvh2 {
+    obvhs::bvh2::builder::build_bvh2_from_tris(tris, BUILD_PARAMS, &mut Duration::default())
+}
 
 /// Shared-origin queries use a light buffer only when the row has at least this many rays
 /// per scene triangle (its build rasterises every triangle; a BVH walk costs a few dozen box

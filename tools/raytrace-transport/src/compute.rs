@@ -19,6 +19,7 @@ use rayon::ThreadPool;
 use serde::Serialize;
 use std::sync::atomic::Ordering::Relaxed;
 use std::time::Instant;
+use trace::accel::BoxHierarchy;
 use trace::brdf::MaterialBrdf;
 use trace::camera::{CameraRays, PixelStrata, PrimaryHit};
 use trace::sampling::{Rng, Strata};
@@ -161,14 +162,26 @@ impl Statistics {
 }
 
 /// The bounds of the potential occluders behind the skip test (`occluders`), when the spec
-/// skips unoccludable rays: built from the scene and the spec alone, so a caller can build it
-/// beside the BVH ([`Plan::with_skip_bounds`]).
+/// skips unoccludable rays: the BVH's hierarchy over the scene, so a caller that builds the
+/// BVH passes it on ([`Plan::with_skip_bounds`]).
 pub struct SkipBounds(Option<BoundsTree>);
 
 impl SkipBounds {
-    /// The bounds tree of `scene` if `spec` uses one (in parallel on the current rayon pool).
+    /// Whether `spec` uses the skip test's bounds.
+    pub fn needed(spec: &TransportSpec) -> bool {
+        spec.skip_unoccludable && spec.shadowed
+    }
+
+    /// The bounds tree of `scene` if `spec` uses one, from a BVH hierarchy of its own (in
+    /// parallel on the current rayon pool).
     pub fn new(scene: &Scene, spec: &TransportSpec) -> SkipBounds {
-        SkipBounds((spec.skip_unoccludable && spec.shadowed).then(|| BoundsTree::new(scene)))
+        SkipBounds(SkipBounds::needed(spec).then(|| BoundsTree::new(scene)))
+    }
+
+    /// The bounds tree of `scene` if `spec` uses one, over `hierarchy`
+    /// ([`SceneAccel::build_with_hierarchy`] over the same scene).
+    pub fn from_hierarchy(scene: &Scene, spec: &TransportSpec, hierarchy: BoxHierarchy) -> SkipBounds {
+        SkipBounds(SkipBounds::needed(spec).then(|| BoundsTree::from_hierarchy(scene, hierarchy)))
     }
 }
 
@@ -213,11 +226,7 @@ impl<'s> Plan<'s> {
         SkipBounds(bounds): SkipBounds,
     ) -> Result<Plan<'s>, TransportError> {
         spec.validate(scene)?;
-        assert_eq!(
-            bounds.is_some(),
-            spec.skip_unoccludable && spec.shadowed,
-            "the skip bounds were built for another spec"
-        );
+        assert_eq!(bounds.is_some(), SkipBounds::needed(&spec), "the skip bounds were built for another spec");
         let coloured = if scene.albedo_is_grey() { 1 } else { 3 };
         let (outputs, channels, pixel_strata) = match spec.rows {
             RowSpec::Vertices => {

@@ -315,10 +315,15 @@ fn run(args: &Args) -> Result<()> {
     let range = args.shard.rows(total_outputs, unit)?;
     let output = (!args.output.is_stdout()).then_some(args.output.output.as_path());
     TOOL.check_budget(&args.common, output, &estimate(args, &scene, &spec, threads, range.len())?)?;
-    // The BVH and the skip test's bounds tree depend on the scene alone: built side by side, in
-    // the pool, each fills the threads where the other runs serially.
-    let (accel, skip_bounds) =
-        pool.install(|| rayon::join(|| SceneAccel::build(&scene), || SkipBounds::new(&scene, &spec)));
+    // The skip test's bounds tree is the BVH's own hierarchy, read off it as it is built.
+    let (accel, skip_bounds) = pool.install(|| {
+        if SkipBounds::needed(&spec) {
+            let (accel, hierarchy) = SceneAccel::build_with_hierarchy(&scene);
+            (accel, SkipBounds::from_hierarchy(&scene, &spec, hierarchy))
+        } else {
+            (SceneAccel::build(&scene), SkipBounds::new(&scene, &spec))
+        }
+    });
     let plan = Plan::with_skip_bounds(&scene, &accel, spec, skip_bounds).flagged(flag_of)?;
 
     let mut record = describe(args, &scene, &plan, threads)?;

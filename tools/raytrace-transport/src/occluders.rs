@@ -6,8 +6,8 @@
 //! m·ω ≥ 0 only reaches points p with m·(p − x) ≥ m·(o − x) = h > 0. So a triangle whose
 //! three vertices all lie below h/2 can never be hit by it, and if every triangle of the scene
 //! is like that (a convex object alone, the top of a sphere) the point needs no ray at all.
-//! The triangles that remain ("potential occluders") are bounded by the boxes of a small
-//! median-split tree; each box, seen from x and grown by |o − x| (the ray starts at o, not
+//! The triangles that remain ("potential occluders") are bounded by the boxes of the BVH's
+//! binary hierarchy ([`BoxHierarchy`], read off the tree the ray queries use); each box, seen from x and grown by |o − x| (the ray starts at o, not
 //! x), subtends a cone of directions. A direction — or a whole cube texel, whose directions lie
 //! within a cone of known angular radius around its centre — that misses every cone cannot be
 //! occluded: its visibility is 1 without a ray. The test is exact in the sense that skipping
@@ -22,34 +22,21 @@ use formats::cubemap::{self, CubeFace};
 use formats::scene::Scene;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
+use trace::accel::{BoxHierarchy, BoxNode};
 
 /// At most this many potential-occluder cones per point; beyond, trace everything.
 pub const MAX_CONES: usize = 128;
 /// A box entirely above the plane is kept as one cone once it subtends at most this sine of
 /// its half-angle (about 14°); larger boxes are split into their children first.
 const SMALL_CONE_SIN: f64 = 0.25;
-/// Triangles per leaf.
-const LEAF_SIZE: usize = 8;
 /// Angular margin (radians) added to every cone test, for the f32 rounding of sample
 /// directions.
 const ANGLE_MARGIN: f64 = 1e-4;
 
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    lo: DVec3,
-    hi: DVec3,
-    /// Triangles `first..first + count` of the leaf order (a subtree's triangles are
-    /// contiguous).
-    first: u32,
-    count: u32,
-    /// Inner nodes: the right child (the left one follows the node: depth-first order);
-    /// leaves: 0.
-    right: u32,
-}
-
-/// A median-split tree of triangle bounds, built once per run, nodes in depth-first order.
+/// The bounds of the scene's triangles as the BVH's binary hierarchy ([`BoxHierarchy`]: exact
+/// f32 boxes, widened where used), nodes in depth-first order.
 pub struct BoundsTree {
-    nodes: Vec<Node>,
+    nodes: Vec<BoxNode>,
     /// Triangle corners in leaf order, as the scene's f32 (widened exactly where used: half
     /// the memory of f64 corners, 60 MB on the 1.66 M-triangle benchmark scene).
     corners: Vec<[Vec3; 3]>,
@@ -307,46 +294,21 @@ fn descend(tree: &TexelConeTree, index: u32, mask: ConeMask, cones: &[Cone], nor
 }
 
 impl BoundsTree {
+    /// The tree over the hierarchy of the BVH that `SceneAccel` builds over `scene` (for
+    /// callers without one at hand; [`BoundsTree::from_hierarchy`] reuses a built one).
     pub fn new(scene: &Scene) -> BoundsTree {
-        BoundsTree::build_in_parallel_from(scene, PARALLEL_TRIANGLES)
+        BoundsTree::from_hierarchy(scene, BoxHierarchy::build(scene))
     }
 
-    /// [`BoundsTree::new`], the two halves of every node of at least `parallel` triangles
-    /// built side by side (`rayon::join`, in the current pool). The tree is the same at any
-    /// thread count and threshold: a node's split depends on its triangles alone.
-    fn build_in_parallel_from(scene: &Scene, parallel: usize) -> BoundsTree {
-        let corners_of = |t: &[u32; 3]| t.map(|v| scene.positions[v as usize].as_dvec3());
-        // The split's key, (a + b + c)[axis] of a triangle's corners, once per triangle and
-        // axis (the same sums the comparisons formed before, per comparison).
-        let keys = [0, 1, 2].map(|axis| {
-            scene
-                .triangles
-                .par_iter()
-                .map(|t| {
-                    let [a, b, c] = corners_of(t);
-                    (a + b + c)[axis]
-                })
-                .collect::<Vec<f64>>()
-        });
-        // Each node's box is the bounds of its triangles' boxes, read from a third of the
-        // memory the corners take. The corners are f32 positions widened exactly, so the
-        // bounds in f32 widened afterwards are the same numbers.
-        let boxes: Vec<[Vec3; 2]> = scene
+    /// The tree over `hierarchy`, the BVH's boxes over `scene`'s triangles
+    /// ([`SceneAccel::build_with_hierarchy`](trace::SceneAccel::build_with_hierarchy)).
+    pub fn from_hierarchy(scene: &Scene, hierarchy: BoxHierarchy) -> BoundsTree {
+        let corners = hierarchy
             .triangles
             .par_iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| scene.positions[v as usize]);
-                [a.min(b).min(c), a.max(b).max(c)]
-            })
+            .map(|&i| scene.triangles[i as usize].map(|v| scene.positions[v as usize]))
             .collect();
-        let mut order: Vec<u32> = (0..scene.triangles.len() as u32).collect();
-        let input = BuildInput { boxes: &boxes, keys: &keys, parallel };
-        let mut nodes = Vec::with_capacity(2 * scene.triangles.len() / LEAF_SIZE + 1);
-        input.build(&mut order, 0, &mut nodes);
-        drop((keys, boxes));
-        let corners =
-            order.par_iter().map(|&i| scene.triangles[i as usize].map(|v| scene.positions[v as usize])).collect();
-        BoundsTree { nodes, corners }
+        BoundsTree { nodes: hierarchy.nodes, corners }
     }
 
     /// The potential occluders of the front-side rays of point `x` with plane normal `m`
@@ -365,16 +327,19 @@ impl BoundsTree {
         let limit = 0.5 * h;
         let mut cones = cones;
         cones.clear();
-        let mut stack = vec![0usize];
+        // No node: a scene without triangles.
+        let mut stack = if self.nodes.is_empty() { vec![] } else { vec![0usize] };
         while let Some(i) = stack.pop() {
             let node = self.nodes[i];
+            let (lo, hi) = (node.lo.as_dvec3(), node.hi.as_dvec3());
             // Height of the box's highest corner above the plane.
-            let top = m.dot(DVec3::select(m.cmpge(DVec3::ZERO), node.hi, node.lo) - x);
+            let top = m.dot(DVec3::select(m.cmpge(DVec3::ZERO), hi, lo) - x);
             if top <= limit {
                 continue;
             }
-            let bottom = m.dot(DVec3::select(m.cmpge(DVec3::ZERO), node.lo, node.hi) - x);
-            let is_small = small(&node, x, slack);
+            let bottom = m.dot(DVec3::select(m.cmpge(DVec3::ZERO), lo, hi) - x);
+            let cone = cone_of(lo, hi, x, slack);
+            let is_small = cone.is_some_and(|c| c.sin <= SMALL_CONE_SIN);
             if node.right != 0 && !is_small {
                 // A wide cone is worth splitting.
                 stack.push(i + 1);
@@ -389,7 +354,7 @@ impl BoundsTree {
                     continue;
                 }
             }
-            match cone_of(node.lo, node.hi, x, slack) {
+            match cone {
                 Some(cone) if cones.len() < MAX_CONES => cones.push(cone),
                 Some(_) => return Occluders::Everywhere,
                 None if node.right != 0 => return Occluders::Everywhere,
@@ -418,85 +383,6 @@ impl BoundsTree {
     }
 }
 
-/// Nodes of at least this many triangles build their halves in parallel.
-const PARALLEL_TRIANGLES: usize = 1 << 16;
-
-/// Nodes of at least this many triangles select their median on (key, triangle) pairs.
-const PAIRED_SELECT_TRIANGLES: usize = 1 << 10;
-
-/// What [`BuildInput::build`] reads: the triangles' boxes, their split keys per axis
-/// (`keys[axis][t]`), and the parallel threshold.
-struct BuildInput<'a> {
-    boxes: &'a [[Vec3; 2]],
-    keys: &'a [Vec<f64>; 3],
-    parallel: usize,
-}
-
-impl BuildInput<'_> {
-    /// Appends to `out` the subtree of the triangles `order[..]` (which start at `offset` in
-    /// leaf order), depth first: a leaf when small, otherwise split at the median centroid on
-    /// the longest axis. `right` indices are relative to `out`'s start.
-    fn build(&self, order: &mut [u32], offset: usize, out: &mut Vec<Node>) {
-        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for &t in order.iter() {
-            let [tri_lo, tri_hi] = self.boxes[t as usize];
-            lo = lo.min(tri_lo);
-            hi = hi.max(tri_hi);
-        }
-        let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-        let (first, count) = (offset as u32, order.len() as u32);
-        let index = out.len();
-        out.push(Node { lo, hi, first, count, right: 0 });
-        if order.len() <= LEAF_SIZE {
-            return;
-        }
-        let extent = hi - lo;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z {
-            0
-        } else if extent.y >= extent.z {
-            1
-        } else {
-            2
-        };
-        let key = &self.keys[axis];
-        let mid = order.len() / 2;
-        if order.len() >= PAIRED_SELECT_TRIANGLES {
-            // The same selection on (key, triangle) pairs side by side in memory: the
-            // comparisons no longer gather keys from all over the table. The permutation is
-            // the same, as `select_nth_unstable_by` moves elements by comparison outcomes
-            // alone (and picks its partition scheme by element size, the same up to 96 bytes).
-            let mut pairs: Vec<(f64, u32)> = order.iter().map(|&t| (key[t as usize], t)).collect();
-            pairs.select_nth_unstable_by(mid, |a, b| a.0.total_cmp(&b.0));
-            for (t, &(_, paired)) in order.iter_mut().zip(&pairs) {
-                *t = paired;
-            }
-        } else {
-            order.select_nth_unstable_by(mid, |&a, &b| key[a as usize].total_cmp(&key[b as usize]));
-        }
-        let parallel = order.len() >= self.parallel;
-        let (left, right) = order.split_at_mut(mid);
-        if !parallel {
-            self.build(left, offset, out);
-            out[index].right = out.len() as u32;
-            self.build(right, offset + mid, out);
-            return;
-        }
-        let half = |order: &mut [u32], offset| {
-            let mut nodes = Vec::with_capacity(2 * order.len() / LEAF_SIZE + 1);
-            self.build(order, offset, &mut nodes);
-            nodes
-        };
-        let (left, right) = rayon::join(|| half(left, offset), || half(right, offset + mid));
-        let right_base = index + 1 + left.len();
-        out[index].right = right_base as u32;
-        for (half, base) in [(left, index + 1), (right, right_base)] {
-            // Relative to the half's start: moved to where the half lands in `out`.
-            let moved = |n: Node| Node { right: if n.right == 0 { 0 } else { n.right + base as u32 }, ..n };
-            out.extend(half.into_iter().map(moved));
-        }
-    }
-}
-
 impl BoundsTree {
     /// Whether every triangle corner under `node` lies at most `limit` above the plane (x, m):
     /// the scan of [`BoundsTree::occluders`] over a straddling node's triangles, descending its
@@ -516,7 +402,8 @@ impl BoundsTree {
         let upper = m.cmpge(DVec3::ZERO);
         [index + 1, node.right as usize].into_iter().all(|c| {
             let child = &self.nodes[c];
-            m.dot(DVec3::select(upper, child.hi, child.lo) - x) <= limit || self.all_below(c, m, x, limit)
+            m.dot(DVec3::select(upper, child.hi.as_dvec3(), child.lo.as_dvec3()) - x) <= limit
+                || self.all_below(c, m, x, limit)
         })
     }
 }
@@ -533,11 +420,6 @@ fn bounding_cone(cones: &[Cone]) -> Cone {
         .fold(0.0f64, f64::max)
         .min(std::f64::consts::PI);
     Cone { axis, cos: half.cos(), sin: half.sin() }
-}
-
-/// Whether the box subtends a small cone from `x`.
-fn small(node: &Node, x: DVec3, slack: f64) -> bool {
-    cone_of(node.lo, node.hi, x, slack).is_some_and(|c| c.sin <= SMALL_CONE_SIN)
 }
 
 /// The cone from `x` around the box's bounding sphere grown by `slack`; `None` when `x` is
@@ -703,89 +585,6 @@ mod tests {
         }
         // Both outcomes occur often enough for the comparison to mean something.
         assert!(freed > compared / 10 && freed < compared * 9 / 10, "{freed} of {compared} free");
-    }
-
-    /// A node of the reference build: (lo, hi, first, count, children).
-    type ReferenceNode = (DVec3, DVec3, u32, u32, u32);
-
-    /// The serial median-split build before the key table and the parallel halves: children at
-    /// `children` and `children + 1`.
-    fn reference_tree(scene: &Scene) -> (Vec<ReferenceNode>, Vec<[DVec3; 3]>) {
-        fn build(
-            nodes: &mut Vec<ReferenceNode>,
-            index: usize,
-            corners: &[[DVec3; 3]],
-            order: &mut [u32],
-            offset: usize,
-        ) {
-            let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-            for &t in order.iter() {
-                for p in corners[t as usize] {
-                    lo = lo.min(p);
-                    hi = hi.max(p);
-                }
-            }
-            let (first, count) = (offset as u32, order.len() as u32);
-            if order.len() <= LEAF_SIZE {
-                nodes[index] = (lo, hi, first, count, 0);
-                return;
-            }
-            let extent = hi - lo;
-            let axis = if extent.x >= extent.y && extent.x >= extent.z {
-                0
-            } else if extent.y >= extent.z {
-                1
-            } else {
-                2
-            };
-            let centroid = |t: u32| -> f64 {
-                let [a, b, c] = corners[t as usize];
-                (a + b + c)[axis]
-            };
-            let mid = order.len() / 2;
-            order.select_nth_unstable_by(mid, |&a, &b| centroid(a).total_cmp(&centroid(b)));
-            let child = nodes.len();
-            nodes[index] = (lo, hi, first, count, child as u32);
-            nodes.push((lo, hi, 0, 0, 0));
-            nodes.push((lo, hi, 0, 0, 0));
-            let (left, right) = order.split_at_mut(mid);
-            build(nodes, child, corners, left, offset);
-            build(nodes, child + 1, corners, right, offset + mid);
-        }
-        let corners: Vec<[DVec3; 3]> =
-            scene.triangles.iter().map(|t| t.map(|v| scene.positions[v as usize].as_dvec3())).collect();
-        let mut order: Vec<u32> = (0..corners.len() as u32).collect();
-        let mut nodes = vec![(DVec3::ZERO, DVec3::ZERO, 0, 0, 0)];
-        build(&mut nodes, 0, &corners, &mut order, 0);
-        (nodes, order.iter().map(|&i| corners[i as usize]).collect())
-    }
-
-    /// The tree (every node's box and triangle range, and the shape) and the leaf order are
-    /// those of the serial reference build, with halves built in parallel from 64 triangles
-    /// up on two threads, and serially: the cones, and so the rows, cannot change.
-    #[test]
-    fn bounds_tree_matches_the_serial_reference_build() {
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/bunny/bunny_on_plane.gltf");
-        let scene = Scene::load(&path).unwrap();
-        let (reference, reference_corners) = reference_tree(&scene);
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-        for parallel in [64, usize::MAX] {
-            let tree = pool.install(|| BoundsTree::build_in_parallel_from(&scene, parallel));
-            assert_eq!(tree.nodes.len(), reference.len(), "parallel from {parallel}");
-            let corners: Vec<[DVec3; 3]> = tree.corners.iter().map(|t| t.map(Vec3::as_dvec3)).collect();
-            assert!(corners == reference_corners, "leaf order, parallel from {parallel}");
-            // Both trees walked depth first, left child first.
-            let mut stack = vec![(0usize, 0usize)];
-            while let Some((i, j)) = stack.pop() {
-                let (node, (lo, hi, first, count, children)) = (tree.nodes[i], reference[j]);
-                assert_eq!((node.lo, node.hi, node.first, node.count), (lo, hi, first, count), "node {i}");
-                assert_eq!(node.right == 0, children == 0, "node {i}");
-                if children != 0 {
-                    stack.push((node.right as usize, children as usize + 1));
-                    stack.push((i + 1, children as usize));
-                }
-            }
-        }
     }
 
     #[test]
