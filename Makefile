@@ -89,7 +89,7 @@ check-tools:
 # Each benchmark runs its peer side by side in the same run and writes raw CSV under
 # bench/results/ (Python scripts there may pip-install numpy/scipy/scikit-learn/PyWavelets/
 # embreex; nothing else in relume needs Python).
-BENCHES := bench-first-light bench-embree bench-rays bench-wavelet bench-cpca bench-bounces bench-dtit bench-large bench-shards bench-report
+BENCHES := bench-first-light bench-embree bench-rays bench-packets bench-wavelet bench-cpca bench-bounces bench-dtit bench-large bench-shards bench-report
 .PHONY: bench $(BENCHES)
 bench: $(BENCHES)
 bench-first-light: tools
@@ -99,6 +99,10 @@ bench-embree:
 # relume's traversals and Embree on the same ray sets, 1 and 2 threads (bench/rays/run.sh).
 bench-rays: tools $(LARGE_SCENE)
 	bench/rays/run.sh
+# Where packets start to pay: per-ray and packet traversals over fields of bunnies from 33 k to
+# 430 k triangles (bench/rays/threshold.sh; trace::accel::PACKET_MIN_TRIANGLES).
+bench-packets:
+	bench/rays/threshold.sh
 bench-wavelet: tools
 	bench/wavelet/k_sweep.sh
 bench-cpca: tools

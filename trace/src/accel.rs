@@ -387,16 +387,18 @@ pub enum BatchTraversal {
     PerRay,
 }
 
-/// Scenes from this many triangles trace their rows in packets. Measured with `bench_rays`
-/// (relume-packet against relume-bvh4, thread CPU time side by side in one run, a 2-core Xeon
-/// loaded by other jobs): on the 1.66 M-triangle scene's pixel × cube:32 texel rows (3072 rays
-/// each), whose tree far exceeds the caches, packets trace 1.07–1.16× the per-ray rate on one
-/// thread and 1.05–1.14× on two (three runs each); its gather rows (240 segments) 0.99×. On the
-/// 10⁴-triangle bunny and Cornell box, which fit in the caches, they lose at every row length
-/// measured (vertex rows 0.71× at 256 rays, 0.81–0.89× at 512–3072; gather rows 0.93× at 1356,
-/// 0.96× at 5400). The threshold lies between the sizes measured, where the tree (~100 bytes
-/// per triangle) outgrows a small machine's caches; no size in between was measured.
-pub const PACKET_MIN_TRIANGLES: usize = 1 << 18;
+/// Scenes from this many triangles trace their rows in packets. Measured with
+/// `bench/rays/threshold.sh` (relume-packet against relume-bvh4, thread CPU time side by side in
+/// one run, one thread, a 2-core Xeon loaded by another job; two runs) on pixel × cube:32 texel
+/// rows (48², about 3000 rays a row) over fields of bunnies (`examples/large_scene`): packets
+/// trace 0.69–0.87× the per-ray rate at 33 k triangles, 0.79–1.04× at 55 k, 0.94–1.06× at
+/// 85 k, 1.01–1.13× at 121 k, 1.06–1.22× at 430 k and 1.07–1.16× at 1.66 M (`bench-rays`).
+/// They pay once the tree (~65 bytes per triangle) is a few times a core's 2 MiB of L2; the
+/// crossover lies between 33 k and 121 k, within the noise at the sizes between. On the
+/// 10⁴-triangle bunny and Cornell box they lose at every row length measured. Shorter rows
+/// were measured at 121 k and 430 k too (vertex rows of 256 rays: 0.85–1.13×, gather rows of
+/// about 500: 0.83–0.98×): no rule on row length is drawn from that noise.
+pub const PACKET_MIN_TRIANGLES: usize = 100_000;
 
 /// Where the rays of [`SceneAccel::occluded_batch`] start.
 #[derive(Clone, Copy, Debug, PartialEq)]
