@@ -3285,6 +3285,20 @@ fn dtit_build() -> Vec<Case> {
         ),
         case("db_gather_footprint_word", t, &g16(&["--gather-footprint", "many"]), cornell, &["--gather-footprint"]),
         case(
+            "db_footprint_region_unknown",
+            t,
+            &g16(&["--gather-footprint", "4", "--footprint-region", "disk"]),
+            cornell,
+            &["--footprint-region", "stratum", "seen"],
+        ),
+        case(
+            "db_gather_strata_unknown",
+            t,
+            &g16(&["--gather-strata", "hilbert"]),
+            cornell,
+            &["--gather-strata", "scene-order", "connected"],
+        ),
+        case(
             "db_transfer_samples_above_pixel_samples",
             t,
             &g16(&["--transfer-samples", "9"]),

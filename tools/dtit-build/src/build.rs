@@ -22,9 +22,10 @@
 
 use crate::compress::{validate_keep, RowCompressor};
 use crate::error::{DtitError, Result};
-use crate::gathers::{self, Gathers};
+use crate::gathers::{self, FootprintRegion, Gathers};
 use crate::kernel::accumulate_row;
 use crate::shard::{DtitShard, JobRows};
+use crate::strata::StrataOrder;
 use formats::npz::CsrMatrix;
 use formats::scene::{Camera, Scene};
 use formats::schema::dtit::ViewShape;
@@ -56,6 +57,12 @@ pub struct BuildOptions {
     /// points of each gather's stratum, over which relighting averages its direct light; 1
     /// stores none (the gather point alone, the model of Hašan et al.).
     pub footprint: usize,
+    /// Where the footprint points lie: the whole stratum or the part of the gather's run it
+    /// sees ([`crate::gathers::FootprintRegion`]).
+    pub footprint_region: FootprintRegion,
+    /// How the triangles are laid along the gathers' area line, whose stretches are the strata
+    /// ([`crate::strata`]).
+    pub strata: StrataOrder,
     pub seed: u64,
 }
 
@@ -179,8 +186,8 @@ pub fn build_rows(
     let mut stats = BuildStatistics::default();
 
     let start = Instant::now();
-    let gathers = gathers::place(scene, accel, options.gathers, options.seed)?;
-    let gather_footprint = gathers.footprint(scene, options.footprint, options.seed);
+    let gathers = gathers::place_on(scene, accel, options.gathers, options.seed, options.strata)?;
+    let gather_footprint = gathers.footprint(scene, accel, options.footprint, options.seed, options.footprint_region);
     let view = trace_view(scene, accel, camera, options.width, options.height, options.pixel_samples, options.seed)?;
     stats.gather_seconds = start.elapsed().as_secs_f64();
     stats.view_samples = view.locations.len();

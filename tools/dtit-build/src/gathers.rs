@@ -3,7 +3,7 @@
 //!
 //! ## Placement
 //! Stratified in area: the triangles' areas are laid end to end on [0, A) (A the total area,
-//! in the scene's triangle order, in which each Cornell-box quad's cells are contiguous) and
+//! in the scene's triangle order or chained into touching runs, [`crate::strata`]) and
 //! gather k takes the point at (k + ξ)/N · A of that line, uniformly within its triangle
 //! (pbrt-v4 `SampleUniformTriangle`). Every gather stands for the same area A/N: its
 //! *stratum*, the stretch [k/N · A, (k+1)/N · A) of that line. A triangle t overlapping it by a
@@ -28,6 +28,7 @@
 //! [`formats::haar::forward_face`]).
 
 use crate::error::{DtitError, Result};
+use crate::strata::{area_line, StrataOrder};
 use formats::scene::Scene;
 use glam::DVec3;
 use models::dtit::{StoredGathers, SurfaceLocation};
@@ -39,6 +40,34 @@ const GATHER_STREAM: u64 = 0x6761_7468_6572; // "gather"
 /// Offset mixed into the seed for the footprint points ([`Gathers::footprint`]), a stream per
 /// stratum apart from the placement's, so the gathers are the same with and without them.
 const FOOTPRINT_STREAM: u64 = 0x666f_6f74_7072_696e; // "footprin"
+/// How far, in units of √(A/N) (the side of a gather's patch), both ends of the segment
+/// between a gather and a footprint point are lifted off their surfaces: a segment between
+/// two points of one plane offset only by the rounding bound grazes that plane and reports
+/// about one point in ten hidden; at a hundredth of the patch's side it clears the plane and
+/// still passes under nothing thinner than that (a block's wall standing on the floor stops it).
+const FOOTPRINT_LIFT: f64 = 0.01;
+/// The segment stops this fraction short of the footprint point (as [`crate::kernel`]'s).
+const FOOTPRINT_SHADOW_EPSILON: f32 = 1e-4;
+
+/// Where a gather's footprint points lie ([`Gathers::footprint`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FootprintRegion {
+    /// The whole stratum, stratified: the gathers' total flux is held tightly.
+    #[default]
+    Stratum,
+    /// The part of the gather's run of its stratum that the gather point sees.
+    Seen,
+}
+
+impl FootprintRegion {
+    /// The name the CLI and the sidecar use.
+    pub fn name(self) -> &'static str {
+        match self {
+            FootprintRegion::Stratum => "stratum",
+            FootprintRegion::Seen => "seen",
+        }
+    }
+}
 
 /// The gather samples of a model, in gather-index order (row-major on the square).
 #[derive(Clone, Debug)]
@@ -57,8 +86,12 @@ pub struct Gathers {
     pub patch_bounds: Vec<(DVec3, f64)>,
     /// Gather g's stratum number k (its stretch [k/N · A, (k+1)/N · A) of the area line).
     pub strata: Vec<usize>,
-    /// The triangles' cumulative areas in scene order: the area line.
+    /// The triangles' cumulative areas in line order: the area line.
     pub cumulative: Vec<f64>,
+    /// The triangle at each position of the area line ([`crate::strata::area_line`]).
+    pub line: Vec<u32>,
+    /// Each triangle's position on the area line (the inverse of `line`).
+    pub line_position: Vec<u32>,
 }
 
 /// One triangle's share of a gather's stratum (see the module docs): the stratum holds the
@@ -95,33 +128,123 @@ impl Gathers {
         &self.pieces[self.patch_start[g] as usize..self.patch_start[g + 1] as usize]
     }
 
-    /// `m` points of every gather's stratum, gather-major (empty for `m` ≤ 1): the stratum's
-    /// stretch of the area line cut into m equal parts, point j at a uniform position in part
-    /// j. On the triangle there, the position's fraction u of the triangle's own stretch is the
-    /// first coordinate of pbrt-v4's `SampleUniformTriangle` (barycentrics (1 − √u, √u(1 − v),
-    /// √u v), v uniform): a point of part j lies in the band of the triangle that part j's
-    /// share of it maps to, and the bands of all parts of all strata tile every triangle
-    /// exactly. So the mean of a function over a gather's m points is a stratified, unbiased
-    /// estimate of its mean over the gather's share of the surface, and the sum over all
-    /// gathers (times A/N) of the whole-surface integral: the gathers' total direct flux no
-    /// longer depends on which side of a spot cone's or a shadow's edge each gather point fell
-    /// (the gather points themselves are placed as before). Streams are per stratum
-    /// (deterministic per seed, the same for every gather order).
-    pub fn footprint(&self, scene: &Scene, m: usize, seed: u64) -> Vec<SurfaceLocation> {
+    /// `m` points of every gather's patch, gather-major (empty for `m` ≤ 1), where relighting
+    /// averages its direct light; the patch is the gather's stratum or the part of its run it
+    /// sees, by `region` ([`FootprintRegion`]). Streams are per stratum (deterministic per
+    /// seed, the same for every gather order).
+    pub fn footprint(
+        &self,
+        scene: &Scene,
+        accel: &SceneAccel,
+        m: usize,
+        seed: u64,
+        region: FootprintRegion,
+    ) -> Vec<SurfaceLocation> {
         if m <= 1 {
             return Vec::new();
         }
+        let points = match region {
+            FootprintRegion::Stratum => self.stratum_footprint(m, seed),
+            FootprintRegion::Seen => self.seen_footprint(scene, accel, m, seed),
+        };
+        debug_assert!(points.iter().all(|l| (l.triangle as usize) < scene.triangles.len()));
+        points
+    }
+
+    /// [`FootprintRegion::Stratum`]: the stratum's stretch of the area line cut into m equal
+    /// parts, point j at a uniform position in part j. On the triangle there, the position's
+    /// fraction u of the triangle's own stretch is the first coordinate of pbrt-v4's
+    /// `SampleUniformTriangle` (barycentrics (1 − √u, √u(1 − v), √u v), v uniform): a point of
+    /// part j lies in the band of the triangle that part j's share of it maps to, and the bands
+    /// of all parts of all strata tile every triangle exactly. So the mean of a function over
+    /// a gather's m points is a stratified, unbiased estimate of its mean over the gather's
+    /// share of the surface, and the sum over all gathers (times A/N) of the whole-surface
+    /// integral: the gathers' total direct flux no longer depends on which side of a spot
+    /// cone's or a shadow's edge each gather point fell.
+    fn stratum_footprint(&self, m: usize, seed: u64) -> Vec<SurfaceLocation> {
         let (count, total) = (self.len(), self.cumulative[self.cumulative.len() - 1]);
         let mut points = Vec::with_capacity(count * m);
         for &k in &self.strata {
             let mut rng = Rng::for_stream(seed ^ FOOTPRINT_STREAM, k as u64);
             for j in 0..m {
                 let target = (k as f64 + (j as f64 + rng.next_f64()) / m as f64) / count as f64 * total;
-                points.push(band_point(&self.cumulative, target, &mut rng));
+                points.push(band_point(&self.cumulative, &self.line, target, &mut rng));
             }
         }
-        debug_assert!(points.iter().all(|l| (l.triangle as usize) < scene.triangles.len()));
         points
+    }
+
+    /// [`FootprintRegion::Seen`]: the gather's *run* — the stretch of its stratum on the
+    /// triangles joined to the gather's own by an unbroken chain of touching neighbours along
+    /// the area line ([`Gathers::run_stretch`]) — cut into m equal parts, point j in part j
+    /// (in its triangle's band, as [`Gathers::stratum_footprint`]), kept when the segment
+    /// between it and the gather point, both lifted [`FOOTPRINT_LIFT`] · √(A/N) off their
+    /// surfaces, is unoccluded; a point the gather does not see is drawn again uniformly over
+    /// the run (4m draws per gather in all, then the gather's own location). Kept and redrawn
+    /// points are both uniform over the seen part, so their mean estimates its mean.
+    ///
+    /// Why: the transfer takes a gather's position and visibility from its point (the far
+    /// field's point form, the near field's visibility ray), so the estimate of a receiver's
+    /// light, V·B, must pair that visibility with the radiance of the same place. Averaged over
+    /// the whole stratum, a stratum split across a row end (two cells on opposite sides of a
+    /// quad, [`crate::strata`]) moves light between its cells, and floor under a block — dark,
+    /// and seen by no receiver — darkens a gather beside the block that every receiver sees:
+    /// E[V]·E[B] for E[V·B]. The run is a fixed partition of the stratum and the gather lands
+    /// in each part with probability proportional to its area, so the gathers' total flux
+    /// stays unbiased (the visibility classes are a partition up to points seen from only some
+    /// of a class) — but it is no longer stratified across the parts: where a stratum
+    /// straddles a block's foot, which side the gather falls on decides it, as for the gather
+    /// point alone.
+    fn seen_footprint(&self, scene: &Scene, accel: &SceneAccel, m: usize, seed: u64) -> Vec<SurfaceLocation> {
+        let lift = (FOOTPRINT_LIFT * self.area.sqrt()) as f32;
+        let lifted = |p: &SurfacePoint| p.ray_origin(p.geometric_normal) + p.geometric_normal * lift;
+        let mut points = Vec::with_capacity(self.len() * m);
+        for (g, &k) in self.strata.iter().enumerate() {
+            let (lo, hi) = self.run_stretch(scene, g, k);
+            let mut rng = Rng::for_stream(seed ^ FOOTPRINT_STREAM, k as u64);
+            let from = lifted(&self.points[g]);
+            let seen = |l: &SurfaceLocation| {
+                let to = lifted(&accel.surface_point(scene, &Hit { t: 0.0, triangle: l.triangle, b1: l.b1, b2: l.b2 }));
+                !accel.occluded(from, to - from, 1.0 - FOOTPRINT_SHADOW_EPSILON)
+            };
+            let mut redraws = 4 * m;
+            for j in 0..m {
+                let target = lo + (j as f64 + rng.next_f64()) / m as f64 * (hi - lo);
+                let mut point = band_point(&self.cumulative, &self.line, target, &mut rng);
+                while !seen(&point) {
+                    if redraws == 0 {
+                        point = self.locations[g];
+                        break;
+                    }
+                    redraws -= 1;
+                    let target = lo + rng.next_f64() * (hi - lo);
+                    point = band_point(&self.cumulative, &self.line, target, &mut rng);
+                }
+                points.push(point);
+            }
+        }
+        points
+    }
+
+    /// The stretch [lo, hi) of the area line of gather g's run in its stratum k: the stratum's
+    /// part on the triangles reached from the gather's own through consecutive triangles that
+    /// share a vertex position.
+    pub fn run_stretch(&self, scene: &Scene, g: usize, k: usize) -> (f64, f64) {
+        let (count, total) = (self.len(), self.cumulative[self.cumulative.len() - 1]);
+        let (lo, hi) = (k as f64 / count as f64 * total, (k + 1) as f64 / count as f64 * total);
+        let start = |position: usize| if position == 0 { 0.0 } else { self.cumulative[position - 1] };
+        let corners =
+            |position: usize| scene.triangles[self.line[position] as usize].map(|v| scene.positions[v as usize]);
+        let touch = |a: usize, b: usize| corners(a).iter().any(|p| corners(b).contains(p));
+        let own = self.line_position[self.locations[g].triangle as usize] as usize;
+        let (mut first, mut last) = (own, own);
+        while first > 0 && start(first) > lo && touch(first - 1, first) {
+            first -= 1;
+        }
+        while last + 1 < self.cumulative.len() && start(last + 1) < hi && touch(last, last + 1) {
+            last += 1;
+        }
+        (start(first).max(lo), self.cumulative[last].min(hi))
     }
 
     /// What a model stores of the gathers: locations, the points for inspection, the area.
@@ -142,15 +265,25 @@ pub fn square_side(count: usize) -> Result<usize> {
     formats::schema::dtit::gather_square_side(count).ok_or(DtitError::GatherCount(count))
 }
 
-/// Places `count` gathers (a power of four) on the scene and orders them on the square.
-/// Deterministic for a given seed.
+/// Places `count` gathers (a power of four) on the scene, the area line in scene order, and
+/// orders them on the square. Deterministic for a given seed.
 pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Result<Gathers> {
+    place_on(scene, accel, count, seed, StrataOrder::SceneOrder)
+}
+
+/// [`place`] with the triangles laid along the area line in `order`.
+pub fn place_on(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64, order: StrataOrder) -> Result<Gathers> {
     let side = square_side(count)?;
+    let line = area_line(scene, order);
+    let mut line_position = vec![0u32; line.len()];
+    for (position, &t) in line.iter().enumerate() {
+        line_position[t as usize] = position as u32;
+    }
     // Cumulative triangle areas in f64 (tens of thousands of small terms).
     let mut cumulative = Vec::with_capacity(scene.triangles.len());
     let mut total = 0.0f64;
-    for tri in &scene.triangles {
-        let [a, b, c] = tri.map(|v| scene.positions[v as usize].as_dvec3());
+    for &t in &line {
+        let [a, b, c] = scene.triangles[t as usize].map(|v| scene.positions[v as usize].as_dvec3());
         total += 0.5 * (b - a).cross(c - a).length();
         cumulative.push(total);
     }
@@ -158,7 +291,7 @@ pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Resu
         .map(|k| {
             let mut rng = Rng::for_stream(seed ^ GATHER_STREAM, k as u64);
             let target = (k as f64 + rng.next_f64()) / count as f64 * total;
-            point_on_line(&cumulative, target, &mut rng)
+            point_on_line(&cumulative, &line, target, &mut rng)
         })
         .collect();
     let points: Vec<SurfacePoint> = placed
@@ -190,7 +323,7 @@ pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Resu
     let mut pieces = Vec::new();
     patch_start.push(0);
     for &k in &stratum {
-        stratum_pieces(scene, &cumulative, k, count, &mut pieces);
+        stratum_pieces(scene, &cumulative, &line, k, count, &mut pieces);
         patch_start.push(pieces.len() as u32);
     }
     let patch_bounds =
@@ -205,34 +338,44 @@ pub fn place(scene: &Scene, accel: &SceneAccel, count: usize, seed: u64) -> Resu
         patch_bounds,
         strata: stratum,
         cumulative,
+        line,
+        line_position,
     })
 }
 
-/// The triangle at `target` on the area line of `cumulative` areas, and a point in its band at
-/// `target` (see [`Gathers::footprint`]): u = the fraction of the triangle's stretch before
-/// `target`, barycentrics (1 − √u, √u(1 − v), √u v) with v uniform.
-fn band_point(cumulative: &[f64], target: f64, rng: &mut Rng) -> SurfaceLocation {
-    let triangle = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
-    let start = if triangle == 0 { 0.0 } else { cumulative[triangle - 1] };
-    let area = cumulative[triangle] - start;
+/// The triangle at `target` on the area line of `cumulative` areas (`line` the triangle at
+/// each position), and a point in its band at `target` (see [`Gathers::footprint`]): u = the
+/// fraction of the triangle's stretch before `target`, barycentrics (1 − √u, √u(1 − v), √u v)
+/// with v uniform.
+fn band_point(cumulative: &[f64], line: &[u32], target: f64, rng: &mut Rng) -> SurfaceLocation {
+    let position = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
+    let start = if position == 0 { 0.0 } else { cumulative[position - 1] };
+    let area = cumulative[position] - start;
     let u = if area > 0.0 { ((target - start) / area).clamp(0.0, 1.0) } else { rng.next_f64() };
     let su = u.sqrt() as f32;
     let v = rng.next_f32();
-    SurfaceLocation { triangle: triangle as u32, b1: su * (1.0 - v), b2: su * v }
+    SurfaceLocation { triangle: line[position], b1: su * (1.0 - v), b2: su * v }
 }
 
-/// The triangle at `target` on the area line of `cumulative` areas, and a uniform point on it:
-/// barycentric weights (1 − √u₁, √u₁(1 − u₂), √u₁ u₂).
-fn point_on_line(cumulative: &[f64], target: f64, rng: &mut Rng) -> SurfaceLocation {
-    let triangle = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
+/// The triangle at `target` on the area line of `cumulative` areas (`line` the triangle at
+/// each position), and a uniform point on it: barycentric weights (1 − √u₁, √u₁(1 − u₂), √u₁ u₂).
+fn point_on_line(cumulative: &[f64], line: &[u32], target: f64, rng: &mut Rng) -> SurfaceLocation {
+    let position = cumulative.partition_point(|&c| c <= target).min(cumulative.len() - 1);
     let su = rng.next_f32().sqrt();
     let u2 = rng.next_f32();
-    SurfaceLocation { triangle: triangle as u32, b1: su * (1.0 - u2), b2: su * u2 }
+    SurfaceLocation { triangle: line[position], b1: su * (1.0 - u2), b2: su * u2 }
 }
 
 /// Appends the pieces of stratum k of `count`: every triangle overlapping [k/count · A,
 /// (k+1)/count · A) on the line of `cumulative` areas (A its last entry).
-fn stratum_pieces(scene: &Scene, cumulative: &[f64], k: usize, count: usize, pieces: &mut Vec<PatchPiece>) {
+fn stratum_pieces(
+    scene: &Scene,
+    cumulative: &[f64],
+    line: &[u32],
+    k: usize,
+    count: usize,
+    pieces: &mut Vec<PatchPiece>,
+) {
     let total = cumulative[cumulative.len() - 1];
     let (lo, hi) = (k as f64 / count as f64 * total, (k + 1) as f64 / count as f64 * total);
     let first = cumulative.partition_point(|&c| c <= lo);
@@ -245,7 +388,7 @@ fn stratum_pieces(scene: &Scene, cumulative: &[f64], k: usize, count: usize, pie
         if overlap <= 0.0 || area <= 0.0 {
             continue;
         }
-        let vertices = scene.triangles[t].map(|v| scene.positions[v as usize].as_dvec3());
+        let vertices = scene.triangles[line[t] as usize].map(|v| scene.positions[v as usize].as_dvec3());
         let [a, b, c] = vertices;
         let centre = (a + b + c) / 3.0;
         let radius = vertices.iter().map(|v| v.distance(centre)).fold(0.0, f64::max);

@@ -44,6 +44,8 @@
 //!     bounces: 2,
 //!     keep: KeepRule::Top(64),
 //!     footprint: 1,
+//!     footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+//!     strata: dtit_build::StrataOrder::SceneOrder,
 //!     seed: 0,
 //! };
 //! let (model, _statistics) = build(&scene, &accel, &options, |_rows| {})?;
@@ -58,9 +60,11 @@ pub mod gathers;
 pub mod kernel;
 pub mod parameters;
 pub mod shard;
+pub mod strata;
 
 pub use build::{build, build_rows, BuildOptions, BuildStatistics};
 pub use error::{DtitError, Result};
 pub use formats::sparse::KeepRule;
 pub use models::dtit::DtitModel;
 pub use parameters::{Parameters, Statistics};
+pub use strata::StrataOrder;

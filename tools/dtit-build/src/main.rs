@@ -4,12 +4,13 @@
 //! 2 usage or runtime error).
 
 use anyhow::{bail, Context, Result};
-use clap::{ArgGroup, Parser};
+use clap::{ArgGroup, Parser, ValueEnum};
 use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, Progress};
+use dtit_build::gathers::FootprintRegion;
 use dtit_build::shard::DtitShard;
 use dtit_build::DtitModel;
-use dtit_build::{BuildOptions, DtitError, KeepRule, Parameters, Statistics};
+use dtit_build::{BuildOptions, DtitError, KeepRule, Parameters, Statistics, StrataOrder};
 use formats::scene::Scene;
 use formats::shard::{Selection, ShardInfo};
 use formats::sidecar::{self, RowMeaning, SceneRef, Sidecar, SidecarKind};
@@ -76,6 +77,22 @@ struct Args {
     /// light per frame (rays are cast only where light arrives); 1 keeps the gather point.
     #[arg(long, value_name = "M", default_value_t = 1)]
     gather_footprint: usize,
+
+    /// Where the --gather-footprint points lie: `stratum` (all of the gather's stratum,
+    /// stratified: the gathers' total direct flux is held to about a percent) or `seen` (the
+    /// part of the gather's stratum joined to its own triangle that the gather point sees:
+    /// floor under a block, or a split stratum's far cell, then no longer darkens or lightens
+    /// a gather that receivers see; the flux is unbiased but not stratified across such parts).
+    #[arg(long, value_enum, default_value_t = FootprintRegionArg::Stratum)]
+    footprint_region: FootprintRegionArg,
+
+    /// How the triangles are laid end to end on the area line whose equal stretches are the
+    /// gathers' strata: `scene-order` (the file's order; a tessellated quad laid out row by
+    /// row then splits the strata at its row ends into two cells on opposite sides) or
+    /// `connected` (runs of touching triangles chained end to end, so a row-by-row grid
+    /// becomes a boustrophedon and the strata stay whole patches).
+    #[arg(long, value_enum, default_value_t = GatherStrataArg::SceneOrder)]
+    gather_strata: GatherStrataArg,
 
     /// Indirect bounces carried by the model: 1 = the final gather only; B > 1 adds the
     /// gather-to-gather matrix for B − 1 further bounces (indirect = F·(I + M)·direct); at most
@@ -160,6 +177,18 @@ fn estimate(options: &BuildOptions, threads: usize) -> Result<cli::Estimate> {
     Ok(cli::Estimate::new(flags).write(f).write(k).write(samples).hold(f).hold(k).hold(samples).hold(rows))
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum FootprintRegionArg {
+    Stratum,
+    Seen,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum GatherStrataArg {
+    SceneOrder,
+    Connected,
+}
+
 fn run(args: &Args) -> Result<()> {
     cli::output::refuse_stdout(&args.output, "the model is a .npz archive, which cannot stream")?;
     cli::RunFiles::new()
@@ -187,6 +216,14 @@ fn run(args: &Args) -> Result<()> {
         bounces: args.bounces,
         keep,
         footprint: args.gather_footprint,
+        footprint_region: match args.footprint_region {
+            FootprintRegionArg::Stratum => FootprintRegion::Stratum,
+            FootprintRegionArg::Seen => FootprintRegion::Seen,
+        },
+        strata: match args.gather_strata {
+            GatherStrataArg::SceneOrder => StrataOrder::SceneOrder,
+            GatherStrataArg::Connected => StrataOrder::Connected,
+        },
         seed: args.common.seed,
     };
     // The flag behind a request error.

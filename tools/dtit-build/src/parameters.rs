@@ -2,6 +2,8 @@
 //! cost (`statistics`).
 
 use crate::build::{BuildOptions, BuildStatistics};
+use crate::gathers::FootprintRegion;
+use crate::strata::StrataOrder;
 use formats::sparse::KeepRule;
 use models::dtit::StoredGathers;
 use serde::Serialize;
@@ -24,6 +26,14 @@ pub struct Parameters {
     /// default's bytes are unchanged).
     #[serde(skip_serializing_if = "is_one")]
     pub gather_footprint: usize,
+    /// The area line's triangle order, `"connected"` ([`crate::strata`]; recorded only when
+    /// not the scene order, so older sidecars and the default's bytes are unchanged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gather_strata: Option<&'static str>,
+    /// Where the footprint points lie, `"seen"` ([`crate::gathers::FootprintRegion`]; recorded
+    /// only when not the whole stratum, so older sidecars and the default's bytes are unchanged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub footprint_region: Option<&'static str>,
     pub seed: u64,
 }
 
@@ -47,6 +57,9 @@ impl Parameters {
             pixel_samples: options.pixel_samples,
             transfer_samples: options.transfer_samples,
             gather_footprint: options.footprint,
+            footprint_region: (options.footprint > 1 && options.footprint_region != FootprintRegion::Stratum)
+                .then(|| options.footprint_region.name()),
+            gather_strata: (options.strata != StrataOrder::SceneOrder).then(|| options.strata.name()),
             seed: options.seed,
         }
     }

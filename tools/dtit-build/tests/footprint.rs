@@ -6,11 +6,11 @@
 //! the gather points alone do; the footprints survive the file and a sharded build byte for
 //! byte; without the flag the model stores none and relights as before.
 
-use dtit_build::gathers;
+use dtit_build::gathers::{self, FootprintRegion};
 use dtit_build::shard::merge;
 use dtit_build::{build, BuildOptions, KeepRule};
 use formats::scene::{LightKind, PunctualLight, Scene};
-use models::dtit::DtitModel;
+use models::dtit::{DtitModel, SurfaceLocation};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use trace::lights::direct_diffuse;
@@ -31,6 +31,8 @@ fn options(gathers: usize, footprint: usize, seed: u64) -> BuildOptions {
         bounces: 1,
         keep: KeepRule::Top(16),
         footprint,
+        footprint_region: FootprintRegion::Stratum,
+        strata: dtit_build::StrataOrder::SceneOrder,
         seed,
     }
 }
@@ -51,9 +53,12 @@ fn footprint_points_lie_in_their_own_part_of_their_gathers_stratum() {
     let accel = SceneAccel::build(&scene);
     let (n, m) = (64, 5);
     let g = gathers::place(&scene, &accel, n, 11).unwrap();
-    let footprint = g.footprint(&scene, m, 11);
+    let footprint = g.footprint(&scene, &accel, m, 11, FootprintRegion::Stratum);
     assert_eq!(footprint.len(), n * m);
-    assert!(g.footprint(&scene, 1, 11).is_empty(), "one point per gather is the gather itself: none stored");
+    assert!(
+        g.footprint(&scene, &accel, 1, 11, FootprintRegion::Stratum).is_empty(),
+        "one point per gather is the gather itself: none stored"
+    );
     let total = g.cumulative[g.cumulative.len() - 1];
     let mut strata: Vec<usize> = g.strata.clone();
     strata.sort_unstable();
@@ -61,7 +66,7 @@ fn footprint_points_lie_in_their_own_part_of_their_gathers_stratum() {
     for (gather, &k) in g.strata.iter().enumerate() {
         for j in 0..m {
             let l = footprint[gather * m + j];
-            let t = l.triangle as usize;
+            let t = g.line_position[l.triangle as usize] as usize;
             // The triangle's stretch of the area line meets part j of stratum k.
             let (start, end) = (if t == 0 { 0.0 } else { g.cumulative[t - 1] }, g.cumulative[t]);
             let lo = (k as f64 + j as f64 / m as f64) / n as f64 * total;
@@ -74,8 +79,118 @@ fn footprint_points_lie_in_their_own_part_of_their_gathers_stratum() {
         }
     }
     // Deterministic per seed, and another seed moves the points.
-    assert_eq!(footprint, g.footprint(&scene, m, 11));
-    assert_ne!(footprint, g.footprint(&scene, m, 12));
+    assert_eq!(footprint, g.footprint(&scene, &accel, m, 11, FootprintRegion::Stratum));
+    assert_ne!(footprint, g.footprint(&scene, &accel, m, 12, FootprintRegion::Stratum));
+}
+
+#[test]
+fn footprint_points_lie_in_their_gathers_run_of_its_stratum() {
+    let scene = Scene::load(&cornell()).unwrap();
+    let accel = SceneAccel::build(&scene);
+    let (n, m) = (64, 5);
+    let g = gathers::place(&scene, &accel, n, 11).unwrap();
+    let footprint = g.footprint(&scene, &accel, m, 11, FootprintRegion::Seen);
+    assert_eq!(footprint.len(), n * m);
+    assert!(
+        g.footprint(&scene, &accel, 1, 11, FootprintRegion::Seen).is_empty(),
+        "one point per gather is the gather itself: none stored"
+    );
+    let total = g.cumulative[g.cumulative.len() - 1];
+    let mut strata: Vec<usize> = g.strata.clone();
+    strata.sort_unstable();
+    assert_eq!(strata, (0..n).collect::<Vec<_>>(), "every stratum has one gather");
+    let mut split = 0;
+    for (gather, &k) in g.strata.iter().enumerate() {
+        let (lo, hi) = g.run_stretch(&scene, gather, k);
+        let (stratum_lo, stratum_hi) = (k as f64 / n as f64 * total, (k + 1) as f64 / n as f64 * total);
+        assert!(
+            stratum_lo <= lo && lo < hi && hi <= stratum_hi,
+            "gather {gather}: run [{lo}, {hi}) outside its stratum"
+        );
+        split += usize::from(hi - lo < 0.999 * (stratum_hi - stratum_lo));
+        for j in 0..m {
+            let l = footprint[gather * m + j];
+            if l == g.locations[gather] {
+                continue;
+            }
+            // The point's triangle's stretch of the area line meets the gather's run.
+            let t = g.line_position[l.triangle as usize] as usize;
+            let (start, end) = (if t == 0 { 0.0 } else { g.cumulative[t - 1] }, g.cumulative[t]);
+            assert!(start < hi && end > lo, "gather {gather} point {j}: triangle [{start}, {end}) misses [{lo}, {hi})");
+            assert!(l.b1 >= 0.0 && l.b2 >= 0.0 && l.b1 + l.b2 <= 1.0 + 1e-6, "{l:?}");
+        }
+    }
+    // At 64 gathers the scene order's row ends split strata (crate docs of dtit_build::strata).
+    assert!(split > 0, "no stratum holds more than one run");
+    // Deterministic per seed, and another seed moves the points.
+    assert_eq!(footprint, g.footprint(&scene, &accel, m, 11, FootprintRegion::Seen));
+    assert_ne!(footprint, g.footprint(&scene, &accel, m, 12, FootprintRegion::Seen));
+}
+
+/// The two blocks' feet on the Cornell floor (convex quads in x, z, counter-clockwise).
+const BLOCK_FEET: [[[f64; 2]; 4]; 2] = [
+    [[0.13, 0.065], [0.29, 0.114], [0.24, 0.272], [0.082, 0.225]],
+    [[0.423, 0.247], [0.472, 0.406], [0.314, 0.456], [0.265, 0.296]],
+];
+
+/// Signed distance of (x, z) inside a block's foot (> 0 inside), the least over its edges.
+fn depth_under_block(x: f64, z: f64, foot: &[[f64; 2]; 4]) -> f64 {
+    (0..4)
+        .map(|i| {
+            let ([ax, az], [bx, bz]) = (foot[i], foot[(i + 1) % 4]);
+            let (ex, ez) = (bx - ax, bz - az);
+            (ex * (z - az) - ez * (x - ax)) / (ex * ex + ez * ez).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn a_floor_gather_beside_a_block_keeps_no_footprint_point_under_it() {
+    // Floor strata that straddle a block's foot: the part under the block is dark and seen
+    // by no receiver, so a gather outside must not average it in, and one under the block
+    // must not average in the lit floor outside (checked against the blocks' geometry).
+    let scene = Scene::load(&cornell()).unwrap();
+    let accel = SceneAccel::build(&scene);
+    let m = 16;
+    let mut straddling = 0;
+    for seed in [1, 2] {
+        let g = gathers::place(&scene, &accel, 4096, seed).unwrap();
+        let footprint = g.footprint(&scene, &accel, m, seed, FootprintRegion::Seen);
+        let under = |l: &SurfaceLocation| {
+            let p = l.point(&scene, &accel).position.as_dvec3();
+            BLOCK_FEET.iter().map(|f| depth_under_block(p.x, p.z, f)).fold(f64::NEG_INFINITY, f64::max)
+        };
+        for gather in 0..g.len() {
+            let own = g.locations[gather];
+            if g.points[gather].position.y != 0.0 || g.points[gather].shading_normal.y < 0.99 {
+                continue;
+            }
+            let depth = under(&own);
+            if depth.abs() < 1e-3 {
+                continue; // on a block's wall itself
+            }
+            // Would the stratum's floor have put points on the other side?
+            let (lo, hi) = g.run_stretch(&scene, gather, g.strata[gather]);
+            let stratum = (0..64).map(|i| {
+                let t = g.cumulative.partition_point(|&c| c <= lo + (i as f64 + 0.5) / 64.0 * (hi - lo));
+                let t = g.line[t.min(g.line.len() - 1)];
+                let [a, b, c] = scene.triangles[t as usize].map(|v| scene.positions[v as usize].as_dvec3());
+                let p = (a + b + c) / 3.0;
+                BLOCK_FEET.iter().map(|f| depth_under_block(p.x, p.z, f)).fold(f64::NEG_INFINITY, f64::max)
+            });
+            if stratum.clone().any(|d| d > 0.0) && stratum.clone().any(|d| d < 0.0) {
+                straddling += 1;
+            }
+            for (j, l) in footprint[gather * m..(gather + 1) * m].iter().enumerate() {
+                let d = under(l);
+                assert!(
+                    d.abs() < 1e-3 || (d > 0.0) == (depth > 0.0),
+                    "seed {seed} gather {gather} at depth {depth:.4}: point {j} at depth {d:.4} across a block's wall"
+                );
+            }
+        }
+    }
+    assert!(straddling >= 20, "only {straddling} floor strata straddle a block's foot");
 }
 
 /// ∫ ρ/π E V dA over every triangle by the centroid rule on a `cells`² barycentric grid per

@@ -60,6 +60,8 @@ fn options(width: usize, gathers: usize, bounces: usize, keep: KeepRule) -> Buil
         bounces,
         keep,
         footprint: 1,
+        footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+        strata: dtit_build::StrataOrder::SceneOrder,
         seed: 0,
     }
 }

@@ -25,6 +25,8 @@ fn coarse_bounces_track_the_exact_series_on_the_cornell_box() {
         bounces: 8,
         keep: KeepRule::Top(128),
         footprint: 1,
+        footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+        strata: dtit_build::StrataOrder::SceneOrder,
         seed: 3,
     };
     let (mut model, _) = build(&scene, &accel, &options, |_| {}).unwrap();

@@ -27,6 +27,8 @@ pub fn small_model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
         bounces: 1,
         keep: KeepRule::Top(8),
         footprint: 1,
+        footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+        strata: dtit_build::StrataOrder::SceneOrder,
         seed: 3,
     };
     build(scene, accel, &options, |_| {}).unwrap().0
