@@ -7,7 +7,8 @@
 # a second full render (REF_SPP/4, seed 2) gives the reference's own noise, σ² = rmse²(a, b)/5,
 # and the table adds the noise-corrected error √(e² − σ²). The point light is compared with the
 # Mitsuba references (assets/refs). Writes bench/results/dtit_spots.csv.
-# Knobs: BIN (prebuilt binaries; default: build target/release), RES (128), GATHERS (4096), KEEP (1024), EDGES (16), M (16), REF_SPP (4096), THREADS (2).
+# Knobs: BIN (prebuilt binaries; default: build target/release), RES (128), GATHERS (4096), KEEP (1024), EDGES (16), M (16), REF_SPP (4096), THREADS (2),
+# BUILD_EXTRA (more dtit-build flags for every model, e.g. "--gather-strata connected --footprint-region seen --transfer-samples 4").
 # About an hour of CPU at the defaults (the references are most of it).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -26,12 +27,12 @@ for L in scene_spot steep_spot held_out_spot; do
   [ -f "$TMP/$L.full2.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp $((REF_SPP / 4)) --max-depth -1 --seed 2 --threads "$THREADS" --quiet -o "$TMP/$L.full2.exr"
   [ -f "$TMP/$L.direct.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp 1024 --max-depth 2 --seed 1 --threads "$THREADS" --quiet -o "$TMP/$L.direct.exr"
 done
-echo "# $(nproc) cores, load $(cut -d' ' -f1 /proc/loadavg); res $RES gathers $GATHERS keep $KEEP edges $EDGES footprint $M ref_spp $REF_SPP" > ${CSV:=bench/results/dtit_spots.csv}
+echo "# $(nproc) cores, load $(cut -d' ' -f1 /proc/loadavg); res $RES gathers $GATHERS keep $KEEP edges $EDGES footprint $M ref_spp $REF_SPP build_extra ${BUILD_EXTRA:-none}" > ${CSV:=bench/results/dtit_spots.csv}
 echo "light,footprint,seed,precompute_cpu_s,ms_per_frame,total,direct,indirect,indirect_mean_ratio,ref_noise_total,ref_noise_indirect,total_corrected,indirect_corrected" >> $CSV
 for fp in 1 $M; do for seed in 0 2; do
   model=$TMP/m${fp}_s$seed.npz
   /usr/bin/time -f "%U %S" -o "$TMP/time" "$BIN/dtit-build" $SCENE --gathers $GATHERS --width $RES --height $RES --pixel-samples 4 --bounces 8 \
-    --keep-top $KEEP --gather-footprint $fp --seed $seed --threads "$THREADS" --quiet -o "$model"
+    --keep-top $KEEP --gather-footprint $fp --seed $seed --threads "$THREADS" --quiet -o "$model" ${BUILD_EXTRA:-}
   cpu=$(awk '{print $1 + $2}' "$TMP/time")
   for L in point scene_spot steep_spot held_out_spot; do
     out=$TMP/${L}_m${fp}_s$seed
