@@ -11,7 +11,10 @@
 //! ## Pieces
 //! - [`gathers`]: N = 4ᴸ area-uniform stratified gathers, ordered by a k-d tree over position
 //!   and normal and laid out in Morton order on a √N × √N square, so the 2-D Haar transform
-//!   of [`formats::haar`] compresses rows;
+//!   of [`formats::haar`] compresses rows; their optional footprints, where relighting
+//!   averages a gather's direct light;
+//! - [`strata`]: the order of the triangles along the gathers' area line (scene order, or
+//!   runs of touching triangles chained so that no stratum spans a quad's row end);
 //! - [`kernel`]: the gather → receiver form factor with visibility: exact (Lambert's
 //!   polygon formula over the gather's stratum) where the stratum is near the receiver, the
 //!   unbiased point form A·cos·cos′/(πr²) elsewhere;
