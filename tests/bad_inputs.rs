@@ -3285,6 +3285,13 @@ fn dtit_build() -> Vec<Case> {
         ),
         case("db_gather_footprint_word", t, &g16(&["--gather-footprint", "many"]), cornell, &["--gather-footprint"]),
         case(
+            "db_transfer_pick_unknown",
+            t,
+            &g16(&["--transfer-pick", "centre"]),
+            cornell,
+            &["--transfer-pick", "first", "random"],
+        ),
+        case(
             "db_footprint_region_unknown",
             t,
             &g16(&["--gather-footprint", "4", "--footprint-region", "disk"]),

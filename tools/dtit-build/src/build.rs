@@ -26,6 +26,7 @@ use crate::gathers::{self, FootprintRegion, Gathers};
 use crate::kernel::accumulate_row;
 use crate::shard::{DtitShard, JobRows};
 use crate::strata::StrataOrder;
+use crate::transfer_pick::{transfer_indices, TransferPick};
 use formats::npz::CsrMatrix;
 use formats::scene::{Camera, Scene};
 use formats::schema::dtit::ViewShape;
@@ -47,6 +48,8 @@ pub struct BuildOptions {
     pub pixel_samples: usize,
     /// How many of each pixel's view samples (the first T) its transfer row averages.
     pub transfer_samples: usize,
+    /// Which of a pixel's view samples are its T transfer samples ([`crate::transfer_pick`]).
+    pub transfer_pick: TransferPick,
     /// Gather count N (a power of four).
     pub gathers: usize,
     /// Light bounces carried by the model: 1 = the final gather only, B > 1 adds B − 1 bounces
@@ -200,7 +203,7 @@ pub fn build_rows(
         accel,
         &view,
         pixel_rows.clone(),
-        options.transfer_samples,
+        (options.transfer_samples, options.transfer_pick, options.seed),
         &gathers,
         options.keep,
         &mut progress,
@@ -218,7 +221,8 @@ pub fn build_rows(
     });
     stats.rays = accel.rays_cast() - rays_before;
 
-    let pixel_albedo = pixel_albedo(scene, accel, &view, pixel_rows.clone(), options.transfer_samples);
+    let transfer = (options.transfer_samples, options.transfer_pick, options.seed);
+    let pixel_albedo = pixel_albedo(scene, accel, &view, pixel_rows.clone(), transfer);
     let spp = view.samples_per_pixel;
     let shard = DtitShard {
         rows,
@@ -236,21 +240,34 @@ pub fn build_rows(
     Ok((shard, stats))
 }
 
-/// Mean albedo of each pixel's first `transfer_samples` samples that hit something (zero where
-/// none does): the albedo its transfer row is multiplied by.
+/// A pixel's transfer samples: (T, how they are picked, the seed).
+type TransferSamples = (usize, TransferPick, u64);
+
+/// The locations of pixel p's transfer samples (those that hit something).
+fn transfer_locations(
+    view: &ViewSamples,
+    p: usize,
+    (t, pick, seed): TransferSamples,
+) -> impl Iterator<Item = &models::dtit::SurfaceLocation> {
+    let samples = view.pixel(p);
+    transfer_indices(pick, seed, p, samples.len(), t).into_iter().filter_map(move |k| samples[k].as_ref())
+}
+
+/// Mean albedo of each pixel's transfer samples that hit something (zero where none does):
+/// the albedo its transfer row is multiplied by.
 fn pixel_albedo(
     scene: &Scene,
     accel: &SceneAccel,
     view: &ViewSamples,
     pixels: Range<usize>,
-    transfer_samples: usize,
+    transfer: TransferSamples,
 ) -> Vec<[f32; 3]> {
     pixels
         .into_par_iter()
         .map(|p| {
             let mut sum = [0.0f64; 3];
             let mut hits = 0usize;
-            for location in view.pixel(p)[..transfer_samples].iter().flatten() {
+            for location in transfer_locations(view, p, transfer) {
                 let albedo = location.point(scene, accel).albedo;
                 for c in 0..3 {
                     sum[c] += f64::from(albedo[c]);
@@ -274,14 +291,14 @@ fn final_gather_matrix(
     accel: &SceneAccel,
     view: &ViewSamples,
     pixels: Range<usize>,
-    transfer_samples: usize,
+    transfer: TransferSamples,
     gathers: &Gathers,
     keep: KeepRule,
     progress: &mut dyn FnMut(usize),
 ) -> CsrMatrix {
-    let weight = 1.0 / transfer_samples as f64;
+    let weight = 1.0 / transfer.0 as f64;
     compressed_rows(pixels, gathers.len(), keep, progress, |p, row| {
-        for location in view.pixel(p)[..transfer_samples].iter().flatten() {
+        for location in transfer_locations(view, p, transfer) {
             let receiver = location.point(scene, accel);
             accumulate_row(accel, &receiver, gathers, weight, row);
         }

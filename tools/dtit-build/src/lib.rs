@@ -13,6 +13,7 @@
 //!   and normal and laid out in Morton order on a √N × √N square, so the 2-D Haar transform
 //!   of [`formats::haar`] compresses rows; their optional footprints, where relighting
 //!   averages a gather's direct light;
+//! - [`transfer_pick`]: which of a pixel's view samples its transfer row averages;
 //! - [`strata`]: the order of the triangles along the gathers' area line (scene order, or
 //!   runs of touching triangles chained so that no stratum spans a quad's row end);
 //! - [`kernel`]: the gather → receiver form factor with visibility: exact (Lambert's
@@ -43,6 +44,7 @@
 //!     height: 64,
 //!     pixel_samples: 4,
 //!     transfer_samples: 1,
+//!     transfer_pick: dtit_build::transfer_pick::TransferPick::First,
 //!     gathers: 1024,
 //!     bounces: 2,
 //!     keep: KeepRule::Top(64),
@@ -64,6 +66,7 @@ pub mod kernel;
 pub mod parameters;
 pub mod shard;
 pub mod strata;
+pub mod transfer_pick;
 
 pub use build::{build, build_rows, BuildOptions, BuildStatistics};
 pub use error::{DtitError, Result};

@@ -9,6 +9,7 @@ use cli::provenance::{absolute, to_map};
 use cli::{FlagContext, Progress};
 use dtit_build::gathers::FootprintRegion;
 use dtit_build::shard::DtitShard;
+use dtit_build::transfer_pick::TransferPick;
 use dtit_build::DtitModel;
 use dtit_build::{BuildOptions, DtitError, KeepRule, Parameters, Statistics, StrataOrder};
 use formats::scene::Scene;
@@ -69,6 +70,13 @@ struct Args {
     /// so 1 is usually enough; T = --pixel-samples box-filters it exactly.
     #[arg(long, default_value_t = 1)]
     transfer_samples: usize,
+
+    /// Which of a pixel's view samples are its --transfer-samples T: `first` (samples 0..T,
+    /// always the same cells of the jitter grid: with 4 samples and T = 1 the indirect image
+    /// is shifted a quarter pixel) or `random` (T distinct samples drawn per pixel, so the
+    /// row is an unbiased estimate of the pixel's box-filtered mean at the same cost).
+    #[arg(long, value_enum, default_value_t = TransferPickArg::First)]
+    transfer_pick: TransferPickArg,
 
     /// Footprint points M per gather (1 to 64): M > 1 stores M stratified points of each
     /// gather's patch, and relighting averages the gather's direct light (spot factor, cosine,
@@ -178,6 +186,12 @@ fn estimate(options: &BuildOptions, threads: usize) -> Result<cli::Estimate> {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum TransferPickArg {
+    First,
+    Random,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum FootprintRegionArg {
     Stratum,
     Seen,
@@ -212,6 +226,10 @@ fn run(args: &Args) -> Result<()> {
         height,
         pixel_samples: args.pixel_samples,
         transfer_samples: args.transfer_samples,
+        transfer_pick: match args.transfer_pick {
+            TransferPickArg::First => TransferPick::First,
+            TransferPickArg::Random => TransferPick::Random,
+        },
         gathers: args.gathers,
         bounces: args.bounces,
         keep,

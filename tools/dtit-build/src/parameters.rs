@@ -4,6 +4,7 @@
 use crate::build::{BuildOptions, BuildStatistics};
 use crate::gathers::FootprintRegion;
 use crate::strata::StrataOrder;
+use crate::transfer_pick::TransferPick;
 use formats::sparse::KeepRule;
 use models::dtit::StoredGathers;
 use serde::Serialize;
@@ -22,6 +23,10 @@ pub struct Parameters {
     pub kernel: &'static str,
     pub pixel_samples: usize,
     pub transfer_samples: usize,
+    /// How the transfer samples are picked, `"random"` ([`crate::transfer_pick`]; recorded
+    /// only when not the first T, so older sidecars and the default's bytes are unchanged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transfer_pick: Option<&'static str>,
     /// Footprint points per gather (recorded only when more than 1, so older sidecars and the
     /// default's bytes are unchanged).
     #[serde(skip_serializing_if = "is_one")]
@@ -56,6 +61,7 @@ impl Parameters {
             kernel: "point-to-disk form factor A cos cos' / (pi r^2 + A), visibility by one segment",
             pixel_samples: options.pixel_samples,
             transfer_samples: options.transfer_samples,
+            transfer_pick: (options.transfer_pick != TransferPick::First).then(|| options.transfer_pick.name()),
             gather_footprint: options.footprint,
             footprint_region: (options.footprint > 1 && options.footprint_region != FootprintRegion::Stratum)
                 .then(|| options.footprint_region.name()),

@@ -27,6 +27,7 @@ fn options(gathers: usize, footprint: usize, seed: u64) -> BuildOptions {
         height: 4,
         pixel_samples: 1,
         transfer_samples: 1,
+        transfer_pick: dtit_build::transfer_pick::TransferPick::First,
         gathers,
         bounces: 1,
         keep: KeepRule::Top(16),
@@ -295,17 +296,22 @@ fn footprints_round_trip_through_the_file_and_shards_and_default_stores_none() {
             .unwrap();
         assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
     };
-    let whole = dir.join("whole.npz");
-    run(&whole, &[]);
-    let parts: Vec<PathBuf> = (0..3)
-        .map(|i| {
-            let p = dir.join(format!("part{i}.npz"));
-            run(&p, &["--shard", &format!("{i}/3")]);
-            p
-        })
-        .collect();
-    let merged = dir.join("merged.npz");
-    merge(&parts.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &merged).unwrap();
-    assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(&whole).unwrap());
-    assert_eq!(DtitModel::load(&whole).unwrap().footprint_points(), 3);
+    // The same with the seen footprints, connected strata and per-pixel transfer picks.
+    let options = ["--footprint-region", "seen", "--gather-strata", "connected", "--transfer-pick", "random"];
+    for (name, flags) in [("default", &[][..]), ("seen", &options[..])] {
+        let whole = dir.join(format!("whole-{name}.npz"));
+        run(&whole, flags);
+        let parts: Vec<PathBuf> = (0..3)
+            .map(|i| {
+                let p = dir.join(format!("part{i}-{name}.npz"));
+                let shard = format!("{i}/3");
+                run(&p, &[flags, &["--shard", &shard]].concat());
+                p
+            })
+            .collect();
+        let merged = dir.join(format!("merged-{name}.npz"));
+        merge(&parts.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &merged).unwrap();
+        assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(&whole).unwrap(), "{name}");
+        assert_eq!(DtitModel::load(&whole).unwrap().footprint_points(), 3);
+    }
 }

@@ -56,6 +56,7 @@ fn options(width: usize, gathers: usize, bounces: usize, keep: KeepRule) -> Buil
         height: width,
         pixel_samples: 1,
         transfer_samples: 1,
+        transfer_pick: dtit_build::transfer_pick::TransferPick::First,
         gathers,
         bounces,
         keep,

@@ -21,6 +21,7 @@ fn coarse_bounces_track_the_exact_series_on_the_cornell_box() {
         height: 24,
         pixel_samples: 1,
         transfer_samples: 1,
+        transfer_pick: dtit_build::transfer_pick::TransferPick::First,
         gathers: 1024,
         bounces: 8,
         keep: KeepRule::Top(128),

@@ -23,6 +23,7 @@ pub fn small_model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
         height: SMALL_SIZE,
         pixel_samples: 4,
         transfer_samples: 1,
+        transfer_pick: dtit_build::transfer_pick::TransferPick::First,
         gathers: 64,
         bounces: 1,
         keep: KeepRule::Top(8),
