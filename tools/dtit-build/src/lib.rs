@@ -11,7 +11,11 @@
 //! ## Pieces
 //! - [`gathers`]: N = 4ᴸ area-uniform stratified gathers, ordered by a k-d tree over position
 //!   and normal and laid out in Morton order on a √N × √N square, so the 2-D Haar transform
-//!   of [`formats::haar`] compresses rows;
+//!   of [`formats::haar`] compresses rows; their optional footprints, where relighting
+//!   averages a gather's direct light;
+//! - [`transfer_pick`]: which of a pixel's view samples its transfer row averages;
+//! - [`strata`]: the order of the triangles along the gathers' area line (scene order, or
+//!   runs of touching triangles chained so that no stratum spans a quad's row end);
 //! - [`kernel`]: the gather → receiver form factor with visibility: exact (Lambert's
 //!   polygon formula over the gather's stratum) where the stratum is near the receiver, the
 //!   unbiased point form A·cos·cos′/(πr²) elsewhere;
@@ -40,10 +44,13 @@
 //!     height: 64,
 //!     pixel_samples: 4,
 //!     transfer_samples: 1,
+//!     transfer_pick: dtit_build::transfer_pick::TransferPick::First,
 //!     gathers: 1024,
 //!     bounces: 2,
 //!     keep: KeepRule::Top(64),
 //!     footprint: 1,
+//!     footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+//!     strata: dtit_build::StrataOrder::SceneOrder,
 //!     seed: 0,
 //! };
 //! let (model, _statistics) = build(&scene, &accel, &options, |_rows| {})?;
@@ -58,9 +65,12 @@ pub mod gathers;
 pub mod kernel;
 pub mod parameters;
 pub mod shard;
+pub mod strata;
+pub mod transfer_pick;
 
 pub use build::{build, build_rows, BuildOptions, BuildStatistics};
 pub use error::{DtitError, Result};
 pub use formats::sparse::KeepRule;
 pub use models::dtit::DtitModel;
 pub use parameters::{Parameters, Statistics};
+pub use strata::StrataOrder;

@@ -56,10 +56,13 @@ fn options(width: usize, gathers: usize, bounces: usize, keep: KeepRule) -> Buil
         height: width,
         pixel_samples: 1,
         transfer_samples: 1,
+        transfer_pick: dtit_build::transfer_pick::TransferPick::First,
         gathers,
         bounces,
         keep,
         footprint: 1,
+        footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+        strata: dtit_build::StrataOrder::SceneOrder,
         seed: 0,
     }
 }

@@ -21,10 +21,13 @@ fn coarse_bounces_track_the_exact_series_on_the_cornell_box() {
         height: 24,
         pixel_samples: 1,
         transfer_samples: 1,
+        transfer_pick: dtit_build::transfer_pick::TransferPick::First,
         gathers: 1024,
         bounces: 8,
         keep: KeepRule::Top(128),
         footprint: 1,
+        footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+        strata: dtit_build::StrataOrder::SceneOrder,
         seed: 3,
     };
     let (mut model, _) = build(&scene, &accel, &options, |_| {}).unwrap();

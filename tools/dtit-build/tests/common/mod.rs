@@ -23,10 +23,13 @@ pub fn small_model(scene: &Scene, accel: &SceneAccel) -> DtitModel {
         height: SMALL_SIZE,
         pixel_samples: 4,
         transfer_samples: 1,
+        transfer_pick: dtit_build::transfer_pick::TransferPick::First,
         gathers: 64,
         bounces: 1,
         keep: KeepRule::Top(8),
         footprint: 1,
+        footprint_region: dtit_build::gathers::FootprintRegion::Stratum,
+        strata: dtit_build::StrataOrder::SceneOrder,
         seed: 3,
     };
     build(scene, accel, &options, |_| {}).unwrap().0
