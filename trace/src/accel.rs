@@ -263,7 +263,7 @@ impl SceneAccel {
     ) {
         assert_eq!(rays.len(), out.len(), "one answer per ray");
         let packets = match traversal {
-            BatchTraversal::Auto => self.triangle_count >= PACKET_MIN_TRIANGLES,
+            BatchTraversal::Auto => self.triangle_count >= PACKET_MIN_TRIANGLES && rays.len() >= PACKET_MIN_RAYS,
             BatchTraversal::Packets => true,
             BatchTraversal::PerRay => false,
         };
@@ -378,7 +378,8 @@ const BUFFER_RAYS_PER_CELL: usize = 4;
 /// How [`SceneAccel::occluded_batch_with`] traces a row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BatchTraversal {
-    /// Packets on scenes of at least [`PACKET_MIN_TRIANGLES`] triangles, else ray by ray.
+    /// Packets for rows of at least [`PACKET_MIN_RAYS`] rays on scenes of at least
+    /// [`PACKET_MIN_TRIANGLES`] triangles, else ray by ray.
     Auto,
     /// The row sorted by direction and walked in packets of 16 rays through the tree, each node
     /// loaded once per packet (`bvh4::packet`; `tests/packet.rs` compares them ray by ray).
@@ -395,10 +396,15 @@ pub enum BatchTraversal {
 /// 85 k, 1.01–1.13× at 121 k, 1.06–1.22× at 430 k and 1.07–1.16× at 1.66 M (`bench-rays`).
 /// They pay once the tree (~65 bytes per triangle) is a few times a core's 2 MiB of L2; the
 /// crossover lies between 33 k and 121 k, within the noise at the sizes between. On the
-/// 10⁴-triangle bunny and Cornell box they lose at every row length measured. Shorter rows
-/// were measured at 121 k and 430 k too (vertex rows of 256 rays: 0.85–1.13×, gather rows of
-/// about 500: 0.83–0.98×): no rule on row length is drawn from that noise.
+/// 10⁴-triangle bunny and Cornell box they lose at every row length measured.
 pub const PACKET_MIN_TRIANGLES: usize = 100_000;
+
+/// Rows shorter than this are traced ray by ray at any scene size: short rows cut into few,
+/// scattered packets. In the same runs, vertex rows of 256 rays traced in packets at 0.85–1.13×
+/// the per-ray rate at 121 k triangles and 0.81–0.98× at 430 k, gather rows of about 500 rays at
+/// 0.97–0.98× and 0.83–0.92× (and 0.99× for 240 on the 1.66 M scene): 0.92× on average, against
+/// the 1.01–1.22× of the texel rows' 3000. No length in between was measured.
+pub const PACKET_MIN_RAYS: usize = 1024;
 
 /// Where the rays of [`SceneAccel::occluded_batch`] start.
 #[derive(Clone, Copy, Debug, PartialEq)]
