@@ -44,7 +44,7 @@
 //!     height: 64,
 //!     pixel_samples: 4,
 //!     transfer_samples: 1,
-//!     transfer_pick: dtit_build::transfer_pick::TransferPick::First,
+//!     transfer_pick: dtit_build::transfer_pick::TransferPick::Random,
 //!     gathers: 1024,
 //!     bounces: 2,
 //!     keep: KeepRule::Top(64),

@@ -71,11 +71,12 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     transfer_samples: usize,
 
-    /// Which of a pixel's view samples are its --transfer-samples T: `first` (samples 0..T,
-    /// always the same cells of the jitter grid: with 4 samples and T = 1 the indirect image
-    /// is shifted a quarter pixel) or `random` (T distinct samples drawn per pixel, so the
-    /// row is an unbiased estimate of the pixel's box-filtered mean at the same cost).
-    #[arg(long, value_enum, default_value_t = TransferPickArg::First)]
+    /// Which of a pixel's view samples are its --transfer-samples T: `random` (T distinct
+    /// samples drawn per pixel, so the row is an unbiased estimate of the pixel's box-filtered
+    /// mean) or `first` (samples 0..T, the builds before this flag: always the same cells of
+    /// the jitter grid, so with 4 samples and T = 1 the indirect image is shifted a quarter
+    /// pixel)
+    #[arg(long, value_enum, default_value_t = TransferPickArg::Random)]
     transfer_pick: TransferPickArg,
 
     /// Footprint points M per gather (1 to 64): M > 1 stores M stratified points of each

@@ -23,8 +23,8 @@ pub struct Parameters {
     pub kernel: &'static str,
     pub pixel_samples: usize,
     pub transfer_samples: usize,
-    /// How the transfer samples are picked, `"random"` ([`crate::transfer_pick`]; recorded
-    /// only when not the first T, so older sidecars and the default's bytes are unchanged).
+    /// How the transfer samples are picked, `"random"` ([`crate::transfer_pick`], the
+    /// default); absent for the first T, as in every sidecar written before the choice existed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub transfer_pick: Option<&'static str>,
     /// Footprint points per gather (recorded only when more than 1, so older sidecars and the

@@ -17,10 +17,10 @@ const PICK_STREAM: u64 = 0x7069_636b; // "pick"
 /// How a pixel's transfer samples are chosen among its view samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum TransferPick {
-    /// Samples 0..T (every earlier build).
-    #[default]
+    /// Samples 0..T (every build before the choice existed).
     First,
     /// T distinct samples drawn per pixel (see the module docs).
+    #[default]
     Random,
 }
 
