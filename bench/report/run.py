@@ -148,6 +148,12 @@ STAGES = {
     # DTIT with 4096 gathers and 1024 kept per row (relit with 16 edge samples below)
     "D_g4096_k1024": ("dtit-build", [CORNELL, "--gathers", "4096"] + PX + ["--pixel-samples", "4", "--bounces", "8",
                                                                           "--keep-top", "1024"], ".npz"),
+    # the same with connected gather strata, footprints over what each gather sees and a random
+    # transfer sample per pixel (dtit-build --gather-strata, --footprint-region, --transfer-pick)
+    "D_g4096_k1024_strata": ("dtit-build", [CORNELL, "--gathers", "4096"] + PX
+                             + ["--pixel-samples", "4", "--bounces", "8", "--keep-top", "1024",
+                                "--gather-strata", "connected", "--gather-footprint", "16",
+                                "--footprint-region", "seen", "--transfer-pick", "random"], ".npz"),
     # the stand-in reference of two bounces
     "mc_ref_depth4": ("mc-render", [BUNNY, "--env", COURTYARD, "--max-depth", "4", "--spp", REF2_SPP,
                                     "--seed", "7"] + PX, ".exr"),
@@ -189,6 +195,8 @@ METHODS = [
     ("dtit K=1024", "DTIT K", 1024, "cornell_full", "D_k1024", [], None),
     ("dtit g4096 K=1024 edges 16", "DTIT K, 4096 gathers, edge samples", 1024, "cornell_full", "D_g4096_k1024",
      ["--edge-samples", "16"], ("relight", "--edge-samples")),
+    ("dtit g4096 K=1024 edges 16 strata", "DTIT K, 4096 gathers, edge samples, connected strata", 1024,
+     "cornell_full", "D_g4096_k1024_strata", ["--edge-samples", "16"], ("dtit-build", "--gather-strata")),
 ]
 
 HELP = {}
@@ -536,6 +544,10 @@ def goals(rows):
          x(ratio("haar lit-256 K=200", "sh:14")), "≤ 0.5×"),
         ("DTIT 4096 gathers, K=1024, 16 edge samples: total", pct(e("dtit g4096 K=1024 edges 16")), "≤ 3 %"),
         ("DTIT 4096 gathers, K=1024, 16 edge samples: indirect", pct(ind("dtit g4096 K=1024 edges 16")), "≤ 8 %"),
+        ("same, connected strata, seen footprints, random transfer pick: total",
+         pct(e("dtit g4096 K=1024 edges 16 strata")), "≤ 3 %"),
+        ("same, connected strata, seen footprints, random transfer pick: indirect",
+         pct(ind("dtit g4096 K=1024 edges 16 strata")), "≤ 8 %"),
         ("negative pixels, sh:14 (no window / best window)",
          " / ".join(str(by[m]["negative_pixels"]) for m in ("sh:14", "sh:14 hann", "sh:14 lanczos") if m in by) or None,
          "fewer with --sh-window"),
