@@ -53,9 +53,9 @@ const FOOTPRINT_SHADOW_EPSILON: f32 = 1e-4;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum FootprintRegion {
     /// The whole stratum, stratified: the gathers' total flux is held tightly.
-    #[default]
     Stratum,
     /// The part of the gather's run of its stratum that the gather point sees.
+    #[default]
     Seen,
 }
 

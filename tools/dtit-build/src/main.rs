@@ -83,8 +83,9 @@ struct Args {
     /// gather's patch, and relighting averages the gather's direct light (spot factor, cosine,
     /// shadow) over them instead of taking it at the gather point alone, so a spot cone's or a
     /// shadow's edge across a patch lights it in proportion. Costs M shadow rays per gather and
-    /// light per frame (rays are cast only where light arrives); 1 keeps the gather point.
-    #[arg(long, value_name = "M", default_value_t = 1)]
+    /// light per frame (rays are cast only where light arrives); 1 keeps the gather point (the
+    /// builds before footprints).
+    #[arg(long, value_name = "M", default_value_t = 16)]
     gather_footprint: usize,
 
     /// Where the --gather-footprint points lie: `stratum` (all of the gather's stratum,
@@ -92,15 +93,16 @@ struct Args {
     /// part of the gather's stratum joined to its own triangle that the gather point sees:
     /// floor under a block, or a split stratum's far cell, then no longer darkens or lightens
     /// a gather that receivers see; the flux is unbiased but not stratified across such parts).
-    #[arg(long, value_enum, default_value_t = FootprintRegionArg::Stratum)]
+    #[arg(long, value_enum, default_value_t = FootprintRegionArg::Seen)]
     footprint_region: FootprintRegionArg,
 
     /// How the triangles are laid end to end on the area line whose equal stretches are the
     /// gathers' strata: `scene-order` (the file's order; a tessellated quad laid out row by
     /// row then splits the strata at its row ends into two cells on opposite sides) or
     /// `connected` (runs of touching triangles chained end to end, so a row-by-row grid
-    /// becomes a boustrophedon and the strata stay whole patches).
-    #[arg(long, value_enum, default_value_t = GatherStrataArg::SceneOrder)]
+    /// becomes a boustrophedon and the strata stay whole patches; scene-order is the builds
+    /// before this flag).
+    #[arg(long, value_enum, default_value_t = GatherStrataArg::Connected)]
     gather_strata: GatherStrataArg,
 
     /// Indirect bounces carried by the model: 1 = the final gather only; B > 1 adds the

@@ -27,16 +27,16 @@ pub struct Parameters {
     /// default); absent for the first T, as in every sidecar written before the choice existed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub transfer_pick: Option<&'static str>,
-    /// Footprint points per gather (recorded only when more than 1, so older sidecars and the
-    /// default's bytes are unchanged).
+    /// Footprint points per gather (16 by default; absent for 1, as in every sidecar written
+    /// before footprints existed).
     #[serde(skip_serializing_if = "is_one")]
     pub gather_footprint: usize,
-    /// The area line's triangle order, `"connected"` ([`crate::strata`]; recorded only when
-    /// not the scene order, so older sidecars and the default's bytes are unchanged).
+    /// The area line's triangle order, `"connected"` ([`crate::strata`], the default); absent
+    /// for the scene order, as in every sidecar written before the choice existed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gather_strata: Option<&'static str>,
-    /// Where the footprint points lie, `"seen"` ([`crate::gathers::FootprintRegion`]; recorded
-    /// only when not the whole stratum, so older sidecars and the default's bytes are unchanged).
+    /// Where the footprint points lie, `"seen"` ([`crate::gathers::FootprintRegion`], the
+    /// default); absent for the whole stratum, as in every sidecar written before the choice.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub footprint_region: Option<&'static str>,
     pub seed: u64,

@@ -21,9 +21,9 @@ use std::collections::HashMap;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum StrataOrder {
     /// Scene (file) order: the model of every earlier build.
-    #[default]
     SceneOrder,
     /// Runs of touching triangles chained end to end (see the module docs).
+    #[default]
     Connected,
 }
 
