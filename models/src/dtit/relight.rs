@@ -116,6 +116,13 @@ pub const FOOTPRINT_SIDE: usize = 4;
 /// pixel and is left to the S samples).
 pub const CONE_TOLERANCE: f64 = 0.05;
 
+/// A light's irradiance at a pixel's lit samples that spans more than this fraction of its
+/// largest value makes it an edge pixel: the 1/r² and cosine falloff beside a point light,
+/// where S jittered samples estimate a steep ramp (on the Cornell box's ceiling next to its
+/// light, 200 of 16384 pixels held 87 % of the direct term's squared error against Mitsuba's
+/// `cornell_point_direct`; elsewhere the irradiance varies by a few per cent per pixel).
+pub const FALLOFF_TOLERANCE: f64 = 0.1;
+
 /// A 4-neighbour on another surface whose S-sample direct radiance differs by more than this
 /// fraction of the larger makes a pixel an edge pixel even when all its own samples agree:
 /// a crease or silhouette between a lit and an unlit surface that none of the pixel's S
@@ -378,6 +385,7 @@ impl DtitRelighter<'_> {
                         });
                         seen.record(k, light, point, Some(lit));
                         if lit {
+                            seen.lit(k, inc.irradiance);
                             for (e, i) in e.iter_mut().zip(inc.irradiance) {
                                 *e += i;
                             }
@@ -666,6 +674,8 @@ struct EdgeTest {
     verdicts: Vec<u8>,
     /// Per light: the least and greatest spot factor of the samples it reaches.
     factors: Vec<[f64; 2]>,
+    /// Per light: the least and greatest irradiance (summed over channels) of the lit samples.
+    irradiance: Vec<[f64; 2]>,
 }
 
 impl EdgeTest {
@@ -678,6 +688,7 @@ impl EdgeTest {
             geometry: false,
             verdicts: vec![0; n],
             factors: vec![[f64::INFINITY, f64::NEG_INFINITY]; n],
+            irradiance: vec![[f64::INFINITY, f64::NEG_INFINITY]; n],
         }
     }
 
@@ -711,6 +722,13 @@ impl EdgeTest {
         }
     }
 
+    /// Records the irradiance `e` that light `k` brings to a lit sample.
+    fn lit(&mut self, k: usize, e: [f64; 3]) {
+        let Some(range) = self.irradiance.get_mut(k) else { return };
+        let e: f64 = e.iter().sum();
+        *range = [range[0].min(e), range[1].max(e)];
+    }
+
     /// The surface the first sample saw (`None`: it saw nothing, or the test is off).
     fn first_surface(&self) -> Option<SurfacePoint> {
         self.first.flatten()
@@ -722,12 +740,14 @@ impl EdgeTest {
     }
 
     /// The samples lie on different surfaces and some is lit, disagree on some light (dark or
-    /// lit), or its spot factor varies by more than [`CONE_TOLERANCE`] across them.
+    /// lit), its spot factor varies by more than [`CONE_TOLERANCE`] across them, or its
+    /// irradiance at the lit ones by more than [`FALLOFF_TOLERANCE`] of the largest.
     fn is_edge(&self) -> bool {
         let lit = self.verdicts.iter().any(|v| v & 2 != 0);
         (self.geometry && lit)
             || self.verdicts.iter().any(|v| v.count_ones() > 1)
             || self.factors.iter().any(|[lo, hi]| hi - lo > CONE_TOLERANCE)
+            || self.irradiance.iter().any(|[lo, hi]| hi - lo > FALLOFF_TOLERANCE * hi)
     }
 }
 

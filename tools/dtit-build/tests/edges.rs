@@ -160,3 +160,25 @@ fn a_hard_spot_edge_is_resolved_by_few_edge_samples() {
     assert!(errors[0] < 0.3 * before, "16 edge samples: {:.4} vs {before:.4} without", errors[0]);
     assert!(errors[1] < 0.2 * before, "64 edge samples: {:.4} vs {before:.4} without", errors[1]);
 }
+
+/// Just under the ceiling, a point light's 1/r² and cosine falloff changes steeply inside a
+/// pixel, with no shadow or cone edge to flag it: pixels whose lit samples' irradiance spans
+/// more than `FALLOFF_TOLERANCE` of its largest value get edge samples, so the direct image
+/// approaches the brute-force one there too.
+#[test]
+fn a_point_lights_falloff_is_resolved_by_edge_samples() {
+    let scene = scene();
+    let accel = SceneAccel::build(&scene);
+    let model = small_model(&scene, &accel);
+    let light = vec![PunctualLight::point([0.278, 0.52, 0.279], [1.0; 3], 0.5)];
+    let reference = brute_force_direct(&scene, &accel, &light);
+    let plain = relight(&model, &scene, &accel, 0, &light);
+    let adaptive = relight(&model, &scene, &accel, 16, &light);
+    let (before, after) = (relative_rmse(&plain.direct, &reference), relative_rmse(&adaptive.direct, &reference));
+    println!(
+        "point light under the ceiling, direct vs brute force: {before:.4} without edge samples, {after:.4} with 16 \
+         ({} edge pixels)",
+        adaptive.timings.edge_pixels
+    );
+    assert!(after < 0.6 * before, "16 edge samples: {after:.4} vs {before:.4} without");
+}

@@ -99,8 +99,9 @@ struct Args {
     /// DTIT models: E extra jittered camera rays (a square: 1, 4, 9, 16, ...; at most 4096),
     /// each with its own shadow rays, at the frame's edge pixels: those whose view samples
     /// disagree on a light (lit or dark), whose 4-neighbours see the lights otherwise or lie on
-    /// another surface at a 2:1 contrast, across which a spot factor changes by more than 0.05,
-    /// or that hold a lit silhouette. The direct value of such a pixel is the mean of its S + E
+    /// another surface at a 2:1 contrast, across which a spot factor changes by more than 0.05
+    /// or a light's irradiance at the lit samples by more than a tenth of its largest value
+    /// (the falloff beside a point light), or that hold a lit silhouette. The direct value of such a pixel is the mean of its S + E
     /// samples; under a spot light, of its E samples, each averaging the spot factor over its
     /// stratum where the cone's edge crosses it (4×4 points, no extra ray). Other pixels are
     /// unchanged. 0: the S stored view samples only.
