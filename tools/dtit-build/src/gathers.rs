@@ -28,7 +28,7 @@
 //! [`formats::haar::forward_face`]).
 
 use crate::error::{DtitError, Result};
-use crate::strata::{area_line, StrataOrder};
+use crate::strata::{self, area_line, StrataOrder};
 use formats::scene::Scene;
 use glam::DVec3;
 use models::dtit::{StoredGathers, SurfaceLocation};
@@ -233,9 +233,7 @@ impl Gathers {
         let (count, total) = (self.len(), self.cumulative[self.cumulative.len() - 1]);
         let (lo, hi) = (k as f64 / count as f64 * total, (k + 1) as f64 / count as f64 * total);
         let start = |position: usize| if position == 0 { 0.0 } else { self.cumulative[position - 1] };
-        let corners =
-            |position: usize| scene.triangles[self.line[position] as usize].map(|v| scene.positions[v as usize]);
-        let touch = |a: usize, b: usize| corners(a).iter().any(|p| corners(b).contains(p));
+        let touch = |a: usize, b: usize| strata::touch(scene, self.line[a] as usize, self.line[b] as usize);
         let own = self.line_position[self.locations[g].triangle as usize] as usize;
         let (mut first, mut last) = (own, own);
         while first > 0 && start(first) > lo && touch(first - 1, first) {

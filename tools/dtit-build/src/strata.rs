@@ -37,16 +37,25 @@ impl StrataOrder {
     }
 }
 
+/// Whether triangles `a` and `b` touch: they share a vertex position, exactly (meshes often
+/// repeat a position per face, so shared indices are not enough).
+pub fn touch(scene: &Scene, a: usize, b: usize) -> bool {
+    let corners = |t: usize| scene.triangles[t].map(|v| scene.positions[v as usize]);
+    let (a, b) = (corners(a), corners(b));
+    a.iter().any(|p| b.contains(p))
+}
+
 /// The triangle at each position of the area line (a permutation of the scene's triangles).
 pub fn area_line(scene: &Scene, order: StrataOrder) -> Vec<u32> {
     let count = scene.triangles.len();
     if order == StrataOrder::SceneOrder || count == 0 {
         return (0..count as u32).collect();
     }
-    // A vertex position as exact bits (+0.0 for −0.0): meshes often repeat a position per face.
+    // A vertex position as exact bits (+0.0 for −0.0, as `==` has it), to find runs by their
+    // end triangles' corners.
     let key = |v: u32| scene.positions[v as usize].to_array().map(|c| (c + 0.0).to_bits());
     let corners: Vec<[[u32; 3]; 3]> = scene.triangles.iter().map(|t| t.map(key)).collect();
-    let touch = |a: usize, b: usize| corners[a].iter().any(|p| corners[b].contains(p));
+    let touch = |a: usize, b: usize| touch(scene, a, b);
 
     let mut runs: Vec<(usize, usize)> = Vec::new(); // [first, last] in scene order
     let mut first = 0;

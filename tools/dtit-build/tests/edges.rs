@@ -7,9 +7,9 @@
 
 mod common;
 
-use common::{asset, small_model, SMALL_SIZE};
+use common::{asset, small_model, spot_down, SMALL_SIZE};
 use formats::image::RgbImage;
-use formats::scene::{LightKind, PunctualLight, Scene};
+use formats::scene::{PunctualLight, Scene};
 use models::dtit::{trace_view, DtitFrame, DtitModel};
 use trace::lights::direct_diffuse;
 use trace::SceneAccel;
@@ -23,11 +23,7 @@ fn scene() -> Scene {
 /// A steep spot (cone edge 0.35–0.36 rad) straight down from under the ceiling, whose disk and
 /// the blocks' shadows cross the floor, and a point light low beside the tall block.
 fn lights() -> Vec<PunctualLight> {
-    let mut spot = PunctualLight::point([0.25, 0.5, 0.3], [1.0, 0.9, 0.8], 0.6);
-    spot.kind = LightKind::Spot;
-    spot.direction = [0.0, -1.0, 0.0];
-    spot.inner_cone_angle = 0.35;
-    spot.outer_cone_angle = 0.36;
+    let spot = spot_down([0.25, 0.5, 0.3], [1.0, 0.9, 0.8], 0.6, 0.35, 0.36);
     vec![spot, PunctualLight::point([0.1, 0.25, 0.2], [0.6, 0.7, 1.0], 0.1)]
 }
 

@@ -6,10 +6,13 @@
 //! the gather points alone do; the footprints survive the file and a sharded build byte for
 //! byte; without the flag the model stores none and relights as before.
 
+mod common;
+
+use common::spot_down;
 use dtit_build::gathers::{self, FootprintRegion};
 use dtit_build::shard::merge;
 use dtit_build::{build, BuildOptions, KeepRule};
-use formats::scene::{LightKind, PunctualLight, Scene};
+use formats::scene::{PunctualLight, Scene};
 use models::dtit::{DtitModel, SurfaceLocation};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -40,12 +43,7 @@ fn options(gathers: usize, footprint: usize, seed: u64) -> BuildOptions {
 
 /// A hard-edged spot (cone 0.35–0.36 rad) straight down onto the floor and the blocks.
 fn steep_spot() -> Vec<PunctualLight> {
-    let mut spot = PunctualLight::point([0.25, 0.5, 0.3], [1.0, 0.9, 0.8], 0.6);
-    spot.kind = LightKind::Spot;
-    spot.direction = [0.0, -1.0, 0.0];
-    spot.inner_cone_angle = 0.35;
-    spot.outer_cone_angle = 0.36;
-    vec![spot]
+    vec![spot_down([0.25, 0.5, 0.3], [1.0, 0.9, 0.8], 0.6, 0.35, 0.36)]
 }
 
 #[test]

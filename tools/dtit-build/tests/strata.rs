@@ -6,10 +6,13 @@
 //! radiance over every triangle cut into 16 parts — where the scene order's strata, split at
 //! every row end into a cell at the wall's foot and one at its top, leave it dark.
 
+mod common;
+
+use common::spot_down;
 use dtit_build::gathers::{self, Gathers, PatchPiece};
 use dtit_build::kernel::point_to_triangle;
 use dtit_build::StrataOrder;
-use formats::scene::{LightKind, PunctualLight, Scene};
+use formats::scene::{PunctualLight, Scene};
 use glam::DVec3;
 use std::path::Path;
 use trace::lights::direct_diffuse;
@@ -22,12 +25,7 @@ fn cornell() -> Scene {
 /// The Cornell spot asset's cone (0.45–0.6 rad) straight down from under the ceiling: it lights
 /// the floor and only the feet of the walls, on the cone's ramp.
 fn spot() -> Vec<PunctualLight> {
-    let mut spot = PunctualLight::point([0.278, 0.54, 0.279], [1.0, 1.0, 1.0], 1.0);
-    spot.kind = LightKind::Spot;
-    spot.direction = [0.0, -1.0, 0.0];
-    spot.inner_cone_angle = 0.45;
-    spot.outer_cone_angle = 0.6;
-    vec![spot]
+    vec![spot_down([0.278, 0.54, 0.279], [1.0, 1.0, 1.0], 1.0, 0.45, 0.6)]
 }
 
 fn piece(vertices: [DVec3; 3]) -> PatchPiece {

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use dtit_build::{build, BuildOptions, KeepRule};
-use formats::scene::Scene;
+use formats::scene::{LightKind, PunctualLight, Scene};
 use models::dtit::DtitModel;
 use std::path::{Path, PathBuf};
 use trace::SceneAccel;
@@ -10,6 +10,17 @@ use trace::SceneAccel;
 /// An asset of the repository, e.g. `asset("cornell/cornell_box.gltf")`.
 pub fn asset(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets").join(rel)
+}
+
+/// A spot light at `position` aimed straight down, its cone's edge from `inner` to `outer`
+/// (half-angles in radians).
+pub fn spot_down(position: [f64; 3], colour: [f64; 3], intensity: f64, inner: f64, outer: f64) -> PunctualLight {
+    let mut spot = PunctualLight::point(position, colour, intensity);
+    spot.kind = LightKind::Spot;
+    spot.direction = [0.0, -1.0, 0.0];
+    spot.inner_cone_angle = inner;
+    spot.outer_cone_angle = outer;
+    spot
 }
 
 /// Side of [`small_model`]'s image.
