@@ -106,6 +106,27 @@ struct EdgeSampling<'a> {
     seed: u64,
 }
 
+/// Extra camera rays per edge pixel that `relight` and the viewer cast unless told otherwise
+/// (a 3 × 3 jittered grid). Measured on the demo's model (1024 gathers, K = 256, 128², 4 view
+/// samples, 8 bounces; two gather seeds, two relight seeds) against Mitsuba's
+/// `cornell_point_full` inside its mask: total 3.17 % with none, 2.87–2.93 % with 4,
+/// 2.66–2.76 % with 9, 2.59–2.69 % with 16, at 12, 16, 25 and 32 ms per frame on 2 threads.
+/// Nine is the fewest that keeps the total under 3 % with a margin; beyond it the indirect
+/// term, not the edges, holds the error.
+pub const DEFAULT_EDGE_SAMPLES: usize = 9;
+
+/// The camera a DTIT model's view samples were traced from: the one its sidecar's pixel rows
+/// name (camera 0 when the sidecar names none), which edge samples must cast from.
+pub fn model_camera<'s>(scene: &'s Scene, rows: Option<&formats::sidecar::RowMeaning>) -> Result<&'s Camera> {
+    let index = match rows {
+        Some(formats::sidecar::RowMeaning::Pixels { camera, .. }) => *camera,
+        _ => 0,
+    };
+    scene.cameras.get(index).ok_or_else(|| {
+        ModelError::Parameter(format!("the scene has no camera {index} (the model's), to cast edge samples from"))
+    })
+}
+
 /// The sub-grid per edge stratum over which a spot's factor is averaged (16 points: with 16
 /// edge samples, 256 per pixel, where the steep held-out spot of `bench/dtit/spots.sh` needed
 /// about that many full samples).

@@ -86,18 +86,10 @@ pub fn relight(args: &Args, threads: usize, sidecar_path: &Path, model_sidecar: 
 
     let accel = trace::SceneAccel::build(&scene);
     let mut relighter = model.bind(&scene, &accel).context("binding the model to its scene")?;
-    if args.edge_samples > 0 {
-        let index = match model_sidecar.rows {
-            Some(RowMeaning::Pixels { camera, .. }) => camera,
-            _ => 0,
-        };
-        let camera = scene.cameras.get(index).ok_or_else(|| {
-            anyhow::anyhow!(
-                "--edge-samples: the scene has no camera {index} (the model's), to cast the extra rays from"
-            )
-        })?;
-        relighter
-            .set_edge_samples(&scene, camera, args.edge_samples, args.common.seed)
+    let edge_samples = edge_samples(args);
+    if edge_samples > 0 {
+        models::dtit::relight::model_camera(&scene, model_sidecar.rows.as_ref())
+            .and_then(|camera| relighter.set_edge_samples(&scene, camera, edge_samples, args.common.seed))
             .map_err(|e| anyhow::anyhow!("--edge-samples: {e}"))?;
     }
     TOOL.info(args.common.quiet, format_args!("{}, {threads} thread(s)", describe(&model)));
@@ -174,6 +166,11 @@ fn check_flags(args: &Args) -> Result<(), NotApplicable> {
 
 /// The sidecar every image of the run shares, and its parameters; [`image_sidecar`] adds
 /// which image it is.
+/// `--edge-samples`, or the DTIT default ([`models::dtit::relight::DEFAULT_EDGE_SAMPLES`]).
+fn edge_samples(args: &Args) -> usize {
+    args.edge_samples.unwrap_or(models::dtit::relight::DEFAULT_EDGE_SAMPLES)
+}
+
 fn base_sidecar(
     args: &Args,
     model: &DtitModel,
@@ -200,7 +197,7 @@ fn base_sidecar(
         frame: 0,
         component: Component::ALL[0].name(),
         light_count: 0,
-        edge_samples: (args.edge_samples > 0).then_some(args.edge_samples),
+        edge_samples: Some(edge_samples(args)).filter(|&e| e > 0),
     };
     let sidecar = Sidecar {
         rows: Some(RowMeaning::Pixels {

@@ -104,9 +104,10 @@ struct Args {
     /// (the falloff beside a point light), or that hold a lit silhouette. The direct value of such a pixel is the mean of its S + E
     /// samples; under a spot light, of its E samples, each averaging the spot factor over its
     /// stratum where the cone's edge crosses it (4×4 points, no extra ray). Other pixels are
-    /// unchanged. 0: the S stored view samples only.
-    #[arg(long, value_name = "E", default_value_t = 0)]
-    edge_samples: usize,
+    /// unchanged. 0: the S stored view samples only [default: 9 for DTIT models, which keeps
+    /// the demo's total error under 3 % at about twice the frame time of 0].
+    #[arg(long, value_name = "E")]
+    edge_samples: Option<usize>,
     /// Relight N frames and report the median ms/frame of each stage. Environment maps: the
     /// lighting rotated by --rotate-y + k·360°/N, the image written is frame 0 [default: 1].
     /// DTIT: frame k is lit by frame k mod L of the L light frames (the sequence repeats), the
@@ -274,7 +275,7 @@ fn relight(args: &Args, threads: usize) -> Result<()> {
         }
         return dtit_cli::relight(args, threads, &sidecar_path, &model_sidecar);
     }
-    if args.edge_samples != 0 {
+    if args.edge_samples.is_some_and(|e| e != 0) {
         let why = "edge samples refine the direct light of point and spot lights of DTIT models";
         return Err(NotApplicable { flag: "--edge-samples", what: format!("{} model", kind.name()), why })
             .with_context(|| format!("model {}", args.model.display()));
@@ -477,7 +478,12 @@ fn check_bounds(args: &Args) -> Result<()> {
     use cli::budget::at_most;
     at_most("--pixel-samples", args.pixel_samples as u64, MAX_PIXEL_SAMPLES, "primary rays per pixel")?;
     at_most("--frames", args.frames.unwrap_or(1), MAX_FRAMES, "frames relit in one run")?;
-    at_most("--edge-samples", args.edge_samples as u64, MAX_PIXEL_SAMPLES, "extra camera rays per edge pixel")?;
+    at_most(
+        "--edge-samples",
+        args.edge_samples.unwrap_or(0) as u64,
+        MAX_PIXEL_SAMPLES,
+        "extra camera rays per edge pixel",
+    )?;
     Ok(())
 }
 

@@ -40,7 +40,8 @@ pub struct DtitImageParameters {
     pub frame: usize,
     pub component: &'static str,
     pub light_count: usize,
-    /// Extra camera rays per edge pixel of the direct term (absent when 0, the default).
+    /// Extra camera rays per edge pixel of the direct term (absent when 0; DTIT frames default
+    /// to `models::dtit::relight::DEFAULT_EDGE_SAMPLES`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub edge_samples: Option<usize>,
 }

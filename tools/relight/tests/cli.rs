@@ -618,3 +618,27 @@ fn dtit_bad_lights_scene_and_flags_are_refused_without_output() {
     let result = relight(&[os(&dense), os("-o"), os(&dense_out)]);
     assert_failed_without_output(&result, &dense_out, &["--env"]);
 }
+
+/// Without `--edge-samples`, a DTIT frame is relit with `DEFAULT_EDGE_SAMPLES` (the bytes of
+/// asking for them, and recorded in its sidecar), not with the stored view samples alone.
+#[test]
+fn dtit_frames_default_to_edge_samples() {
+    let dir = scratch("dtit-edges-default");
+    let model = dtit_fixture(&dir);
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut args = vec![os(&model), os("--quiet"), os("-o"), os(&out)];
+        args.extend(extra.iter().map(os));
+        let result = relight(&args);
+        assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+        (std::fs::read(out.with_extension("direct.exr")).unwrap(), sidecar::read(&sidecar::sidecar_path(&out)).unwrap())
+    };
+    let default_samples = models::dtit::relight::DEFAULT_EDGE_SAMPLES.to_string();
+    let (default, side) = run("default.exr", &[]);
+    let (asked, _) = run("asked.exr", &["--edge-samples", &default_samples]);
+    let (none, none_side) = run("none.exr", &["--edge-samples", "0"]);
+    assert!(default == asked, "the default frame is the frame of --edge-samples {default_samples}");
+    assert!(default != none, "the default frame has edge samples");
+    assert_eq!(side.parameters["edge_samples"].as_u64(), Some(models::dtit::relight::DEFAULT_EDGE_SAMPLES as u64));
+    assert!(none_side.parameters.get("edge_samples").is_none_or(|v| v.is_null()), "{:?}", none_side.parameters);
+}

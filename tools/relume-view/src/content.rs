@@ -43,6 +43,8 @@ pub struct Inputs<'a> {
     pub scene: Option<&'a Path>,
     /// `--width/--height`: the page's image of vertex rows.
     pub size: cli::ImageSize,
+    /// `--seed`: the jitter of a DTIT model's edge samples (relight's `--seed`).
+    pub seed: u64,
 }
 
 /// One frame: linear radiance and the time its relighting took.
@@ -92,7 +94,7 @@ impl Viewer {
                     model_path.display()
                 );
             }
-            let viewer = load_dtit(model_path, &sidecar_path, &model_sidecar, inputs.scene)?;
+            let viewer = load_dtit(model_path, &sidecar_path, &model_sidecar, inputs.scene, inputs.seed)?;
             check_size(inputs, &viewer.info)?;
             return Ok(viewer);
         }
@@ -268,6 +270,7 @@ fn load_dtit(
     sidecar_path: &Path,
     model_sidecar: &sidecar::Sidecar,
     scene: Option<&Path>,
+    seed: u64,
 ) -> Result<Viewer> {
     let model = DtitModel::load(model_path).context("reading the DTIT model")?;
     let recorded = model_sidecar
@@ -287,9 +290,13 @@ fn load_dtit(
     let scene = leak(scene);
     let accel = leak(trace::SceneAccel::build(scene));
     let model = leak(model);
-    let relighter = model
+    let mut relighter = model
         .bind(scene, accel)
         .with_context(|| format!("binding model {} to scene {}", model_path.display(), scene_path.display()))?;
+    // relight's default frames: its default edge samples, drawn from the same seed.
+    models::dtit::relight::model_camera(scene, model_sidecar.rows.as_ref())
+        .and_then(|camera| relighter.set_edge_samples(scene, camera, models::dtit::relight::DEFAULT_EDGE_SAMPLES, seed))
+        .with_context(|| format!("edge samples of model {}", model_path.display()))?;
     let (min, max) = scene.bounds();
     let (min, max) = (min.as_vec3(), max.as_vec3());
     let info = json!({

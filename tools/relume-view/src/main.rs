@@ -54,7 +54,7 @@ struct Args {
     /// Address to listen on (another than 127.0.0.1 exposes the viewer to the network).
     #[arg(long, value_name = "ADDR", default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
     bind: IpAddr,
-    // `--seed` (unused: relighting draws nothing), `--threads` (relighting), `--quiet`.
+    // `--seed` (a DTIT model's edge samples, as relight's), `--threads` (relighting), `--quiet`.
     #[command(flatten)]
     common: cli::CommonArgs,
 }
@@ -78,7 +78,13 @@ fn run(args: &Args) -> Result<()> {
     let estimate =
         cli::Estimate::new(format!("the model {} or the maps", args.model.display())).hold(model_bytes).hold(map_bytes);
     TOOL.check_budget(&args.common, None, &estimate)?;
-    let inputs = Inputs { model: &args.model, envs: &args.envs, scene: args.scene.as_deref(), size: args.size };
+    let inputs = Inputs {
+        model: &args.model,
+        envs: &args.envs,
+        scene: args.scene.as_deref(),
+        size: args.size,
+        seed: args.common.seed,
+    };
     let viewer: &'static Viewer = Box::leak(Box::new(pool.install(|| Viewer::load(&inputs))?));
     let address = SocketAddr::new(args.bind, args.port);
     let listener = TcpListener::bind(address).with_context(|| format!("--port/--bind: cannot listen on {address}"))?;
