@@ -538,8 +538,8 @@ def goals(rows):
     return [
         ("one-bounce cube:32 pixel rows (bounces 1) vs bunny_courtyard_onebounce", pct(e("bounces 1")), "≤ 1.5 %"),
         ("Haar K=200 / SH order 14 (196 coefficients), courtyard", x(ratio("haar K=200", "sh:14")), "≤ 0.5×"),
-        ("DTIT K=256 total vs cornell_point_full", pct(e("dtit K=256")), "≤ 3 %"),
-        ("DTIT K=256 indirect vs full − direct", pct(ind("dtit K=256")), "≤ 8 %"),
+        ("DTIT K=256, relight default of 9 edge samples: total vs cornell_point_full", pct(e("dtit K=256")), "≤ 3 %"),
+        ("DTIT K=256, relight default of 9 edge samples: indirect vs full − direct", pct(ind("dtit K=256")), "≤ 8 %"),
         ("Haar rows ranked by rendered error (256 kept, courtyard held out), K=200 / SH-196",
          x(ratio("haar lit-256 K=200", "sh:14")), "≤ 0.5×"),
         ("DTIT 4096 gathers, K=1024, 16 edge samples: total", pct(e("dtit g4096 K=1024 edges 16")), "≤ 3 %"),
