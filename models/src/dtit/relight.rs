@@ -70,6 +70,8 @@ pub struct DtitRelighter<'a> {
     shadow_accel: ShadowAccel,
     /// Extra sub-pixel samples of the direct term at edge pixels (off by default).
     edges: Option<EdgeSampling<'a>>,
+    /// [`DtitRelighter::set_edge_refinement`].
+    refine_edges: bool,
 }
 
 /// Adaptive view samples for the direct term (issue 14; Hašan et al. 2006 take the direct
@@ -100,10 +102,19 @@ pub struct DtitRelighter<'a> {
 struct EdgeSampling<'a> {
     scene: &'a Scene,
     rays: CameraRays<'a>,
+    /// The E = n² samples of every edge pixel.
+    grid: EdgeGrid,
+    /// The (2n)² = 4E more samples of an edge pixel whose E samples disagree on what they see
+    /// ([`DtitRelighter::set_edge_refinement`]).
+    fine: EdgeGrid,
+    seed: u64,
+}
+
+/// An n × n jittered grid of samples over a pixel.
+struct EdgeGrid {
     strata: PixelStrata,
     /// n: the strata are the cells of an n × n grid.
     side: usize,
-    seed: u64,
 }
 
 /// Extra camera rays per edge pixel that `relight` and the viewer cast unless told otherwise
@@ -214,6 +225,7 @@ impl DtitModel {
             occluders: Occluders::new(scene),
             shadow_accel: ShadowAccel::default(),
             edges: None,
+            refine_edges: true,
         })
     }
 
@@ -241,8 +253,25 @@ impl<'a> DtitRelighter<'a> {
         })?;
         // `square_view` has checked that `extra` is n².
         let side = extra.isqrt();
-        self.edges = Some(EdgeSampling { scene, rays: CameraRays::new(camera, width, height), strata, side, seed });
+        self.edges = Some(EdgeSampling {
+            scene,
+            rays: CameraRays::new(camera, width, height),
+            grid: EdgeGrid { strata, side },
+            fine: EdgeGrid { strata: PixelStrata::Square(2 * side), side: 2 * side },
+            seed,
+        });
         Ok(())
+    }
+
+    /// Whether an edge pixel whose E samples disagree on a light (lit for some, shadowed for
+    /// others) or on meeting the scene gets 4E more on the next finer grid (on by default; no
+    /// effect without edge samples). Such a pixel straddles a hard shadow or silhouette edge,
+    /// whose covered fraction E samples estimate to about 1/E; elsewhere the E samples agree
+    /// and nothing is added. Measured on the demo's DTIT model at 128² (`bench/dtit/spots.sh`'s
+    /// references): direct error under the Cornell spot 7.48 → 4.68 % at E = 9 and 4.64 →
+    /// 2.91 % at E = 16, about the cost of E alone; 36 everywhere gives 2.94 %.
+    pub fn set_edge_refinement(&mut self, refine: bool) {
+        self.refine_edges = refine;
     }
 }
 
@@ -257,9 +286,10 @@ impl DtitRelighter<'_> {
         let start = Instant::now();
         let shadows = self.light_shadows(lights);
         let (gather_direct, gather_rays) = self.gather_radiance(lights, &shadows);
-        let (direct_pixels, view_rays, edge_pixels) = self.direct_view(lights, &shadows);
+        let (direct_pixels, view_rays, [edge_pixels, refined_pixels]) = self.direct_view(lights, &shadows);
         timings.shadow_ms = ms_since(start);
         timings.edge_pixels = edge_pixels;
+        timings.refined_pixels = refined_pixels;
         timings.shadow_rays = gather_rays + view_rays;
 
         // Indirect = ρ_p ⊙ F·W (I + M) B ([`crate::dtit::transfer`]).
@@ -348,7 +378,7 @@ impl DtitRelighter<'_> {
     /// The direct image: per pixel, the mean over its view samples (and its edge samples) of
     /// ρ/π Σ_lights E · V;
     /// and the number of shadow rays cast and of edge pixels sampled further.
-    fn direct_view(&self, lights: &[PunctualLight], shadows: &[LightShadows<'_>]) -> (Vec<[f32; 3]>, u64, u64) {
+    fn direct_view(&self, lights: &[PunctualLight], shadows: &[LightShadows<'_>]) -> (Vec<[f32; 3]>, u64, [u64; 2]) {
         let view = &self.model.view;
         let (width, height, spp) = (view.width, view.height, view.samples_per_pixel);
         let blocks = BlockGrid::new(view);
@@ -441,13 +471,13 @@ impl DtitRelighter<'_> {
         let cones: Vec<Option<SpotCone<'_>>> =
             lights.iter().map(|l| (l.kind != LightKind::Point).then(|| SpotCone::new(l))).collect();
         let spot_frame = cones.iter().any(Option::is_some);
-        let resolved: Vec<([f32; 3], u32, bool)> = (0..width * height)
+        let resolved: Vec<([f32; 3], u32, bool, bool)> = (0..width * height)
             .into_par_iter()
             .with_min_len(64)
             .map(|pixel| {
                 let ViewPixel { sum: mut mean, mut rays, edge: own_edge, .. } = pixels[pixel];
                 let (x, y) = (pixel % width, pixel / width);
-                let mut samples = spp;
+                let (mut samples, mut refined) = (spp, false);
                 let edge = self.edges.as_ref().filter(|_| {
                     own_edge
                         || (x > 0 && differs(pixel, pixel - 1))
@@ -456,7 +486,23 @@ impl DtitRelighter<'_> {
                         || (y + 1 < height && differs(pixel, pixel + width))
                 });
                 if let Some(edges) = edge {
-                    let (extra, extra_rays) = self.edge_samples(edges, pixel, lights, &cones, shadows);
+                    let (mut extra, mut extra_rays, mixed) =
+                        self.edge_samples(edges, &edges.grid, pixel, pixel, lights, &cones, shadows);
+                    let mut extra_count = edges.grid.strata.count();
+                    // Where the E samples disagree on a light or on meeting the scene, the
+                    // pixel straddles a shadow or silhouette edge whose coverage E samples
+                    // estimate to about 1/E: 4E more, on the next finer grid, join them.
+                    refined = mixed && self.refine_edges;
+                    if refined {
+                        let (fine, stream) = (&edges.fine, self.model.view.pixels() + pixel);
+                        let (more, more_rays, _) =
+                            self.edge_samples(edges, fine, pixel, stream, lights, &cones, shadows);
+                        for c in 0..3 {
+                            extra[c] += more[c];
+                        }
+                        extra_rays += more_rays;
+                        extra_count += fine.strata.count();
+                    }
                     if spot_frame {
                         // The E samples cover the pixel's strata on their own, their cone
                         // resolved per stratum; the S point samples would put back the
@@ -468,37 +514,50 @@ impl DtitRelighter<'_> {
                         mean[c] += extra[c];
                     }
                     rays += extra_rays;
-                    samples += edges.strata.count();
+                    samples += extra_count;
                 }
-                (mean.map(|m| (m / samples as f64) as f32), rays, edge.is_some())
+                (mean.map(|m| (m / samples as f64) as f32), rays, edge.is_some(), refined)
             })
             .collect();
-        let rays = block_rays as u64 + resolved.iter().map(|&(_, r, _)| u64::from(r)).sum::<u64>();
-        let edge_pixels = resolved.iter().filter(|&&(_, _, edge)| edge).count() as u64;
-        (resolved.into_iter().map(|(p, _, _)| p).collect(), rays, edge_pixels)
+        let rays = block_rays as u64 + resolved.iter().map(|&(_, r, _, _)| u64::from(r)).sum::<u64>();
+        let edge_pixels = resolved.iter().filter(|&&(_, _, edge, _)| edge).count() as u64;
+        let refined_pixels = resolved.iter().filter(|&&(_, _, _, refined)| refined).count() as u64;
+        (resolved.into_iter().map(|(p, _, _, _)| p).collect(), rays, [edge_pixels, refined_pixels])
     }
 
-    /// The sum of ρ/π Σ_lights E · V over the E extra jittered samples of edge pixel `pixel`
-    /// (their own primary and shadow rays; a sample that escapes or meets a back face adds 0)
-    /// and the shadow rays cast.
+    /// The sum of ρ/π Σ_lights E · V over the jittered samples of `grid` in edge pixel `pixel`
+    /// (their own primary and shadow rays, drawn from the pixel's stream `stream`; a sample
+    /// that escapes or meets a back face adds 0), the shadow rays cast, and whether the
+    /// samples disagree: some meet a front surface and some do not, or a light is seen by some
+    /// and shadowed for others.
+    #[allow(clippy::too_many_arguments)]
     fn edge_samples(
         &self,
         edges: &EdgeSampling<'_>,
+        grid: &EdgeGrid,
         pixel: usize,
+        stream: usize,
         lights: &[PunctualLight],
         cones: &[Option<SpotCone<'_>>],
         shadows: &[LightShadows<'_>],
-    ) -> ([f64; 3], u32) {
+    ) -> ([f64; 3], u32, bool) {
         let (i, j) = edges.rays.pixel(pixel);
-        let mut rng = CameraRays::pixel_stream(edges.seed, self.model.view.pixels() + pixel);
+        let mut rng = CameraRays::pixel_stream(edges.seed, self.model.view.pixels() + stream);
+        // What the samples saw: a front surface or not, and per light lit or shadowed.
+        let (mut fronts, mut misses) = (0usize, 0usize);
+        let mut verdicts: Vec<[bool; 2]> = vec![[false; 2]; lights.len()];
         let footprint = cones.iter().any(Option::is_some).then(|| PixelFootprint::new(&edges.rays, (i, j)));
         // Per light: whether the cone's edge crosses this pixel at all (decided on the first
         // sample's plane, over the pixel's corners), so that only such pixels pay for strata.
         let mut crossed: Vec<Option<bool>> = vec![None; lights.len()];
         let (mut sum, mut rays) = ([0.0f64; 3], 0);
-        for k in 0..edges.strata.count() {
-            let dir = edges.rays.sample_direction(i, j, k, &edges.strata, &mut rng).as_vec3();
-            let PrimaryHit::Front(seen) = edges.rays.first_hit(edges.scene, self.accel, dir) else { continue };
+        for k in 0..grid.strata.count() {
+            let dir = edges.rays.sample_direction(i, j, k, &grid.strata, &mut rng).as_vec3();
+            let PrimaryHit::Front(seen) = edges.rays.first_hit(edges.scene, self.accel, dir) else {
+                misses += 1;
+                continue;
+            };
+            fronts += 1;
             let point = &seen.surface;
             let incident_of = |light: usize, l: &PunctualLight| match (&cones[light], &footprint) {
                 (Some(cone), Some(footprint)) => {
@@ -507,9 +566,9 @@ impl DtitRelighter<'_> {
                     // n × the tolerance varies by about the tolerance at most over each of its
                     // n × n strata: a soft cone's pixels pay nothing.
                     let crossed = *crossed[light].get_or_insert_with(|| {
-                        plane.varies_over([0.0, 0.0, 1.0, 1.0], CONE_TOLERANCE * edges.side as f64)
+                        plane.varies_over([0.0, 0.0, 1.0, 1.0], CONE_TOLERANCE * grid.side as f64)
                     });
-                    let stratum = edges.stratum(k);
+                    let stratum = grid.stratum(k);
                     if crossed && plane.varies_over(stratum, CONE_TOLERANCE) {
                         incident_with_spot_factor(l, point.position, point.shading_normal, plane.mean_over(stratum))
                     } else {
@@ -520,14 +579,17 @@ impl DtitRelighter<'_> {
             };
             let e = direct_irradiance_with(lights, incident_of, |light, direction| {
                 rays += 1;
-                shadows[light].shadowed(point, direction)
+                let shadowed = shadows[light].shadowed(point, direction);
+                verdicts[light][usize::from(shadowed)] = true;
+                shadowed
             });
             let l = diffuse_radiance(point.albedo, e);
             for c in 0..3 {
                 sum[c] += f64::from(l[c]);
             }
         }
-        (sum, rays)
+        let mixed = (fronts > 0 && misses > 0) || verdicts.iter().any(|&[lit, shadowed]| lit && shadowed);
+        (sum, rays, mixed)
     }
 
     /// Direct radiance leaving every gather under `lights` (gather order), for inspection.
@@ -659,7 +721,7 @@ impl<'c> PlaneFactor<'c> {
     }
 }
 
-impl EdgeSampling<'_> {
+impl EdgeGrid {
     /// The offsets [x0, y0, x1, y1] of stratum k of the n × n grid.
     fn stratum(&self, k: usize) -> [f64; 4] {
         let n = self.side as f64;

@@ -14,6 +14,9 @@ pub struct FrameTimings {
     /// Pixels of the direct image that got extra edge samples
     /// ([`crate::dtit::DtitRelighter::set_edge_samples`]; 0 when off).
     pub edge_pixels: u64,
+    /// Edge pixels whose samples disagreed and got 4E more
+    /// ([`crate::dtit::DtitRelighter::set_edge_refinement`]).
+    pub refined_pixels: u64,
 }
 
 impl FrameTimings {

@@ -101,14 +101,21 @@ fn pixels_whose_samples_agree_get_no_extra_ray() {
     let changed = plain.direct.pixels.iter().zip(&adaptive.direct.pixels).filter(|(a, b)| a != b).count();
     // Every changed pixel is an edge pixel; the others keep their bits.
     assert!(changed > 0 && changed <= edges && edges < SIZE * SIZE, "{changed} pixels changed, {edges} edge pixels");
-    // Each edge pixel adds 16 camera rays and at most one shadow ray per ray and light.
+    // Each edge pixel adds 16 camera rays, a refined one 64 more, each with at most one
+    // shadow ray per light.
+    let refined = adaptive.timings.refined_pixels as usize;
     let extra_rays = adaptive.timings.shadow_rays - plain.timings.shadow_rays;
-    assert!(extra_rays > 0 && extra_rays <= (edges * 16 * lights().len()) as u64, "{extra_rays} extra rays");
+    let most = (edges * 16 + refined * 64) * lights().len();
+    assert!(refined <= edges, "{refined} refined of {edges} edge pixels");
+    assert!(extra_rays > 0 && extra_rays <= most as u64, "{extra_rays} extra rays, at most {most}");
     // A light below the floor leaves every view sample dark: they all agree, no ray is added.
     let outside = [PunctualLight::point([0.28, -0.5, 0.28], [1.0; 3], 1.0)];
     let (plain, adaptive) =
         (relight(&model, &scene, &accel, 0, &outside), relight(&model, &scene, &accel, 16, &outside));
-    assert_eq!((adaptive.timings.edge_pixels, adaptive.timings.shadow_rays), (0, plain.timings.shadow_rays));
+    assert_eq!(
+        (adaptive.timings.edge_pixels, adaptive.timings.refined_pixels, adaptive.timings.shadow_rays),
+        (0, 0, plain.timings.shadow_rays)
+    );
     assert_eq!(adaptive.direct, plain.direct);
 }
 
@@ -177,4 +184,41 @@ fn a_point_lights_falloff_is_resolved_by_edge_samples() {
         adaptive.timings.edge_pixels
     );
     assert!(after < 0.6 * before, "16 edge samples: {after:.4} vs {before:.4} without");
+}
+
+/// An edge pixel whose E samples disagree on a light (a hard shadow's edge crosses it) or on
+/// meeting the scene gets 4E more (`DtitRelighter::set_edge_refinement`): those pixels, and
+/// only those, change, and the direct image comes closer to the brute-force one.
+#[test]
+fn edge_pixels_whose_samples_disagree_are_refined() {
+    let scene = scene();
+    let accel = SceneAccel::build(&scene);
+    let model = small_model(&scene, &accel);
+    // The Cornell spot asset's soft cone from the ceiling's centre: the blocks' shadows on the
+    // floor are hard (bench/dtit/spots/scene_spot.json).
+    let spot = vec![spot_down([0.278, 0.54, 0.279], [1.0; 3], 1.0, 0.45, 0.6)];
+    let reference = brute_force_direct(&scene, &accel, &spot);
+    let frame = |refine: bool| {
+        let mut relighter = model.bind(&scene, &accel).unwrap();
+        relighter.set_edge_samples(&scene, &scene.cameras[0], 9, 5).unwrap();
+        relighter.set_edge_refinement(refine);
+        relighter.relight(&spot)
+    };
+    let (once, refined) = (frame(false), frame(true));
+    assert_eq!(once.timings.refined_pixels, 0);
+    let count = refined.timings.refined_pixels as usize;
+    let changed = once.direct.pixels.iter().zip(&refined.direct.pixels).filter(|(a, b)| a != b).count();
+    assert!(count > 0 && count < refined.timings.edge_pixels as usize, "{count} refined pixels");
+    // A refined pixel's value changes unless its 16 samples add up exactly as the 4 did.
+    assert!(changed <= count && changed * 10 >= count * 9, "{changed} pixels changed, {count} refined");
+    let (before, after) = (relative_rmse(&once.direct, &reference), relative_rmse(&refined.direct, &reference));
+    println!(
+        "direct vs brute force, 9 edge samples: {before:.4}; refined where they disagree: {after:.4} \
+         ({count} of {} edge pixels)",
+        refined.timings.edge_pixels
+    );
+    // Measured: 0.0934 → 0.0866 (48 of 614 edge pixels refined). The error left is mostly in
+    // pixels that no sample flags (at 128², a hundred pixels hold 96 % of it under this spot).
+    assert!(after < 0.97 * before, "refined: {after:.4} vs {before:.4}");
+    assert_eq!(once.indirect, refined.indirect);
 }

@@ -195,6 +195,8 @@ pub struct DtitTimingReport {
     pub shadow_rays_per_frame: f64,
     /// Pixels given extra edge samples per frame (mean; 0 without --edge-samples).
     pub edge_pixels_per_frame: f64,
+    /// Of those, pixels whose edge samples disagreed and got 4E more (mean).
+    pub refined_pixels_per_frame: f64,
     /// Coefficients stored in F and K.
     pub nnz: usize,
     pub bounces: usize,
@@ -224,6 +226,8 @@ impl DtitTimingReport {
             frames_per_second: if total > 0.0 { 1e3 / total } else { f64::INFINITY },
             shadow_rays_per_frame: timings.iter().map(|t| t.shadow_rays as f64).sum::<f64>() / timings.len() as f64,
             edge_pixels_per_frame: timings.iter().map(|t| t.edge_pixels as f64).sum::<f64>() / timings.len() as f64,
+            refined_pixels_per_frame: timings.iter().map(|t| t.refined_pixels as f64).sum::<f64>()
+                / timings.len() as f64,
             nnz: model.nnz(),
             bounces: model.bounces,
         }
@@ -237,7 +241,10 @@ impl DtitTimingReport {
              total {:.3} ({:.1} frames/s)",
             self.frames, self.threads, m.shadow_rays, m.transform, m.matvec, m.total, self.frames_per_second
         ) + &if self.edge_pixels_per_frame > 0.0 {
-            format!("; {:.0} edge pixel(s)/frame sampled further", self.edge_pixels_per_frame)
+            format!(
+                "; {:.0} edge pixel(s)/frame sampled further, {:.0} of them 4x more",
+                self.edge_pixels_per_frame, self.refined_pixels_per_frame
+            )
         } else {
             String::new()
         }
@@ -298,8 +305,13 @@ mod tests {
 
     #[test]
     fn the_total_median_is_of_frame_totals_not_a_sum_of_stage_medians() {
-        let t =
-            |s, tr, m| FrameTimings { shadow_ms: s, transform_ms: tr, matvec_ms: m, shadow_rays: 10, edge_pixels: 0 };
+        let t = |s, tr, m| FrameTimings {
+            shadow_ms: s,
+            transform_ms: tr,
+            matvec_ms: m,
+            shadow_rays: 10,
+            ..Default::default()
+        };
         let timings = [t(4.0, 1.0, 5.0), t(2.0, 1.0, 2.0), t(40.0, 2.0, 1.0)];
         assert_eq!(median_ms(timings.iter().map(|t| t.shadow_ms).collect()), 4.0);
         assert_eq!(median_ms(timings.iter().map(|t| t.matvec_ms).collect()), 2.0);

@@ -101,9 +101,12 @@ struct Args {
     /// disagree on a light (lit or dark), whose 4-neighbours see the lights otherwise or lie on
     /// another surface at a 2:1 contrast, across which a spot factor changes by more than 0.05
     /// or a light's irradiance at the lit samples by more than a tenth of its largest value
-    /// (the falloff beside a point light), or that hold a lit silhouette. The direct value of such a pixel is the mean of its S + E
-    /// samples; under a spot light, of its E samples, each averaging the spot factor over its
-    /// stratum where the cone's edge crosses it (4×4 points, no extra ray). Other pixels are
+    /// (the falloff beside a point light), or that hold a lit silhouette. Where the E samples
+    /// disagree on a light or on meeting the scene (a hard shadow or silhouette edge), 4E more
+    /// on the next finer grid join them. The direct value of such a pixel is the mean of its
+    /// S + E (+ 4E) samples; under a spot light, of its E (+ 4E) samples, each averaging the
+    /// spot factor over its stratum where the cone's edge crosses it (4×4 points, no extra
+    /// ray). Other pixels are
     /// unchanged. 0: the S stored view samples only [default: 9 for DTIT models, which keeps
     /// the demo's total error under 3 % at about twice the frame time of 0].
     #[arg(long, value_name = "E")]
