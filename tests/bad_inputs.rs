@@ -3607,5 +3607,26 @@ fn relume_view() -> Vec<Case> {
             &["--export-gltf", "dtit"],
         ),
         case("view_terms_flag", t, &with(&["W.npz", "--env", "env.exr", "--terms", "5"]), wavelet, &["--terms"]),
+        case(
+            "view_edge_samples_not_square",
+            t,
+            &with(&["D.npz", "--edge-samples", "8"]),
+            dtit,
+            &["--edge-samples", "square"],
+        ),
+        case(
+            "view_edge_samples_too_many",
+            t,
+            &with(&["D.npz", "--edge-samples", "9999"]),
+            dtit,
+            &["--edge-samples", "9999"],
+        ),
+        case(
+            "view_edge_samples_on_pixel_rows",
+            t,
+            &with(&["T.npy", "--env", "env.exr", "--edge-samples", "4"]),
+            dense,
+            &["--edge-samples", "DTIT"],
+        ),
     ]
 }

@@ -421,6 +421,17 @@ fn dtit_frames_equal_relight_with_the_moved_light() {
     }
     let (status, _) = http("GET", &format!("{}frame.png?rotate=10", server.url), None);
     assert_eq!(status, 400);
+    // `--edge-samples 0`: relight's frame from the stored view samples only, not the default's.
+    let plain_server = start_viewer(&[model.as_os_str(), "--edge-samples".as_ref(), "0".as_ref()]);
+    let out = dir.join("plain.exr");
+    run_ok(cmd("relight").arg(&model).args(["--edge-samples", "0", "-o"]).arg(&out));
+    let (status, served) = http("GET", &format!("{}frame.png", plain_server.url), None);
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&served));
+    let plain = std::fs::read(out.with_extension("png")).unwrap();
+    assert!(served == plain, "the --edge-samples 0 frame differs from relight's");
+    let (_, default) = http("GET", &format!("{}frame.png", server.url), None);
+    assert!(default != plain, "the default frame has edge samples");
+    drop(plain_server);
 
     // In the page: a drag moves the light, and the canvas is relight's image for where it went.
     if let Err(why) = chromium_ready() {

@@ -126,6 +126,9 @@ struct EdgeGrid {
 /// term, not the edges, holds the error.
 pub const DEFAULT_EDGE_SAMPLES: usize = 9;
 
+/// The most edge samples a pixel may ask for (64²).
+pub const MAX_EDGE_SAMPLES: usize = 4096;
+
 /// The camera a DTIT model's view samples were traced from: the one its sidecar's pixel rows
 /// name (camera 0 when the sidecar names none), which edge samples must cast from.
 pub fn model_camera<'s>(scene: &'s Scene, rows: Option<&formats::sidecar::RowMeaning>) -> Result<&'s Camera> {

@@ -484,7 +484,7 @@ fn check_bounds(args: &Args) -> Result<()> {
     at_most(
         "--edge-samples",
         args.edge_samples.unwrap_or(0) as u64,
-        MAX_PIXEL_SAMPLES,
+        models::dtit::relight::MAX_EDGE_SAMPLES as u64,
         "extra camera rays per edge pixel",
     )?;
     Ok(())

@@ -45,6 +45,8 @@ pub struct Inputs<'a> {
     pub size: cli::ImageSize,
     /// `--seed`: the jitter of a DTIT model's edge samples (relight's `--seed`).
     pub seed: u64,
+    /// `--edge-samples` (DTIT models; their default when `None`).
+    pub edge_samples: Option<usize>,
 }
 
 /// One frame: linear radiance and the time its relighting took.
@@ -94,12 +96,19 @@ impl Viewer {
                     model_path.display()
                 );
             }
-            let viewer = load_dtit(model_path, &sidecar_path, &model_sidecar, inputs.scene, inputs.seed)?;
+            let viewer = load_dtit(model_path, &sidecar_path, &model_sidecar, inputs)?;
             check_size(inputs, &viewer.info)?;
             return Ok(viewer);
         }
         if inputs.envs.is_empty() {
             anyhow::bail!("a {} model is lit by an environment map: give --env MAP (one or more)", kind.name());
+        }
+        if inputs.edge_samples.is_some_and(|e| e != 0) {
+            anyhow::bail!(
+                "--edge-samples: model {} is a {} model; edge samples refine the direct light of DTIT models",
+                model_path.display(),
+                kind.name()
+            );
         }
         let layout = ModelLayout::from_sidecar(&model_sidecar)
             .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
@@ -269,8 +278,7 @@ fn load_dtit(
     model_path: &Path,
     sidecar_path: &Path,
     model_sidecar: &sidecar::Sidecar,
-    scene: Option<&Path>,
-    seed: u64,
+    inputs: &Inputs<'_>,
 ) -> Result<Viewer> {
     let model = DtitModel::load(model_path).context("reading the DTIT model")?;
     let recorded = model_sidecar
@@ -278,7 +286,7 @@ fn load_dtit(
         .as_ref()
         .ok_or(models::ModelError::NoSceneRef)
         .with_context(|| format!("model sidecar {}", sidecar_path.display()))?;
-    let scene_path = scene.map_or_else(|| recorded.path.clone(), Path::to_path_buf);
+    let scene_path = inputs.scene.map_or_else(|| recorded.path.clone(), Path::to_path_buf);
     let scene = Scene::load(&scene_path).context("loading the model's scene")?;
     if scene.lights.is_empty() {
         anyhow::bail!("scene {}: no KHR_lights_punctual light to move", scene_path.display());
@@ -293,10 +301,19 @@ fn load_dtit(
     let mut relighter = model
         .bind(scene, accel)
         .with_context(|| format!("binding model {} to scene {}", model_path.display(), scene_path.display()))?;
-    // relight's default frames: its default edge samples, drawn from the same seed.
-    models::dtit::relight::model_camera(scene, model_sidecar.rows.as_ref())
-        .and_then(|camera| relighter.set_edge_samples(scene, camera, models::dtit::relight::DEFAULT_EDGE_SAMPLES, seed))
-        .with_context(|| format!("edge samples of model {}", model_path.display()))?;
+    // relight's frames for the same E: its edge samples, drawn from the same seed.
+    let edge_samples = inputs.edge_samples.unwrap_or(models::dtit::relight::DEFAULT_EDGE_SAMPLES);
+    if edge_samples > models::dtit::relight::MAX_EDGE_SAMPLES {
+        anyhow::bail!(
+            "--edge-samples {edge_samples}: at most {} extra camera rays per edge pixel",
+            models::dtit::relight::MAX_EDGE_SAMPLES
+        );
+    }
+    if edge_samples > 0 {
+        models::dtit::relight::model_camera(scene, model_sidecar.rows.as_ref())
+            .and_then(|camera| relighter.set_edge_samples(scene, camera, edge_samples, inputs.seed))
+            .map_err(|e| anyhow::anyhow!("--edge-samples: {e}"))?;
+    }
     let (min, max) = scene.bounds();
     let (min, max) = (min.as_vec3(), max.as_vec3());
     let info = json!({

@@ -48,6 +48,12 @@ struct Args {
     // the flags must agree with it).
     #[command(flatten)]
     size: cli::ImageSize,
+    /// DTIT models: E extra jittered camera rays at each frame's edge pixels (a square, at most
+    /// 4096), as relight's --edge-samples, so that a frame is relight's image for the same E.
+    /// 0 relights faster (about 1.6× at 256² under the scene's point light), from the stored
+    /// view samples only [default: 9 for DTIT models].
+    #[arg(long, value_name = "E")]
+    edge_samples: Option<usize>,
     /// TCP port; 0 picks a free one.
     #[arg(long, value_name = "P", default_value_t = 8080)]
     port: u16,
@@ -84,6 +90,7 @@ fn run(args: &Args) -> Result<()> {
         scene: args.scene.as_deref(),
         size: args.size,
         seed: args.common.seed,
+        edge_samples: args.edge_samples,
     };
     let viewer: &'static Viewer = Box::leak(Box::new(pool.install(|| Viewer::load(&inputs))?));
     let address = SocketAddr::new(args.bind, args.port);
