@@ -12,21 +12,9 @@
 # About an hour of CPU at the defaults (the references are most of it).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-RES=${RES:-128}; GATHERS=${GATHERS:-4096}; KEEP=${KEEP:-1024}; EDGES=${EDGES:-16}; M=${M:-16}
-REF_SPP=${REF_SPP:-4096}; THREADS=${THREADS:-2}
-SCENE=assets/cornell/cornell_box.gltf; MASK=assets/refs/cornell_mask.exr
-TMP=${TMP:-bench/results/tmp/dtit_spots}; mkdir -p "$TMP" bench/results
-if [ -z "${BIN:-}" ]; then
-  cargo build --quiet --release -p dtit-build -p relight -p mc-render -p img-compare --bins
-  BIN=target/release
-fi
-rel() { "$BIN/img-compare" "$@" --mask $MASK --threads "$THREADS" | awk '{print $2}'; }
-for L in scene_spot steep_spot held_out_spot; do
-  J=bench/dtit/spots/$L.json
-  [ -f "$TMP/$L.full.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp $REF_SPP --max-depth -1 --seed 1 --threads "$THREADS" --quiet -o "$TMP/$L.full.exr"
-  [ -f "$TMP/$L.full2.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp $((REF_SPP / 4)) --max-depth -1 --seed 2 --threads "$THREADS" --quiet -o "$TMP/$L.full2.exr"
-  [ -f "$TMP/$L.direct.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp 1024 --max-depth 2 --seed 1 --threads "$THREADS" --quiet -o "$TMP/$L.direct.exr"
-done
+GATHERS=${GATHERS:-4096}; KEEP=${KEEP:-1024}; EDGES=${EDGES:-16}; M=${M:-16}
+. bench/dtit/spots_common.sh
+spot_references
 echo "# $(nproc) cores, load $(cut -d' ' -f1 /proc/loadavg); res $RES gathers $GATHERS keep $KEEP edges $EDGES footprint $M ref_spp $REF_SPP build_extra ${BUILD_EXTRA:-none}" > ${CSV:=bench/results/dtit_spots.csv}
 echo "light,footprint,seed,precompute_cpu_s,ms_per_frame,total,direct,indirect,indirect_mean_ratio,ref_noise_total,ref_noise_indirect,total_corrected,indirect_corrected" >> $CSV
 for fp in 1 $M; do for seed in 0 2; do
@@ -36,13 +24,7 @@ for fp in 1 $M; do for seed in 0 2; do
   cpu=$(awk '{print $1 + $2}' "$TMP/time")
   for L in point scene_spot steep_spot held_out_spot; do
     out=$TMP/${L}_m${fp}_s$seed
-    if [ $L = point ]; then
-      lights=(); full=assets/refs/cornell_point_full.exr; direct=assets/refs/cornell_point_direct.exr; nt=0; ni=0
-    else
-      lights=(--lights bench/dtit/spots/$L.json); full=$TMP/$L.full.exr; direct=$TMP/$L.direct.exr
-      nt=$(python3 -c "print($(rel $TMP/$L.full2.exr $full) / 5 ** 0.5)")
-      ni=$(python3 -c "print($(rel $TMP/$L.full2.exr $full --test-minus $direct --minus $direct) / 5 ** 0.5)")
-    fi
+    light_refs $L
     "$BIN/relight" "$model" "${lights[@]}" --edge-samples $EDGES --frames 8 --threads "$THREADS" --quiet -o "$out.exr" --timings "$out.json"
     t=$(rel "$out.exr" $full); d=$(rel "$out.direct.exr" $direct); i=$(rel "$out.indirect.exr" $full --minus $direct)
     ratio=$("$BIN/img-compare" "$out.indirect.exr" $full --minus $direct --mask $MASK | awk '{print $8}')

@@ -10,21 +10,9 @@
 # KEEP (1024), EDGES (16), REF_SPP (4096), THREADS (2), SEEDS ("0 2").
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-RES=${RES:-128}; GATHERS=${GATHERS:-4096}; KEEP=${KEEP:-1024}; EDGES=${EDGES:-16}
-REF_SPP=${REF_SPP:-4096}; THREADS=${THREADS:-2}; SEEDS=${SEEDS:-0 2}
-SCENE=assets/cornell/cornell_box.gltf; MASK=assets/refs/cornell_mask.exr
-TMP=${TMP:-bench/results/tmp/dtit_spots}; mkdir -p "$TMP"
-if [ -z "${BIN:-}" ]; then
-  cargo build --quiet --release -p dtit-build -p relight -p mc-render -p img-compare --bins
-  BIN=target/release
-fi
-rel() { "$BIN/img-compare" "$@" --mask $MASK --threads "$THREADS" | awk '{print $2}'; }
-for L in scene_spot steep_spot held_out_spot; do
-  J=bench/dtit/spots/$L.json
-  [ -f "$TMP/$L.full.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp $REF_SPP --max-depth -1 --seed 1 --threads "$THREADS" --quiet -o "$TMP/$L.full.exr"
-  [ -f "$TMP/$L.full2.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp $((REF_SPP / 4)) --max-depth -1 --seed 2 --threads "$THREADS" --quiet -o "$TMP/$L.full2.exr"
-  [ -f "$TMP/$L.direct.exr" ] || "$BIN/mc-render" $SCENE --lights $J --width $RES --height $RES --spp 1024 --max-depth 2 --seed 1 --threads "$THREADS" --quiet -o "$TMP/$L.direct.exr"
-done
+GATHERS=${GATHERS:-4096}; KEEP=${KEEP:-1024}; EDGES=${EDGES:-16}; SEEDS=${SEEDS:-0 2}
+. bench/dtit/spots_common.sh
+spot_references
 echo "seed,light,build_cpu_s,ms_per_frame,total,total_corrected,direct,indirect,indirect_corrected,edge_pixels,refined_pixels"
 for seed in $SEEDS; do
   model=$TMP/defaults_s$seed.npz
@@ -33,13 +21,7 @@ for seed in $SEEDS; do
   cpu=$(awk '{print $1 + $2}' "$TMP/time")
   for L in point scene_spot steep_spot held_out_spot; do
     out=$TMP/defaults_s${seed}_$L
-    if [ $L = point ]; then
-      lights=(); full=assets/refs/cornell_point_full.exr; direct=assets/refs/cornell_point_direct.exr; nt=0; ni=0
-    else
-      lights=(--lights bench/dtit/spots/$L.json); full=$TMP/$L.full.exr; direct=$TMP/$L.direct.exr
-      nt=$(python3 -c "print($(rel $TMP/$L.full2.exr $full) / 5 ** 0.5)")
-      ni=$(python3 -c "print($(rel $TMP/$L.full2.exr $full --test-minus $direct --minus $direct) / 5 ** 0.5)")
-    fi
+    light_refs $L
     "$BIN/relight" "$model" "${lights[@]}" --edge-samples $EDGES --frames 8 --threads "$THREADS" --quiet -o "$out.exr" --timings "$out.json"
     t=$(rel "$out.exr" $full); d=$(rel "$out.direct.exr" $direct); i=$(rel "$out.indirect.exr" $full --minus $direct)
     python3 - "$seed" "$L" "$cpu" "$out.json" "$t" "$d" "$i" "$nt" "$ni" <<'PY'
