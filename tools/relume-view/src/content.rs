@@ -303,12 +303,6 @@ fn load_dtit(
         .with_context(|| format!("binding model {} to scene {}", model_path.display(), scene_path.display()))?;
     // relight's frames for the same E: its edge samples, drawn from the same seed.
     let edge_samples = inputs.edge_samples.unwrap_or(models::dtit::relight::DEFAULT_EDGE_SAMPLES);
-    if edge_samples > models::dtit::relight::MAX_EDGE_SAMPLES {
-        anyhow::bail!(
-            "--edge-samples {edge_samples}: at most {} extra camera rays per edge pixel",
-            models::dtit::relight::MAX_EDGE_SAMPLES
-        );
-    }
     if edge_samples > 0 {
         models::dtit::relight::model_camera(scene, model_sidecar.rows.as_ref())
             .and_then(|camera| relighter.set_edge_samples(scene, camera, edge_samples, inputs.seed))

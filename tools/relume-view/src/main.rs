@@ -71,6 +71,13 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
+    let max_edges = models::dtit::relight::MAX_EDGE_SAMPLES as u64;
+    cli::budget::at_most(
+        "--edge-samples",
+        args.edge_samples.unwrap_or(0) as u64,
+        max_edges,
+        "extra camera rays per edge pixel",
+    )?;
     let pool: &'static rayon::ThreadPool = Box::leak(Box::new(args.common.thread_pool()?));
     let mut files = cli::RunFiles::new().input(&args.model);
     for input in args.envs.iter().chain(&args.scene) {
